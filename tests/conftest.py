@@ -1,0 +1,33 @@
+"""Shared fixtures: random states and actuators inside each vehicle's envelope."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tiltbench.vehicles import make_vehicle
+
+
+def random_states(name: str, rng: np.random.Generator, n: int) -> np.ndarray:
+    """States spread over the envelope the models are meant for."""
+    if name == "pvtol":
+        return rng.uniform([-0.6, -1.0, -2, -2], [0.6, 1.0, 2, 2], size=(n, 4))
+    x = np.empty((n, 12 if name == "quadplane" else 13))
+    x[:, 0:3] = rng.uniform(-20, 20, size=(n, 3))
+    x[:, 3:6] = rng.uniform(-15, 15, size=(n, 3)) if name == "quadplane" else \
+        np.column_stack([rng.uniform(0, 35, n), rng.uniform(-3, 3, n), rng.uniform(-3, 3, n)])
+    x[:, 6:8] = rng.uniform(-0.6, 0.6, size=(n, 2))
+    x[:, 8] = rng.uniform(-np.pi, np.pi, n)
+    x[:, 9:12] = rng.uniform(-2, 2, size=(n, 3))
+    if name == "tiltrotor":
+        x[:, 12] = rng.uniform(np.radians(-10), np.radians(90), n)
+    return x
+
+
+def random_actuators(veh, rng: np.random.Generator, n: int) -> np.ndarray:
+    return rng.uniform(veh.lower, veh.upper, size=(n, veh.n_u))
+
+
+@pytest.fixture(params=["pvtol", "quadplane", "tiltrotor"])
+def vehicle(request):
+    return make_vehicle(request.param)

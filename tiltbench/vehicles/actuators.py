@@ -1,0 +1,284 @@
+"""Discrete actuator models: lag, second-order servo, pure delay, rate and position limits.
+
+Every channel is a strictly proper difference equation of at most second order run at the
+control rate. ``step(c[k])`` holds the command over the next period (zero-order hold) and
+returns the position at its end::
+
+    y_raw[k+1] = b1 c[k-d] + b2 c[k-d-1] - a1 y[k] - a2 y[k-1]
+    y[k+1]     = clip(clip(y_raw[k+1], y[k] ± R·dt), lower, upper)
+
+with ``c`` the command (first clipped to the position limits), ``d`` a pure delay in samples
+and ``R`` the rate limit. This is seed 001's ``z⁻¹`` read as the hold: a motor command moves
+the motor at the next sample, a servo command after ``d`` more samples. The recursion uses
+the limited outputs, as a slew-limited servo does.
+The quad-plane presets are exactly seed 001 eqs. 22–24 at 500 Hz; at any other rate the
+identified discrete model is converted to its zero-order-hold continuous equivalent and
+re-discretised, so the dynamics stay the identified ones (see :func:`rediscretise`).
+
+Models are batched: ``ActuatorModel.step`` takes commands of shape ``(batch, n_u)`` and each
+instance may carry its own randomised bandwidth, delay and rate-limit factors (domain
+randomisation, :meth:`ActuatorModel.randomised`).
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass, replace
+
+import numpy as np
+from scipy import linalg, signal
+
+
+@dataclass(frozen=True, kw_only=True)
+class ChannelSpec:
+    """One actuator channel.
+
+    Attributes:
+        num: Numerator ``(b0, b1, b2)`` in powers of ``z⁻¹``.
+        den: Denominator ``(1, a1, a2)`` in powers of ``z⁻¹``.
+        dt: Sample time the coefficients are for [s].
+        delay: Pure delay [s] (rounded to whole samples at the model's rate).
+        rate_limit: Output rate limit [unit/s]; ``inf`` for none.
+    """
+
+    num: tuple[float, float, float]
+    den: tuple[float, float, float]
+    dt: float
+    delay: float = 0.0
+    rate_limit: float = float("inf")
+
+    def __post_init__(self) -> None:
+        if self.num[0] != 0.0:
+            raise ValueError("num: the channel must be strictly proper (b0 = 0)")
+        if self.den[0] != 1.0:
+            raise ValueError("den: must be normalised with a0 = 1")
+        if self.dt <= 0 or self.delay < 0 or not self.rate_limit > 0:
+            raise ValueError("dt, delay, rate_limit: must be positive (delay >= 0)")
+
+    @property
+    def dc_gain(self) -> float:
+        """Steady-state gain ``Σb / Σa``."""
+        return float(sum(self.num) / sum(self.den))
+
+
+def _pad3(a: np.ndarray, *, numerator: bool = False) -> tuple[float, float, float]:
+    a = np.atleast_1d(np.asarray(a, dtype=float)).ravel()
+    out = np.zeros(3)
+    out[: min(3, a.size)] = a[:3]
+    if numerator and abs(out[0]) < 1e-13:
+        out[0] = 0.0  # ZOH of a strictly proper system: b0 is round-off
+    return (float(out[0]), float(out[1]), float(out[2]))
+
+
+def first_order(tau: float, dt: float, *, delay: float = 0.0,
+                rate_limit: float = float("inf")) -> ChannelSpec:
+    """Unit-gain first-order lag ``1/(τs+1)`` discretised with a zero-order hold.
+
+    Args:
+        tau: Time constant [s].
+        dt: Sample time [s].
+        delay: Pure delay [s].
+        rate_limit: Rate limit [unit/s].
+    """
+    if tau <= 0 or dt <= 0:
+        raise ValueError(f"tau, dt: must be positive, got tau={tau}, dt={dt}")
+    a = float(np.exp(-dt / tau))
+    return ChannelSpec(num=(0.0, 1.0 - a, 0.0), den=(1.0, -a, 0.0), dt=dt, delay=delay,
+                       rate_limit=rate_limit)
+
+
+def second_order(wn: float, zeta: float, dt: float, *, delay: float = 0.0,
+                 rate_limit: float = float("inf")) -> ChannelSpec:
+    """Unit-gain second-order system ``ωn²/(s² + 2ζωn s + ωn²)`` with a zero-order hold.
+
+    Args:
+        wn: Natural frequency [rad/s].
+        zeta: Damping ratio [-].
+        dt: Sample time [s].
+        delay: Pure delay [s].
+        rate_limit: Rate limit [unit/s].
+    """
+    if wn <= 0 or zeta <= 0 or dt <= 0:
+        raise ValueError(f"wn, zeta, dt: must be positive, got {wn}, {zeta}, {dt}")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", signal.BadCoefficients)  # b0 round-off, zeroed below
+        num, den, _ = signal.cont2discrete(([wn**2], [1.0, 2 * zeta * wn, wn**2]), dt, "zoh")
+    return ChannelSpec(num=_pad3(np.ravel(num), numerator=True), den=_pad3(den), dt=dt,
+                       delay=delay, rate_limit=rate_limit)
+
+
+def _continuous_equivalent(spec: ChannelSpec) -> tuple[np.ndarray, ...]:
+    """ZOH continuous equivalent ``(A, B, C, D)`` of a strictly proper discrete channel."""
+    order = 2 if abs(spec.den[2]) > 0 or abs(spec.num[2]) > 0 else 1
+    num = np.array(spec.num[: order + 1])
+    den = np.array(spec.den[: order + 1])
+    ad, bd, cd, dd = signal.tf2ss(num, den)
+    n = ad.shape[0]
+    # expm([[A, B], [0, 0]] dt) = [[Ad, Bd], [0, I]]  ⇒  take the matrix logarithm.
+    big = np.zeros((n + 1, n + 1))
+    big[:n, :n], big[:n, n:], big[n, n] = ad, bd, 1.0
+    log = np.real(linalg.logm(big)) / spec.dt
+    return log[:n, :n], log[:n, n:], cd, dd
+
+
+def rediscretise(spec: ChannelSpec, dt: float) -> ChannelSpec:
+    """The same channel at another sample time, through its ZOH continuous equivalent.
+
+    At ``dt == spec.dt`` the coefficients are returned unchanged (bit for bit).
+    """
+    if abs(dt - spec.dt) <= 1e-12 * spec.dt:
+        return spec
+    a, b, c, d = _continuous_equivalent(spec)
+    ad, bd, cd, dd, _ = signal.cont2discrete((a, b, c, d), dt, "zoh")
+    with warnings.catch_warnings():
+        # ss2tf returns b0 as round-off (~1e-17) and warns; _pad3 zeroes it.
+        warnings.simplefilter("ignore", signal.BadCoefficients)
+        num, den = signal.ss2tf(ad, bd, cd, dd)
+    return replace(spec, num=_pad3(np.ravel(num), numerator=True), den=_pad3(den), dt=dt)
+
+
+class ActuatorModel:
+    """Batched discrete actuator dynamics for one vehicle's actuator vector.
+
+    Args:
+        channels: One :class:`ChannelSpec` per actuator (any sample time; re-discretised).
+        lower: Position lower limits, shape ``(n_u,)``.
+        upper: Position upper limits, shape ``(n_u,)``.
+        dt: Control period [s].
+        batch: Number of independent instances.
+        bandwidth_scale: Per-instance bandwidth factors, shape ``(batch, n_u)`` (1 = nominal).
+        delay_scale: Per-instance delay factors, shape ``(batch, n_u)``.
+        rate_scale: Per-instance rate-limit factors, shape ``(batch, n_u)``.
+    """
+
+    def __init__(
+        self,
+        channels: list[ChannelSpec],
+        lower: np.ndarray,
+        upper: np.ndarray,
+        dt: float,
+        *,
+        batch: int = 1,
+        bandwidth_scale: np.ndarray | None = None,
+        delay_scale: np.ndarray | None = None,
+        rate_scale: np.ndarray | None = None,
+    ) -> None:
+        if dt <= 0 or not np.isfinite(dt):
+            raise ValueError(f"dt: must be a positive finite period, got {dt}")
+        if batch < 1:
+            raise ValueError(f"batch: must be >= 1, got {batch}")
+        self.channels = list(channels)
+        self.n_u = len(self.channels)
+        self.lower = np.asarray(lower, dtype=float).copy()
+        self.upper = np.asarray(upper, dtype=float).copy()
+        if self.lower.shape != (self.n_u,) or self.upper.shape != (self.n_u,):
+            raise ValueError(f"lower, upper: expected shape ({self.n_u},)")
+        if np.any(self.lower > self.upper):
+            raise ValueError("lower, upper: lower exceeds upper")
+        self.dt = float(dt)
+        self.batch = int(batch)
+        ones = np.ones((self.batch, self.n_u))
+        self.bandwidth_scale = ones if bandwidth_scale is None else np.asarray(bandwidth_scale)
+        self.delay_scale = ones if delay_scale is None else np.asarray(delay_scale)
+        self.rate_scale = ones if rate_scale is None else np.asarray(rate_scale)
+        for nm in ("bandwidth_scale", "delay_scale", "rate_scale"):
+            arr = getattr(self, nm)
+            if arr.shape != (self.batch, self.n_u) or np.any(~np.isfinite(arr)) or np.any(arr <= 0):
+                raise ValueError(f"{nm}: expected positive finite shape ({self.batch}, {self.n_u})")
+        self._build()
+        self.reset(0.5 * (self.lower + self.upper))
+
+    def _build(self) -> None:
+        num = np.empty((self.batch, self.n_u, 3))
+        den = np.empty((self.batch, self.n_u, 3))
+        delay = np.empty((self.batch, self.n_u), dtype=int)
+        rate = np.empty((self.batch, self.n_u))
+        cache: dict[tuple[int, float], ChannelSpec] = {}
+        for b in range(self.batch):
+            for j, ch in enumerate(self.channels):
+                # Scaling the bandwidth by s is discretising the same model at dt·s.
+                key = (j, float(self.bandwidth_scale[b, j]))
+                if key not in cache:
+                    cache[key] = rediscretise(ch, self.dt * key[1])
+                d = cache[key]
+                num[b, j], den[b, j] = d.num, d.den
+                delay[b, j] = int(round(ch.delay * self.delay_scale[b, j] / self.dt))
+                rate[b, j] = ch.rate_limit * self.rate_scale[b, j]
+        self.num, self.den, self.delay_samples, self.rate_limits = num, den, delay, rate
+        self._dc = num.sum(-1) / den.sum(-1)
+        self._hist_len = int(delay.max()) + 2
+        self._idx = delay[..., None] + np.arange(2)  # c[k-d], c[k-d-1] in the history
+
+    @classmethod
+    def randomised(
+        cls,
+        channels: list[ChannelSpec],
+        lower: np.ndarray,
+        upper: np.ndarray,
+        dt: float,
+        rng: np.random.Generator,
+        *,
+        batch: int = 1,
+        spread: float = 0.2,
+    ) -> ActuatorModel:
+        """A model whose bandwidth, delay and rate limit are drawn per instance.
+
+        Each factor is uniform in ``[1 - spread, 1 + spread]``, drawn from ``rng``.
+        """
+        if not 0 <= spread < 1:
+            raise ValueError(f"spread: must be in [0, 1), got {spread}")
+        n_u = len(channels)
+
+        def draw() -> np.ndarray:
+            return rng.uniform(1 - spread, 1 + spread, size=(batch, n_u))
+
+        return cls(channels, lower, upper, dt, batch=batch, bandwidth_scale=draw(),
+                   delay_scale=draw(), rate_scale=draw())
+
+    def reset(self, position: np.ndarray) -> np.ndarray:
+        """Put every instance at rest at ``position`` (shape ``(n_u,)`` or ``(batch, n_u)``)."""
+        pos = np.broadcast_to(np.clip(np.asarray(position, dtype=float), self.lower, self.upper),
+                              (self.batch, self.n_u)).copy()
+        self.y1 = pos.copy()
+        self.y2 = pos.copy()
+        with np.errstate(divide="ignore", invalid="ignore"):
+            cmd = np.where(self._dc != 0, pos / self._dc, pos)
+        self.hist = np.repeat(cmd[..., None], self._hist_len, axis=-1)
+        self.rate = np.zeros_like(pos)
+        self.accel = np.zeros_like(pos)
+        return pos
+
+    @property
+    def position(self) -> np.ndarray:
+        """Current actuator positions, shape ``(batch, n_u)``."""
+        return self.y1
+
+    def step(self, command: np.ndarray) -> np.ndarray:
+        """Advance one control period.
+
+        Args:
+            command: Commanded positions, shape ``(n_u,)`` or ``(batch, n_u)``.
+
+        Returns:
+            New positions, shape ``(batch, n_u)``; ``self.rate`` and ``self.accel`` hold the
+            backward-difference rate [unit/s] and acceleration [unit/s²].
+        """
+        cmd = np.asarray(command, dtype=float)
+        if cmd.shape not in ((self.n_u,), (self.batch, self.n_u)):
+            raise ValueError(f"command: expected shape ({self.batch}, {self.n_u}), got {cmd.shape}")
+        if not np.all(np.isfinite(cmd)):
+            raise ValueError("command: contains NaN or infinite values")
+        cmd = np.clip(cmd, self.lower, self.upper)
+        self.hist[..., 1:] = self.hist[..., :-1]
+        self.hist[..., 0] = cmd
+        c = np.take_along_axis(self.hist, self._idx, axis=-1)
+        y = (self.num[..., 1] * c[..., 0] + self.num[..., 2] * c[..., 1]
+             - self.den[..., 1] * self.y1 - self.den[..., 2] * self.y2)
+        step = self.rate_limits * self.dt
+        y = np.clip(y, self.y1 - step, self.y1 + step)
+        y = np.clip(y, self.lower, self.upper)
+        self.rate = (y - self.y1) / self.dt
+        self.accel = (y - 2.0 * self.y1 + self.y2) / self.dt**2
+        self.y2 = self.y1
+        self.y1 = y
+        return y

@@ -1,0 +1,337 @@
+"""The interface every vehicle model exposes, and the backend dispatch behind it.
+
+A subclass writes its physics once, in ``_pseudo_control`` and ``_dynamics``, against an op
+namespace (:mod:`tiltbench.vehicles.backend`). This base class turns those into the public,
+batched, backend-polymorphic methods:
+
+* numpy arrays in → numpy arrays out (``effectiveness`` by forward-mode dual numbers);
+* CasADi ``SX``/``MX``/``DM`` in → the same kind out (through cached ``casadi.Function`` objects
+  built once from the same equations, with exact symbolic Jacobians);
+* torch tensors in → tensors out, differentiable (``effectiveness`` by ``torch.func.jacfwd``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from abc import ABC, abstractmethod
+from typing import Any, ClassVar
+
+import numpy as np
+
+from tiltbench.vehicles import dual
+from tiltbench.vehicles.actuators import ActuatorModel, ChannelSpec
+from tiltbench.vehicles.backend import DUAL, NUMPY, backend_of, get_ops
+
+
+def check_array(name: str, a: Any, n: int) -> np.ndarray:
+    """Validate a numpy-like argument of shape ``(..., n)`` and return it as float64.
+
+    Raises:
+        ValueError: naming ``name`` when the shape is wrong or a value is not finite.
+    """
+    try:
+        arr = np.asarray(a, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name}: cannot convert to a float array ({exc})") from None
+    if arr.ndim == 0 or arr.shape[-1] != n:
+        raise ValueError(f"{name}: expected shape (..., {n}), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name}: contains NaN or infinite values")
+    return arr
+
+
+class Vehicle(ABC):
+    """Base class of the vehicle models (physics only; no allocator knowledge).
+
+    Attributes:
+        params: The vehicle's frozen parameter dataclass.
+        name: Registry name (``pvtol``, ``quadplane``, ``tiltrotor``).
+    """
+
+    name: ClassVar[str]
+    params: Any
+
+    def __init__(self, params: Any) -> None:
+        self.params = params
+        self._ca_funcs: dict[str, Any] = {}
+
+    # -- description -------------------------------------------------------------------
+    @property
+    @abstractmethod
+    def actuator_names(self) -> tuple[str, ...]:
+        """Actuator names in allocation order."""
+
+    @property
+    @abstractmethod
+    def actuator_units(self) -> tuple[str, ...]:
+        """SI unit of each actuator."""
+
+    @property
+    @abstractmethod
+    def pseudo_control_names(self) -> tuple[str, ...]:
+        """Names of the pseudo-control elements."""
+
+    @property
+    @abstractmethod
+    def pseudo_control_units(self) -> tuple[str, ...]:
+        """SI unit of each pseudo-control element."""
+
+    @property
+    @abstractmethod
+    def state_names(self) -> tuple[str, ...]:
+        """Names of the state elements."""
+
+    @property
+    @abstractmethod
+    def lower(self) -> np.ndarray:
+        """Actuator position lower bounds, shape ``(n_u,)``, SI units."""
+
+    @property
+    @abstractmethod
+    def upper(self) -> np.ndarray:
+        """Actuator position upper bounds, shape ``(n_u,)``, SI units."""
+
+    @property
+    def rate_limit(self) -> np.ndarray:
+        """Actuator rate limits, shape ``(n_u,)``, SI units per second (``inf`` = none).
+
+        Taken from :meth:`actuator_channels`, so the allocator and the simulator share them.
+        """
+        return np.array([ch.rate_limit for ch in self.actuator_channels()])
+
+    @property
+    def n_u(self) -> int:
+        """Number of actuators."""
+        return len(self.actuator_names)
+
+    @property
+    def n_v(self) -> int:
+        """Number of pseudo-controls."""
+        return len(self.pseudo_control_names)
+
+    @property
+    def n_x(self) -> int:
+        """Number of states."""
+        return len(self.state_names)
+
+    def replace(self, **overrides: Any) -> Vehicle:
+        """A copy of this vehicle with some parameters replaced (unknown names raise TypeError)."""
+        return type(self)(dataclasses.replace(self.params, **overrides))
+
+    # -- physics, written once by subclasses ---------------------------------------------
+    @abstractmethod
+    def _pseudo_control(self, ops: Any, xs: list, us: list) -> list:
+        """Pseudo-control components from state and actuator components."""
+
+    @abstractmethod
+    def _dynamics(self, ops: Any, xs: list, us: list, uds: list, udds: list) -> list:
+        """State-derivative components; ``uds``/``udds`` are actuator rates/accelerations."""
+
+    @abstractmethod
+    def actuator_channels(self) -> list[ChannelSpec]:
+        """One actuator dynamics channel per actuator, in allocation order."""
+
+    @property
+    def control_dt(self) -> float:
+        """Default control period [s]."""
+        return float(self.params.control_dt)
+
+    def actuator_model(
+        self,
+        dt: float | None = None,
+        *,
+        batch: int = 1,
+        rng: np.random.Generator | None = None,
+        spread: float = 0.0,
+    ) -> ActuatorModel:
+        """Batched actuator model at ``dt`` (default :attr:`control_dt`).
+
+        Args:
+            dt: Control period [s].
+            batch: Number of independent instances.
+            rng: Generator for domain randomisation; needed when ``spread > 0``.
+            spread: Relative spread of bandwidth, delay and rate limit per instance.
+        """
+        dt = self.control_dt if dt is None else dt
+        if spread > 0:
+            if rng is None:
+                raise ValueError("rng: a numpy Generator is required when spread > 0")
+            return ActuatorModel.randomised(self.actuator_channels(), self.lower, self.upper,
+                                            dt, rng, batch=batch, spread=spread)
+        return ActuatorModel(self.actuator_channels(), self.lower, self.upper, dt, batch=batch)
+
+    @abstractmethod
+    def trim(self, **kwargs: Any) -> tuple[np.ndarray, np.ndarray]:
+        """An equilibrium ``(x0, u0)``."""
+
+    # -- public, backend-polymorphic -----------------------------------------------------
+    def pseudo_control(self, x: Any, u: Any) -> Any:
+        """The nonlinear map the allocators invert.
+
+        Args:
+            x: State, shape ``(..., n_x)`` (numpy/torch) or ``(n_x, 1)`` (CasADi).
+            u: Actuators, shape ``(..., n_u)`` or ``(n_u, 1)``.
+
+        Returns:
+            Pseudo-control, shape ``(..., n_v)`` (or ``(n_v, 1)`` for CasADi), of the input kind.
+        """
+        if backend_of(x, u) == "casadi":
+            return self.casadi_function("pseudo_control")(x, u)
+        return self._evaluate(self._pseudo_control, x, u)
+
+    def _evaluate(self, fn: Any, x: Any, u: Any) -> Any:
+        """Evaluate a component function ``fn(ops, xs, us)`` on the backend of ``x``, ``u``."""
+        kind = backend_of(x, u)
+        if kind == "numpy":
+            x, u = self._check_xu(x, u)
+        ops = get_ops(kind)
+        return ops.stack(fn(ops, ops.split(x), ops.split(u)))
+
+    def effectiveness(self, x: Any, u: Any) -> Any:
+        """Jacobian of :meth:`pseudo_control` with respect to ``u``.
+
+        Args:
+            x: State, shape ``(..., n_x)``.
+            u: Actuators, shape ``(..., n_u)``.
+
+        Returns:
+            Effectiveness matrix, shape ``(..., n_v, n_u)`` (``(n_v, n_u)`` for CasADi).
+        """
+        kind = backend_of(x, u)
+        if kind == "casadi":
+            return self.casadi_function("effectiveness")(x, u)
+        if kind == "torch":
+            return self._torch_jacobian(x, u)
+        xa, ua = self._check_xu(x, u)
+        return self._dual_jacobian(xa, ua)
+
+    def pseudo_control_and_effectiveness(self, x: Any, u: Any) -> tuple[np.ndarray, np.ndarray]:
+        """Both :meth:`pseudo_control` and :meth:`effectiveness` from one numpy dual pass."""
+        xa, ua = self._check_xu(x, u)
+        comps = self._pseudo_control(DUAL, DUAL.split(xa), dual.seed(ua))
+        return self._assemble_dual(comps, xa, ua)
+
+    def dynamics(self, x: Any, u: Any, u_dot: Any = None, u_ddot: Any = None) -> Any:
+        """Full state derivative used by the simulator.
+
+        Args:
+            x: State, shape ``(..., n_x)``.
+            u: Actuator positions, shape ``(..., n_u)``.
+            u_dot: Actuator rates, shape ``(..., n_u)``; zero when omitted.
+            u_ddot: Actuator accelerations, shape ``(..., n_u)``; zero when omitted.
+
+        Returns:
+            ``dx/dt``, shape ``(..., n_x)``.
+        """
+        kind = backend_of(x, u, u_dot, u_ddot)
+        if kind == "casadi":
+            import casadi as ca
+
+            z = ca.DM.zeros(self.n_u, 1)
+            return self.casadi_function("dynamics")(
+                x, u, z if u_dot is None else u_dot, z if u_ddot is None else u_ddot
+            )
+        if kind == "torch":
+            import torch
+
+            ops = get_ops("torch")
+            ud = torch.zeros_like(u) if u_dot is None else u_dot
+            udd = torch.zeros_like(u) if u_ddot is None else u_ddot
+            return ops.stack(
+                self._dynamics(ops, ops.split(x), ops.split(u), ops.split(ud), ops.split(udd))
+            )
+        xa, ua = self._check_xu(x, u)
+        uda = np.zeros_like(ua) if u_dot is None else check_array("u_dot", u_dot, self.n_u)
+        udda = np.zeros_like(ua) if u_ddot is None else check_array("u_ddot", u_ddot, self.n_u)
+        return NUMPY.stack(
+            self._dynamics(NUMPY, NUMPY.split(xa), NUMPY.split(ua), NUMPY.split(uda),
+                           NUMPY.split(udda))
+        )
+
+    def casadi_function(self, name: str) -> Any:
+        """Cached ``casadi.Function`` built from the same equations (SX graph).
+
+        Args:
+            name: ``pseudo_control`` (x, u → v), ``effectiveness`` (x, u → B),
+                ``pseudo_control_and_effectiveness`` (x, u → v, B) or ``dynamics``
+                (x, u, u_dot, u_ddot → ẋ).
+        """
+        if name not in self._ca_funcs:
+            import casadi as ca
+
+            ops = get_ops("casadi")
+            x = ca.SX.sym("x", self.n_x)
+            u = ca.SX.sym("u", self.n_u)
+            v = ops.stack(self._pseudo_control(ops, ops.split(x), ops.split(u)))
+            jac = ca.jacobian(v, u)
+            self._ca_funcs["pseudo_control"] = ca.Function("pseudo_control", [x, u], [v])
+            self._ca_funcs["effectiveness"] = ca.Function("effectiveness", [x, u], [jac])
+            self._ca_funcs["pseudo_control_and_effectiveness"] = ca.Function(
+                "pseudo_control_and_effectiveness", [x, u], [v, jac]
+            )
+            ud = ca.SX.sym("u_dot", self.n_u)
+            udd = ca.SX.sym("u_ddot", self.n_u)
+            xdot = ops.stack(
+                self._dynamics(ops, ops.split(x), ops.split(u), ops.split(ud), ops.split(udd))
+            )
+            self._ca_funcs["dynamics"] = ca.Function("dynamics", [x, u, ud, udd], [xdot])
+        if name not in self._ca_funcs:
+            raise ValueError(f"name: unknown CasADi function {name!r}")
+        return self._ca_funcs[name]
+
+    # -- helpers -------------------------------------------------------------------------
+    def _check_xu(self, x: Any, u: Any) -> tuple[np.ndarray, np.ndarray]:
+        xa = check_array("x", x, self.n_x)
+        ua = check_array("u", u, self.n_u)
+        try:
+            np.broadcast_shapes(xa.shape[:-1], ua.shape[:-1])
+        except ValueError:
+            raise ValueError(
+                f"x, u: batch shapes {xa.shape[:-1]} and {ua.shape[:-1]} do not broadcast"
+            ) from None
+        return xa, ua
+
+    def _dual_jacobian(self, xa: np.ndarray, ua: np.ndarray) -> np.ndarray:
+        comps = self._pseudo_control(DUAL, DUAL.split(xa), dual.seed(ua))
+        return self._assemble_dual(comps, xa, ua)[1]
+
+    def _assemble_dual(
+        self, comps: list, xa: np.ndarray, ua: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        batch = np.broadcast_shapes(xa.shape[:-1], ua.shape[:-1])
+        vals = np.stack([np.broadcast_to(dual.value(c), batch) for c in comps], axis=-1)
+        jac = np.stack([dual.tangent(c, batch, self.n_u) for c in comps], axis=-2)
+        return vals, np.ascontiguousarray(jac)
+
+    def _torch_jacobian(self, x: Any, u: Any) -> Any:
+        import torch
+
+        ops = get_ops("torch")
+        batch = torch.broadcast_shapes(x.shape[:-1], u.shape[:-1])
+        xb = x.expand(*batch, self.n_x).reshape(-1, self.n_x)
+        ub = u.expand(*batch, self.n_u).reshape(-1, self.n_u)
+
+        def f(xx: Any, uu: Any) -> Any:
+            return ops.stack(self._pseudo_control(ops, ops.split(xx), ops.split(uu)))
+
+        jac = torch.func.vmap(torch.func.jacfwd(f, argnums=1))(xb, ub)
+        return jac.reshape(*batch, self.n_v, self.n_u)
+
+    def describe(self) -> str:
+        """Human-readable summary: actuators with limits, pseudo-controls, states."""
+        lines = [f"{self.name}: {type(self).__doc__.strip().splitlines()[0]}"]
+        lines.append(f"  actuators ({self.n_u}):")
+        for nm, unit, lo, hi, rl in zip(
+            self.actuator_names, self.actuator_units, self.lower, self.upper, self.rate_limit,
+            strict=True,
+        ):
+            rate = "-" if not np.isfinite(rl) else f"{rl:g} {unit}/s"
+            lines.append(f"    {nm:<6} [{lo:10.4g}, {hi:10.4g}] {unit:<6} rate limit {rate}")
+        pcs = zip(self.pseudo_control_names, self.pseudo_control_units, strict=True)
+        names = ", ".join(f"{n} [{u}]" for n, u in pcs)
+        lines.append(f"  pseudo-controls ({self.n_v}): {names}")
+        lines.append(f"  states ({self.n_x}): {', '.join(self.state_names)}")
+        return "\n".join(lines)
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.params!r})"
