@@ -22,7 +22,9 @@ randomisation, :meth:`ActuatorModel.randomised`).
 
 from __future__ import annotations
 
+import contextlib
 import warnings
+from collections.abc import Iterator
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -59,6 +61,18 @@ class ChannelSpec:
     def dc_gain(self) -> float:
         """Steady-state gain ``Σb / Σa``."""
         return float(sum(self.num) / sum(self.den))
+
+
+@contextlib.contextmanager
+def _no_b0_warning() -> Iterator[None]:
+    """Silence scipy's warning about a (near-)zero leading numerator coefficient.
+
+    Strictly proper channels have ``b0 = 0`` by construction (or as ~1e-17 round-off, which
+    :func:`_pad3` zeroes); scipy flags that as badly conditioned, which here it is not.
+    """
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", signal.BadCoefficients)
+        yield
 
 
 def _pad3(a: np.ndarray, *, numerator: bool = False) -> tuple[float, float, float]:
@@ -100,8 +114,7 @@ def second_order(wn: float, zeta: float, dt: float, *, delay: float = 0.0,
     """
     if wn <= 0 or zeta <= 0 or dt <= 0:
         raise ValueError(f"wn, zeta, dt: must be positive, got {wn}, {zeta}, {dt}")
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", signal.BadCoefficients)  # b0 round-off, zeroed below
+    with _no_b0_warning():
         num, den, _ = signal.cont2discrete(([wn**2], [1.0, 2 * zeta * wn, wn**2]), dt, "zoh")
     return ChannelSpec(num=_pad3(np.ravel(num), numerator=True), den=_pad3(den), dt=dt,
                        delay=delay, rate_limit=rate_limit)
@@ -112,7 +125,8 @@ def _continuous_equivalent(spec: ChannelSpec) -> tuple[np.ndarray, ...]:
     order = 2 if abs(spec.den[2]) > 0 or abs(spec.num[2]) > 0 else 1
     num = np.array(spec.num[: order + 1])
     den = np.array(spec.den[: order + 1])
-    ad, bd, cd, dd = signal.tf2ss(num, den)
+    with _no_b0_warning():
+        ad, bd, cd, dd = signal.tf2ss(num, den)
     n = ad.shape[0]
     # expm([[A, B], [0, 0]] dt) = [[Ad, Bd], [0, I]]  ⇒  take the matrix logarithm.
     big = np.zeros((n + 1, n + 1))
@@ -130,9 +144,7 @@ def rediscretise(spec: ChannelSpec, dt: float) -> ChannelSpec:
         return spec
     a, b, c, d = _continuous_equivalent(spec)
     ad, bd, cd, dd, _ = signal.cont2discrete((a, b, c, d), dt, "zoh")
-    with warnings.catch_warnings():
-        # ss2tf returns b0 as round-off (~1e-17) and warns; _pad3 zeroes it.
-        warnings.simplefilter("ignore", signal.BadCoefficients)
+    with _no_b0_warning():
         num, den = signal.ss2tf(ad, bd, cd, dd)
     return replace(spec, num=_pad3(np.ravel(num), numerator=True), den=_pad3(den), dt=dt)
 
