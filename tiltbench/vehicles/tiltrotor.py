@@ -44,6 +44,20 @@ PHASES: dict[str, tuple[float, float]] = {
 """Representative (tilt [deg], airspeed [m/s]) of each flight phase of seed 002 Table 3."""
 
 
+EFFECTOR_SETS: dict[str, dict[str, tuple[str, ...]]] = {
+    "vtol": {"roll": ("T_n",), "pitch": ("T_b",), "yaw": ("A_b",)},
+    "transition_1": {"roll": ("T_n",), "pitch": ("T_b",), "yaw": ("A_b",)},
+    "transition_2": {"roll": ("T_n", "A_d"), "pitch": ("T_b", "A_t"), "yaw": ("A_b", "T_n")},
+    "transition_3": {"roll": ("A_d",), "pitch": ("A_t",), "yaw": ("T_n",)},
+    "level": {"roll": ("A_d",), "pitch": ("A_t",), "yaw": ("T_n",)},
+}
+"""Effectors of each control channel per flight phase, seed 002 Table 3. ``T_m`` (the
+synchronous thrust) is in no channel: the outer loop commands it for lift and speed."""
+
+CHANNELS = ("roll", "pitch", "yaw")
+"""Control channels in pseudo-control order ``[M_x, M_y, M_z]``."""
+
+
 def flight_phase(tilt_deg: float, airspeed: float) -> str:
     """Flight phase of seed 002 Table 3 for a main-rotor tilt [deg] and airspeed [m/s].
 
@@ -316,6 +330,37 @@ class Tiltrotor(Vehicle):
         Same backends as :meth:`pseudo_control`.
         """
         return self._evaluate(self._power, x, u)
+
+    def energy_coefficients(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Linear energy coefficients ``1/η_i`` of seed 002 eq. 34, per actuator, at ``(x, u)``.
+
+        Thrusts: ``1000 / (g0 η_m(σ))`` [W/N] from Table 4 at the current throttle (``T_n``
+        uses the mean of the two main rotors). Surfaces and fan swing: the servo power per
+        radian of deflection through the hinge moment of eq. 21 [W/rad], floored at
+        ``servo_idle_power`` per rad so that an unloaded servo still costs something.
+
+        Args:
+            x: State, shape ``(n_x,)``.
+            u: Actuators, shape ``(n_u,)``.
+
+        Returns:
+            Coefficients, shape ``(n_u,)``, all positive.
+        """
+        p = self.params
+        t_m, t_n, t_b = u[0], u[1], u[2]
+        sig_r = np.sqrt(max(t_m + t_n, 0.0) / p.k_main)
+        sig_l = np.sqrt(max(t_m - t_n, 0.0) / p.k_main)
+        sig_b = np.sqrt(max(t_b, 0.0) / p.k_fan)
+        per_n = 1000.0 / energy.G0
+        c_r = per_n / energy.table_efficiency(sig_r, energy.EFFICIENCY_RIGHT)
+        c_l = per_n / energy.table_efficiency(sig_l, energy.EFFICIENCY_LEFT)
+        c_b = per_n / energy.table_efficiency(sig_b, energy.EFFICIENCY_FAN)
+        vel = np.asarray(x[3:6], dtype=float)
+        qbar = 0.5 * p.rho * float(vel @ vel)
+        hinge = p.hinge_coeff * qbar * p.elevon_area * p.elevon_chord  # N m per rad
+        c_servo = max(p.servo_power_per_torque * hinge, p.servo_idle_power)
+        return np.array([0.5 * (c_r + c_l), 0.5 * (c_r + c_l), c_b, p.servo_idle_power,
+                         2.0 * c_servo, 2.0 * c_servo])  # A_t, A_d move both elevons
 
     # -- trim -----------------------------------------------------------------------------
     def trim(self, phase: str | None = None, *, tilt_deg: float | None = None,

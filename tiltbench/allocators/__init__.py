@@ -1,0 +1,23 @@
+"""Allocators: the classical methods of the seeds, one result type and a registry.
+
+    from tiltbench.allocators import make_allocator, available_allocators
+    alloc = make_allocator("wls", vehicle)
+    res = alloc.allocate(v, u0=u0, x=x, dt=0.002)
+"""
+
+from tiltbench.allocators import mixer, pinv, qp, svd, wls  # noqa: F401  (register themselves)
+from tiltbench.allocators.base import (
+    REGISTRY,
+    Allocator,
+    WeightedAllocator,
+    available_allocators,
+    make_allocator,
+    register,
+    vehicle_defaults,
+)
+from tiltbench.allocators.result import STATUSES, AllocationResult
+from tiltbench.allocators.wls import solve_wls
+
+__all__ = ["REGISTRY", "STATUSES", "AllocationResult", "Allocator", "WeightedAllocator",
+           "available_allocators", "make_allocator", "register", "solve_wls",
+           "vehicle_defaults"]

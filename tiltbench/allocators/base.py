@@ -1,0 +1,280 @@
+"""Allocator base class, option handling, per-vehicle defaults and the registry.
+
+An allocator is created by name (``make_allocator("wls", vehicle, W_u=...)``), validates its
+options once, and then ``allocate`` turns a (batched) demand into an :class:`AllocationResult`:
+the subclass's ``_solve`` sees one validated :class:`~tiltbench.allocators.problem.Problem` at a
+time, and this base class enforces the contract — finite ``u`` inside the bounds, the achieved
+pseudo-control through the nonlinear model, residual, saturation flags, status and timing.
+"""
+
+from __future__ import annotations
+
+import time
+from abc import ABC, abstractmethod
+from typing import Any, ClassVar
+
+import numpy as np
+
+from tiltbench.allocators.fastmodel import FastModel, fast_model
+from tiltbench.allocators.problem import (
+    Problem,
+    as_vector,
+    as_weight,
+    build_problems,
+    check_bounds,
+)
+from tiltbench.allocators.result import STATUSES, AllocationResult
+from tiltbench.vehicles.base import Vehicle
+
+REQUIRED = object()
+"""Marker for an option without a default."""
+
+SEED_TABLE3_SCALES = np.array([425.0] * 4 + [2.705] * 4 + [0.785] * 4)
+"""Seed 001 Table 3 normalisation scales for the quad-plane (motors, elevation, azimuth)."""
+
+
+def vehicle_defaults(vehicle: Vehicle) -> dict[str, Any]:
+    """Weights and priorities of the seeds for a vehicle (PARAMETERS.md §B; 002 §IV).
+
+    Quad-plane: seed 001 §4.2.3 (eqs. 19–20, γ_v = 1e5, γ_u = 1e-5, ``u_d`` motors at
+    100 rad/s and tilts 0, 60 iterations). PVTOL: unit weights, ``u_d`` the Table 1 trim.
+    Tiltrotor: unit weights and ``u_d = u0`` (seed 002 minimises the change from the previous
+    cycle, eq. 22).
+    """
+    n_u, n_v = vehicle.n_u, vehicle.n_v
+    if vehicle.name == "quadplane":
+        return {
+            "W_v": np.array([0.01, 0.01, 0.02, 0.2, 0.2, 0.01]),
+            "W_u": np.array([3.0] * 4 + [1.0] * 8),
+            "u_d": np.concatenate([np.full(4, vehicle.params.omega_min), np.zeros(8)]),
+            "gamma_v": 1e5,
+            "gamma_u": 1e-5,
+            "max_iter": 60,
+        }
+    u_d = vehicle.trim()[1] if vehicle.name == "pvtol" else None
+    return {"W_v": np.ones(n_v), "W_u": np.ones(n_u), "u_d": u_d, "gamma_v": 1e5,
+            "gamma_u": 1e-5, "max_iter": 60}
+
+
+def actuator_scales(vehicle: Vehicle, normalise: Any, lower: np.ndarray,
+                    upper: np.ndarray) -> np.ndarray:
+    """Normalisation scale ``G`` of seed 001 eq. 25 (``u_n = u / G``).
+
+    Args:
+        vehicle: The vehicle.
+        normalise: ``"half_travel"`` (default: every actuator's travel becomes 2, the rule of
+            eq. 25), ``"seed_table3"`` (the quad-plane scales printed in Table 3, whose
+            elevation scale 2.705 rad is not half the 2.007 rad travel), ``"none"``/``False``
+            (physical units) or an explicit array.
+        lower: Position lower bounds.
+        upper: Position upper bounds.
+    """
+    if normalise is None or normalise is True or normalise == "half_travel":
+        half = 0.5 * (upper - lower)
+        return np.where(half > 0, half, 1.0)
+    if normalise is False or normalise == "none":
+        return np.ones(vehicle.n_u)
+    if isinstance(normalise, str):
+        if normalise == "seed_table3":
+            if vehicle.name != "quadplane":
+                raise ValueError("normalise: 'seed_table3' exists for the quad-plane only")
+            return SEED_TABLE3_SCALES.copy()
+        raise ValueError(f"normalise: unknown mode {normalise!r}")
+    g = as_vector("normalise", normalise, vehicle.n_u)
+    if np.any(g <= 0):
+        raise ValueError("normalise: scales must be positive")
+    return g
+
+
+class Allocator(ABC):
+    """Base class of every allocator.
+
+    Args:
+        vehicle: The vehicle model (only its interface is used).
+        **options: Allocator options; see ``OPTIONS`` of each class. Every allocator accepts
+            ``lower`` and ``upper`` (position bounds, default the vehicle's).
+
+    Raises:
+        TypeError: for an unknown option (the message names it).
+        ValueError: for an invalid option value, or a vehicle the allocator does not support.
+    """
+
+    name: ClassVar[str] = ""
+    vehicles: ClassVar[tuple[str, ...] | None] = None
+    OPTIONS: ClassVar[dict[str, Any]] = {}
+    COMMON: ClassVar[dict[str, Any]] = {"lower": None, "upper": None}
+
+    def __init__(self, vehicle: Vehicle, **options: Any) -> None:
+        if not isinstance(vehicle, Vehicle):
+            raise TypeError(f"vehicle: expected a Vehicle, got {type(vehicle).__name__}")
+        if self.vehicles is not None and vehicle.name not in self.vehicles:
+            raise ValueError(f"vehicle: allocator {self.name!r} supports {list(self.vehicles)}, "
+                             f"not {vehicle.name!r}")
+        spec = {**self.COMMON, **self.OPTIONS}
+        unknown = sorted(set(options) - set(spec))
+        if unknown:
+            raise TypeError(f"{self.name}: unknown option(s) {unknown}; valid: {sorted(spec)}")
+        missing = [k for k, d in spec.items() if d is REQUIRED and k not in options]
+        if missing:
+            raise TypeError(f"{self.name}: missing required option(s) {missing}")
+        self.vehicle = vehicle
+        self.options = {**spec, **options}
+        lo = vehicle.lower if options.get("lower") is None else \
+            as_vector("lower", options["lower"], vehicle.n_u, allow_inf=True)
+        hi = vehicle.upper if options.get("upper") is None else \
+            as_vector("upper", options["upper"], vehicle.n_u, allow_inf=True)
+        check_bounds(lo, hi)
+        self.lower, self.upper = np.asarray(lo, float), np.asarray(hi, float)
+        self.model: FastModel = fast_model(vehicle)
+        self._setup()
+
+    def _setup(self) -> None:  # noqa: B027 - optional hook
+        """Validate options and precompute; override in subclasses."""
+
+    def reset(self) -> None:  # noqa: B027 - optional hook
+        """Forget warm-start state (active sets, previous solutions)."""
+
+    @abstractmethod
+    def _solve(self, p: Problem) -> tuple[np.ndarray, int, str, str]:
+        """Solve one sample: ``(u, iterations, status, message)``.
+
+        ``u`` may leave the bounds (unconstrained methods); it is then clipped and the
+        clipped actuators are flagged in ``saturated``.
+        """
+
+    def allocate(self, v: Any, u0: Any = None, x: Any = None, dt: float | None = None,
+                 health: Any = None, *, ydot0: Any = None, lower: Any = None,
+                 upper: Any = None) -> AllocationResult:
+        """Allocate a pseudo-control demand.
+
+        Args:
+            v: Demanded pseudo-control, shape ``(n_v,)`` or ``(batch, n_v)``.
+            u0: Current actuators, ``(n_u,)`` or ``(batch, n_u)``; default the trim.
+            x: State, ``(n_x,)`` or ``(batch, n_x)``; default the trim.
+            dt: Control step [s]; when given, rate limits become bounds (seed 002 eq. 5).
+            health: Actuator health in [0, 1] per actuator (0 = failed, held at ``u0``;
+                0 < h < 1 = only ``h`` of a commanded change is delivered).
+            ydot0: Measured pseudo-control for the INDI form (seed 001 eqs. 6–9): the target
+                becomes ``v − ẏ0 + f(x0, u0)``. Default: ``ẏ0 = f(x0, u0)`` (absolute demand).
+            lower: Position lower bounds for this call (default the allocator's).
+            upper: Position upper bounds for this call.
+
+        Returns:
+            An :class:`AllocationResult`, unbatched when ``v`` was ``(n_v,)``.
+
+        Raises:
+            ValueError: naming the argument for NaN, wrong shapes, ``lower > upper``, bad
+                ``dt`` or ``health``.
+        """
+        veh = self.vehicle
+        lo = self.lower if lower is None else as_vector("lower", lower, veh.n_u, allow_inf=True)
+        hi = self.upper if upper is None else as_vector("upper", upper, veh.n_u, allow_inf=True)
+        check_bounds(lo, hi)
+        problems, batched = build_problems(veh, v, u0, x, dt, health, ydot0, lo, hi)
+        nb = len(problems)
+        us = np.empty((nb, veh.n_u))
+        raw = np.empty((nb, veh.n_u))
+        iters = np.empty(nb, dtype=int)
+        status = np.empty(nb, dtype=object)
+        message = np.empty(nb, dtype=object)
+        times = np.empty(nb)
+        clipped = np.zeros((nb, veh.n_u), dtype=bool)
+        for i, p in enumerate(problems):
+            t0 = time.perf_counter()
+            try:
+                u, it, st, msg = self._solve(p)
+                u = np.asarray(u, dtype=float)
+                if u.shape != (veh.n_u,) or not np.all(np.isfinite(u)):
+                    u, st, msg = p.u0.copy(), "failed", "solver returned a non-finite solution"
+            except (np.linalg.LinAlgError, FloatingPointError) as exc:
+                u, it, st, msg = p.u0.copy(), 0, "failed", f"numerical failure: {exc}"
+            times[i] = time.perf_counter() - t0
+            assert st in STATUSES, st
+            clipped[i] = (u < p.lower) | (u > p.upper)  # unconstrained methods (piu, wpi)
+            raw[i] = u
+            us[i] = np.clip(u, p.lower, p.upper)
+            iters[i], status[i], message[i] = it, st, msg
+        xs = np.array([p.x for p in problems])
+        u0s = np.array([p.u0 for p in problems])
+        hs = np.array([p.health for p in problems])
+        delivered = u0s + hs * (us - u0s)
+        achieved = veh.pseudo_control(xs, delivered)
+        demand = np.array([p.target for p in problems])
+        lows = np.array([p.lower for p in problems])
+        highs = np.array([p.upper for p in problems])
+        span = np.maximum(self.upper - self.lower, 1e-12)
+        tol = 1e-9 * np.where(np.isfinite(span), span, 1.0)
+        saturated = (((us <= lows + tol) | (us >= highs - tol)) & (highs > lows)) | clipped
+        res = AllocationResult(u=us, achieved=achieved, demand=demand, residual=achieved - demand,
+                               saturated=saturated, iterations=iters, status=status,
+                               message=message, solve_time=times, lower=lows, upper=highs,
+                               u_request=raw)
+        if batched:
+            return res
+        return AllocationResult(u=us[0], achieved=achieved[0], demand=demand[0],
+                                residual=res.residual[0], saturated=saturated[0],
+                                iterations=int(iters[0]), status=str(status[0]),
+                                message=str(message[0]), solve_time=float(times[0]),
+                                lower=lows[0], upper=highs[0], u_request=raw[0])
+
+    def __repr__(self) -> str:
+        shown = {k: v for k, v in self.options.items() if k not in ("lower", "upper")}
+        return f"{type(self).__name__}({self.vehicle.name!r}, {shown})"
+
+
+class WeightedAllocator(Allocator):
+    """An allocator with the seeds' weights, priorities and normalisation.
+
+    Options (defaults from :func:`vehicle_defaults`): ``W_v`` pseudo-control weights, ``W_u``
+    actuator weights, ``u_d`` desired actuators (None = ``u0``), ``normalise`` (see
+    :func:`actuator_scales`).
+    """
+
+    COMMON: ClassVar[dict[str, Any]] = {**Allocator.COMMON, "W_v": None, "W_u": None,
+                                        "u_d": None, "normalise": "half_travel"}
+
+    def _setup(self) -> None:
+        veh, opt = self.vehicle, self.options
+        d = vehicle_defaults(veh)
+        self.W_v = as_weight("W_v", d["W_v"] if opt["W_v"] is None else opt["W_v"], veh.n_v)
+        self.W_u = as_weight("W_u", d["W_u"] if opt["W_u"] is None else opt["W_u"], veh.n_u)
+        u_d = d["u_d"] if opt["u_d"] is None else opt["u_d"]
+        self.u_d = None if u_d is None else as_vector("u_d", u_d, veh.n_u)
+        span_lo = np.where(np.isfinite(self.lower), self.lower, veh.lower)
+        span_hi = np.where(np.isfinite(self.upper), self.upper, veh.upper)
+        self.scale = actuator_scales(veh, opt["normalise"], span_lo, span_hi)
+        self.defaults = d
+
+    def desired(self, p: Problem) -> np.ndarray:
+        """Desired actuators for a sample: ``u_d``, or ``u0`` when none is set."""
+        return p.u0 if self.u_d is None else self.u_d
+
+
+REGISTRY: dict[str, type[Allocator]] = {}
+
+
+def register(cls: type[Allocator]) -> type[Allocator]:
+    """Class decorator adding an allocator to the registry under ``cls.name``."""
+    if not cls.name:
+        raise ValueError("name: an allocator class needs a name to be registered")
+    REGISTRY[cls.name] = cls
+    return cls
+
+
+def available_allocators(vehicle: Vehicle | str | None = None) -> list[str]:
+    """Registered allocator names (those that support ``vehicle`` when one is given)."""
+    name = vehicle if isinstance(vehicle, str) or vehicle is None else vehicle.name
+    return sorted(k for k, c in REGISTRY.items() if name is None or c.vehicles is None
+                  or name in c.vehicles)
+
+
+def make_allocator(name: str, vehicle: Vehicle, **options: Any) -> Allocator:
+    """Create a registered allocator by name.
+
+    Raises:
+        ValueError: for an unknown name.
+        TypeError: for an unknown option.
+    """
+    if name not in REGISTRY:
+        raise ValueError(f"name: unknown allocator {name!r}; choose from {available_allocators()}")
+    return REGISTRY[name](vehicle, **options)

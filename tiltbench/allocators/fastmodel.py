@@ -1,0 +1,161 @@
+"""Fast single-sample evaluation of a vehicle's pseudo-control and effectiveness.
+
+Allocators evaluate ``v = f(x, u)`` and ``B = ∂f/∂u`` at one point many times per control
+step. This module takes the vehicle's CasADi graph (built from the one set of equations, see
+:mod:`tiltbench.vehicles.base`), generates C code for it with CasADi's code generator,
+compiles it once with the system C compiler into a cache folder and calls it through ctypes
+(about a microsecond per call instead of tens for a CasADi ``Function`` called from Python).
+Without a compiler it falls back to the CasADi ``Function``, with the same results.
+
+The cache folder is ``$TILTBENCH_CACHE`` or ``~/.cache/tiltbench``; files are keyed by a hash
+of the generated code, so a parameter change gives a new library.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tiltbench.vehicles.base import Vehicle
+
+_WRAPPER = """
+static casadi_real tb_w[{sz_w}];
+static casadi_int tb_iw[{sz_iw}];
+void tb_eval(const double* x, const double* u, double* v, double* jac) {{
+  const casadi_real* arg[{sz_arg}] = {{0}};
+  casadi_real* res[{sz_res}] = {{0}};
+  arg[0] = x; arg[1] = u; res[0] = v; res[1] = jac;
+  {name}(arg, res, tb_iw, tb_w, 0);
+}}
+"""
+
+_LIBS: dict[str, ctypes.CDLL] = {}
+
+
+def cache_dir() -> Path:
+    """Folder for compiled model libraries."""
+    return Path(os.environ.get("TILTBENCH_CACHE", Path.home() / ".cache" / "tiltbench"))
+
+
+def _compiler() -> str | None:
+    for cc in (os.environ.get("CC"), "cc", "gcc", "clang"):
+        if cc and shutil.which(cc):
+            return cc
+    return None
+
+
+def _build_library(vehicle: Vehicle) -> ctypes.CDLL | None:
+    import casadi as ca
+
+    cc = _compiler()
+    if cc is None:
+        return None
+    fn = vehicle.casadi_function("pseudo_control_and_effectiveness")
+    x = ca.SX.sym("x", vehicle.n_x)
+    u = ca.SX.sym("u", vehicle.n_u)
+    v, jac = fn(x, u)
+    name = "tb_model"
+    dense = ca.Function(name, [x, u], [v, ca.densify(jac)])
+    with tempfile.TemporaryDirectory() as tmp:
+        gen = ca.CodeGenerator(f"{name}.c", {"with_header": False})
+        gen.add(dense)
+        src_path = gen.generate(tmp + os.sep)
+        code = Path(src_path).read_text()
+    code += _WRAPPER.format(sz_w=max(dense.sz_w(), 1), sz_iw=max(dense.sz_iw(), 1),
+                            sz_arg=max(dense.sz_arg(), 2), sz_res=max(dense.sz_res(), 2),
+                            name=name)
+    key = hashlib.sha256(code.encode()).hexdigest()[:20]
+    if key in _LIBS:
+        return _LIBS[key]
+    out_dir = cache_dir()
+    lib_path = out_dir / f"tb_{key}.so"
+    if not lib_path.exists():
+        try:
+            out_dir.mkdir(parents=True, exist_ok=True)
+            c_path = out_dir / f"tb_{key}.c"
+            c_path.write_text(code)
+            tmp_lib = out_dir / f"tb_{key}.{os.getpid()}.so"
+            subprocess.run([cc, "-O2", "-shared", "-fPIC", "-o", str(tmp_lib), str(c_path),
+                            "-lm"], check=True, capture_output=True, timeout=120)
+            os.replace(tmp_lib, lib_path)  # atomic: parallel builders never see a partial file
+        except (OSError, subprocess.SubprocessError):
+            return None
+    lib = ctypes.CDLL(str(lib_path))
+    lib.tb_eval.argtypes = [ctypes.c_void_p] * 4
+    lib.tb_eval.restype = None
+    _LIBS[key] = lib
+    return lib
+
+
+class FastModel:
+    """``(v, B) = f(x, u), ∂f/∂u`` at one point, compiled when a C compiler is available.
+
+    Args:
+        vehicle: The vehicle whose pseudo-control is evaluated.
+        compiled: ``None`` (compile if possible), ``True`` (require it) or ``False`` (use the
+            CasADi ``Function``).
+
+    Attributes:
+        compiled: Whether the compiled C library is used.
+    """
+
+    def __init__(self, vehicle: Vehicle, compiled: bool | None = None) -> None:
+        self.vehicle = vehicle
+        self.n_v, self.n_u, self.n_x = vehicle.n_v, vehicle.n_u, vehicle.n_x
+        lib = None if compiled is False else _build_library(vehicle)
+        if compiled is True and lib is None:
+            raise RuntimeError("compiled: no C compiler found to build the model library")
+        self._lib = lib
+        self.compiled = lib is not None
+        self._fn = vehicle.casadi_function("pseudo_control_and_effectiveness")
+        self._v = np.zeros(self.n_v)
+        self._jac = np.zeros((self.n_u, self.n_v))  # CasADi is column-major
+        self._x = np.zeros(self.n_x)
+        self._u = np.zeros(self.n_u)
+        self.calls = 0
+
+    @property
+    def function_pointer(self) -> int:
+        """Address of the compiled ``tb_eval(x, u, v, jac)`` (0 without a compiled library)."""
+        if self._lib is None:
+            return 0
+        return ctypes.cast(self._lib.tb_eval, ctypes.c_void_p).value or 0
+
+    def __call__(self, x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Pseudo-control ``(n_v,)`` and effectiveness ``(n_v, n_u)`` at ``(x, u)`` (copies)."""
+        self.calls += 1
+        if self._lib is not None:
+            self._x[:] = x
+            self._u[:] = u
+            self._lib.tb_eval(self._x.ctypes.data, self._u.ctypes.data, self._v.ctypes.data,
+                              self._jac.ctypes.data)
+            return self._v.copy(), self._jac.T.copy()
+        v, jac = self._fn(x, u)
+        return np.array(v).ravel(), np.array(jac)
+
+    def value(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Pseudo-control only, shape ``(n_v,)``."""
+        return self(x, u)[0]
+
+
+_MODELS: dict[int, FastModel] = {}
+
+
+def fast_model(vehicle: Vehicle) -> FastModel:
+    """The (cached) :class:`FastModel` of a vehicle instance."""
+    key = id(vehicle)
+    model = _MODELS.get(key)
+    if model is None or model.vehicle is not vehicle:
+        model = FastModel(vehicle)
+        _MODELS[key] = model
+    return model
+
+

@@ -1,0 +1,168 @@
+"""The allocation problem: validated inputs, effective bounds, weights and normalisation.
+
+One :class:`Problem` is one sample: demand, state, current actuators, the bounds that apply
+(position limits ∩ rate limits over ``dt``, seed 002 eq. 5; failed actuators held), health,
+and the INDI target ``v_n = v − ẏ0 + f(x0, u0)`` (seed 001 eqs. 6–9). Allocators only read it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from tiltbench.vehicles.base import Vehicle
+
+
+def as_vector(name: str, value: Any, n: int, *, allow_inf: bool = False) -> np.ndarray:
+    """A float vector of length ``n`` (a scalar broadcasts), validated.
+
+    Raises:
+        ValueError: naming ``name`` for a wrong shape or a NaN (or an infinity when not allowed).
+    """
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name}: cannot convert to a float array ({exc})") from None
+    if arr.ndim == 0:
+        arr = np.full(n, float(arr))
+    if arr.shape != (n,):
+        raise ValueError(f"{name}: expected shape ({n},), got {arr.shape}")
+    if np.any(np.isnan(arr)) or (not allow_inf and not np.all(np.isfinite(arr))):
+        raise ValueError(f"{name}: contains NaN or infinite values")
+    return arr
+
+
+def as_weight(name: str, value: Any, n: int) -> np.ndarray:
+    """Diagonal of a weighting matrix: a scalar, a length-``n`` vector or a diagonal matrix.
+
+    Raises:
+        ValueError: for a wrong shape, a non-diagonal matrix, NaN or a negative weight.
+    """
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 2:
+        if arr.shape != (n, n):
+            raise ValueError(f"{name}: expected ({n}, {n}) or ({n},), got {arr.shape}")
+        if np.any(arr - np.diag(np.diag(arr))):
+            raise ValueError(f"{name}: only diagonal weighting matrices are supported")
+        arr = np.diag(arr)
+    w = as_vector(name, arr, n)
+    if np.any(w < 0):
+        raise ValueError(f"{name}: weights must be non-negative")
+    return w
+
+
+def check_bounds(lower: np.ndarray, upper: np.ndarray, lo_name: str = "lower",
+                 hi_name: str = "upper") -> None:
+    """Raise ``ValueError`` naming the arguments when ``lower > upper`` anywhere."""
+    bad = np.flatnonzero(lower > upper)
+    if bad.size:
+        raise ValueError(f"{lo_name}, {hi_name}: {lo_name} exceeds {hi_name} at index "
+                         f"{bad.tolist()}")
+
+
+@dataclass(frozen=True)
+class Problem:
+    """One allocation sample.
+
+    Attributes:
+        v: Demanded pseudo-control as given, shape ``(n_v,)``.
+        target: Pseudo-control the nonlinear model must produce, ``v − ẏ0 + f(x0, u0)``.
+        x: State, shape ``(n_x,)``.
+        u0: Current actuators, shape ``(n_u,)`` (inside ``[lower, upper]``).
+        f0: ``f(x0, u0)``, shape ``(n_v,)``.
+        lower: Effective lower bounds, shape ``(n_u,)``.
+        upper: Effective upper bounds, shape ``(n_u,)``.
+        health: Actuator health in [0, 1], shape ``(n_u,)``.
+        dt: Control step [s] or None.
+    """
+
+    v: np.ndarray
+    target: np.ndarray
+    x: np.ndarray
+    u0: np.ndarray
+    f0: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    health: np.ndarray
+    dt: float | None
+
+    @property
+    def free(self) -> np.ndarray:
+        """Mask of actuators the allocator may move."""
+        return self.upper > self.lower
+
+
+def effective_bounds(lower: np.ndarray, upper: np.ndarray, u0: np.ndarray,
+                     rate_limit: np.ndarray, dt: float | None,
+                     health: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Position bounds intersected with rate bounds (seed 002 eq. 5) and failed actuators.
+
+    A failed actuator (health 0) is held at its current value. When the rate box around
+    ``u0`` misses the position box (``u0`` outside it), the nearest position bound is used.
+    """
+    lo, hi = lower.copy(), upper.copy()
+    if dt is not None:
+        step = rate_limit * dt
+        lo = np.clip(np.maximum(lo, u0 - step), lower, upper)
+        hi = np.clip(np.minimum(hi, u0 + step), lower, upper)
+    failed = health <= 0.0
+    held = np.clip(u0, lo, hi)
+    lo = np.where(failed, held, lo)
+    hi = np.where(failed, held, hi)
+    return lo, hi
+
+
+def build_problems(vehicle: Vehicle, v: Any, u0: Any, x: Any, dt: Any, health: Any,
+                   ydot0: Any, lower: np.ndarray, upper: np.ndarray) -> tuple[list[Problem], bool]:
+    """Validate the arguments of ``allocate`` and build one :class:`Problem` per sample.
+
+    Returns:
+        The problems and whether the demand was batched.
+
+    Raises:
+        ValueError: naming the argument for NaN, wrong shapes, bad ``dt`` or ``health``.
+    """
+    n_v, n_u, n_x = vehicle.n_v, vehicle.n_u, vehicle.n_x
+    va = np.asarray(v, dtype=float) if not isinstance(v, np.ndarray) else v.astype(float)
+    if va.ndim not in (1, 2) or va.shape[-1] != n_v:
+        raise ValueError(f"v: expected shape ({n_v},) or (batch, {n_v}), got {va.shape}")
+    if not np.all(np.isfinite(va)):
+        raise ValueError("v: contains NaN or infinite values")
+    batched = va.ndim == 2
+    vb = va.reshape(-1, n_v)
+    nb = vb.shape[0]
+
+    def per_sample(name: str, value: Any, n: int, default: np.ndarray) -> np.ndarray:
+        if value is None:
+            return np.broadcast_to(default, (nb, n))
+        arr = np.asarray(value, dtype=float)
+        if arr.shape == (n,):
+            arr = np.broadcast_to(arr, (nb, n))
+        if arr.shape != (nb, n):
+            raise ValueError(f"{name}: expected shape ({n},) or ({nb}, {n}), got {arr.shape}")
+        if not np.all(np.isfinite(arr)):
+            raise ValueError(f"{name}: contains NaN or infinite values")
+        return arr
+
+    x_trim, u_trim = vehicle.trim()
+    xb = per_sample("x", x, n_x, x_trim)
+    ub = per_sample("u0", u0, n_u, u_trim)
+    hb = per_sample("health", health, n_u, np.ones(n_u))
+    if np.any(hb < 0) or np.any(hb > 1):
+        raise ValueError("health: values must lie in [0, 1]")
+    if dt is not None:
+        if not np.isscalar(dt) or not np.isfinite(dt) or dt <= 0:
+            raise ValueError(f"dt: must be a positive finite control step, got {dt!r}")
+        dt = float(dt)
+    ub = np.clip(ub, lower, upper)
+    f0 = vehicle.pseudo_control(xb, ub)
+    target = vb if ydot0 is None else vb - per_sample("ydot0", ydot0, n_v, np.zeros(n_v)) + f0
+    rate = vehicle.rate_limit
+    problems = []
+    for i in range(nb):
+        lo, hi = effective_bounds(lower, upper, ub[i], rate, dt, hb[i])
+        problems.append(Problem(v=vb[i], target=target[i], x=xb[i], u0=ub[i], f0=f0[i],
+                                lower=lo, upper=hi, health=hb[i], dt=dt))
+    return problems, batched

@@ -1,0 +1,65 @@
+"""The one result type every allocator returns."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+STATUSES = (
+    "optimal",  # solved to tolerance; the demand is met (to the solver's model)
+    "saturated",  # an unconstrained solution left the bounds and was clipped (piu, wpi, mixer)
+    "infeasible_demand",  # solved, but the demand lies outside the attainable set
+    "max_iterations",  # iteration cap reached before convergence
+    "time_budget",  # time budget reached before convergence
+    "fallback",  # the primary method could not be used; another one answered
+    "failed",  # no valid solution; u holds the (bounded) starting point
+)
+"""Every status an allocator may report."""
+
+
+@dataclass(frozen=True)
+class AllocationResult:
+    """Outcome of one ``allocate`` call (batched when the demand was batched).
+
+    Attributes:
+        u: Actuator command, finite and inside the bounds used, shape ``(..., n_u)``.
+        achieved: Pseudo-control produced by ``u`` through the vehicle's nonlinear model
+            (with actuator health applied), shape ``(..., n_v)``.
+        demand: Pseudo-control the allocator was asked to produce through the nonlinear model
+            (the INDI ``v_n = v − ẏ0 + f(x0, u0)``; equal to ``v`` without ``ydot0``).
+        residual: ``achieved − demand``, shape ``(..., n_v)``.
+        saturated: Actuators at a bound (or, for unconstrained methods, clipped to one),
+            shape ``(..., n_u)``.
+        iterations: Solver iterations, shape ``(...)``.
+        status: One of :data:`STATUSES` per sample.
+        message: Human-readable detail per sample.
+        solve_time: Wall time of the solve per sample [s] (model evaluations included).
+        lower: Bounds the solution was held to, shape ``(..., n_u)``.
+        upper: Bounds the solution was held to, shape ``(..., n_u)``.
+        u_request: The solver's answer before clipping, shape ``(..., n_u)``: equal to ``u``
+            for bounded methods; for unconstrained ones (``piu``, ``wpi``, ``mixer``) what
+            they asked for.
+    """
+
+    u: np.ndarray
+    achieved: np.ndarray
+    demand: np.ndarray
+    residual: np.ndarray
+    saturated: np.ndarray
+    iterations: np.ndarray | int
+    status: np.ndarray | str
+    message: np.ndarray | str
+    solve_time: np.ndarray | float
+    lower: np.ndarray
+    upper: np.ndarray
+    u_request: np.ndarray
+
+    @property
+    def residual_norm(self) -> np.ndarray | float:
+        """Euclidean norm of the residual per sample (mixed units, as seed 001 §5)."""
+        return np.linalg.norm(self.residual, axis=-1)
+
+    def __repr__(self) -> str:
+        return (f"AllocationResult(status={self.status!r}, iterations={self.iterations!r}, "
+                f"residual_norm={np.round(self.residual_norm, 6)!r})")

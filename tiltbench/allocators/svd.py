@@ -1,0 +1,152 @@
+"""SVD allocation with null-space injection (seed 000 eqs. 28–39).
+
+``P = U S Vᵀ`` (eq. 28); ``u = V [S₁⁻¹ Uᵀ y; y_2N]`` (eq. 32), the first part the Moore–Penrose
+pseudo-inverse and ``y_2N`` free coefficients on the null-space basis (the last columns of V).
+
+PVTOL (``mode="static"``, its default): the seed's design. ``P`` is taken at the Table 1
+equilibrium, and the free parameters are chosen as the seed does: first the rotors must be level
+at zero demand (the tilt rows of the null-space part vanish, eq. 35, ``b = −0.035 a`` for the
+bench), then the remaining freedom minimises the nonlinear moment error over a grid of demands
+(eqs. 37–38; the seed finds ``a = 5.82``). The result is a static mixer ``u = offset + P⁺ v``
+(eq. 39).
+
+Other vehicles (``mode="adaptive"``, the documented generalisation): at every call, the
+normalised effectiveness at ``(x0, u0)`` is decomposed; the pseudo-inverse meets the increment
+``Δv = v − ẏ0``; the null-space coefficients start at the projection of ``u_d − u0`` (injection
+towards the desired actuators) and are then refined by a few Gauss–Newton steps that minimise the
+nonlinear pseudo-control error through the vehicle model — the seed's second criterion, applied
+online. Bounds are applied by clipping (status ``saturated``).
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+import numpy as np
+from scipy import optimize
+
+from tiltbench.allocators.base import WeightedAllocator, register
+from tiltbench.allocators.problem import Problem
+from tiltbench.vehicles.base import Vehicle
+
+
+def svd_decomposition(P: np.ndarray, rcond: float = 1e-10) -> tuple[np.ndarray, np.ndarray, int]:
+    """Pseudo-inverse and null-space basis of ``P`` from its SVD (eqs. 28–32).
+
+    Args:
+        P: Matrix, shape ``(n_v, n_u)``.
+        rcond: Singular values below ``rcond · s_max`` count as zero.
+
+    Returns:
+        ``(P⁺, N, rank)`` with ``P⁺`` shape ``(n_u, n_v)`` and ``N`` shape
+        ``(n_u, n_u − rank)`` (orthonormal columns, the last columns of V).
+    """
+    U, S, Vt = np.linalg.svd(P)
+    rank = int(np.sum(S > rcond * S.max())) if S.size else 0
+    V = Vt.T
+    pinv = V[:, :rank] @ np.diag(1.0 / S[:rank]) @ U[:, :rank].T
+    return pinv, V[:, rank:], rank
+
+
+def pvtol_static_design(vehicle: Vehicle, demand_range: float = 0.05,
+                        grid: int = 9) -> dict[str, Any]:
+    """The seed's static SVD mixer for a PVTOL (eqs. 33–39).
+
+    Args:
+        vehicle: A PVTOL model.
+        demand_range: Half-width of the demand grid for the nonlinear error [N m].
+        grid: Points per axis of the grid.
+
+    Returns:
+        Dict with ``P`` (eq. 33), ``pinv``, ``null`` (eq. 34's last columns), ``level`` (basis
+        of the coefficients keeping the rotors level at zero demand), ``coeff`` (``y_2N``, the
+        seed's ``[a, b]`` for n = 2), ``offset`` (``N y_2N``) and ``cost``.
+    """
+    x0, u0 = vehicle.trim()
+    P = vehicle.effectiveness(x0, u0)
+    pinv, null, _ = svd_decomposition(P)
+    tilt_rows = null[1::2, :]
+    # coefficients c with tilt_rows @ c = 0 (eq. 35); SVD null space of that small matrix
+    _, s, vt = np.linalg.svd(tilt_rows)
+    r = int(np.sum(s > 1e-10 * max(s.max(), 1e-300))) if s.size else 0
+    level = vt[r:].T  # (n_null, k)
+    m = np.linspace(-demand_range, demand_range, grid)
+    demands = np.array(np.meshgrid(m, m)).reshape(2, -1).T
+
+    def err(z: np.ndarray) -> np.ndarray:  # eqs. 37–38 over the grid
+        u = demands @ pinv.T + null @ (level @ z)
+        return (vehicle.pseudo_control(x0, u) - demands).ravel()
+
+    z0 = np.linalg.lstsq(null @ level, u0, rcond=None)[0]  # start at the trim thrusts
+    sol = optimize.least_squares(err, z0, xtol=1e-14, ftol=1e-14, gtol=1e-14)
+    coeff = level @ sol.x
+    return {"P": P, "pinv": pinv, "null": null, "level": level, "coeff": coeff,
+            "offset": null @ coeff, "cost": float(np.sum(sol.fun**2))}
+
+
+@register
+class SVDAllocator(WeightedAllocator):
+    """SVD allocation with null-space injection (seed 000 eqs. 28–39).
+
+    Options:
+        mode: ``"static"`` (the seed's fixed mixer; PVTOL only, its default) or
+            ``"adaptive"`` (re-linearised every call; default for the other vehicles).
+        refine_steps: Gauss–Newton steps on the null-space coefficients (adaptive mode).
+        demand_range: Half-width of the demand grid of the static design [N m].
+    """
+
+    name: ClassVar[str] = "svd"
+    OPTIONS: ClassVar[dict[str, Any]] = {"mode": None, "refine_steps": 3, "demand_range": 0.05}
+
+    def _setup(self) -> None:
+        super()._setup()
+        mode = self.options["mode"] or ("static" if self.vehicle.name == "pvtol" else "adaptive")
+        if mode not in ("static", "adaptive"):
+            raise ValueError(f"mode: expected 'static' or 'adaptive', got {mode!r}")
+        if mode == "static" and self.vehicle.name != "pvtol":
+            raise ValueError("mode: 'static' is the seed-000 design for the PVTOL only")
+        self.mode = mode
+        self.refine_steps = int(self.options["refine_steps"])
+        if self.refine_steps < 0:
+            raise ValueError("refine_steps: must be >= 0")
+        if mode == "static":
+            self.design = pvtol_static_design(self.vehicle, float(self.options["demand_range"]))
+
+    def _solve(self, p: Problem) -> tuple[np.ndarray, int, str, str]:
+        if self.mode == "static":
+            u = self.design["offset"] + self.design["pinv"] @ p.target
+            u = np.where(p.free, u, p.u0)
+            it = 1
+        else:
+            u, it = self._adaptive(p)
+        out = (u < p.lower - 1e-12) | (u > p.upper + 1e-12)
+        if np.any(out):
+            return u, it, "saturated", f"{out.sum()} actuator(s) clipped to their bounds"
+        return u, it, "optimal", "inside the bounds"
+
+    def _adaptive(self, p: Problem) -> tuple[np.ndarray, int]:
+        g = self.scale
+        _, jac = self.model(p.x, p.u0)
+        bn = jac * (p.health * g)[None, :]
+        bn[:, ~p.free] = 0.0
+        pinv, null, _ = svd_decomposition(bn)
+        null = null * p.free[:, None]
+        base = pinv @ (p.target - p.f0)
+        y = null.T @ (self.desired(p) / g - p.u0 / g)  # injection towards u_d
+        u0n = p.u0 / g
+        mu = 1e-6
+        y_ref = y.copy()
+        it = 1
+        for it in range(1, self.refine_steps + 1):  # noqa: B007 - reported
+            u = (u0n + base + null @ y) * g
+            delivered = p.u0 + p.health * (u - p.u0)
+            val, jk = self.model(p.x, delivered)
+            r = self.W_v * (val - p.target)
+            a = (self.W_v[:, None] * jk * (p.health * g)[None, :]) @ null
+            lhs = a.T @ a + mu * np.eye(null.shape[1])
+            rhs = -(a.T @ r) - mu * (y - y_ref)
+            step = np.linalg.solve(lhs, rhs)
+            y = y + step
+            if np.linalg.norm(step) < 1e-10 * (1 + np.linalg.norm(y)):
+                break
+        return (u0n + base + null @ y) * g, it
