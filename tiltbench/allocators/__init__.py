@@ -1,11 +1,14 @@
 """Allocators: the classical methods of the seeds, one result type and a registry.
 
+Example::
+
     from tiltbench.allocators import make_allocator, available_allocators
     alloc = make_allocator("wls", vehicle)
     res = alloc.allocate(v, u0=u0, x=x, dt=0.002)
 """
 
-from tiltbench.allocators import mixer, pinv, qp, svd, wls  # noqa: F401  (register themselves)
+# Importing the modules registers their allocators.
+from tiltbench.allocators import edms, mixer, nullspace, pinv, qp, sqp, svd, wls  # noqa: F401
 from tiltbench.allocators.base import (
     REGISTRY,
     Allocator,

@@ -88,6 +88,18 @@ def householder_lstsq(a: np.ndarray, cols: np.ndarray, k: int, rhs: np.ndarray,
 
 
 @numba.njit(cache=True)
+def _residual(a: np.ndarray, b: np.ndarray, u: np.ndarray,
+              r: np.ndarray) -> None:  # pragma: no cover
+    """``r = b − a u`` without temporaries (BLAS calls cost more than the work here)."""
+    m, n = a.shape
+    for j in range(m):
+        s = b[j]
+        for i in range(n):
+            s -= a[j, i] * u[i]
+        r[j] = s
+
+
+@numba.njit(cache=True)
 def active_set_lsq(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray,
                    u: np.ndarray, ws: np.ndarray, max_iter: int) -> tuple:  # pragma: no cover
     """Bounded least squares ``min ||a u − b||², lo ≤ u ≤ hi`` from a warm start.
@@ -115,7 +127,9 @@ def active_set_lsq(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray,
             u[i] = hi[i]
         else:
             u[i] = min(max(u[i], lo[i]), hi[i])
-    r = b - a @ u
+    r = np.empty(m)
+    g = np.empty(n)
+    _residual(a, b, u, r)
     cols = np.empty(n, dtype=np.int64)
     p = np.zeros(n)
     step = np.zeros(n)
@@ -150,8 +164,12 @@ def active_set_lsq(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray,
         if block < 0:
             for i in range(n):
                 u[i] += step[i]
-            r = b - a @ u
-            g = a.T @ r  # = −∇ of ½||a u − b||²
+            _residual(a, b, u, r)
+            for i in range(n):  # g = aᵀ r = −∇ of ½||a u − b||²
+                s = 0.0
+                for j in range(m):
+                    s += a[j, i] * r[j]
+                g[i] = s
             worst, drop = 0.0, -1
             gscale = 0.0
             for i in range(n):
@@ -173,7 +191,7 @@ def active_set_lsq(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray,
             else:
                 ws[block] = -1
                 u[block] = lo[block]
-            r = b - a @ u
+            _residual(a, b, u, r)
     return max_iter, MAX_ITERATIONS
 
 

@@ -56,6 +56,15 @@ def vehicle_defaults(vehicle: Vehicle) -> dict[str, Any]:
             "gamma_u": 1e-5, "max_iter": 60}
 
 
+def held_actuators(vehicle: Vehicle) -> tuple[str, ...]:
+    """Actuators the moment allocators leave to the outer loop by default.
+
+    Tiltrotor: the synchronous main-rotor thrust ``T_m`` carries the lift and speed and is in
+    no control channel of seed 002 Table 3, so it is held at ``u0``. None elsewhere.
+    """
+    return ("T_m",) if vehicle.name == "tiltrotor" else ()
+
+
 def actuator_scales(vehicle: Vehicle, normalise: Any, lower: np.ndarray,
                     upper: np.ndarray) -> np.ndarray:
     """Normalisation scale ``G`` of seed 001 eq. 25 (``u_n = u / G``).
@@ -92,7 +101,8 @@ class Allocator(ABC):
     Args:
         vehicle: The vehicle model (only its interface is used).
         **options: Allocator options; see ``OPTIONS`` of each class. Every allocator accepts
-            ``lower`` and ``upper`` (position bounds, default the vehicle's).
+            ``lower`` and ``upper`` (position bounds, default the vehicle's) and ``hold``
+            (actuator names held at ``u0``; default :func:`held_actuators`).
 
     Raises:
         TypeError: for an unknown option (the message names it).
@@ -102,7 +112,7 @@ class Allocator(ABC):
     name: ClassVar[str] = ""
     vehicles: ClassVar[tuple[str, ...] | None] = None
     OPTIONS: ClassVar[dict[str, Any]] = {}
-    COMMON: ClassVar[dict[str, Any]] = {"lower": None, "upper": None}
+    COMMON: ClassVar[dict[str, Any]] = {"lower": None, "upper": None, "hold": None}
 
     def __init__(self, vehicle: Vehicle, **options: Any) -> None:
         if not isinstance(vehicle, Vehicle):
@@ -125,6 +135,12 @@ class Allocator(ABC):
             as_vector("upper", options["upper"], vehicle.n_u, allow_inf=True)
         check_bounds(lo, hi)
         self.lower, self.upper = np.asarray(lo, float), np.asarray(hi, float)
+        hold = held_actuators(vehicle) if options.get("hold") is None else tuple(options["hold"])
+        unknown_act = [h for h in hold if h not in vehicle.actuator_names]
+        if unknown_act:
+            raise ValueError(f"hold: unknown actuator(s) {unknown_act}; "
+                             f"actuators are {list(vehicle.actuator_names)}")
+        self.held = np.array([n in hold for n in vehicle.actuator_names])
         self.model: FastModel = fast_model(vehicle)
         self._setup()
 
@@ -170,7 +186,8 @@ class Allocator(ABC):
         lo = self.lower if lower is None else as_vector("lower", lower, veh.n_u, allow_inf=True)
         hi = self.upper if upper is None else as_vector("upper", upper, veh.n_u, allow_inf=True)
         check_bounds(lo, hi)
-        problems, batched = build_problems(veh, v, u0, x, dt, health, ydot0, lo, hi)
+        problems, batched = build_problems(veh, v, u0, x, dt, health, ydot0, lo, hi,
+                                           held=self.held)
         nb = len(problems)
         us = np.empty((nb, veh.n_u))
         raw = np.empty((nb, veh.n_u))

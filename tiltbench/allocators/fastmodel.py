@@ -33,7 +33,15 @@ void tb_eval(const double* x, const double* u, double* v, double* jac) {{
   const casadi_real* arg[{sz_arg}] = {{0}};
   casadi_real* res[{sz_res}] = {{0}};
   arg[0] = x; arg[1] = u; res[0] = v; res[1] = jac;
-  {name}(arg, res, tb_iw, tb_w, 0);
+  tb_model(arg, res, tb_iw, tb_w, 0);
+}}
+static casadi_real tb_hw[{hsz_w}];
+static casadi_int tb_hiw[{hsz_iw}];
+void tb_hess(const double* x, const double* u, const double* lam, double* hess) {{
+  const casadi_real* arg[{hsz_arg}] = {{0}};
+  casadi_real* res[{hsz_res}] = {{0}};
+  arg[0] = x; arg[1] = u; arg[2] = lam; res[0] = hess;
+  tb_hessian(arg, res, tb_hiw, tb_hw, 0);
 }}
 """
 
@@ -62,16 +70,21 @@ def _build_library(vehicle: Vehicle) -> ctypes.CDLL | None:
     x = ca.SX.sym("x", vehicle.n_x)
     u = ca.SX.sym("u", vehicle.n_u)
     v, jac = fn(x, u)
-    name = "tb_model"
-    dense = ca.Function(name, [x, u], [v, ca.densify(jac)])
+    lam = ca.SX.sym("lam", vehicle.n_v)
+    dense = ca.Function("tb_model", [x, u], [v, ca.densify(jac)])
+    # Σ_i λ_i ∇²f_i: the curvature term the exact-Hessian SQP needs
+    hess = ca.Function("tb_hessian", [x, u, lam],
+                       [ca.densify(ca.jacobian(ca.mtimes(jac.T, lam), u))])
     with tempfile.TemporaryDirectory() as tmp:
-        gen = ca.CodeGenerator(f"{name}.c", {"with_header": False})
+        gen = ca.CodeGenerator("tb_model.c", {"with_header": False})
         gen.add(dense)
+        gen.add(hess)
         src_path = gen.generate(tmp + os.sep)
         code = Path(src_path).read_text()
     code += _WRAPPER.format(sz_w=max(dense.sz_w(), 1), sz_iw=max(dense.sz_iw(), 1),
                             sz_arg=max(dense.sz_arg(), 2), sz_res=max(dense.sz_res(), 2),
-                            name=name)
+                            hsz_w=max(hess.sz_w(), 1), hsz_iw=max(hess.sz_iw(), 1),
+                            hsz_arg=max(hess.sz_arg(), 3), hsz_res=max(hess.sz_res(), 1))
     key = hashlib.sha256(code.encode()).hexdigest()[:20]
     if key in _LIBS:
         return _LIBS[key]
@@ -89,10 +102,22 @@ def _build_library(vehicle: Vehicle) -> ctypes.CDLL | None:
         except (OSError, subprocess.SubprocessError):
             return None
     lib = ctypes.CDLL(str(lib_path))
-    lib.tb_eval.argtypes = [ctypes.c_void_p] * 4
-    lib.tb_eval.restype = None
+    for name in ("tb_eval", "tb_hess"):
+        getattr(lib, name).argtypes = [ctypes.c_void_p] * 4
+        getattr(lib, name).restype = None
     _LIBS[key] = lib
     return lib
+
+
+def _hessian_function(vehicle: Vehicle) -> Any:
+    """CasADi ``(x, u, λ) → Σ λ_i ∇²f_i`` (the uncompiled fallback of ``tb_hess``)."""
+    import casadi as ca
+
+    x = ca.SX.sym("x", vehicle.n_x)
+    u = ca.SX.sym("u", vehicle.n_u)
+    lam = ca.SX.sym("lam", vehicle.n_v)
+    _, jac = vehicle.casadi_function("pseudo_control_and_effectiveness")(x, u)
+    return ca.Function("hessian", [x, u, lam], [ca.densify(ca.jacobian(ca.mtimes(jac.T, lam), u))])
 
 
 class FastModel:
@@ -116,6 +141,7 @@ class FastModel:
         self._lib = lib
         self.compiled = lib is not None
         self._fn = vehicle.casadi_function("pseudo_control_and_effectiveness")
+        self._hess_fn = _hessian_function(vehicle)
         self._v = np.zeros(self.n_v)
         self._jac = np.zeros((self.n_u, self.n_v))  # CasADi is column-major
         self._x = np.zeros(self.n_x)
@@ -128,6 +154,18 @@ class FastModel:
         if self._lib is None:
             return 0
         return ctypes.cast(self._lib.tb_eval, ctypes.c_void_p).value or 0
+
+    def hessian(self, x: np.ndarray, u: np.ndarray, lam: np.ndarray) -> np.ndarray:
+        """``Σ_i λ_i ∂²f_i/∂u²`` at ``(x, u)``, shape ``(n_u, n_u)``."""
+        if self._lib is not None:
+            self._x[:] = x
+            self._u[:] = u
+            lam_c = np.ascontiguousarray(lam, dtype=float)
+            out = np.zeros((self.n_u, self.n_u))
+            self._lib.tb_hess(self._x.ctypes.data, self._u.ctypes.data, lam_c.ctypes.data,
+                              out.ctypes.data)
+            return out
+        return np.array(self._hess_fn(x, u, lam))
 
     def __call__(self, x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Pseudo-control ``(n_v,)`` and effectiveness ``(n_v, n_u)`` at ``(x, u)`` (copies)."""

@@ -115,8 +115,11 @@ def effective_bounds(lower: np.ndarray, upper: np.ndarray, u0: np.ndarray,
 
 
 def build_problems(vehicle: Vehicle, v: Any, u0: Any, x: Any, dt: Any, health: Any,
-                   ydot0: Any, lower: np.ndarray, upper: np.ndarray) -> tuple[list[Problem], bool]:
+                   ydot0: Any, lower: np.ndarray, upper: np.ndarray,
+                   held: np.ndarray | None = None) -> tuple[list[Problem], bool]:
     """Validate the arguments of ``allocate`` and build one :class:`Problem` per sample.
+
+    Actuators in ``held`` are pinned at ``u0`` like failed ones (but keep their effect).
 
     Returns:
         The problems and whether the demand was batched.
@@ -163,6 +166,9 @@ def build_problems(vehicle: Vehicle, v: Any, u0: Any, x: Any, dt: Any, health: A
     problems = []
     for i in range(nb):
         lo, hi = effective_bounds(lower, upper, ub[i], rate, dt, hb[i])
+        if held is not None and np.any(held):
+            lo = np.where(held, ub[i], lo)
+            hi = np.where(held, ub[i], hi)
         problems.append(Problem(v=vb[i], target=target[i], x=xb[i], u0=ub[i], f0=f0[i],
                                 lower=lo, upper=hi, health=hb[i], dt=dt))
     return problems, batched

@@ -1,0 +1,128 @@
+"""Effector distribution management by the remaining control ability index (seed 002 §III).
+
+For each control channel the attainable moment of an effector set is the interval that its
+effectors can reach from the current point within their bounds, through the local effectiveness;
+its maximum magnitude is ξ. The remaining control ability index of a manoeuvring demand
+``M_des`` (eq. 15) is ``ρ = (ξ − |M_des|) / ξ`` when the demand is attainable and
+``−(|M_des| − ξ) / ξ`` when it is not.
+
+The scheme (§III.B, with the 50 % margin and the 15 N m pitch demand of eqs. 16–17):
+
+* a channel starts on its thrust-vectoring effector (pitch ``T_b``, roll ``T_n``, yaw ``A_b``);
+* the aerodynamic surface joins (pitch ``A_t``, roll ``A_d``; yaw ``T_n``, which becomes a yaw
+  effector as the rotors tilt) once the thrust-vectoring effector's ρ drops below the margin;
+* the thrust-vectoring effector leaves once the surface alone has ρ ≥ margin.
+
+Effectors that no channel uses are driven to their neutral value (0) and held there; the demand
+is then handed to an inner allocator (``wls`` by default) on the active set.
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+import numpy as np
+
+from tiltbench.allocators.base import Allocator, make_allocator, register
+from tiltbench.allocators.problem import Problem
+from tiltbench.vehicles.tiltrotor import CHANNELS
+
+THRUST_VECTORING = {"roll": "T_n", "pitch": "T_b", "yaw": "A_b"}
+SURFACE = {"roll": "A_d", "pitch": "A_t", "yaw": "T_n"}
+
+
+def rcai(demand: float, xi: float) -> float:
+    """Remaining control ability index ρ(M_des, ξ) of seed 002 eq. 15 (a fraction)."""
+    d = abs(float(demand))
+    if xi <= 0.0:
+        return -np.inf if d > 0 else 0.0
+    return (xi - d) / xi
+
+
+def attainable_max(col: np.ndarray, u0: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                   current: float) -> float:
+    """ξ: largest moment magnitude a set of effectors reaches on one channel.
+
+    Args:
+        col: The channel's effectiveness for the set, shape ``(k,)``.
+        u0: Current effector values, ``(k,)``.
+        lo: Lower bounds, ``(k,)``.
+        hi: Upper bounds, ``(k,)``.
+        current: The moment the set produces now on the channel (its share of ``f(x, u0)``).
+    """
+    up = current + np.sum(np.where(col > 0, col * (hi - u0), col * (lo - u0)))
+    down = current + np.sum(np.where(col > 0, col * (lo - u0), col * (hi - u0)))
+    return float(max(abs(up), abs(down)))
+
+
+@register
+class EDMSAllocator(Allocator):
+    """Effector distribution management by RCAI, around an inner allocator (seed 002 §III).
+
+    Options:
+        inner: Name of the inner allocator (default ``"wls"``).
+        inner_options: Options for the inner allocator.
+        demand: Manoeuvring moment demand per channel ``(roll, pitch, yaw)`` [N m]; default
+            15 N m each (the seed's pitch value, eq. 16, used for all three channels).
+        margin: RCAI threshold (default 0.5, seed 002 §III.B).
+    """
+
+    name: ClassVar[str] = "edms"
+    vehicles: ClassVar[tuple[str, ...]] = ("tiltrotor",)
+    OPTIONS: ClassVar[dict[str, Any]] = {"inner": "wls", "inner_options": None,
+                                         "demand": (15.0, 15.0, 15.0), "margin": 0.5}
+
+    def _setup(self) -> None:
+        opt = self.options
+        if opt["inner"] == self.name:
+            raise ValueError("inner: edms cannot wrap itself")
+        self.inner = make_allocator(opt["inner"], self.vehicle, **(opt["inner_options"] or {}))
+        self.demand = np.asarray(opt["demand"], dtype=float)
+        if self.demand.shape != (3,) or np.any(self.demand <= 0):
+            raise ValueError("demand: expected three positive moments [N m]")
+        self.margin = float(opt["margin"])
+        if not 0 < self.margin < 1:
+            raise ValueError("margin: must lie in (0, 1)")
+        self.names = self.vehicle.actuator_names
+        self.last_rcai: dict[str, dict[str, float]] = {}
+        self.last_active: tuple[str, ...] = ()
+
+    def reset(self) -> None:
+        self.inner.reset()
+
+    def select(self, p: Problem, jac: np.ndarray) -> tuple[np.ndarray, dict[str, dict[str, float]]]:
+        """Active-effector mask and the RCAI of each channel's effectors."""
+        idx = {n: i for i, n in enumerate(self.names)}
+        active = np.zeros(len(self.names), dtype=bool)
+        report: dict[str, dict[str, float]] = {}
+        for c, ch in enumerate(CHANNELS):
+            tv, sf = idx[THRUST_VECTORING[ch]], idx[SURFACE[ch]]
+            rho = {}
+            for j in (tv, sf):
+                col = jac[c, j:j + 1]
+                cur = float(col[0] * p.u0[j]) if self.names[j] != "T_n" else 0.0
+                xi = attainable_max(col, p.u0[j:j + 1], p.lower[j:j + 1], p.upper[j:j + 1],
+                                    cur)
+                rho[self.names[j]] = rcai(self.demand[c], xi)
+            report[ch] = rho
+            use_tv = rho[self.names[sf]] < self.margin  # surface alone not enough yet
+            use_sf = rho[self.names[tv]] < self.margin  # thrust vectoring running out
+            if not use_tv and not use_sf:
+                use_sf = True
+            active[tv] |= use_tv
+            active[sf] |= use_sf
+        return active, report
+
+    def _solve(self, p: Problem) -> tuple[np.ndarray, int, str, str]:
+        _, jac = self.model(p.x, p.u0)
+        active, report = self.select(p, jac * p.health[None, :])
+        self.last_rcai = report
+        self.last_active = tuple(n for n, a in zip(self.names, active, strict=True) if a)
+        neutral = np.clip(np.zeros(len(self.names)), p.lower, p.upper)
+        pinned = ~p.free  # held (T_m) or failed: stay where the problem put them
+        lo = np.where(active | pinned, p.lower, neutral)
+        hi = np.where(active | pinned, p.upper, neutral)
+        res = self.inner.allocate(p.v, u0=p.u0, x=p.x, health=np.where(pinned, 1.0, p.health),
+                                  ydot0=p.v - p.target + p.f0, lower=lo, upper=hi)
+        msg = f"active {list(self.last_active)}; inner {self.inner.name}: {res.message}"
+        return res.u, int(res.iterations), str(res.status), msg

@@ -1,0 +1,415 @@
+"""Nonlinear control allocation by sequential quadratic programming (seed 001 eq. 9, §3).
+
+Minimise ``||γ_u^½ W_u (u − u_d)||² + ||W_v (f(x0, u) − v_n)||²`` over the actuator box, with
+``f`` the vehicle's nonlinear pseudo-control (the seed's eq. 18 model for the quad-plane) and
+``v_n = v − ẏ0 + f(x0, u0)``. Method:
+
+* each iteration builds the quadratic model of the cost at the iterate and solves the
+  box-constrained sub-problem with the active-set kernel of
+  :mod:`tiltbench.allocators.activeset`, warm-started from the previous active set. The
+  Hessian is exact by default (``method="newton"``: Gauss–Newton plus ``Σ λ_i ∇²f_i`` from the
+  compiled model; where it is indefinite its eigenvalues are replaced by their magnitudes);
+  ``method="gauss_newton"`` drops the
+  curvature term. With the seed's weights (γ_u = 1e-5) that term is as large as the actuator
+  term Gauss–Newton keeps, so Gauss–Newton converges only linearly (it hits the 60-iteration
+  cap on ordinary demands) while the exact Hessian converges in a few steps;
+* the step is taken with backtracking (Armijo on the cost); a step whose evaluation is not
+  finite is halved, as the seed's SQP does; every iterate stays inside the bounds (the box is
+  convex and both ends of every step are in it);
+* it starts from ``u0`` (seed 001 §4.2.3), stops when the step or the cost decrease is
+  negligible, at the iteration cap (default 60, the seed's) or at an optional time budget.
+
+The loop runs in numba and calls the vehicle model compiled from its CasADi graph
+(:mod:`tiltbench.allocators.fastmodel`), so no Python runs between iterations.
+
+``method="ipopt"`` solves the same problem with CasADi's IPOPT (exact Hessian) from the same
+start: the reference solver.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any, ClassVar
+
+import numba
+import numpy as np
+
+from tiltbench.allocators.activeset import active_set_lsq, initial_working_set
+from tiltbench.allocators.base import WeightedAllocator, register
+from tiltbench.allocators.fastmodel import FastModel
+from tiltbench.allocators.problem import Problem
+
+OPTIMAL, MAX_ITER, FAILED = 0, 1, 2
+_KERNELS: dict[Any, Any] = {}
+
+
+@numba.njit(cache=True)
+def modified_cholesky(h: np.ndarray, low: np.ndarray, delta: float) -> int:  # pragma: no cover
+    """Cholesky factor of ``h`` with non-positive pivots replaced by ``max(|s|, δ)``.
+
+    ``L Lᵀ = h + E`` with ``E`` diagonal and non-negative: where ``h`` is positive definite
+    ``E = 0`` (the exact Newton step); along a direction of negative curvature the pivot takes
+    its magnitude, so the step still descends with its natural scale instead of being swamped
+    by a uniform shift.
+
+    Returns:
+        Number of modified pivots.
+    """
+    n = h.shape[0]
+    modified = 0
+    for j in range(n):
+        s = h[j, j]
+        for k in range(j):
+            s -= low[j, k] * low[j, k]
+        if not s > delta:
+            s = max(abs(s), delta)
+            modified += 1
+        d = np.sqrt(s)
+        low[j, j] = d
+        for i in range(j + 1, n):
+            t = h[i, j]
+            for k in range(j):
+                t -= low[i, k] * low[j, k]
+            low[i, j] = t / d
+        for i in range(j):
+            low[i, j] = 0.0
+    return modified
+
+
+def _make_kernel(evaluate: Any, hessian: Any) -> Any:
+    """Instantiate the SQP loop for one model (value/Jacobian and curvature functions)."""
+
+    @numba.njit
+    def cost_at(x, un, u0, g, h, target, wv, wus, udn, v, jt, ubuf):  # pragma: no cover
+        for j in range(un.shape[0]):
+            ubuf[j] = u0[j] + h[j] * (un[j] * g[j] - u0[j])
+        evaluate(x, ubuf, v, jt)
+        c = 0.0
+        for i in range(v.shape[0]):
+            r = wv[i] * (v[i] - target[i])
+            c += r * r
+        for j in range(un.shape[0]):
+            r = wus[j] * (un[j] - udn[j])
+            c += r * r
+        return c
+
+    @numba.njit
+    def kernel(x, u0, lo_n, hi_n, target, wv, wus, udn, g, h, un, ws, max_iter, xtol, ftol,
+               exact):  # pragma: no cover
+        n_u, n_v = un.shape[0], target.shape[0]
+        v = np.empty(n_v)
+        jt = np.empty((n_u, n_v))
+        ubuf = np.empty(n_u)
+        jn = np.empty((n_v, n_u))
+        grad = np.empty(n_u)
+        hes = np.empty((n_u, n_u))
+        hf = np.empty((n_u, n_u))
+        low = np.zeros((n_u, n_u))
+        lam = np.empty(n_v)
+        m = n_v + n_u if not exact else n_u
+        a = np.zeros((m, n_u))
+        b = np.empty(m)
+        lo_d = np.empty(n_u)
+        hi_d = np.empty(n_u)
+        step = np.zeros(n_u)
+        trial = np.empty(n_u)
+        cost = cost_at(x, un, u0, g, h, target, wv, wus, udn, v, jt, ubuf)
+        if not np.isfinite(cost):
+            return 0, FAILED, cost
+        for it in range(max_iter):
+            for i in range(n_v):
+                for j in range(n_u):
+                    jn[i, j] = jt[j, i] * h[j] * g[j]
+            for j in range(n_u):
+                s = 2.0 * wus[j] * wus[j] * (un[j] - udn[j])
+                for i in range(n_v):
+                    s += 2.0 * wv[i] * wv[i] * (v[i] - target[i]) * jn[i, j]
+                grad[j] = s
+                lo_d[j] = lo_n[j] - un[j]
+                hi_d[j] = hi_n[j] - un[j]
+                step[j] = 0.0
+            if exact:
+                # H = 2 Jnᵀ W_v² Jn + 2 W_us² + D (Σ λ_i ∇²f_i) D, λ = 2 W_v² r, D = diag(h g)
+                for i in range(n_v):
+                    lam[i] = 2.0 * wv[i] * wv[i] * (v[i] - target[i])
+                hessian(x, ubuf, lam, hf)
+                diag_max = 0.0
+                for j in range(n_u):
+                    for k in range(n_u):
+                        s = hf[j, k] * h[j] * g[j] * h[k] * g[k]
+                        for i in range(n_v):
+                            s += 2.0 * wv[i] * wv[i] * jn[i, j] * jn[i, k]
+                        hes[j, k] = s
+                    hes[j, j] += 2.0 * wus[j] * wus[j]
+                    diag_max = max(diag_max, abs(hes[j, j]))
+                floor = 1e-10 * max(diag_max, 1e-300)
+                if modified_cholesky(hes, low, floor) > 0:
+                    # Not convex here. A uniform shift τI large enough for positive
+                    # definiteness would swamp the weak (γ_u-sized) curvature along the demand
+                    # manifold and crawl; replacing each eigenvalue by its magnitude keeps every
+                    # direction's scale (measured: matches IPOPT's local minimum in as many
+                    # iterations; pivot-wise modification stalled at the iteration cap).
+                    evals, evecs = np.linalg.eigh(hes)
+                    for k in range(n_u):
+                        evals[k] = max(abs(evals[k]), floor)
+                    for j in range(n_u):
+                        for k in range(n_u):
+                            t = 0.0
+                            for q in range(n_u):
+                                t += evecs[j, q] * evals[q] * evecs[k, q]
+                            hes[j, k] = t
+                    modified_cholesky(hes, low, floor)
+                # ½δᵀHδ + gᵀδ = ½||Lᵀδ − b||² + const with L b = −g
+                for j in range(n_u):
+                    s = -grad[j]
+                    for k in range(j):
+                        s -= low[j, k] * b[k]
+                    b[j] = s / low[j, j]
+                    for k in range(n_u):
+                        a[j, k] = low[k, j]
+            else:
+                for i in range(n_v):
+                    b[i] = wv[i] * (target[i] - v[i])
+                    for j in range(n_u):
+                        a[i, j] = wv[i] * jn[i, j]
+                for j in range(n_u):
+                    b[n_v + j] = wus[j] * (udn[j] - un[j])
+                    for k in range(n_u):
+                        a[n_v + j, k] = 0.0
+                    a[n_v + j, j] = wus[j]
+                    for k in range(n_u):
+                        hes[j, k] = 0.0
+                    hes[j, j] = 2.0 * wus[j] * wus[j]
+                for j in range(n_u):
+                    for k in range(n_u):
+                        s = 0.0
+                        for i in range(n_v):
+                            s += 2.0 * wv[i] * wv[i] * jn[i, j] * jn[i, k]
+                        hes[j, k] += s
+            active_set_lsq(a, b, lo_d, hi_d, step, ws, 100)
+            predicted = 0.0  # −(gᵀδ + ½ δᵀHδ)
+            for j in range(n_u):
+                s = 0.0
+                for k in range(n_u):
+                    s += hes[j, k] * step[k]
+                predicted -= grad[j] * step[j] + 0.5 * step[j] * s
+            alpha = 1.0
+            accepted = False
+            new_cost = cost
+            for _ in range(30):
+                for j in range(n_u):
+                    trial[j] = min(max(un[j] + alpha * step[j], lo_n[j]), hi_n[j])
+                new_cost = cost_at(x, trial, u0, g, h, target, wv, wus, udn, v, jt, ubuf)
+                if np.isfinite(new_cost) and new_cost <= cost - 1e-4 * alpha * max(predicted, 0.0):
+                    accepted = True
+                    break
+                alpha *= 0.5  # also the step halving on a non-finite evaluation
+            smax = 0.0
+            for j in range(n_u):
+                smax = max(smax, abs(alpha * step[j]))
+            if not accepted:
+                cost_at(x, un, u0, g, h, target, wv, wus, udn, v, jt, ubuf)
+                return it + 1, OPTIMAL, cost  # no descent left along the step: stationary
+            decrease = cost - new_cost
+            for j in range(n_u):
+                un[j] = trial[j]
+            cost = new_cost
+            if smax < xtol or decrease <= ftol * max(cost, 1e-300):
+                return it + 1, OPTIMAL, cost
+        return max_iter, MAX_ITER, cost
+
+    return kernel
+
+
+def _compiled_functions(fn: Any, fh: Any) -> tuple[Any, Any]:
+    @numba.njit
+    def evaluate(x, u, v, jt):  # pragma: no cover
+        fn(x.ctypes.data, u.ctypes.data, v.ctypes.data, jt.ctypes.data)
+
+    @numba.njit
+    def hessian(x, u, lam, out):  # pragma: no cover
+        fh(x.ctypes.data, u.ctypes.data, lam.ctypes.data, out.ctypes.data)
+
+    return evaluate, hessian
+
+
+def _python_functions(model: FastModel) -> tuple[Any, Any]:
+    def call(x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        val, jac = model(x, u)
+        return val, np.ascontiguousarray(jac.T)
+
+    def call_hess(x: np.ndarray, u: np.ndarray, lam: np.ndarray) -> np.ndarray:
+        return np.ascontiguousarray(model.hessian(x, u, lam))
+
+    @numba.njit
+    def evaluate(x, u, v, jt):  # pragma: no cover
+        with numba.objmode(val="float64[:]", jtt="float64[:, :]"):
+            val, jtt = call(x, u)
+        v[:] = val
+        jt[:, :] = jtt
+
+    @numba.njit
+    def hessian(x, u, lam, out):  # pragma: no cover
+        with numba.objmode(hh="float64[:, :]"):
+            hh = call_hess(x, u, lam)
+        out[:, :] = hh
+
+    return evaluate, hessian
+
+
+def sqp_kernel(model: FastModel) -> Any:
+    """The Gauss–Newton kernel bound to a model (compiled C, or CasADi through objmode)."""
+    key = model.function_pointer or id(model)
+    if key not in _KERNELS:
+        if model.compiled:
+            funcs = _compiled_functions(model._lib.tb_eval, model._lib.tb_hess)
+        else:
+            funcs = _python_functions(model)
+        _KERNELS[key] = _make_kernel(*funcs)
+    return _KERNELS[key]
+
+
+@register
+class SQPAllocator(WeightedAllocator):
+    """Nonlinear allocation, seed 001 eq. 9 (see the module docstring).
+
+    Options:
+        gamma_u: Control-input scale factor γ_u (default 1e-5, seed 001 §4.2.3).
+        max_iter: Iteration cap (default 60, the seed's).
+        time_budget: Wall-clock budget per call [s] (None: no budget).
+        xtol: Stop when the largest normalised step is below this.
+        ftol: Stop when the relative cost decrease is below this.
+        method: ``"newton"`` (exact Hessian, default), ``"gauss_newton"`` or ``"ipopt"``
+            (the reference).
+        warm_start: Start from ``u0`` (the seed's choice, default) or ``"previous"`` (the last
+            solution, clipped to the current bounds).
+    """
+
+    name: ClassVar[str] = "sqp"
+    OPTIONS: ClassVar[dict[str, Any]] = {"gamma_u": None, "max_iter": None, "time_budget": None,
+                                         "xtol": 1e-9, "ftol": 1e-12, "method": "newton",
+                                         "warm_start": "u0"}
+
+    def _setup(self) -> None:
+        super()._setup()
+        opt, d = self.options, self.defaults
+        self.gamma_u = float(d["gamma_u"] if opt["gamma_u"] is None else opt["gamma_u"])
+        if not (np.isfinite(self.gamma_u) and self.gamma_u > 0):
+            raise ValueError(f"gamma_u: must be positive, got {self.gamma_u!r}")
+        self.max_iter = int(d["max_iter"] if opt["max_iter"] is None else opt["max_iter"])
+        if self.max_iter < 1:
+            raise ValueError("max_iter: must be >= 1")
+        tb = opt["time_budget"]
+        if tb is not None and not (np.isfinite(tb) and tb > 0):
+            raise ValueError(f"time_budget: must be positive seconds, got {tb!r}")
+        self.time_budget = tb
+        self.xtol, self.ftol = float(opt["xtol"]), float(opt["ftol"])
+        if opt["method"] not in ("newton", "gauss_newton", "ipopt"):
+            raise ValueError(f"method: expected 'newton', 'gauss_newton' or 'ipopt', got "
+                             f"{opt['method']!r}")
+        if opt["warm_start"] not in ("u0", "previous"):
+            raise ValueError(f"warm_start: expected 'u0' or 'previous', got {opt['warm_start']!r}")
+        self.method = opt["method"]
+        self.exact = self.method == "newton"
+        self.wus = np.sqrt(self.gamma_u) * self.W_u
+        if self.method != "ipopt":
+            self._kernel = sqp_kernel(self.model)
+        else:
+            self._build_ipopt()
+        self._ws: np.ndarray | None = None
+        self._prev: np.ndarray | None = None
+
+    def reset(self) -> None:
+        self._ws = None
+        self._prev = None
+
+    def cost(self, p: Problem, u: np.ndarray) -> float:
+        """The eq. 9 cost of ``u`` for a sample (normalised units, health applied)."""
+        g = self.scale
+        delivered = p.u0 + p.health * (u - p.u0)
+        r = self.W_v * (self.model.value(p.x, delivered) - p.target)
+        s = self.wus * ((u - self.desired(p)) / g)
+        return float(r @ r + s @ s)
+
+    def _solve(self, p: Problem) -> tuple[np.ndarray, int, str, str]:
+        if self.method == "ipopt":
+            return self._solve_ipopt(p)
+        g = self.scale
+        lo_n, hi_n = p.lower / g, p.upper / g
+        start = p.u0 if self.options["warm_start"] == "u0" or self._prev is None else self._prev
+        un = np.clip(start / g, lo_n, hi_n)
+        ws = self._ws if self._ws is not None else initial_working_set(
+            np.zeros_like(un), lo_n - un, hi_n - un)
+        udn = self.desired(p) / g
+        args = (p.x, p.u0, lo_n, hi_n, p.target, self.W_v, self.wus, udn, g, p.health)
+        if self.time_budget is None:
+            it, st, cost = self._kernel(*args, un, ws, self.max_iter, self.xtol, self.ftol,
+                                        self.exact)
+        else:
+            t_end = time.perf_counter() + self.time_budget
+            it, st = 0, MAX_ITER
+            while it < self.max_iter:
+                k, st, cost = self._kernel(*args, un, ws, 1, self.xtol, self.ftol, self.exact)
+                it += k
+                if st != MAX_ITER:
+                    break
+                st = MAX_ITER
+                if time.perf_counter() >= t_end:
+                    break
+            if st == MAX_ITER and it < self.max_iter:
+                self._ws = ws
+                u = un * g
+                self._prev = u
+                return u, it, "time_budget", f"time budget {self.time_budget:g} s reached"
+        self._ws = ws
+        u = un * g
+        self._prev = u
+        if st == FAILED:
+            return p.u0.copy(), int(it), "failed", "model evaluation not finite at the start"
+        if st == MAX_ITER:
+            return u, int(it), "max_iterations", f"iteration cap {self.max_iter} reached"
+        return u, int(it), *self._classify(p, u)
+
+    def _classify(self, p: Problem, u: np.ndarray) -> tuple[str, str]:
+        delivered = p.u0 + p.health * (u - p.u0)
+        r = self.W_v * (self.model.value(p.x, delivered) - p.target)
+        ref = self.W_v * (p.target - p.f0)
+        at_bound = np.any(((u <= p.lower + 1e-9) | (u >= p.upper - 1e-9)) & p.free)
+        if at_bound and float(r @ r) > 1e-6 * (1.0 + float(ref @ ref)):
+            return "infeasible_demand", "converged; bounds prevent meeting the demand"
+        return "optimal", "converged"
+
+    # -- reference solver ------------------------------------------------------------------
+    def _build_ipopt(self) -> None:
+        import casadi as ca
+
+        veh = self.vehicle
+        n_u, n_v, n_x = veh.n_u, veh.n_v, veh.n_x
+        un = ca.SX.sym("un", n_u)
+        par = ca.SX.sym("p", n_x + n_v + 3 * n_u)
+        x = par[:n_x]
+        target = par[n_x:n_x + n_v]
+        udn = par[n_x + n_v:n_x + n_v + n_u]
+        u0 = par[n_x + n_v + n_u:n_x + n_v + 2 * n_u]
+        h = par[n_x + n_v + 2 * n_u:]
+        g = ca.DM(self.scale)
+        delivered = u0 + h * (un * g - u0)
+        f = veh.casadi_function("pseudo_control")(x, delivered)
+        r = ca.DM(self.W_v) * (f - target)
+        s = ca.DM(self.wus) * (un - udn)
+        nlp = {"x": un, "p": par, "f": ca.dot(r, r) + ca.dot(s, s)}
+        opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "calc_lam_p": False,
+                "ipopt.tol": 1e-12, "ipopt.max_iter": 3000}
+        self._nlp = ca.nlpsol("sqp_reference", "ipopt", nlp, opts)
+
+    def _solve_ipopt(self, p: Problem) -> tuple[np.ndarray, int, str, str]:
+        g = self.scale
+        par = np.concatenate([p.x, p.target, self.desired(p) / g, p.u0, p.health])
+        sol = self._nlp(x0=np.clip(p.u0 / g, p.lower / g, p.upper / g), p=par,
+                        lbx=p.lower / g, ubx=p.upper / g)
+        stats = self._nlp.stats()
+        u = np.array(sol["x"]).ravel() * g
+        it = int(stats.get("iter_count", 0))
+        if not stats.get("success", False):
+            return u, it, "max_iterations", f"ipopt: {stats.get('return_status')}"
+        return u, it, *self._classify(p, u)
