@@ -19,7 +19,7 @@ from scipy import sparse
 
 from tiltbench.allocators.base import register
 from tiltbench.allocators.problem import Problem
-from tiltbench.allocators.wls import WLSAllocator, _stack
+from tiltbench.allocators.wls import WLSAllocator, _stack, demand_unmet
 
 
 class OSQPBoxLSQ:
@@ -55,7 +55,7 @@ class OSQPBoxLSQ:
         self._solver.update(Px=p_mat[self._order], q=q, l=lo, u=hi)
         if x0 is not None:
             self._solver.warm_start(x=x0)
-        res = self._solver.solve()
+        res = self._solver.solve(raise_error=False)
         return np.asarray(res.x, dtype=float), int(res.info.iter), str(res.info.status)
 
 
@@ -102,4 +102,9 @@ class QPAllocator(WLSAllocator):
         if st != "solved":
             kind = "max_iterations" if "max_iter" in st else "failed"
             return u, it, kind, f"OSQP: {st}"
+        tol = 1e-7 * np.maximum(hi_n - lo_n, 1e-12)
+        ws = np.where(du <= lo_n + tol, -1, np.where(du >= hi_n - tol, 1, 0))
+        ws[hi_n <= lo_n] = 0
+        if demand_unmet(bn, dv, du, self.W_v, wu, ud_n, self.gamma, ws, tol=1e-5):
+            return u, it, "infeasible_demand", "OSQP: solved; bounds prevent meeting the demand"
         return u, it, "optimal", "OSQP: solved"
