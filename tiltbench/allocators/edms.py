@@ -62,22 +62,29 @@ class EDMSAllocator(Allocator):
     Options:
         inner: Name of the inner allocator (default ``"wls"``).
         inner_options: Options for the inner allocator.
-        demand: Manoeuvring moment demand per channel ``(roll, pitch, yaw)`` [N m]; default
-            15 N m each (the seed's pitch value, eq. 16, used for all three channels).
+        demand: Manoeuvring moment demand per channel ``(roll, pitch, yaw)`` [N m]. Default:
+            seed 002 eq. 16 with this vehicle's inertias, ``1.5 · J · 2α / t²`` for a 10°
+            change in 0.7 s with the seed's 1.5 margin (the seed's 15 N m for pitch implies
+            ``J_y ≈ 14 kg m²``; with the estimated ``J_y = 3.5 kg m²`` it is 3.7 N m).
         margin: RCAI threshold (default 0.5, seed 002 §III.B).
     """
 
     name: ClassVar[str] = "edms"
     vehicles: ClassVar[tuple[str, ...]] = ("tiltrotor",)
     OPTIONS: ClassVar[dict[str, Any]] = {"inner": "wls", "inner_options": None,
-                                         "demand": (15.0, 15.0, 15.0), "margin": 0.5}
+                                         "demand": None, "margin": 0.5}
 
     def _setup(self) -> None:
         opt = self.options
         if opt["inner"] == self.name:
             raise ValueError("inner: edms cannot wrap itself")
         self.inner = make_allocator(opt["inner"], self.vehicle, **(opt["inner_options"] or {}))
-        self.demand = np.asarray(opt["demand"], dtype=float)
+        if opt["demand"] is None:
+            p = self.vehicle.params
+            jerk = 1.5 * 2.0 * np.radians(10.0) / 0.7**2  # eq. 16 with the 1.5 margin
+            self.demand = jerk * np.array([p.J_x, p.J_y, p.J_z])
+        else:
+            self.demand = np.asarray(opt["demand"], dtype=float)
         if self.demand.shape != (3,) or np.any(self.demand <= 0):
             raise ValueError("demand: expected three positive moments [N m]")
         self.margin = float(opt["margin"])
@@ -97,18 +104,21 @@ class EDMSAllocator(Allocator):
         report: dict[str, dict[str, float]] = {}
         for c, ch in enumerate(CHANNELS):
             tv, sf = idx[THRUST_VECTORING[ch]], idx[SURFACE[ch]]
-            rho = {}
+            rho, xis = {}, {}
             for j in (tv, sf):
                 col = jac[c, j:j + 1]
                 cur = float(col[0] * p.u0[j]) if self.names[j] != "T_n" else 0.0
                 xi = attainable_max(col, p.u0[j:j + 1], p.lower[j:j + 1], p.upper[j:j + 1],
                                     cur)
                 rho[self.names[j]] = rcai(self.demand[c], xi)
+                xis[j] = xi
             report[ch] = rho
             use_tv = rho[self.names[sf]] < self.margin  # surface alone not enough yet
-            use_sf = rho[self.names[tv]] < self.margin  # thrust vectoring running out
+            # thrust vectoring running out, and the surface has authority to add
+            use_sf = rho[self.names[tv]] < self.margin and xis[sf] > 0.0
             if not use_tv and not use_sf:
-                use_sf = True
+                use_sf = xis[sf] > 0.0
+                use_tv = not use_sf
             active[tv] |= use_tv
             active[sf] |= use_sf
         return active, report

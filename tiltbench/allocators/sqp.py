@@ -331,12 +331,38 @@ class SQPAllocator(WeightedAllocator):
         s = self.wus * ((u - self.desired(p)) / g)
         return float(r @ r + s @ s)
 
-    def _solve(self, p: Problem) -> tuple[np.ndarray, int, str, str]:
+    def solve_from(self, v: np.ndarray, x: np.ndarray, u0: np.ndarray,
+                   start: np.ndarray) -> tuple[np.ndarray, float, str]:
+        """Solve one sample from an arbitrary start point (the seed 001 §5 study).
+
+        Args:
+            v: Demand, shape ``(n_v,)``.
+            x: State, shape ``(n_x,)``.
+            u0: Current actuators (defines the INDI target and the held actuators).
+            start: Start point of the optimiser, shape ``(n_u,)``.
+
+        Returns:
+            ``(u, cost, status)``.
+        """
+        from tiltbench.allocators.problem import build_problems
+
+        p = build_problems(self.vehicle, v, u0, x, None, None, None, self.lower, self.upper,
+                           held=self.held)[0][0]
+        saved = (self._ws, self._prev)
+        self._ws = None
+        u, _, status, _ = self._solve(p, start=start)
+        self._ws, self._prev = saved
+        return u, self.cost(p, u), status
+
+    def _solve(self, p: Problem, start: np.ndarray | None = None
+               ) -> tuple[np.ndarray, int, str, str]:
         if self.method == "ipopt":
-            return self._solve_ipopt(p)
+            return self._solve_ipopt(p, start)
         g = self.scale
         lo_n, hi_n = p.lower / g, p.upper / g
-        start = p.u0 if self.options["warm_start"] == "u0" or self._prev is None else self._prev
+        if start is None:
+            prev = self._prev if self.options["warm_start"] == "previous" else None
+            start = p.u0 if prev is None else prev
         un = np.clip(start / g, lo_n, hi_n)
         ws = self._ws if self._ws is not None else initial_working_set(
             np.zeros_like(un), lo_n - un, hi_n - un)
@@ -402,10 +428,12 @@ class SQPAllocator(WeightedAllocator):
                 "ipopt.tol": 1e-12, "ipopt.max_iter": 3000}
         self._nlp = ca.nlpsol("sqp_reference", "ipopt", nlp, opts)
 
-    def _solve_ipopt(self, p: Problem) -> tuple[np.ndarray, int, str, str]:
+    def _solve_ipopt(self, p: Problem, start: np.ndarray | None = None
+                     ) -> tuple[np.ndarray, int, str, str]:
         g = self.scale
         par = np.concatenate([p.x, p.target, self.desired(p) / g, p.u0, p.health])
-        sol = self._nlp(x0=np.clip(p.u0 / g, p.lower / g, p.upper / g), p=par,
+        x0 = p.u0 if start is None else start
+        sol = self._nlp(x0=np.clip(x0 / g, p.lower / g, p.upper / g), p=par,
                         lbx=p.lower / g, ubx=p.upper / g)
         stats = self._nlp.stats()
         u = np.array(sol["x"]).ravel() * g

@@ -1,0 +1,143 @@
+"""Nonlinear SQP allocator (seed 001 eq. 9): against IPOPT, feasibility, halving, budgets."""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+import pytest
+
+from tiltbench.allocators import make_allocator
+from tiltbench.allocators.activeset import initial_working_set
+from tiltbench.allocators.sqp import FAILED, MAX_ITER, OPTIMAL, _make_kernel
+from tiltbench.eval.local_minima import local_minimum_study, sample_table5
+from tiltbench.vehicles import make_vehicle
+
+
+@pytest.fixture(scope="module")
+def quadplane():
+    veh = make_vehicle("quadplane")
+    return veh, make_allocator("sqp", veh), make_allocator("sqp", veh, method="ipopt")
+
+
+def test_equals_ipopt_started_at_the_same_point(quadplane):
+    veh, sqp, ipopt = quadplane
+    rng = np.random.default_rng(12)
+    x, u0 = veh.trim()
+    span = veh.upper - veh.lower
+    for _ in range(15):
+        u = np.clip(u0 + rng.normal(size=12) * 0.08 * span, veh.lower, veh.upper)
+        v = veh.pseudo_control(x, u) + rng.uniform(-2, 2, 6)
+        a = sqp.allocate(v, u0=u, x=x)
+        b = ipopt.allocate(v, u0=u, x=x)
+        assert a.status == b.status and a.status in ("optimal", "infeasible_demand")
+        np.testing.assert_allclose(a.u / span, b.u / span, atol=1e-6)
+
+
+def test_every_iterate_is_inside_the_bounds(quadplane):
+    veh, sqp, _ = quadplane
+    rng = np.random.default_rng(3)
+    x, u0, v = sample_table5(veh, rng, 5)
+    for i in range(5):
+        start = rng.uniform(veh.lower, veh.upper)
+        for k in (1, 2, 3, 5, 8):
+            capped = make_allocator("sqp", veh, max_iter=k)
+            u, _, _ = capped.solve_from(v[i], x[i], u0[i], start)
+            assert np.all(u >= veh.lower) and np.all(u <= veh.upper)
+
+
+def test_iteration_cap_and_time_budget_report_their_status(quadplane):
+    veh, _, _ = quadplane
+    rng = np.random.default_rng(4)
+    x, u0, v = sample_table5(veh, rng, 1)
+    res = make_allocator("sqp", veh, max_iter=1).allocate(v[0], u0=u0[0], x=x[0])
+    assert res.status == "max_iterations" and res.iterations == 1
+    res = make_allocator("sqp", veh, time_budget=1e-9).allocate(v[0], u0=u0[0], x=x[0])
+    assert res.status == "time_budget" and res.iterations == 1
+    assert np.all(res.u >= veh.lower) and np.all(res.u <= veh.upper)
+
+
+def test_gauss_newton_reaches_the_same_answer_on_a_mild_problem(quadplane):
+    veh, sqp, _ = quadplane
+    gn = make_allocator("sqp", veh, method="gauss_newton", max_iter=500)
+    x, u0 = veh.trim()
+    v = veh.pseudo_control(x, u0) + np.array([0.2, -0.1, -0.3, 0.1, 0.05, -0.02])
+    a, b = sqp.allocate(v, u0=u0, x=x), gn.allocate(v, u0=u0, x=x)
+    np.testing.assert_allclose(a.achieved, b.achieved, atol=1e-6)
+    assert a.iterations < b.iterations
+
+
+def test_warm_start_previous_uses_the_last_solution(quadplane):
+    veh, _, _ = quadplane
+    alloc = make_allocator("sqp", veh, warm_start="previous")
+    x, u0 = veh.trim()
+    v = veh.pseudo_control(x, u0) + np.array([0.5, 0, -0.5, 0, 0.2, 0])
+    first = alloc.allocate(v, u0=u0, x=x)
+    again = alloc.allocate(v, u0=u0, x=x)
+    assert again.iterations <= 2
+    np.testing.assert_allclose(again.u, first.u, atol=1e-6 * 850)
+
+
+# -- the kernel on a synthetic model: f(u) = u (2 actuators, 2 pseudo-controls) ------------
+
+@numba.njit
+def _identity_model(x, u, v, jt):
+    for i in range(2):
+        v[i] = u[i] if u[0] <= 0.5 else np.nan  # no valid evaluation beyond u0 = 0.5
+        for j in range(2):
+            jt[j, i] = 1.0 if i == j else 0.0
+
+
+@numba.njit
+def _zero_curvature(x, u, lam, out):
+    for i in range(2):
+        for j in range(2):
+            out[i, j] = 0.0
+
+
+def _run(target, start):
+    kernel = _make_kernel(_identity_model, _zero_curvature)
+    un = np.array(start, dtype=float)
+    lo, hi = -np.ones(2), np.ones(2)
+    ws = initial_working_set(np.zeros(2), lo - un, hi - un)
+    ones = np.ones(2)
+    it, st, cost = kernel(np.zeros(1), np.zeros(2), lo, hi, np.array(target, float), ones,
+                          1e-3 * ones, np.zeros(2), ones, ones, un, ws, 60, 1e-12, 1e-14, True)
+    return un, it, st, cost
+
+
+def test_step_halving_on_non_finite_evaluations():
+    un, it, st, cost = _run([0.9, 0.2], [0.0, 0.0])
+    assert st == OPTIMAL and np.isfinite(cost)
+    assert un[0] <= 0.5  # never accepted a step into the non-finite region
+    assert un[0] > 0.4  # but halved its way up to it
+    # the other actuator moved towards its target along the halved steps (every full step
+    # still points into the invalid region, so halving gives partial progress only)
+    assert 0.0 < un[1] <= 0.2
+
+
+def test_kernel_reports_a_non_finite_start():
+    _, it, st, _ = _run([0.0, 0.0], [0.8, 0.0])
+    assert st == FAILED and it == 0
+
+
+def test_kernel_solves_the_identity_problem_exactly():
+    un, it, st, _ = _run([0.3, -0.4], [0.0, 0.0])
+    assert st == OPTIMAL and it <= 3
+    np.testing.assert_allclose(un, np.array([0.3, -0.4]) / (1 + 1e-6), atol=1e-9)
+    assert MAX_ITER not in (st,)
+
+
+# -- seed 001 §5 local-minimum study at reduced size --------------------------------------
+
+def test_local_minimum_study_reduced():
+    study = local_minimum_study(n_tests=30, n_starts=8, seed=5)
+    assert study.fraction_within(0.10) >= 29 / 30
+    assert np.all(study.cost_best <= study.cost_u0 + 1e-15)
+
+
+@pytest.mark.slow
+def test_local_minimum_study_at_the_seeds_criterion():
+    """≥ 99 % of u0 starts within 10 % of the best of 30 random starts (seed: 98.6 % of 7000
+    tests with 300 starts)."""
+    study = local_minimum_study(n_tests=300, n_starts=30, seed=7)
+    assert study.fraction_within(0.10) >= 0.99

@@ -1,0 +1,133 @@
+"""Seed 002 allocators: RCAI, Table 3 effector sets, decoupling and minimum energy."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tiltbench.allocators import make_allocator
+from tiltbench.allocators.edms import attainable_max, rcai
+from tiltbench.allocators.nullspace import channel_mask, min_energy_nullspace
+from tiltbench.allocators.svd import svd_decomposition
+from tiltbench.vehicles import make_vehicle
+
+NAMES = ("T_m", "T_n", "T_b", "A_b", "A_t", "A_d")
+
+
+@pytest.fixture(scope="module")
+def veh():
+    return make_vehicle("tiltrotor")
+
+
+def test_rcai_worked_examples_eq15_to_17():
+    assert rcai(15.0, 29.5) == pytest.approx(0.49, abs=0.005)  # eq. 17, "≈ 50 %"
+    assert rcai(15.0, 33.0) == pytest.approx(0.545, abs=0.005)  # "54 % over 50 %"
+    assert rcai(40.0, 30.0) < 0  # demand outside the attainable set
+    assert attainable_max(np.array([2.0, -1.0]), np.zeros(2), -np.ones(2), np.ones(2),
+                          0.0) == pytest.approx(3.0)
+
+
+def test_channel_masks_follow_table3():
+    m = channel_mask(NAMES, "vtol")
+    assert [NAMES[j] for j in np.flatnonzero(m[0])] == ["T_n"]
+    assert [NAMES[j] for j in np.flatnonzero(m[1])] == ["T_b"]
+    assert [NAMES[j] for j in np.flatnonzero(m[2])] == ["A_b"]
+    m = channel_mask(NAMES, "transition_2")
+    assert set(np.array(NAMES)[m[2]]) == {"A_b", "T_n"}
+    assert not m[:, 0].any()  # T_m in no channel
+
+
+def test_min_energy_nullspace_is_the_constrained_minimum():
+    rng = np.random.default_rng(0)
+    B = rng.normal(size=(3, 6))
+    _, null, _ = svd_decomposition(B)
+    u1 = rng.normal(size=6)
+    e = rng.uniform(0.5, 3.0, 6)
+    u = u1 + null @ min_energy_nullspace(u1, null, e)
+    np.testing.assert_allclose(B @ u, B @ u1, atol=1e-12)  # same moment (eq. 33)
+    # no other null-space point has lower energy (eq. 37: stationary and convex)
+    for _ in range(50):
+        other = u + null @ rng.normal(size=null.shape[1]) * 0.1
+        assert np.sum((e * other) ** 2) >= np.sum((e * u) ** 2) - 1e-12
+
+
+def test_decoupling_removes_the_cross_coupling_error(veh):
+    x, u0 = veh.trim("transition_2")
+    v = veh.pseudo_control(x, u0) + np.array([2.0, -1.0, 3.0])
+    b = veh.effectiveness(x, u0)
+    plain = make_allocator("nullspace", veh, decouple=False, minimise_energy=False)
+    local_only = make_allocator("nullspace", veh, decouple=True, minimise_energy=False)
+    dv = v - veh.pseudo_control(x, u0)
+    err_local = np.linalg.norm(b @ (local_only.allocate(v, u0=u0, x=x).u - u0) - dv)
+    # "plain" is the generalised inverse on B_real: exact to first order, no decoupling needed
+    err_plain = np.linalg.norm(b @ (plain.allocate(v, u0=u0, x=x).u - u0) - dv)
+    assert err_local < 1e-9 and err_plain < 1e-9
+    # the uncorrected local pseudo-inverse (eq. 26 with B_local) would leave B_err Δu0
+    mask = channel_mask(NAMES, "transition_2")
+    used = mask.any(axis=0)
+    used[0] = False
+    b_local = np.where(mask[:, used], b[:, used], 0.0)
+    du0 = np.linalg.pinv(b_local) @ dv
+    assert np.linalg.norm(b[:, used] @ du0 - dv) > 1e-3
+
+
+def test_minimum_energy_uses_less_energy_for_the_same_moment(veh):
+    """The eq. 35 index never rises. The model's electrical power falls only slightly on
+    average: ``T_m`` (held) dominates it, and differential thrust ``T_n`` adds thrust on one
+    rotor and removes it on the other, so in the Table 4 model it costs power only at second
+    order, while eq. 34 charges it linearly."""
+    x, u0 = veh.trim("transition_2")
+    rng = np.random.default_rng(1)
+    no_energy = make_allocator("nullspace", veh, minimise_energy=False)
+    with_energy = make_allocator("nullspace", veh)
+    p_a = p_b = 0.0
+    for _ in range(20):
+        v = veh.pseudo_control(x, u0) + rng.normal(size=3) * 2.0
+        a = no_energy.allocate(v, u0=u0, x=x)
+        b = with_energy.allocate(v, u0=u0, x=x)
+        coeff = veh.energy_coefficients(x, u0)
+        j_a = 0.5 * np.sum((coeff * a.u)[1:] ** 2)
+        j_b = 0.5 * np.sum((coeff * b.u)[1:] ** 2)
+        assert j_b <= j_a + 1e-9  # the eq. 35 index never rises
+        np.testing.assert_allclose(b.achieved, a.achieved, atol=0.05)  # same moment
+        p_a += veh.power(x, a.u).sum()
+        p_b += veh.power(x, b.u).sum()
+    assert p_b <= p_a
+
+
+def test_edms_selects_the_table3_effectors(veh):
+    edms = make_allocator("edms", veh)
+    x, u0 = veh.trim("vtol")
+    edms.allocate(veh.pseudo_control(x, u0) + 1.0, u0=u0, x=x)
+    assert set(edms.last_active) == {"T_n", "T_b", "A_b"}
+    x, u0 = veh.trim("level")
+    res = edms.allocate(veh.pseudo_control(x, u0) + 1.0, u0=u0, x=x)
+    assert set(edms.last_active) == {"T_n", "A_t", "A_d"}
+    assert res.u[2] == 0.0 and res.u[3] == 0.0  # fan neutral once it has left
+    assert edms.last_rcai["pitch"]["A_t"] >= 0.5
+    assert "T_m" not in edms.last_active  # the outer loop's
+
+
+def test_edms_follows_the_rcai_rule_in_transition(veh):
+    """A surface joins when its thrust-vectoring partner's ρ is below the margin (and the
+    surface has authority); the partner stays while the surface alone is below it."""
+    x, u0 = veh.trim("transition_2")
+    for demand in (None, (15.0, 15.0, 15.0)):
+        edms = make_allocator("edms", veh, demand=demand)
+        edms.allocate(veh.pseudo_control(x, u0), u0=u0, x=x)
+        for ch, tv, sf in (("roll", "T_n", "A_d"), ("pitch", "T_b", "A_t")):
+            rho = edms.last_rcai[ch]
+            assert (sf in edms.last_active) == (rho[tv] < 0.5 or rho[sf] >= 0.5)
+            if rho[sf] < 0.5:
+                assert tv in edms.last_active
+    # with the seed's 15 N m pitch demand the fan alone is not enough: the elevator joins
+    assert "A_t" in edms.last_active
+
+
+def test_edms_validates_its_options(veh):
+    with pytest.raises(ValueError, match="inner"):
+        make_allocator("edms", veh, inner="edms")
+    with pytest.raises(ValueError, match="margin"):
+        make_allocator("edms", veh, margin=1.5)
+    with pytest.raises(ValueError, match="demand"):
+        make_allocator("edms", veh, demand=(1.0, 2.0))

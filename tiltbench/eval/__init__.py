@@ -1,0 +1,1 @@
+"""Evaluation: studies and metrics over allocators, vehicles and scenarios."""

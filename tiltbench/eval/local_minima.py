@@ -1,0 +1,129 @@
+"""The local-minimum study of seed 001 §5: does SQP started at ``u0`` find the best minimum?
+
+For random states, actuator states and demands over seed 001 Table 5, the ``sqp`` allocator is
+run from the current actuators ``u0`` and from many random start points; the study records the
+eq. 9 cost of each, the residual norms and the scaled displacement ``|u_n − u_n0|`` (Figs. 15
+and 16). The seed reports that the ``u0`` start is within 10 % of the best cost in 98.6 % of
+7000 tests (300 starts each).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from tiltbench.allocators import make_allocator
+from tiltbench.allocators.sqp import SQPAllocator
+from tiltbench.vehicles import make_vehicle
+from tiltbench.vehicles.base import Vehicle
+
+
+def sample_table5(vehicle: Vehicle, rng: np.random.Generator,
+                  n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """States, actuators and demands over seed 001 Table 5.
+
+    Randomised: rotor speeds 150–950 rad/s, elevation −90°…25°, azimuth ±45°, linear and
+    angular acceleration increments ±5 (m/s², rad/s²), pitch and roll ±20°, forward speed
+    0–3 m/s. Constant: body rates, lateral and vertical speed and yaw zero.
+
+    Returns:
+        ``(x, u0, v)`` of shapes ``(n, 12)``, ``(n, 12)``, ``(n, 6)``; ``v`` is the absolute
+        demand ``f(x, u0) + Δ``.
+    """
+    if vehicle.name != "quadplane":
+        raise ValueError("vehicle: Table 5 describes the quad-plane")
+    x = np.zeros((n, 12))
+    x[:, 6] = np.radians(rng.uniform(-20, 20, n))
+    x[:, 7] = np.radians(rng.uniform(-20, 20, n))
+    x[:, 3] = rng.uniform(0, 3, n)
+    u0 = np.column_stack([
+        rng.uniform(150, 950, (n, 4)),
+        np.radians(rng.uniform(-90, 25, (n, 4))),
+        np.radians(rng.uniform(-45, 45, (n, 4))),
+    ])
+    dv = rng.uniform(-5, 5, (n, 6))
+    return x, u0, vehicle.pseudo_control(x, u0) + dv
+
+
+@dataclass(frozen=True)
+class LocalMinimaStudy:
+    """Outcome of :func:`local_minimum_study`.
+
+    Attributes:
+        cost_u0: Cost from the ``u0`` start, shape ``(n_tests,)``.
+        cost_best: Lowest cost over all starts (``u0`` included), ``(n_tests,)``.
+        cost_worst: Highest cost over the random starts, ``(n_tests,)``.
+        cost_arbitrary: Cost from the first random start, ``(n_tests,)``.
+        residual_u0: Residual norm of the ``u0`` solution minus the minimum residual norm.
+        residual_arbitrary: Same for the first random start.
+        residual_max: Largest minus smallest residual norm over the starts.
+        displacement_u0: Scaled displacement ``|u_n − u_n0|`` of the ``u0`` solution.
+        displacement_arbitrary: Same for the first random start.
+        displacement_min_residual: Same for the minimum-residual solution.
+    """
+
+    cost_u0: np.ndarray
+    cost_best: np.ndarray
+    cost_worst: np.ndarray
+    cost_arbitrary: np.ndarray
+    residual_u0: np.ndarray
+    residual_arbitrary: np.ndarray
+    residual_max: np.ndarray
+    displacement_u0: np.ndarray
+    displacement_arbitrary: np.ndarray
+    displacement_min_residual: np.ndarray
+
+    def fraction_within(self, rel: float = 0.10) -> float:
+        """Share of tests whose ``u0`` cost is within ``rel`` of the best cost."""
+        ok = self.cost_u0 <= (1.0 + rel) * self.cost_best + 1e-15
+        return float(np.mean(ok))
+
+
+def local_minimum_study(n_tests: int = 100, n_starts: int = 30, seed: int = 0,
+                        progress: bool = False, vehicle: Vehicle | None = None,
+                        **sqp_options: object) -> LocalMinimaStudy:
+    """Run the study of seed 001 §5 at a chosen size.
+
+    Args:
+        n_tests: Random (state, actuators, demand) draws (the seed: 7000).
+        n_starts: Random start points per draw (the seed: 300).
+        seed: Seed of the random generator.
+        progress: Show a progress bar.
+        vehicle: Quad-plane model (default Gen-2).
+        **sqp_options: Options for the ``sqp`` allocator.
+    """
+    veh = vehicle or make_vehicle("quadplane")
+    rng = np.random.default_rng(seed)
+    alloc = make_allocator("sqp", veh, **sqp_options)
+    assert isinstance(alloc, SQPAllocator)
+    x, u0, v = sample_table5(veh, rng, n_tests)
+    g = alloc.scale
+    out = {k: np.empty(n_tests) for k in LocalMinimaStudy.__dataclass_fields__}
+    iterator = range(n_tests)
+    if progress:
+        from tqdm import tqdm
+
+        iterator = tqdm(iterator, desc="local-minimum study", unit="test")
+    for i in iterator:
+        starts = rng.uniform(veh.lower, veh.upper, size=(n_starts, veh.n_u))
+        sols, costs, resid = [], [], []
+        for start in [u0[i], *starts]:
+            u, c, _ = alloc.solve_from(v[i], x[i], u0[i], start)
+            sols.append(u)
+            costs.append(c)
+            resid.append(np.linalg.norm(veh.pseudo_control(x[i], u) - v[i]))
+        costs_a, resid_a = np.array(costs), np.array(resid)
+        disp = np.array([np.linalg.norm((s - u0[i]) / g) for s in sols])
+        r_min = resid_a.min()
+        out["cost_u0"][i] = costs_a[0]
+        out["cost_best"][i] = costs_a.min()
+        out["cost_worst"][i] = costs_a[1:].max()
+        out["cost_arbitrary"][i] = costs_a[1]
+        out["residual_u0"][i] = resid_a[0] - r_min
+        out["residual_arbitrary"][i] = resid_a[1] - r_min
+        out["residual_max"][i] = resid_a.max() - r_min
+        out["displacement_u0"][i] = disp[0]
+        out["displacement_arbitrary"][i] = disp[1]
+        out["displacement_min_residual"][i] = disp[int(np.argmin(resid_a))]
+    return LocalMinimaStudy(**out)
