@@ -142,6 +142,8 @@ class Allocator(ABC):
                              f"actuators are {list(vehicle.actuator_names)}")
         self.held = np.array([n in hold for n in vehicle.actuator_names])
         self.model: FastModel = fast_model(vehicle)
+        self._trim = vehicle.trim()
+        self._rate = vehicle.rate_limit
         self._setup()
 
     def _setup(self) -> None:  # noqa: B027 - optional hook
@@ -187,7 +189,8 @@ class Allocator(ABC):
         hi = self.upper if upper is None else as_vector("upper", upper, veh.n_u, allow_inf=True)
         check_bounds(lo, hi)
         problems, batched = build_problems(veh, v, u0, x, dt, health, ydot0, lo, hi,
-                                           held=self.held)
+                                           held=self.held, trim=self._trim, rate=self._rate,
+                                           evaluate=self._pseudo_control)
         nb = len(problems)
         us = np.empty((nb, veh.n_u))
         raw = np.empty((nb, veh.n_u))
@@ -215,7 +218,7 @@ class Allocator(ABC):
         u0s = np.array([p.u0 for p in problems])
         hs = np.array([p.health for p in problems])
         delivered = u0s + hs * (us - u0s)
-        achieved = veh.pseudo_control(xs, delivered)
+        achieved = self._pseudo_control(xs, delivered)
         demand = np.array([p.target for p in problems])
         lows = np.array([p.lower for p in problems])
         highs = np.array([p.upper for p in problems])
@@ -233,6 +236,12 @@ class Allocator(ABC):
                                 iterations=int(iters[0]), status=str(status[0]),
                                 message=str(message[0]), solve_time=float(times[0]),
                                 lower=lows[0], upper=highs[0], u_request=raw[0])
+
+    def _pseudo_control(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Batched nonlinear pseudo-control; one sample goes through the compiled model."""
+        if x.shape[0] == 1:
+            return self.model.value(x[0], u[0])[None, :]
+        return self.vehicle.pseudo_control(x, u)
 
     def __repr__(self) -> str:
         shown = {k: v for k, v in self.options.items() if k not in ("lower", "upper")}

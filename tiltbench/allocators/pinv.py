@@ -9,10 +9,71 @@ from __future__ import annotations
 
 from typing import ClassVar
 
+import numba
 import numpy as np
 
 from tiltbench.allocators.base import WeightedAllocator, register
 from tiltbench.allocators.problem import Problem
+
+
+@numba.njit(cache=True)
+def min_norm_core(B: np.ndarray, dv: np.ndarray, w: np.ndarray, du_d: np.ndarray,
+                  out: np.ndarray) -> None:  # pragma: no cover
+    """``out = du_d + W⁻¹ B_wᵀ (B_w B_wᵀ + εI)⁻¹ (dv − B du_d)`` with ``B_w = B W⁻¹``.
+
+    The weighted minimum-norm solution of ``B du = dv`` (the pseudo-inverse for ``w = 1``),
+    through a Cholesky factorisation of the small ``n_v × n_v`` Gram matrix, regularised by
+    ``ε = 1e-12 · trace``: directions whose singular value is below about 1e-6 of the largest
+    are not used (the pseudo-inverse's rank cut-off), so rank-deficient ``B`` is handled.
+    """
+    n_v, n_u = B.shape
+    bw = np.empty((n_v, n_u))
+    r = np.empty(n_v)
+    for i in range(n_v):
+        s = dv[i]
+        for j in range(n_u):
+            bw[i, j] = B[i, j] / w[j]
+            s -= B[i, j] * du_d[j]
+        r[i] = s
+    gram = np.empty((n_v, n_v))
+    tr = 0.0
+    for i in range(n_v):
+        for k in range(i + 1):
+            s = 0.0
+            for j in range(n_u):
+                s += bw[i, j] * bw[k, j]
+            gram[i, k] = s
+            gram[k, i] = s
+        tr += gram[i, i]
+    eps = 1e-12 * max(tr, 1e-300)
+    low = np.zeros((n_v, n_v))
+    for j in range(n_v):  # Cholesky of gram + eps I
+        s = gram[j, j] + eps
+        for k in range(j):
+            s -= low[j, k] * low[j, k]
+        d = np.sqrt(max(s, eps))
+        low[j, j] = d
+        for i in range(j + 1, n_v):
+            t = gram[i, j]
+            for k in range(j):
+                t -= low[i, k] * low[j, k]
+            low[i, j] = t / d
+    y = np.empty(n_v)
+    for i in range(n_v):  # forward then backward substitution
+        s = r[i]
+        for k in range(i):
+            s -= low[i, k] * y[k]
+        y[i] = s / low[i, i]
+    for i in range(n_v - 1, -1, -1):
+        s = y[i]
+        for k in range(i + 1, n_v):
+            s -= low[k, i] * y[k]
+        y[i] = s / low[i, i]
+    for j in range(n_u):
+        s = 0.0
+        for i in range(n_v):
+            s += bw[i, j] * y[i]
+        out[j] = du_d[j] + s / w[j]
 
 
 def solve_piu(B: np.ndarray, dv: np.ndarray, du_d: np.ndarray) -> np.ndarray:
@@ -26,7 +87,10 @@ def solve_piu(B: np.ndarray, dv: np.ndarray, du_d: np.ndarray) -> np.ndarray:
         dv: Demanded pseudo-control increment, shape ``(n_v,)``.
         du_d: Desired actuator increment ``u_d − u0``, shape ``(n_u,)``.
     """
-    return du_d + np.linalg.pinv(B, rcond=1e-10) @ (dv - B @ du_d)
+    out = np.empty(B.shape[1])
+    min_norm_core(np.ascontiguousarray(B, dtype=np.float64), np.asarray(dv, np.float64),
+                  np.ones(B.shape[1]), np.asarray(du_d, np.float64), out)
+    return out
 
 
 class _LinearisedAllocator(WeightedAllocator):
@@ -76,9 +140,10 @@ def solve_wpi(B: np.ndarray, dv: np.ndarray, w: np.ndarray, du_d: np.ndarray) ->
         w: Positive actuator weights, shape ``(n_u,)``.
         du_d: Desired increment, shape ``(n_u,)``.
     """
-    winv = 1.0 / w
-    bw = B * winv[None, :]
-    return du_d + winv * (np.linalg.pinv(bw, rcond=1e-10) @ (dv - B @ du_d))
+    out = np.empty(B.shape[1])
+    min_norm_core(np.ascontiguousarray(B, dtype=np.float64), np.asarray(dv, np.float64),
+                  np.asarray(w, np.float64), np.asarray(du_d, np.float64), out)
+    return out
 
 
 @register

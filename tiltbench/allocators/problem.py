@@ -116,10 +116,15 @@ def effective_bounds(lower: np.ndarray, upper: np.ndarray, u0: np.ndarray,
 
 def build_problems(vehicle: Vehicle, v: Any, u0: Any, x: Any, dt: Any, health: Any,
                    ydot0: Any, lower: np.ndarray, upper: np.ndarray,
-                   held: np.ndarray | None = None) -> tuple[list[Problem], bool]:
+                   held: np.ndarray | None = None,
+                   trim: tuple[np.ndarray, np.ndarray] | None = None,
+                   rate: np.ndarray | None = None,
+                   evaluate: Any = None) -> tuple[list[Problem], bool]:
     """Validate the arguments of ``allocate`` and build one :class:`Problem` per sample.
 
     Actuators in ``held`` are pinned at ``u0`` like failed ones (but keep their effect).
+    ``trim`` (default ``x``, ``u0``), ``rate`` (rate limits) and ``evaluate`` (batched
+    pseudo-control) may be passed in by a caller that has them cached.
 
     Returns:
         The problems and whether the demand was batched.
@@ -149,7 +154,7 @@ def build_problems(vehicle: Vehicle, v: Any, u0: Any, x: Any, dt: Any, health: A
             raise ValueError(f"{name}: contains NaN or infinite values")
         return arr
 
-    x_trim, u_trim = vehicle.trim()
+    x_trim, u_trim = vehicle.trim() if trim is None else trim
     xb = per_sample("x", x, n_x, x_trim)
     ub = per_sample("u0", u0, n_u, u_trim)
     hb = per_sample("health", health, n_u, np.ones(n_u))
@@ -160,9 +165,9 @@ def build_problems(vehicle: Vehicle, v: Any, u0: Any, x: Any, dt: Any, health: A
             raise ValueError(f"dt: must be a positive finite control step, got {dt!r}")
         dt = float(dt)
     ub = np.clip(ub, lower, upper)
-    f0 = vehicle.pseudo_control(xb, ub)
+    f0 = (vehicle.pseudo_control if evaluate is None else evaluate)(xb, ub)
     target = vb if ydot0 is None else vb - per_sample("ydot0", ydot0, n_v, np.zeros(n_v)) + f0
-    rate = vehicle.rate_limit
+    rate = vehicle.rate_limit if rate is None else rate
     problems = []
     for i in range(nb):
         lo, hi = effective_bounds(lower, upper, ub[i], rate, dt, hb[i])

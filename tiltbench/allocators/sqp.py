@@ -347,7 +347,8 @@ class SQPAllocator(WeightedAllocator):
         from tiltbench.allocators.problem import build_problems
 
         p = build_problems(self.vehicle, v, u0, x, None, None, None, self.lower, self.upper,
-                           held=self.held)[0][0]
+                           held=self.held, trim=self._trim, rate=self._rate,
+                           evaluate=self._pseudo_control)[0][0]
         saved = (self._ws, self._prev)
         self._ws = None
         u, _, status, _ = self._solve(p, start=start)

@@ -6,17 +6,15 @@ linearise the vehicle at ``(x0, u0)`` and call it in the normalised coordinates 
 
 from __future__ import annotations
 
+import math
 from typing import Any, ClassVar
 
+import numba
 import numpy as np
 
-from tiltbench.allocators.activeset import (
-    MAX_ITERATIONS,
-    active_set_lsq,
-    initial_working_set,
-)
+from tiltbench.allocators.activeset import MAX_ITERATIONS, active_set_lsq, householder_lstsq
 from tiltbench.allocators.base import WeightedAllocator, register
-from tiltbench.allocators.problem import Problem, as_vector, as_weight, check_bounds
+from tiltbench.allocators.problem import Problem
 
 
 def _stack(B: np.ndarray, v: np.ndarray, W_v: np.ndarray, W_u: np.ndarray, u_d: np.ndarray,
@@ -32,6 +30,122 @@ def wls_cost(B: np.ndarray, v: np.ndarray, u: np.ndarray, W_v: np.ndarray, W_u: 
              u_d: np.ndarray, gamma: float) -> float:
     """``γ ||W_v (B u − v)||² + ||W_u (u − u_d)||²``."""
     return float(gamma * np.sum((W_v * (B @ u - v)) ** 2) + np.sum((W_u * (u - u_d)) ** 2))
+
+
+# error codes of the compiled entry point, mapped to the argument they name
+_ERRORS = {1: ("B", "contains NaN or infinite values"), 2: ("v", "contains NaN or infinite values"),
+           3: ("lower", "contains NaN or infinite values"),
+           4: ("upper", "contains NaN or infinite values"),
+           5: ("lower, upper", "lower exceeds upper"),
+           6: ("W_v", "weights must be finite and >= 0"),
+           7: ("W_u", "weights must be finite and >= 0"), 8: ("u_d", "contains NaN values"),
+           9: ("u0", "contains NaN values"), 10: ("working_set", "entries must be -1, 0 or 1")}
+
+
+@numba.njit(cache=True)
+def wls_core(B, v, lo, hi, wv, wu, ud, gamma, u, ws, init_ws, max_iter, check):  # pragma: no cover
+    """Validate, stack and solve the WLS problem in one compiled call.
+
+    Returns:
+        ``(iterations, status, cost, error, r_bounded, r_free)``: ``error`` is 0 or a code of
+        ``_ERRORS``; ``r_bounded``/``r_free`` are the weighted demand residuals of the bounded
+        solution and of the same problem without bounds (the latter only when a bound is
+        active, else equal).
+    """
+    n_v, n_u = B.shape
+    if check:
+        for i in range(n_v):
+            if not np.isfinite(v[i]):
+                return 0, 0, 0.0, 2, 0.0, 0.0
+            if not (np.isfinite(wv[i]) and wv[i] >= 0):
+                return 0, 0, 0.0, 6, 0.0, 0.0
+            for j in range(n_u):
+                if not np.isfinite(B[i, j]):
+                    return 0, 0, 0.0, 1, 0.0, 0.0
+        for j in range(n_u):
+            if not np.isfinite(lo[j]):
+                return 0, 0, 0.0, 3, 0.0, 0.0
+            if not np.isfinite(hi[j]):
+                return 0, 0, 0.0, 4, 0.0, 0.0
+            if lo[j] > hi[j]:
+                return 0, 0, 0.0, 5, 0.0, 0.0
+            if not (np.isfinite(wu[j]) and wu[j] >= 0):
+                return 0, 0, 0.0, 7, 0.0, 0.0
+            if not np.isfinite(ud[j]):
+                return 0, 0, 0.0, 8, 0.0, 0.0
+            if not np.isfinite(u[j]):
+                return 0, 0, 0.0, 9, 0.0, 0.0
+            if ws[j] < -1 or ws[j] > 1:
+                return 0, 0, 0.0, 10, 0.0, 0.0
+    sg = np.sqrt(gamma)
+    wmax = 0.0
+    for j in range(n_u):
+        wmax = max(wmax, wu[j])
+    floor = 1e-9 * max(wmax, 1e-300)  # zero weights: keep every sub-problem unique
+    m = n_v + n_u
+    a = np.zeros((m, n_u))
+    b = np.empty(m)
+    for i in range(n_v):
+        for j in range(n_u):
+            a[i, j] = sg * wv[i] * B[i, j]
+        b[i] = sg * wv[i] * v[i]
+    for j in range(n_u):
+        w = max(wu[j], floor)
+        a[n_v + j, j] = w
+        b[n_v + j] = w * ud[j]
+        u[j] = min(max(u[j], lo[j]), hi[j])
+        if init_ws:
+            ws[j] = -1 if u[j] <= lo[j] else (1 if u[j] >= hi[j] else 0)
+    it, st = active_set_lsq(a, b, lo, hi, u, ws, max_iter)
+    cost = 0.0
+    r_b = 0.0
+    for i in range(m):
+        r = -b[i]
+        for j in range(n_u):
+            r += a[i, j] * u[j]
+        cost += r * r
+        if i < n_v:
+            r_b += r * r
+    r_f = r_b
+    active = False
+    for j in range(n_u):
+        if ws[j] != 0 and lo[j] < hi[j]:
+            active = True
+    if active:
+        cols = np.arange(n_u)
+        p = np.zeros(n_u)
+        householder_lstsq(a, cols, n_u, b, np.empty((m, n_u)), np.empty(m), p)
+        r_f = 0.0
+        for i in range(n_v):
+            r = -b[i]
+            for j in range(n_u):
+                r += a[i, j] * p[j]
+            r_f += r * r
+    return it, st, cost, 0, np.sqrt(r_b) / sg, np.sqrt(r_f) / sg
+
+
+def _vec(name: str, value: Any, n: int) -> np.ndarray:
+    if type(value) is np.ndarray and value.dtype == np.float64 and value.shape == (n,):
+        return value  # fast path: the common case costs no conversion
+    arr = np.asarray(value, dtype=np.float64)
+    if arr.ndim == 0:
+        arr = np.full(n, float(arr))
+    if arr.shape != (n,):
+        raise ValueError(f"{name}: expected shape ({n},), got {arr.shape}")
+    return arr
+
+
+def _weights(name: str, value: Any, n: int) -> np.ndarray:
+    if value is None:
+        return np.ones(n)
+    if type(value) is not np.ndarray or value.ndim != 1:
+        arr = np.asarray(value, dtype=np.float64)
+        if arr.ndim == 2:
+            if arr.shape != (n, n) or np.any(arr - np.diag(np.diag(arr))):
+                raise ValueError(f"{name}: expected a diagonal ({n}, {n}) matrix or ({n},)")
+            return np.diag(arr).copy()
+        value = arr
+    return _vec(name, value, n)
 
 
 def solve_wls(B: Any, v: Any, lower: Any, upper: Any, W_v: Any = None, W_u: Any = None,
@@ -61,41 +175,43 @@ def solve_wls(B: Any, v: Any, lower: Any, upper: Any, W_v: Any = None, W_u: Any 
         ``"max_iterations"``), ``working_set`` and ``cost``.
 
     Raises:
-        ValueError: naming the argument for a wrong shape, NaN, ``lower > upper`` or a bad
-            ``gamma``/``max_iter``.
+        ValueError: naming the argument for a wrong shape, NaN, ``lower > upper``, a negative
+            weight or a bad ``gamma``/``max_iter``.
     """
-    Ba = np.asarray(B, dtype=float)
+    Ba = B if type(B) is np.ndarray and B.dtype == np.float64 else np.asarray(B, np.float64)
     if Ba.ndim != 2:
         raise ValueError(f"B: expected a 2-D matrix, got shape {Ba.shape}")
-    if not np.all(np.isfinite(Ba)):
-        raise ValueError("B: contains NaN or infinite values")
     n_v, n_u = Ba.shape
-    va = as_vector("v", v, n_v)
-    lo = as_vector("lower", lower, n_u)
-    hi = as_vector("upper", upper, n_u)
-    check_bounds(lo, hi)
-    wv = np.ones(n_v) if W_v is None else as_weight("W_v", W_v, n_v)
-    wu = np.ones(n_u) if W_u is None else as_weight("W_u", W_u, n_u)
-    wu = np.maximum(wu, 1e-9 * max(wu.max(), 1e-300))
-    ud = np.zeros(n_u) if u_d is None else as_vector("u_d", u_d, n_u)
-    if not (np.isfinite(gamma) and gamma > 0):
+    va = _vec("v", v, n_v)
+    lo = _vec("lower", lower, n_u)
+    hi = _vec("upper", upper, n_u)
+    wv = _weights("W_v", W_v, n_v)
+    wu = _weights("W_u", W_u, n_u)
+    ud = np.zeros(n_u) if u_d is None else _vec("u_d", u_d, n_u)
+    if not (math.isfinite(gamma) and gamma > 0):
         raise ValueError(f"gamma: must be positive and finite, got {gamma!r}")
     if int(max_iter) < 1:
         raise ValueError(f"max_iter: must be >= 1, got {max_iter!r}")
-    u = np.clip(ud if u0 is None else as_vector("u0", u0, n_u), lo, hi)
+    u = (ud if u0 is None else _vec("u0", u0, n_u)).copy()
     if working_set is None:
-        ws = initial_working_set(u, lo, hi)
+        ws = np.zeros(n_u, dtype=np.int64)
     else:
-        ws = np.asarray(working_set, dtype=np.int64).copy()
-        if ws.shape != (n_u,) or np.any(np.abs(ws) > 1):
-            raise ValueError(f"working_set: expected ({n_u},) entries in {{-1, 0, 1}}")
-    a, b = _stack(Ba, va, wv, wu, ud, float(gamma))
-    it, st = active_set_lsq(a, b, lo, hi, u, ws, int(max_iter))
+        ws = np.array(working_set, dtype=np.int64)
+        if ws.shape != (n_u,):
+            raise ValueError(f"working_set: expected shape ({n_u},), got {ws.shape}")
+    if not Ba.flags.c_contiguous:
+        Ba = np.ascontiguousarray(Ba)
+    it, st, cost, err, _, _ = wls_core(Ba, va, lo, hi, wv, wu, ud,
+                                       float(gamma), u, ws, working_set is None,
+                                       int(max_iter), True)
+    if err:
+        name, what = _ERRORS[err]
+        raise ValueError(f"{name}: {what}")
     info = {
         "iterations": int(it),
         "status": "max_iterations" if st == MAX_ITERATIONS else "optimal",
         "working_set": ws,
-        "cost": wls_cost(Ba, va, u, wv, wu, ud, float(gamma)),
+        "cost": float(cost),
     }
     return u, info
 
@@ -106,7 +222,8 @@ def demand_unmet(B: np.ndarray, dv: np.ndarray, du: np.ndarray, W_v: np.ndarray,
     """True when bounds make the solution miss the demand more than the weights alone do.
 
     Compares the weighted demand residual of the bounded solution ``du`` with that of the same
-    least-squares problem without bounds (only when a bound is active).
+    least-squares problem without bounds (only when a bound is active). Used by ``qp``;
+    :func:`wls_core` computes the same comparison inside the compiled solve.
     """
     if not np.any(ws != 0):
         return False
@@ -159,20 +276,17 @@ class WLSAllocator(WeightedAllocator):
         u0n = p.u0 / g
         lo_n, hi_n = lo / g - u0n, hi / g - u0n  # solve for the increment du_n
         ud_n = self.desired(p) / g - u0n
-        wu = np.maximum(self.W_u, 1e-9 * max(self.W_u.max(), 1e-300))
-        ws = self._ws if self._ws is not None else None
+        ws = self._ws
         du = np.zeros_like(u0n)
-        if ws is None or ws.shape != du.shape:
-            ws = initial_working_set(du, lo_n, hi_n)
-        else:
-            ws = ws.copy()
-        a, b = _stack(bn, dv, self.W_v, wu, ud_n, self.gamma)
-        it, st = active_set_lsq(a, b, lo_n, hi_n, du, ws, self.max_iter)
+        init = ws is None or ws.shape != du.shape
+        ws = np.zeros(du.shape, dtype=np.int64) if init else ws.copy()
+        it, st, _, _, r_b, r_f = wls_core(bn, dv, lo_n, hi_n, self.W_v, self.W_u, ud_n,
+                                          self.gamma, du, ws, init, self.max_iter, False)
         self._ws = ws
         u = (u0n + du) * g
         if st == MAX_ITERATIONS:
             return u, int(it), "max_iterations", f"active set not converged in {it} iterations"
-        if demand_unmet(bn, dv, du, self.W_v, wu, ud_n, self.gamma, ws):
+        if r_b > r_f + 1e-6 * (1.0 + float(np.linalg.norm(self.W_v * dv))):
             return u, int(it), "infeasible_demand", "bounds prevent meeting the demand"
         return u, int(it), "optimal", "converged"
 

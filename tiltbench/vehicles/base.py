@@ -13,6 +13,7 @@ batched, backend-polymorphic methods:
 from __future__ import annotations
 
 import dataclasses
+import functools
 from abc import ABC, abstractmethod
 from typing import Any, ClassVar
 
@@ -99,17 +100,17 @@ class Vehicle(ABC):
         """
         return np.array([ch.rate_limit for ch in self.actuator_channels()])
 
-    @property
+    @functools.cached_property
     def n_u(self) -> int:
         """Number of actuators."""
         return len(self.actuator_names)
 
-    @property
+    @functools.cached_property
     def n_v(self) -> int:
         """Number of pseudo-controls."""
         return len(self.pseudo_control_names)
 
-    @property
+    @functools.cached_property
     def n_x(self) -> int:
         """Number of states."""
         return len(self.state_names)
