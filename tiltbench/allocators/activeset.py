@@ -20,71 +20,10 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from tiltbench.allocators.linalg import householder_lstsq
+
 OPTIMAL = 0
 MAX_ITERATIONS = 1
-
-
-@numba.njit(cache=True)
-def householder_lstsq(a: np.ndarray, cols: np.ndarray, k: int, rhs: np.ndarray,
-                      work: np.ndarray, y: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover
-    """Least-squares solution of ``a[:, cols[:k]] p = rhs`` by Householder QR.
-
-    Args:
-        a: Matrix, shape ``(m, n)``.
-        cols: Column indices; the first ``k`` are used.
-        k: Number of columns.
-        rhs: Right-hand side, shape ``(m,)``.
-        work: Scratch, shape ``(m, n)`` or larger.
-        y: Scratch, shape ``(m,)``.
-        out: Solution for the selected columns, shape ``(n,)`` (first ``k`` entries written).
-    """
-    m = a.shape[0]
-    for j in range(k):
-        c = cols[j]
-        for i in range(m):
-            work[i, j] = a[i, c]
-    for i in range(m):
-        y[i] = rhs[i]
-    for j in range(k):
-        norm = 0.0
-        for i in range(j, m):
-            norm += work[i, j] * work[i, j]
-        norm = np.sqrt(norm)
-        if norm == 0.0:
-            continue
-        alpha = -norm if work[j, j] >= 0 else norm
-        v0 = work[j, j] - alpha
-        # Householder vector v = (v0, work[j+1:, j]); H = I - 2 v vᵀ / vᵀv
-        vtv = v0 * v0
-        for i in range(j + 1, m):
-            vtv += work[i, j] * work[i, j]
-        if vtv == 0.0:
-            continue
-        for jj in range(j + 1, k):
-            s = v0 * work[j, jj]
-            for i in range(j + 1, m):
-                s += work[i, j] * work[i, jj]
-            s = 2.0 * s / vtv
-            work[j, jj] -= s * v0
-            for i in range(j + 1, m):
-                work[i, jj] -= s * work[i, j]
-        s = v0 * y[j]
-        for i in range(j + 1, m):
-            s += work[i, j] * y[i]
-        s = 2.0 * s / vtv
-        y[j] -= s * v0
-        for i in range(j + 1, m):
-            y[i] -= s * work[i, j]
-        work[j, j] = alpha
-    scale = 0.0
-    for j in range(k):
-        scale = max(scale, abs(work[j, j]))
-    for j in range(k - 1, -1, -1):
-        s = y[j]
-        for jj in range(j + 1, k):
-            s -= work[j, jj] * out[jj]
-        d = work[j, j]
-        out[j] = s / d if abs(d) > 1e-13 * scale else 0.0  # rank-deficient column: no move
 
 
 @numba.njit(cache=True)

@@ -264,6 +264,8 @@ class WeightedAllocator(Allocator):
         d = vehicle_defaults(veh)
         self.W_v = as_weight("W_v", d["W_v"] if opt["W_v"] is None else opt["W_v"], veh.n_v)
         self.W_u = as_weight("W_u", d["W_u"] if opt["W_u"] is None else opt["W_u"], veh.n_u)
+        # zero weights raised to 1e-9 of the largest, so every sub-problem has a unique answer
+        self.W_u_floored = np.maximum(self.W_u, 1e-9 * max(self.W_u.max(), 1e-300))
         u_d = d["u_d"] if opt["u_d"] is None else opt["u_d"]
         self.u_d = None if u_d is None else as_vector("u_d", u_d, veh.n_u)
         span_lo = np.where(np.isfinite(self.lower), self.lower, veh.lower)

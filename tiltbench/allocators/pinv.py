@@ -13,6 +13,7 @@ import numba
 import numpy as np
 
 from tiltbench.allocators.base import WeightedAllocator, register
+from tiltbench.allocators.linalg import cholesky_solve, modified_cholesky
 from tiltbench.allocators.problem import Problem
 
 
@@ -46,29 +47,12 @@ def min_norm_core(B: np.ndarray, dv: np.ndarray, w: np.ndarray, du_d: np.ndarray
             gram[k, i] = s
         tr += gram[i, i]
     eps = 1e-12 * max(tr, 1e-300)
+    for i in range(n_v):
+        gram[i, i] += eps
     low = np.zeros((n_v, n_v))
-    for j in range(n_v):  # Cholesky of gram + eps I
-        s = gram[j, j] + eps
-        for k in range(j):
-            s -= low[j, k] * low[j, k]
-        d = np.sqrt(max(s, eps))
-        low[j, j] = d
-        for i in range(j + 1, n_v):
-            t = gram[i, j]
-            for k in range(j):
-                t -= low[i, k] * low[j, k]
-            low[i, j] = t / d
+    modified_cholesky(gram, low, eps)
     y = np.empty(n_v)
-    for i in range(n_v):  # forward then backward substitution
-        s = r[i]
-        for k in range(i):
-            s -= low[i, k] * y[k]
-        y[i] = s / low[i, i]
-    for i in range(n_v - 1, -1, -1):
-        s = y[i]
-        for k in range(i + 1, n_v):
-            s -= low[k, i] * y[k]
-        y[i] = s / low[i, i]
+    cholesky_solve(low, r, y)
     for j in range(n_u):
         s = 0.0
         for i in range(n_v):
@@ -154,8 +138,7 @@ class WPIAllocator(_LinearisedAllocator):
 
     def _solve(self, p: Problem) -> tuple[np.ndarray, int, str, str]:
         bn, dv, dud, lo, hi = self._linearise(p)
-        w = np.maximum(self.W_u, 1e-9 * self.W_u.max())
-        du = solve_wpi(bn, dv, w, np.where(p.free, dud, 0.0))
+        du = solve_wpi(bn, dv, self.W_u_floored, np.where(p.free, dud, 0.0))
         du[~p.free] = 0.0
         u = (p.u0 / self.scale + du) * self.scale
         out = (du < lo - 1e-12) | (du > hi + 1e-12)
@@ -215,8 +198,7 @@ class RPIAllocator(_LinearisedAllocator):
 
     def _solve(self, p: Problem) -> tuple[np.ndarray, int, str, str]:
         bn, dv, dud, lo, hi = self._linearise(p)
-        w = np.maximum(self.W_u, 1e-9 * self.W_u.max())
-        du, it, met = solve_rpi(bn, dv, w, dud, lo, hi)
+        du, it, met = solve_rpi(bn, dv, self.W_u_floored, dud, lo, hi)
         u = (p.u0 / self.scale + du) * self.scale
         if not met:
             return u, it, "infeasible_demand", "demand left after redistributing to all actuators"

@@ -91,7 +91,7 @@ class QPAllocator(WLSAllocator):
         u0n = p.u0 / g
         lo_n, hi_n = p.lower / g - u0n, p.upper / g - u0n
         ud_n = self.desired(p) / g - u0n
-        wu = np.maximum(self.W_u, 1e-9 * self.W_u.max())
+        wu = self.W_u_floored
         a, b = _stack(bn, dv, self.W_v, wu, ud_n, self.gamma)
         du, it, st = self._qp.solve(a, b, lo_n, hi_n, self._prev)
         if not np.all(np.isfinite(du)):

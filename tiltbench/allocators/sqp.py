@@ -37,43 +37,11 @@ import numpy as np
 from tiltbench.allocators.activeset import active_set_lsq, initial_working_set
 from tiltbench.allocators.base import WeightedAllocator, register
 from tiltbench.allocators.fastmodel import FastModel
+from tiltbench.allocators.linalg import modified_cholesky
 from tiltbench.allocators.problem import Problem
 
 OPTIMAL, MAX_ITER, FAILED = 0, 1, 2
 _KERNELS: dict[Any, Any] = {}
-
-
-@numba.njit(cache=True)
-def modified_cholesky(h: np.ndarray, low: np.ndarray, delta: float) -> int:  # pragma: no cover
-    """Cholesky factor of ``h`` with non-positive pivots replaced by ``max(|s|, δ)``.
-
-    ``L Lᵀ = h + E`` with ``E`` diagonal and non-negative: where ``h`` is positive definite
-    ``E = 0`` (the exact Newton step); along a direction of negative curvature the pivot takes
-    its magnitude, so the step still descends with its natural scale instead of being swamped
-    by a uniform shift.
-
-    Returns:
-        Number of modified pivots.
-    """
-    n = h.shape[0]
-    modified = 0
-    for j in range(n):
-        s = h[j, j]
-        for k in range(j):
-            s -= low[j, k] * low[j, k]
-        if not s > delta:
-            s = max(abs(s), delta)
-            modified += 1
-        d = np.sqrt(s)
-        low[j, j] = d
-        for i in range(j + 1, n):
-            t = h[i, j]
-            for k in range(j):
-                t -= low[i, k] * low[j, k]
-            low[i, j] = t / d
-        for i in range(j):
-            low[i, j] = 0.0
-    return modified
 
 
 def _make_kernel(evaluate: Any, hessian: Any) -> Any:

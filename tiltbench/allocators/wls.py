@@ -12,8 +12,9 @@ from typing import Any, ClassVar
 import numba
 import numpy as np
 
-from tiltbench.allocators.activeset import MAX_ITERATIONS, active_set_lsq, householder_lstsq
+from tiltbench.allocators.activeset import MAX_ITERATIONS, active_set_lsq
 from tiltbench.allocators.base import WeightedAllocator, register
+from tiltbench.allocators.linalg import householder_lstsq
 from tiltbench.allocators.problem import Problem
 
 
@@ -40,6 +41,19 @@ _ERRORS = {1: ("B", "contains NaN or infinite values"), 2: ("v", "contains NaN o
            6: ("W_v", "weights must be finite and >= 0"),
            7: ("W_u", "weights must be finite and >= 0"), 8: ("u_d", "contains NaN values"),
            9: ("u0", "contains NaN values"), 10: ("working_set", "entries must be -1, 0 or 1")}
+
+
+@numba.njit(cache=True)
+def _sq_residual(a: np.ndarray, b: np.ndarray, u: np.ndarray,
+                 rows: int) -> float:  # pragma: no cover
+    """``Σ_{i < rows} (a u − b)_i²``."""
+    s = 0.0
+    for i in range(rows):
+        r = -b[i]
+        for j in range(a.shape[1]):
+            r += a[i, j] * u[j]
+        s += r * r
+    return s
 
 
 @numba.njit(cache=True)
@@ -97,15 +111,8 @@ def wls_core(B, v, lo, hi, wv, wu, ud, gamma, u, ws, init_ws, max_iter, check): 
         if init_ws:
             ws[j] = -1 if u[j] <= lo[j] else (1 if u[j] >= hi[j] else 0)
     it, st = active_set_lsq(a, b, lo, hi, u, ws, max_iter)
-    cost = 0.0
-    r_b = 0.0
-    for i in range(m):
-        r = -b[i]
-        for j in range(n_u):
-            r += a[i, j] * u[j]
-        cost += r * r
-        if i < n_v:
-            r_b += r * r
+    r_b = _sq_residual(a, b, u, n_v)
+    cost = r_b + _sq_residual(a[n_v:], b[n_v:], u, n_u)
     r_f = r_b
     active = False
     for j in range(n_u):
@@ -115,12 +122,7 @@ def wls_core(B, v, lo, hi, wv, wu, ud, gamma, u, ws, init_ws, max_iter, check): 
         cols = np.arange(n_u)
         p = np.zeros(n_u)
         householder_lstsq(a, cols, n_u, b, np.empty((m, n_u)), np.empty(m), p)
-        r_f = 0.0
-        for i in range(n_v):
-            r = -b[i]
-            for j in range(n_u):
-                r += a[i, j] * p[j]
-            r_f += r * r
+        r_f = _sq_residual(a, b, p, n_v)
     return it, st, cost, 0, np.sqrt(r_b) / sg, np.sqrt(r_f) / sg
 
 
