@@ -1,0 +1,1 @@
+"""Outer loops that produce pseudo-controls, the simulator step and the shared closed loop."""

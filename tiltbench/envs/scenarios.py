@@ -1,0 +1,107 @@
+"""Scenarios as data: reference profiles shared by RL episodes and classical closed loops.
+
+A :class:`Scenario` is a set of piecewise-constant step sequences, one per reference channel,
+plus its duration. The same scenario drives an environment episode and
+:func:`tiltbench.control.closed_loop.run_closed_loop`, so a policy and a classical controller
+are measured on identical references.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Piecewise-constant references.
+
+    Attributes:
+        name: Identifier.
+        channels: Reference channel names (e.g. ``("theta", "psi")``), SI units (rad).
+        times: Switching times per channel [s], each starting at 0.
+        values: Reference value from each switching time on, per channel.
+        duration: Episode length [s].
+        commanded: Channels the scenario moves on purpose (the others should stay put: their
+            error is cross-coupling, seed 000 Table 5).
+    """
+
+    name: str
+    channels: tuple[str, ...]
+    times: tuple[tuple[float, ...], ...]
+    values: tuple[tuple[float, ...], ...]
+    duration: float
+    commanded: tuple[str, ...] = field(default=())
+
+    def __post_init__(self) -> None:
+        if len(self.times) != len(self.channels) or len(self.values) != len(self.channels):
+            raise ValueError("times, values: need one sequence per channel")
+        for t, v in zip(self.times, self.values, strict=True):
+            if len(t) != len(v) or not t or t[0] != 0.0 or np.any(np.diff(t) <= 0):
+                raise ValueError("times: each channel needs increasing times starting at 0")
+        if not self.duration > 0:
+            raise ValueError("duration: must be positive")
+
+    def reference(self, t: float | np.ndarray) -> np.ndarray:
+        """Reference at time(s) ``t``: shape ``(n_channels,)`` or ``(len(t), n_channels)``."""
+        ta = np.asarray(t, dtype=float)
+        out = [np.asarray(v)[np.searchsorted(np.asarray(ts), ta, side="right") - 1]
+               for ts, v in zip(self.times, self.values, strict=True)]
+        return np.stack(out, axis=-1)
+
+    @property
+    def commanded_mask(self) -> np.ndarray:
+        """Boolean mask of the commanded channels."""
+        return np.array([c in self.commanded for c in self.channels])
+
+    def step_times(self, channel: str) -> list[tuple[float, float, float]]:
+        """``(t_start, previous value, new value)`` of every step of a channel."""
+        i = self.channels.index(channel)
+        ts, vs = self.times[i], self.values[i]
+        return [(ts[k], vs[k - 1], vs[k]) for k in range(1, len(ts))]
+
+
+def pvtol_pitch_steps(amplitude_deg: float = 20.0, hold: float = 20.0) -> Scenario:
+    """Seed 000 §3.1 pitch-varying case: θ steps 0 → +A → −A → 0, ψ held at 0."""
+    a = np.radians(amplitude_deg)
+    return Scenario("pitch_steps", ("theta", "psi"),
+                    ((0.0, 2.0, 2.0 + hold, 2.0 + 2 * hold), (0.0,)),
+                    ((0.0, a, -a, 0.0), (0.0,)), 2.0 + 3 * hold, commanded=("theta",))
+
+
+def pvtol_yaw_steps(amplitude_deg: float = 20.0, hold: float = 20.0) -> Scenario:
+    """Seed 000 §3.1 yaw-varying case: ψ steps 0 → +A → −A → 0, θ held at 0."""
+    a = np.radians(amplitude_deg)
+    return Scenario("yaw_steps", ("theta", "psi"),
+                    ((0.0,), (0.0, 2.0, 2.0 + hold, 2.0 + 2 * hold)),
+                    ((0.0,), (0.0, a, -a, 0.0)), 2.0 + 3 * hold, commanded=("psi",))
+
+
+def random_steps(rng: np.random.Generator, channels: tuple[str, ...], limits: np.ndarray,
+                 duration: float, mean_hold: float = 4.0) -> Scenario:
+    """Random step sequences for training: exponential hold times, uniform levels.
+
+    Args:
+        rng: Random generator (the env's ``np_random``).
+        channels: Channel names.
+        limits: Largest reference magnitude per channel (rad).
+        duration: Length [s].
+        mean_hold: Mean time between steps [s].
+    """
+    times, values = [], []
+    for lim in np.asarray(limits, dtype=float):
+        ts = [0.0]
+        while True:
+            nxt = ts[-1] + rng.exponential(mean_hold) + 0.5
+            if nxt >= duration:
+                break
+            ts.append(float(nxt))
+        times.append(tuple(ts))
+        values.append(tuple(float(v) for v in rng.uniform(-lim, lim, len(ts))))
+    return Scenario("random_steps", tuple(channels), tuple(times), tuple(values), duration,
+                    commanded=tuple(channels))
+
+
+PVTOL_SCENARIOS = {"pitch_steps": pvtol_pitch_steps, "yaw_steps": pvtol_yaw_steps}
+"""Named PVTOL scenarios (seed 000 §3.1)."""
