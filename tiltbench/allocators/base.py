@@ -146,8 +146,25 @@ class Allocator(ABC):
         self._rate = vehicle.rate_limit
         self._setup()
 
+    TRANSIENT: ClassVar[tuple[str, ...]] = ("model",)
+    """Attributes rebuilt after unpickling (compiled code, solver workspaces)."""
+
     def _setup(self) -> None:  # noqa: B027 - optional hook
         """Validate options and precompute; override in subclasses."""
+
+    def _rebuild(self) -> None:  # noqa: B027 - optional hook
+        """Recreate the ``TRANSIENT`` attributes of a subclass after unpickling."""
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        for key in self.TRANSIENT:
+            state.pop(key, None)
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self.model = fast_model(self.vehicle)
+        self._rebuild()
 
     def reset(self) -> None:  # noqa: B027 - optional hook
         """Forget warm-start state (active sets, previous solutions)."""

@@ -80,6 +80,11 @@ class QPAllocator(WLSAllocator):
         self._qp = OSQPBoxLSQ(self.vehicle.n_u, eps, self.max_iter)
         self._prev: np.ndarray | None = None
 
+    TRANSIENT: ClassVar[tuple[str, ...]] = ("model", "_qp")
+
+    def _rebuild(self) -> None:
+        self._qp = OSQPBoxLSQ(self.vehicle.n_u, float(self.options["eps"]), self.max_iter)
+
     def reset(self) -> None:
         self._prev = None
 

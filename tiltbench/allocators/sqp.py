@@ -287,6 +287,14 @@ class SQPAllocator(WeightedAllocator):
         self._ws: np.ndarray | None = None
         self._prev: np.ndarray | None = None
 
+    TRANSIENT: ClassVar[tuple[str, ...]] = ("model", "_kernel", "_nlp")
+
+    def _rebuild(self) -> None:
+        if self.method == "ipopt":
+            self._build_ipopt()
+        else:
+            self._kernel = sqp_kernel(self.model)
+
     def reset(self) -> None:
         self._ws = None
         self._prev = None

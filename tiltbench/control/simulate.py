@@ -9,7 +9,7 @@ from tiltbench.vehicles.base import Vehicle
 
 def rk4_step(vehicle: Vehicle, x: np.ndarray, u: np.ndarray, dt: float,
              u_dot: np.ndarray | None = None, u_ddot: np.ndarray | None = None,
-             substeps: int = 1) -> np.ndarray:
+             substeps: int = 1, extra: np.ndarray | None = None) -> np.ndarray:
     """Advance ``x`` by ``dt`` with classical Runge–Kutta, actuators held over the period.
 
     Args:
@@ -20,15 +20,22 @@ def rk4_step(vehicle: Vehicle, x: np.ndarray, u: np.ndarray, dt: float,
         u_dot: Actuator rates for the inertial terms, shape ``(..., n_u)``.
         u_ddot: Actuator accelerations, shape ``(..., n_u)``.
         substeps: RK4 steps per period.
+        extra: Constant term added to the state derivative over the period (external
+            disturbances, e.g. a moment divided by the inertia), shape ``(..., n_x)``.
 
     Returns:
         The state after ``dt``, same shape as ``x``.
     """
     h = dt / substeps
+    add = 0.0 if extra is None else extra
+
+    def f(xx: np.ndarray) -> np.ndarray:
+        return vehicle.dynamics(xx, u, u_dot, u_ddot) + add
+
     for _ in range(substeps):
-        k1 = vehicle.dynamics(x, u, u_dot, u_ddot)
-        k2 = vehicle.dynamics(x + 0.5 * h * k1, u, u_dot, u_ddot)
-        k3 = vehicle.dynamics(x + 0.5 * h * k2, u, u_dot, u_ddot)
-        k4 = vehicle.dynamics(x + h * k3, u, u_dot, u_ddot)
+        k1 = f(x)
+        k2 = f(x + 0.5 * h * k1)
+        k3 = f(x + 0.5 * h * k2)
+        k4 = f(x + h * k3)
         x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
     return x

@@ -190,9 +190,10 @@ class ActuatorModel:
         self.dt = float(dt)
         self.batch = int(batch)
         ones = np.ones((self.batch, self.n_u))
-        self.bandwidth_scale = ones if bandwidth_scale is None else np.asarray(bandwidth_scale)
-        self.delay_scale = ones if delay_scale is None else np.asarray(delay_scale)
-        self.rate_scale = ones if rate_scale is None else np.asarray(rate_scale)
+        self.bandwidth_scale = (ones if bandwidth_scale is None
+                                else np.array(bandwidth_scale, dtype=float))
+        self.delay_scale = ones.copy() if delay_scale is None else np.array(delay_scale, float)
+        self.rate_scale = ones.copy() if rate_scale is None else np.array(rate_scale, float)
         for nm in ("bandwidth_scale", "delay_scale", "rate_scale"):
             arr = getattr(self, nm)
             if arr.shape != (self.batch, self.n_u) or np.any(~np.isfinite(arr)) or np.any(arr <= 0):
@@ -201,25 +202,59 @@ class ActuatorModel:
         self.reset(0.5 * (self.lower + self.upper))
 
     def _build(self) -> None:
-        num = np.empty((self.batch, self.n_u, 3))
-        den = np.empty((self.batch, self.n_u, 3))
-        delay = np.empty((self.batch, self.n_u), dtype=int)
-        rate = np.empty((self.batch, self.n_u))
-        cache: dict[tuple[int, float], ChannelSpec] = {}
+        self.num = np.empty((self.batch, self.n_u, 3))
+        self.den = np.empty((self.batch, self.n_u, 3))
+        self.delay_samples = np.empty((self.batch, self.n_u), dtype=int)
+        self.rate_limits = np.empty((self.batch, self.n_u))
+        self._cache: dict[tuple[int, float], ChannelSpec] = {}
         for b in range(self.batch):
-            for j, ch in enumerate(self.channels):
-                # Scaling the bandwidth by s is discretising the same model at dt·s.
-                key = (j, float(self.bandwidth_scale[b, j]))
-                if key not in cache:
-                    cache[key] = rediscretise(ch, self.dt * key[1])
-                d = cache[key]
-                num[b, j], den[b, j] = d.num, d.den
-                delay[b, j] = int(round(ch.delay * self.delay_scale[b, j] / self.dt))
-                rate[b, j] = ch.rate_limit * self.rate_scale[b, j]
-        self.num, self.den, self.delay_samples, self.rate_limits = num, den, delay, rate
-        self._dc = num.sum(-1) / den.sum(-1)
-        self._hist_len = int(delay.max()) + 2
-        self._idx = delay[..., None] + np.arange(2)  # c[k-d], c[k-d-1] in the history
+            self._coefficients(b)
+        self._dc = self.num.sum(-1) / self.den.sum(-1)
+        self._hist_len = int(self.delay_samples.max()) + 2
+        self._idx = self.delay_samples[..., None] + np.arange(2)  # c[k-d], c[k-d-1]
+
+    def _coefficients(self, b: int) -> None:
+        """Discretise instance ``b``'s channels with its scale factors."""
+        for j, ch in enumerate(self.channels):
+            # Scaling the bandwidth by s is discretising the same model at dt·s.
+            key = (j, float(self.bandwidth_scale[b, j]))
+            if key not in self._cache:
+                self._cache[key] = rediscretise(ch, self.dt * key[1])
+            d = self._cache[key]
+            self.num[b, j], self.den[b, j] = d.num, d.den
+            self.delay_samples[b, j] = int(round(ch.delay * self.delay_scale[b, j] / self.dt))
+            self.rate_limits[b, j] = ch.rate_limit * self.rate_scale[b, j]
+
+    def reset_instance(self, b: int, position: np.ndarray,
+                       scales: np.ndarray | None = None) -> None:
+        """Restart instance ``b`` at rest at ``position``, optionally with new scale factors.
+
+        Args:
+            b: Instance index.
+            position: Actuator positions, shape ``(n_u,)``.
+            scales: ``(3, n_u)`` bandwidth, delay and rate-limit factors (None: keep).
+        """
+        if scales is not None:
+            sc = np.asarray(scales, dtype=float)
+            if sc.shape != (3, self.n_u) or np.any(~np.isfinite(sc)) or np.any(sc <= 0):
+                raise ValueError(f"scales: expected positive finite shape (3, {self.n_u})")
+            self.bandwidth_scale[b], self.delay_scale[b], self.rate_scale[b] = sc
+            self._coefficients(b)
+            self._dc[b] = self.num[b].sum(-1) / self.den[b].sum(-1)
+            need = int(self.delay_samples[b].max()) + 2
+            if need > self._hist_len:  # a longer delay: grow the history, holding its tail
+                pad = np.repeat(self.hist[..., -1:], need - self._hist_len, axis=-1)
+                self.hist = np.concatenate([self.hist, pad], axis=-1)
+                self._hist_len = need
+            self._idx[b] = self.delay_samples[b][:, None] + np.arange(2)
+        pos = np.clip(np.asarray(position, dtype=float), self.lower, self.upper)
+        self.y1[b] = pos
+        self.y2[b] = pos
+        with np.errstate(divide="ignore", invalid="ignore"):
+            cmd = np.where(self._dc[b] != 0, pos / self._dc[b], pos)
+        self.hist[b] = cmd[:, None]
+        self.rate[b] = 0.0
+        self.accel[b] = 0.0
 
     @classmethod
     def randomised(

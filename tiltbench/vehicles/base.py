@@ -115,6 +115,11 @@ class Vehicle(ABC):
         """Number of states."""
         return len(self.state_names)
 
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        state["_ca_funcs"] = {}  # CasADi functions are rebuilt on demand
+        return state
+
     def replace(self, **overrides: Any) -> Vehicle:
         """A copy of this vehicle with some parameters replaced (unknown names raise TypeError)."""
         return type(self)(dataclasses.replace(self.params, **overrides))

@@ -1,0 +1,75 @@
+"""Drawing the vehicles for ``render_mode="rgb_array"`` / ``"human"`` (matplotlib)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+
+def _figure_to_array(fig: Any) -> np.ndarray:
+    fig.canvas.draw()
+    buf = np.asarray(fig.canvas.buffer_rgba())
+    return buf[..., :3].copy()
+
+
+def render_pvtol(vehicle: Any, x: np.ndarray, u: np.ndarray, reference: np.ndarray,
+                 fig: Any = None, human: bool = False) -> tuple[np.ndarray, Any]:
+    """Side view (pitch) and top view (yaw) of the bench with thrust vectors and tilts.
+
+    Args:
+        vehicle: The PVTOL model.
+        x: State ``[θ, ψ, q, r]``.
+        u: Actuators ``[T_1, δ_1, …]``.
+        reference: ``[θ_ref, ψ_ref]``.
+        fig: A figure from a previous call (reused).
+        human: Show the figure on screen as well.
+
+    Returns:
+        ``(frame (H, W, 3) uint8, figure)``.
+    """
+    import matplotlib
+
+    if not human:
+        matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    p = vehicle.params
+    if fig is None:
+        fig, _ = plt.subplots(1, 2, figsize=(6.4, 3.2), dpi=80)
+    ax_side, ax_top = fig.axes
+    for ax in fig.axes:
+        ax.clear()
+        ax.set_xlim(-0.35, 0.35)
+        ax.set_ylim(-0.35, 0.35)
+        ax.set_aspect("equal")
+        ax.set_xticks([])
+        ax.set_yticks([])
+    theta, psi = x[0], x[1]
+    scale = 0.15 / max(p.thrust_max, 1e-9)
+    for ax, ang, ref, title in ((ax_side, theta, reference[0], "pitch θ"),
+                                (ax_top, psi, reference[1], "yaw ψ")):
+        ax.set_title(f"{title} {np.degrees(ang):5.1f}° (ref {np.degrees(ref):5.1f}°)",
+                     fontsize=8)
+        d = np.array([np.cos(ang), np.sin(ang)])
+        r_ref = np.array([np.cos(ref), np.sin(ref)])
+        ax.plot([-0.3 * r_ref[0], 0.3 * r_ref[0]], [-0.3 * r_ref[1], 0.3 * r_ref[1]], "--",
+                color="0.7", lw=1)
+        ax.plot([-0.3 * d[0], 0.3 * d[0]], [-0.3 * d[1], 0.3 * d[1]], color="k", lw=3)
+        for i in range(p.n_rotors):
+            s = 1.0 if p.forward[i] else -1.0
+            pos = s * p.arm[i] * d
+            t_i, delta = u[2 * i], u[2 * i + 1]
+            normal = np.array([-d[1], d[0]])
+            if ax is ax_side:  # thrust up, out of the beam
+                vec = normal * t_i * scale
+            else:  # top view: the tilt turns the thrust sideways
+                vec = normal * t_i * scale * np.sin(delta) * 4.0
+            ax.add_patch(plt.Circle(pos, 0.02, color="tab:blue"))
+            ax.arrow(*pos, *vec, width=0.006, color="tab:red", length_includes_head=True)
+            if ax is ax_top:
+                ax.text(*(pos + 0.04), f"d{i + 1} {np.degrees(delta):.0f} deg", fontsize=6)
+    frame = _figure_to_array(fig)
+    if human:
+        plt.pause(0.001)
+    return frame, fig
