@@ -27,6 +27,12 @@ def test_vehicles_lists_actuators_limits_and_pseudo_controls(capsys):
         assert token in out
 
 
+def test_envs_lists_the_registered_environments(capsys):
+    assert main(["envs"]) == 0
+    out = capsys.readouterr().out
+    assert "tiltbench/PVTOL-v0" in out and "action_mode=actuator" in out
+
+
 def test_unknown_vehicle_is_an_error(capsys):
     assert main(["vehicles", "blimp"]) == 2
     assert "unknown vehicle" in capsys.readouterr().err

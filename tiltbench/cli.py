@@ -19,6 +19,20 @@ def _cmd_vehicles(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_envs(args: argparse.Namespace) -> int:
+    import gymnasium as gym
+
+    from tiltbench.envs import ENV_IDS
+
+    for env_id in ENV_IDS:
+        for mode in ("pseudo", "actuator"):
+            env = gym.make(env_id, action_mode=mode)
+            print(f"{env_id}  action_mode={mode:<8}  action {env.action_space}  "
+                  f"observation {env.observation_space.shape}")
+            env.close()
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``tiltbench`` command."""
     parser = argparse.ArgumentParser(
@@ -32,6 +46,8 @@ def build_parser() -> argparse.ArgumentParser:
                        "pseudo-controls")
     p.add_argument("names", nargs="*", help="vehicles to show (default: all)")
     p.set_defaults(func=_cmd_vehicles)
+    p = sub.add_parser("envs", help="list the registered Gymnasium environments and their spaces")
+    p.set_defaults(func=_cmd_envs)
     return parser
 
 

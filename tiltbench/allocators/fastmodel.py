@@ -184,6 +184,134 @@ class FastModel:
         return self(x, u)[0]
 
 
+_STEP_WRAPPER = """
+static casadi_real tb_sw[{sz_w}];
+static casadi_int tb_siw[{sz_iw}];
+/* n rows: x (n, nx) in place, u, ud, udd (n, nu), extra (n, nx); row-major */
+void tb_step_batch(int n, double* x, const double* u, const double* ud, const double* udd,
+                   const double* extra, double dt) {{
+  const casadi_real* arg[{sz_arg}] = {{0}};
+  casadi_real* res[{sz_res}] = {{0}};
+  double out[{nx}];
+  for (int i = 0; i < n; ++i) {{
+    arg[0] = x + i * {nx}; arg[1] = u + i * {nu}; arg[2] = ud + i * {nu};
+    arg[3] = udd + i * {nu}; arg[4] = extra + i * {nx}; arg[5] = &dt;
+    res[0] = out;
+    tb_rk4(arg, res, tb_siw, tb_sw, 0);
+    for (int k = 0; k < {nx}; ++k) x[i * {nx} + k] = out[k];
+  }}
+}}
+"""
+
+
+def _compile(code: str) -> ctypes.CDLL | None:
+    """Compile C code into the cache (keyed by its hash) and load it; None without a compiler."""
+    cc = _compiler()
+    if cc is None:
+        return None
+    key = hashlib.sha256(code.encode()).hexdigest()[:20]
+    if key in _LIBS:
+        return _LIBS[key]
+    out_dir = cache_dir()
+    lib_path = out_dir / f"tb_{key}.so"
+    if not lib_path.exists():
+        try:
+            out_dir.mkdir(parents=True, exist_ok=True)
+            c_path = out_dir / f"tb_{key}.c"
+            c_path.write_text(code)
+            tmp_lib = out_dir / f"tb_{key}.{os.getpid()}.so"
+            subprocess.run([cc, "-O2", "-shared", "-fPIC", "-o", str(tmp_lib), str(c_path),
+                            "-lm"], check=True, capture_output=True, timeout=120)
+            os.replace(tmp_lib, lib_path)  # atomic: parallel builders never see a partial file
+        except (OSError, subprocess.SubprocessError):
+            return None
+    lib = ctypes.CDLL(str(lib_path))
+    _LIBS[key] = lib
+    return lib
+
+
+class FastStepper:
+    """One RK4 control period of the full dynamics, compiled from the CasADi graph.
+
+    ``step(x, u, u_dot, u_ddot, extra, dt)`` advances a batch in place (actuators held over
+    the period, ``extra`` a constant derivative term), in one C call; without a compiler it
+    falls back to :func:`tiltbench.control.simulate.rk4_step` in numpy. Both integrate the
+    same equations (tested to 1e-12).
+
+    Args:
+        vehicle: The vehicle.
+        substeps: RK4 steps per period.
+    """
+
+    def __init__(self, vehicle: Vehicle, substeps: int = 1) -> None:
+        import casadi as ca
+
+        self.vehicle = vehicle
+        self.substeps = int(substeps)
+        nx, nu = vehicle.n_x, vehicle.n_u
+        x = ca.SX.sym("x", nx)
+        u = ca.SX.sym("u", nu)
+        ud = ca.SX.sym("ud", nu)
+        udd = ca.SX.sym("udd", nu)
+        extra = ca.SX.sym("extra", nx)
+        dt = ca.SX.sym("dt")
+        dyn = vehicle.casadi_function("dynamics")
+        h = dt / self.substeps
+        xs = x
+        for _ in range(self.substeps):
+            k1 = dyn(xs, u, ud, udd) + extra
+            k2 = dyn(xs + 0.5 * h * k1, u, ud, udd) + extra
+            k3 = dyn(xs + 0.5 * h * k2, u, ud, udd) + extra
+            k4 = dyn(xs + h * k3, u, ud, udd) + extra
+            xs = xs + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+        fn = ca.Function("tb_rk4", [x, u, ud, udd, extra, dt], [xs])
+        with tempfile.TemporaryDirectory() as tmp:
+            gen = ca.CodeGenerator("tb_rk4.c", {"with_header": False})
+            gen.add(fn)
+            code = Path(gen.generate(tmp + os.sep)).read_text()
+        code += _STEP_WRAPPER.format(sz_w=max(fn.sz_w(), 1), sz_iw=max(fn.sz_iw(), 1),
+                                     sz_arg=max(fn.sz_arg(), 6), sz_res=max(fn.sz_res(), 1),
+                                     nx=nx, nu=nu)
+        lib = _compile(code)
+        self.compiled = lib is not None
+        if lib is not None:
+            self._fn = lib.tb_step_batch
+            self._fn.argtypes = [ctypes.c_int] + [ctypes.c_void_p] * 5 + [ctypes.c_double]
+            self._fn.restype = None
+
+    def step(self, x: np.ndarray, u: np.ndarray, u_dot: np.ndarray | None,
+             u_ddot: np.ndarray | None, extra: np.ndarray | None, dt: float) -> np.ndarray:
+        """The state after ``dt`` for a batch (``x`` ``(B, n_x)``, the rest ``(B, n_u)``)."""
+        from tiltbench.control.simulate import rk4_step
+
+        if not self.compiled:
+            return rk4_step(self.vehicle, x, u, dt, u_dot, u_ddot, self.substeps, extra)
+        b = x.shape[0]
+        xo = np.array(x, dtype=np.float64, order="C")  # the C loop writes in place
+        zu, zx = self._zeros(b)
+        ptrs = []
+        for arr, zero in ((u, zu), (u_dot, zu), (u_ddot, zu), (extra, zx)):
+            if arr is None:
+                arr = zero
+            elif not (arr.dtype == np.float64 and arr.flags.c_contiguous):
+                arr = np.ascontiguousarray(arr, dtype=np.float64)
+            ptrs.append(arr)
+        self._fn(b, xo.ctypes.data, ptrs[0].ctypes.data, ptrs[1].ctypes.data,
+                 ptrs[2].ctypes.data, ptrs[3].ctypes.data, float(dt))
+        return xo
+
+    def _zeros(self, b: int) -> tuple[np.ndarray, np.ndarray]:
+        if getattr(self, "_zb", None) is None or self._zb[0].shape[0] != b:
+            self._zb = (np.zeros((b, self.vehicle.n_u)), np.zeros((b, self.vehicle.n_x)))
+        return self._zb
+
+    def __getstate__(self) -> dict:
+        return {"vehicle": self.vehicle, "substeps": self.substeps}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__init__(state["vehicle"], state["substeps"])
+
+
 _MODELS: dict[int, FastModel] = {}
 
 

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from tiltbench.allocators.base import Allocator
-from tiltbench.control.simulate import rk4_step
+from tiltbench.allocators.fastmodel import FastStepper
 from tiltbench.envs.scenarios import Scenario
 from tiltbench.vehicles.base import Vehicle
 
@@ -99,6 +99,7 @@ def run_closed_loop(vehicle: Vehicle, controller: Callable[[np.ndarray, np.ndarr
     if state_index is None:
         state_index = tuple(vehicle.state_names.index(c) for c in scenario.channels)
     act = vehicle.actuator_model(dt) if actuator_dynamics else None
+    stepper = FastStepper(vehicle, substeps)
     if act is not None:
         act.reset(u_pos)
     if hasattr(controller, "reset"):
@@ -133,7 +134,8 @@ def run_closed_loop(vehicle: Vehicle, controller: Callable[[np.ndarray, np.ndarr
         logs["st"].append(res.solve_time)
         logs["it"].append(res.iterations)
         logs["status"].append(res.status)
-        x = rk4_step(vehicle, x, applied, dt, rate, accel, substeps=substeps)
+        x = stepper.step(x[None, :], applied[None, :], rate[None, :], accel[None, :], None,
+                         dt)[0]
         u_pos = applied
         if not np.all(np.isfinite(x)) or (envelope is not None and not envelope(x)):
             terminated = True

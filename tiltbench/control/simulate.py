@@ -29,8 +29,12 @@ def rk4_step(vehicle: Vehicle, x: np.ndarray, u: np.ndarray, dt: float,
     h = dt / substeps
     add = 0.0 if extra is None else extra
 
+    u = np.asarray(u, dtype=float)
+    if not (np.all(np.isfinite(u)) and u.shape[-1] == vehicle.n_u):
+        raise ValueError("u: expected finite actuator positions of shape (..., n_u)")
+
     def f(xx: np.ndarray) -> np.ndarray:
-        return vehicle.dynamics(xx, u, u_dot, u_ddot) + add
+        return vehicle.dynamics_unchecked(xx, u, u_dot, u_ddot) + add
 
     for _ in range(substeps):
         k1 = f(x)

@@ -48,7 +48,7 @@ from gymnasium.vector import VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from tiltbench.allocators import Allocator, make_allocator
-from tiltbench.control.simulate import rk4_step
+from tiltbench.allocators.fastmodel import FastStepper
 from tiltbench.envs.scenarios import PVTOL_SCENARIOS, Scenario, random_steps
 from tiltbench.vehicles import make_vehicle
 from tiltbench.vehicles.actuators import ActuatorModel
@@ -147,6 +147,11 @@ class PVTOLCore:
         self.steps = np.zeros(batch, dtype=int)
         self.scenarios: list[Scenario] = [None] * batch  # type: ignore[list-item]
         self.act: ActuatorModel | None = None
+        self.stepper = FastStepper(veh)
+        # references of every instance as padded step tables (vectorised lookup)
+        self._ref_t = np.full((batch, 2, 1), np.inf)
+        self._ref_v = np.zeros((batch, 2, 1))
+        self._mask = np.zeros((batch, 2), dtype=bool)
         self.stuck = np.full((batch, veh.n_u), np.nan)
 
     # -- episodes ----------------------------------------------------------------------
@@ -161,6 +166,7 @@ class PVTOLCore:
                                              self.max_steps * self.dt)
         else:
             self.scenarios[i] = PVTOL_SCENARIOS[spec]()
+        self._store_references(i, self.scenarios[i])
         x = self.x_trim.copy()
         x[:2] = rng.uniform(-1, 1, 2) * np.radians(2.0)
         self.x[i] = x
@@ -174,6 +180,19 @@ class PVTOLCore:
         if self.allocators:
             self.allocators[i].reset()
 
+    def _store_references(self, i: int, sc: Scenario) -> None:
+        k = max(len(t) for t in sc.times)
+        if k > self._ref_t.shape[2]:
+            grow = k - self._ref_t.shape[2]
+            self._ref_t = np.concatenate([self._ref_t, np.full((self.batch, 2, grow), np.inf)], 2)
+            self._ref_v = np.concatenate([self._ref_v, np.zeros((self.batch, 2, grow))], 2)
+        self._ref_t[i] = np.inf
+        self._ref_v[i] = 0.0
+        for c, (ts, vs) in enumerate(zip(sc.times, sc.values, strict=True)):
+            self._ref_t[i, c, :len(ts)] = ts
+            self._ref_v[i, c, :len(vs)] = vs
+        self._mask[i] = sc.commanded_mask
+
     def _actuators(self) -> ActuatorModel:
         if self.act is None:
             veh = self.vehicle
@@ -185,8 +204,9 @@ class PVTOLCore:
     # -- stepping -------------------------------------------------------------------------
     def references(self) -> np.ndarray:
         """Current references, shape ``(batch, 2)``."""
-        return np.array([sc.reference(k * self.dt) for sc, k in zip(self.scenarios, self.steps,
-                                                                   strict=True)])
+        t = (self.steps * self.dt)[:, None, None]
+        idx = np.sum(self._ref_t <= t + 1e-12, axis=2) - 1
+        return np.take_along_axis(self._ref_v, idx[..., None], axis=2)[..., 0]
 
     def observe(self) -> np.ndarray:
         """Observations, shape ``(batch, n_obs)``, float32."""
@@ -260,12 +280,12 @@ class PVTOLCore:
                 moment[i] += self.rngs[i].normal(0.0, self.disturbance_std, 2)
         extra[:, 2] = moment[:, 0] / veh.params.I_yy
         extra[:, 3] = moment[:, 1] / veh.params.I_zz
-        self.x = rk4_step(veh, self.x, new, self.dt, rate, accel, extra=extra)
+        self.x = self.stepper.step(self.x, new, rate, accel, extra, self.dt)
         self.u = new
         self.steps += 1
         ref = self.references()
         err_deg = np.degrees(ref - self.x[:, :2])
-        mask = np.array([sc.commanded_mask for sc in self.scenarios])
+        mask = self._mask
         sq = (err_deg / 10.0) ** 2
         tracking = -self.w_track * np.sum(np.where(mask, sq, 0.0), axis=1)
         cross = -self.w_cc * np.sum(np.where(mask, 0.0, sq), axis=1)

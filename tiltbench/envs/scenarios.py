@@ -8,6 +8,7 @@ are measured on identical references.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -46,9 +47,13 @@ class Scenario:
     def reference(self, t: float | np.ndarray) -> np.ndarray:
         """Reference at time(s) ``t``: shape ``(n_channels,)`` or ``(len(t), n_channels)``."""
         ta = np.asarray(t, dtype=float)
-        out = [np.asarray(v)[np.searchsorted(np.asarray(ts), ta, side="right") - 1]
-               for ts, v in zip(self.times, self.values, strict=True)]
+        out = [v[np.searchsorted(ts, ta, side="right") - 1] for ts, v in self._arrays]
         return np.stack(out, axis=-1)
+
+    @functools.cached_property
+    def _arrays(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        return [(np.asarray(ts, dtype=float), np.asarray(v, dtype=float))
+                for ts, v in zip(self.times, self.values, strict=True)]
 
     @property
     def commanded_mask(self) -> np.ndarray:

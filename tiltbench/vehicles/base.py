@@ -254,6 +254,21 @@ class Vehicle(ABC):
                            NUMPY.split(udda))
         )
 
+    def dynamics_unchecked(self, x: np.ndarray, u: np.ndarray, u_dot: np.ndarray | None,
+                           u_ddot: np.ndarray | None) -> np.ndarray:
+        """:meth:`dynamics` without input checks, for arrays the caller has validated.
+
+        The simulator's hot path: float64 numpy arrays, no checks, no copies; ``None`` rates
+        mean zero.
+        """
+        ops = NUMPY
+        zeros = [0.0] * self.n_u
+        ud = zeros if u_dot is None else [u_dot[..., i] for i in range(self.n_u)]
+        udd = zeros if u_ddot is None else [u_ddot[..., i] for i in range(self.n_u)]
+        comps = self._dynamics(ops, [x[..., i] for i in range(self.n_x)],
+                               [u[..., i] for i in range(self.n_u)], ud, udd)
+        return np.stack(np.broadcast_arrays(*comps), axis=-1)
+
     def casadi_function(self, name: str) -> Any:
         """Cached ``casadi.Function`` built from the same equations (SX graph).
 

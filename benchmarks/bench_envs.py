@@ -1,0 +1,58 @@
+"""Environment steps per second, against Gymnasium's CartPole-v1 in the same run.
+
+    python benchmarks/bench_envs.py [--steps 5000] [--vector 4096]
+
+Single environments step random actions (resetting at episode ends); the vector env steps
+``--vector`` PVTOL benches at once in actuator mode. Prints a Markdown table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import gymnasium as gym
+import numpy as np
+
+import tiltbench  # noqa: F401  (registers the environments)
+
+
+def steps_per_second(env: gym.Env, steps: int) -> float:
+    env.reset(seed=0)
+    actions = [env.action_space.sample() for _ in range(steps)]
+    t0 = time.perf_counter()
+    for a in actions:
+        *_, term, trunc, _ = env.step(a)
+        if term or trunc:
+            env.reset()
+    return steps / (time.perf_counter() - t0)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--steps", type=int, default=5000)
+    ap.add_argument("--vector", type=int, default=4096)
+    args = ap.parse_args()
+    rows = [("CartPole-v1 (baseline)", steps_per_second(gym.make("CartPole-v1"), args.steps))]
+    for mode, alloc in (("actuator", None), ("pseudo", "svd"), ("pseudo", "wls")):
+        kw = {"action_mode": mode} | ({"allocator": alloc} if alloc else {})
+        env = gym.make("tiltbench/PVTOL-v0", **kw)
+        label = f"PVTOL-v0 {mode}" + (f" ({alloc})" if alloc else "")
+        rows.append((label, steps_per_second(env, args.steps)))
+    vec = gym.make_vec("tiltbench/PVTOL-v0", num_envs=args.vector,
+                       vectorization_mode="vector_entry_point", action_mode="actuator")
+    vec.reset(seed=0)
+    acts = np.random.default_rng(0).uniform(-1, 1, (20, *vec.action_space.shape))
+    t0 = time.perf_counter()
+    for a in acts:
+        vec.step(a)
+    rows.append((f"PVTOL-v0 vector actuator, {args.vector} envs (env-steps/s)",
+                 len(acts) * args.vector / (time.perf_counter() - t0)))
+    base = rows[0][1]
+    print("| environment | steps/s | vs CartPole |\n|---|---:|---:|")
+    for label, sps in rows:
+        print(f"| {label} | {sps:,.0f} | {sps / base:.3f} |")
+
+
+if __name__ == "__main__":
+    main()
