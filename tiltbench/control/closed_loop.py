@@ -69,7 +69,7 @@ def run_closed_loop(vehicle: Vehicle, controller: Callable[[np.ndarray, np.ndarr
                     u0: np.ndarray | None = None, state_index: tuple[int, ...] | None = None,
                     envelope: Callable[[np.ndarray], bool] | None = None,
                     health: Callable[[float], np.ndarray | None] | None = None,
-                    substeps: int = 1) -> TrajectoryLog:
+                    substeps: int = 1, incremental: bool = False) -> TrajectoryLog:
     """Fly a scenario with a controller and an allocator.
 
     Args:
@@ -87,6 +87,8 @@ def run_closed_loop(vehicle: Vehicle, controller: Callable[[np.ndarray, np.ndarr
         envelope: ``envelope(x) -> True`` while inside; the run stops when it returns False.
         health: ``health(t) -> array | None`` actuator health over time (fault injection).
         substeps: RK4 steps per control period.
+        incremental: INDI: pass the measured pseudo-control (the full model's, at the actual
+            actuator state, ``vehicle.measured_pseudo_control``) to the allocator as ``ydot0``.
 
     Returns:
         The :class:`TrajectoryLog`.
@@ -115,7 +117,8 @@ def run_closed_loop(vehicle: Vehicle, controller: Callable[[np.ndarray, np.ndarr
         ref = scenario.reference(t)
         v = np.asarray(controller(x[None, :], ref[None, :]))[0]
         h = None if health is None else health(t)
-        res = allocator.allocate(v, u0=u_pos, x=x, health=h)
+        ydot0 = vehicle.measured_pseudo_control(x, u_pos, rate, accel) if incremental else None
+        res = allocator.allocate(v, u0=u_pos, x=x, health=h, ydot0=ydot0)
         u_cmd = res.u
         if act is not None:
             u_new = act.step(u_cmd)[0]
@@ -147,5 +150,6 @@ def run_closed_loop(vehicle: Vehicle, controller: Callable[[np.ndarray, np.ndarr
         iterations=arr["it"], status=arr["status"].astype(object), channels=scenario.channels,
         commanded=scenario.commanded_mask,
         meta={"vehicle": vehicle.name, "allocator": allocator.name, "scenario": scenario.name,
-              "dt": dt, "state_index": state_index, "actuator_dynamics": actuator_dynamics},
+              "dt": dt, "state_index": state_index, "actuator_dynamics": actuator_dynamics,
+              "incremental": incremental},
         terminated=terminated)

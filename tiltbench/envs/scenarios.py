@@ -108,5 +108,21 @@ def random_steps(rng: np.random.Generator, channels: tuple[str, ...], limits: np
                     commanded=tuple(channels))
 
 
+def quadplane_manoeuvre(attitude_deg: float = 20.0, altitude_step: float = 1.0,
+                        position_step: float = 1.0) -> Scenario:
+    """Seed 001 §4.4: roll and pitch to 20°, then an altitude and a position step.
+
+    Hover 2 s; roll and pitch commanded to ``attitude_deg`` at 2 s and held; at 8 s a climb of
+    ``altitude_step`` [m] and a step of ``position_step`` [m] north and east; 18 s in all.
+    """
+    a = np.radians(attitude_deg)
+    return Scenario(
+        "quadplane_manoeuvre", ("x", "y", "z", "phi", "theta", "psi"),
+        ((0.0, 8.0), (0.0, 8.0), (0.0, 8.0), (0.0, 2.0), (0.0, 2.0), (0.0,)),
+        ((0.0, position_step), (0.0, position_step), (0.0, -altitude_step), (0.0, a), (0.0, a),
+         (0.0,)),
+        18.0, commanded=("x", "y", "z", "phi", "theta"))
+
+
 PVTOL_SCENARIOS = {"pitch_steps": pvtol_pitch_steps, "yaw_steps": pvtol_yaw_steps}
 """Named PVTOL scenarios (seed 000 §3.1)."""

@@ -284,6 +284,13 @@ class QuadPlane(Vehicle):
         wdot = self._angular(list(w), fr.add(moment_b, m_aero, extra))
         return list(vel) + acc + fr.euler_rates(ops, phi, theta, list(w)) + wdot
 
+    def measured_pseudo_control(self, x: np.ndarray, u: np.ndarray, u_dot: np.ndarray,
+                                u_ddot: np.ndarray) -> np.ndarray:
+        """The pseudo-control an IMU would measure: earth-frame linear and body angular
+        accelerations of the *full* model (eq. 30) — INDI's ``ẏ0`` (seed 001 eqs. 4–9).
+        """
+        return self.dynamics(x, u, u_dot, u_ddot)[..., [3, 4, 5, 9, 10, 11]]
+
     # -- trim and actuators --------------------------------------------------------------
     def trim(self, **kwargs: Any) -> tuple[np.ndarray, np.ndarray]:
         """Hover at rest: level attitude, tilts zero, exact hover rotor speeds.
