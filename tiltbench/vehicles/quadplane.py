@@ -286,8 +286,10 @@ class QuadPlane(Vehicle):
 
     def measured_pseudo_control(self, x: np.ndarray, u: np.ndarray, u_dot: np.ndarray,
                                 u_ddot: np.ndarray) -> np.ndarray:
-        """The pseudo-control an IMU would measure: earth-frame linear and body angular
-        accelerations of the *full* model (eq. 30) — INDI's ``ẏ0`` (seed 001 eqs. 4–9).
+        """The pseudo-control an IMU would measure: INDI's ``ẏ0`` (seed 001 eqs. 4–9).
+
+        Earth-frame linear and body angular accelerations of the *full* model (eq. 30), at the
+        actual actuator positions, rates and accelerations.
         """
         return self.dynamics(x, u, u_dot, u_ddot)[..., [3, 4, 5, 9, 10, 11]]
 
