@@ -176,7 +176,7 @@ def test_failed_tilt_servo_with_the_wls_allocator_keeps_flying():
     for _ in range(int(30.0 / 0.005)):
         x = env.core.x
         v = ctrl(x, env.core.references())[0]
-        obs, r, term, trunc, info = env.step(v / env.core.moment_range)
+        obs, r, term, trunc, info = env.step(v / env.core.pseudo_scale)
         assert not term
     assert info["u"][3] == pytest.approx(info["u_command"][3], abs=1e-12)  # held where it stuck
     psi_err = abs(obs[1])

@@ -9,6 +9,8 @@ from __future__ import annotations
 ENV_IDS = {
     "tiltbench/PVTOL-v0": ("tiltbench.envs.pvtol_env:PVTOLEnv",
                            "tiltbench.envs.pvtol_env:PVTOLVectorEnv"),
+    "tiltbench/QuadPlane-v0": ("tiltbench.envs.quadplane_env:QuadPlaneEnv",
+                               "tiltbench.envs.quadplane_env:QuadPlaneVectorEnv"),
 }
 """Registered environment ids → (entry point, vector entry point)."""
 

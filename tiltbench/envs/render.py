@@ -73,3 +73,64 @@ def render_pvtol(vehicle: Any, x: np.ndarray, u: np.ndarray, reference: np.ndarr
     if human:
         plt.pause(0.001)
     return frame, fig
+
+
+def render_body(vehicle: Any, x: np.ndarray, u: np.ndarray, reference: np.ndarray,
+                fig: Any = None, human: bool = False) -> tuple[np.ndarray, Any]:
+    """Top (x–y) and side (x–z) views of a 6-DOF vehicle with its rotors' thrust vectors.
+
+    Works from ``pseudo_control``-independent geometry: the body axes from the Euler angles
+    and, for the quad-plane, each rotor's position and thrust direction (seed 001 eq. 27).
+    """
+    import matplotlib
+
+    if not human:
+        matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    from tiltbench.vehicles import frames as fr
+    from tiltbench.vehicles.backend import NUMPY
+
+    if fig is None:
+        fig, _ = plt.subplots(1, 2, figsize=(6.4, 3.2), dpi=80)
+    reb = np.array(fr.r_eb(NUMPY, x[6], x[7], x[8]), dtype=float)
+    p = vehicle.params
+    for ax, (i, j), title in zip(fig.axes, ((1, 0), (0, 2)), ("top (east, north)",
+                                                              "side (north, down)"),
+                                 strict=True):
+        ax.clear()
+        ax.set_aspect("equal")
+        ax.set_xlim(-1.0, 1.0)
+        ax.set_ylim(-1.0, 1.0)
+        ax.set_xticks([])
+        ax.set_yticks([])
+        if j == 2:
+            ax.invert_yaxis()
+        ax.set_title(f"{title}  φ {np.degrees(x[6]):.0f}° θ {np.degrees(x[7]):.0f}°",
+                     fontsize=8)
+        err = reference[:3] - x[:3] if reference.shape[0] >= 3 else np.zeros(3)
+        ax.plot(err[i], err[j], "x", color="0.5")  # the target, relative to the vehicle
+        if vehicle.name == "quadplane":
+            for k, pos in enumerate(p.rotor_positions):
+                pe = reb @ np.array(pos)
+                rbp = np.array(fr.r_bp(NUMPY, u[4 + k], u[8 + k]), dtype=float)
+                thrust = reb @ (rbp @ np.array([0.0, 0.0, -1.0]))
+                scale = 0.5 * (u[k] / p.omega_max) ** 2
+                ax.plot([0, pe[i]], [0, pe[j]], color="k", lw=2)
+                ax.arrow(pe[i], pe[j], scale * thrust[i], scale * thrust[j], width=0.01,
+                         color="tab:red", length_includes_head=True)
+        else:
+            nose = reb @ np.array([0.6, 0.0, 0.0])
+            ax.plot([0, nose[i]], [0, nose[j]], color="k", lw=3)
+    frame = _figure_to_array(fig)
+    if human:
+        plt.pause(0.001)
+    return frame, fig
+
+
+def render_vehicle(vehicle: Any, x: np.ndarray, u: np.ndarray, reference: np.ndarray,
+                   fig: Any = None, human: bool = False) -> tuple[np.ndarray, Any]:
+    """The renderer of a vehicle's environment."""
+    if vehicle.name == "pvtol":
+        return render_pvtol(vehicle, x, u, reference, fig, human)
+    return render_body(vehicle, x, u, reference, fig, human)

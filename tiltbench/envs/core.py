@@ -1,0 +1,473 @@
+"""The batched environment core shared by every vehicle's single and vector environment.
+
+One :class:`VehicleEnvCore` steps ``batch`` independent instances (each with its own random
+generator, allocator, scenario and actuator state) through the same closed loop as
+:func:`~tiltbench.control.closed_loop.run_closed_loop`: allocator (pseudo mode) or raw
+commands, actuator dynamics, faults and disturbances, the compiled RK4 of the full dynamics.
+An :class:`EnvSpec` says what differs between vehicles.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import seeding
+from gymnasium.vector import VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from tiltbench.allocators import Allocator, make_allocator
+from tiltbench.allocators.fastmodel import FastStepper
+from tiltbench.envs.scenarios import Scenario, random_steps
+from tiltbench.vehicles import make_vehicle
+from tiltbench.vehicles.actuators import ActuatorModel
+
+FAULT_KINDS = ("failed", "stuck", "loss")
+
+
+def check_action(action: Any, n: int, batch: int | None = None) -> np.ndarray:
+    """Validate an action (``(n,)`` or ``(batch, n)``), clip it to [-1, 1] and return it.
+
+    Raises:
+        ValueError: for a wrong shape or a NaN/infinite entry.
+    """
+    a = np.asarray(action, dtype=np.float64)
+    want = (n,) if batch is None else (batch, n)
+    if a.shape != want:
+        raise ValueError(f"action: expected shape {want}, got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError("action: contains NaN or infinite values")
+    return np.clip(a, -1.0, 1.0)
+
+
+@dataclass(frozen=True)
+class EnvSpec:
+    """What differs between the vehicles' environments.
+
+    Attributes:
+        vehicle: Vehicle name for :func:`~tiltbench.vehicles.make_vehicle`.
+        channels: Reference channel names.
+        state_index: State element each channel measures.
+        rate_index: State elements observed as rates/velocities.
+        error_scale: Error per channel that costs 1 in the reward (SI units).
+        random_limits: Largest random-step reference per channel.
+        scenarios: Named scenario factories.
+        pseudo_scale: Pseudo-control per unit action, ``(n_v,)``.
+        default_allocator: Allocator of the pseudo mode.
+        incremental: Allocate in the INDI form on the measured acceleration.
+        disturbance_index: State-derivative elements the external moments act on.
+        inertia: Inertia dividing each external moment [kg m²].
+        angle_envelope: Largest ``|angle|`` per envelope-checked state element, mapping.
+        rate_limit: Largest rate/velocity magnitude before termination.
+        start_jitter: Initial perturbation per channel (uniform ± this, SI units).
+        episode_seconds: Episode length for random steps [s].
+    """
+
+    vehicle: str
+    channels: tuple[str, ...]
+    state_index: tuple[int, ...]
+    rate_index: tuple[int, ...]
+    error_scale: tuple[float, ...]
+    random_limits: tuple[float, ...]
+    scenarios: dict[str, Callable[[], Scenario]]
+    pseudo_scale: tuple[float, ...]
+    default_allocator: str
+    incremental: bool
+    disturbance_index: tuple[int, ...]
+    inertia: tuple[str, ...]
+    angle_envelope: dict[int, float]
+    rate_limit: float
+    start_jitter: tuple[float, ...]
+    episode_seconds: float = 20.0
+
+
+class VehicleEnvCore:
+    """Batched simulation behind both the single and the vector environment of a vehicle.
+
+    Every instance has its own random generator, allocator and scenario, so a batch of ``N``
+    evolves exactly as ``N`` single environments seeded alike.
+    """
+
+    def __init__(self, spec: EnvSpec, batch: int, *, action_mode: str = "pseudo",
+                 allocator: str | Allocator | None = None,
+                 scenario: str | Scenario = "random_steps",
+                 control_dt: float | None = None, actuator_dynamics: bool = True,
+                 randomise_actuators: float = 0.0, observation_noise: tuple[float, float] =
+                 (0.0, 0.0), disturbance: Any = 0.0,
+                 disturbance_std: float = 0.0, fault: dict | None = None,
+                 fault_known: bool = True, max_episode_steps: int | None = None,
+                 pseudo_scale: Any = None, reward_weights: tuple[float, float, float] =
+                 (1.0, 1.0, 0.01), episode_seconds: float | None = None,
+                 **vehicle_overrides: Any) -> None:
+        if action_mode not in ("pseudo", "actuator"):
+            raise ValueError(f"action_mode: expected 'pseudo' or 'actuator', got {action_mode!r}")
+        self.spec = spec
+        self.vehicle = make_vehicle(spec.vehicle, **vehicle_overrides)
+        n_ch = len(spec.channels)
+        scenarios = spec.scenarios
+        veh = self.vehicle
+        self.batch = batch
+        self.action_mode = action_mode
+        self.dt = veh.control_dt if control_dt is None else float(control_dt)
+        if not self.dt > 0:
+            raise ValueError("control_dt: must be positive")
+        if isinstance(scenario, str) and scenario != "random_steps" and \
+                scenario not in scenarios:
+            raise ValueError(f"scenario: unknown {scenario!r}; use 'random_steps', "
+                             f"{sorted(scenarios)} or a Scenario")
+        self.scenario_spec = scenario
+        self.actuator_dynamics = bool(actuator_dynamics)
+        if not 0 <= randomise_actuators < 1:
+            raise ValueError("randomise_actuators: spread must lie in [0, 1)")
+        self.spread = float(randomise_actuators)
+        self.obs_noise = np.asarray(observation_noise, dtype=float)
+        n_d = len(spec.disturbance_index)
+        self.disturbance = np.broadcast_to(np.asarray(disturbance, dtype=float), (n_d,)).copy() \
+            if np.ndim(disturbance) == 0 or len(disturbance) in (1, n_d) else None
+        if self.obs_noise.shape != (2,) or self.disturbance is None:
+            raise ValueError(f"observation_noise, disturbance: expected (angle, rate) noise and "
+                             f"{n_d} external moments")
+        self.disturbance_std = float(disturbance_std)
+        if fault is not None:
+            unknown = set(fault) - {"actuator", "time", "kind", "value"}
+            if unknown or fault.get("kind") not in FAULT_KINDS or \
+                    not 0 <= int(fault.get("actuator", -1)) < veh.n_u:
+                raise ValueError(f"fault: expected {{'actuator': 0..{veh.n_u - 1}, 'time': s, "
+                                 f"'kind': {FAULT_KINDS}, 'value': h}}, got {fault!r}")
+        self.fault = fault
+        self.fault_known = fault_known
+        self.pseudo_scale = np.broadcast_to(np.asarray(
+            spec.pseudo_scale if pseudo_scale is None else pseudo_scale, dtype=float),
+            (self.vehicle.n_v,)).copy()
+        self.w_track, self.w_cc, self.w_effort = (float(w) for w in reward_weights)
+        seconds = spec.episode_seconds if episode_seconds is None else float(episode_seconds)
+        if isinstance(scenario, Scenario):
+            self.max_steps = int(round(scenario.duration / self.dt))
+        elif isinstance(scenario, str) and scenario in scenarios:
+            self.max_steps = int(round(scenarios[scenario]().duration / self.dt))
+        else:
+            self.max_steps = int(round(seconds / self.dt))
+        if max_episode_steps is not None:
+            self.max_steps = int(max_episode_steps)
+        self.x_trim, self.u_trim = veh.trim()
+        self.half = 0.5 * (veh.upper - veh.lower)
+        self.mid = 0.5 * (veh.upper + veh.lower)
+        self.n_action = veh.n_v if action_mode == "pseudo" else veh.n_u
+        self.n_obs = 2 * n_ch + len(spec.rate_index) + veh.n_u
+        self.error_scale = np.asarray(spec.error_scale, dtype=float)
+        self._inertia = np.array([getattr(veh.params, nm) for nm in spec.inertia])
+        allocator = spec.default_allocator if allocator is None else allocator
+        if action_mode == "pseudo":
+            self.allocators = [allocator if isinstance(allocator, Allocator)
+                               else make_allocator(allocator, veh) for _ in range(batch)]
+            if batch > 1 and isinstance(allocator, Allocator):
+                raise ValueError("allocator: pass a name for a vector env (one allocator each)")
+        else:
+            self.allocators = []
+        self.rngs: list[np.random.Generator] = [np.random.default_rng() for _ in range(batch)]
+        self.x = np.tile(self.x_trim, (batch, 1))
+        self.u = np.tile(self.u_trim, (batch, 1))
+        self.steps = np.zeros(batch, dtype=int)
+        self.scenarios: list[Scenario] = [None] * batch  # type: ignore[list-item]
+        self.act: ActuatorModel | None = None
+        self.stepper = FastStepper(veh)
+        # references of every instance as padded step tables (vectorised lookup)
+        self._ref_t = np.full((batch, n_ch, 1), np.inf)
+        self._ref_v = np.zeros((batch, n_ch, 1))
+        self._mask = np.zeros((batch, n_ch), dtype=bool)
+        self._rates = np.zeros((batch, veh.n_u))
+        self._accels = np.zeros((batch, veh.n_u))
+        self.stuck = np.full((batch, veh.n_u), np.nan)
+
+    # -- episodes ----------------------------------------------------------------------
+    def reset_instance(self, i: int) -> None:
+        """Start a new episode for instance ``i`` with its generator."""
+        veh, rng = self.vehicle, self.rngs[i]
+        chosen = self.scenario_spec
+        if isinstance(chosen, Scenario):
+            self.scenarios[i] = chosen
+        elif chosen == "random_steps":
+            self.scenarios[i] = random_steps(rng, self.spec.channels,
+                                             np.asarray(self.spec.random_limits),
+                                             self.max_steps * self.dt)
+        else:
+            self.scenarios[i] = self.spec.scenarios[chosen]()
+        self._store_references(i, self.scenarios[i])
+        x = self.x_trim.copy()
+        jitter = np.asarray(self.spec.start_jitter)
+        x[list(self.spec.state_index)] += rng.uniform(-1, 1, len(jitter)) * jitter
+        self.x[i] = x
+        self._rates[i] = 0.0
+        self._accels[i] = 0.0
+        self.u[i] = self.u_trim
+        self.steps[i] = 0
+        self.stuck[i] = np.nan
+        scales = None
+        if self.spread > 0:
+            scales = rng.uniform(1 - self.spread, 1 + self.spread, (3, veh.n_u))
+        self._actuators().reset_instance(i, self.u_trim, scales)
+        if self.allocators:
+            self.allocators[i].reset()
+
+    def _store_references(self, i: int, sc: Scenario) -> None:
+        k = max(len(t) for t in sc.times)
+        if k > self._ref_t.shape[2]:
+            grow = k - self._ref_t.shape[2]
+            n_ch = self._ref_t.shape[1]
+            self._ref_t = np.concatenate([self._ref_t, np.full((self.batch, n_ch, grow), np.inf)],
+                                         2)
+            self._ref_v = np.concatenate([self._ref_v, np.zeros((self.batch, n_ch, grow))], 2)
+        self._ref_t[i] = np.inf
+        self._ref_v[i] = 0.0
+        for c, (ts, vs) in enumerate(zip(sc.times, sc.values, strict=True)):
+            self._ref_t[i, c, :len(ts)] = ts
+            self._ref_v[i, c, :len(vs)] = vs
+        self._mask[i] = sc.commanded_mask
+
+    def _actuators(self) -> ActuatorModel:
+        if self.act is None:
+            veh = self.vehicle
+            self.act = ActuatorModel(veh.actuator_channels(), veh.lower, veh.upper, self.dt,
+                                     batch=self.batch)
+            self.act.reset(self.u)
+        return self.act
+
+    # -- stepping -------------------------------------------------------------------------
+    def references(self) -> np.ndarray:
+        """Current references, shape ``(batch, n_channels)``."""
+        t = (self.steps * self.dt)[:, None, None]
+        idx = np.sum(self._ref_t <= t + 1e-12, axis=2) - 1
+        return np.take_along_axis(self._ref_v, idx[..., None], axis=2)[..., 0]
+
+    def observe(self) -> np.ndarray:
+        """Observations, shape ``(batch, n_obs)``, float32."""
+        ref = self.references()
+        meas = self.x[:, list(self.spec.state_index)].copy()
+        rate = self.x[:, list(self.spec.rate_index)].copy()
+        if np.any(self.obs_noise > 0):
+            for i, rng in enumerate(self.rngs):
+                meas[i] += rng.normal(0.0, self.obs_noise[0], meas.shape[1])
+                rate[i] += rng.normal(0.0, self.obs_noise[1], rate.shape[1])
+        act = (self.u - self.mid) / self.half
+        return np.concatenate([ref - meas, rate, ref, act], axis=1).astype(np.float32)
+
+    def health(self, i: int) -> np.ndarray | None:
+        """Actuator health of instance ``i`` now (None before a fault)."""
+        f = self.fault
+        if f is None or self.steps[i] * self.dt < float(f["time"]):
+            return None
+        h = np.ones(self.vehicle.n_u)
+        h[int(f["actuator"])] = float(f.get("value", 0.0)) if f["kind"] == "loss" else 0.0
+        return h
+
+    def step(self, action: np.ndarray, active: np.ndarray | None = None
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+        """Advance the instances one control period with actions ``(batch, n_action)``.
+
+        Instances not in ``active`` draw no random numbers and call no allocator (their state
+        is about to be reset). Returns ``(reward, terminated, truncated, info)``; observe with
+        :meth:`observe` afterwards.
+        """
+        veh = self.vehicle
+        a = action
+        act_mask = np.ones(self.batch, bool) if active is None else active
+        status = np.full(self.batch, "", dtype=object)
+        if self.action_mode == "pseudo":
+            cmd = self.u.copy()
+            for i in np.flatnonzero(act_mask):
+                h = self.health(i) if self.fault_known else None
+                ydot0 = (veh.measured_pseudo_control(self.x[i], self.u[i], self._rates[i],
+                                                     self._accels[i])
+                         if self.spec.incremental else None)
+                res = self.allocators[i].allocate(a[i] * self.pseudo_scale, u0=self.u[i],
+                                                  x=self.x[i], health=h, ydot0=ydot0)
+                cmd[i] = res.u
+                status[i] = res.status
+        else:
+            cmd = self.mid + a * self.half
+        if self.fault is not None:
+            j = int(self.fault["actuator"])
+            for i in range(self.batch):
+                if self.health(i) is None:
+                    continue
+                kind = self.fault["kind"]
+                if kind == "failed" and veh.actuator_units[j] != "rad":
+                    cmd[i, j] = veh.lower[j]  # a dead motor: commanded off (zeroed below)
+                elif kind in ("failed", "stuck"):
+                    if np.isnan(self.stuck[i, j]):
+                        self.stuck[i, j] = self.u[i, j]
+                    cmd[i, j] = self.stuck[i, j]
+        if self.actuator_dynamics:
+            act = self._actuators()
+            new = act.step(cmd)
+            rate, accel = act.rate, act.accel
+        else:
+            new, rate, accel = np.clip(cmd, veh.lower, veh.upper), None, None
+        if self.fault is not None and self.fault["kind"] == "failed":
+            j = int(self.fault["actuator"])
+            if veh.actuator_units[j] != "rad":
+                for i in range(self.batch):
+                    if self.health(i) is not None:
+                        new[i, j] = 0.0  # no thrust, whatever the speed limit says
+        if rate is not None:
+            self._rates[:] = rate
+            self._accels[:] = accel
+        if self.fault is not None and self.fault["kind"] == "loss":
+            for i in range(self.batch):
+                h = self.health(i)
+                if h is not None:
+                    new[i] = self.u[i] + h * (new[i] - self.u[i])
+                    if self.actuator_dynamics:
+                        self._actuators().y1[i] = new[i]  # the servo sits where it got to
+        extra = np.zeros_like(self.x)
+        moment = np.tile(self.disturbance, (self.batch, 1))
+        if self.disturbance_std > 0:
+            for i in np.flatnonzero(act_mask):
+                moment[i] += self.rngs[i].normal(0.0, self.disturbance_std, moment.shape[1])
+        extra[:, list(self.spec.disturbance_index)] = moment / self._inertia
+        self.x = self.stepper.step(self.x, new, rate, accel, extra, self.dt)
+        self.u = new
+        self.steps += 1
+        ref = self.references()
+        err = ref - self.x[:, list(self.spec.state_index)]
+        mask = self._mask
+        sq = (np.where(np.isfinite(err), err, 1e3) / self.error_scale) ** 2
+        tracking = -self.w_track * np.sum(np.where(mask, sq, 0.0), axis=1)
+        cross = -self.w_cc * np.sum(np.where(mask, 0.0, sq), axis=1)
+        effort = -self.w_effort * np.mean(((cmd - self.u_trim) / self.half) ** 2, axis=1)
+        finite = np.all(np.isfinite(self.x), axis=1)
+        xs = np.where(finite[:, None], self.x, 0.0)
+        inside = np.abs(xs[:, list(self.spec.rate_index)]).max(axis=1) < self.spec.rate_limit
+        for k, lim in self.spec.angle_envelope.items():
+            inside &= np.abs(xs[:, k]) < lim
+        terminated = ~(finite & inside)
+        truncated = (self.steps >= self.max_steps) & ~terminated
+        self.x = xs
+        reward = tracking + cross + effort
+        info = {"reward_tracking": tracking, "reward_cross_coupling": cross,
+                "reward_effort": effort, "u_command": cmd, "u": self.u.copy(),
+                "reference": ref, "time": self.steps * self.dt, "allocator_status": status}
+        return reward, terminated, truncated, info
+
+    def observation_space(self) -> spaces.Box:
+        """The single-instance observation space."""
+        n_ch, n_r = len(self.spec.channels), len(self.spec.rate_index)
+        high = np.concatenate([np.full(n_ch, 100.0), np.full(n_r, 100.0), np.full(n_ch, 100.0),
+                               np.ones(self.vehicle.n_u)]).astype(np.float32)
+        return spaces.Box(-high, high, dtype=np.float32)
+
+    def action_space(self) -> spaces.Box:
+        """The single-instance action space."""
+        return spaces.Box(-1.0, 1.0, shape=(self.n_action,), dtype=np.float32)
+
+
+class TiltbenchEnv(gym.Env):
+    """A vehicle's tracking environment; subclasses set ``spec`` (and may add rendering)."""
+
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 50}
+    spec_data: EnvSpec
+
+    def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode: expected one of {self.metadata['render_modes']}")
+        self.render_mode = render_mode
+        self.core = VehicleEnvCore(self.spec_data, 1, **kwargs)
+        self.observation_space = self.core.observation_space()
+        self.action_space = self.core.action_space()
+        self._last_info: dict[str, Any] = {}
+        self._figure = None
+
+    def reset(self, *, seed: int | None = None,
+              options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        self.core.rngs[0] = self.np_random
+        self.core.reset_instance(0)
+        obs = self.core.observe()[0]
+        self._last_info = {}
+        return obs, {"reference": self.core.references()[0]}
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        if self.core.scenarios[0] is None:
+            raise RuntimeError("reset: call reset() before step()")
+        a = check_action(action, self.core.n_action)[None, :]
+        rew, term, trunc, info = self.core.step(a)
+        obs = self.core.observe()
+        out = {k: (v[0] if isinstance(v, np.ndarray) and v.ndim >= 1 else v)
+               for k, v in info.items()}
+        out = {k: (float(v) if k.startswith("reward_") else v) for k, v in out.items()}
+        self._last_info = out
+        if self.render_mode == "human":
+            self.render()
+        return obs[0], float(rew[0]), bool(term[0]), bool(trunc[0]), out
+
+    def render(self) -> np.ndarray | None:
+        from tiltbench.envs.render import render_vehicle
+
+        frame, self._figure = render_vehicle(self.core.vehicle, self.core.x[0], self.core.u[0],
+                                             self.core.references()[0], self._figure,
+                                             human=self.render_mode == "human")
+        return frame if self.render_mode == "rgb_array" else None
+
+    def close(self) -> None:
+        if self._figure is not None:
+            import matplotlib.pyplot as plt
+
+            plt.close(self._figure)
+            self._figure = None
+
+
+class TiltbenchVectorEnv(VectorEnv):
+    """``num_envs`` instances stepped together in numpy (next-step autoreset).
+
+    Equal step for step to ``num_envs`` single environments seeded ``seed, seed + 1, …``.
+    """
+
+    spec_data: EnvSpec
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 50,
+                "autoreset_mode": gym.vector.AutoresetMode.NEXT_STEP}
+
+    def __init__(self, num_envs: int = 1, render_mode: str | None = None,
+                 **kwargs: Any) -> None:
+        if num_envs < 1:
+            raise ValueError("num_envs: must be >= 1")
+        self.num_envs = num_envs
+        self.render_mode = render_mode
+        self.core = VehicleEnvCore(self.spec_data, num_envs, **kwargs)
+        self.single_observation_space = self.core.observation_space()
+        self.single_action_space = self.core.action_space()
+        self.observation_space = batch_space(self.single_observation_space, num_envs)
+        self.action_space = batch_space(self.single_action_space, num_envs)
+        self._done = np.zeros(num_envs, dtype=bool)
+
+    def reset(self, *, seed: int | list[int] | None = None,
+              options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        if isinstance(seed, int):
+            seeds: list[int | None] = [seed + i for i in range(self.num_envs)]
+        elif seed is None:
+            seeds = [None] * self.num_envs
+        else:
+            seeds = list(seed)
+        for i, s in enumerate(seeds):
+            self.core.rngs[i], _ = seeding.np_random(s)
+            self.core.reset_instance(i)
+        self._done[:] = False
+        return self.core.observe(), {}
+
+    def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                                          dict[str, Any]]:
+        a = check_action(actions, self.core.n_action, self.num_envs)
+        done_before = self._done.copy()
+        rew, term, trunc, info = self.core.step(a, active=~done_before)
+        for i in np.flatnonzero(done_before):  # next-step autoreset: these start over
+            self.core.reset_instance(i)
+        obs = self.core.observe()
+        rew[done_before] = 0.0
+        term[done_before] = False
+        trunc[done_before] = False
+        self._done = term | trunc
+        return obs, rew.astype(np.float64), term, trunc, info
