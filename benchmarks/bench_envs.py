@@ -39,6 +39,11 @@ def main() -> None:
         env = gym.make("tiltbench/PVTOL-v0", **kw)
         label = f"PVTOL-v0 {mode}" + (f" ({alloc})" if alloc else "")
         rows.append((label, steps_per_second(env, args.steps)))
+    for mode, alloc in (("actuator", None), ("pseudo", "wls"), ("pseudo", "sqp")):
+        kw = {"action_mode": mode} | ({"allocator": alloc} if alloc else {})
+        env = gym.make("tiltbench/QuadPlane-v0", **kw)
+        label = f"QuadPlane-v0 {mode}" + (f" ({alloc})" if alloc else "")
+        rows.append((label, steps_per_second(env, args.steps // 3)))
     vec = gym.make_vec("tiltbench/PVTOL-v0", num_envs=args.vector,
                        vectorization_mode="vector_entry_point", action_mode="actuator")
     vec.reset(seed=0)
