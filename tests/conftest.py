@@ -31,3 +31,23 @@ def random_actuators(veh, rng: np.random.Generator, n: int) -> np.ndarray:
 @pytest.fixture(params=["pvtol", "quadplane", "tiltrotor"])
 def vehicle(request):
     return make_vehicle(request.param)
+
+
+def assert_vector_equals_singles(vec, singles, actions) -> None:
+    """Step a vector env and its single twins with the same actions; compare every output.
+
+    Singles that finished are reset on the next step (the vector env's next-step autoreset).
+    """
+    n = len(singles)
+    pending = [False] * n
+    for acts in actions:
+        obs_v, rew_v, term_v, trunc_v, _ = vec.step(acts)
+        for i, env in enumerate(singles):
+            if pending[i]:
+                obs, _ = env.reset()
+                rew, term, trunc = 0.0, False, False
+            else:
+                obs, rew, term, trunc, _ = env.step(acts[i])
+            pending[i] = term or trunc
+            np.testing.assert_array_equal(obs_v[i], obs)
+            assert rew_v[i] == rew and term_v[i] == term and trunc_v[i] == trunc

@@ -10,6 +10,7 @@ import warnings
 import gymnasium as gym
 import numpy as np
 import pytest
+from conftest import assert_vector_equals_singles
 from gymnasium.utils.env_checker import check_env
 
 from tiltbench.envs.pvtol_env import PVTOLEnv, PVTOLVectorEnv
@@ -128,19 +129,9 @@ def test_vector_env_equals_n_single_envs(mode):
     obs_s = [e.reset(seed=10 + i)[0] for i, e in enumerate(singles)]
     np.testing.assert_array_equal(obs_v, np.array(obs_s))
     rng = np.random.default_rng(0)
-    pending = [False] * n
-    for _ in range(150):  # crosses episode ends: next-step autoreset
-        acts = rng.uniform(-1, 1, (n, *vec.single_action_space.shape))
-        obs_v, rew_v, term_v, trunc_v, _ = vec.step(acts)
-        for i, e in enumerate(singles):
-            if pending[i]:
-                o, _ = e.reset()
-                r, te, tr = 0.0, False, False
-            else:
-                o, r, te, tr, _ = e.step(acts[i])
-            pending[i] = te or tr
-            np.testing.assert_array_equal(obs_v[i], o)
-            assert rew_v[i] == r and term_v[i] == te and trunc_v[i] == tr
+    # 150 steps cross the 60-step episode ends: next-step autoreset
+    actions = rng.uniform(-1, 1, (150, n, *vec.single_action_space.shape))
+    assert_vector_equals_singles(vec, singles, actions)
 
 
 def test_gym_make_vec_uses_the_vector_entry_point():

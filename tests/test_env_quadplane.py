@@ -7,6 +7,7 @@ import warnings
 import gymnasium as gym
 import numpy as np
 import pytest
+from conftest import assert_vector_equals_singles
 from gymnasium.utils.env_checker import check_env
 
 from tiltbench.control.indi import QuadPlaneINDI
@@ -91,21 +92,9 @@ def test_vector_env_equals_n_singles():
     obs_v, _ = vec.reset(seed=4)
     obs_s = [e.reset(seed=4 + i)[0] for i, e in enumerate(singles)]
     np.testing.assert_array_equal(obs_v, np.array(obs_s))
-    rng = np.random.default_rng(0)
-    pending = [False] * n
-    for _ in range(90):
-        acts = rng.uniform(-0.05, 0.05, (n, 12))
-        acts[:, :4] += 0.5  # around hover speed
-        obs_v, rew_v, term_v, trunc_v, _ = vec.step(acts)
-        for i, e in enumerate(singles):
-            if pending[i]:
-                o, _ = e.reset()
-                r, te, tr = 0.0, False, False
-            else:
-                o, r, te, tr, _ = e.step(acts[i])
-            pending[i] = te or tr
-            np.testing.assert_array_equal(obs_v[i], o)
-            assert rew_v[i] == r and term_v[i] == te and trunc_v[i] == tr
+    actions = np.random.default_rng(0).uniform(-0.05, 0.05, (90, n, 12))
+    actions[..., :4] += 0.5  # around hover speed
+    assert_vector_equals_singles(vec, singles, actions)
 
 
 def test_random_actuator_steps_stay_finite():

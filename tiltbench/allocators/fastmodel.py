@@ -63,8 +63,7 @@ def _compiler() -> str | None:
 def _build_library(vehicle: Vehicle) -> ctypes.CDLL | None:
     import casadi as ca
 
-    cc = _compiler()
-    if cc is None:
+    if _compiler() is None:
         return None
     fn = vehicle.casadi_function("pseudo_control_and_effectiveness")
     x = ca.SX.sym("x", vehicle.n_x)
@@ -85,27 +84,11 @@ def _build_library(vehicle: Vehicle) -> ctypes.CDLL | None:
                             sz_arg=max(dense.sz_arg(), 2), sz_res=max(dense.sz_res(), 2),
                             hsz_w=max(hess.sz_w(), 1), hsz_iw=max(hess.sz_iw(), 1),
                             hsz_arg=max(hess.sz_arg(), 3), hsz_res=max(hess.sz_res(), 1))
-    key = hashlib.sha256(code.encode()).hexdigest()[:20]
-    if key in _LIBS:
-        return _LIBS[key]
-    out_dir = cache_dir()
-    lib_path = out_dir / f"tb_{key}.so"
-    if not lib_path.exists():
-        try:
-            out_dir.mkdir(parents=True, exist_ok=True)
-            c_path = out_dir / f"tb_{key}.c"
-            c_path.write_text(code)
-            tmp_lib = out_dir / f"tb_{key}.{os.getpid()}.so"
-            subprocess.run([cc, "-O2", "-shared", "-fPIC", "-o", str(tmp_lib), str(c_path),
-                            "-lm"], check=True, capture_output=True, timeout=120)
-            os.replace(tmp_lib, lib_path)  # atomic: parallel builders never see a partial file
-        except (OSError, subprocess.SubprocessError):
-            return None
-    lib = ctypes.CDLL(str(lib_path))
-    for name in ("tb_eval", "tb_hess"):
-        getattr(lib, name).argtypes = [ctypes.c_void_p] * 4
-        getattr(lib, name).restype = None
-    _LIBS[key] = lib
+    lib = _compile(code)
+    if lib is not None:
+        for name in ("tb_eval", "tb_hess"):
+            getattr(lib, name).argtypes = [ctypes.c_void_p] * 4
+            getattr(lib, name).restype = None
     return lib
 
 

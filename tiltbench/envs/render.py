@@ -13,6 +13,16 @@ def _figure_to_array(fig: Any) -> np.ndarray:
     return buf[..., :3].copy()
 
 
+def _finish(fig: Any, human: bool) -> tuple[np.ndarray, Any]:
+    """The frame of a drawn figure (and a screen refresh in human mode)."""
+    frame = _figure_to_array(fig)
+    if human:
+        import matplotlib.pyplot as plt
+
+        plt.pause(0.001)
+    return frame, fig
+
+
 def render_pvtol(vehicle: Any, x: np.ndarray, u: np.ndarray, reference: np.ndarray,
                  fig: Any = None, human: bool = False) -> tuple[np.ndarray, Any]:
     """Side view (pitch) and top view (yaw) of the bench with thrust vectors and tilts.
@@ -69,10 +79,7 @@ def render_pvtol(vehicle: Any, x: np.ndarray, u: np.ndarray, reference: np.ndarr
             ax.arrow(*pos, *vec, width=0.006, color="tab:red", length_includes_head=True)
             if ax is ax_top:
                 ax.text(*(pos + 0.04), f"d{i + 1} {np.degrees(delta):.0f} deg", fontsize=6)
-    frame = _figure_to_array(fig)
-    if human:
-        plt.pause(0.001)
-    return frame, fig
+    return _finish(fig, human)
 
 
 def render_body(vehicle: Any, x: np.ndarray, u: np.ndarray, reference: np.ndarray,
@@ -122,10 +129,7 @@ def render_body(vehicle: Any, x: np.ndarray, u: np.ndarray, reference: np.ndarra
         else:
             nose = reb @ np.array([0.6, 0.0, 0.0])
             ax.plot([0, nose[i]], [0, nose[j]], color="k", lw=3)
-    frame = _figure_to_array(fig)
-    if human:
-        plt.pause(0.001)
-    return frame, fig
+    return _finish(fig, human)
 
 
 def render_vehicle(vehicle: Any, x: np.ndarray, u: np.ndarray, reference: np.ndarray,
