@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
+import numba
 import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import seeding
@@ -27,6 +28,18 @@ from tiltbench.vehicles import make_vehicle
 from tiltbench.vehicles.actuators import ActuatorModel
 
 FAULT_KINDS = ("failed", "stuck", "loss")
+
+
+@numba.njit(cache=True)
+def _lookup_references(times, values, t, out):  # pragma: no cover
+    """Piecewise-constant lookup: ``out[b, c]`` = value of the last switch at or before t[b]."""
+    nb, nc, nk = times.shape
+    for b in range(nb):
+        for c in range(nc):
+            k = 0
+            while k + 1 < nk and times[b, c, k + 1] <= t[b] + 1e-12:
+                k += 1
+            out[b, c] = values[b, c, k]
 
 
 def check_action(action: Any, n: int, batch: int | None = None) -> np.ndarray:
@@ -239,9 +252,9 @@ class VehicleEnvCore:
     # -- stepping -------------------------------------------------------------------------
     def references(self) -> np.ndarray:
         """Current references, shape ``(batch, n_channels)``."""
-        t = (self.steps * self.dt)[:, None, None]
-        idx = np.sum(self._ref_t <= t + 1e-12, axis=2) - 1
-        return np.take_along_axis(self._ref_v, idx[..., None], axis=2)[..., 0]
+        out = np.empty(self._ref_t.shape[:2])
+        _lookup_references(self._ref_t, self._ref_v, self.steps * self.dt, out)
+        return out
 
     def observe(self) -> np.ndarray:
         """Observations, shape ``(batch, n_obs)``, float32."""

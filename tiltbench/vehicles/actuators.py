@@ -27,6 +27,7 @@ import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass, replace
 
+import numba
 import numpy as np
 from scipy import linalg, signal
 
@@ -147,6 +148,30 @@ def rediscretise(spec: ChannelSpec, dt: float) -> ChannelSpec:
     with _no_b0_warning():
         num, den = signal.ss2tf(ad, bd, cd, dd)
     return replace(spec, num=_pad3(np.ravel(num), numerator=True), den=_pad3(den), dt=dt)
+
+
+@numba.njit(cache=True)
+def _step_kernel(cmd, lower, upper, hist, idx, num, den, y1, y2, rate_limits, dt, y, rate,
+                 accel):  # pragma: no cover
+    """One period of every channel of every instance (the module's difference equation)."""
+    nb, nu = y1.shape
+    nh = hist.shape[2]
+    for b in range(nb):
+        for j in range(nu):
+            c = min(max(cmd[b, j], lower[j]), upper[j])
+            for k in range(nh - 1, 0, -1):
+                hist[b, j, k] = hist[b, j, k - 1]
+            hist[b, j, 0] = c
+            v = (num[b, j, 1] * hist[b, j, idx[b, j, 0]] + num[b, j, 2] * hist[b, j, idx[b, j, 1]]
+                 - den[b, j, 1] * y1[b, j] - den[b, j, 2] * y2[b, j])
+            step = rate_limits[b, j] * dt
+            v = min(max(v, y1[b, j] - step), y1[b, j] + step)
+            v = min(max(v, lower[j]), upper[j])
+            rate[b, j] = (v - y1[b, j]) / dt
+            accel[b, j] = (v - 2.0 * y1[b, j] + y2[b, j]) / (dt * dt)
+            y2[b, j] = y1[b, j]
+            y1[b, j] = v
+            y[b, j] = v
 
 
 class ActuatorModel:
@@ -315,17 +340,11 @@ class ActuatorModel:
             raise ValueError(f"command: expected shape ({self.batch}, {self.n_u}), got {cmd.shape}")
         if not np.all(np.isfinite(cmd)):
             raise ValueError("command: contains NaN or infinite values")
-        cmd = np.clip(cmd, self.lower, self.upper)
-        self.hist[..., 1:] = self.hist[..., :-1]
-        self.hist[..., 0] = cmd
-        c = np.take_along_axis(self.hist, self._idx, axis=-1)
-        y = (self.num[..., 1] * c[..., 0] + self.num[..., 2] * c[..., 1]
-             - self.den[..., 1] * self.y1 - self.den[..., 2] * self.y2)
-        step = self.rate_limits * self.dt
-        y = np.clip(y, self.y1 - step, self.y1 + step)
-        y = np.clip(y, self.lower, self.upper)
-        self.rate = (y - self.y1) / self.dt
-        self.accel = (y - 2.0 * self.y1 + self.y2) / self.dt**2
-        self.y2 = self.y1
-        self.y1 = y
+        cmd = np.broadcast_to(cmd, (self.batch, self.n_u))
+        y = np.empty((self.batch, self.n_u))
+        # rate and accel are fresh arrays each period: callers may keep the previous ones
+        self.rate = np.empty((self.batch, self.n_u))
+        self.accel = np.empty((self.batch, self.n_u))
+        _step_kernel(cmd, self.lower, self.upper, self.hist, self._idx, self.num, self.den,
+                     self.y1, self.y2, self.rate_limits, self.dt, y, self.rate, self.accel)
         return y
