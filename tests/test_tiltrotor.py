@@ -63,6 +63,16 @@ def test_energy_model_reproduces_table4(veh):
     assert energy.rotor_power(energy_ops(), 0.0, 104.0, energy.EFFICIENCY_RIGHT) == 0.0
 
 
+def test_ground_effect_eq19():
+    # seed 002 §IV.A: 910 mm propeller about 800 mm above the ground -> T_g/T ≈ 1.011
+    assert energy.ground_effect_ratio(0.8, 0.91) == pytest.approx(1.011, abs=5e-4)
+    assert energy.ground_effect_ratio(2.0, 0.91) == 1.0  # out of ground effect
+    hs = np.linspace(0.0, 1.2 * 0.91, 20)
+    assert np.all(np.diff(energy.ground_effect_ratio(hs, 0.91)) < 0)  # fades with height
+    with pytest.raises(ValueError, match="diameter"):
+        energy.ground_effect_ratio(1.0, 0.0)
+
+
 def test_power_of_each_effector(veh):
     x0, u0 = veh.trim("vtol")
     pw = veh.power(x0, u0)

@@ -1,4 +1,4 @@
-"""Thrust-efficiency energy model of seed 002 (eqs. 18–21, Table 4).
+"""Thrust-efficiency energy model of seed 002 (eqs. 18–21, Table 4), with the ground effect.
 
 Rotor power is thrust over thrust efficiency, ``P = T / η_m(σ)`` (eq. 18), with η_m in g/W
 looked up against the throttle σ in Table 4 and interpolated linearly (held constant outside
@@ -89,6 +89,26 @@ def servo_power(ops: Ops, deflection: Any, qbar: Any, hinge_coeff: float, area: 
     """
     hinge = hinge_coeff * qbar * area * chord * deflection
     return idle + per_torque * ops.fabs(hinge)
+
+
+def ground_effect_ratio(height: float | np.ndarray, diameter: float) -> float | np.ndarray:
+    """Thrust gain in ground effect ``T_g / T``, seed 002 eq. 19.
+
+    ``T_g/T = 1 + 0.01 x^(1 + 0.5 x)`` with ``x = 4 − (10/3)(H/D)``, for ``H/D < 1.2``
+    (``x > 0``); 1 above that height.
+
+    Args:
+        height: Propeller height above the ground ``H`` [m].
+        diameter: Propeller diameter ``D`` [m].
+    """
+    if diameter <= 0:
+        raise ValueError(f"diameter: must be positive, got {diameter!r}")
+    h = np.asarray(height, dtype=float)
+    if np.any(h < 0):
+        raise ValueError("height: must be non-negative")
+    x = np.maximum(4.0 - (10.0 / 3.0) * h / diameter, 0.0)
+    out = 1.0 + 0.01 * x ** (1.0 + 0.5 * x)
+    return float(out) if out.ndim == 0 else out
 
 
 def table_efficiency(sigma: np.ndarray, table: tuple[float, ...]) -> np.ndarray:
