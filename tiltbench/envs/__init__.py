@@ -11,6 +11,8 @@ ENV_IDS = {
                            "tiltbench.envs.pvtol_env:PVTOLVectorEnv"),
     "tiltbench/QuadPlane-v0": ("tiltbench.envs.quadplane_env:QuadPlaneEnv",
                                "tiltbench.envs.quadplane_env:QuadPlaneVectorEnv"),
+    "tiltbench/Tiltrotor-v0": ("tiltbench.envs.tiltrotor_env:TiltrotorEnv",
+                               "tiltbench.envs.tiltrotor_env:TiltrotorVectorEnv"),
 }
 """Registered environment ids → (entry point, vector entry point)."""
 

@@ -78,6 +78,8 @@ class EnvSpec:
         rate_limit: Largest rate/velocity magnitude before termination.
         start_jitter: Initial perturbation per channel (uniform ± this, SI units).
         episode_seconds: Episode length for random steps [s].
+        outer_loop: ``outer_loop(core, i, cmd_i) -> cmd_i``: the vehicle's own loop on the
+            actuators the pseudo mode leaves to it (the tiltrotor's collective ``T_m``).
     """
 
     vehicle: str
@@ -96,6 +98,7 @@ class EnvSpec:
     rate_limit: float
     start_jitter: tuple[float, ...]
     episode_seconds: float = 20.0
+    outer_loop: Callable[..., np.ndarray] | None = None
 
 
 class VehicleEnvCore:
@@ -115,7 +118,7 @@ class VehicleEnvCore:
                  fault_known: bool = True, max_episode_steps: int | None = None,
                  pseudo_scale: Any = None, reward_weights: tuple[float, float, float] =
                  (1.0, 1.0, 0.01), episode_seconds: float | None = None,
-                 **vehicle_overrides: Any) -> None:
+                 trim: dict[str, Any] | None = None, **vehicle_overrides: Any) -> None:
         if action_mode not in ("pseudo", "actuator"):
             raise ValueError(f"action_mode: expected 'pseudo' or 'actuator', got {action_mode!r}")
         self.spec = spec
@@ -166,7 +169,7 @@ class VehicleEnvCore:
             self.max_steps = int(round(seconds / self.dt))
         if max_episode_steps is not None:
             self.max_steps = int(max_episode_steps)
-        self.x_trim, self.u_trim = veh.trim()
+        self.x_trim, self.u_trim = veh.trim(**(trim or {}))
         self.half = 0.5 * (veh.upper - veh.lower)
         self.mid = 0.5 * (veh.upper + veh.lower)
         self.n_action = veh.n_v if action_mode == "pseudo" else veh.n_u
@@ -300,6 +303,8 @@ class VehicleEnvCore:
                                                   x=self.x[i], health=h, ydot0=ydot0)
                 cmd[i] = res.u
                 status[i] = res.status
+                if self.spec.outer_loop is not None:
+                    cmd[i] = self.spec.outer_loop(self, i, cmd[i])
         else:
             cmd = self.mid + a * self.half
         if self.fault is not None:
