@@ -1,0 +1,52 @@
+"""The compiled model paths and their no-compiler fallbacks give the same answers."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tiltbench.allocators import make_allocator
+from tiltbench.allocators.fastmodel import FastModel
+from tiltbench.allocators.sqp import sqp_kernel
+from tiltbench.vehicles import make_vehicle
+
+
+@pytest.mark.parametrize("name", ["pvtol", "quadplane", "tiltrotor"])
+def test_compiled_and_casadi_function_paths_agree(name):
+    veh = make_vehicle(name)
+    x, u = veh.trim()
+    u = np.clip(u + 0.01 * (veh.upper - veh.lower), veh.lower, veh.upper)
+    fast, slow = FastModel(veh), FastModel(veh, compiled=False)
+    assert fast.compiled and not slow.compiled
+    for a, b in zip(fast(x, u), slow(x, u), strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-13, atol=1e-13)
+    lam = np.linspace(-1.0, 1.0, veh.n_v)
+    np.testing.assert_allclose(fast.hessian(x, u, lam), slow.hessian(x, u, lam),
+                               rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(fast(x, u)[1], veh.effectiveness(x, u), rtol=1e-12, atol=1e-12)
+
+
+def test_sqp_without_a_compiler_gives_the_same_solution():
+    """The objmode fallback kernel (CasADi Function calls) solves exactly as the compiled one."""
+    veh = make_vehicle("quadplane")
+    alloc = make_allocator("sqp", veh)
+    x, u0 = veh.trim()
+    v = veh.pseudo_control(x, u0) + np.array([0.5, -0.3, -1.0, 0.4, -0.2, 0.1])
+    compiled = alloc.allocate(v, u0=u0, x=x)
+    alloc._kernel = sqp_kernel(FastModel(veh, compiled=False))
+    alloc.reset()
+    fallback = alloc.allocate(v, u0=u0, x=x)
+    assert fallback.status == compiled.status
+    np.testing.assert_allclose(fallback.u, compiled.u, rtol=1e-10, atol=1e-9)
+
+
+def test_compiled_required_raises_without_a_compiler(monkeypatch):
+    import tiltbench.allocators.fastmodel as fm
+
+    monkeypatch.setattr(fm, "_compiler", lambda: None)
+    with pytest.raises(RuntimeError, match="compiled"):
+        fm.FastModel(make_vehicle("pvtol"), compiled=True)
+    model = fm.FastModel(make_vehicle("pvtol"))  # falls back to the CasADi Function
+    assert not model.compiled
+    x, u = model.vehicle.trim()
+    np.testing.assert_allclose(model(x, u)[0], model.vehicle.pseudo_control(x, u), atol=1e-13)
