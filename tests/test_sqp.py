@@ -8,7 +8,7 @@ import pytest
 
 from tiltbench.allocators import make_allocator
 from tiltbench.allocators.activeset import initial_working_set
-from tiltbench.allocators.sqp import FAILED, MAX_ITER, OPTIMAL, _make_kernel
+from tiltbench.allocators.sqp import FAILED, OPTIMAL, _make_kernel
 from tiltbench.eval.local_minima import local_minimum_study, sample_table5
 from tiltbench.vehicles import make_vehicle
 
@@ -124,7 +124,6 @@ def test_kernel_solves_the_identity_problem_exactly():
     un, it, st, _ = _run([0.3, -0.4], [0.0, 0.0])
     assert st == OPTIMAL and it <= 3
     np.testing.assert_allclose(un, np.array([0.3, -0.4]) / (1 + 1e-6), atol=1e-9)
-    assert MAX_ITER not in (st,)
 
 
 # -- seed 001 §5 local-minimum study at reduced size --------------------------------------

@@ -177,6 +177,21 @@ class Allocator(ABC):
         clipped actuators are flagged in ``saturated``.
         """
 
+    @staticmethod
+    def _unconstrained_result(p: Problem, u: np.ndarray, iterations: int = 1,
+                              inside: str = "inside the bounds"
+                              ) -> tuple[np.ndarray, int, str, str]:
+        """``_solve``'s answer for a method that ignores the bounds while solving.
+
+        ``saturated`` when ``u`` leaves the bounds (:meth:`allocate` then clips it and flags
+        the clipped actuators), else ``optimal``.
+        """
+        out = (u < p.lower - 1e-12) | (u > p.upper + 1e-12)
+        if np.any(out):
+            return u, iterations, "saturated", f"{int(out.sum())} actuator(s) left the bounds; " \
+                                               f"clipped"
+        return u, iterations, "optimal", inside
+
     def allocate(self, v: Any, u0: Any = None, x: Any = None, dt: float | None = None,
                  health: Any = None, *, ydot0: Any = None, lower: Any = None,
                  upper: Any = None) -> AllocationResult:

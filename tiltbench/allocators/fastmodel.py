@@ -265,9 +265,9 @@ class FastStepper:
     def step(self, x: np.ndarray, u: np.ndarray, u_dot: np.ndarray | None,
              u_ddot: np.ndarray | None, extra: np.ndarray | None, dt: float) -> np.ndarray:
         """The state after ``dt`` for a batch (``x`` ``(B, n_x)``, the rest ``(B, n_u)``)."""
-        from tiltbench.control.simulate import rk4_step
-
         if not self.compiled:
+            from tiltbench.control.simulate import rk4_step
+
             return rk4_step(self.vehicle, x, u, dt, u_dot, u_ddot, self.substeps, extra)
         b = x.shape[0]
         xo = np.array(x, dtype=np.float64, order="C")  # the C loop writes in place

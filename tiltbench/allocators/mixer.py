@@ -61,10 +61,7 @@ class MixerAllocator(Allocator):
             u = np.where(p.free, u, p.u0)
         else:
             u = self._tiltrotor(p)
-        out = (u < p.lower - 1e-12) | (u > p.upper + 1e-12)
-        if np.any(out):
-            return u, 1, "saturated", f"{out.sum()} actuator(s) clipped to their bounds"
-        return u, 1, "optimal", "mixed"
+        return self._unconstrained_result(p, u, inside="mixed")
 
     def _tiltrotor(self, p: Problem) -> np.ndarray:
         veh = self.vehicle

@@ -64,21 +64,26 @@ def solve_piu(B: np.ndarray, dv: np.ndarray, du_d: np.ndarray) -> np.ndarray:
     """Seed 001 eq. 7 for an increment: ``du = du_d + B⁺ (dv − B du_d)``.
 
     The minimum-norm change from the desired point that meets ``B du = dv`` exactly (least
-    squares when ``B`` is rank-deficient), with no bounds.
+    squares when ``B`` is rank-deficient), with no bounds: :func:`solve_wpi` with unit weights.
 
     Args:
         B: Effectiveness, shape ``(n_v, n_u)``.
         dv: Demanded pseudo-control increment, shape ``(n_v,)``.
         du_d: Desired actuator increment ``u_d − u0``, shape ``(n_u,)``.
     """
-    out = np.empty(B.shape[1])
-    min_norm_core(np.ascontiguousarray(B, dtype=np.float64), np.asarray(dv, np.float64),
-                  np.ones(B.shape[1]), np.asarray(du_d, np.float64), out)
-    return out
+    return solve_wpi(B, dv, np.ones(np.shape(B)[1]), du_d)
 
 
 class _LinearisedAllocator(WeightedAllocator):
     """Shared set-up: normalised, health-weighted effectiveness and increments."""
+
+    def _min_norm(self, p: Problem, w: np.ndarray) -> tuple[np.ndarray, int, str, str]:
+        """Weighted minimum-norm change meeting the linearised demand, then clipped."""
+        bn, dv, dud, _, _ = self._linearise(p)
+        du = solve_wpi(bn, dv, w, np.where(p.free, dud, 0.0))
+        du[~p.free] = 0.0
+        u = (p.u0 / self.scale + du) * self.scale
+        return self._unconstrained_result(p, u, inside="exact solution inside the bounds")
 
     def _linearise(self, p: Problem) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
                                                np.ndarray]:
@@ -104,15 +109,7 @@ class PIUAllocator(_LinearisedAllocator):
     name: ClassVar[str] = "piu"
 
     def _solve(self, p: Problem) -> tuple[np.ndarray, int, str, str]:
-        bn, dv, dud, lo, hi = self._linearise(p)
-        du = solve_piu(bn, dv, np.where(p.free, dud, 0.0))
-        du[~p.free] = 0.0
-        u = (p.u0 / self.scale + du) * self.scale
-        out = (du < lo - 1e-12) | (du > hi + 1e-12)
-        if np.any(out):
-            return u, 1, "saturated", f"unconstrained solution left the bounds on {out.sum()} " \
-                                      f"actuator(s); clipped"
-        return u, 1, "optimal", "exact solution inside the bounds"
+        return self._min_norm(p, np.ones(self.vehicle.n_u))
 
 
 def solve_wpi(B: np.ndarray, dv: np.ndarray, w: np.ndarray, du_d: np.ndarray) -> np.ndarray:
@@ -137,14 +134,7 @@ class WPIAllocator(_LinearisedAllocator):
     name: ClassVar[str] = "wpi"
 
     def _solve(self, p: Problem) -> tuple[np.ndarray, int, str, str]:
-        bn, dv, dud, lo, hi = self._linearise(p)
-        du = solve_wpi(bn, dv, self.W_u_floored, np.where(p.free, dud, 0.0))
-        du[~p.free] = 0.0
-        u = (p.u0 / self.scale + du) * self.scale
-        out = (du < lo - 1e-12) | (du > hi + 1e-12)
-        if np.any(out):
-            return u, 1, "saturated", f"{out.sum()} actuator(s) clipped to their bounds"
-        return u, 1, "optimal", "exact solution inside the bounds"
+        return self._min_norm(p, self.W_u_floored)
 
 
 def solve_rpi(B: np.ndarray, dv: np.ndarray, w: np.ndarray, du_d: np.ndarray, lo: np.ndarray,

@@ -354,10 +354,7 @@ class SQPAllocator(WeightedAllocator):
             while it < self.max_iter:
                 k, st, cost = self._kernel(*args, un, ws, 1, self.xtol, self.ftol, self.exact)
                 it += k
-                if st != MAX_ITER:
-                    break
-                st = MAX_ITER
-                if time.perf_counter() >= t_end:
+                if st != MAX_ITER or time.perf_counter() >= t_end:
                     break
             if st == MAX_ITER and it < self.max_iter:
                 self._ws = ws

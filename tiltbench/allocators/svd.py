@@ -119,10 +119,7 @@ class SVDAllocator(WeightedAllocator):
             it = 1
         else:
             u, it = self._adaptive(p)
-        out = (u < p.lower - 1e-12) | (u > p.upper + 1e-12)
-        if np.any(out):
-            return u, it, "saturated", f"{out.sum()} actuator(s) clipped to their bounds"
-        return u, it, "optimal", "inside the bounds"
+        return self._unconstrained_result(p, u, it)
 
     def _adaptive(self, p: Problem) -> tuple[np.ndarray, int]:
         g = self.scale

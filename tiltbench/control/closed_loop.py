@@ -131,7 +131,7 @@ def run_closed_loop(vehicle: Vehicle, controller: Callable[[np.ndarray, np.ndarr
         logs["ref"].append(ref)
         logs["vd"].append(v)
         logs["va"].append(res.achieved)
-        logs["vr"].append(vehicle.pseudo_control(x, applied))
+        logs["vr"].append(allocator.model.value(x, applied))  # compiled: same equations
         logs["uc"].append(u_cmd)
         logs["u"].append(applied)
         logs["st"].append(res.solve_time)

@@ -247,12 +247,9 @@ class Vehicle(ABC):
                 self._dynamics(ops, ops.split(x), ops.split(u), ops.split(ud), ops.split(udd))
             )
         xa, ua = self._check_xu(x, u)
-        uda = np.zeros_like(ua) if u_dot is None else check_array("u_dot", u_dot, self.n_u)
-        udda = np.zeros_like(ua) if u_ddot is None else check_array("u_ddot", u_ddot, self.n_u)
-        return NUMPY.stack(
-            self._dynamics(NUMPY, NUMPY.split(xa), NUMPY.split(ua), NUMPY.split(uda),
-                           NUMPY.split(udda))
-        )
+        uda = None if u_dot is None else check_array("u_dot", u_dot, self.n_u)
+        udda = None if u_ddot is None else check_array("u_ddot", u_ddot, self.n_u)
+        return self.dynamics_unchecked(xa, ua, uda, udda)
 
     def dynamics_unchecked(self, x: np.ndarray, u: np.ndarray, u_dot: np.ndarray | None,
                            u_ddot: np.ndarray | None) -> np.ndarray:
@@ -261,13 +258,11 @@ class Vehicle(ABC):
         The simulator's hot path: float64 numpy arrays, no checks, no copies; ``None`` rates
         mean zero.
         """
-        ops = NUMPY
         zeros = [0.0] * self.n_u
-        ud = zeros if u_dot is None else [u_dot[..., i] for i in range(self.n_u)]
-        udd = zeros if u_ddot is None else [u_ddot[..., i] for i in range(self.n_u)]
-        comps = self._dynamics(ops, [x[..., i] for i in range(self.n_x)],
-                               [u[..., i] for i in range(self.n_u)], ud, udd)
-        return np.stack(np.broadcast_arrays(*comps), axis=-1)
+        ud = zeros if u_dot is None else NUMPY.split(u_dot)
+        udd = zeros if u_ddot is None else NUMPY.split(u_ddot)
+        comps = self._dynamics(NUMPY, NUMPY.split(x), NUMPY.split(u), ud, udd)
+        return NUMPY.stack(comps)
 
     def casadi_function(self, name: str) -> Any:
         """Cached ``casadi.Function`` built from the same equations (SX graph).
