@@ -13,6 +13,11 @@ the control channels (Table 3; ``T_m``, the synchronous thrust of the outer loop
    ``J = ½ ||E u||²`` with ``E = diag(1/η_i)`` the energy coefficients of eq. 34 (Table 4 thrust
    efficiency at the current throttle; servo power through the hinge moment of eq. 21).
 
+Effectors the phase takes out of every channel (the fan in transition III and level flight, the
+elevons in hover) are *retired*: driven to zero within their rate bounds (the seed's fan thrust
+"decreases to 0 kg from the beginning of transition III", its Fig. 17), and the moment their
+move changes is handed to the effectors in use (``Δv − B_retired Δu_retired``).
+
 Bounds: the null-space move is shortened until the result is inside the bounds (it never changes
 the achieved moment to first order); if ``u_1`` itself leaves them, it is clipped (status
 ``saturated``). With ``decouple=False`` and ``minimise_energy=False`` this is the plain
@@ -87,17 +92,20 @@ class NullspaceAllocator(Allocator):
         self.last_phase = phase
         mask = channel_mask(self.names, phase)
         used = mask.any(axis=0) if self.options["schedule"] else np.ones(len(self.names), bool)
+        retired = ~used & p.free if self.options["schedule"] else np.zeros_like(used)
         used &= p.free  # held (T_m by default) and failed effectors stay put
         _, jac = self.model(p.x, p.u0)
-        b_real = (jac * p.health[None, :])[:, used]
+        b_all = jac * p.health[None, :]
+        b_real = b_all[:, used]
         b_local = np.where(mask[:, used], b_real, 0.0) if self.options["decouple"] else b_real
-        dv = p.target - p.f0
+        u = p.u0.copy()
+        u[retired] = np.clip(0.0, p.lower[retired], p.upper[retired])
+        dv = p.target - p.f0 - b_all @ (u - p.u0)
         du0 = np.linalg.pinv(b_local, rcond=1e-10) @ dv  # eqs. 25-27
         du1 = du0
         if self.options["decouple"]:
             b_err = b_real - b_local  # eq. 28
             du1 = du0 - np.linalg.pinv(b_real, rcond=1e-10) @ (b_err @ du0)  # eq. 32
-        u = p.u0.copy()
         u[used] += du1
         lo, hi = p.lower[used], p.upper[used]
         u1 = u[used]

@@ -69,7 +69,10 @@ def run_closed_loop(vehicle: Vehicle, controller: Callable[[np.ndarray, np.ndarr
                     u0: np.ndarray | None = None, state_index: tuple[int, ...] | None = None,
                     envelope: Callable[[np.ndarray], bool] | None = None,
                     health: Callable[[float], np.ndarray | None] | None = None,
-                    substeps: int = 1, incremental: bool = False) -> TrajectoryLog:
+                    substeps: int = 1, incremental: bool = False,
+                    outer_loop: Callable[[float, np.ndarray, np.ndarray, np.ndarray],
+                                         tuple[np.ndarray, np.ndarray]] | None = None,
+                    ) -> TrajectoryLog:
     """Fly a scenario with a controller and an allocator.
 
     Args:
@@ -89,6 +92,9 @@ def run_closed_loop(vehicle: Vehicle, controller: Callable[[np.ndarray, np.ndarr
         substeps: RK4 steps per control period.
         incremental: INDI: pass the measured pseudo-control (the full model's, at the actual
             actuator state, ``vehicle.measured_pseudo_control``) to the allocator as ``ydot0``.
+        outer_loop: ``outer_loop(t, x, u, reference) -> (x, u)`` run first each period: sets
+            what the allocator does not (a scheduled state such as the tiltrotor's rotor tilt,
+            a held actuator such as its ``T_m``, which the allocator then keeps).
 
     Returns:
         The :class:`TrajectoryLog`.
@@ -104,8 +110,9 @@ def run_closed_loop(vehicle: Vehicle, controller: Callable[[np.ndarray, np.ndarr
     stepper = FastStepper(vehicle, substeps)
     if act is not None:
         act.reset(u_pos)
-    if hasattr(controller, "reset"):
-        controller.reset()
+    for part in (controller, outer_loop):
+        if hasattr(part, "reset"):
+            part.reset()
     allocator.reset()
     logs: dict[str, list] = {k: [] for k in ("t", "x", "ref", "vd", "va", "vr", "uc", "u", "st",
                                              "it", "status")}
@@ -115,6 +122,8 @@ def run_closed_loop(vehicle: Vehicle, controller: Callable[[np.ndarray, np.ndarr
     for k in range(n):
         t = k * dt
         ref = scenario.reference(t)
+        if outer_loop is not None:
+            x, u_pos = outer_loop(t, x, u_pos, ref)
         v = np.asarray(controller(x[None, :], ref[None, :]))[0]
         h = None if health is None else health(t)
         ydot0 = vehicle.measured_pseudo_control(x, u_pos, rate, accel) if incremental else None

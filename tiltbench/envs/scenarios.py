@@ -16,7 +16,7 @@ import numpy as np
 
 @dataclass(frozen=True)
 class Scenario:
-    """Piecewise-constant references.
+    """Piecewise-constant (or piecewise-linear) references.
 
     Attributes:
         name: Identifier.
@@ -26,6 +26,8 @@ class Scenario:
         duration: Episode length [s].
         commanded: Channels the scenario moves on purpose (the others should stay put: their
             error is cross-coupling, seed 000 Table 5).
+        interpolation: ``"step"`` (hold each value until the next time) or ``"linear"``
+            (ramp between the values, hold the last).
     """
 
     name: str
@@ -34,8 +36,12 @@ class Scenario:
     values: tuple[tuple[float, ...], ...]
     duration: float
     commanded: tuple[str, ...] = field(default=())
+    interpolation: str = "step"
 
     def __post_init__(self) -> None:
+        if self.interpolation not in ("step", "linear"):
+            raise ValueError(f"interpolation: expected 'step' or 'linear', got "
+                             f"{self.interpolation!r}")
         if len(self.times) != len(self.channels) or len(self.values) != len(self.channels):
             raise ValueError("times, values: need one sequence per channel")
         for t, v in zip(self.times, self.values, strict=True):
@@ -47,7 +53,10 @@ class Scenario:
     def reference(self, t: float | np.ndarray) -> np.ndarray:
         """Reference at time(s) ``t``: shape ``(n_channels,)`` or ``(len(t), n_channels)``."""
         ta = np.asarray(t, dtype=float)
-        out = [v[np.searchsorted(ts, ta, side="right") - 1] for ts, v in self._arrays]
+        if self.interpolation == "linear":
+            out = [np.interp(ta, ts, v) for ts, v in self._arrays]
+        else:
+            out = [v[np.searchsorted(ts, ta, side="right") - 1] for ts, v in self._arrays]
         return np.stack(out, axis=-1)
 
     @functools.cached_property
@@ -122,6 +131,34 @@ def quadplane_manoeuvre(attitude_deg: float = 20.0, altitude_step: float = 1.0,
         ((0.0, position_step), (0.0, position_step), (0.0, -altitude_step), (0.0, a), (0.0, a),
          (0.0,)),
         18.0, commanded=("x", "y", "z", "phi", "theta"))
+
+
+def tiltrotor_transition(hover: float = 5.0, transition: float = 35.0, level: float = 10.0,
+                         climb: float = 40.0, airspeed: float = 34.0,
+                         pitch_max_deg: float = 10.0, pitch_level_deg: float = 2.1) -> Scenario:
+    """Seed 002 §V.B: hover, inclined take-off through transitions I–III, level flight.
+
+    Hover ``hover`` s at 0 m; then, over ``transition`` s, climb to ``climb`` m while the
+    airspeed ramps to ``airspeed`` m/s; then level flight for ``level`` s (the seed: 5 s,
+    35 s, 40 m, 33 m/s; 34 m/s here so that the run ends inside Table 3's "level flight,
+    airspeed > 33 m/s"). Pitch goes to ``pitch_max_deg`` at the start of the transition and
+    falls back to ``pitch_level_deg`` (the model's level trim at 34 m/s, 2.1°; the seed's
+    Fig. 15 shows 10° falling to 2°) as the airspeed grows. Roll and yaw stay 0. The main-rotor
+    tilt is not a reference: the outer loop (:class:`~tiltbench.control.tiltrotor.
+    TransitionOuterLoop`) turns it with the thrust direction it needs.
+
+    Channels ``("phi", "theta", "psi", "z", "vx")`` (rad, rad, rad, m down, m/s north), linear
+    interpolation.
+    """
+    t1, t2 = hover, hover + transition
+    pmax, plev = np.radians(pitch_max_deg), np.radians(pitch_level_deg)
+    return Scenario(
+        "tiltrotor_transition", ("phi", "theta", "psi", "z", "vx"),
+        ((0.0,), (0.0, t1, t1 + 1.0, t1 + 0.6 * transition, t2), (0.0,), (0.0, t1, t2),
+         (0.0, t1, t2)),
+        ((0.0,), (0.0, 0.0, pmax, plev, plev), (0.0,), (0.0, 0.0, -climb),
+         (0.0, 0.0, airspeed)),
+        t2 + level, commanded=("theta", "z", "vx"), interpolation="linear")
 
 
 PVTOL_SCENARIOS = {"pitch_steps": pvtol_pitch_steps, "yaw_steps": pvtol_yaw_steps}

@@ -331,6 +331,27 @@ class Tiltrotor(Vehicle):
         """
         return self._evaluate(self._power, x, u)
 
+    def allocation_power(self, x: Any, u: Any) -> np.ndarray:
+        """Electrical power [W] the moment effectors draw above flight on ``T_m`` alone.
+
+        ``Σ power(x, u) − Σ power(x, [T_m, 0, 0, 0, 0, 0])``: the fan, the servos' loaded power
+        and the extra main-rotor power of the differential thrust ``T_n``. This is the part an
+        allocator decides (``T_m`` is the outer loop's); seed 002's 63.5 % compares the
+        allocation's energy, which the total (dominated by lift) would hide. numpy only.
+
+        Args:
+            x: States, ``(..., 13)``.
+            u: Actuators, ``(..., 6)``.
+
+        Returns:
+            Power [W], ``(...,)``.
+        """
+        u = np.asarray(u, dtype=float)
+        base = np.zeros_like(u)
+        base[..., 0] = u[..., 0]
+        return (np.asarray(self.power(x, u)).sum(axis=-1)
+                - np.asarray(self.power(x, base)).sum(axis=-1))
+
     def energy_coefficients(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Linear energy coefficients ``1/η_i`` of seed 002 eq. 34, per actuator, at ``(x, u)``.
 

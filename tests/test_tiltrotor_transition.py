@@ -1,0 +1,77 @@
+"""Seed 002 §V.B: the classical controller flies hover → transitions I–III → level flight."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tiltbench.allocators import make_allocator
+from tiltbench.control.closed_loop import run_closed_loop
+from tiltbench.control.tiltrotor import TiltrotorAttitudeController, TransitionOuterLoop
+from tiltbench.envs.scenarios import tiltrotor_transition
+from tiltbench.eval import metrics
+from tiltbench.vehicles import make_vehicle
+from tiltbench.vehicles.tiltrotor import PHASES, flight_phase
+
+
+def _phase(x: np.ndarray) -> str:
+    return flight_phase(float(np.degrees(x[12])), float(np.linalg.norm(x[3:6])))
+
+
+def fly(vehicle, allocator, scenario):
+    return run_closed_loop(vehicle, TiltrotorAttitudeController(vehicle), allocator, scenario,
+                           outer_loop=TransitionOuterLoop(vehicle),
+                           envelope=lambda x: abs(x[6]) < 1.0 and abs(x[7]) < 1.0)
+
+
+@pytest.fixture(scope="module")
+def veh():
+    return make_vehicle("tiltrotor")
+
+
+@pytest.fixture(scope="module")
+def nullspace_log(veh):
+    return fly(veh, make_allocator("nullspace", veh), tiltrotor_transition())
+
+
+def test_scenario_profile():
+    sc = tiltrotor_transition()
+    assert sc.duration == pytest.approx(50.0)
+    ref = sc.reference(np.array([0.0, 5.0, 22.5, 40.0, 50.0]))
+    np.testing.assert_allclose(ref[:, 3], [0.0, 0.0, -20.0, -40.0, -40.0])  # climb 40 m
+    np.testing.assert_allclose(ref[:, 4], [0.0, 0.0, 17.0, 34.0, 34.0])  # to 34 m/s
+    pitch = np.degrees(sc.reference(np.linspace(0.0, 50.0, 5001))[:, 1])
+    assert pitch.max() == pytest.approx(10.0)  # θ ≤ 10° (Fig. 15)
+    with pytest.raises(ValueError, match="interpolation"):
+        type(sc)("s", ("a",), ((0.0,),), ((0.0,),), 1.0, interpolation="cubic")
+
+
+def test_nullspace_flies_the_whole_transition(nullspace_log):
+    log = nullspace_log
+    assert not log.terminated
+    assert np.all(np.isfinite(log.x)) and np.all(np.isfinite(log.u))
+    phases = [_phase(x) for x in log.x]
+    assert set(phases) == set(PHASES)  # every Table 3 phase, in flight order
+    order = list(dict.fromkeys(phases))
+    assert order == ["vtol", "transition_1", "transition_2", "transition_3", "level"]
+    end = log.x[-1]
+    assert np.degrees(end[12]) == pytest.approx(90.0)  # rotors fully forward
+    assert np.linalg.norm(end[3:6]) == pytest.approx(34.0, abs=1.0)
+    assert end[2] == pytest.approx(-40.0, abs=2.0)  # 40 m up
+    # roll and yaw, never commanded, stay put; pitch follows its profile
+    assert np.degrees(np.abs(log.x[:, [6, 8]])).max() < 0.5
+    assert metrics.tracking_mse(log)["theta"] < 4.0  # deg², i.e. under 2° RMS
+    # the fan retires in transition III (the seed's Fig. 17): no fan thrust in level flight
+    level = np.array([p == "level" for p in phases])
+    assert np.abs(log.u[level, 2]).max() < 1e-6
+    assert log.status[level][-1] == "optimal"
+
+
+def test_nullspace_spends_less_allocation_energy_than_gi(veh, nullspace_log):
+    gi = fly(veh, make_allocator("nullspace", veh, decouple=False, minimise_energy=False),
+             tiltrotor_transition())
+    assert not gi.terminated
+    e_ns = metrics.energy(nullspace_log, veh.allocation_power, _phase)
+    e_gi = metrics.energy(gi, veh.allocation_power, _phase)
+    assert e_ns["transition_2"] < e_gi["transition_2"]
+    assert e_ns["total"] < e_gi["total"]

@@ -1,0 +1,113 @@
+"""Classical control of the tiltrotor through its flight phases (seed 002 §V).
+
+Two loops, as in the seed's framework (its Fig. 2): an attitude loop producing the three body
+moments that the allocator distributes, and an outer loop that owns the effectors no Table 3
+channel holds — the synchronous main-rotor thrust ``T_m`` and the main-rotor tilt ``A_rl``.
+
+The outer loop points the main-rotor thrust: from the earth-frame acceleration the altitude and
+airspeed references need, less what gravity, the wing and the fan already give, it gets the
+force the two main rotors must make; its direction in the vertical plane, plus the pitch
+attitude, is the tilt (rate-limited, within 0…90°), its magnitude along the achieved direction
+is ``2 T_m``. Lift takes over from thrust as the airspeed grows, so the tilt runs from 0° in
+hover to 90° in level flight by itself; no tilt/airspeed schedule is imposed (a schedule built
+by straight lines between the Table 3 corners has no trim on this airframe, e.g. at 45° and
+16.5 m/s).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from tiltbench.vehicles.tiltrotor import Tiltrotor
+
+
+class TiltrotorAttitudeController:
+    """Roll/pitch/yaw PID on the Euler-angle errors, inertia-scaled to body moments.
+
+    ``M = J ⊙ (k_p e + k_i ∫e dt − k_d ω)`` (N m), rate damping on the measured body rates.
+
+    Args:
+        vehicle: The tiltrotor (its inertias scale the output).
+        dt: Control period [s] (default the vehicle's).
+        k_p: Proportional gain [1/s²].
+        k_i: Integral gain [1/s³].
+        k_d: Rate gain [1/s].
+    """
+
+    def __init__(self, vehicle: Tiltrotor, dt: float | None = None, k_p: float = 16.0,
+                 k_i: float = 4.0, k_d: float = 8.0) -> None:
+        p = vehicle.params
+        self.inertia = np.array([p.J_x, p.J_y, p.J_z])
+        self.dt = vehicle.control_dt if dt is None else float(dt)
+        self.k_p, self.k_i, self.k_d = float(k_p), float(k_i), float(k_d)
+        self.reset()
+
+    def reset(self, batch: int = 1) -> None:
+        """Zero the integrators."""
+        self.integral = np.zeros((batch, 3))
+
+    def __call__(self, x: np.ndarray, reference: np.ndarray) -> np.ndarray:
+        """Body moments ``(batch, 3)`` [N m].
+
+        Args:
+            x: States, ``(batch, 13)``.
+            reference: References whose first three channels are ``(φ, θ, ψ)`` [rad].
+        """
+        err = reference[:, :3] - x[:, 6:9]
+        err[:, 2] = (err[:, 2] + np.pi) % (2 * np.pi) - np.pi
+        self.integral = self.integral + err * self.dt
+        return self.inertia * (self.k_p * err + self.k_i * self.integral - self.k_d * x[:, 9:12])
+
+
+class TransitionOuterLoop:
+    """Altitude and airspeed through the main-rotor thrust vector: ``T_m`` and the tilt.
+
+    Call it as ``outer(t, x, u, reference) -> (x, u)`` before the attitude loop each period
+    (:func:`~tiltbench.control.closed_loop.run_closed_loop`'s ``outer_loop``): it writes the
+    tilt state ``x[12]`` and the held actuator ``u[0] = T_m``. ``reference`` holds ``z`` (m,
+    down) and ``vx`` (m/s, north) in channels 3 and 4 (:func:`~tiltbench.envs.scenarios.
+    tiltrotor_transition`).
+
+    Args:
+        vehicle: The tiltrotor.
+        dt: Control period [s].
+        k_v: Airspeed gain [1/s].
+        k_z: Altitude gain [1/s²].
+        k_vz: Climb-rate gain [1/s].
+        tilt_rate: Tilt rate limit [rad/s] (default 15°/s).
+    """
+
+    def __init__(self, vehicle: Tiltrotor, dt: float | None = None, k_v: float = 0.8,
+                 k_z: float = 0.6, k_vz: float = 1.5,
+                 tilt_rate: float = float(np.radians(15.0))) -> None:
+        self.vehicle = vehicle
+        self.dt = vehicle.control_dt if dt is None else float(dt)
+        self.k_v, self.k_z, self.k_vz, self.tilt_rate = k_v, k_z, k_vz, tilt_rate
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the previous reference (used for its rate feed-forward)."""
+        self._prev: np.ndarray | None = None
+
+    def __call__(self, t: float, x: np.ndarray, u: np.ndarray,
+                 reference: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        veh, p = self.vehicle, self.vehicle.params
+        z_ref, vx_ref = float(reference[3]), float(reference[4])
+        prev = self._prev if self._prev is not None else np.array([z_ref, vx_ref])
+        vz_ff, ax_ff = (np.array([z_ref, vx_ref]) - prev) / self.dt
+        self._prev = np.array([z_ref, vx_ref])
+        a_des = np.array([self.k_v * (vx_ref - x[3]) + ax_ff,
+                          self.k_z * (z_ref - x[2]) + self.k_vz * (vz_ff - x[5])])
+        u_free = u.copy()
+        u_free[0] = 0.0
+        acc0 = veh.dynamics(x, u_free)[[3, 5]]  # gravity, wing, fan: all but the main rotors
+        force = p.mass * (a_des - acc0)  # what the two main rotors must make (north, down)
+        beta = np.arctan2(force[0], -force[1])  # thrust direction from the vertical
+        tilt_cmd = np.clip(beta + x[7], 0.0, p.tilt_max)
+        step = self.tilt_rate * self.dt
+        tilt = float(np.clip(tilt_cmd, x[12] - step, x[12] + step))
+        along = np.array([np.sin(tilt - x[7]), -np.cos(tilt - x[7])])
+        x_out, u_out = x.copy(), u.copy()
+        x_out[12] = tilt
+        u_out[0] = np.clip(0.5 * float(force @ along), veh.lower[0], veh.upper[0])
+        return x_out, u_out
