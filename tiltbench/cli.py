@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from tiltbench import __version__
@@ -33,6 +34,33 @@ def _cmd_envs(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_bench(args: argparse.Namespace) -> int:
+    import shlex
+
+    from tiltbench.eval.bench import run_bench
+
+    doc = run_bench(args.preset, vehicles=args.vehicles, allocators=args.allocators,
+                    scenarios=args.scenarios, seeds=args.seeds, size=args.size, out=args.out,
+                    jobs=args.jobs, progress=not args.quiet, plots=not args.no_plots,
+                    command="tiltbench " + shlex.join(sys.argv[1:]) if args.argv is None
+                    else "tiltbench " + shlex.join(args.argv))
+    runs = doc["runs"]
+    ok = sum(bool(r["metrics"].get("success")) for r in runs)
+    print(f"{len(runs)} runs ({ok} succeeded) in {doc['wall_s']:.0f} s; "
+          f"results in {args.out}/results.json and {args.out}/report.md")
+    for r in runs:
+        m = r["metrics"]
+        print(f"  {r['vehicle']:<10} {r['allocator']:<13} {r['scenario']:<12} seed {r['seed']}"
+              f"  {'ok  ' if m.get('success') else 'FAIL'}  "
+              f"solve {m.get('solve_time_us_median', float('nan')):8.1f} µs"
+              + (f"  error: {r['error']}" if r["error"] else ""))
+    if "local_minima" in doc:
+        lm = doc["local_minima"]
+        print(f"  local minima: u0 within 10 % of best in "
+              f"{100 * lm['fraction_within_10pct']:.1f} % of {lm['n_tests']} tests")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``tiltbench`` command."""
     parser = argparse.ArgumentParser(
@@ -48,6 +76,28 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_vehicles)
     p = sub.add_parser("envs", help="list the registered Gymnasium environments and their spaces")
     p.set_defaults(func=_cmd_envs)
+    from tiltbench.eval.bench import PRESETS
+
+    p = sub.add_parser("bench", help="run the benchmark: allocators x vehicles x scenarios, "
+                       "written as results.json, report.md and PNG plots",
+                       description="Presets: " + "; ".join(
+                           f"{k}: {v.description}" for k, v in PRESETS.items()))
+    p.add_argument("--preset", default="all", choices=sorted(PRESETS))
+    p.add_argument("--vehicles", nargs="+", help="only these vehicles")
+    p.add_argument("--allocators", nargs="+",
+                   help="these allocators (registry names or variants such as wls_identity, "
+                   "wls_local_10, gi) instead of the preset's")
+    p.add_argument("--scenarios", nargs="+", help="these scenarios instead of the preset's")
+    p.add_argument("--seeds", type=int, default=1,
+                   help="seeds 0..N-1 (seed 0 nominal, others randomised actuators)")
+    p.add_argument("--size", default="full", choices=["full", "tiny"],
+                   help="tiny: a few seconds of each scenario (a quick check)")
+    p.add_argument("--out", default="bench-results", help="output folder")
+    p.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1),
+                   help="worker processes")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    p.set_defaults(func=_cmd_bench, argv=None)
     return parser
 
 
@@ -55,6 +105,8 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``tiltbench`` console script."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    if argv is not None and hasattr(args, "argv"):
+        args.argv = list(argv)
     if not getattr(args, "func", None):
         parser.print_help()
         return 0

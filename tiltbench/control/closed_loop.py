@@ -72,7 +72,8 @@ def run_closed_loop(vehicle: Vehicle, controller: Callable[[np.ndarray, np.ndarr
                     substeps: int = 1, incremental: bool = False,
                     outer_loop: Callable[[float, np.ndarray, np.ndarray, np.ndarray],
                                          tuple[np.ndarray, np.ndarray]] | None = None,
-                    ) -> TrajectoryLog:
+                    rng: np.random.Generator | None = None,
+                    actuator_spread: float = 0.0) -> TrajectoryLog:
     """Fly a scenario with a controller and an allocator.
 
     Args:
@@ -95,6 +96,9 @@ def run_closed_loop(vehicle: Vehicle, controller: Callable[[np.ndarray, np.ndarr
         outer_loop: ``outer_loop(t, x, u, reference) -> (x, u)`` run first each period: sets
             what the allocator does not (a scheduled state such as the tiltrotor's rotor tilt,
             a held actuator such as its ``T_m``, which the allocator then keeps).
+        rng: Random generator for a randomised actuator model.
+        actuator_spread: Relative spread of the actuator bandwidth, delay and rate limit drawn
+            with ``rng`` (domain randomisation; 0 = the nominal model).
 
     Returns:
         The :class:`TrajectoryLog`.
@@ -106,7 +110,8 @@ def run_closed_loop(vehicle: Vehicle, controller: Callable[[np.ndarray, np.ndarr
     u_pos = (ut if u0 is None else np.asarray(u0, float)).copy()
     if state_index is None:
         state_index = tuple(vehicle.state_names.index(c) for c in scenario.channels)
-    act = vehicle.actuator_model(dt) if actuator_dynamics else None
+    act = (vehicle.actuator_model(dt, rng=rng, spread=actuator_spread) if actuator_dynamics
+           else None)
     stepper = FastStepper(vehicle, substeps)
     if act is not None:
         act.reset(u_pos)

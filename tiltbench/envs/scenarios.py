@@ -9,7 +9,7 @@ are measured on identical references.
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -63,6 +63,12 @@ class Scenario:
     def _arrays(self) -> list[tuple[np.ndarray, np.ndarray]]:
         return [(np.asarray(ts, dtype=float), np.asarray(v, dtype=float))
                 for ts, v in zip(self.times, self.values, strict=True)]
+
+    def truncated(self, duration: float) -> Scenario:
+        """The same references, ending at ``duration`` [s] (a shorter run for quick checks)."""
+        if not 0 < duration <= self.duration:
+            raise ValueError(f"duration: must lie in (0, {self.duration}]")
+        return replace(self, duration=float(duration))
 
     @property
     def commanded_mask(self) -> np.ndarray:

@@ -1,0 +1,354 @@
+"""The benchmark's Markdown report and PNG plots, from ``results.json`` and the run series.
+
+Units (also printed in the report): tracking and cross-coupling MSE in deg² for angles, m² for
+positions and (m/s)² for speeds (seed 000 Table 5 uses deg²); residual in the pseudo-control's
+units (N m for the PVTOL and the tiltrotor, m/s² and rad/s² mixed for the quad-plane); tilt
+variation in rad/s; energy in J; solve time in µs per call from Python on the machine named in
+the report.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+UNITS = ("MSE: deg² (angles), m² (positions), (m/s)² (speeds). Residual RMS: norm of "
+         "allocated − demanded pseudo-control (N m; quad-plane m/s² and rad/s²). Saturation: "
+         "share of samples with a command at a bound. Tilt variation: Σ|Δ tilt command| per "
+         "second [rad/s]; HF share: power of the tilt commands above 5 Hz. Energy: J, from the "
+         "Table 4 thrust-efficiency model (tiltrotor only). Solve time: µs per allocate() call.")
+
+
+def _fmt(x: Any, digits: int = 3) -> str:
+    if x is None:
+        return "–"
+    if isinstance(x, bool):
+        return "yes" if x else "**no**"
+    if isinstance(x, float):
+        if x == 0:
+            return "0"
+        if abs(x) >= 1e4 or abs(x) < 1e-3:
+            return f"{x:.{digits - 1}e}"
+        return f"{x:.{digits}g}"
+    return str(x)
+
+
+def _table(header: list[str], rows: list[list[Any]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(_fmt(c) for c in row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def _summary_rows(runs: list[dict[str, Any]]) -> list[list[Any]]:
+    rows = []
+    for r in runs:
+        m = r["metrics"]
+        track = m.get("tracking_mse", {})
+        cross = m.get("cross_coupling_mse", {})
+        rows.append([r["vehicle"], r["allocator"], r["scenario"], r["seed"],
+                     m.get("success"),
+                     ", ".join(f"{k} {_fmt(v)}" for k, v in track.items()) or "–",
+                     ", ".join(f"{k} {_fmt(v)}" for k, v in cross.items()) or "–",
+                     m.get("residual_rms"), m.get("saturation_fraction"),
+                     m.get("tilt_variation"), m.get("energy_j"),
+                     m.get("solve_time_us_median"), m.get("solve_time_us_p99"),
+                     r.get("error") or ""])
+    return rows
+
+
+def _nominal(runs: list[dict[str, Any]], vehicle: str) -> list[dict[str, Any]]:
+    return [r for r in runs if r["vehicle"] == vehicle and r["seed"] == 0 and not r["error"]]
+
+
+def _pvtol_section(runs: list[dict[str, Any]]) -> list[str]:
+    from tiltbench.eval.metrics import percent_change
+
+    nom = _nominal(runs, "pvtol")
+    by = {(r["scenario"], r["allocator"]): r["metrics"] for r in nom}
+    if not ({"mixer", "svd"} <= {a for _, a in by}):
+        return []
+    rows, reading = [], []
+    for scen in ("pitch_steps", "yaw_steps"):
+        if (scen, "mixer") not in by or (scen, "svd") not in by:
+            continue
+        mm, ms = by[scen, "mixer"], by[scen, "svd"]
+        for kind in ("tracking_mse", "cross_coupling_mse"):
+            for ch in mm[kind]:
+                a, b = mm[kind][ch], ms[kind][ch]
+                rows.append([scen, ch, "tracking" if kind == "tracking_mse" else
+                             "cross-coupling", a, b, percent_change(a, b) if a else None])
+                if kind == "cross_coupling_mse":
+                    reading.append(f"{scen}: svd's cross-coupling on {ch} is "
+                                   f"{'lower' if b < a else 'higher'} than the mixer's "
+                                   f"({_fmt(b)} vs {_fmt(a)} deg²).")
+    return ["## PVTOL bench (seed 000 §3.1, Table 5)", "",
+            _table(["scenario", "axis", "error", "MSE mixer [deg²]", "MSE svd [deg²]",
+                    "change [%]"], rows), "", " ".join(reading),
+            "The seed reports the SVD allocator reducing cross-coupling against the "
+            "decentralised mixer in both experiments (its Table 5).", ""]
+
+
+def _quadplane_section(runs: list[dict[str, Any]]) -> list[str]:
+    nom = _nominal(runs, "quadplane")
+    if not nom:
+        return []
+    rows = []
+    for r in nom:
+        m = r["metrics"]
+        t = m["tracking_mse"]
+        pos = np.sqrt(np.mean([t.get(k, 0.0) for k in ("x", "y", "z")]))
+        att = np.sqrt(np.mean([t.get(k, 0.0) for k in ("phi", "theta")]))
+        outcome = "flies" if m["success"] else ("crashed" if m["terminated"] else "poor tracking")
+        if m["success"] and m["tilt_variation"] > 20.0:
+            outcome = "flies, tilts oscillate"
+        rows.append([r["allocator"], outcome, float(pos), float(att), m["tilt_variation"],
+                     m["tilt_high_frequency_share"], m["saturation_fraction"],
+                     m["solve_time_us_median"], m["solve_time_us_p99"]])
+    best = min(rows, key=lambda row: row[4])
+    return ["## Quad-plane (seed 001 §4.4–4.5, Table 4)", "",
+            _table(["allocator", "outcome", "position RMS [m]", "attitude RMS [deg]",
+                    "tilt variation [rad/s]", "HF share", "saturated", "solve median [µs]",
+                    "solve p99 [µs]"], rows), "",
+            f"Smoothest tilts: {best[0]} ({_fmt(best[4])} rad/s). The seed flew sqp "
+            "successfully and saw sustained tilt oscillation with WLS and its W_u of eq. 19, "
+            "bounded oscillation with the local tilting constraint.", ""]
+
+
+def _tiltrotor_section(runs: list[dict[str, Any]]) -> list[str]:
+    nom = {r["allocator"]: r["metrics"] for r in _nominal(runs, "tiltrotor")}
+    if not nom:
+        return []
+    phases = ["vtol", "transition_1", "transition_2", "transition_3", "level"]
+    rows = []
+    for a, m in nom.items():
+        e = m.get("energy_by_phase_j", {})
+        ea = m.get("allocation_energy_by_phase_j", {})
+        rows.append([a, m["success"], m.get("energy_j"), m.get("allocation_energy_j"),
+                     *[ea.get(p) for p in phases], *[e.get(p) for p in phases[2:3]]])
+    out = ["## Tiltrotor (seed 002 §V.B)", "",
+           _table(["allocator", "success", "energy total [J]", "allocation energy [J]",
+                   *[f"alloc. {p} [J]" for p in phases], "total transition_2 [J]"], rows), "",
+           "Allocation energy = the power the moment effectors draw above flight on T_m alone "
+           "(fan, loaded servos, the differential thrust's extra main-rotor power); T_m is the "
+           "outer loop's and the same for both allocators."]
+    if "gi" in nom and "nullspace" in nom:
+        a = nom["gi"].get("allocation_energy_by_phase_j", {}).get("transition_2")
+        b = nom["nullspace"].get("allocation_energy_by_phase_j", {}).get("transition_2")
+        ta = nom["gi"].get("energy_by_phase_j", {}).get("transition_2")
+        tb = nom["nullspace"].get("energy_by_phase_j", {}).get("transition_2")
+        if a and b:
+            out.append(f"In transition II nullspace uses {100 * (1 - b / a):.1f} % less "
+                       f"allocation energy than the generalised inverse ({100 * (1 - tb / ta):.1f}"
+                       " % of the total), against the seed's 63.5 %.")
+    return [*out, ""]
+
+
+def _monte_carlo_section(doc: dict[str, Any]) -> list[str]:
+    lm = doc.get("local_minima")
+    if not lm:
+        return []
+    return ["## Local minima (seed 001 §5)", "",
+            _table(["tests", "starts", "u0 within 10 % of best", "seed", "worst ratio"],
+                   [[lm["n_tests"], lm["n_starts"], lm["fraction_within_10pct"],
+                     lm["seed_fraction_within_10pct"], lm["worst_ratio"]]]), "",
+            "SQP warm-started at the current actuators reaches a minimum within 10 % of the "
+            f"best of all starts in {100 * lm['fraction_within_10pct']:.1f} % of the tests "
+            "(the seed: 98.6 % of 7000 × 300).", ""]
+
+
+def write_report(doc: dict[str, Any], series: list[dict[str, Any] | None], folder: Path,
+                 plots: bool = True) -> Path:
+    """Write ``report.md`` (and the plots) for a benchmark document.
+
+    Args:
+        doc: The ``results.json`` content.
+        series: Time series per run (same order as ``doc["runs"]``; None for a failed run).
+        folder: Output folder.
+        plots: Draw the PNG figures.
+
+    Returns:
+        The report's path.
+    """
+    figures = draw_plots(doc, series, folder) if plots else []
+    runs = doc["runs"]
+    failed = [r for r in runs if not r["metrics"].get("success")]
+    lines = [f"# tiltbench benchmark — preset `{doc['preset']}`", "",
+             f"tiltbench {doc['version']}, {doc['created']}, {doc['machine']['platform']}, "
+             f"{doc['machine']['cpus']} CPUs, {doc['machine']['jobs']} jobs; "
+             f"{len(runs)} runs in {doc['wall_s']:.0f} s (size {doc['size']}, "
+             f"{doc['seeds']} seed(s): seed 0 nominal actuators, others randomised).", "",
+             f"Command: `{doc['command'] or 'tiltbench bench'}`", "", UNITS, ""]
+    lines += _pvtol_section(runs) + _quadplane_section(runs) + _tiltrotor_section(runs)
+    lines += _monte_carlo_section(doc)
+    lines += ["## Every run", "",
+              _table(["vehicle", "allocator", "scenario", "seed", "success", "tracking MSE",
+                      "cross-coupling MSE", "residual RMS", "saturated", "tilt var. [rad/s]",
+                      "energy [J]", "solve med [µs]", "solve p99 [µs]", "error"],
+                     _summary_rows(runs)), ""]
+    if failed:
+        lines += [f"{len(failed)} run(s) failed (left the envelope, raised, or tracked worse "
+                  "than the bounds of `tiltbench.eval.runs.SUCCESS_BOUNDS`): "
+                  + ", ".join(f"{r['vehicle']}/{r['allocator']}/{r['scenario']}/seed "
+                              f"{r['seed']}" for r in failed) + ".", ""]
+    if figures:
+        lines += ["## Figures", ""] + [f"![{f.stem}]({f.name})" for f in figures] + [""]
+    path = folder / "report.md"
+    path.write_text("\n".join(lines))
+    return path
+
+
+# -- plots --------------------------------------------------------------------------------
+def draw_plots(doc: dict[str, Any], series: list[dict[str, Any] | None],
+               folder: Path) -> list[Path]:
+    """Draw the benchmark's figures into ``folder``; returns their paths."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    paths: list[Path] = []
+    runs = doc["runs"]
+    pairs = [(r, s) for r, s in zip(runs, series, strict=True) if s is not None and
+             r["seed"] == 0]
+
+    def save(fig: Any, name: str) -> None:
+        fig.tight_layout()
+        path = folder / f"{name}.png"
+        fig.savefig(path, dpi=90)
+        plt.close(fig)
+        paths.append(path)
+
+    for scen in ("pitch_steps", "yaw_steps"):  # seed 000 Figs. 9-13
+        sel = [(r, s) for r, s in pairs if r["vehicle"] == "pvtol" and r["scenario"] == scen]
+        if not sel:
+            continue
+        fig, axes = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
+        for k, ch in enumerate(sel[0][1]["channels"]):
+            axes[k].plot(sel[0][1]["t"], np.degrees(sel[0][1]["reference"][:, k]), "k--",
+                         lw=1, label="reference")
+            for r, s in sel:
+                axes[k].plot(s["t"], np.degrees(s["measured"][:, k]), label=r["allocator"])
+            axes[k].set_ylabel(f"{ch} [deg]")
+        axes[0].legend()
+        axes[-1].set_xlabel("t [s]")
+        axes[0].set_title(f"PVTOL {scen}: PID (seed 000 Table 3 gains)")
+        save(fig, f"pvtol_{scen}")
+
+    sel = [(r, s) for r, s in pairs if r["vehicle"] == "quadplane"]
+    if sel:  # seed 001 Figs. 12-14
+        fig, axes = plt.subplots(len(sel), 1, figsize=(8, 1.8 * len(sel) + 0.6), sharex=True,
+                                 squeeze=False)
+        for ax, (r, s) in zip(axes[:, 0], sel, strict=True):
+            ax.plot(s["t"], np.degrees(s["u_command"][:, 4:8]), lw=0.8)
+            ax.plot(s["t"], np.degrees(s["u_command"][:, 8:12]), lw=0.8, ls=":")
+            ax.set_ylabel(f"{r['allocator']}\n[deg]")
+        axes[0, 0].set_title("Quad-plane tilt commands (elevation solid, azimuth dotted)")
+        axes[-1, 0].set_xlabel("t [s]")
+        save(fig, "quadplane_tilts")
+        fig, axes = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
+        for r, s in sel:
+            err = s["measured"] - s["reference"]
+            axes[0].plot(s["t"], np.linalg.norm(err[:, :3], axis=1), label=r["allocator"])
+            axes[1].plot(s["t"], np.degrees(np.linalg.norm(err[:, 3:5], axis=1)))
+        axes[0].set_ylabel("position error [m]")
+        axes[1].set_ylabel("attitude error [deg]")
+        axes[0].legend(fontsize=7, ncol=3)
+        axes[-1].set_xlabel("t [s]")
+        save(fig, "quadplane_tracking")
+
+    sel = [(r, s) for r, s in pairs if r["vehicle"] == "tiltrotor"]
+    if sel:  # seed 002 Figs. 14-22
+        s0 = sel[0][1]
+        fig, axes = plt.subplots(3, 1, figsize=(8, 6), sharex=True)
+        axes[0].plot(s0["t"], s0["tilt_deg"], label="rotor tilt [deg]")
+        axes[0].plot(s0["t"], s0["airspeed"], label="airspeed [m/s]")
+        axes[0].plot(s0["t"], -s0["measured"][:, 3], label="altitude [m]")
+        axes[0].legend(fontsize=7)
+        for r, s in sel:
+            axes[1].plot(s["t"], np.degrees(s["measured"][:, 1]), label=r["allocator"])
+        axes[1].plot(s0["t"], np.degrees(s0["reference"][:, 1]), "k--", lw=1)
+        axes[1].set_ylabel("pitch [deg]")
+        axes[1].legend(fontsize=7)
+        names = ["T_n", "T_b", "A_b", "A_t", "A_d"]
+        for r, s in sel:
+            ls = "-" if r["allocator"] == "nullspace" else ":"
+            for j, nm in enumerate(names, start=1):
+                val = s["u"][:, j] * (1.0 if j <= 2 else np.degrees(1.0))
+                axes[2].plot(s["t"], val, ls=ls, lw=0.9, color=f"C{j}",
+                             label=nm if r is sel[0][0] else None)
+        axes[2].set_ylabel("N / deg")
+        axes[2].legend(fontsize=7, ncol=5)
+        axes[2].set_title("effectors (nullspace solid, others dotted)", fontsize=8)
+        axes[-1].set_xlabel("t [s]")
+        save(fig, "tiltrotor_transition")
+        fig, ax = plt.subplots(figsize=(7, 3.5))
+        phases = ["vtol", "transition_1", "transition_2", "transition_3", "level"]
+        w = 0.8 / len(sel)
+        for k, (r, _) in enumerate(sel):
+            e = r["metrics"].get("allocation_energy_by_phase_j", {})
+            ax.bar(np.arange(5) + k * w, [e.get(p, 0.0) / 1e3 for p in phases], w,
+                   label=r["allocator"])
+        ax.set_xticks(np.arange(5) + 0.4 - w / 2, phases, fontsize=8)
+        ax.set_ylabel("allocation energy [kJ]")
+        ax.legend()
+        save(fig, "tiltrotor_energy")
+        fig, ax = plt.subplots(figsize=(7, 3))
+        ax.plot(s0["t"], rcai_along(s0), label=["T_b (pitch)", "A_t (pitch)"])
+        ax.axhline(50, color="k", lw=0.8, ls="--")
+        ax.set_ylabel("RCAI [%]")
+        ax.set_xlabel("t [s]")
+        ax.set_ylim(-100, 100)
+        ax.legend()
+        ax.set_title("Remaining control ability for the 15 N m pitch demand (eq. 15)")
+        save(fig, "tiltrotor_rcai")
+
+    for v, mats in doc.get("coupling", {}).items():
+        allocs = [a for a in mats if a != "axes"]
+        fig, axes = plt.subplots(1, len(allocs), figsize=(2.6 * len(allocs) + 0.6, 2.9),
+                                 squeeze=False)
+        for ax, a in zip(axes[0], allocs, strict=True):
+            m = np.array(mats[a]["mean"])
+            ax.imshow(np.abs(m - np.eye(len(m))), vmin=0, vmax=0.3, cmap="magma_r")
+            ax.set_title(a, fontsize=9)
+            ax.set_xticks(range(len(m)), mats["axes"], fontsize=6, rotation=90)
+            ax.set_yticks(range(len(m)), mats["axes"], fontsize=6)
+        fig.suptitle(f"{v}: |coupling − I| (0 white … ≥ 0.3 dark)", fontsize=9)
+        save(fig, f"coupling_{v}")
+
+    lm = doc.get("local_minima")
+    if lm:
+        fig, ax = plt.subplots(figsize=(6, 3))
+        ax.hist(np.array(lm["cost_ratio"]), bins=30)
+        ax.axvline(1.1, color="k", ls="--", lw=0.8)
+        ax.set_xlabel("cost from u0 / best cost")
+        ax.set_ylabel("tests")
+        ax.set_title("SQP local minima (seed 001 §5)")
+        save(fig, "local_minima")
+    return paths
+
+
+def rcai_along(series: dict[str, Any]) -> np.ndarray:
+    """RCAI [%] of ``T_b`` and ``A_t`` alone for the seed's 15 N m pitch demand along a run.
+
+    Args:
+        series: A tiltrotor run's series (with ``x`` and ``u``).
+
+    Returns:
+        ``(N, 2)`` percentages (clipped below at −100).
+    """
+    from tiltbench.allocators.edms import attainable_max, rcai
+    from tiltbench.vehicles import make_vehicle
+
+    veh = make_vehicle("tiltrotor")
+    jac = veh.effectiveness(series["x"], series["u"])
+    out = np.empty((len(series["t"]), 2))
+    for k in range(len(out)):
+        for c, j in enumerate((2, 4)):  # T_b, A_t on the pitch row
+            col = jac[k, 1, j:j + 1]
+            cur = float(col[0] * series["u"][k, j])
+            xi = attainable_max(col, series["u"][k, j:j + 1], veh.lower[j:j + 1],
+                                veh.upper[j:j + 1], cur)
+            out[k, c] = max(100.0 * rcai(15.0, xi), -100.0)
+    return out

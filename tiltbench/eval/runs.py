@@ -1,0 +1,234 @@
+"""One benchmark run: a vehicle, an allocator variant, a scenario and a seed → metrics.
+
+A :class:`RunSpec` names the run; :func:`execute_run` builds the vehicle's classical closed loop
+(PID on the PVTOL, seed 000; INDI on the quad-plane, seed 001; attitude PID and thrust-vector
+outer loop on the tiltrotor, seed 002), flies the scenario with
+:func:`~tiltbench.control.closed_loop.run_closed_loop` and turns the log into the metrics of
+:mod:`tiltbench.eval.metrics`. Runs are plain data in and out, so they go to worker processes.
+
+Seeds: seed 0 flies the nominal actuator model; seed ``s > 0`` draws the actuator bandwidth,
+delay and rate limit with a 20 % spread from ``default_rng(s)`` (domain randomisation), so
+several seeds measure robustness to the actuators rather than repeat one number.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import Counter
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from tiltbench.allocators import make_allocator
+from tiltbench.allocators.base import Allocator
+from tiltbench.control.closed_loop import TrajectoryLog, run_closed_loop
+from tiltbench.envs import scenarios as sc
+from tiltbench.eval import metrics
+from tiltbench.vehicles import make_vehicle
+from tiltbench.vehicles.base import Vehicle
+from tiltbench.vehicles.tiltrotor import flight_phase
+
+SIZES = ("full", "tiny")
+"""Run sizes: the seed's scenario, or a few seconds of it (end-to-end checks)."""
+
+ACTUATOR_SPREAD = 0.2
+"""Relative spread of the randomised actuator model of seeds > 0."""
+
+
+def _variant(name: str, **options: Any) -> Callable[[Vehicle], Allocator]:
+    return lambda vehicle: make_allocator(name, vehicle, **options)
+
+
+ALLOCATOR_VARIANTS: dict[str, Callable[[Vehicle], Allocator]] = {
+    "wls_identity": lambda v: make_allocator("wls", v, W_u=np.ones(v.n_u)),
+    "wls_local_10": _variant("wls_local", delta_c=float(np.radians(10.0))),
+    "wls_local_5": _variant("wls_local", delta_c=float(np.radians(5.0))),
+    "gi": _variant("nullspace", decouple=False, minimise_energy=False),
+}
+"""Named variants beyond the registry's defaults: seed 001 Table 4's ``W_u = I`` and
+``δc = 10°, 5°`` rows; seed 002's traditional generalised inverse (``nullspace`` without
+decoupling and energy optimisation)."""
+
+
+def build_allocator(label: str, vehicle: Vehicle) -> Allocator:
+    """An allocator from a variant label or a registry name (default options)."""
+    if label in ALLOCATOR_VARIANTS:
+        return ALLOCATOR_VARIANTS[label](vehicle)
+    return make_allocator(label, vehicle)
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run of the benchmark.
+
+    Attributes:
+        vehicle: ``"pvtol"``, ``"quadplane"`` or ``"tiltrotor"``.
+        allocator: Variant label (:data:`ALLOCATOR_VARIANTS`) or registry name.
+        scenario: Scenario name of that vehicle (:data:`SCENARIOS`).
+        seed: 0 = nominal actuators; ``s > 0`` = randomised actuators from ``default_rng(s)``.
+        size: ``"full"`` or ``"tiny"``.
+    """
+
+    vehicle: str
+    allocator: str
+    scenario: str
+    seed: int = 0
+    size: str = "full"
+
+    def __post_init__(self) -> None:
+        if self.vehicle not in SCENARIOS:
+            raise ValueError(f"vehicle: unknown {self.vehicle!r}; choose from {sorted(SCENARIOS)}")
+        if self.scenario not in SCENARIOS[self.vehicle]:
+            raise ValueError(f"scenario: {self.scenario!r} is not a {self.vehicle} scenario; "
+                             f"choose from {sorted(SCENARIOS[self.vehicle])}")
+        if self.size not in SIZES:
+            raise ValueError(f"size: expected one of {SIZES}, got {self.size!r}")
+        if self.seed < 0:
+            raise ValueError("seed: must be non-negative")
+
+
+SCENARIOS: dict[str, dict[str, Callable[[str], sc.Scenario]]] = {
+    "pvtol": {
+        "pitch_steps": lambda size: sc.pvtol_pitch_steps(hold=20.0 if size == "full" else 3.0),
+        "yaw_steps": lambda size: sc.pvtol_yaw_steps(hold=20.0 if size == "full" else 3.0),
+    },
+    "quadplane": {
+        "manoeuvre": lambda size: (sc.quadplane_manoeuvre() if size == "full"
+                                   else sc.quadplane_manoeuvre().truncated(3.0)),
+    },
+    "tiltrotor": {
+        "transition": lambda size: (sc.tiltrotor_transition() if size == "full" else
+                                    sc.tiltrotor_transition(hover=1.0, transition=14.0,
+                                                            level=1.0)),
+    },
+}
+"""Scenario factories per vehicle, by size."""
+
+SUCCESS_BOUNDS: dict[str, dict[str, float]] = {
+    "pvtol": {"theta": 12.0, "psi": 12.0},
+    "quadplane": {"x": 0.5, "y": 0.5, "z": 0.5, "phi": 6.0, "theta": 6.0},
+    "tiltrotor": {"theta": 3.0, "z": 3.0, "vx": 3.0},
+}
+"""Largest RMS tracking error (deg or m, m/s) per channel for a run to count as a success,
+besides staying in the envelope. PVTOL: the 40° steps of seed 000 §3.1 give about 7–8° RMS with
+the seed's PIDs (the transients dominate); 12° flags a loop that no longer settles.
+Quad-plane: 0.5 m and 6° over seed 001 §4.4 (SQP: 0.1 m, 1.5°). Tiltrotor: 3° of pitch, 3 m
+and 3 m/s over the transition."""
+
+TILT_INDICES = {"pvtol": [1, 3], "quadplane": list(range(4, 12)), "tiltrotor": [3, 4, 5]}
+"""Actuators whose command variation is the 'oscillation' metric: rotor tilts (PVTOL δ_i,
+quad-plane elevations and azimuths), the tiltrotor's fan swing and elevons."""
+
+HIGH_FREQUENCY_HZ = 5.0
+"""Cut-off of the high-frequency share of the tilt commands [Hz]."""
+
+
+def _phase(x: np.ndarray) -> str:
+    return flight_phase(float(np.degrees(x[12])), float(np.linalg.norm(x[3:6])))
+
+
+def _envelope(vehicle: str) -> Callable[[np.ndarray], bool]:
+    if vehicle == "pvtol":
+        return lambda x: abs(x[0]) < np.radians(60.0)
+    if vehicle == "quadplane":
+        return lambda x: abs(x[6]) < 1.2 and abs(x[7]) < 1.2 and abs(x[2]) < 20.0
+    return lambda x: abs(x[6]) < 1.0 and abs(x[7]) < 1.0
+
+
+def fly(spec: RunSpec, allocator: Allocator | None = None) -> TrajectoryLog:
+    """Fly one run's closed loop and return its log.
+
+    Args:
+        spec: The run.
+        allocator: Use this allocator instead of building ``spec.allocator`` (e.g. a loaded
+            neural model).
+    """
+    from tiltbench.control.indi import QuadPlaneINDI
+    from tiltbench.control.pid import PVTOLAttitudeController
+    from tiltbench.control.tiltrotor import TiltrotorAttitudeController, TransitionOuterLoop
+
+    vehicle = make_vehicle(spec.vehicle)
+    alloc = allocator if allocator is not None else build_allocator(spec.allocator, vehicle)
+    scenario = SCENARIOS[spec.vehicle][spec.scenario](spec.size)
+    rng = np.random.default_rng(spec.seed) if spec.seed > 0 else None
+    kw: dict[str, Any] = {"envelope": _envelope(spec.vehicle), "rng": rng,
+                          "actuator_spread": ACTUATOR_SPREAD if spec.seed > 0 else 0.0}
+    if spec.vehicle == "pvtol":
+        controller: Any = PVTOLAttitudeController(vehicle)
+    elif spec.vehicle == "quadplane":
+        controller = QuadPlaneINDI()
+        kw["incremental"] = True
+    else:
+        controller = TiltrotorAttitudeController(vehicle)
+        kw["outer_loop"] = TransitionOuterLoop(vehicle)
+    return run_closed_loop(vehicle, controller, alloc, scenario, **kw)
+
+
+def log_metrics(spec: RunSpec, log: TrajectoryLog, vehicle: Vehicle) -> dict[str, Any]:
+    """The benchmark's metrics of a run (units in :mod:`tiltbench.eval.report`)."""
+    tilt = TILT_INDICES[spec.vehicle]
+    out: dict[str, Any] = {
+        "cross_coupling_mse": metrics.cross_coupling_mse(log),
+        "tracking_mse": metrics.tracking_mse(log),
+        **metrics.residual_stats(log),
+        "saturation_fraction": metrics.saturation_fraction(log, vehicle.lower, vehicle.upper),
+        "tilt_variation": metrics.tilt_variation(log, tilt),
+        "tilt_high_frequency_share": metrics.high_frequency_share(
+            log.u_command[:, tilt], log.meta["dt"], HIGH_FREQUENCY_HZ),
+        **metrics.solve_time_stats(log),
+        "iterations_median": float(np.median(log.iterations)),
+        "statuses": dict(Counter(str(s) for s in log.status)),
+        "duration_s": float(len(log.t) * log.meta["dt"]),
+        "terminated": bool(log.terminated),
+        "success": metrics.success(log, SUCCESS_BOUNDS[spec.vehicle]),
+        "energy_j": None,
+    }
+    if spec.vehicle == "tiltrotor":
+        total = metrics.energy(log, vehicle.power, _phase)
+        alloc = metrics.energy(log, vehicle.allocation_power, _phase)
+        out["energy_j"] = total["total"]
+        out["energy_by_phase_j"] = {k: v for k, v in total.items() if k != "total"}
+        out["allocation_energy_j"] = alloc["total"]
+        out["allocation_energy_by_phase_j"] = {k: v for k, v in alloc.items() if k != "total"}
+    return out
+
+
+def _series(log: TrajectoryLog, max_points: int = 1500) -> dict[str, Any]:
+    """Down-sampled time series for the plots."""
+    step = max(1, len(log.t) // max_points)
+    sl = slice(None, None, step)
+    idx = list(log.meta["state_index"])
+    out = {"t": log.t[sl], "measured": log.x[sl][:, idx], "reference": log.reference[sl],
+           "u_command": log.u_command[sl], "u": log.u[sl], "channels": list(log.channels),
+           "v_demand": log.v_demand[sl], "v_allocated": log.v_allocated[sl]}
+    if log.meta["vehicle"] == "tiltrotor":
+        out["tilt_deg"] = np.degrees(log.x[sl, 12])
+        out["airspeed"] = np.linalg.norm(log.x[sl, 3:6], axis=1)
+        out["phase"] = [_phase(x) for x in log.x[sl]]
+        out["x"] = log.x[sl]
+    return out
+
+
+def execute_run(spec: RunSpec, allocator: Allocator | None = None) -> dict[str, Any]:
+    """Fly a run and measure it.
+
+    A run that fails (leaves the envelope, or raises) is reported with ``success: False`` and
+    the error, never dropped.
+
+    Returns:
+        ``{"vehicle", "allocator", "scenario", "seed", "size", "metrics", "wall_s", "error",
+        "series"}`` (``series``: arrays for the plots, not for ``results.json``).
+    """
+    t0 = time.perf_counter()
+    out: dict[str, Any] = {**asdict(spec), "error": None, "series": None}
+    try:
+        log = fly(spec, allocator)
+        out["metrics"] = log_metrics(spec, log, make_vehicle(spec.vehicle))
+        out["series"] = _series(log)
+    except Exception as exc:  # noqa: BLE001 - a failed run is a result, reported as such
+        out["metrics"] = {"success": False, "terminated": True}
+        out["error"] = f"{type(exc).__name__}: {exc}"
+    out["wall_s"] = time.perf_counter() - t0
+    return out
