@@ -19,6 +19,7 @@ VEHICLES = ["pvtol", "quadplane", "tiltrotor"]
 CASES = [(veh, name) for veh in VEHICLES for name in available_allocators(veh)]
 # Allocators that trade demand against weights (the infeasible-demand priority test).
 WEIGHTED = {"wls", "wls_local", "qp", "sqp"}
+LEARNED = {"neural", "neural_refined"}
 
 
 def _operating_points(veh, rng, n):
@@ -64,7 +65,8 @@ def test_bounded_finite_solution_with_status(allocators, veh_name, name):
     assert set(res.status) <= set(STATUSES)
     np.testing.assert_allclose(res.achieved, veh.pseudo_control(x, res.u), rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(res.residual, res.achieved - v, rtol=1e-12, atol=1e-9)
-    assert res.status[-1] in ("infeasible_demand", "saturated", "max_iterations")
+    # a learned allocator flags a demand outside its training ranges (and falls back to wls)
+    assert res.status[-1] in ("infeasible_demand", "saturated", "max_iterations", "out_of_range")
     assert np.any(res.saturated[-1])
     assert np.all(res.solve_time > 0) and np.all(res.iterations >= 1)
     single = alloc.allocate(v[0], u0=u0[0], x=x[0])
@@ -94,6 +96,14 @@ def test_zero_demand_change_keeps_the_operating_point(veh_name, name):
     weighted = issubclass(REGISTRY[name], WeightedAllocator)
     alloc = make_allocator(name, veh, **({"u_d": u0} if weighted else {}))
     res = alloc.allocate(veh.pseudo_control(x, u0), u0=u0, x=x)
+    if name in LEARNED:
+        # a network is approximate by nature: its answer stays within 15 % of the environment's
+        # pseudo-control scale (measured: pvtol 0.5 %, quad-plane 2.6 %, tiltrotor 2.6 %)
+        from tiltbench.eval.coupling import DEMAND_SCALE
+
+        scale = 4.0 * np.linalg.norm(DEMAND_SCALE[veh_name])  # the env's pseudo_scale
+        assert np.linalg.norm(res.residual) < 0.15 * scale
+        return
     assert np.linalg.norm(res.residual) < 1e-6 * (1 + np.linalg.norm(res.demand))
 
 

@@ -112,7 +112,8 @@ def test_random_steps_stay_finite_and_rewards_add_up(mode):
         obs, r, term, trunc, info = env.step(rng.uniform(-1, 1, env.action_space.shape))
         assert np.all(np.isfinite(obs)) and np.isfinite(r)
         assert env.observation_space.contains(obs)
-        total = info["reward_tracking"] + info["reward_cross_coupling"] + info["reward_effort"]
+        total = info["reward_tracking"] + info["reward_cross_coupling"] + info["reward_effort"] \
+            + info["reward_termination"]
         assert r == pytest.approx(total, rel=1e-12, abs=1e-12)
         if term or trunc:
             env.reset()

@@ -38,7 +38,7 @@ def test_same_seed_same_rollout_and_bad_actions(mode):
             obs, r, term, trunc, info = env.step(rng.uniform(-0.2, 0.2, env.action_space.shape))
             out.append(np.append(obs, r))
             total = info["reward_tracking"] + info["reward_cross_coupling"] + \
-                info["reward_effort"]
+                info["reward_effort"] + info["reward_termination"]
             assert r == pytest.approx(total, rel=1e-12, abs=1e-12)
             if term or trunc:
                 break

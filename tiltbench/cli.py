@@ -61,6 +61,37 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_distill(args: argparse.Namespace) -> int:
+    import time
+
+    from tiltbench.training.distill import TrainConfig, distill
+
+    t0 = time.perf_counter()
+    cfg = TrainConfig(epochs=args.epochs, seed=args.seed,
+                      hidden=tuple(int(h) for h in args.hidden.split(",")))
+    path = distill(args.vehicle, args.samples, args.rounds, args.out, seed=args.seed,
+                   jobs=args.jobs, config=cfg, progress=not args.quiet, size=args.size)
+    print(f"model written to {path} in {time.perf_counter() - t0:.0f} s")
+    return 0
+
+
+def _cmd_train(args: argparse.Namespace) -> int:
+    from tiltbench.training.sb3 import train
+
+    doc = train(args.env, args.algo, args.action_mode, allocator=args.allocator,
+                timesteps=args.timesteps, n_envs=args.n_envs, seed=args.seed,
+                config=args.config, out=args.out, resume=args.resume,
+                progress=not args.quiet)
+    print(f"{doc['algo']} on {doc['env_id']} ({doc['action_mode']}): {doc['timesteps']} steps "
+          f"in {doc['train_seconds']:.0f} s; results in {args.resume or args.out}")
+    for who in ("agent", "random", "classical"):
+        m = doc[who]
+        print(f"  {who:<9} return {m['mean_return']:12.1f}  tracking MSE "
+              f"{m['tracking_mse']:10.3f}  cross-coupling MSE {m['cross_coupling_mse']:10.4f}"
+              f"  terminated {m['terminated']}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``tiltbench`` command."""
     parser = argparse.ArgumentParser(
@@ -98,6 +129,35 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     p.set_defaults(func=_cmd_bench, argv=None)
+    p = sub.add_parser("distill", help="train the neural allocator from SQP solutions "
+                       "(label, train, DAgger, export)")
+    p.add_argument("--vehicle", required=True, choices=["pvtol", "quadplane", "tiltrotor"])
+    p.add_argument("--samples", type=int, default=20000, help="teacher-labelled samples")
+    p.add_argument("--rounds", type=int, default=1, help="DAgger rounds after the first fit")
+    p.add_argument("--out", default="distilled", help="output folder (tiltbench/data "
+                   "rebuilds the shipped model)")
+    p.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1))
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--epochs", type=int, default=200, help="epoch cap (early stopping)")
+    p.add_argument("--hidden", default="128,128", help="hidden layer widths")
+    p.add_argument("--size", default="full", choices=["full", "tiny"],
+                   help="scenario size of the DAgger flights")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.set_defaults(func=_cmd_distill)
+    p = sub.add_parser("train", help="train a Stable-Baselines3 agent on an environment and "
+                       "compare it with a random policy and the classical baseline")
+    p.add_argument("--env", default="tiltbench/PVTOL-v0", help="environment id")
+    p.add_argument("--algo", default="ppo", choices=["ppo", "sac", "td3"])
+    p.add_argument("--action-mode", default="pseudo", choices=["pseudo", "actuator"])
+    p.add_argument("--allocator", help="allocator of the pseudo mode (default: the config's)")
+    p.add_argument("--timesteps", type=int, help="environment steps (default: the config's)")
+    p.add_argument("--n-envs", type=int, help="parallel environments (default: the config's)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--config", help="YAML file overriding the packaged defaults")
+    p.add_argument("--out", default="runs/agent", help="output folder")
+    p.add_argument("--resume", help="continue the run in this folder from its last checkpoint")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_train)
     return parser
 
 

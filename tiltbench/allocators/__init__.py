@@ -8,7 +8,17 @@ Example::
 """
 
 # Importing the modules registers their allocators.
-from tiltbench.allocators import edms, mixer, nullspace, pinv, qp, sqp, svd, wls  # noqa: F401
+from tiltbench.allocators import (  # noqa: F401
+    edms,
+    mixer,
+    neural,
+    nullspace,
+    pinv,
+    qp,
+    sqp,
+    svd,
+    wls,
+)
 from tiltbench.allocators.base import (
     REGISTRY,
     Allocator,

@@ -13,6 +13,7 @@ import time
 from abc import ABC, abstractmethod
 from typing import Any, ClassVar
 
+import numba
 import numpy as np
 
 from tiltbench.allocators.fastmodel import FastModel, fast_model
@@ -20,6 +21,7 @@ from tiltbench.allocators.problem import (
     Problem,
     as_vector,
     as_weight,
+    build_problem,
     build_problems,
     check_bounds,
 )
@@ -27,6 +29,22 @@ from tiltbench.allocators.result import STATUSES, AllocationResult
 from tiltbench.vehicles.base import Vehicle
 
 REQUIRED = object()
+
+
+@numba.njit(cache=True)
+def _finish(u, lower, upper, u0, health, tol):  # pragma: no cover
+    """Clip to the bounds; delivered actuators; saturation flags (bound reached or clipped)."""
+    n = u.shape[0]
+    us = np.empty(n)
+    delivered = np.empty(n)
+    sat = np.zeros(n, dtype=np.bool_)
+    for j in range(n):
+        v = min(max(u[j], lower[j]), upper[j])
+        us[j] = v
+        delivered[j] = u0[j] + health[j] * (v - u0[j])
+        at = (v <= lower[j] + tol[j] or v >= upper[j] - tol[j]) and upper[j] > lower[j]
+        sat[j] = at or u[j] < lower[j] or u[j] > upper[j]
+    return us, delivered, sat
 """Marker for an option without a default."""
 
 SEED_TABLE3_SCALES = np.array([425.0] * 4 + [2.705] * 4 + [0.785] * 4)
@@ -217,6 +235,9 @@ class Allocator(ABC):
                 ``dt`` or ``health``.
         """
         veh = self.vehicle
+        if lower is None and upper is None and isinstance(v, np.ndarray) and v.ndim == 1 \
+                and v.shape[0] == veh.n_v:
+            return self._allocate_one(v.astype(float), u0, x, dt, health, ydot0)
         lo = self.lower if lower is None else as_vector("lower", lower, veh.n_u, allow_inf=True)
         hi = self.upper if upper is None else as_vector("upper", upper, veh.n_u, allow_inf=True)
         check_bounds(lo, hi)
@@ -268,6 +289,40 @@ class Allocator(ABC):
                                 iterations=int(iters[0]), status=str(status[0]),
                                 message=str(message[0]), solve_time=float(times[0]),
                                 lower=lows[0], upper=highs[0], u_request=raw[0])
+
+    def _allocate_one(self, v: np.ndarray, u0: Any, x: Any, dt: Any, health: Any,
+                      ydot0: Any) -> AllocationResult:
+        """:meth:`allocate` for one demand with the allocator's bounds.
+
+        Same result, less overhead: the control loops call this at every step.
+        """
+        p = build_problem(self.vehicle, v, u0, x, dt, health, ydot0, self.lower, self.upper,
+                          self.held, self._trim, self._rate, self.model.value)
+        t0 = time.perf_counter()
+        try:
+            u, it, st, msg = self._solve(p)
+            u = np.asarray(u, dtype=float)
+            if u.shape != (self.vehicle.n_u,) or not np.isfinite(u).all():
+                u, st, msg = p.u0.copy(), "failed", "solver returned a non-finite solution"
+        except (np.linalg.LinAlgError, FloatingPointError) as exc:
+            u, it, st, msg = p.u0.copy(), 0, "failed", f"numerical failure: {exc}"
+        elapsed = time.perf_counter() - t0
+        assert st in STATUSES, st
+        us, delivered, saturated = _finish(u, p.lower, p.upper, p.u0, p.health, self._tol)
+        achieved = self.model.value(p.x, delivered)
+        return AllocationResult(u=us, achieved=achieved, demand=p.target,
+                                residual=achieved - p.target, saturated=saturated,
+                                iterations=int(it), status=str(st), message=str(msg),
+                                solve_time=elapsed, lower=p.lower, upper=p.upper, u_request=u)
+
+    @property
+    def _tol(self) -> np.ndarray:
+        """Saturation tolerance per actuator (1e-9 of its travel), computed once."""
+        tol = self.__dict__.get("_tol_cache")
+        if tol is None:
+            span = np.maximum(self.upper - self.lower, 1e-12)
+            tol = self.__dict__["_tol_cache"] = 1e-9 * np.where(np.isfinite(span), span, 1.0)
+        return tol
 
     def _pseudo_control(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Batched nonlinear pseudo-control; one sample goes through the compiled model."""

@@ -129,6 +129,8 @@ class FastModel:
         self._jac = np.zeros((self.n_u, self.n_v))  # CasADi is column-major
         self._x = np.zeros(self.n_x)
         self._u = np.zeros(self.n_u)
+        # buffer addresses, taken once (``ndarray.ctypes`` costs microseconds per access)
+        self._ptrs = tuple(a.ctypes.data for a in (self._x, self._u, self._v, self._jac))
         self.calls = 0
 
     @property
@@ -145,7 +147,7 @@ class FastModel:
             self._u[:] = u
             lam_c = np.ascontiguousarray(lam, dtype=float)
             out = np.zeros((self.n_u, self.n_u))
-            self._lib.tb_hess(self._x.ctypes.data, self._u.ctypes.data, lam_c.ctypes.data,
+            self._lib.tb_hess(self._ptrs[0], self._ptrs[1], lam_c.ctypes.data,
                               out.ctypes.data)
             return out
         return np.array(self._hess_fn(x, u, lam))
@@ -156,8 +158,7 @@ class FastModel:
         if self._lib is not None:
             self._x[:] = x
             self._u[:] = u
-            self._lib.tb_eval(self._x.ctypes.data, self._u.ctypes.data, self._v.ctypes.data,
-                              self._jac.ctypes.data)
+            self._lib.tb_eval(*self._ptrs)
             return self._v.copy(), self._jac.T.copy()
         v, jac = self._fn(x, u)
         return np.array(v).ravel(), np.array(jac)

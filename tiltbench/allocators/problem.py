@@ -114,6 +114,59 @@ def effective_bounds(lower: np.ndarray, upper: np.ndarray, u0: np.ndarray,
     return lo, hi
 
 
+def _one(name: str, value: Any, n: int, default: np.ndarray) -> np.ndarray:
+    """One sample's vector: the default when None; shape and finiteness checked."""
+    if value is None:
+        return default
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != (n,):
+        raise ValueError(f"{name}: expected shape ({n},), got {arr.shape}")
+    if not np.isfinite(arr).all():
+        raise ValueError(f"{name}: contains NaN or infinite values")
+    return arr
+
+
+def build_problem(vehicle: Vehicle, v: np.ndarray, u0: Any, x: Any, dt: Any, health: Any,
+                  ydot0: Any, lower: np.ndarray, upper: np.ndarray, held: np.ndarray,
+                  trim: tuple[np.ndarray, np.ndarray], rate: np.ndarray,
+                  value: Any) -> Problem:
+    """:func:`build_problems` for one sample (``v`` of shape ``(n_v,)``), with less overhead.
+
+    Same checks and the same :class:`Problem`; ``value(x, u) -> (n_v,)`` is the compiled
+    pseudo-control.
+    """
+    n_v, n_u = vehicle.n_v, vehicle.n_u
+    if not np.isfinite(v).all():
+        raise ValueError("v: contains NaN or infinite values")
+    xb = _one("x", x, vehicle.n_x, trim[0])
+    ub = _one("u0", u0, n_u, trim[1])
+    ones = _ONES.get(n_u)
+    if ones is None:
+        ones = _ONES.setdefault(n_u, np.ones(n_u))
+    hb = _one("health", health, n_u, ones)
+    if health is not None and (hb.min() < 0 or hb.max() > 1):
+        raise ValueError("health: values must lie in [0, 1]")
+    if dt is not None:
+        if not np.isscalar(dt) or not np.isfinite(dt) or dt <= 0:
+            raise ValueError(f"dt: must be a positive finite control step, got {dt!r}")
+        dt = float(dt)
+    ub = np.minimum(np.maximum(ub, lower), upper)
+    f0 = value(xb, ub)
+    target = v if ydot0 is None else v - _one("ydot0", ydot0, n_v, f0) + f0
+    if dt is None and health is None:
+        lo, hi = lower, upper
+    else:
+        lo, hi = effective_bounds(lower, upper, ub, rate, dt, hb)
+    if held.any():
+        lo = np.where(held, ub, lo)
+        hi = np.where(held, ub, hi)
+    return Problem(v=v, target=target, x=xb, u0=ub, f0=f0, lower=lo, upper=hi, health=hb,
+                   dt=dt)
+
+
+_ONES: dict[int, np.ndarray] = {}
+
+
 def build_problems(vehicle: Vehicle, v: Any, u0: Any, x: Any, dt: Any, health: Any,
                    ydot0: Any, lower: np.ndarray, upper: np.ndarray,
                    held: np.ndarray | None = None,

@@ -117,7 +117,8 @@ class VehicleEnvCore:
                  disturbance_std: float = 0.0, fault: dict | None = None,
                  fault_known: bool = True, max_episode_steps: int | None = None,
                  pseudo_scale: Any = None, reward_weights: tuple[float, float, float] =
-                 (1.0, 1.0, 0.01), episode_seconds: float | None = None,
+                 (1.0, 1.0, 0.01), termination_penalty: float = 4.0,
+                 episode_seconds: float | None = None,
                  trim: dict[str, Any] | None = None, **vehicle_overrides: Any) -> None:
         if action_mode not in ("pseudo", "actuator"):
             raise ValueError(f"action_mode: expected 'pseudo' or 'actuator', got {action_mode!r}")
@@ -160,6 +161,9 @@ class VehicleEnvCore:
             spec.pseudo_scale if pseudo_scale is None else pseudo_scale, dtype=float),
             (self.vehicle.n_v,)).copy()
         self.w_track, self.w_cc, self.w_effort = (float(w) for w in reward_weights)
+        if not termination_penalty >= 0:
+            raise ValueError("termination_penalty: must be non-negative")
+        self.w_term = float(termination_penalty)
         seconds = spec.episode_seconds if episode_seconds is None else float(episode_seconds)
         if isinstance(scenario, Scenario):
             self.max_steps = int(round(scenario.duration / self.dt))
@@ -365,9 +369,13 @@ class VehicleEnvCore:
         terminated = ~(finite & inside)
         truncated = (self.steps >= self.max_steps) & ~terminated
         self.x = xs
-        reward = tracking + cross + effort
+        # leaving the envelope costs the rest of the episode at w_term per step (4 = a
+        # sustained 20° error), so that crashing never pays better than flying badly
+        termination = -self.w_term * np.where(terminated, self.max_steps - self.steps, 0)
+        reward = tracking + cross + effort + termination
         info = {"reward_tracking": tracking, "reward_cross_coupling": cross,
-                "reward_effort": effort, "u_command": cmd, "u": self.u.copy(),
+                "reward_effort": effort, "reward_termination": termination.astype(float),
+                "u_command": cmd, "u": self.u.copy(),
                 "reference": ref, "time": self.steps * self.dt, "allocator_status": status}
         return reward, terminated, truncated, info
 

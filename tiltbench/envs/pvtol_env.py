@@ -17,10 +17,12 @@ Observation (``float32``, shape ``(6 + 2n,)``): pitch and yaw tracking errors
 with optional Gaussian noise ``observation_noise`` = (angle std [rad], rate std [rad/s])); the
 references ``θ_ref``, ``ψ_ref`` [rad]; the actuator positions normalised to ``[-1, 1]``.
 
-Reward: ``r = tracking + cross_coupling + effort``, each term in ``info``:
+Reward: ``r = tracking + cross_coupling + effort + termination``, each term in ``info``:
 ``tracking = −w_track Σ_commanded (e / 10°)²``, ``cross_coupling = −w_cc Σ_others (e / 10°)²``
 (the axes the scenario does not command, seed 000 Table 5), ``effort = −w_effort ·
-mean(((u − u_trim) / half-travel)²)``.
+mean(((u − u_trim) / half-travel)²)``, and on leaving the envelope ``termination =
+−termination_penalty × (steps left in the episode)`` (default 4 per step, a sustained 20°
+error), so that ending an episode early never beats flying it badly.
 
 Episodes: the scenario (``"random_steps"`` by default; ``"pitch_steps"``/``"yaw_steps"`` of
 seed 000 §3.1 or a :class:`~tiltbench.envs.scenarios.Scenario`) sets the references and the

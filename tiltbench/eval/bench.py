@@ -50,8 +50,9 @@ QUADPLANE_PAPER = ("piu", "wls", "wls_identity", "wls_local_10", "wls_local_5", 
 
 PRESETS: dict[str, Preset] = {
     "pvtol-paper": Preset(
-        "pvtol-paper", "seed 000 §3.1: mixer vs svd, pitch- and yaw-varying (Table 5, Figs. 9-13)",
-        {"pvtol": ("mixer", "svd")}, {"pvtol": ("pitch_steps", "yaw_steps")}),
+        "pvtol-paper", "seed 000 §3.1: mixer vs svd (and sqp, neural), pitch- and yaw-varying "
+        "(Table 5, Figs. 9-13)",
+        {"pvtol": ("mixer", "svd", "sqp")}, {"pvtol": ("pitch_steps", "yaw_steps")}),
     "quadplane-paper": Preset(
         "quadplane-paper", "seed 001 §4.4-4.5: INDI with each allocator of Table 4 on the "
         "attitude/altitude/position manoeuvre (Figs. 12-14)",
@@ -59,7 +60,7 @@ PRESETS: dict[str, Preset] = {
     "tiltrotor-paper": Preset(
         "tiltrotor-paper", "seed 002 §V.B: generalised inverse vs nullspace minimum energy over "
         "the VTOL -> transition -> level profile (energy per phase, RCAI, Figs. 16-22)",
-        {"tiltrotor": ("gi", "nullspace")}, {"tiltrotor": ("transition",)}),
+        {"tiltrotor": ("gi", "nullspace", "sqp")}, {"tiltrotor": ("transition",)}),
     "monte-carlo": Preset(
         "monte-carlo", "seed 001 §5: does SQP started at u0 find the best local minimum "
         "(reduced size)", coupling=False, local_minima=True),
@@ -74,16 +75,18 @@ LOCAL_MINIMA_SIZE = {"full": (100, 20), "tiny": (4, 3)}
 
 
 def _with_neural(preset: Preset) -> Preset:
-    """Add ``neural`` to the quad-plane allocators when its shipped model can be loaded."""
-    allocs = dict(preset.allocators)
-    if "quadplane" in allocs and preset.name in ("quadplane-paper", "all"):
-        try:
-            from tiltbench.allocators.neural import shipped_model_path
+    """Add the learned allocators to each vehicle whose shipped model exists.
 
-            if shipped_model_path("quadplane").exists():
-                allocs["quadplane"] = (*allocs["quadplane"], "neural")
-        except ImportError:
-            pass
+    ``neural`` everywhere (compared with ``sqp``, its teacher), ``neural_refined`` on the
+    quad-plane.
+    """
+    from tiltbench.allocators.neural import shipped_model_path
+
+    allocs = dict(preset.allocators)
+    for v, names in allocs.items():
+        if shipped_model_path(v).exists():
+            extra = ("neural", "neural_refined") if v == "quadplane" else ("neural",)
+            allocs[v] = (*names, *extra)
     return Preset(preset.name, preset.description, allocs, preset.scenarios, preset.coupling,
                   preset.local_minima)
 

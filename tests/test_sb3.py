@@ -1,0 +1,93 @@
+"""`tiltbench train`: SB3 smoke runs, save/load, resume, configuration errors."""
+
+from __future__ import annotations
+
+import json
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import yaml
+
+from tiltbench.training.sb3 import load_agent, load_config, train
+
+SMOKE = {"train": {"timesteps": 1200, "eval_freq": 600, "eval_episodes": 1,
+                   "checkpoint_freq": 600, "n_envs": 1, "eval_scenarios": ["random_steps"],
+                   "final_episodes": 1},
+         "env_kwargs": {"episode_seconds": 0.5}}
+ALGO_SMOKE = {"ppo": {"n_steps": 300, "batch_size": 100, "n_epochs": 2},
+              "sac": {"learning_starts": 300, "buffer_size": 5000, "batch_size": 64},
+              "td3": {"learning_starts": 300, "buffer_size": 5000, "batch_size": 64}}
+
+
+def _config(tmp_path, algo: str, **train_over) -> str:
+    cfg = {**SMOKE, "algo": ALGO_SMOKE[algo],
+           "train": {**SMOKE["train"], **train_over}}
+    path = tmp_path / f"{algo}.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    return str(path)
+
+
+COMBOS = [("ppo", "pseudo")] + [pytest.param(a, m, marks=pytest.mark.slow)
+                                 for a in ("ppo", "sac", "td3") for m in ("pseudo", "actuator")
+                                 if (a, m) != ("ppo", "pseudo")]
+
+
+@pytest.mark.parametrize("algo, mode", COMBOS)
+def test_smoke_run_writes_everything(tmp_path, algo, mode):
+    out = tmp_path / "run"
+    doc = train("tiltbench/PVTOL-v0", algo, mode, config=_config(tmp_path, algo), out=out,
+                progress=False)
+    assert doc["timesteps"] >= 1200
+    for name in ("model.zip", "vecnormalize.pkl", "config.yaml", "metrics.json",
+                 "learning_curve.png", "evaluations.json", "checkpoints/latest.json"):
+        assert (out / name).exists(), name
+    assert list((out / "tb").iterdir())  # TensorBoard logs
+    metrics = json.loads((out / "metrics.json").read_text())
+    for who in ("agent", "random", "classical"):
+        assert np.isfinite(metrics[who]["tracking_mse"])
+    evals = json.loads((out / "evaluations.json").read_text())
+    assert [e["timesteps"] for e in evals] == sorted(e["timesteps"] for e in evals)
+
+
+def test_save_load_gives_the_same_actions(tmp_path):
+    out = tmp_path / "run"
+    train("tiltbench/PVTOL-v0", "ppo", "pseudo", config=_config(tmp_path, "ppo"), out=out,
+          progress=False)
+    model, stats, run = load_agent(out)
+    again, stats2, _ = load_agent(out)
+    env = gym.make(run["env_id"], **run["env_kwargs"])
+    obs, _ = env.reset(seed=3)
+    for _ in range(50):
+        o = stats.normalize_obs(obs[None, :])
+        a1, _ = model.predict(o, deterministic=True)
+        a2, _ = again.predict(stats2.normalize_obs(obs[None, :]), deterministic=True)
+        np.testing.assert_array_equal(a1, a2)
+        obs, *_ = env.step(a1[0])
+    np.testing.assert_array_equal(stats.obs_rms.mean, stats2.obs_rms.mean)
+
+
+def test_resume_continues_the_step_count(tmp_path):
+    out = tmp_path / "run"
+    first = train("tiltbench/PVTOL-v0", "ppo", "pseudo", config=_config(tmp_path, "ppo"),
+                  out=out, progress=False)
+    steps = first["timesteps"]
+    second = train("tiltbench/PVTOL-v0", resume=out, timesteps=steps + 900, progress=False)
+    assert second["timesteps"] >= steps + 900
+    ckpt = json.loads((out / "checkpoints" / "latest.json").read_text())
+    assert ckpt["step"] == second["timesteps"]
+    evals = json.loads((out / "evaluations.json").read_text())
+    assert max(e["timesteps"] for e in evals) > steps  # the history continued
+
+
+def test_unknown_config_keys_raise(tmp_path):
+    for bad, name in (({"optimiser": {}}, "optimiser"), ({"train": {"epochs": 3}}, "epochs"),
+                      ({"algo": {"learning_rat": 1e-3}}, "learning_rat")):
+        path = tmp_path / "bad.yaml"
+        path.write_text(yaml.safe_dump(bad))
+        with pytest.raises(ValueError, match=name):
+            load_config("tiltbench/PVTOL-v0", "ppo", "pseudo", path)
+    with pytest.raises(ValueError, match="algo"):
+        train("tiltbench/PVTOL-v0", "a2c", out=tmp_path / "x")
+    with pytest.raises(ValueError, match="resume"):
+        train("tiltbench/PVTOL-v0", resume=tmp_path / "nothing")

@@ -1,0 +1,325 @@
+"""The neural allocator distilled from the SQP teacher (DESIGN §6), runtime without torch.
+
+A model is a small MLP trained by :mod:`tiltbench.training.distill`. Its input is the demand the
+teacher solved for, the current actuators and the state features the vehicle's pseudo-control
+depends on, normalised by the training set's mean and spread; its output ``o`` moves the
+actuators in a bounded coordinate:
+
+``s0 = (u0 − m) / h``, ``u = m + h · tanh(artanh(s0) + o)``, with ``m``, ``h`` the centre and
+half travel of each actuator — inside the position bounds by construction, ``o = 0`` keeps
+``u0``. Held actuators (the tiltrotor's ``T_m``) keep ``u0``; the allocator finally clips to the
+problem's bounds (rate limits, failed actuators), so every answer meets the bounds it was given.
+
+Files: ``NAME.json`` (metadata: vehicle, parameter hash, layout, normalisation, input ranges,
+training summary, SHA-256 of the weight files), ``NAME.npz`` (weights for this runtime) and
+``NAME.pt`` (the torch ``state_dict``). :func:`load_model` checks all of them.
+
+Allocators: ``neural`` (the network; inputs outside the training ranges get the status
+``out_of_range`` and, by default, the ``wls`` answer) and ``neural_refined`` (the network's
+answer as the warm start of one or two SQP iterations of :mod:`tiltbench.allocators.sqp`).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numba
+import numpy as np
+
+from tiltbench.allocators.base import Allocator, make_allocator, register
+from tiltbench.allocators.problem import Problem
+from tiltbench.vehicles.base import Vehicle
+
+FORMAT = "tiltbench-neural-allocator/1"
+DATA_DIR = Path(__file__).resolve().parent.parent / "data"
+CLIP = 0.999999  # |s0| cap before artanh (bounds themselves map to ±∞)
+
+
+def shipped_model_path(vehicle: str) -> Path:
+    """Path of the shipped default model's metadata file for a vehicle."""
+    return DATA_DIR / f"neural_{vehicle}.json"
+
+
+def file_sha256(path: str | os.PathLike) -> str:
+    """SHA-256 of a file's bytes."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+@numba.njit(cache=True)
+def _forward_one(target, u0, x, features, mean, std, lo, hi, params, shapes, mid, half,
+                 held, out):  # pragma: no cover
+    """One sample: inputs, range check, MLP (tanh hidden layers), bounded output map.
+
+    ``params`` holds every layer's row-major weights then bias, flat; ``shapes`` their
+    ``(n_in, n_out)``. Returns True when every input lies inside ``[lo, hi]``; ``out``
+    receives ``u``.
+    """
+    n_v, n_u = target.shape[0], u0.shape[0]
+    n_in = n_v + n_u + features.shape[0]
+    h = np.empty(n_in)
+    inside = True
+    for i in range(n_in):
+        if i < n_v:
+            r = target[i]
+        elif i < n_v + n_u:
+            r = u0[i - n_v]
+        else:
+            r = x[features[i - n_v - n_u]]
+        if r < lo[i] or r > hi[i]:
+            inside = False
+        h[i] = (r - mean[i]) / std[i]
+    n_layers = shapes.shape[0]
+    off = 0
+    for k in range(n_layers):
+        n_a, n_b = shapes[k, 0], shapes[k, 1]
+        nxt = params[off + n_a * n_b:off + n_a * n_b + n_b].copy()
+        for i in range(n_a):  # row-major: contiguous inner loop
+            hv = h[i]
+            base = off + i * n_b
+            for j in range(n_b):
+                nxt[j] += hv * params[base + j]
+        off += n_a * n_b + n_b
+        if k < n_layers - 1:
+            for j in range(n_b):
+                nxt[j] = np.tanh(nxt[j])
+        h = nxt
+    for j in range(n_u):
+        s0 = min(max((u0[j] - mid[j]) / half[j], -CLIP), CLIP)
+        th = np.tanh(h[j])
+        out[j] = mid[j] + half[j] * (s0 + th) / (1.0 + s0 * th)  # tanh(artanh(s0) + h)
+    for j in held:
+        out[j] = u0[j]
+    return inside
+
+
+@dataclass
+class NeuralRuntime:
+    """A loaded model, evaluated with numpy (batched) or numba (one sample).
+
+    Attributes:
+        meta: The metadata (see the module docstring).
+        weights: Layer matrices, ``(n_in_k, n_out_k)`` each.
+        biases: Layer biases.
+    """
+
+    meta: dict[str, Any]
+    weights: list[np.ndarray]
+    biases: list[np.ndarray]
+
+    def __post_init__(self) -> None:
+        m = self.meta
+        self.features = np.asarray(m["state_features"], dtype=np.int64)
+        self.in_mean = np.asarray(m["input_mean"], float)
+        self.in_std = np.asarray(m["input_std"], float)
+        self.in_min = np.asarray(m["input_min"], float)
+        self.in_max = np.asarray(m["input_max"], float)
+        self.mid = np.asarray(m["mid"], float)
+        self.half = np.asarray(m["half"], float)
+        self.held = np.asarray(m["held"], dtype=np.int64)
+        self._params = np.concatenate([np.concatenate([w.ravel(), b])
+                                       for w, b in zip(self.weights, self.biases, strict=True)])
+        self._shapes = np.array([w.shape for w in self.weights], dtype=np.int64)
+        span = np.maximum(self.in_max - self.in_min, 1e-12)
+        self.range_margin = 0.05
+        self._lo = self.in_min - self.range_margin * span
+        self._hi = self.in_max + self.range_margin * span
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {"meta": self.meta, "weights": self.weights, "biases": self.biases}
+
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self.__post_init__()
+
+    def _cast(self, dtype: type, k: int) -> tuple[np.ndarray, np.ndarray]:
+        if dtype is np.float64:
+            return self.weights[k], self.biases[k]
+        cache = self.__dict__.setdefault("_cast_cache", {})
+        if (dtype, k) not in cache:
+            cache[dtype, k] = (self.weights[k].astype(dtype), self.biases[k].astype(dtype))
+        return cache[dtype, k]
+
+    def inputs(self, target: np.ndarray, u0: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """Raw (un-normalised) network inputs ``[target, u0, x[features]]``, ``(..., n_in)``."""
+        return np.concatenate([target, u0, x[..., self.features]], axis=-1)
+
+    def in_range(self, raw: np.ndarray, margin: float = 0.05) -> np.ndarray:
+        """True where every input lies within the training range, widened by ``margin``.
+
+        ``margin`` is a fraction of each input's span; the result has shape
+        ``raw.shape[:-1]``.
+        """
+        span = np.maximum(self.in_max - self.in_min, 1e-12)
+        lo, hi = self.in_min - margin * span, self.in_max + margin * span
+        return np.all((raw >= lo) & (raw <= hi), axis=-1)
+
+    def __call__(self, target: np.ndarray, u0: np.ndarray, x: np.ndarray,
+                 dtype: type = np.float64) -> np.ndarray:
+        """Actuators for a batch: ``target (N, n_v)``, ``u0 (N, n_u)``, ``x (N, n_x)``.
+
+        ``dtype=np.float32`` runs the hidden layers in single precision (about twice the
+        throughput; the bounded output map stays float64, so the bounds still hold).
+        """
+        z = ((self.inputs(target, u0, x) - self.in_mean) / self.in_std).astype(dtype)
+        h = z
+        n = len(self.weights)
+        for k in range(n):
+            w, b = self._cast(dtype, k)
+            h = h @ w
+            h += b
+            if k < n - 1:
+                np.tanh(h, out=h)
+        s0 = np.clip((u0 - self.mid) / self.half, -CLIP, CLIP)
+        th = np.tanh(h.astype(float))
+        # tanh(artanh(s0) + h) by the addition formula: no artanh needed
+        u = self.mid + self.half * (s0 + th) / (1.0 + s0 * th)
+        if self.held.size:
+            u[..., self.held] = u0[..., self.held]
+        return u
+
+    def one(self, target: np.ndarray, u0: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """One sample (1-D float arrays) through the compiled forward pass; a new array."""
+        return self.one_checked(target, u0, x)[0]
+
+    def one_checked(self, target: np.ndarray, u0: np.ndarray,
+                    x: np.ndarray) -> tuple[np.ndarray, bool]:
+        """:meth:`one`, and whether the inputs were inside the training ranges.
+
+        The ranges are widened by 5 % of each span, as :meth:`in_range`.
+        """
+        out = np.empty(self.mid.shape[0])
+        inside = _forward_one(target, u0, x, self.features, self.in_mean, self.in_std,
+                              self._lo, self._hi, self._params, self._shapes, self.mid,
+                              self.half, self.held, out)
+        return out, inside
+
+
+def load_model(path: str | os.PathLike, vehicle: Vehicle | None = None) -> NeuralRuntime:
+    """Load a model's metadata and weights, checking they belong together and to ``vehicle``.
+
+    Args:
+        path: The ``.json`` metadata file (its ``.npz`` beside it).
+        vehicle: When given, the model must have been trained for this vehicle's name and
+            parameters (parameter hash).
+
+    Raises:
+        ValueError: for a missing, truncated or corrupted file, a weight file whose SHA-256
+            differs from the metadata, or a vehicle / parameter mismatch.
+    """
+    from tiltbench.training.dataset import params_hash
+
+    path = Path(path)
+    try:
+        meta = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ValueError(f"model: cannot read {path}: {exc}") from exc
+    if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+        raise ValueError(f"model: {path} is not a {FORMAT} file")
+    npz = path.with_suffix(".npz")
+    if not npz.exists():
+        raise ValueError(f"model: weight file {npz} is missing")
+    if file_sha256(npz) != meta["files"]["npz"]:
+        raise ValueError(f"model: {npz} is corrupted or truncated (SHA-256 does not match)")
+    if vehicle is not None:
+        if meta["vehicle"] != vehicle.name:
+            raise ValueError(f"model: trained for the {meta['vehicle']}, not the {vehicle.name}")
+        if meta["params_hash"] != params_hash(vehicle):
+            raise ValueError(f"model: trained for other {vehicle.name} parameters (hash "
+                             f"{meta['params_hash']}, this vehicle {params_hash(vehicle)})")
+    with np.load(npz, allow_pickle=False) as f:
+        n = meta["n_layers"]
+        weights = [np.ascontiguousarray(f[f"w{k}"], dtype=float) for k in range(n)]
+        biases = [np.ascontiguousarray(f[f"b{k}"], dtype=float) for k in range(n)]
+    return NeuralRuntime(meta, weights, biases)
+
+
+@register
+class NeuralAllocator(Allocator):
+    """The distilled allocator (module docstring).
+
+    Options:
+        model: Path of a model's ``.json`` (default: the shipped model of the vehicle in
+            ``tiltbench/data/``) or a loaded :class:`NeuralRuntime`.
+        fallback: Allocator name used for inputs outside the training ranges (``"wls"``), or
+            None to answer with the network anyway (status ``out_of_range`` either way).
+        record: Keep every problem's ``(x, u0, target)`` in :attr:`recorded` (DAgger).
+    """
+
+    name: ClassVar[str] = "neural"
+    OPTIONS: ClassVar[dict[str, Any]] = {"model": None, "fallback": "wls", "record": False}
+    TRANSIENT: ClassVar[tuple[str, ...]] = ("model", "runtime", "_fallback")
+
+    def _setup(self) -> None:
+        m = self.options["model"]
+        if isinstance(m, NeuralRuntime):
+            rt = m
+            if rt.meta["vehicle"] != self.vehicle.name:
+                raise ValueError(f"model: trained for the {rt.meta['vehicle']}")
+        else:
+            path = shipped_model_path(self.vehicle.name) if m is None else Path(m)
+            if m is None and not path.exists():
+                raise ValueError(f"model: no shipped model for the {self.vehicle.name}; "
+                                 "pass model= or run `tiltbench distill`")
+            rt = load_model(path, self.vehicle)
+        self.runtime = rt
+        fb = self.options["fallback"]
+        self._fallback = None if fb is None else make_allocator(fb, self.vehicle)
+        self.recorded: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+
+    def _rebuild(self) -> None:
+        self._setup()
+
+    def _solve(self, p: Problem) -> tuple[np.ndarray, int, str, str]:
+        if self.options["record"]:
+            self.recorded.append((p.x.copy(), p.u0.copy(), p.target.copy()))
+        u, inside = self.runtime.one_checked(p.target, p.u0, p.x)
+        if not inside:
+            if self._fallback is not None:
+                u, _, st, msg = self._fallback._solve(p)
+                return u, 1, "out_of_range", f"input outside the training ranges; " \
+                    f"{self._fallback.name}: {st}"
+            return np.clip(u, p.lower, p.upper), 1, "out_of_range", \
+                "input outside the training ranges"
+        u = np.minimum(np.maximum(u, p.lower), p.upper)
+        return u, 1, "approximate", "network answer (the result's residual says how close)"
+
+
+@register
+class NeuralRefinedAllocator(NeuralAllocator):
+    """The network's answer as the warm start of a few SQP iterations.
+
+    Options (besides ``neural``'s):
+        iterations: SQP iterations after the network (default 2).
+        method: ``"newton"`` (default: exact Hessian) or ``"gauss_newton"``. With the seed's
+            γ_u = 1e-5 two Gauss–Newton steps from the network's answer made the quad-plane's
+            tilt commands vary 24 rad/s over the seed 001 §4.4 manoeuvre (measured; sqp 0.44),
+            as the dropped curvature is as large as the kept actuator term.
+    """
+
+    name: ClassVar[str] = "neural_refined"
+    OPTIONS: ClassVar[dict[str, Any]] = {**NeuralAllocator.OPTIONS, "iterations": 2,
+                                         "method": "newton"}
+    TRANSIENT: ClassVar[tuple[str, ...]] = (*NeuralAllocator.TRANSIENT, "_sqp")
+
+    def _setup(self) -> None:
+        super()._setup()
+        it = self.options["iterations"]
+        if not isinstance(it, int) or it < 1:
+            raise ValueError(f"iterations: expected a positive int, got {it!r}")
+        self._sqp = make_allocator("sqp", self.vehicle, max_iter=it,
+                                   method=self.options["method"])
+
+    def _solve(self, p: Problem) -> tuple[np.ndarray, int, str, str]:
+        u, _, status, msg = super()._solve(p)
+        if status == "out_of_range":
+            return u, 1, status, msg
+        self._sqp.reset()
+        ur, it, _, _ = self._sqp._solve(p, start=u)
+        st, m = self._sqp._classify(p, ur)
+        return ur, 1 + it, st, f"network + {it} SQP iteration(s): {m}"

@@ -1,0 +1,1 @@
+"""Learning: teacher-labelled datasets, the distilled neural allocator, SB3 training."""

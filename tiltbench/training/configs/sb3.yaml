@@ -1,0 +1,39 @@
+# Default Stable-Baselines3 settings for `tiltbench train`, per algorithm, then per environment
+# and action mode (deeper keys override). Keys:
+#   algo:       keyword arguments of the SB3 algorithm class (PPO, SAC, TD3)
+#   env_kwargs: keyword arguments of the environment (gym.make)
+#   train:      n_envs, timesteps, eval_freq, eval_episodes, checkpoint_freq, normalize_reward,
+#               eval_scenarios (final evaluation; default the seeds' scenarios of the env),
+#               final_episodes (per scenario, default 2)
+# How these were chosen: see README "Training agents" (short PPO sweeps on PVTOL-v0 pseudo).
+defaults:
+  train: {n_envs: 2, timesteps: 200000, eval_freq: 20000, eval_episodes: 2,
+          checkpoint_freq: 20000, normalize_reward: true}
+  ppo:
+    algo: {learning_rate: 0.0003, n_steps: 2048, batch_size: 256, n_epochs: 10, gamma: 0.98,
+           gae_lambda: 0.95, clip_range: 0.2, ent_coef: 0.0,
+           policy_kwargs: {net_arch: [64, 64], log_std_init: -1.0}}
+  sac:
+    algo: {learning_rate: 0.0003, buffer_size: 300000, batch_size: 256, gamma: 0.98, tau: 0.01,
+           learning_starts: 5000, train_freq: 4, gradient_steps: 1,
+           policy_kwargs: {net_arch: [128, 128]}}
+  td3:
+    algo: {learning_rate: 0.0003, buffer_size: 300000, batch_size: 256, gamma: 0.98,
+           learning_starts: 5000, train_freq: 4, gradient_steps: 1,
+           policy_kwargs: {net_arch: [128, 128]}}
+envs:
+  tiltbench/PVTOL-v0:
+    pseudo:
+      env_kwargs: {allocator: svd, episode_seconds: 10.0}
+    actuator:
+      env_kwargs: {episode_seconds: 10.0}
+  tiltbench/QuadPlane-v0:
+    pseudo:
+      env_kwargs: {allocator: wls, episode_seconds: 5.0}
+    actuator:
+      env_kwargs: {episode_seconds: 5.0}
+  tiltbench/Tiltrotor-v0:
+    pseudo:
+      env_kwargs: {allocator: nullspace}
+    actuator:
+      env_kwargs: {}

@@ -1,0 +1,359 @@
+"""``tiltbench train``: Stable-Baselines3 agents on the tiltbench environments.
+
+One call builds the vectorised training environments (``make_vec_env``; subprocesses when
+``n_envs > 1``) under ``VecNormalize``, trains PPO, SAC or TD3 with the package's default
+hyperparameters for that environment and action mode (``configs/sb3.yaml``, overridable by a
+YAML file), and writes to the output folder:
+
+* ``model.zip`` and ``vecnormalize.pkl`` (the normalisation statistics, saved with the model);
+* ``config.yaml`` (the merged configuration used) and ``run.json`` (env id, mode, algorithm,
+  seed, step count);
+* ``checkpoints/`` — model and statistics every ``checkpoint_freq`` steps, written atomically
+  (temporary file, then rename), the newest named in ``checkpoints/latest.json``;
+* ``evaluations.json`` and TensorBoard logs (``tb/``): every ``eval_freq`` steps, the mean
+  return and the evaluation suite's tracking and cross-coupling MSE on fixed-seed episodes;
+* ``metrics.json``: the final evaluation of the agent, a random policy and the environment's
+  classical baseline (PID + ``svd`` on the PVTOL, INDI + ``wls`` on the quad-plane, attitude PID
+  + ``nullspace`` on the tiltrotor) on the same episodes;
+* ``learning_curve.png``.
+
+``resume=DIR`` continues from the newest checkpoint of ``DIR`` with its step count.
+"""
+
+from __future__ import annotations
+
+import copy
+import inspect
+import json
+import os
+import time
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+ALGOS = ("ppo", "sac", "td3")
+TRAIN_KEYS = {"n_envs", "timesteps", "eval_freq", "eval_episodes", "checkpoint_freq",
+              "normalize_reward", "eval_scenarios", "final_episodes"}
+TOP_KEYS = {"algo", "env_kwargs", "train"}
+EVAL_SCENARIOS = {"tiltbench/PVTOL-v0": ["pitch_steps", "yaw_steps", "random_steps"],
+                  "tiltbench/QuadPlane-v0": ["manoeuvre", "random_steps"],
+                  "tiltbench/Tiltrotor-v0": ["random_steps"]}
+"""Scenarios of the final evaluation (the seeds' where the environment has them)."""
+
+
+def _algo_class(algo: str) -> Any:
+    import stable_baselines3 as sb3
+
+    if algo not in ALGOS:
+        raise ValueError(f"algo: expected one of {ALGOS}, got {algo!r}")
+    return {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[algo]
+
+
+def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+    out = copy.deepcopy(base)
+    for k, v in over.items():
+        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) \
+            else copy.deepcopy(v)
+    return out
+
+
+def default_config(env_id: str, algo: str, action_mode: str) -> dict[str, Any]:
+    """The packaged defaults for an environment, algorithm and action mode."""
+    text = resources.files("tiltbench.training").joinpath("configs/sb3.yaml").read_text()
+    doc = yaml.safe_load(text)
+    cfg = {"algo": {}, "env_kwargs": {}, "train": dict(doc["defaults"]["train"])}
+    cfg = _merge(cfg, doc["defaults"].get(algo, {}))
+    env_part = doc["envs"].get(env_id, {}).get(action_mode, {})
+    cfg = _merge(cfg, {k: v for k, v in env_part.items() if k not in ALGOS})
+    cfg = _merge(cfg, env_part.get(algo, {}))
+    return cfg
+
+
+def validate_config(cfg: dict[str, Any], algo: str) -> None:
+    """Raise ``ValueError`` naming any unknown key (top level, ``train`` or the algorithm's)."""
+    unknown = set(cfg) - TOP_KEYS
+    if unknown:
+        raise ValueError(f"config: unknown key(s) {sorted(unknown)}; valid: {sorted(TOP_KEYS)}")
+    unknown = set(cfg.get("train", {})) - TRAIN_KEYS
+    if unknown:
+        raise ValueError(f"config: unknown train key(s) {sorted(unknown)}; "
+                         f"valid: {sorted(TRAIN_KEYS)}")
+    params = set(inspect.signature(_algo_class(algo).__init__).parameters) - {"self", "policy",
+                                                                              "env"}
+    unknown = set(cfg.get("algo", {})) - params
+    if unknown:
+        raise ValueError(f"config: unknown {algo} hyperparameter(s) {sorted(unknown)}")
+
+
+def load_config(env_id: str, algo: str, action_mode: str,
+                path: str | os.PathLike | None = None) -> dict[str, Any]:
+    """Defaults merged with a user YAML file, validated."""
+    cfg = default_config(env_id, algo, action_mode)
+    if path is not None:
+        user = yaml.safe_load(Path(path).read_text()) or {}
+        if not isinstance(user, dict):
+            raise ValueError(f"config: {path} must hold a mapping")
+        validate_config(user, algo)
+        cfg = _merge(cfg, user)
+    validate_config(cfg, algo)
+    return cfg
+
+
+def _env_kwargs(cfg: dict[str, Any], action_mode: str, allocator: str | None) -> dict[str, Any]:
+    kw = {**cfg.get("env_kwargs", {}), "action_mode": action_mode}
+    if action_mode == "pseudo" and allocator is not None:
+        kw["allocator"] = allocator
+    if action_mode == "actuator":
+        kw.pop("allocator", None)
+    return kw
+
+
+def _atomic_save(obj_save: Any, path: Path) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    obj_save(str(tmp))
+    written = tmp if tmp.exists() else tmp.with_name(tmp.name + ".zip")
+    os.replace(written, path)
+
+
+def _eval_episodes(env_id: str, env_kwargs: dict[str, Any], policy_factory: Any,
+                   episodes: int, scenarios: list[str] | None = None) -> dict[str, Any]:
+    from tiltbench.training.policy_eval import evaluate
+
+    return evaluate(env_id, policy_factory, env_kwargs, scenarios or ["random_steps"],
+                    seeds=list(range(1000, 1000 + episodes)))
+
+
+def _callback(out: Path, env_id: str, env_kwargs: dict[str, Any], cfg: dict[str, Any],
+              vecnorm: Any) -> Any:
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from tiltbench.training.policy_eval import sb3_policy
+
+    train = cfg["train"]
+
+    class TiltbenchCallback(BaseCallback):
+        """Periodic atomic checkpoints and evaluation-suite metrics."""
+
+        def __init__(self) -> None:
+            super().__init__()
+            self.next_ckpt = 0
+            self.next_eval = 0
+            path = out / "evaluations.json"
+            self.history = json.loads(path.read_text()) if path.exists() else []
+
+        def _on_training_start(self) -> None:
+            self.next_ckpt = self.num_timesteps + int(train["checkpoint_freq"])
+            self.next_eval = self.num_timesteps + int(train["eval_freq"])
+
+        def _on_step(self) -> bool:
+            if self.num_timesteps >= self.next_ckpt:
+                self.next_ckpt += int(train["checkpoint_freq"])
+                save_checkpoint(out, self.model, vecnorm)
+            if self.num_timesteps >= self.next_eval:
+                self.next_eval += int(train["eval_freq"])
+                self.evaluate()
+            return True
+
+        def evaluate(self) -> None:
+            stats = copy.deepcopy(vecnorm)
+            res = _eval_episodes(env_id, env_kwargs,
+                                 lambda env: sb3_policy(self.model, stats),
+                                 int(train["eval_episodes"]))
+            row = {"timesteps": int(self.num_timesteps), "time": time.time(),
+                   **{k: res[k] for k in ("mean_return", "tracking_mse", "cross_coupling_mse",
+                                          "terminated")}}
+            self.history.append(row)
+            for k in ("mean_return", "tracking_mse", "cross_coupling_mse"):
+                self.logger.record(f"eval/{k}", row[k])
+            self.logger.dump(self.num_timesteps)
+            tmp = out / "evaluations.json.tmp"
+            tmp.write_text(json.dumps(self.history, indent=1))
+            tmp.replace(out / "evaluations.json")
+
+    return TiltbenchCallback()
+
+
+def save_checkpoint(out: Path, model: Any, vecnorm: Any) -> Path:
+    """Write ``checkpoints/step_N.zip`` + statistics atomically; point ``latest.json`` at it."""
+    ck = out / "checkpoints"
+    ck.mkdir(parents=True, exist_ok=True)
+    step = int(model.num_timesteps)
+    model_path = ck / f"step_{step}.zip"
+    _atomic_save(model.save, model_path)
+    if vecnorm is not None:
+        _atomic_save(vecnorm.save, ck / f"step_{step}_vecnormalize.pkl")
+    latest = ck / "latest.json.tmp"
+    latest.write_text(json.dumps({"step": step, "model": model_path.name}))
+    latest.replace(ck / "latest.json")
+    return model_path
+
+
+def train(env_id: str, algo: str = "ppo", action_mode: str = "pseudo", *,
+          allocator: str | None = None, timesteps: int | None = None,
+          n_envs: int | None = None, seed: int = 0, config: str | os.PathLike | None = None,
+          out: str | os.PathLike = "runs/agent", resume: str | os.PathLike | None = None,
+          progress: bool = True, final_episodes: int = 2) -> dict[str, Any]:
+    """Train an agent and evaluate it against a random policy and the classical baseline.
+
+    Args:
+        env_id: ``tiltbench/PVTOL-v0``, ``tiltbench/QuadPlane-v0`` or ``tiltbench/Tiltrotor-v0``.
+        algo: ``"ppo"``, ``"sac"`` or ``"td3"``.
+        action_mode: ``"pseudo"`` or ``"actuator"``.
+        allocator: Allocator of the pseudo mode (default from the config).
+        timesteps: Total environment steps (default from the config); with ``resume``, the
+            total to reach.
+        n_envs: Parallel training environments.
+        seed: Seed of SB3, the environments and the evaluation.
+        config: YAML file overriding the defaults (unknown keys raise ``ValueError``).
+        out: Output folder.
+        resume: Folder of an earlier run to continue from its newest checkpoint.
+        progress: Progress bar.
+        final_episodes: Episodes per scenario in the final evaluation.
+
+    Returns:
+        The content of ``metrics.json``.
+    """
+    import gymnasium as gym
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize
+
+    import tiltbench  # noqa: F401 - registers the environments
+    from tiltbench.training.policy_eval import classical_policy, random_policy, sb3_policy
+
+    if env_id not in gym.registry:
+        raise ValueError(f"env: unknown environment {env_id!r}")
+    if action_mode not in ("pseudo", "actuator"):
+        raise ValueError(f"action_mode: expected 'pseudo' or 'actuator', got {action_mode!r}")
+    cls = _algo_class(algo)
+    out = Path(out)
+    state = None
+    if resume is not None:
+        res_dir = Path(resume)
+        latest = res_dir / "checkpoints" / "latest.json"
+        if not latest.exists():
+            raise ValueError(f"resume: no checkpoint in {res_dir}")
+        state = json.loads(latest.read_text())
+        run = json.loads((res_dir / "run.json").read_text())
+        env_id, algo, action_mode = run["env_id"], run["algo"], run["action_mode"]
+        cls = _algo_class(algo)
+        cfg = yaml.safe_load((res_dir / "config.yaml").read_text())
+        validate_config(cfg, algo)
+        out = res_dir
+    else:
+        cfg = load_config(env_id, algo, action_mode, config)
+    if timesteps is not None:
+        cfg["train"]["timesteps"] = int(timesteps)
+    if n_envs is not None:
+        cfg["train"]["n_envs"] = int(n_envs)
+    if allocator is not None:
+        cfg["env_kwargs"]["allocator"] = allocator
+    env_kwargs = _env_kwargs(cfg, action_mode, allocator)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=True))
+    n = int(cfg["train"]["n_envs"])
+    venv = make_vec_env(env_id, n_envs=n, seed=seed, env_kwargs=env_kwargs,
+                        vec_env_cls=SubprocVecEnv if n > 1 else DummyVecEnv)
+    if state is not None:
+        ck = out / "checkpoints"
+        vecnorm = VecNormalize.load(str(ck / f"step_{state['step']}_vecnormalize.pkl"), venv)
+        model = cls.load(str(ck / state["model"]), env=vecnorm, tensorboard_log=str(out / "tb"))
+    else:
+        vecnorm = VecNormalize(venv, norm_obs=True,
+                               norm_reward=bool(cfg["train"]["normalize_reward"]),
+                               gamma=float(cfg["algo"].get("gamma", 0.99)))
+        model = cls("MlpPolicy", vecnorm, seed=seed, verbose=0, tensorboard_log=str(out / "tb"),
+                    **cfg["algo"])
+    (out / "run.json").write_text(json.dumps({"env_id": env_id, "algo": algo,
+                                              "action_mode": action_mode, "seed": seed,
+                                              "env_kwargs": env_kwargs}, indent=1))
+    callback = _callback(out, env_id, env_kwargs, cfg, vecnorm)
+    remaining = int(cfg["train"]["timesteps"]) - int(model.num_timesteps)
+    t0 = time.perf_counter()
+    if remaining > 0:
+        model.learn(total_timesteps=remaining, callback=callback, progress_bar=progress,
+                    reset_num_timesteps=state is None, tb_log_name=algo)
+    seconds = time.perf_counter() - t0
+    save_checkpoint(out, model, vecnorm)
+    _atomic_save(model.save, out / "model.zip")
+    _atomic_save(vecnorm.save, out / "vecnormalize.pkl")
+    venv.close()
+    stats = copy.deepcopy(vecnorm)
+    stats.training = False
+    scen = list(cfg["train"].get("eval_scenarios") or EVAL_SCENARIOS.get(env_id,
+                                                                          ["random_steps"]))
+    final_episodes = int(cfg["train"].get("final_episodes", final_episodes))
+    results = {
+        "agent": _eval_episodes(env_id, env_kwargs, lambda env: sb3_policy(model, stats),
+                                final_episodes, scen),
+        "random": _eval_episodes(env_id, env_kwargs, lambda env: random_policy(seed),
+                                 final_episodes, scen),
+        "classical": _eval_episodes(env_id, env_kwargs, lambda env: classical_policy(env),
+                                    final_episodes, scen),
+    }
+    doc = {"env_id": env_id, "algo": algo, "action_mode": action_mode, "seed": seed,
+           "timesteps": int(model.num_timesteps), "train_seconds": seconds,
+           "scenarios": scen, "episodes_per_scenario": final_episodes,
+           "units": "MSE in deg² (angles) and m² (positions), mean over channels and episodes",
+           **{k: {m: v[m] for m in ("mean_return", "tracking_mse", "cross_coupling_mse",
+                                    "terminated")} for k, v in results.items()},
+           "per_scenario": {k: v["per_scenario"] for k, v in results.items()}}
+    (out / "metrics.json").write_text(json.dumps(doc, indent=1, default=float))
+    plot_learning_curve(out)
+    return doc
+
+
+def plot_learning_curve(out: Path) -> Path | None:
+    """``learning_curve.png`` from ``evaluations.json`` and the baselines of ``metrics.json``."""
+    path = out / "evaluations.json"
+    if not path.exists():
+        return None
+    hist = json.loads(path.read_text())
+    if not hist:
+        return None
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    metrics = json.loads((out / "metrics.json").read_text()) if (out / "metrics.json").exists() \
+        else {}
+    steps = [h["timesteps"] for h in hist]
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.4))
+    for ax, key, label in ((axes[0], "mean_return", "mean return"),
+                           (axes[1], "tracking_mse", "tracking MSE [deg² / m²]")):
+        ax.plot(steps, [h[key] for h in hist], "o-", label="agent (random steps)")
+        ax.set_xlabel("environment steps")
+        ax.set_ylabel(label)
+        if key == "tracking_mse":
+            ax.set_yscale("log")
+    axes[0].legend(fontsize=7)
+    title = f"{metrics.get('algo', '')} on {metrics.get('env_id', '')} " \
+            f"({metrics.get('action_mode', '')})"
+    fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    png = out / "learning_curve.png"
+    fig.savefig(png, dpi=90)
+    plt.close(fig)
+    return png
+
+
+def load_agent(folder: str | os.PathLike) -> tuple[Any, Any, dict[str, Any]]:
+    """``(model, vecnormalize statistics, run info)`` of a trained folder."""
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    folder = Path(folder)
+    if not (folder / "model.zip").exists():
+        raise ValueError(f"policy: {folder} has no model.zip")
+    run = json.loads((folder / "run.json").read_text())
+    cls = _algo_class(run["algo"])
+    model = cls.load(str(folder / "model.zip"), device="cpu")
+    stats = None
+    if (folder / "vecnormalize.pkl").exists():
+        import gymnasium as gym
+
+        dummy = DummyVecEnv([lambda: gym.make(run["env_id"], **run["env_kwargs"])])
+        stats = VecNormalize.load(str(folder / "vecnormalize.pkl"), dummy)
+        stats.training = False
+    return model, stats, run
