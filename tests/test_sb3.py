@@ -91,3 +91,20 @@ def test_unknown_config_keys_raise(tmp_path):
         train("tiltbench/PVTOL-v0", "a2c", out=tmp_path / "x")
     with pytest.raises(ValueError, match="resume"):
         train("tiltbench/PVTOL-v0", resume=tmp_path / "nothing")
+
+
+def test_bench_measures_a_policy_like_the_allocators(tmp_path):
+    from tiltbench.eval.bench import run_bench
+
+    out = tmp_path / "run"
+    train("tiltbench/PVTOL-v0", "ppo", "pseudo", config=_config(tmp_path, "ppo"), out=out,
+          progress=False)
+    doc = run_bench("pvtol-paper", allocators=["svd"], size="tiny", out=tmp_path / "bench",
+                    progress=False, plots=False, policies=[str(out)])
+    rows = [r for r in doc["runs"] if r["allocator"] == "policy:run"]
+    assert {r["scenario"] for r in rows} == {"pitch_steps", "yaw_steps"}
+    for r in rows:
+        assert r["error"] is None and r["policy"] == str(out)
+        assert {"tracking_mse", "cross_coupling_mse", "success"} <= set(r["metrics"])
+    with pytest.raises(ValueError, match="policy"):
+        run_bench("pvtol-paper", size="tiny", policies=[str(tmp_path)], progress=False)

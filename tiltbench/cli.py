@@ -43,7 +43,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
                     scenarios=args.scenarios, seeds=args.seeds, size=args.size, out=args.out,
                     jobs=args.jobs, progress=not args.quiet, plots=not args.no_plots,
                     command="tiltbench " + shlex.join(sys.argv[1:]) if args.argv is None
-                    else "tiltbench " + shlex.join(args.argv))
+                    else "tiltbench " + shlex.join(args.argv), policies=args.policy)
     runs = doc["runs"]
     ok = sum(bool(r["metrics"].get("success")) for r in runs)
     print(f"{len(runs)} runs ({ok} succeeded) in {doc['wall_s']:.0f} s; "
@@ -128,6 +128,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="worker processes")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    p.add_argument("--policy", nargs="+", help="trained policy folders (tiltbench train --out) "
+                   "to measure on their vehicle's scenarios")
     p.set_defaults(func=_cmd_bench, argv=None)
     p = sub.add_parser("distill", help="train the neural allocator from SQP solutions "
                        "(label, train, DAgger, export)")

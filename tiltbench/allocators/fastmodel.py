@@ -188,6 +188,20 @@ void tb_step_batch(int n, double* x, const double* u, const double* ud, const do
 """
 
 
+_DYN_WRAPPER = """
+static casadi_real tb_dsw[{sz_w}];
+static casadi_int tb_dsiw[{sz_iw}];
+void tb_dyn_eval(const double* x, const double* u, const double* ud, const double* udd,
+                 double* out) {{
+  const casadi_real* arg[{sz_arg}] = {{0}};
+  casadi_real* res[{sz_res}] = {{0}};
+  arg[0] = x; arg[1] = u; arg[2] = ud; arg[3] = udd;
+  res[0] = out;
+  tb_dyn(arg, res, tb_dsiw, tb_dsw, 0);
+}}
+"""
+
+
 def _compile(code: str) -> ctypes.CDLL | None:
     """Compile C code into the cache (keyed by its hash) and load it; None without a compiler."""
     cc = _compiler()
@@ -249,19 +263,28 @@ class FastStepper:
             k4 = dyn(xs + h * k3, u, ud, udd) + extra
             xs = xs + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
         fn = ca.Function("tb_rk4", [x, u, ud, udd, extra, dt], [xs])
+        deriv = ca.Function("tb_dyn", [x, u, ud, udd], [dyn(x, u, ud, udd)])
         with tempfile.TemporaryDirectory() as tmp:
             gen = ca.CodeGenerator("tb_rk4.c", {"with_header": False})
             gen.add(fn)
+            gen.add(deriv)
             code = Path(gen.generate(tmp + os.sep)).read_text()
         code += _STEP_WRAPPER.format(sz_w=max(fn.sz_w(), 1), sz_iw=max(fn.sz_iw(), 1),
                                      sz_arg=max(fn.sz_arg(), 6), sz_res=max(fn.sz_res(), 1),
                                      nx=nx, nu=nu)
+        code += _DYN_WRAPPER.format(sz_w=max(deriv.sz_w(), 1), sz_iw=max(deriv.sz_iw(), 1),
+                                    sz_arg=max(deriv.sz_arg(), 4), sz_res=max(deriv.sz_res(), 1))
         lib = _compile(code)
         self.compiled = lib is not None
         if lib is not None:
             self._fn = lib.tb_step_batch
             self._fn.argtypes = [ctypes.c_int] + [ctypes.c_void_p] * 5 + [ctypes.c_double]
             self._fn.restype = None
+            self._dyn = lib.tb_dyn_eval
+            self._dyn.argtypes = [ctypes.c_void_p] * 5
+            self._dyn.restype = None
+            self._dbufs = [np.zeros(n) for n in (nx, nu, nu, nu, nx)]
+            self._dptrs = tuple(a.ctypes.data for a in self._dbufs)
 
     def step(self, x: np.ndarray, u: np.ndarray, u_dot: np.ndarray | None,
              u_ddot: np.ndarray | None, extra: np.ndarray | None, dt: float) -> np.ndarray:
@@ -271,23 +294,54 @@ class FastStepper:
 
             return rk4_step(self.vehicle, x, u, dt, u_dot, u_ddot, self.substeps, extra)
         b = x.shape[0]
-        xo = np.array(x, dtype=np.float64, order="C")  # the C loop writes in place
-        zu, zx = self._zeros(b)
-        ptrs = []
-        for arr, zero in ((u, zu), (u_dot, zu), (u_ddot, zu), (extra, zx)):
+        bufs, ptrs = self._buffers(b)  # persistent, so their addresses are taken once
+        np.copyto(bufs[0], x)  # the C loop writes the state in place
+        for k, arr in enumerate((u, u_dot, u_ddot, extra), start=1):
             if arr is None:
-                arr = zero
-            elif not (arr.dtype == np.float64 and arr.flags.c_contiguous):
-                arr = np.ascontiguousarray(arr, dtype=np.float64)
-            ptrs.append(arr)
-        self._fn(b, xo.ctypes.data, ptrs[0].ctypes.data, ptrs[1].ctypes.data,
-                 ptrs[2].ctypes.data, ptrs[3].ctypes.data, float(dt))
-        return xo
+                if self._dirty[k]:
+                    bufs[k].fill(0.0)
+                    self._dirty[k] = False
+            else:
+                np.copyto(bufs[k], arr)
+                self._dirty[k] = True
+        self._fn(b, *ptrs, float(dt))
+        return bufs[0].copy()
 
-    def _zeros(self, b: int) -> tuple[np.ndarray, np.ndarray]:
-        if getattr(self, "_zb", None) is None or self._zb[0].shape[0] != b:
-            self._zb = (np.zeros((b, self.vehicle.n_u)), np.zeros((b, self.vehicle.n_x)))
-        return self._zb
+    def derivative(self, x: np.ndarray, u: np.ndarray, u_dot: np.ndarray | None = None,
+                   u_ddot: np.ndarray | None = None) -> np.ndarray:
+        """The full state derivative ``ẋ = f(x, u, u̇, ü)`` at one point (``(n_x,)``)."""
+        if not self.compiled:
+            return np.asarray(self.vehicle.dynamics(x, u, u_dot, u_ddot), dtype=float)
+        b = self._dbufs
+        np.copyto(b[0], x)
+        np.copyto(b[1], u)
+        for k, arr in ((2, u_dot), (3, u_ddot)):
+            if arr is None:
+                b[k].fill(0.0)
+            else:
+                np.copyto(b[k], arr)
+        self._dyn(*self._dptrs)
+        return b[4].copy()
+
+    def measured_pseudo_control(self, x: np.ndarray, u: np.ndarray, u_dot: np.ndarray,
+                                u_ddot: np.ndarray) -> np.ndarray:
+        """The vehicle's ``measured_pseudo_control`` (INDI's ``ẏ0``), compiled.
+
+        The state-derivative elements the vehicle names in ``MEASURED_STATE``, from the
+        compiled derivative (the vehicle's own method where it names none).
+        """
+        idx = getattr(self.vehicle, "MEASURED_STATE", None)
+        if idx is None or not self.compiled:
+            return self.vehicle.measured_pseudo_control(x, u, u_dot, u_ddot)
+        return self.derivative(x, u, u_dot, u_ddot)[list(idx)]
+
+    def _buffers(self, b: int) -> tuple[list[np.ndarray], tuple[int, ...]]:
+        if getattr(self, "_bufs", None) is None or self._bufs[0].shape[0] != b:
+            nx, nu = self.vehicle.n_x, self.vehicle.n_u
+            self._bufs = [np.zeros((b, n)) for n in (nx, nu, nu, nu, nx)]
+            self._ptrs = tuple(a.ctypes.data for a in self._bufs)
+            self._dirty = [True] * 5
+        return self._bufs, self._ptrs
 
     def __getstate__(self) -> dict:
         return {"vehicle": self.vehicle, "substeps": self.substeps}

@@ -131,7 +131,7 @@ def run_closed_loop(vehicle: Vehicle, controller: Callable[[np.ndarray, np.ndarr
             x, u_pos = outer_loop(t, x, u_pos, ref)
         v = np.asarray(controller(x[None, :], ref[None, :]))[0]
         h = None if health is None else health(t)
-        ydot0 = vehicle.measured_pseudo_control(x, u_pos, rate, accel) if incremental else None
+        ydot0 = stepper.measured_pseudo_control(x, u_pos, rate, accel) if incremental else None
         res = allocator.allocate(v, u0=u_pos, x=x, health=h, ydot0=ydot0)
         u_cmd = res.u
         if act is not None:

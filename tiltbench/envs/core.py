@@ -28,6 +28,8 @@ from tiltbench.vehicles import make_vehicle
 from tiltbench.vehicles.actuators import ActuatorModel
 
 FAULT_KINDS = ("failed", "stuck", "loss")
+_REWARD_KEYS = frozenset({"reward_tracking", "reward_cross_coupling", "reward_effort",
+                          "reward_termination"})
 
 
 @numba.njit(cache=True)
@@ -42,6 +44,80 @@ def _lookup_references(times, values, t, out):  # pragma: no cover
             out[b, c] = values[b, c, k]
 
 
+@numba.njit(cache=True)
+def _post_step(x, cmd, ref_t, ref_v, steps, dt, max_steps, mask, state_idx, rate_idx,
+               err_scale, weights, u_trim, half, env_idx, env_lim, rate_limit, ref, terms,
+               terminated, truncated):  # pragma: no cover
+    """References, reward terms, termination and truncation of every instance after a step.
+
+    ``weights`` = (w_track, w_cc, w_effort, w_term); ``terms[b]`` receives (tracking,
+    cross-coupling, effort, termination, their sum). Non-finite states are zeroed in place
+    (after being counted as terminated).
+    """
+    nb, nc, nk = ref_t.shape
+    n_u = cmd.shape[1]
+    for b in range(nb):
+        tb = steps[b] * dt
+        for c in range(nc):
+            k = 0
+            while k + 1 < nk and ref_t[b, c, k + 1] <= tb + 1e-12:
+                k += 1
+            ref[b, c] = ref_v[b, c, k]
+        finite = True
+        for j in range(x.shape[1]):
+            if not np.isfinite(x[b, j]):
+                finite = False
+        track = 0.0
+        cross = 0.0
+        for c in range(nc):
+            e = ref[b, c] - x[b, state_idx[c]]
+            if not np.isfinite(e):
+                e = 1e3
+            sq = (e / err_scale[c]) ** 2
+            if mask[b, c]:
+                track += sq
+            else:
+                cross += sq
+        eff = 0.0
+        for j in range(n_u):
+            d = (cmd[b, j] - u_trim[j]) / half[j]
+            eff += d * d
+        if not finite:
+            for j in range(x.shape[1]):
+                x[b, j] = 0.0
+        inside = True
+        worst = 0.0
+        for r in rate_idx:
+            worst = max(worst, abs(x[b, r]))
+        if not worst < rate_limit:
+            inside = False
+        for m in range(env_idx.shape[0]):
+            if not abs(x[b, env_idx[m]]) < env_lim[m]:
+                inside = False
+        terminated[b] = not (finite and inside)
+        truncated[b] = steps[b] >= max_steps and not terminated[b]
+        terms[b, 0] = -weights[0] * track
+        terms[b, 1] = -weights[1] * cross
+        terms[b, 2] = -weights[2] * (eff / n_u)
+        terms[b, 3] = -weights[3] * float(max_steps - steps[b]) if terminated[b] else 0.0
+        terms[b, 4] = terms[b, 0] + terms[b, 1] + terms[b, 2] + terms[b, 3]
+
+
+@numba.njit(cache=True)
+def _observe(x, u, ref, state_idx, rate_idx, mid, half, out):  # pragma: no cover
+    """Noise-free observations ``[ref − measured, rates, ref, (u − mid) / half]`` (float32)."""
+    nb, nc = ref.shape
+    nr = rate_idx.shape[0]
+    for b in range(nb):
+        for c in range(nc):
+            out[b, c] = ref[b, c] - x[b, state_idx[c]]
+            out[b, nc + nr + c] = ref[b, c]
+        for r in range(nr):
+            out[b, nc + r] = x[b, rate_idx[r]]
+        for j in range(u.shape[1]):
+            out[b, 2 * nc + nr + j] = (u[b, j] - mid[j]) / half[j]
+
+
 def check_action(action: Any, n: int, batch: int | None = None) -> np.ndarray:
     """Validate an action (``(n,)`` or ``(batch, n)``), clip it to [-1, 1] and return it.
 
@@ -52,9 +128,21 @@ def check_action(action: Any, n: int, batch: int | None = None) -> np.ndarray:
     want = (n,) if batch is None else (batch, n)
     if a.shape != want:
         raise ValueError(f"action: expected shape {want}, got {a.shape}")
-    if not np.all(np.isfinite(a)):
+    out = np.empty(want)
+    if not _clip_unit(a.reshape(-1), out.reshape(-1)):
         raise ValueError("action: contains NaN or infinite values")
-    return np.clip(a, -1.0, 1.0)
+    return out
+
+
+@numba.njit(cache=True)
+def _clip_unit(a, out):  # pragma: no cover
+    """``out = clip(a, −1, 1)``; False when ``a`` holds a NaN or an infinity."""
+    for i in range(a.shape[0]):
+        v = a[i]
+        if not np.isfinite(v):
+            return False
+        out[i] = min(max(v, -1.0), 1.0)
+    return True
 
 
 @dataclass(frozen=True)
@@ -202,6 +290,17 @@ class VehicleEnvCore:
         self._rates = np.zeros((batch, veh.n_u))
         self._accels = np.zeros((batch, veh.n_u))
         self.stuck = np.full((batch, veh.n_u), np.nan)
+        # index arrays and weights for the compiled step kernels
+        self._state_idx = np.array(spec.state_index, dtype=np.int64)
+        self._rate_idx = np.array(spec.rate_index, dtype=np.int64)
+        self._dist_idx = list(spec.disturbance_index)
+        self._env_idx = np.array(list(spec.angle_envelope), dtype=np.int64)
+        self._env_lim = np.array(list(spec.angle_envelope.values()), dtype=float)
+        self._weights = np.array([self.w_track, self.w_cc, self.w_effort, self.w_term])
+        self._ref_now: np.ndarray | None = None  # references after the last step
+        self._noisy = bool(np.any(self.obs_noise > 0))
+        self._rate_limit = float(spec.rate_limit)
+        self._disturbed = bool(self.disturbance_std > 0 or np.any(self.disturbance != 0))
 
     # -- episodes ----------------------------------------------------------------------
     def reset_instance(self, i: int) -> None:
@@ -225,6 +324,7 @@ class VehicleEnvCore:
         self._accels[i] = 0.0
         self.u[i] = self.u_trim
         self.steps[i] = 0
+        self._ref_now = None
         self.stuck[i] = np.nan
         scales = None
         if self.spread > 0:
@@ -265,7 +365,12 @@ class VehicleEnvCore:
 
     def observe(self) -> np.ndarray:
         """Observations, shape ``(batch, n_obs)``, float32."""
-        ref = self.references()
+        ref = self._ref_now if self._ref_now is not None else self.references()
+        if not self._noisy:
+            out = np.empty((self.batch, self.n_obs), dtype=np.float32)
+            _observe(self.x, self.u, ref, self._state_idx, self._rate_idx, self.mid, self.half,
+                     out)
+            return out
         meas = self.x[:, list(self.spec.state_index)].copy()
         rate = self.x[:, list(self.spec.rate_index)].copy()
         if np.any(self.obs_noise > 0):
@@ -294,14 +399,17 @@ class VehicleEnvCore:
         """
         veh = self.vehicle
         a = action
-        act_mask = np.ones(self.batch, bool) if active is None else active
-        status = np.full(self.batch, "", dtype=object)
+        act_mask = active
+        if act_mask is None and (self.action_mode == "pseudo" or self.disturbance_std > 0):
+            act_mask = np.ones(self.batch, bool)
+        status = np.empty(self.batch, dtype=object)
+        status.fill("")
         if self.action_mode == "pseudo":
             cmd = self.u.copy()
             for i in np.flatnonzero(act_mask):
                 h = self.health(i) if self.fault_known else None
-                ydot0 = (veh.measured_pseudo_control(self.x[i], self.u[i], self._rates[i],
-                                                     self._accels[i])
+                ydot0 = (self.stepper.measured_pseudo_control(self.x[i], self.u[i],
+                                                              self._rates[i], self._accels[i])
                          if self.spec.incremental else None)
                 res = self.allocators[i].allocate(a[i] * self.pseudo_scale, u0=self.u[i],
                                                   x=self.x[i], health=h, ydot0=ydot0)
@@ -325,7 +433,7 @@ class VehicleEnvCore:
                     cmd[i, j] = self.stuck[i, j]
         if self.actuator_dynamics:
             act = self._actuators()
-            new = act.step(cmd)
+            new = act.step(cmd, check=False)
             rate, accel = act.rate, act.accel
         else:
             new, rate, accel = np.clip(cmd, veh.lower, veh.upper), None, None
@@ -345,36 +453,31 @@ class VehicleEnvCore:
                     new[i] = self.u[i] + h * (new[i] - self.u[i])
                     if self.actuator_dynamics:
                         self._actuators().y1[i] = new[i]  # the servo sits where it got to
-        extra = np.zeros_like(self.x)
-        moment = np.tile(self.disturbance, (self.batch, 1))
-        if self.disturbance_std > 0:
-            for i in np.flatnonzero(act_mask):
-                moment[i] += self.rngs[i].normal(0.0, self.disturbance_std, moment.shape[1])
-        extra[:, list(self.spec.disturbance_index)] = moment / self._inertia
+        extra = None
+        if self._disturbed:
+            extra = np.zeros_like(self.x)
+            moment = np.tile(self.disturbance, (self.batch, 1))
+            if self.disturbance_std > 0:
+                for i in np.flatnonzero(act_mask):
+                    moment[i] += self.rngs[i].normal(0.0, self.disturbance_std, moment.shape[1])
+            extra[:, self._dist_idx] = moment / self._inertia
         self.x = self.stepper.step(self.x, new, rate, accel, extra, self.dt)
         self.u = new
         self.steps += 1
-        ref = self.references()
-        err = ref - self.x[:, list(self.spec.state_index)]
-        mask = self._mask
-        sq = (np.where(np.isfinite(err), err, 1e3) / self.error_scale) ** 2
-        tracking = -self.w_track * np.sum(np.where(mask, sq, 0.0), axis=1)
-        cross = -self.w_cc * np.sum(np.where(mask, 0.0, sq), axis=1)
-        effort = -self.w_effort * np.mean(((cmd - self.u_trim) / self.half) ** 2, axis=1)
-        finite = np.all(np.isfinite(self.x), axis=1)
-        xs = np.where(finite[:, None], self.x, 0.0)
-        inside = np.abs(xs[:, list(self.spec.rate_index)]).max(axis=1) < self.spec.rate_limit
-        for k, lim in self.spec.angle_envelope.items():
-            inside &= np.abs(xs[:, k]) < lim
-        terminated = ~(finite & inside)
-        truncated = (self.steps >= self.max_steps) & ~terminated
-        self.x = xs
+        ref = np.empty(self._ref_t.shape[:2])
+        terms = np.empty((5, self.batch)).T  # columns contiguous: each term a plain vector
+        terminated = np.empty(self.batch, dtype=bool)
+        truncated = np.empty(self.batch, dtype=bool)
         # leaving the envelope costs the rest of the episode at w_term per step (4 = a
         # sustained 20° error), so that crashing never pays better than flying badly
-        termination = -self.w_term * np.where(terminated, self.max_steps - self.steps, 0)
-        reward = tracking + cross + effort + termination
+        _post_step(self.x, cmd, self._ref_t, self._ref_v, self.steps, self.dt, self.max_steps,
+                   self._mask, self._state_idx, self._rate_idx, self.error_scale,
+                   self._weights, self.u_trim, self.half, self._env_idx, self._env_lim,
+                   self._rate_limit, ref, terms, terminated, truncated)
+        self._ref_now = ref
+        tracking, cross, effort, termination, reward = terms.T
         info = {"reward_tracking": tracking, "reward_cross_coupling": cross,
-                "reward_effort": effort, "reward_termination": termination.astype(float),
+                "reward_effort": effort, "reward_termination": termination,
                 "u_command": cmd, "u": self.u.copy(),
                 "reference": ref, "time": self.steps * self.dt, "allocator_status": status}
         return reward, terminated, truncated, info
@@ -422,9 +525,9 @@ class TiltbenchEnv(gym.Env):
         a = check_action(action, self.core.n_action)[None, :]
         rew, term, trunc, info = self.core.step(a)
         obs = self.core.observe()
-        out = {k: (v[0] if isinstance(v, np.ndarray) and v.ndim >= 1 else v)
+        out = {k: (float(v[0]) if k in _REWARD_KEYS else
+                   v[0] if isinstance(v, np.ndarray) and v.ndim >= 1 else v)
                for k, v in info.items()}
-        out = {k: (float(v) if k.startswith("reward_") else v) for k, v in out.items()}
         self._last_info = out
         if self.render_mode == "human":
             self.render()

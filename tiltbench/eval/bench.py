@@ -143,14 +143,44 @@ def plan_runs(preset: str = "all", vehicles: list[str] | None = None,
     return p, runs
 
 
-def _run_all(runs: list[RunSpec], jobs: int, progress: bool) -> list[dict[str, Any]]:
-    """Execute runs (in ``jobs`` processes when > 1), in the order given."""
+def plan_policy_runs(policies: list[str], preset: Preset, scenarios: list[str] | None,
+                     seeds: int, size: str) -> list[tuple[RunSpec, str]]:
+    """Runs of trained policies: each on its vehicle's scenarios in the preset.
+
+    Raises:
+        ValueError: for a folder that holds no trained policy.
+    """
+    from tiltbench.eval.runs import policy_vehicle
+
+    out = []
+    for folder in policies:
+        try:
+            v = policy_vehicle(folder)
+        except (OSError, KeyError, ValueError) as exc:
+            raise ValueError(f"policy: {folder} is not a `tiltbench train` folder ({exc})") \
+                from exc
+        scens = preset.scenarios.get(v, tuple(SCENARIOS[v]))
+        if scenarios:
+            scens = tuple(s for s in scenarios if s in SCENARIOS[v])
+        label = "policy:" + Path(folder).name
+        for s in scens:
+            if v == "tiltrotor" and s == "transition":
+                continue  # the transition profile is a classical-loop scenario, not an episode
+            for seed in range(seeds):
+                out.append((RunSpec(v, label, s, seed, size), folder))
+    return out
+
+
+def _run_all(runs: list[RunSpec], jobs: int, progress: bool,
+             policy_runs: list[tuple[RunSpec, str]] | None = None) -> list[dict[str, Any]]:
+    """Execute runs (in ``jobs`` processes when > 1), then policy runs, in the order given."""
+    policy_runs = policy_runs or []
     results: list[dict[str, Any] | None] = [None] * len(runs)
     bar = None
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=len(runs), desc="benchmark runs", unit="run")
+        bar = tqdm(total=len(runs) + len(policy_runs), desc="benchmark runs", unit="run")
     if jobs > 1 and len(runs) > 1:
         with ProcessPoolExecutor(max_workers=jobs) as pool:
             futures = {pool.submit(execute_run, r): i for i, r in enumerate(runs)}
@@ -163,6 +193,10 @@ def _run_all(runs: list[RunSpec], jobs: int, progress: bool) -> list[dict[str, A
             results[i] = execute_run(r)
             if bar is not None:
                 bar.update()
+    for spec, folder in policy_runs:
+        results.append(execute_run(spec, policy=folder))
+        if bar is not None:
+            bar.update()
     if bar is not None:
         bar.close()
     return [r for r in results if r is not None]
@@ -203,7 +237,7 @@ def run_bench(preset: str = "all", *, vehicles: list[str] | None = None,
               allocators: list[str] | None = None, scenarios: list[str] | None = None,
               seeds: int = 1, size: str = "full", out: str | os.PathLike | None = None,
               jobs: int = 1, progress: bool = True, plots: bool = True,
-              command: str = "") -> dict[str, Any]:
+              command: str = "", policies: list[str] | None = None) -> dict[str, Any]:
     """Run a preset and write its results.
 
     Args:
@@ -219,6 +253,8 @@ def run_bench(preset: str = "all", *, vehicles: list[str] | None = None,
         progress: Show progress bars.
         plots: Draw the PNG plots (``out`` needed).
         command: The command line, recorded in the report.
+        policies: Trained policy folders (``tiltbench train`` output) flown on their
+            vehicle's scenarios of the preset, measured like the allocators.
 
     Returns:
         The ``results.json`` content.
@@ -226,8 +262,9 @@ def run_bench(preset: str = "all", *, vehicles: list[str] | None = None,
     if jobs < 1:
         raise ValueError("jobs: need at least 1")
     p, runs = plan_runs(preset, vehicles, allocators, scenarios, seeds, size)
+    policy_runs = plan_policy_runs(policies or [], p, scenarios, seeds, size)
     t0 = time.perf_counter()
-    results = _run_all(runs, jobs, progress)
+    results = _run_all(runs, jobs, progress, policy_runs)
     series = [r.pop("series") for r in results]
     doc: dict[str, Any] = {
         "preset": p.name, "version": __version__, "size": size, "seeds": seeds,

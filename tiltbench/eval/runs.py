@@ -211,11 +211,50 @@ def _series(log: TrajectoryLog, max_points: int = 1500) -> dict[str, Any]:
     return out
 
 
-def execute_run(spec: RunSpec, allocator: Allocator | None = None) -> dict[str, Any]:
+def fly_policy(spec: RunSpec, policy_dir: str) -> TrajectoryLog:
+    """Fly a run's scenario with a trained SB3 policy in its environment (same metrics).
+
+    The environment runs the policy's action mode and allocator, with the run's scenario and
+    seed (the actuators randomised for seeds > 0, as :func:`fly` does).
+    """
+    import gymnasium as gym
+
+    from tiltbench.training.policy_eval import rollout, sb3_policy
+    from tiltbench.training.sb3 import load_agent
+
+    model, stats, info = load_agent(policy_dir)
+    scenario = SCENARIOS[spec.vehicle][spec.scenario](spec.size)
+    kw = {**info["env_kwargs"], "scenario": scenario,
+          "randomise_actuators": ACTUATOR_SPREAD if spec.seed > 0 else 0.0}
+    env = gym.make(info["env_id"], **kw)
+    if env.unwrapped.core.vehicle.name != spec.vehicle:
+        raise ValueError(f"policy: {policy_dir} flies the {env.unwrapped.core.vehicle.name}")
+    log, _ = rollout(env, sb3_policy(model, stats), seed=spec.seed)
+    env.close()
+    return log
+
+
+def policy_vehicle(policy_dir: str) -> str:
+    """The vehicle a trained policy folder flies."""
+    import json
+    from pathlib import Path
+
+    run = json.loads((Path(policy_dir) / "run.json").read_text())
+    return {"tiltbench/PVTOL-v0": "pvtol", "tiltbench/QuadPlane-v0": "quadplane",
+            "tiltbench/Tiltrotor-v0": "tiltrotor"}[run["env_id"]]
+
+
+def execute_run(spec: RunSpec, allocator: Allocator | None = None,
+                policy: str | None = None) -> dict[str, Any]:
     """Fly a run and measure it.
 
     A run that fails (leaves the envelope, or raises) is reported with ``success: False`` and
     the error, never dropped.
+
+    Args:
+        spec: The run.
+        allocator: Use this allocator instead of building ``spec.allocator``.
+        policy: Fly this trained SB3 policy folder instead of the classical loop.
 
     Returns:
         ``{"vehicle", "allocator", "scenario", "seed", "size", "metrics", "wall_s", "error",
@@ -223,8 +262,10 @@ def execute_run(spec: RunSpec, allocator: Allocator | None = None) -> dict[str, 
     """
     t0 = time.perf_counter()
     out: dict[str, Any] = {**asdict(spec), "error": None, "series": None}
+    if policy is not None:
+        out["policy"] = str(policy)
     try:
-        log = fly(spec, allocator)
+        log = fly_policy(spec, policy) if policy is not None else fly(spec, allocator)
         out["metrics"] = log_metrics(spec, log, make_vehicle(spec.vehicle))
         out["series"] = _series(log)
     except Exception as exc:  # noqa: BLE001 - a failed run is a result, reported as such

@@ -325,22 +325,27 @@ class ActuatorModel:
         """Current actuator positions, shape ``(batch, n_u)``."""
         return self.y1
 
-    def step(self, command: np.ndarray) -> np.ndarray:
+    def step(self, command: np.ndarray, check: bool = True) -> np.ndarray:
         """Advance one control period.
 
         Args:
             command: Commanded positions, shape ``(n_u,)`` or ``(batch, n_u)``.
+            check: Validate the shape and finiteness (a caller that has, e.g. an environment
+                on its clipped actions, may skip it; the command must then be a finite
+                ``(batch, n_u)`` float array).
 
         Returns:
             New positions, shape ``(batch, n_u)``; ``self.rate`` and ``self.accel`` hold the
             backward-difference rate [unit/s] and acceleration [unit/s²].
         """
         cmd = np.asarray(command, dtype=float)
-        if cmd.shape not in ((self.n_u,), (self.batch, self.n_u)):
-            raise ValueError(f"command: expected shape ({self.batch}, {self.n_u}), got {cmd.shape}")
-        if not np.all(np.isfinite(cmd)):
-            raise ValueError("command: contains NaN or infinite values")
-        cmd = np.broadcast_to(cmd, (self.batch, self.n_u))
+        if check:
+            if cmd.shape not in ((self.n_u,), (self.batch, self.n_u)):
+                raise ValueError(f"command: expected shape ({self.batch}, {self.n_u}), "
+                                 f"got {cmd.shape}")
+            if not np.isfinite(cmd).all():
+                raise ValueError("command: contains NaN or infinite values")
+            cmd = np.broadcast_to(cmd, (self.batch, self.n_u))
         y = np.empty((self.batch, self.n_u))
         # rate and accel are fresh arrays each period: callers may keep the previous ones
         self.rate = np.empty((self.batch, self.n_u))

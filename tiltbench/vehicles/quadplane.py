@@ -291,7 +291,11 @@ class QuadPlane(Vehicle):
         Earth-frame linear and body angular accelerations of the *full* model (eq. 30), at the
         actual actuator positions, rates and accelerations.
         """
-        return self.dynamics(x, u, u_dot, u_ddot)[..., [3, 4, 5, 9, 10, 11]]
+        return self.dynamics(x, u, u_dot, u_ddot)[..., list(self.MEASURED_STATE)]
+
+    MEASURED_STATE = (3, 4, 5, 9, 10, 11)
+    """State-derivative elements an IMU measures: earth-frame linear, body angular
+    accelerations (the pseudo-control of eqs. 10/18)."""
 
     # -- trim and actuators --------------------------------------------------------------
     def trim(self, **kwargs: Any) -> tuple[np.ndarray, np.ndarray]:
