@@ -50,3 +50,24 @@ def test_compiled_required_raises_without_a_compiler(monkeypatch):
     assert not model.compiled
     x, u = model.vehicle.trim()
     np.testing.assert_allclose(model(x, u)[0], model.vehicle.pseudo_control(x, u), atol=1e-13)
+
+
+@pytest.mark.parametrize("name", ["pvtol", "quadplane", "tiltrotor"])
+def test_compiled_derivative_and_measured_acceleration(name):
+    from tiltbench.allocators.fastmodel import FastStepper
+
+    veh = make_vehicle(name)
+    st = FastStepper(veh)
+    rng = np.random.default_rng(4)
+    x0, u0 = veh.trim()
+    for _ in range(5):
+        x = x0 + 0.1 * rng.normal(size=veh.n_x)
+        u = np.clip(u0 + 0.05 * (veh.upper - veh.lower) * rng.normal(size=veh.n_u), veh.lower,
+                    veh.upper)
+        ud, udd = rng.normal(size=veh.n_u), rng.normal(size=veh.n_u)
+        np.testing.assert_allclose(st.derivative(x, u, ud, udd), veh.dynamics(x, u, ud, udd),
+                                   rtol=1e-12, atol=1e-10)
+        if name == "quadplane":
+            np.testing.assert_allclose(st.measured_pseudo_control(x, u, ud, udd),
+                                       veh.measured_pseudo_control(x, u, ud, udd),
+                                       rtol=1e-12, atol=1e-10)

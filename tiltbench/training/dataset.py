@@ -229,7 +229,11 @@ def generate(vehicle_name: str, n_samples: int, seed: int = 0, *,
     work = Path(workdir)
     work.mkdir(parents=True, exist_ok=True)
     n_chunks = -(-n_samples // chunk_size)
-    paths = [work / f"chunk_{vehicle_name}_{seed}_{i:05d}_{chunk_size}.npz"
+    # the name pins everything a chunk's content depends on: a changed range or teacher
+    # option never reuses stale chunks
+    key = hashlib.sha256(json.dumps([RANGES[vehicle_name], opts, params_hash(vehicle)],
+                                    sort_keys=True, default=str).encode()).hexdigest()[:10]
+    paths = [work / f"chunk_{vehicle_name}_{key}_{seed}_{i:05d}_{chunk_size}.npz"
              for i in range(n_chunks)]
     todo = [i for i, p in enumerate(paths) if not _chunk_ok(p)]
     interrupted = max_chunks is not None and len(todo) > max_chunks

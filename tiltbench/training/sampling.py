@@ -28,7 +28,8 @@ RANGES: dict[str, dict[str, tuple[float, float]]] = {
     "tiltrotor": {
         "rotor tilt [deg]": (0.0, 90.0), "airspeed [m/s]": (0.0, 35.0),
         "pitch [deg]": (-5.0, 12.0), "T_m [fraction of max]": (0.05, 0.8),
-        "other actuators [fraction of range]": (-0.6, 0.6),
+        "fan thrust [fraction of max]": (0.0, 0.9),
+        "other actuators [fraction of range]": (-1.0, 1.0),
         "demand increment [N m]": (-15.0, 15.0),
     },
 }
@@ -71,7 +72,7 @@ def sample(vehicle: Vehicle, rng: np.random.Generator,
         frac = rng.uniform(*r["other actuators [fraction of range]"], (n, vehicle.n_u))
         u0 = 0.5 * (lo + hi) + 0.5 * (hi - lo) * frac
         u0[:, 0] = hi[0] * rng.uniform(*r["T_m [fraction of max]"], n)
-        u0[:, 2] = hi[2] * 0.5 * (1.0 + frac[:, 2])  # fan thrust from 0 up
+        u0[:, 2] = hi[2] * rng.uniform(*r["fan thrust [fraction of max]"], n)  # 0 = retired
         dv = rng.uniform(*r["demand increment [N m]"], (n, vehicle.n_v))
         return x, u0, vehicle.pseudo_control(x, u0) + dv
     raise ValueError(f"vehicle: no sampling ranges for {vehicle.name!r}")
