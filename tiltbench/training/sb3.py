@@ -31,6 +31,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 
 ALGOS = ("ppo", "sac", "td3")
@@ -321,9 +322,24 @@ def plot_learning_curve(out: Path) -> Path | None:
         else {}
     steps = [h["timesteps"] for h in hist]
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.4))
+    per = metrics.get("per_scenario", {})
+
+    def baseline(who: str, key: str) -> float | None:
+        vals = []
+        for name, row in per.get(who, {}).items():
+            if name.startswith("random_steps/"):
+                tm = row["tracking_mse"]
+                vals.append(row["return"] if key == "mean_return" else
+                            float(np.mean(list(tm.values()))) if tm else 0.0)
+        return float(np.mean(vals)) if vals else None
+
     for ax, key, label in ((axes[0], "mean_return", "mean return"),
                            (axes[1], "tracking_mse", "tracking MSE [deg² / m²]")):
         ax.plot(steps, [h[key] for h in hist], "o-", label="agent (random steps)")
+        for who, style in (("classical", "k--"), ("random", "r:")):
+            b = baseline(who, key)
+            if b is not None:
+                ax.axhline(b, ls=style[1:], color=style[0], lw=1, label=f"{who} (same episodes)")
         ax.set_xlabel("environment steps")
         ax.set_ylabel(label)
         if key == "tracking_mse":
