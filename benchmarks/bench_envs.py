@@ -2,8 +2,9 @@
 
     python benchmarks/bench_envs.py [--steps 5000] [--vector 4096]
 
-Single environments step random actions (resetting at episode ends); the vector env steps
-``--vector`` PVTOL benches at once in actuator mode. Prints a Markdown table.
+Single environments step random actions (resetting at episode ends) after 200 warm-up
+steps; the vector env steps ``--vector`` PVTOL benches at once in actuator mode. Prints a
+Markdown table.
 """
 
 from __future__ import annotations
@@ -18,6 +19,11 @@ import tiltbench  # noqa: F401  (registers the environments)
 
 
 def steps_per_second(env: gym.Env, steps: int) -> float:
+    env.reset(seed=0)
+    for _ in range(200):  # warm up: JIT compilation and caches stay out of the timing
+        *_, term, trunc, _ = env.step(env.action_space.sample())
+        if term or trunc:
+            env.reset()
     env.reset(seed=0)
     actions = [env.action_space.sample() for _ in range(steps)]
     t0 = time.perf_counter()
@@ -39,7 +45,8 @@ def main() -> None:
         env = gym.make("tiltbench/PVTOL-v0", **kw)
         label = f"PVTOL-v0 {mode}" + (f" ({alloc})" if alloc else "")
         rows.append((label, steps_per_second(env, args.steps)))
-    for mode, alloc in (("actuator", None), ("pseudo", "wls"), ("pseudo", "sqp")):
+    for mode, alloc in (("actuator", None), ("pseudo", "wls"), ("pseudo", "neural"),
+                        ("pseudo", "sqp")):
         kw = {"action_mode": mode} | ({"allocator": alloc} if alloc else {})
         env = gym.make("tiltbench/QuadPlane-v0", **kw)
         label = f"QuadPlane-v0 {mode}" + (f" ({alloc})" if alloc else "")
@@ -48,6 +55,7 @@ def main() -> None:
                        vectorization_mode="vector_entry_point", action_mode="actuator")
     vec.reset(seed=0)
     acts = np.random.default_rng(0).uniform(-1, 1, (20, *vec.action_space.shape))
+    vec.step(acts[0])  # warm up
     t0 = time.perf_counter()
     for a in acts:
         vec.step(a)

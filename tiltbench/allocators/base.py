@@ -297,7 +297,7 @@ class Allocator(ABC):
         Same result, less overhead: the control loops call this at every step.
         """
         p = build_problem(self.vehicle, v, u0, x, dt, health, ydot0, self.lower, self.upper,
-                          self.held, self._trim, self._rate, self.model.value)
+                          self.held, self._trim, self._rate, self.model)
         t0 = time.perf_counter()
         try:
             u, it, st, msg = self._solve(p)
@@ -314,6 +314,10 @@ class Allocator(ABC):
                                 residual=achieved - p.target, saturated=saturated,
                                 iterations=int(it), status=str(st), message=str(msg),
                                 solve_time=elapsed, lower=p.lower, upper=p.upper, u_request=u)
+
+    def _jacobian(self, p: Problem) -> np.ndarray:
+        """Effectiveness at ``(p.x, p.u0)``: the problem's when it carries one."""
+        return p.jac0 if p.jac0 is not None else self.model(p.x, p.u0)[1]
 
     @property
     def _tol(self) -> np.ndarray:

@@ -124,7 +124,7 @@ class EDMSAllocator(Allocator):
         return active, report
 
     def _solve(self, p: Problem) -> tuple[np.ndarray, int, str, str]:
-        _, jac = self.model(p.x, p.u0)
+        jac = self._jacobian(p)
         active, report = self.select(p, jac * p.health[None, :])
         self.last_rcai = report
         self.last_active = tuple(n for n, a in zip(self.names, active, strict=True) if a)

@@ -65,7 +65,7 @@ class MixerAllocator(Allocator):
 
     def _tiltrotor(self, p: Problem) -> np.ndarray:
         veh = self.vehicle
-        _, jac = self.model(p.x, p.u0)
+        jac = self._jacobian(p)
         jac = jac * p.health[None, :]
         phase = flight_phase(np.degrees(p.x[12]), float(np.linalg.norm(p.x[3:6])))
         dv = p.target - p.f0

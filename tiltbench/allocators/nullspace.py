@@ -94,7 +94,7 @@ class NullspaceAllocator(Allocator):
         used = mask.any(axis=0) if self.options["schedule"] else np.ones(len(self.names), bool)
         retired = ~used & p.free if self.options["schedule"] else np.zeros_like(used)
         used &= p.free  # held (T_m by default) and failed effectors stay put
-        _, jac = self.model(p.x, p.u0)
+        jac = self._jacobian(p)
         b_all = jac * p.health[None, :]
         b_real = b_all[:, used]
         b_local = np.where(mask[:, used], b_real, 0.0) if self.options["decouple"] else b_real

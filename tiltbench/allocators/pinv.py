@@ -88,7 +88,7 @@ class _LinearisedAllocator(WeightedAllocator):
     def _linearise(self, p: Problem) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
                                                np.ndarray]:
         """``(B_n, dv, du_d_n, lo_n, hi_n)`` in normalised increments around ``u0``."""
-        _, jac = self.model(p.x, p.u0)
+        jac = self._jacobian(p)
         g = self.scale
         bn = jac * (p.health * g)[None, :]
         bn[:, ~p.free] = 0.0  # failed or pinned actuators cannot help

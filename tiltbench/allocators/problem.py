@@ -76,6 +76,8 @@ class Problem:
         upper: Effective upper bounds, shape ``(n_u,)``.
         health: Actuator health in [0, 1], shape ``(n_u,)``.
         dt: Control step [s] or None.
+        jac0: Effectiveness ``∂f/∂u`` at ``(x, u0)``, ``(n_v, n_u)``, when the builder had it
+            (single samples); allocators read it through ``Allocator._jacobian``.
     """
 
     v: np.ndarray
@@ -87,6 +89,7 @@ class Problem:
     upper: np.ndarray
     health: np.ndarray
     dt: float | None
+    jac0: np.ndarray | None = None
 
     @property
     def free(self) -> np.ndarray:
@@ -129,11 +132,11 @@ def _one(name: str, value: Any, n: int, default: np.ndarray) -> np.ndarray:
 def build_problem(vehicle: Vehicle, v: np.ndarray, u0: Any, x: Any, dt: Any, health: Any,
                   ydot0: Any, lower: np.ndarray, upper: np.ndarray, held: np.ndarray,
                   trim: tuple[np.ndarray, np.ndarray], rate: np.ndarray,
-                  value: Any) -> Problem:
+                  model: Any) -> Problem:
     """:func:`build_problems` for one sample (``v`` of shape ``(n_v,)``), with less overhead.
 
-    Same checks and the same :class:`Problem`; ``value(x, u) -> (n_v,)`` is the compiled
-    pseudo-control.
+    Same checks and the same :class:`Problem`, with ``jac0`` filled; ``model(x, u) -> (v,
+    B)`` is the compiled pseudo-control and effectiveness.
     """
     n_v, n_u = vehicle.n_v, vehicle.n_u
     if not np.isfinite(v).all():
@@ -151,7 +154,7 @@ def build_problem(vehicle: Vehicle, v: np.ndarray, u0: Any, x: Any, dt: Any, hea
             raise ValueError(f"dt: must be a positive finite control step, got {dt!r}")
         dt = float(dt)
     ub = np.minimum(np.maximum(ub, lower), upper)
-    f0 = value(xb, ub)
+    f0, jac0 = model(xb, ub)
     target = v if ydot0 is None else v - _one("ydot0", ydot0, n_v, f0) + f0
     if dt is None and health is None:
         lo, hi = lower, upper
@@ -161,7 +164,7 @@ def build_problem(vehicle: Vehicle, v: np.ndarray, u0: Any, x: Any, dt: Any, hea
         lo = np.where(held, ub, lo)
         hi = np.where(held, ub, hi)
     return Problem(v=v, target=target, x=xb, u0=ub, f0=f0, lower=lo, upper=hi, health=hb,
-                   dt=dt)
+                   dt=dt, jac0=jac0)
 
 
 _ONES: dict[int, np.ndarray] = {}

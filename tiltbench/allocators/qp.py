@@ -89,7 +89,7 @@ class QPAllocator(WLSAllocator):
         self._prev = None
 
     def _solve(self, p: Problem) -> tuple[np.ndarray, int, str, str]:
-        _, jac = self.model(p.x, p.u0)
+        jac = self._jacobian(p)
         g = self.scale
         bn = jac * (p.health * g)[None, :]
         dv = p.target - p.f0

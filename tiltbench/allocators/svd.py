@@ -123,7 +123,7 @@ class SVDAllocator(WeightedAllocator):
 
     def _adaptive(self, p: Problem) -> tuple[np.ndarray, int]:
         g = self.scale
-        _, jac = self.model(p.x, p.u0)
+        jac = self._jacobian(p)
         bn = jac * (p.health * g)[None, :]
         bn[:, ~p.free] = 0.0
         pinv, null, _ = svd_decomposition(bn)

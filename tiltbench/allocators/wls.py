@@ -236,6 +236,29 @@ def demand_unmet(B: np.ndarray, dv: np.ndarray, du: np.ndarray, W_v: np.ndarray,
     return bool(r_bounded > r_free + tol * (1.0 + np.linalg.norm(W_v * dv)))
 
 
+@numba.njit(cache=True)
+def _wls_increment(jac, g, health, target, f0, lo, hi, u0, ud, wv, wu, gamma, ws, init,
+                   max_iter):  # pragma: no cover
+    """Normalise (seed 001 eq. 25), solve for the increment with :func:`wls_core`, denormalise.
+
+    Returns ``(u, iterations, status, r_bounded, r_free)``.
+    """
+    n_v, n_u = jac.shape
+    bn = np.empty((n_v, n_u))
+    for i in range(n_v):
+        for j in range(n_u):
+            bn[i, j] = jac[i, j] * health[j] * g[j]
+    dv = target - f0
+    u0n = u0 / g
+    lo_n = lo / g - u0n
+    hi_n = hi / g - u0n
+    ud_n = ud / g - u0n
+    du = np.zeros(n_u)
+    it, st, _, _, r_b, r_f = wls_core(bn, dv, lo_n, hi_n, wv, wu, ud_n, gamma, du, ws, init,
+                                      max_iter, False)
+    return (u0n + du) * g, it, st, r_b, r_f
+
+
 @register
 class WLSAllocator(WeightedAllocator):
     """WLS allocation of seed 001 eq. 8 around the current point (INDI form).
@@ -270,22 +293,17 @@ class WLSAllocator(WeightedAllocator):
         return p.lower, p.upper
 
     def _solve(self, p: Problem) -> tuple[np.ndarray, int, str, str]:
-        _, jac = self.model(p.x, p.u0)
-        g = self.scale
-        bn = jac * (p.health * g)[None, :]  # B diag(h) G: normalised, health-weighted
-        dv = p.target - p.f0
+        jac = self._jacobian(p)
         lo, hi = self._bounds(p)
-        u0n = p.u0 / g
-        lo_n, hi_n = lo / g - u0n, hi / g - u0n  # solve for the increment du_n
-        ud_n = self.desired(p) / g - u0n
         ws = self._ws
-        du = np.zeros_like(u0n)
-        init = ws is None or ws.shape != du.shape
-        ws = np.zeros(du.shape, dtype=np.int64) if init else ws.copy()
-        it, st, _, _, r_b, r_f = wls_core(bn, dv, lo_n, hi_n, self.W_v, self.W_u, ud_n,
-                                          self.gamma, du, ws, init, self.max_iter, False)
+        init = ws is None or ws.shape != p.u0.shape
+        ws = np.zeros(p.u0.shape, dtype=np.int64) if init else ws.copy()
+        # B diag(h) G, normalised and health-weighted; solved for the increment du_n
+        u, it, st, r_b, r_f = _wls_increment(jac, self.scale, p.health, p.target, p.f0, lo, hi,
+                                             p.u0, self.desired(p), self.W_v, self.W_u,
+                                             self.gamma, ws, init, self.max_iter)
         self._ws = ws
-        u = (u0n + du) * g
+        dv = p.target - p.f0
         if st == MAX_ITERATIONS:
             return u, int(it), "max_iterations", f"active set not converged in {it} iterations"
         if r_b > r_f + 1e-6 * (1.0 + float(np.linalg.norm(self.W_v * dv))):

@@ -28,8 +28,6 @@ from tiltbench.vehicles import make_vehicle
 from tiltbench.vehicles.actuators import ActuatorModel
 
 FAULT_KINDS = ("failed", "stuck", "loss")
-_REWARD_KEYS = frozenset({"reward_tracking", "reward_cross_coupling", "reward_effort",
-                          "reward_termination"})
 
 
 @numba.njit(cache=True)
@@ -525,9 +523,13 @@ class TiltbenchEnv(gym.Env):
         a = check_action(action, self.core.n_action)[None, :]
         rew, term, trunc, info = self.core.step(a)
         obs = self.core.observe()
-        out = {k: (float(v[0]) if k in _REWARD_KEYS else
-                   v[0] if isinstance(v, np.ndarray) and v.ndim >= 1 else v)
-               for k, v in info.items()}
+        out = {"reward_tracking": float(info["reward_tracking"][0]),
+               "reward_cross_coupling": float(info["reward_cross_coupling"][0]),
+               "reward_effort": float(info["reward_effort"][0]),
+               "reward_termination": float(info["reward_termination"][0]),
+               "u_command": info["u_command"][0], "u": info["u"][0],
+               "reference": info["reference"][0], "time": info["time"][0],
+               "allocator_status": info["allocator_status"][0]}
         self._last_info = out
         if self.render_mode == "human":
             self.render()
