@@ -27,12 +27,14 @@ from tiltbench.training.distill import TEACHER_OPTIONS
 from tiltbench.vehicles import make_vehicle
 
 
-def _median_us(fn, n: int) -> float:
-    ts = np.empty(n)
-    for i in range(n):
+def _median_us(fn, n: int, block: int = 50) -> float:
+    """Median over blocks of ``block`` calls of the time per call [µs] (timer cost amortised)."""
+    ts = []
+    for start in range(0, n, block):
         t0 = time.perf_counter()
-        fn(i)
-        ts[i] = time.perf_counter() - t0
+        for i in range(start, start + block):
+            fn(i)
+        ts.append((time.perf_counter() - t0) / block)
     return float(np.median(ts) * 1e6)
 
 
