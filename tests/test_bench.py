@@ -39,7 +39,8 @@ def pvtol_doc(tmp_path_factory):
 def test_pvtol_paper_preset(pvtol_doc):
     doc, out = pvtol_doc
     _check_schema(doc)
-    assert len(doc["runs"]) == 4
+    assert len(doc["runs"]) == len(plan_runs("pvtol-paper", size="tiny")[1])
+    assert {"mixer", "svd"} <= {r["allocator"] for r in doc["runs"]}
     on_disk = json.loads((out / "results.json").read_text())
     assert on_disk["runs"][0]["metrics"]["tracking_mse"] == pytest.approx(
         doc["runs"][0]["metrics"]["tracking_mse"])
@@ -96,7 +97,7 @@ def test_failed_run_is_reported_not_dropped(tmp_path, monkeypatch):
     monkeypatch.setattr(runs, "fly", flaky)
     doc = run_bench("pvtol-paper", scenarios=["pitch_steps"], size="tiny", out=tmp_path,
                     progress=False, plots=False)
-    assert len(doc["runs"]) == 2
+    assert len(doc["runs"]) == len(plan_runs("pvtol-paper", scenarios=["pitch_steps"])[1])
     failed = _by(doc, allocator="mixer")
     assert failed["success"] is False
     assert "solver exploded" in [r for r in doc["runs"] if r["allocator"] == "mixer"][0]["error"]
@@ -139,7 +140,8 @@ def test_cli_bench(tmp_path, capsys):
     rc = main(["bench", "--preset", "pvtol-paper", "--size", "tiny", "--out", str(tmp_path),
                "--jobs", "1", "--quiet", "--no-plots", "--scenarios", "yaw_steps"])
     assert rc == 0
-    assert "2 runs" in capsys.readouterr().out
+    n = len(plan_runs("pvtol-paper", scenarios=["yaw_steps"])[1])
+    assert f"{n} runs" in capsys.readouterr().out
     doc = json.loads((tmp_path / "results.json").read_text())
     assert doc["command"].startswith("tiltbench bench --preset pvtol-paper")
     assert main(["bench", "--preset", "pvtol-paper", "--allocators", "nullspace", "--out",
