@@ -5,14 +5,18 @@
 #   train:      n_envs, timesteps, eval_freq, eval_episodes, checkpoint_freq, normalize_reward,
 #               eval_scenarios (final evaluation; default the seeds' scenarios of the env),
 #               final_episodes (per scenario, default 2)
-# How these were chosen: see README "Training agents" (short PPO sweeps on PVTOL-v0 pseudo).
+# How these were chosen: SB3's PPO defaults with gamma 0.98 (a 0.25 s horizon at the 5 ms
+# control rate), then a 4-point sweep on PVTOL-v0 pseudo (svd), PPO, 150k steps, seed 1,
+# tracking MSE on 3 random-step episodes: log_std_init -1 → 409 deg², gamma 0.99 → 339,
+# learning_rate 1e-3 → 306, log_std_init 0 → 22.6 (PID + svd on the same episodes: 28.9).
+# log_std_init 0 is kept. SAC and TD3 settings are SB3-style defaults, not swept.
 defaults:
   train: {n_envs: 2, timesteps: 200000, eval_freq: 20000, eval_episodes: 2,
           checkpoint_freq: 20000, normalize_reward: true}
   ppo:
     algo: {learning_rate: 0.0003, n_steps: 2048, batch_size: 256, n_epochs: 10, gamma: 0.98,
            gae_lambda: 0.95, clip_range: 0.2, ent_coef: 0.0,
-           policy_kwargs: {net_arch: [64, 64], log_std_init: -1.0}}
+           policy_kwargs: {net_arch: [64, 64], log_std_init: 0.0}}
   sac:
     algo: {learning_rate: 0.0003, buffer_size: 300000, batch_size: 256, gamma: 0.98, tau: 0.01,
            learning_starts: 5000, train_freq: 4, gradient_steps: 1,
@@ -30,6 +34,8 @@ envs:
   tiltbench/QuadPlane-v0:
     pseudo:
       env_kwargs: {allocator: wls, episode_seconds: 5.0}
+      # log_std_init 0 drifted here (tracking MSE 8.8e5 at 80k steps); -1 gave the README run
+      ppo: {algo: {policy_kwargs: {net_arch: [64, 64], log_std_init: -1.0}}}
     actuator:
       env_kwargs: {episode_seconds: 5.0}
   tiltbench/Tiltrotor-v0:
