@@ -10,6 +10,7 @@ import pytest
 from tiltbench.cli import main
 from tiltbench.eval import bench, runs
 from tiltbench.eval.bench import PRESETS, plan_runs, run_bench
+from tiltbench.vehicles import make_vehicle
 
 RUN_METRICS = {"cross_coupling_mse", "tracking_mse", "residual_rms", "saturation_fraction",
                "tilt_variation", "energy_j", "solve_time_us_median", "solve_time_us_p99",
@@ -108,8 +109,7 @@ def test_envelope_exit_is_a_failure():
     spec = runs.RunSpec("pvtol", "mixer", "pitch_steps", size="tiny")
     log = runs.fly(spec)
     log.terminated = True
-    assert runs.log_metrics(spec, log, __import__("tiltbench").vehicles.make_vehicle("pvtol"))[
-        "success"] is False
+    assert runs.log_metrics(spec, log, make_vehicle("pvtol"))["success"] is False
 
 
 def test_plan_validates_its_arguments():

@@ -101,7 +101,6 @@ def test_resumed_generation_gives_the_same_file(tmp_path):
     whole.save(tmp_path / "a.npz")
     resumed.save(tmp_path / "b.npz")
     assert Dataset.load(tmp_path / "a.npz").meta == Dataset.load(tmp_path / "b.npz").meta
-    assert not whole.teacher_ok.all() or whole.meta["n_teacher_failed"] == 0  # kept, counted
     assert whole.meta["n_teacher_failed"] == int((~whole.teacher_ok).sum())
 
 

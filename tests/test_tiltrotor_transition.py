@@ -11,11 +11,8 @@ from tiltbench.control.tiltrotor import TiltrotorAttitudeController, TransitionO
 from tiltbench.envs.scenarios import tiltrotor_transition
 from tiltbench.eval import metrics
 from tiltbench.vehicles import make_vehicle
-from tiltbench.vehicles.tiltrotor import PHASES, flight_phase
-
-
-def _phase(x: np.ndarray) -> str:
-    return flight_phase(float(np.degrees(x[12])), float(np.linalg.norm(x[3:6])))
+from tiltbench.vehicles.tiltrotor import PHASES
+from tiltbench.vehicles.tiltrotor import state_phase as _phase
 
 
 def fly(vehicle, allocator, scenario):

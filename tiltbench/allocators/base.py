@@ -253,16 +253,7 @@ class Allocator(ABC):
         times = np.empty(nb)
         clipped = np.zeros((nb, veh.n_u), dtype=bool)
         for i, p in enumerate(problems):
-            t0 = time.perf_counter()
-            try:
-                u, it, st, msg = self._solve(p)
-                u = np.asarray(u, dtype=float)
-                if u.shape != (veh.n_u,) or not np.all(np.isfinite(u)):
-                    u, st, msg = p.u0.copy(), "failed", "solver returned a non-finite solution"
-            except (np.linalg.LinAlgError, FloatingPointError) as exc:
-                u, it, st, msg = p.u0.copy(), 0, "failed", f"numerical failure: {exc}"
-            times[i] = time.perf_counter() - t0
-            assert st in STATUSES, st
+            u, it, st, msg, times[i] = self._guarded_solve(p)
             clipped[i] = (u < p.lower) | (u > p.upper)  # unconstrained methods (piu, wpi)
             raw[i] = u
             us[i] = np.clip(u, p.lower, p.upper)
@@ -298,6 +289,19 @@ class Allocator(ABC):
         """
         p = build_problem(self.vehicle, v, u0, x, dt, health, ydot0, self.lower, self.upper,
                           self.held, self._trim, self._rate, self.model)
+        u, it, st, msg, elapsed = self._guarded_solve(p)
+        us, delivered, saturated = _finish(u, p.lower, p.upper, p.u0, p.health, self._tol)
+        achieved = self.model.value(p.x, delivered)
+        return AllocationResult(u=us, achieved=achieved, demand=p.target,
+                                residual=achieved - p.target, saturated=saturated,
+                                iterations=int(it), status=str(st), message=str(msg),
+                                solve_time=elapsed, lower=p.lower, upper=p.upper, u_request=u)
+
+    def _guarded_solve(self, p: Problem) -> tuple[np.ndarray, int, str, str, float]:
+        """``_solve``, timed; a non-finite or failing answer becomes ``failed`` at ``u0``.
+
+        Returns ``(u, iterations, status, message, seconds)``.
+        """
         t0 = time.perf_counter()
         try:
             u, it, st, msg = self._solve(p)
@@ -308,12 +312,7 @@ class Allocator(ABC):
             u, it, st, msg = p.u0.copy(), 0, "failed", f"numerical failure: {exc}"
         elapsed = time.perf_counter() - t0
         assert st in STATUSES, st
-        us, delivered, saturated = _finish(u, p.lower, p.upper, p.u0, p.health, self._tol)
-        achieved = self.model.value(p.x, delivered)
-        return AllocationResult(u=us, achieved=achieved, demand=p.target,
-                                residual=achieved - p.target, saturated=saturated,
-                                iterations=int(it), status=str(st), message=str(msg),
-                                solve_time=elapsed, lower=p.lower, upper=p.upper, u_request=u)
+        return u, it, st, msg, elapsed
 
     def _jacobian(self, p: Problem) -> np.ndarray:
         """Effectiveness at ``(p.x, p.u0)``: the problem's when it carries one."""

@@ -155,8 +155,11 @@ class NeuralRuntime:
         ``margin`` is a fraction of each input's span; the result has shape
         ``raw.shape[:-1]``.
         """
-        span = np.maximum(self.in_max - self.in_min, 1e-12)
-        lo, hi = self.in_min - margin * span, self.in_max + margin * span
+        if margin == self.range_margin:
+            lo, hi = self._lo, self._hi
+        else:
+            span = np.maximum(self.in_max - self.in_min, 1e-12)
+            lo, hi = self.in_min - margin * span, self.in_max + margin * span
         return np.all((raw >= lo) & (raw <= hi), axis=-1)
 
     def __call__(self, target: np.ndarray, u0: np.ndarray, x: np.ndarray,

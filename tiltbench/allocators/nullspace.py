@@ -33,7 +33,7 @@ import numpy as np
 from tiltbench.allocators.base import Allocator, register
 from tiltbench.allocators.problem import Problem
 from tiltbench.allocators.svd import svd_decomposition
-from tiltbench.vehicles.tiltrotor import CHANNELS, EFFECTOR_SETS, flight_phase
+from tiltbench.vehicles.tiltrotor import CHANNELS, EFFECTOR_SETS, state_phase
 
 
 def channel_mask(names: tuple[str, ...], phase: str) -> np.ndarray:
@@ -85,7 +85,7 @@ class NullspaceAllocator(Allocator):
 
     def phase_of(self, x: np.ndarray) -> str:
         """Flight phase of a state (tilt in ``x[12]``, airspeed from the velocity)."""
-        return flight_phase(float(np.degrees(x[12])), float(np.linalg.norm(x[3:6])))
+        return state_phase(x)
 
     def _solve(self, p: Problem) -> tuple[np.ndarray, int, str, str]:
         phase = self.phase_of(p.x)

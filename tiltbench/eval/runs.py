@@ -28,7 +28,7 @@ from tiltbench.envs import scenarios as sc
 from tiltbench.eval import metrics
 from tiltbench.vehicles import make_vehicle
 from tiltbench.vehicles.base import Vehicle
-from tiltbench.vehicles.tiltrotor import flight_phase
+from tiltbench.vehicles.tiltrotor import state_phase
 
 SIZES = ("full", "tiny")
 """Run sizes: the seed's scenario, or a few seconds of it (end-to-end checks)."""
@@ -125,10 +125,6 @@ HIGH_FREQUENCY_HZ = 5.0
 """Cut-off of the high-frequency share of the tilt commands [Hz]."""
 
 
-def _phase(x: np.ndarray) -> str:
-    return flight_phase(float(np.degrees(x[12])), float(np.linalg.norm(x[3:6])))
-
-
 def _envelope(vehicle: str) -> Callable[[np.ndarray], bool]:
     if vehicle == "pvtol":
         return lambda x: abs(x[0]) < np.radians(60.0)
@@ -186,8 +182,8 @@ def log_metrics(spec: RunSpec, log: TrajectoryLog, vehicle: Vehicle) -> dict[str
         "energy_j": None,
     }
     if spec.vehicle == "tiltrotor":
-        total = metrics.energy(log, vehicle.power, _phase)
-        alloc = metrics.energy(log, vehicle.allocation_power, _phase)
+        total = metrics.energy(log, vehicle.power, state_phase)
+        alloc = metrics.energy(log, vehicle.allocation_power, state_phase)
         out["energy_j"] = total["total"]
         out["energy_by_phase_j"] = {k: v for k, v in total.items() if k != "total"}
         out["allocation_energy_j"] = alloc["total"]
@@ -206,7 +202,7 @@ def _series(log: TrajectoryLog, max_points: int = 1500) -> dict[str, Any]:
     if log.meta["vehicle"] == "tiltrotor":
         out["tilt_deg"] = np.degrees(log.x[sl, 12])
         out["airspeed"] = np.linalg.norm(log.x[sl, 3:6], axis=1)
-        out["phase"] = [_phase(x) for x in log.x[sl]]
+        out["phase"] = [state_phase(x) for x in log.x[sl]]
         out["x"] = log.x[sl]
     return out
 

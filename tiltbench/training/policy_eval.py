@@ -70,8 +70,7 @@ def classical_policy(env: Any, allocator: str | None = None) -> Policy:
         v = np.asarray(ctrl(c.x[:1], c.references()[:1]))[0]
         if c.action_mode == "pseudo":
             return np.clip(v / c.pseudo_scale, -1.0, 1.0).astype(np.float32)
-        veh = c.vehicle
-        ydot0 = (veh.measured_pseudo_control(c.x[0], c.u[0], c._rates[0], c._accels[0])
+        ydot0 = (c.stepper.measured_pseudo_control(c.x[0], c.u[0], c._rates[0], c._accels[0])
                  if c.spec.incremental else None)
         u = alloc.allocate(v, u0=c.u[0], x=c.x[0], ydot0=ydot0).u
         if c.spec.outer_loop is not None:
@@ -103,8 +102,11 @@ def rollout(env: gym.Env, policy: Policy, seed: int = 0,
         seed: Reset seed.
         max_steps: Stop after this many steps (default: the episode's end).
     """
+    from tiltbench.allocators.fastmodel import fast_model
+
     core = env.unwrapped.core
     veh = core.vehicle
+    model = fast_model(veh)  # compiled pseudo-control: the same equations, one sample each
     obs, _ = env.reset(seed=seed)
     logs: dict[str, list] = {k: [] for k in ("t", "x", "ref", "vd", "va", "uc", "u", "st",
                                              "status")}
@@ -120,12 +122,12 @@ def rollout(env: gym.Env, policy: Policy, seed: int = 0,
         if core.action_mode == "pseudo":
             vd = np.clip(action, -1, 1) * core.pseudo_scale
         else:
-            vd = veh.pseudo_control(x, core.mid + np.clip(action, -1, 1) * core.half)
+            vd = model.value(x, core.mid + np.clip(action, -1, 1) * core.half)
         logs["t"].append(t_state)
         logs["x"].append(x)
         logs["ref"].append(ref)
         logs["vd"].append(vd)
-        logs["va"].append(veh.pseudo_control(x, np.asarray(info["u_command"], float)))
+        logs["va"].append(model.value(x, np.asarray(info["u_command"], float)))
         logs["uc"].append(np.asarray(info["u_command"], float))
         logs["u"].append(u)
         logs["st"].append(decide)

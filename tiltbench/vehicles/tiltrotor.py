@@ -75,6 +75,11 @@ def flight_phase(tilt_deg: float, airspeed: float) -> str:
     return "level"
 
 
+def state_phase(x: Any) -> str:
+    """:func:`flight_phase` of a state: tilt from ``x[12]`` [rad], airspeed ``|x[3:6]|``."""
+    return flight_phase(float(np.degrees(x[12])), float(np.linalg.norm(x[3:6])))
+
+
 @dataclass(frozen=True, kw_only=True)
 class TiltrotorParams:
     """Tiltrotor parameters (PARAMETERS.md §C). Tags: paper / derived / estimate.
