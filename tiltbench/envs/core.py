@@ -52,15 +52,10 @@ def _post_step(x, cmd, ref_t, ref_v, steps, dt, max_steps, mask, state_idx, rate
     cross-coupling, effort, termination, their sum). Non-finite states are zeroed in place
     (after being counted as terminated).
     """
-    nb, nc, nk = ref_t.shape
+    nb, nc, _ = ref_t.shape
     n_u = cmd.shape[1]
+    _lookup_references(ref_t, ref_v, steps * dt, ref)
     for b in range(nb):
-        tb = steps[b] * dt
-        for c in range(nc):
-            k = 0
-            while k + 1 < nk and ref_t[b, c, k + 1] <= tb + 1e-12:
-                k += 1
-            ref[b, c] = ref_v[b, c, k]
         finite = True
         for j in range(x.shape[1]):
             if not np.isfinite(x[b, j]):
