@@ -2,11 +2,12 @@
 
 Accuracy: 5000 fresh samples over each vehicle's training ranges (seed 001 Table 5 for the
 quad-plane; seed 12345, not a training seed), labelled by the teacher; the seed 001 eq. 9 cost
-of the network's answer (and of ``neural_refined``) over the teacher's, median and 95th
-percentile, and whether the bounds were met.
+over the teacher's, median and 95th percentile, of the network alone, of ``neural`` (network +
+demand projection, the default) and of ``neural_refined``; whether the bounds were met.
 
-Speed (same run, same machine): one call of the numpy/numba runtime, ``allocate()`` of
-``neural`` and ``sqp`` (validation included), and batched inference (numpy, allocations/s).
+Speed (same run, same machine): one call of the numpy/numba runtime; ``allocate()`` of
+``neural`` without and with the projection and of ``sqp`` (validation included), and the
+solve time each reports; batched inference (numpy, allocations/s).
 
 Usage: ``python benchmarks/bench_neural.py [--vehicles quadplane pvtol tiltrotor]
 [--samples 5000] [--jobs 2]``
@@ -38,50 +39,65 @@ def _median_us(fn, n: int, block: int = 50) -> float:
     return float(np.median(ts) * 1e6)
 
 
-def _row(name: str, samples: int, jobs: int) -> tuple:
+def _ratios(alloc, teach, test, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """eq. 9 cost over the teacher's on samples ``idx``, and each answer's solve time [s]."""
+    res = [alloc.allocate(test.target[i], u0=test.u0[i], x=test.x[i]) for i in idx]
+    u = np.array([r.u for r in res])
+    ratio = eq9_costs(teach, test.x[idx], test.u0[idx], test.target[idx], u) / test.cost[idx]
+    return ratio, np.array([r.solve_time for r in res])
+
+
+def _row(name: str, samples: int, jobs: int) -> dict:
     """Accuracy and speed of one vehicle's shipped model."""
     veh = make_vehicle(name)
     rt = load_model(shipped_model_path(name), veh)
     with tempfile.TemporaryDirectory() as tmp:
         test = generate(name, samples, seed=12345, workdir=tmp, chunk_size=500, jobs=jobs,
                         teacher_options=TEACHER_OPTIONS)
-    ok = test.teacher_ok
-    u_net = rt(test.target, test.u0, test.x)
-    bounds_ok = bool(np.all((u_net >= veh.lower) & (u_net <= veh.upper)))
+    ok = np.flatnonzero(test.teacher_ok)
     teach = teacher(veh, **TEACHER_OPTIONS)
-    ratio = eq9_costs(teach, test.x, test.u0, test.target, u_net)[ok] / test.cost[ok]
-    refined = make_allocator("neural_refined", veh, fallback=None)
-    idx = np.flatnonzero(ok)[:1000]
-    u_ref = np.array([refined.allocate(test.target[i], u0=test.u0[i], x=test.x[i]).u
-                      for i in idx])
-    ratio_ref = eq9_costs(teach, test.x[idx], test.u0[idx], test.target[idx],
-                          u_ref) / test.cost[idx]
+    row: dict = {"vehicle": name, "held_out": len(ok)}
+    u_net = rt(test.target, test.u0, test.x)
+    row["bounds"] = bool(np.all((u_net >= veh.lower) & (u_net <= veh.upper)))
+    net = eq9_costs(teach, test.x[ok], test.u0[ok], test.target[ok], u_net[ok]) / test.cost[ok]
+    row["network"] = net
+    neural = make_allocator("neural", veh, fallback=None)
+    row["neural"], t_neural = _ratios(neural, teach, test, ok)
+    row["refined"], _ = _ratios(make_allocator("neural_refined", veh, fallback=None), teach,
+                                test, ok[:1000])
     k = len(test)
     tg, u0, xs = test.target, test.u0, test.x
     rt.one(tg[0], u0[0], xs[0])
-    one = _median_us(lambda i: rt.one(tg[i % k], u0[i % k], xs[i % k]), 20000)
-    neural = make_allocator("neural", veh)
-    alloc_nn = _median_us(lambda i: neural.allocate(tg[i % k], u0=u0[i % k], x=xs[i % k]), 2000)
+    row["one"] = _median_us(lambda i: rt.one(tg[i % k], u0[i % k], xs[i % k]), 20000)
+    raw = make_allocator("neural", veh, project=0)
+    row["alloc_raw"] = _median_us(lambda i: raw.allocate(tg[i % k], u0=u0[i % k], x=xs[i % k]),
+                                  2000)
+    row["alloc_neural"] = _median_us(
+        lambda i: neural.allocate(tg[i % k], u0=u0[i % k], x=xs[i % k]), 2000)
+    row["solve_neural"] = float(np.median(t_neural) * 1e6)
     sqp = make_allocator("sqp", veh)
-    sqp_times = []
+    sqp_times, sqp_solve = [], []
     for i in range(2000):
         sqp.reset()
         t0 = time.perf_counter()
-        sqp.allocate(tg[i % k], u0=u0[i % k], x=xs[i % k])
+        r = sqp.allocate(tg[i % k], u0=u0[i % k], x=xs[i % k])
         sqp_times.append(time.perf_counter() - t0)
-    alloc_sqp = float(np.median(sqp_times) * 1e6)
+        sqp_solve.append(r.solve_time)
+    row["alloc_sqp"] = float(np.median(sqp_times) * 1e6)
+    row["solve_sqp"] = float(np.median(sqp_solve) * 1e6)
     big = 100_000
     rep = -(-big // k)
     tb, ub, xb = (np.tile(a, (rep, 1))[:big] for a in (tg, u0, xs))
-    rates = []
-    for dtype in (np.float64, np.float32):
+    for dtype, key in ((np.float64, "batch64"), (np.float32, "batch32")):
         rt(tb[:1000], ub[:1000], xb[:1000], dtype=dtype)
         t0 = time.perf_counter()
         rt(tb, ub, xb, dtype=dtype)
-        rates.append(big / (time.perf_counter() - t0))
-    return (name, int(ok.sum()), float(np.median(ratio)), float(np.percentile(ratio, 95)),
-            float(np.median(ratio_ref)), float(np.percentile(ratio_ref, 95)), bounds_ok, one,
-            alloc_nn, alloc_sqp, alloc_sqp / alloc_nn, rates[0], rates[1])
+        row[key] = big / (time.perf_counter() - t0)
+    return row
+
+
+def _mp(r: np.ndarray) -> str:
+    return f"{np.median(r):.3g} / {np.percentile(r, 95):.3g}"
 
 
 def main() -> None:
@@ -91,14 +107,25 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=2)
     args = ap.parse_args()
     rows = [_row(name, args.samples, args.jobs) for name in args.vehicles]
-    print("| vehicle | held-out (teacher converged) | cost ratio median | p95 | refined median "
-          "| refined p95 | bounds met | runtime one call [µs] | neural allocate() [µs] | "
-          "sqp allocate() [µs] | sqp / neural | batched f64 [1/s] | batched f32 [1/s] |")
-    print("|---|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|")
+    print("eq. 9 cost over the teacher's, median / p95 (refined: the first 1000 samples)\n")
+    print("| vehicle | held-out (teacher converged) | network alone | `neural` (network + "
+          "projection) | `neural_refined` | network answers in bounds |")
+    print("|---|---:|---:|---:|---:|---|")
     for r in rows:
-        print(f"| {r[0]} | {r[1]} | {r[2]:.3g} | {r[3]:.3g} | {r[4]:.3g} | {r[5]:.3g} | "
-              f"{'yes' if r[6] else 'NO'} | {r[7]:.1f} | {r[8]:.1f} | {r[9]:.1f} | {r[10]:.1f} | "
-              f"{r[11]:,.0f} | {r[12]:,.0f} |")
+        print(f"| {r['vehicle']} | {r['held_out']} | {_mp(r['network'])} | {_mp(r['neural'])} "
+              f"| {_mp(r['refined'])} | {'yes' if r['bounds'] else 'NO'} |")
+    print("\nSpeed, medians [µs] (allocate(): the whole call, validation included; solve: the "
+          "solver's own time)\n")
+    print("| vehicle | runtime one call | `neural` project=0 allocate() | `neural` allocate() | "
+          "`sqp` allocate() | sqp / neural, allocate() | `neural` solve | `sqp` solve | "
+          "sqp / neural, solve | batched f64 [1/s] | batched f32 [1/s] |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    for r in rows:
+        print(f"| {r['vehicle']} | {r['one']:.1f} | {r['alloc_raw']:.1f} | "
+              f"{r['alloc_neural']:.1f} | {r['alloc_sqp']:.1f} | "
+              f"{r['alloc_sqp'] / r['alloc_neural']:.1f} | {r['solve_neural']:.1f} | "
+              f"{r['solve_sqp']:.1f} | {r['solve_sqp'] / r['solve_neural']:.1f} | "
+              f"{r['batch64']:,.0f} | {r['batch32']:,.0f} |")
 
 
 if __name__ == "__main__":

@@ -131,7 +131,7 @@ def test_refined_variant_lowers_the_cost(tiny):
 
     ds, _, path = tiny
     veh = make_vehicle("pvtol")
-    net = make_allocator("neural", veh, model=str(path))
+    net = make_allocator("neural", veh, model=str(path), project=0)
     ref = make_allocator("neural_refined", veh, model=str(path), iterations=2)
     idx = slice(0, 40)
     u_net = np.array([net.allocate(t, u0=u).u for t, u in zip(ds.target[idx], ds.u0[idx],

@@ -33,6 +33,7 @@ import numpy as np
 
 from tiltbench.allocators.base import Allocator, make_allocator, register
 from tiltbench.allocators.problem import Problem
+from tiltbench.allocators.projection import projection_kernel
 from tiltbench.vehicles.base import Vehicle
 
 FORMAT = "tiltbench-neural-allocator/1"
@@ -51,16 +52,18 @@ def file_sha256(path: str | os.PathLike) -> str:
 
 
 @numba.njit(cache=True)
-def _forward_one(target, u0, x, features, mean, std, lo, hi, params, shapes, mid, half,
-                 held, out):  # pragma: no cover
+def _forward_one(target, u0, x, fl, il, out):  # pragma: no cover
     """One sample: inputs, range check, MLP (tanh hidden layers), bounded output map.
 
-    ``params`` holds every layer's row-major weights then bias, flat; ``shapes`` their
-    ``(n_in, n_out)``. Returns True when every input lies inside ``[lo, hi]``; ``out``
-    receives ``u``.
+    Everything constant travels in two flat arrays, so a call unboxes six arguments, not
+    fourteen (about 4 µs less per call, measured). ``il`` is ``[n_f, n_layers, n_held,
+    features…, (n_in, n_out) per layer…, held…]``; ``fl`` is ``[mean, std, lo, hi]`` (``n_in``
+    each), ``[mid, half]`` (``n_u`` each), then every layer's row-major weights and bias.
+    Returns True when every input lies inside ``[lo, hi]``; ``out`` receives ``u``.
     """
     n_v, n_u = target.shape[0], u0.shape[0]
-    n_in = n_v + n_u + features.shape[0]
+    n_f, n_layers, n_held = il[0], il[1], il[2]
+    n_in = n_v + n_u + n_f
     h = np.empty(n_in)
     inside = True
     for i in range(n_in):
@@ -69,30 +72,31 @@ def _forward_one(target, u0, x, features, mean, std, lo, hi, params, shapes, mid
         elif i < n_v + n_u:
             r = u0[i - n_v]
         else:
-            r = x[features[i - n_v - n_u]]
-        if r < lo[i] or r > hi[i]:
+            r = x[il[3 + i - n_v - n_u]]
+        if r < fl[2 * n_in + i] or r > fl[3 * n_in + i]:
             inside = False
-        h[i] = (r - mean[i]) / std[i]
-    n_layers = shapes.shape[0]
-    off = 0
+        h[i] = (r - fl[i]) / fl[n_in + i]
+    off = 4 * n_in + 2 * n_u
     for k in range(n_layers):
-        n_a, n_b = shapes[k, 0], shapes[k, 1]
-        nxt = params[off + n_a * n_b:off + n_a * n_b + n_b].copy()
+        n_a, n_b = il[3 + n_f + 2 * k], il[4 + n_f + 2 * k]
+        nxt = fl[off + n_a * n_b:off + n_a * n_b + n_b].copy()
         for i in range(n_a):  # row-major: contiguous inner loop
             hv = h[i]
             base = off + i * n_b
             for j in range(n_b):
-                nxt[j] += hv * params[base + j]
+                nxt[j] += hv * fl[base + j]
         off += n_a * n_b + n_b
         if k < n_layers - 1:
             for j in range(n_b):
                 nxt[j] = np.tanh(nxt[j])
         h = nxt
+    mid, half = 4 * n_in, 4 * n_in + n_u
     for j in range(n_u):
-        s0 = min(max((u0[j] - mid[j]) / half[j], -CLIP), CLIP)
+        s0 = min(max((u0[j] - fl[mid + j]) / fl[half + j], -CLIP), CLIP)
         th = np.tanh(h[j])
-        out[j] = mid[j] + half[j] * (s0 + th) / (1.0 + s0 * th)  # tanh(artanh(s0) + h)
-    for j in held:
+        out[j] = fl[mid + j] + fl[half + j] * (s0 + th) / (1.0 + s0 * th)  # tanh(artanh(s0) + h)
+    for k in range(n_held):
+        j = il[3 + n_f + 2 * n_layers + k]
         out[j] = u0[j]
     return inside
 
@@ -121,13 +125,17 @@ class NeuralRuntime:
         self.mid = np.asarray(m["mid"], float)
         self.half = np.asarray(m["half"], float)
         self.held = np.asarray(m["held"], dtype=np.int64)
-        self._params = np.concatenate([np.concatenate([w.ravel(), b])
-                                       for w, b in zip(self.weights, self.biases, strict=True)])
-        self._shapes = np.array([w.shape for w in self.weights], dtype=np.int64)
         span = np.maximum(self.in_max - self.in_min, 1e-12)
         self.range_margin = 0.05
         self._lo = self.in_min - self.range_margin * span
         self._hi = self.in_max + self.range_margin * span
+        layers = [np.concatenate([w.ravel(), b])
+                  for w, b in zip(self.weights, self.biases, strict=True)]
+        self._fl = np.concatenate([self.in_mean, self.in_std, self._lo, self._hi, self.mid,
+                                   self.half, *layers])
+        self._il = np.concatenate([[len(self.features), len(self.weights), len(self.held)],
+                                   self.features, np.ravel([w.shape for w in self.weights]),
+                                   self.held]).astype(np.int64)
 
     def __getstate__(self) -> dict[str, Any]:
         return {"meta": self.meta, "weights": self.weights, "biases": self.biases}
@@ -197,9 +205,7 @@ class NeuralRuntime:
         The ranges are widened by 5 % of each span, as :meth:`in_range`.
         """
         out = np.empty(self.mid.shape[0])
-        inside = _forward_one(target, u0, x, self.features, self.in_mean, self.in_std,
-                              self._lo, self._hi, self._params, self._shapes, self.mid,
-                              self.half, self.held, out)
+        inside = _forward_one(target, u0, x, self._fl, self._il, out)
         return out, inside
 
 
@@ -244,19 +250,32 @@ def load_model(path: str | os.PathLike, vehicle: Vehicle | None = None) -> Neura
 
 @register
 class NeuralAllocator(Allocator):
-    """The distilled allocator (module docstring).
+    """The distilled allocator (module docstring), with the demand projection.
+
+    The network's answer is followed by up to ``project`` damped Gauss–Newton steps of
+    :mod:`tiltbench.allocators.projection`, in the teacher's weights, that remove the demand it
+    misses. Measured on 1000 held-out Table 5 samples (seed 001 eq. 9 cost over the teacher's,
+    median / p95): the quad-plane network alone 162 / 1478; after 2 steps 1.07 / 57; 4 steps
+    1.04 / 2.9; 6 steps 1.035 / 1.35. PVTOL: 1 step gives 1.000 / 1.007. Tiltrotor: 4 steps
+    1.002 / 1.7.
 
     Options:
         model: Path of a model's ``.json`` (default: the shipped model of the vehicle in
             ``tiltbench/data/``) or a loaded :class:`NeuralRuntime`.
+        project: Projection steps after the network (default 6; 0 = the network's answer as
+            it is, status ``approximate``).
+        rtol: The projection stops when the missed demand's share of the eq. 9 cost, or a
+            step's relative decrease of it, is below this (default 0.01).
         fallback: Allocator name used for inputs outside the training ranges (``"wls"``), or
             None to answer with the network anyway (status ``out_of_range`` either way).
         record: Keep every problem's ``(x, u0, target)`` in :attr:`recorded` (DAgger).
     """
 
     name: ClassVar[str] = "neural"
-    OPTIONS: ClassVar[dict[str, Any]] = {"model": None, "fallback": "wls", "record": False}
-    TRANSIENT: ClassVar[tuple[str, ...]] = ("model", "runtime", "_fallback")
+    OPTIONS: ClassVar[dict[str, Any]] = {"model": None, "project": 6, "rtol": 0.01, "pull": None,
+                                         "fallback": "wls", "record": False}
+    TRANSIENT: ClassVar[tuple[str, ...]] = ("model", "runtime", "_fallback", "_weights",
+                                            "_project")
 
     def _setup(self) -> None:
         m = self.options["model"]
@@ -271,8 +290,22 @@ class NeuralAllocator(Allocator):
                                  "pass model= or run `tiltbench distill`")
             rt = load_model(path, self.vehicle)
         self.runtime = rt
+        steps = self.options["project"]
+        if isinstance(steps, bool) or not isinstance(steps, int) or steps < 0:
+            raise ValueError(f"project: expected a non-negative int, got {steps!r}")
+        rtol = self.options["rtol"]
+        if not (isinstance(rtol, (int, float)) and 0 < rtol < 1):
+            raise ValueError(f"rtol: must be a number in (0, 1), got {rtol!r}")
         fb = self.options["fallback"]
         self._fallback = None if fb is None else make_allocator(fb, self.vehicle)
+        # the teacher's weights and normalisation: the projection lowers the teacher's cost
+        self._weights = make_allocator("sqp", self.vehicle, lower=self.options["lower"],
+                                       upper=self.options["upper"])
+        self._project = projection_kernel(self.model) if steps else None
+        pull = self.options["pull"]
+        if pull is not None and not isinstance(pull, bool):
+            raise ValueError(f"pull: expected None, True or False, got {pull!r}")
+        self._pull = self._weights.u_d is None if pull is None else pull
         self.recorded: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
 
     def _rebuild(self) -> None:
@@ -290,7 +323,18 @@ class NeuralAllocator(Allocator):
             return np.clip(u, p.lower, p.upper), 1, "out_of_range", \
                 "input outside the training ranges"
         u = np.minimum(np.maximum(u, p.lower), p.upper)
-        return u, 1, "approximate", "network answer (the result's residual says how close)"
+        if self._project is None:
+            return u, 1, "approximate", "network answer (the result's residual says how close)"
+        w = self._weights
+        k, _, infeasible = self._project(p.x, p.u0, p.lower, p.upper, p.target, p.f0, w.W_v,
+                                         w.wus, w.desired(p), w.scale, p.health, u,
+                                         self.options["project"], self.options["rtol"],
+                                         self._pull)
+        if infeasible:
+            st, msg = "infeasible_demand", "bounds prevent meeting the demand"
+        else:
+            st, msg = "approximate", "near the eq. 9 optimum, not solved to it"
+        return u, 1 + int(k), st, f"network + {int(k)} projection step(s): {msg}"
 
 
 @register

@@ -1,0 +1,279 @@
+"""Demand projection: a few damped Gauss–Newton steps that make an answer meet the demand.
+
+The distilled network (:mod:`tiltbench.allocators.neural`) lands near the teacher's solution,
+but with seed 001's weights the eq. 9 cost is dominated by whatever demand the answer misses
+(the quad-plane network misses by ``|W_v r|² ≈ 0.17`` at the median; the teacher by 4e-5).
+Each projection step solves the linearised, bounded, damped least-squares problem
+
+``min_δ ||W_v (f(x, u) + J δ − v_n)||² + ||γ_u^½ W_u δ||²``, ``lo ≤ u + δ ≤ hi``
+
+in the teacher's normalised actuator units (seed 001 eq. 9 without the pull toward ``u_d``:
+the network already chose the trade-off; the step only removes the residual with the smallest
+weighted change). ``J`` is the compiled model's effectiveness at the iterate, the sub-problem
+is solved by :func:`damped_step` (an ``n_v × n_v`` Cholesky solve, fixing the actuators that
+would leave the box), and a step that does
+not lower the residual is halved (at most 8 times; then the projection stops). It stops after
+``steps`` steps, when the residual term is below ``rtol`` times the actuator term
+``||γ_u^½ W_u (u − u_d)||²`` (it no longer matters to the cost), or when a step lowered the
+residual by less than the share ``rtol`` (a demand the bounds do not allow). Every iterate
+stays in the box.
+
+Unlike a full SQP iteration this step ignores the curvature of ``f`` and the actuator term's
+pull, so it stays in the basin (local minimum) the network picked instead of jumping between
+them (see ``neural_refined``).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numba
+import numpy as np
+
+from tiltbench.allocators.activeset import active_set_lsq
+from tiltbench.allocators.fastmodel import FastModel
+from tiltbench.allocators.linalg import cholesky_solve, modified_cholesky
+
+_KERNELS: dict[Any, Any] = {}
+
+
+@numba.njit(cache=True)
+def damped_step(a, c, wd, lo_d, hi_d, step, fixed, m, low, y, rhs):  # pragma: no cover
+    """``min_δ ||a δ − c||² + ||diag(wd) δ||²`` with ``lo_d ≤ δ ≤ hi_d``, by bound fixing.
+
+    The unconstrained minimiser is ``δ = D⁻² aᵀ (a D⁻² aᵀ + I)⁻¹ c`` (``D = diag(wd)``): one
+    ``n_v × n_v`` Cholesky solve instead of a QR of the ``(n_v + n_u) × n_u`` stacked
+    problem. Actuators whose step leaves the box are fixed at the bound they cross and the rest
+    re-solved, until none does (at most ``n_u`` rounds; every round fixes one more). The answer
+    is feasible; unlike the active-set method no fixed actuator is released again, so it is
+    the redistributed (RPI-style) step, not always the box optimum.
+
+    Args:
+        a: Weighted effectiveness ``W_v J``, shape ``(n_v, n_u)``.
+        c: Weighted residual ``W_v (v_n − f)``, shape ``(n_v,)``.
+        wd: Damping weight per actuator, positive, ``(n_u,)``.
+        lo_d: Lower step bound, ``(n_u,)``.
+        hi_d: Upper step bound, ``(n_u,)``.
+        step: Output ``δ``, ``(n_u,)``.
+        fixed: Work array ``(n_u,)`` bool.
+        m: Work ``(n_v, n_v)``.
+        low: Work ``(n_v, n_v)``.
+        y: Work ``(n_v,)``.
+        rhs: Work ``(n_v,)``.
+    """
+    n_v, n_u = a.shape
+    for j in range(n_u):
+        fixed[j] = lo_d[j] >= hi_d[j]
+        step[j] = lo_d[j] if fixed[j] else 0.0
+    for _ in range(n_u + 1):
+        for i in range(n_v):
+            s = c[i]
+            for j in range(n_u):
+                if fixed[j]:
+                    s -= a[i, j] * step[j]
+            rhs[i] = s
+            for k in range(i + 1):
+                t = 1.0 if i == k else 0.0
+                for j in range(n_u):
+                    if not fixed[j]:
+                        t += a[i, j] * a[k, j] / (wd[j] * wd[j])
+                m[i, k] = t
+        modified_cholesky(m, low, 1e-300)  # I + a D⁻² aᵀ: positive definite
+        cholesky_solve(low, rhs, y)
+        changed = False
+        for j in range(n_u):
+            if fixed[j]:
+                continue
+            d = 0.0
+            for i in range(n_v):
+                d += a[i, j] * y[i]
+            d /= wd[j] * wd[j]
+            if d < lo_d[j]:
+                step[j], fixed[j], changed = lo_d[j], True, True
+            elif d > hi_d[j]:
+                step[j], fixed[j], changed = hi_d[j], True, True
+            else:
+                step[j] = d
+        if not changed:
+            return
+    return
+
+
+@numba.njit(cache=True)
+def bounded_damped_step(a, c, wd, lo_d, hi_d, step, fixed, m, low, y, rhs, a_s, b_s,
+                        ws):  # pragma: no cover
+    """:func:`damped_step`, made exact on the box where it had to fix actuators.
+
+    When no actuator meets a bound the Cholesky answer is the box optimum; when the fixed
+    ones all have multipliers of the right sign (KKT) it is too. Otherwise the stacked
+    problem ``[a; D] δ ≈ [c; 0]`` goes to the active-set kernel, warm-started from the fixed
+    set (which it may release), so the step is the exact bounded least-squares one.
+    ``a_s`` ``(n_v + n_u, n_u)`` (its lower block ``D``), ``b_s`` ``(n_v + n_u,)`` (lower block
+    zero) and ``ws`` ``(n_u,)`` are work arrays. Returns whether the active set was needed.
+    """
+    damped_step(a, c, wd, lo_d, hi_d, step, fixed, m, low, y, rhs)
+    n_v, n_u = a.shape
+    for i in range(n_v):  # y ← a δ − c, for the multipliers of the fixed actuators
+        s = -c[i]
+        for j in range(n_u):
+            s += a[i, j] * step[j]
+        y[i] = s
+    need = False
+    for j in range(n_u):
+        if fixed[j] and lo_d[j] < hi_d[j]:
+            # ∂/∂δ_j of ½ the objective; at the lower bound it must not be negative (the
+            # objective would fall by raising δ_j), at the upper bound not positive
+            gj = wd[j] * wd[j] * step[j]
+            for i in range(n_v):
+                gj += a[i, j] * y[i]
+            tol = 1e-12 * (1.0 + abs(wd[j] * wd[j] * step[j]))
+            if (step[j] <= lo_d[j] and gj < -tol) or (step[j] >= hi_d[j] and gj > tol):
+                need = True
+    if not need:
+        return False
+    for i in range(n_v):
+        b_s[i] = c[i]
+        for j in range(n_u):
+            a_s[i, j] = a[i, j]
+    for j in range(n_u):
+        if lo_d[j] >= hi_d[j]:
+            ws[j] = -1
+        elif fixed[j]:
+            ws[j] = -1 if step[j] <= lo_d[j] else 1
+        else:
+            ws[j] = 0
+    active_set_lsq(a_s, b_s, lo_d, hi_d, step, ws, 100)
+    return True
+
+
+def _make_projection(evaluate: Any) -> Any:
+    """Instantiate the projection loop for one model's value/Jacobian function."""
+
+    @numba.njit
+    def merit_at(x, un, u0, g, h, target, wv, v, jt, ubuf):  # pragma: no cover
+        for j in range(un.shape[0]):
+            ubuf[j] = u0[j] + h[j] * (un[j] * g[j] - u0[j])
+        evaluate(x, ubuf, v, jt)
+        c = 0.0
+        for i in range(v.shape[0]):
+            r = wv[i] * (v[i] - target[i])
+            c += r * r
+        return c
+
+    @numba.njit
+    def pull_term(un, ud, g, wd):  # pragma: no cover
+        c = 0.0
+        for j in range(un.shape[0]):
+            r = wd[j] * (un[j] - ud[j] / g[j])
+            c += r * r
+        return c
+
+    @numba.njit
+    def project(x, u0, lower, upper, target, f0, wv, wd, ud, g, h, u, steps, rtol,
+                pull):  # pragma: no cover
+        """Project ``u`` (overwritten) onto the demand; ``(steps taken, |W_v r|², infeasible)``.
+
+        ``infeasible``: the residual is still above 1e-6 of ``1 + |W_v (v_n − f0)|²`` with a
+        free actuator at a bound (the ``sqp`` allocator's test).
+        """
+        n_u, n_v = u.shape[0], target.shape[0]
+        un = np.empty(n_u)
+        lo_n = np.empty(n_u)
+        hi_n = np.empty(n_u)
+        v = np.empty(n_v)
+        jt = np.empty((n_u, n_v))
+        ubuf = np.empty(n_u)
+        a = np.empty((n_v, n_u))
+        b = np.empty(n_v)
+        lo_d = np.empty(n_u)
+        hi_d = np.empty(n_u)
+        step = np.empty(n_u)
+        trial = np.empty(n_u)
+        fixed = np.empty(n_u, dtype=np.bool_)
+        m = np.zeros((n_v, n_v))
+        low = np.zeros((n_v, n_v))
+        y = np.empty(n_v)
+        rhs = np.empty(n_v)
+        a_s = np.zeros((n_v + n_u, n_u))
+        b_s = np.zeros(n_v + n_u)
+        ws = np.zeros(n_u, dtype=np.int64)
+        e = np.zeros(n_u)
+        for j in range(n_u):
+            a_s[n_v + j, j] = wd[j]
+            lo_n[j] = lower[j] / g[j]
+            hi_n[j] = upper[j] / g[j]
+            un[j] = min(max(u[j] / g[j], lo_n[j]), hi_n[j])
+        merit = merit_at(x, un, u0, g, h, target, wv, v, jt, ubuf)
+        if pull:
+            merit += pull_term(un, ud, g, wd)
+        k = 0
+        if np.isfinite(merit):
+            for it in range(steps):
+                for i in range(n_v):
+                    b[i] = wv[i] * (target[i] - v[i])
+                    for j in range(n_u):
+                        a[i, j] = wv[i] * jt[j, i] * h[j] * g[j]
+                for j in range(n_u):
+                    # with the pull, δ = e + δ' and the damping acts on δ' (e = u_d − u)
+                    e[j] = ud[j] / g[j] - un[j] if pull else 0.0
+                    lo_d[j] = lo_n[j] - un[j] - e[j]
+                    hi_d[j] = hi_n[j] - un[j] - e[j]
+                for i in range(n_v):
+                    for j in range(n_u):
+                        b[i] -= a[i, j] * e[j]
+                bounded_damped_step(a, b, wd, lo_d, hi_d, step, fixed, m, low, y, rhs, a_s,
+                                    b_s, ws)
+                for j in range(n_u):
+                    step[j] += e[j]
+                alpha = 1.0
+                accepted = False
+                new = merit
+                for _ in range(9):
+                    for j in range(n_u):
+                        trial[j] = min(max(un[j] + alpha * step[j], lo_n[j]), hi_n[j])
+                    new = merit_at(x, trial, u0, g, h, target, wv, v, jt, ubuf)
+                    if pull:
+                        new += pull_term(trial, ud, g, wd)
+                    if np.isfinite(new) and new < merit:
+                        accepted = True
+                        break
+                    alpha *= 0.5
+                if not accepted:
+                    break
+                k = it + 1
+                act = 0.0
+                for j in range(n_u):
+                    un[j] = trial[j]
+                    r = wd[j] * (un[j] - ud[j] / g[j])
+                    act += r * r
+                stalled = new > (1.0 - rtol) * merit
+                merit = new
+                if (not pull and merit <= rtol * act) or stalled:
+                    break
+        ref = 1.0
+        for i in range(n_v):
+            r = wv[i] * (target[i] - f0[i])
+            ref += r * r
+        at_bound = False
+        for j in range(n_u):
+            u[j] = un[j] * g[j]
+            if lower[j] < upper[j] and (u[j] <= lower[j] + 1e-9 * g[j]
+                                        or u[j] >= upper[j] - 1e-9 * g[j]):
+                at_bound = True
+        return k, merit, at_bound and merit > 1e-6 * ref
+
+    return project
+
+
+def projection_kernel(model: FastModel) -> Any:
+    """The projection loop bound to a model (compiled C, or CasADi through objmode)."""
+    from tiltbench.allocators.sqp import _compiled_functions, _python_functions
+
+    key = model.function_pointer or id(model)
+    if key not in _KERNELS:
+        if model.compiled:
+            evaluate = _compiled_functions(model._lib.tb_eval, model._lib.tb_hess)[0]
+        else:
+            evaluate = _python_functions(model)[0]
+        _KERNELS[key] = _make_projection(evaluate)
+    return _KERNELS[key]
