@@ -39,12 +39,10 @@ def _median_us(fn, n: int, block: int = 50) -> float:
     return float(np.median(ts) * 1e6)
 
 
-def _ratios(alloc, teach, test, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """eq. 9 cost over the teacher's on samples ``idx``, and each answer's solve time [s]."""
-    res = [alloc.allocate(test.target[i], u0=test.u0[i], x=test.x[i]) for i in idx]
-    u = np.array([r.u for r in res])
-    ratio = eq9_costs(teach, test.x[idx], test.u0[idx], test.target[idx], u) / test.cost[idx]
-    return ratio, np.array([r.solve_time for r in res])
+def _ratios(alloc, teach, test, idx: np.ndarray) -> np.ndarray:
+    """eq. 9 cost over the teacher's on samples ``idx``."""
+    u = np.array([alloc.allocate(test.target[i], u0=test.u0[i], x=test.x[i]).u for i in idx])
+    return eq9_costs(teach, test.x[idx], test.u0[idx], test.target[idx], u) / test.cost[idx]
 
 
 def _row(name: str, samples: int, jobs: int) -> dict:
@@ -62,29 +60,35 @@ def _row(name: str, samples: int, jobs: int) -> dict:
     net = eq9_costs(teach, test.x[ok], test.u0[ok], test.target[ok], u_net[ok]) / test.cost[ok]
     row["network"] = net
     neural = make_allocator("neural", veh, fallback=None)
-    row["neural"], t_neural = _ratios(neural, teach, test, ok)
-    row["refined"], _ = _ratios(make_allocator("neural_refined", veh, fallback=None), teach,
+    row["neural"] = _ratios(neural, teach, test, ok)
+    row["refined"] = _ratios(make_allocator("neural_refined", veh, fallback=None), teach,
                                 test, ok[:1000])
     k = len(test)
     tg, u0, xs = test.target, test.u0, test.x
     rt.one(tg[0], u0[0], xs[0])
     row["one"] = _median_us(lambda i: rt.one(tg[i % k], u0[i % k], xs[i % k]), 20000)
     raw = make_allocator("neural", veh, project=0)
-    row["alloc_raw"] = _median_us(lambda i: raw.allocate(tg[i % k], u0=u0[i % k], x=xs[i % k]),
-                                  2000)
-    row["alloc_neural"] = _median_us(
-        lambda i: neural.allocate(tg[i % k], u0=u0[i % k], x=xs[i % k]), 2000)
-    row["solve_neural"] = float(np.median(t_neural) * 1e6)
     sqp = make_allocator("sqp", veh)
-    sqp_times, sqp_solve = [], []
+
+    def call(alloc, i: int) -> float:
+        if alloc is sqp:
+            sqp.reset()  # each draw solved from its u0, as labelled
+        return alloc.allocate(tg[i % k], u0=u0[i % k], x=xs[i % k]).solve_time
+
+    # interleaved, so that the machine's load drifts alike over all three
+    allocs = (raw, neural, sqp)
+    for a in allocs:
+        call(a, 0)
+    walls: list[list[float]] = [[], [], []]
+    solves: list[list[float]] = [[], [], []]
     for i in range(2000):
-        sqp.reset()
-        t0 = time.perf_counter()
-        r = sqp.allocate(tg[i % k], u0=u0[i % k], x=xs[i % k])
-        sqp_times.append(time.perf_counter() - t0)
-        sqp_solve.append(r.solve_time)
-    row["alloc_sqp"] = float(np.median(sqp_times) * 1e6)
-    row["solve_sqp"] = float(np.median(sqp_solve) * 1e6)
+        for j, a in enumerate(allocs):
+            t0 = time.perf_counter()
+            solves[j].append(call(a, i))
+            walls[j].append(time.perf_counter() - t0)
+    med = [float(np.median(w) * 1e6) for w in walls]
+    row["alloc_raw"], row["alloc_neural"], row["alloc_sqp"] = med
+    row["solve_neural"], row["solve_sqp"] = (float(np.median(solves[j]) * 1e6) for j in (1, 2))
     big = 100_000
     rep = -(-big // k)
     tb, ub, xb = (np.tile(a, (rep, 1))[:big] for a in (tg, u0, xs))

@@ -14,9 +14,12 @@ Files: ``NAME.json`` (metadata: vehicle, parameter hash, layout, normalisation, 
 training summary, SHA-256 of the weight files), ``NAME.npz`` (weights for this runtime) and
 ``NAME.pt`` (the torch ``state_dict``). :func:`load_model` checks all of them.
 
-Allocators: ``neural`` (the network; inputs outside the training ranges get the status
-``out_of_range`` and, by default, the ``wls`` answer) and ``neural_refined`` (the network's
-answer as the warm start of one or two SQP iterations of :mod:`tiltbench.allocators.sqp`).
+Allocators: ``neural`` (the network, then the demand projection of
+:mod:`tiltbench.allocators.projection` — a few damped Gauss–Newton steps in the teacher's
+seed 001 eq. 9 weights that remove the demand the network misses; inputs outside the training
+ranges get the status ``out_of_range`` and, by default, the ``wls`` answer) and
+``neural_refined`` (that answer as the warm start of one or two SQP iterations of
+:mod:`tiltbench.allocators.sqp`).
 """
 
 from __future__ import annotations
@@ -248,16 +251,49 @@ def load_model(path: str | os.PathLike, vehicle: Vehicle | None = None) -> Neura
     return NeuralRuntime(meta, weights, biases)
 
 
+_FUSED: dict[Any, Any] = {}
+
+
+def fused_kernel(model: Any) -> Any:
+    """Network, clip to the problem's bounds and projection in one compiled call.
+
+    ``run(target, u0, x, fl, il, lower, upper, f0, W_v, wd, u_d, g, health, out, steps, rtol,
+    pull) -> (inside, steps taken, infeasible)``; ``out`` receives ``u`` (the unclipped network
+    answer when an input is outside the training ranges, and nothing else is done then).
+    One call instead of three saves the Python between them (about 5 µs, measured).
+    """
+    key = model.function_pointer or id(model)
+    if key not in _FUSED:
+        project = projection_kernel(model)
+
+        @numba.njit
+        def run(target, u0, x, fl, il, lower, upper, f0, wv, wd, ud, g, h, out, steps, rtol,
+                pull):  # pragma: no cover
+            if not _forward_one(target, u0, x, fl, il, out):
+                return False, 0, False
+            for j in range(out.shape[0]):
+                out[j] = min(max(out[j], lower[j]), upper[j])
+            if steps == 0:
+                return True, 0, False
+            k, _, infeasible = project(x, u0, lower, upper, target, f0, wv, wd, ud, g, h, out,
+                                       steps, rtol, pull)
+            return True, k, infeasible
+
+        _FUSED[key] = run
+    return _FUSED[key]
+
+
 @register
 class NeuralAllocator(Allocator):
     """The distilled allocator (module docstring), with the demand projection.
 
     The network's answer is followed by up to ``project`` damped Gauss–Newton steps of
     :mod:`tiltbench.allocators.projection`, in the teacher's weights, that remove the demand it
-    misses. Measured on 1000 held-out Table 5 samples (seed 001 eq. 9 cost over the teacher's,
-    median / p95): the quad-plane network alone 162 / 1478; after 2 steps 1.07 / 57; 4 steps
-    1.04 / 2.9; 6 steps 1.035 / 1.35. PVTOL: 1 step gives 1.000 / 1.007. Tiltrotor: 4 steps
-    1.002 / 1.7.
+    misses. eq. 9 cost over the teacher's, median / p95 (``benchmarks/bench_neural.py``, 5000
+    held-out draws): quad-plane network alone 164 / 1580, with the default projection
+    1.04 / 1.73; PVTOL 1.00 / 1.01; tiltrotor 1.00 / 1.03. On 1000 quad-plane draws a cap of 2
+    steps gave 1.07 / 34, 4 steps 1.04 / 3.9, 6 steps 1.04 / 1.5, 10 steps 1.04 / 1.2 (most
+    stop earlier: 3.6 steps on average at the cap of 6).
 
     Options:
         model: Path of a model's ``.json`` (default: the shipped model of the vehicle in
@@ -266,6 +302,12 @@ class NeuralAllocator(Allocator):
             it is, status ``approximate``).
         rtol: The projection stops when the missed demand's share of the eq. 9 cost, or a
             step's relative decrease of it, is below this (default 0.01).
+        pull: Pull each step toward ``u_d`` as well (Gauss–Newton on the whole eq. 9 cost).
+            None (default) pulls where the teacher's ``u_d`` is ``u0`` (a minimum-change
+            cost: the tiltrotor), so the loop stays on the teacher's answer — measured over the
+            transition: airspeed MSE 1.00× sqp with the pull, 1.34× without. With the
+            quad-plane's far ``u_d`` (motors at 100 rad/s) the first-order pull overshoots:
+            held-out median 1.38, p95 92 with it.
         fallback: Allocator name used for inputs outside the training ranges (``"wls"``), or
             None to answer with the network anyway (status ``out_of_range`` either way).
         record: Keep every problem's ``(x, u0, target)`` in :attr:`recorded` (DAgger).
@@ -275,7 +317,7 @@ class NeuralAllocator(Allocator):
     OPTIONS: ClassVar[dict[str, Any]] = {"model": None, "project": 6, "rtol": 0.01, "pull": None,
                                          "fallback": "wls", "record": False}
     TRANSIENT: ClassVar[tuple[str, ...]] = ("model", "runtime", "_fallback", "_weights",
-                                            "_project")
+                                            "_kernel")
 
     def _setup(self) -> None:
         m = self.options["model"]
@@ -301,7 +343,7 @@ class NeuralAllocator(Allocator):
         # the teacher's weights and normalisation: the projection lowers the teacher's cost
         self._weights = make_allocator("sqp", self.vehicle, lower=self.options["lower"],
                                        upper=self.options["upper"])
-        self._project = projection_kernel(self.model) if steps else None
+        self._kernel = fused_kernel(self.model)
         pull = self.options["pull"]
         if pull is not None and not isinstance(pull, bool):
             raise ValueError(f"pull: expected None, True or False, got {pull!r}")
@@ -314,7 +356,12 @@ class NeuralAllocator(Allocator):
     def _solve(self, p: Problem) -> tuple[np.ndarray, int, str, str]:
         if self.options["record"]:
             self.recorded.append((p.x.copy(), p.u0.copy(), p.target.copy()))
-        u, inside = self.runtime.one_checked(p.target, p.u0, p.x)
+        rt, w = self.runtime, self._weights
+        u = np.empty(self.vehicle.n_u)
+        inside, k, infeasible = self._kernel(
+            p.target, p.u0, p.x, rt._fl, rt._il, p.lower, p.upper, p.f0, w.W_v, w.wus,
+            w.desired(p), w.scale, p.health, u, self.options["project"], self.options["rtol"],
+            self._pull)
         if not inside:
             if self._fallback is not None:
                 u, _, st, msg = self._fallback._solve(p)
@@ -322,14 +369,8 @@ class NeuralAllocator(Allocator):
                     f"{self._fallback.name}: {st}"
             return np.clip(u, p.lower, p.upper), 1, "out_of_range", \
                 "input outside the training ranges"
-        u = np.minimum(np.maximum(u, p.lower), p.upper)
-        if self._project is None:
+        if not self.options["project"]:
             return u, 1, "approximate", "network answer (the result's residual says how close)"
-        w = self._weights
-        k, _, infeasible = self._project(p.x, p.u0, p.lower, p.upper, p.target, p.f0, w.W_v,
-                                         w.wus, w.desired(p), w.scale, p.health, u,
-                                         self.options["project"], self.options["rtol"],
-                                         self._pull)
         if infeasible:
             st, msg = "infeasible_demand", "bounds prevent meeting the demand"
         else:
@@ -339,7 +380,7 @@ class NeuralAllocator(Allocator):
 
 @register
 class NeuralRefinedAllocator(NeuralAllocator):
-    """The network's answer as the warm start of a few SQP iterations.
+    """The projected network answer as the warm start of a few SQP iterations.
 
     Options (besides ``neural``'s):
         iterations: SQP iterations after the network (default 2).

@@ -20,7 +20,9 @@ stays in the box.
 
 Unlike a full SQP iteration this step ignores the curvature of ``f`` and the actuator term's
 pull, so it stays in the basin (local minimum) the network picked instead of jumping between
-them (see ``neural_refined``).
+them (see ``neural_refined``). With ``pull`` the damping acts on ``u + δ − u_d`` instead of
+``δ`` and the line search on the whole eq. 9 cost: the Gauss–Newton step of seed 001 eq. 9,
+right where ``u_d = u0`` (a minimum-change cost) and the curvature of ``f`` is small.
 """
 
 from __future__ import annotations
