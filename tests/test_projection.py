@@ -17,9 +17,9 @@ from tiltbench.vehicles import make_vehicle
 def _work(n_v: int, n_u: int, wd: np.ndarray) -> tuple:
     a_s = np.zeros((n_v + n_u, n_u))
     a_s[n_v:] = np.diag(wd)
-    return (np.empty(n_u), np.empty(n_u, dtype=np.bool_), np.zeros((n_v, n_v)),
-            np.zeros((n_v, n_v)), np.empty(n_v), np.empty(n_v), a_s, np.zeros(n_v + n_u),
-            np.zeros(n_u, dtype=np.int64))
+    return (np.empty(n_u), np.empty(n_u, dtype=np.int64), np.empty((n_v, n_u)),
+            np.zeros((n_v, n_v)), np.zeros((n_v, n_v)), np.empty(n_v), np.empty(n_v), a_s,
+            np.zeros(n_v + n_u), np.zeros(n_u, dtype=np.int64))
 
 
 @pytest.mark.parametrize("seed", range(20))

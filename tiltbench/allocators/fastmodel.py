@@ -22,6 +22,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+import numba
 import numpy as np
 
 from tiltbench.vehicles.base import Vehicle
@@ -363,3 +364,56 @@ def fast_model(vehicle: Vehicle) -> FastModel:
     return model
 
 
+_NUMBA_FUNCS: dict[Any, tuple[Any, Any]] = {}
+
+
+def numba_functions(model: FastModel) -> tuple[Any, Any]:
+    """``evaluate(x, u, v, jt)`` and ``hessian(x, u, lam, out)`` callable from numba code.
+
+    ``v`` receives ``f(x, u)``, ``jt`` the transposed effectiveness ``(n_u, n_v)``, ``out``
+    ``Σ λ_i ∇²f_i``. They call the compiled C library directly, or the CasADi ``Function``
+    through ``objmode`` without a compiler. One pair per model, shared by the kernels.
+    """
+    key = model.function_pointer or id(model)
+    if key not in _NUMBA_FUNCS:
+        if model.compiled:
+            _NUMBA_FUNCS[key] = _compiled_functions(model._lib.tb_eval, model._lib.tb_hess)
+        else:
+            _NUMBA_FUNCS[key] = _python_functions(model)
+    return _NUMBA_FUNCS[key]
+
+
+def _compiled_functions(fn: Any, fh: Any) -> tuple[Any, Any]:
+    @numba.njit
+    def evaluate(x, u, v, jt):  # pragma: no cover
+        fn(x.ctypes.data, u.ctypes.data, v.ctypes.data, jt.ctypes.data)
+
+    @numba.njit
+    def hessian(x, u, lam, out):  # pragma: no cover
+        fh(x.ctypes.data, u.ctypes.data, lam.ctypes.data, out.ctypes.data)
+
+    return evaluate, hessian
+
+
+def _python_functions(model: FastModel) -> tuple[Any, Any]:
+    def call(x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        val, jac = model(x, u)
+        return val, np.ascontiguousarray(jac.T)
+
+    def call_hess(x: np.ndarray, u: np.ndarray, lam: np.ndarray) -> np.ndarray:
+        return np.ascontiguousarray(model.hessian(x, u, lam))
+
+    @numba.njit
+    def evaluate(x, u, v, jt):  # pragma: no cover
+        with numba.objmode(val="float64[:]", jtt="float64[:, :]"):
+            val, jtt = call(x, u)
+        v[:] = val
+        jt[:, :] = jtt
+
+    @numba.njit
+    def hessian(x, u, lam, out):  # pragma: no cover
+        with numba.objmode(hh="float64[:, :]"):
+            hh = call_hess(x, u, lam)
+        out[:, :] = hh
+
+    return evaluate, hessian

@@ -10,8 +10,8 @@ Each projection step solves the linearised, bounded, damped least-squares proble
 in the teacher's normalised actuator units (seed 001 eq. 9 without the pull toward ``u_d``:
 the network already chose the trade-off; the step only removes the residual with the smallest
 weighted change). ``J`` is the compiled model's effectiveness at the iterate, the sub-problem
-is solved by :func:`damped_step` (an ``n_v × n_v`` Cholesky solve, fixing the actuators that
-would leave the box), and a step that does
+is solved by :func:`damped_step` (``n_v × n_v`` Cholesky solves in a primal–dual active set
+over the box), and a step that does
 not lower the residual is halved (at most 8 times; then the projection stops). It stops after
 ``steps`` steps, when the residual term is below ``rtol`` times the actuator term
 ``||γ_u^½ W_u (u − u_d)||²`` (it no longer matters to the cost), or when a step lowered the
@@ -33,123 +33,143 @@ import numba
 import numpy as np
 
 from tiltbench.allocators.activeset import active_set_lsq
-from tiltbench.allocators.fastmodel import FastModel
+from tiltbench.allocators.fastmodel import FastModel, numba_functions
 from tiltbench.allocators.linalg import cholesky_solve, modified_cholesky
 
 _KERNELS: dict[Any, Any] = {}
 
 
 @numba.njit(cache=True)
-def damped_step(a, c, wd, lo_d, hi_d, step, fixed, m, low, y, rhs):  # pragma: no cover
-    """``min_δ ||a δ − c||² + ||diag(wd) δ||²`` with ``lo_d ≤ δ ≤ hi_d``, by bound fixing.
+def damped_step(a, c, wd, lo_d, hi_d, step, state, aw, m, low, y, rhs):  # pragma: no cover
+    """``min_δ ||a δ − c||² + ||diag(wd) δ||²`` with ``lo_d ≤ δ ≤ hi_d`` (primal–dual active set).
 
-    The unconstrained minimiser is ``δ = D⁻² aᵀ (a D⁻² aᵀ + I)⁻¹ c`` (``D = diag(wd)``): one
-    ``n_v × n_v`` Cholesky solve instead of a QR of the ``(n_v + n_u) × n_u`` stacked
-    problem. Actuators whose step leaves the box are fixed at the bound they cross and the rest
-    re-solved, until none does (at most ``n_u`` rounds; every round fixes one more). The answer
-    is feasible; unlike the active-set method no fixed actuator is released again, so it is
-    the redistributed (RPI-style) step, not always the box optimum.
+    With the actuators not at a bound free, the minimiser is ``δ = D⁻² aᵀ (a D⁻² aᵀ + I)⁻¹ r``
+    (``D = diag(wd)``, ``r`` the residual left by the fixed ones): one ``n_v × n_v`` Cholesky
+    solve instead of a QR of the ``(n_v + n_u) × n_u`` stacked problem. Each round fixes the
+    free actuators whose step leaves the box at the bound they cross; when none does, it
+    releases the fixed ones whose multiplier has the wrong sign (the objective would fall by
+    moving them inside). It stops at a KKT point — the box optimum, the problem being strictly
+    convex — or after ``2 n_u + 2`` rounds.
 
     Args:
         a: Weighted effectiveness ``W_v J``, shape ``(n_v, n_u)``.
         c: Weighted residual ``W_v (v_n − f)``, shape ``(n_v,)``.
         wd: Damping weight per actuator, positive, ``(n_u,)``.
         lo_d: Lower step bound, ``(n_u,)``.
-        hi_d: Upper step bound, ``(n_u,)``.
+        hi_d: Upper step bound, ``(n_u,)`` (``lo_d = hi_d``: a held actuator).
         step: Output ``δ``, ``(n_u,)``.
-        fixed: Work array ``(n_u,)`` bool.
+        state: Output ``(n_u,)`` int: 0 free, −1 at the lower bound, +1 at the upper, 2 held.
+        aw: Work ``(n_v, n_u)``.
         m: Work ``(n_v, n_v)``.
         low: Work ``(n_v, n_v)``.
         y: Work ``(n_v,)``.
         rhs: Work ``(n_v,)``.
+
+    Returns:
+        True at a KKT point; False when the round cap stopped it (``step`` is feasible).
     """
     n_v, n_u = a.shape
     for j in range(n_u):
-        fixed[j] = lo_d[j] >= hi_d[j]
-        step[j] = lo_d[j] if fixed[j] else 0.0
-    for _ in range(n_u + 1):
+        state[j] = 2 if lo_d[j] >= hi_d[j] else 0
+        step[j] = lo_d[j] if state[j] == 2 else 0.0
+        for i in range(n_v):
+            aw[i, j] = a[i, j] / (wd[j] * wd[j])
+    free = np.empty(n_u, dtype=np.int64)
+    for _ in range(2 * n_u + 2):
+        n_free = 0
+        for j in range(n_u):
+            if state[j] == 0:
+                free[n_free] = j
+                n_free += 1
         for i in range(n_v):
             s = c[i]
             for j in range(n_u):
-                if fixed[j]:
+                if state[j] != 0:
                     s -= a[i, j] * step[j]
             rhs[i] = s
             for k in range(i + 1):
                 t = 1.0 if i == k else 0.0
-                for j in range(n_u):
-                    if not fixed[j]:
-                        t += a[i, j] * a[k, j] / (wd[j] * wd[j])
+                for q in range(n_free):
+                    t += a[i, free[q]] * aw[k, free[q]]
                 m[i, k] = t
         modified_cholesky(m, low, 1e-300)  # I + a D⁻² aᵀ: positive definite
         cholesky_solve(low, rhs, y)
         changed = False
         for j in range(n_u):
-            if fixed[j]:
+            if state[j] != 0:
                 continue
             d = 0.0
             for i in range(n_v):
-                d += a[i, j] * y[i]
-            d /= wd[j] * wd[j]
+                d += aw[i, j] * y[i]
             if d < lo_d[j]:
-                step[j], fixed[j], changed = lo_d[j], True, True
+                step[j], state[j], changed = lo_d[j], -1, True
             elif d > hi_d[j]:
-                step[j], fixed[j], changed = hi_d[j], True, True
+                step[j], state[j], changed = hi_d[j], 1, True
             else:
                 step[j] = d
+        if changed:
+            continue
+        for i in range(n_v):  # y ← a δ − c, for the multipliers of the fixed actuators
+            s = -c[i]
+            for j in range(n_u):
+                s += a[i, j] * step[j]
+            y[i] = s
+        for j in range(n_u):
+            if state[j] == 1 or state[j] == -1:
+                # ∂/∂δ_j of ½ the objective: not negative at the lower bound, not positive at
+                # the upper one, or moving the actuator inside lowers the objective
+                gj = wd[j] * wd[j] * step[j]
+                for i in range(n_v):
+                    gj += a[i, j] * y[i]
+                tol = 1e-12 * (1.0 + abs(wd[j] * wd[j] * step[j]))
+                if gj * state[j] > tol:
+                    state[j], changed = 0, True
         if not changed:
-            return
-    return
+            return True
+    return False
 
 
 @numba.njit(cache=True)
-def bounded_damped_step(a, c, wd, lo_d, hi_d, step, fixed, m, low, y, rhs, a_s, b_s,
+def bounded_damped_step(a, c, wd, lo_d, hi_d, step, state, aw, m, low, y, rhs, a_s, b_s,
                         ws):  # pragma: no cover
-    """:func:`damped_step`, made exact on the box where it had to fix actuators.
+    """:func:`damped_step`, with the active-set kernel where its rounds ran out.
 
-    When no actuator meets a bound the Cholesky answer is the box optimum; when the fixed
-    ones all have multipliers of the right sign (KKT) it is too. Otherwise the stacked
-    problem ``[a; D] δ ≈ [c; 0]`` goes to the active-set kernel, warm-started from the fixed
-    set (which it may release), so the step is the exact bounded least-squares one.
-    ``a_s`` ``(n_v + n_u, n_u)`` (its lower block ``D``), ``b_s`` ``(n_v + n_u,)`` (lower block
-    zero) and ``ws`` ``(n_u,)`` are work arrays. Returns whether the active set was needed.
+    The stacked problem ``[a; D] δ ≈ [c; 0]`` then goes to
+    :func:`tiltbench.allocators.activeset.active_set_lsq`, warm-started from the last state,
+    so the step is always the exact bounded least-squares one. ``a_s`` ``(n_v + n_u, n_u)``
+    (its lower block ``D``), ``b_s`` ``(n_v + n_u,)`` (lower block zero) and ``ws`` ``(n_u,)``
+    are work arrays. Returns whether the active set was needed.
     """
-    damped_step(a, c, wd, lo_d, hi_d, step, fixed, m, low, y, rhs)
-    n_v, n_u = a.shape
-    for i in range(n_v):  # y ← a δ − c, for the multipliers of the fixed actuators
-        s = -c[i]
-        for j in range(n_u):
-            s += a[i, j] * step[j]
-        y[i] = s
-    need = False
-    for j in range(n_u):
-        if fixed[j] and lo_d[j] < hi_d[j]:
-            # ∂/∂δ_j of ½ the objective; at the lower bound it must not be negative (the
-            # objective would fall by raising δ_j), at the upper bound not positive
-            gj = wd[j] * wd[j] * step[j]
-            for i in range(n_v):
-                gj += a[i, j] * y[i]
-            tol = 1e-12 * (1.0 + abs(wd[j] * wd[j] * step[j]))
-            if (step[j] <= lo_d[j] and gj < -tol) or (step[j] >= hi_d[j] and gj > tol):
-                need = True
-    if not need:
+    if damped_step(a, c, wd, lo_d, hi_d, step, state, aw, m, low, y, rhs):
         return False
+    n_v, n_u = a.shape
     for i in range(n_v):
         b_s[i] = c[i]
         for j in range(n_u):
             a_s[i, j] = a[i, j]
     for j in range(n_u):
-        if lo_d[j] >= hi_d[j]:
-            ws[j] = -1
-        elif fixed[j]:
-            ws[j] = -1 if step[j] <= lo_d[j] else 1
-        else:
-            ws[j] = 0
+        ws[j] = -1 if state[j] == 2 else (state[j] if state[j] != 0 else 0)
     active_set_lsq(a_s, b_s, lo_d, hi_d, step, ws, 100)
     return True
 
 
-def _make_projection(evaluate: Any) -> Any:
-    """Instantiate the projection loop for one model's value/Jacobian function."""
+@numba.njit(cache=True)
+def actuator_term(un, udn, wd):  # pragma: no cover
+    """``||wd (un − udn)||²``: eq. 9's actuator term in normalised units."""
+    c = 0.0
+    for j in range(un.shape[0]):
+        r = wd[j] * (un[j] - udn[j])
+        c += r * r
+    return c
+
+
+def make_residual_merit(evaluate: Any) -> Any:
+    """``merit(x, un, u0, g, h, target, wv, v, jt, ubuf)``: ``||W_v (f(x, u) − v_n)||²``.
+
+    ``u = u0 + h (un g − u0)`` is what the actuators deliver (health ``h``); ``v`` and ``jt``
+    (the transposed effectiveness) receive the model's value and Jacobian there. Shared by the
+    projection and the ``sqp`` kernel.
+    """
 
     @numba.njit
     def merit_at(x, un, u0, g, h, target, wv, v, jt, ubuf):  # pragma: no cover
@@ -162,13 +182,12 @@ def _make_projection(evaluate: Any) -> Any:
             c += r * r
         return c
 
-    @numba.njit
-    def pull_term(un, ud, g, wd):  # pragma: no cover
-        c = 0.0
-        for j in range(un.shape[0]):
-            r = wd[j] * (un[j] - ud[j] / g[j])
-            c += r * r
-        return c
+    return merit_at
+
+
+def _make_projection(evaluate: Any) -> Any:
+    """Instantiate the projection loop for one model's value/Jacobian function."""
+    merit_at = make_residual_merit(evaluate)
 
     @numba.njit
     def project(x, u0, lower, upper, target, f0, wv, wd, ud, g, h, u, steps, rtol,
@@ -191,7 +210,8 @@ def _make_projection(evaluate: Any) -> Any:
         hi_d = np.empty(n_u)
         step = np.empty(n_u)
         trial = np.empty(n_u)
-        fixed = np.empty(n_u, dtype=np.bool_)
+        state = np.empty(n_u, dtype=np.int64)
+        aw = np.empty((n_v, n_u))
         m = np.zeros((n_v, n_v))
         low = np.zeros((n_v, n_v))
         y = np.empty(n_v)
@@ -200,14 +220,16 @@ def _make_projection(evaluate: Any) -> Any:
         b_s = np.zeros(n_v + n_u)
         ws = np.zeros(n_u, dtype=np.int64)
         e = np.zeros(n_u)
+        udn = np.empty(n_u)
         for j in range(n_u):
             a_s[n_v + j, j] = wd[j]
+            udn[j] = ud[j] / g[j]
             lo_n[j] = lower[j] / g[j]
             hi_n[j] = upper[j] / g[j]
             un[j] = min(max(u[j] / g[j], lo_n[j]), hi_n[j])
         merit = merit_at(x, un, u0, g, h, target, wv, v, jt, ubuf)
         if pull:
-            merit += pull_term(un, ud, g, wd)
+            merit += actuator_term(un, udn, wd)
         k = 0
         if np.isfinite(merit):
             for it in range(steps):
@@ -217,14 +239,14 @@ def _make_projection(evaluate: Any) -> Any:
                         a[i, j] = wv[i] * jt[j, i] * h[j] * g[j]
                 for j in range(n_u):
                     # with the pull, δ = e + δ' and the damping acts on δ' (e = u_d − u)
-                    e[j] = ud[j] / g[j] - un[j] if pull else 0.0
+                    e[j] = udn[j] - un[j] if pull else 0.0
                     lo_d[j] = lo_n[j] - un[j] - e[j]
                     hi_d[j] = hi_n[j] - un[j] - e[j]
                 for i in range(n_v):
                     for j in range(n_u):
                         b[i] -= a[i, j] * e[j]
-                bounded_damped_step(a, b, wd, lo_d, hi_d, step, fixed, m, low, y, rhs, a_s,
-                                    b_s, ws)
+                bounded_damped_step(a, b, wd, lo_d, hi_d, step, state, aw, m, low, y, rhs,
+                                    a_s, b_s, ws)
                 for j in range(n_u):
                     step[j] += e[j]
                 alpha = 1.0
@@ -235,7 +257,7 @@ def _make_projection(evaluate: Any) -> Any:
                         trial[j] = min(max(un[j] + alpha * step[j], lo_n[j]), hi_n[j])
                     new = merit_at(x, trial, u0, g, h, target, wv, v, jt, ubuf)
                     if pull:
-                        new += pull_term(trial, ud, g, wd)
+                        new += actuator_term(trial, udn, wd)
                     if np.isfinite(new) and new < merit:
                         accepted = True
                         break
@@ -243,11 +265,9 @@ def _make_projection(evaluate: Any) -> Any:
                 if not accepted:
                     break
                 k = it + 1
-                act = 0.0
                 for j in range(n_u):
                     un[j] = trial[j]
-                    r = wd[j] * (un[j] - ud[j] / g[j])
-                    act += r * r
+                act = actuator_term(un, udn, wd)
                 stalled = new > (1.0 - rtol) * merit
                 merit = new
                 if (not pull and merit <= rtol * act) or stalled:
@@ -269,13 +289,7 @@ def _make_projection(evaluate: Any) -> Any:
 
 def projection_kernel(model: FastModel) -> Any:
     """The projection loop bound to a model (compiled C, or CasADi through objmode)."""
-    from tiltbench.allocators.sqp import _compiled_functions, _python_functions
-
     key = model.function_pointer or id(model)
     if key not in _KERNELS:
-        if model.compiled:
-            evaluate = _compiled_functions(model._lib.tb_eval, model._lib.tb_hess)[0]
-        else:
-            evaluate = _python_functions(model)[0]
-        _KERNELS[key] = _make_projection(evaluate)
+        _KERNELS[key] = _make_projection(numba_functions(model)[0])
     return _KERNELS[key]

@@ -36,9 +36,10 @@ import numpy as np
 
 from tiltbench.allocators.activeset import active_set_lsq, initial_working_set
 from tiltbench.allocators.base import WeightedAllocator, register
-from tiltbench.allocators.fastmodel import FastModel
+from tiltbench.allocators.fastmodel import FastModel, numba_functions
 from tiltbench.allocators.linalg import modified_cholesky
 from tiltbench.allocators.problem import Problem
+from tiltbench.allocators.projection import actuator_term, make_residual_merit
 
 OPTIMAL, MAX_ITER, FAILED = 0, 1, 2
 _KERNELS: dict[Any, Any] = {}
@@ -46,20 +47,12 @@ _KERNELS: dict[Any, Any] = {}
 
 def _make_kernel(evaluate: Any, hessian: Any) -> Any:
     """Instantiate the SQP loop for one model (value/Jacobian and curvature functions)."""
+    merit_at = make_residual_merit(evaluate)
 
     @numba.njit
     def cost_at(x, un, u0, g, h, target, wv, wus, udn, v, jt, ubuf):  # pragma: no cover
-        for j in range(un.shape[0]):
-            ubuf[j] = u0[j] + h[j] * (un[j] * g[j] - u0[j])
-        evaluate(x, ubuf, v, jt)
-        c = 0.0
-        for i in range(v.shape[0]):
-            r = wv[i] * (v[i] - target[i])
-            c += r * r
-        for j in range(un.shape[0]):
-            r = wus[j] * (un[j] - udn[j])
-            c += r * r
-        return c
+        return (merit_at(x, un, u0, g, h, target, wv, v, jt, ubuf)
+                + actuator_term(un, udn, wus))
 
     @numba.njit
     def kernel(x, u0, lo_n, hi_n, target, wv, wus, udn, g, h, un, ws, max_iter, xtol, ftol,
@@ -189,51 +182,11 @@ def _make_kernel(evaluate: Any, hessian: Any) -> Any:
     return kernel
 
 
-def _compiled_functions(fn: Any, fh: Any) -> tuple[Any, Any]:
-    @numba.njit
-    def evaluate(x, u, v, jt):  # pragma: no cover
-        fn(x.ctypes.data, u.ctypes.data, v.ctypes.data, jt.ctypes.data)
-
-    @numba.njit
-    def hessian(x, u, lam, out):  # pragma: no cover
-        fh(x.ctypes.data, u.ctypes.data, lam.ctypes.data, out.ctypes.data)
-
-    return evaluate, hessian
-
-
-def _python_functions(model: FastModel) -> tuple[Any, Any]:
-    def call(x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        val, jac = model(x, u)
-        return val, np.ascontiguousarray(jac.T)
-
-    def call_hess(x: np.ndarray, u: np.ndarray, lam: np.ndarray) -> np.ndarray:
-        return np.ascontiguousarray(model.hessian(x, u, lam))
-
-    @numba.njit
-    def evaluate(x, u, v, jt):  # pragma: no cover
-        with numba.objmode(val="float64[:]", jtt="float64[:, :]"):
-            val, jtt = call(x, u)
-        v[:] = val
-        jt[:, :] = jtt
-
-    @numba.njit
-    def hessian(x, u, lam, out):  # pragma: no cover
-        with numba.objmode(hh="float64[:, :]"):
-            hh = call_hess(x, u, lam)
-        out[:, :] = hh
-
-    return evaluate, hessian
-
-
 def sqp_kernel(model: FastModel) -> Any:
     """The Gauss–Newton kernel bound to a model (compiled C, or CasADi through objmode)."""
     key = model.function_pointer or id(model)
     if key not in _KERNELS:
-        if model.compiled:
-            funcs = _compiled_functions(model._lib.tb_eval, model._lib.tb_hess)
-        else:
-            funcs = _python_functions(model)
-        _KERNELS[key] = _make_kernel(*funcs)
+        _KERNELS[key] = _make_kernel(*numba_functions(model))
     return _KERNELS[key]
 
 
