@@ -160,3 +160,25 @@ def test_full_paper_presets(tmp_path):
     assert gi["success"] and ns["success"]
     assert ns["allocation_energy_by_phase_j"]["transition_2"] < \
         gi["allocation_energy_by_phase_j"]["transition_2"]
+
+
+def _within(doc: dict, scenario: str, factor: float = 1.2) -> None:
+    """``neural``'s tracking MSE is within ``factor`` of its teacher's on every channel."""
+    nn = _by(doc, allocator="neural", scenario=scenario)
+    sqp = _by(doc, allocator="sqp", scenario=scenario)
+    assert nn["success"] and sqp["success"]
+    for ch, ref in sqp["tracking_mse"].items():
+        assert nn["tracking_mse"][ch] <= factor * ref + 1e-9, (scenario, ch)
+
+
+@pytest.mark.slow
+def test_neural_tracks_within_1_2x_of_sqp_on_every_preset(tmp_path):
+    """Issue target: with the demand projection the distilled allocator flies each paper
+    scenario with tracking within 1.2× of the SQP teacher on every channel."""
+    for preset, scenarios in (("pvtol-paper", ("pitch_steps", "yaw_steps")),
+                              ("quadplane-paper", ("manoeuvre",)),
+                              ("tiltrotor-paper", ("transition",))):
+        doc = run_bench(preset, allocators=["sqp", "neural"], out=tmp_path / preset,
+                        progress=False, plots=False, jobs=2)
+        for scen in scenarios:
+            _within(doc, scen)

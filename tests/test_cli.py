@@ -49,3 +49,30 @@ def test_module_entry_point():
     out = subprocess.run([sys.executable, "-m", "tiltbench.cli", "vehicles", "tiltrotor"],
                          capture_output=True, text=True, check=True).stdout
     assert "T_b" in out
+
+
+def test_distill_labels_trains_runs_a_dagger_round_and_exports(tmp_path, capsys):
+    import json
+
+    import numpy as np
+
+    from tiltbench.allocators import make_allocator
+    from tiltbench.vehicles import make_vehicle
+
+    out = tmp_path / "models"
+    assert main(["distill", "--vehicle", "pvtol", "--samples", "400", "--rounds", "1",
+                 "--epochs", "20", "--hidden", "16,16", "--size", "tiny", "--jobs", "1",
+                 "--out", str(out), "--quiet"]) == 0
+    assert "model written to" in capsys.readouterr().out
+    meta = json.loads((out / "neural_pvtol.json").read_text())
+    rounds = meta["training"]["rounds"]
+    assert [r["round"] for r in rounds] == [0, 1]
+    assert rounds[1]["added"] > 0 and rounds[1]["samples"] == rounds[0]["samples"] + \
+        rounds[1]["added"]
+    assert meta["hidden"] == [16, 16] and meta["dataset"]["n_samples"] == rounds[1]["samples"]
+    veh = make_vehicle("pvtol")
+    x, u0 = veh.trim()
+    res = make_allocator("neural", veh, model=str(out / "neural_pvtol.json")).allocate(
+        veh.pseudo_control(x, u0) + 0.01, u0=u0, x=x)
+    assert np.all(res.u >= res.lower) and np.all(res.u <= res.upper)
+    assert np.linalg.norm(res.residual) < 1e-3  # the projection meets a small demand
