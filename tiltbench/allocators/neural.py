@@ -59,8 +59,8 @@ def _forward_one(target, u0, x, fl, il, out):  # pragma: no cover
     """One sample: inputs, range check, MLP (tanh hidden layers), bounded output map.
 
     Everything constant travels in two flat arrays, so a call unboxes six arguments, not
-    fourteen (about 4 µs less per call, measured). ``il`` is ``[n_f, n_layers, n_held,
-    features…, (n_in, n_out) per layer…, held…]``; ``fl`` is ``[mean, std, lo, hi]`` (``n_in``
+    fourteen. ``il`` is ``[n_f, n_layers, n_held, features…, (n_in, n_out) per layer…,
+    held…]``; ``fl`` is ``[mean, std, lo, hi]`` (``n_in``
     each), ``[mid, half]`` (``n_u`` each), then every layer's row-major weights and bias.
     Returns True when every input lies inside ``[lo, hi]``; ``out`` receives ``u``.
     """
@@ -260,7 +260,8 @@ def fused_kernel(model: Any) -> Any:
     ``run(target, u0, x, fl, il, lower, upper, f0, W_v, wd, u_d, g, health, out, steps, rtol,
     pull) -> (inside, steps taken, infeasible)``; ``out`` receives ``u`` (the unclipped network
     answer when an input is outside the training ranges, and nothing else is done then).
-    One call instead of three saves the Python between them (about 5 µs, measured).
+    One call instead of three saves the Python between them (the quad-plane's solve median
+    went from 35–37 µs to 29–33 µs, measured before and after on the same 1000 draws).
     """
     key = model.function_pointer or id(model)
     if key not in _FUSED:
