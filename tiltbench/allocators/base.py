@@ -19,6 +19,7 @@ import numpy as np
 from tiltbench.allocators.fastmodel import FastModel, fast_model
 from tiltbench.allocators.problem import (
     Problem,
+    _all_finite,
     as_vector,
     as_weight,
     build_problem,
@@ -29,6 +30,7 @@ from tiltbench.allocators.result import STATUSES, AllocationResult
 from tiltbench.vehicles.base import Vehicle
 
 REQUIRED = object()
+"""Marker for an option without a default."""
 
 
 @numba.njit(cache=True)
@@ -45,7 +47,7 @@ def _finish(u, lower, upper, u0, health, tol):  # pragma: no cover
         at = (v <= lower[j] + tol[j] or v >= upper[j] - tol[j]) and upper[j] > lower[j]
         sat[j] = at or u[j] < lower[j] or u[j] > upper[j]
     return us, delivered, sat
-"""Marker for an option without a default."""
+
 
 SEED_TABLE3_SCALES = np.array([425.0] * 4 + [2.705] * 4 + [0.785] * 4)
 """Seed 001 Table 3 normalisation scales for the quad-plane (motors, elevation, azimuth)."""
@@ -306,7 +308,7 @@ class Allocator(ABC):
         try:
             u, it, st, msg = self._solve(p)
             u = np.asarray(u, dtype=float)
-            if u.shape != (self.vehicle.n_u,) or not np.isfinite(u).all():
+            if u.shape != (self.vehicle.n_u,) or not _all_finite(u):
                 u, st, msg = p.u0.copy(), "failed", "solver returned a non-finite solution"
         except (np.linalg.LinAlgError, FloatingPointError) as exc:
             u, it, st, msg = p.u0.copy(), 0, "failed", f"numerical failure: {exc}"

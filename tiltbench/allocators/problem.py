@@ -18,7 +18,7 @@ from tiltbench.vehicles.base import Vehicle
 
 @numba.njit(cache=True)
 def _all_finite(a: np.ndarray) -> bool:  # pragma: no cover
-    """Whether a 1-D float array holds no NaN or infinity (a quarter of numpy's cost here)."""
+    """Whether a 1-D float array holds no NaN or infinity (no temporary, unlike numpy's)."""
     for i in range(a.shape[0]):
         if not np.isfinite(a[i]):
             return False

@@ -148,7 +148,7 @@ def bounded_damped_step(a, c, wd, lo_d, hi_d, step, state, aw, m, low, y, rhs, a
         for j in range(n_u):
             a_s[i, j] = a[i, j]
     for j in range(n_u):
-        ws[j] = -1 if state[j] == 2 else (state[j] if state[j] != 0 else 0)
+        ws[j] = -1 if state[j] == 2 else state[j]  # a held actuator sits at its (one) bound
     active_set_lsq(a_s, b_s, lo_d, hi_d, step, ws, 100)
     return True
 
@@ -227,9 +227,9 @@ def _make_projection(evaluate: Any) -> Any:
             lo_n[j] = lower[j] / g[j]
             hi_n[j] = upper[j] / g[j]
             un[j] = min(max(u[j] / g[j], lo_n[j]), hi_n[j])
-        merit = merit_at(x, un, u0, g, h, target, wv, v, jt, ubuf)
-        if pull:
-            merit += actuator_term(un, udn, wd)
+        resid = merit_at(x, un, u0, g, h, target, wv, v, jt, ubuf)
+        act = actuator_term(un, udn, wd)
+        merit = resid + act if pull else resid  # what the line search lowers
         k = 0
         if np.isfinite(merit):
             for it in range(steps):
@@ -251,13 +251,13 @@ def _make_projection(evaluate: Any) -> Any:
                     step[j] += e[j]
                 alpha = 1.0
                 accepted = False
-                new = merit
+                new, new_resid, new_act = merit, resid, act
                 for _ in range(9):
                     for j in range(n_u):
                         trial[j] = min(max(un[j] + alpha * step[j], lo_n[j]), hi_n[j])
-                    new = merit_at(x, trial, u0, g, h, target, wv, v, jt, ubuf)
-                    if pull:
-                        new += actuator_term(trial, udn, wd)
+                    new_resid = merit_at(x, trial, u0, g, h, target, wv, v, jt, ubuf)
+                    new_act = actuator_term(trial, udn, wd)
+                    new = new_resid + new_act if pull else new_resid
                     if np.isfinite(new) and new < merit:
                         accepted = True
                         break
@@ -267,10 +267,9 @@ def _make_projection(evaluate: Any) -> Any:
                 k = it + 1
                 for j in range(n_u):
                     un[j] = trial[j]
-                act = actuator_term(un, udn, wd)
                 stalled = new > (1.0 - rtol) * merit
-                merit = new
-                if (not pull and merit <= rtol * act) or stalled:
+                merit, resid, act = new, new_resid, new_act
+                if (not pull and resid <= rtol * act) or stalled:
                     break
         ref = 1.0
         for i in range(n_v):
@@ -282,7 +281,7 @@ def _make_projection(evaluate: Any) -> Any:
             if lower[j] < upper[j] and (u[j] <= lower[j] + 1e-9 * g[j]
                                         or u[j] >= upper[j] - 1e-9 * g[j]):
                 at_bound = True
-        return k, merit, at_bound and merit > 1e-6 * ref
+        return k, resid, at_bound and resid > 1e-6 * ref
 
     return project
 
