@@ -99,9 +99,9 @@ def test_zero_demand_change_keeps_the_operating_point(veh_name, name):
     if name in LEARNED:
         # a network is approximate by nature: its answer stays within 15 % of the environment's
         # pseudo-control scale (measured: pvtol 0.5 %, quad-plane 2.6 %, tiltrotor 2.6 %)
-        from tiltbench.eval.coupling import DEMAND_SCALE
+        from tiltbench.eval.coupling import demand_scale
 
-        scale = 4.0 * np.linalg.norm(DEMAND_SCALE[veh_name])  # the env's pseudo_scale
+        scale = 4.0 * np.linalg.norm(demand_scale(make_vehicle(veh_name)))  # the env's pseudo_scale
         assert np.linalg.norm(res.residual) < 0.15 * scale
         return
     assert np.linalg.norm(res.residual) < 1e-6 * (1 + np.linalg.norm(res.demand))

@@ -9,6 +9,7 @@ import pytest
 
 from tiltbench.cli import main
 from tiltbench.eval import bench, runs
+from tiltbench.vehicles import get_profile
 from tiltbench.eval.bench import PRESETS, plan_runs, run_bench
 from tiltbench.vehicles import make_vehicle
 
@@ -72,7 +73,7 @@ def test_quadplane_paper_preset(tmp_path):
     doc = run_bench("quadplane-paper", size="tiny", out=tmp_path, progress=False,
                     plots=False, jobs=2)
     _check_schema(doc)
-    assert {r["allocator"] for r in doc["runs"]} >= set(bench.QUADPLANE_PAPER)
+    assert {r["allocator"] for r in doc["runs"]} >= set(get_profile("quadplane").flight.preset[2])
     wls, sqp = _by(doc, allocator="wls"), _by(doc, allocator="sqp")
     assert wls["tilt_variation"] > 20 * sqp["tilt_variation"]  # seed 001 §4.5's oscillation
     assert "Table 4" in (tmp_path / "report.md").read_text()

@@ -6,6 +6,7 @@ import pickle
 import subprocess
 import sys
 import warnings
+from functools import partial
 
 import gymnasium as gym
 import numpy as np
@@ -13,7 +14,10 @@ import pytest
 from conftest import assert_vector_equals_singles
 from gymnasium.utils.env_checker import check_env
 
-from tiltbench.envs.pvtol_env import PVTOLEnv, PVTOLVectorEnv
+from tiltbench.envs.core import TiltbenchEnv, TiltbenchVectorEnv
+
+PVTOLEnv = partial(TiltbenchEnv, "pvtol")
+PVTOLVectorEnv = partial(TiltbenchVectorEnv, "pvtol")
 
 MODES = ["pseudo", "actuator"]
 
@@ -138,7 +142,7 @@ def test_vector_env_equals_n_single_envs(mode):
 def test_gym_make_vec_uses_the_vector_entry_point():
     vec = gym.make_vec("tiltbench/PVTOL-v0", num_envs=3, vectorization_mode="vector_entry_point",
                        action_mode="actuator")
-    assert isinstance(vec.unwrapped, PVTOLVectorEnv)
+    assert isinstance(vec.unwrapped, TiltbenchVectorEnv)
     obs, _ = vec.reset(seed=0)
     assert obs.shape == (3, 10)
 

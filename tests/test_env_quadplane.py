@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import warnings
+from functools import partial
 
 import gymnasium as gym
 import numpy as np
@@ -11,7 +12,10 @@ from conftest import assert_vector_equals_singles
 from gymnasium.utils.env_checker import check_env
 
 from tiltbench.control.indi import QuadPlaneINDI
-from tiltbench.envs.quadplane_env import QuadPlaneEnv, QuadPlaneVectorEnv
+from tiltbench.envs.core import TiltbenchEnv, TiltbenchVectorEnv
+
+QuadPlaneEnv = partial(TiltbenchEnv, "quadplane")
+QuadPlaneVectorEnv = partial(TiltbenchVectorEnv, "quadplane")
 
 MODES = ["pseudo", "actuator"]
 

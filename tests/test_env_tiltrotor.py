@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import warnings
+from functools import partial
 
 import gymnasium as gym
 import numpy as np
@@ -10,7 +11,10 @@ import pytest
 from conftest import assert_vector_equals_singles
 from gymnasium.utils.env_checker import check_env
 
-from tiltbench.envs.tiltrotor_env import TiltrotorEnv, TiltrotorVectorEnv
+from tiltbench.envs.core import TiltbenchEnv, TiltbenchVectorEnv
+
+TiltrotorEnv = partial(TiltbenchEnv, "tiltrotor")
+TiltrotorVectorEnv = partial(TiltbenchVectorEnv, "tiltrotor")
 
 MODES = ["pseudo", "actuator"]
 

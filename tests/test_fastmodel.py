@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from tiltbench.allocators import make_allocator
-from tiltbench.allocators.fastmodel import FastModel
 from tiltbench.allocators.sqp import sqp_kernel
 from tiltbench.vehicles import make_vehicle
+from tiltbench.vehicles.compiled import FastModel
 
 
 @pytest.mark.parametrize("name", ["pvtol", "quadplane", "tiltrotor"])
@@ -41,7 +41,7 @@ def test_sqp_without_a_compiler_gives_the_same_solution():
 
 
 def test_compiled_required_raises_without_a_compiler(monkeypatch):
-    import tiltbench.allocators.fastmodel as fm
+    import tiltbench.vehicles.compiled as fm
 
     monkeypatch.setattr(fm, "_compiler", lambda: None)
     with pytest.raises(RuntimeError, match="compiled"):
@@ -54,7 +54,7 @@ def test_compiled_required_raises_without_a_compiler(monkeypatch):
 
 @pytest.mark.parametrize("name", ["pvtol", "quadplane", "tiltrotor"])
 def test_compiled_derivative_and_measured_acceleration(name):
-    from tiltbench.allocators.fastmodel import FastStepper
+    from tiltbench.vehicles.compiled import FastStepper
 
     veh = make_vehicle(name)
     st = FastStepper(veh)

@@ -85,8 +85,8 @@ def test_metrics_on_a_real_run():
     from tiltbench.allocators import make_allocator
     from tiltbench.control.closed_loop import run_closed_loop
     from tiltbench.control.pid import PVTOLAttitudeController
-    from tiltbench.envs.scenarios import pvtol_pitch_steps
     from tiltbench.vehicles import make_vehicle
+    from tiltbench.vehicles.pvtol_profile import pitch_steps as pvtol_pitch_steps
 
     veh = make_vehicle("pvtol")
     scenario = pvtol_pitch_steps(hold=12.0)

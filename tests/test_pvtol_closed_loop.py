@@ -8,9 +8,11 @@ import pytest
 from tiltbench.allocators import make_allocator
 from tiltbench.control.closed_loop import run_closed_loop
 from tiltbench.control.pid import PID, PVTOLAttitudeController
-from tiltbench.envs.scenarios import Scenario, pvtol_pitch_steps, pvtol_yaw_steps, random_steps
 from tiltbench.eval.step_response import step_response
 from tiltbench.vehicles import make_vehicle
+from tiltbench.vehicles.pvtol_profile import pitch_steps as pvtol_pitch_steps
+from tiltbench.vehicles.pvtol_profile import yaw_steps as pvtol_yaw_steps
+from tiltbench.vehicles.scenario import Scenario, random_steps
 
 SPECS = {"theta": (0.35, 11.0), "psi": (0.25, 15.0)}  # Table 2: overshoot, settling [s]
 

@@ -8,8 +8,8 @@ import pytest
 from tiltbench.allocators import make_allocator
 from tiltbench.control.closed_loop import run_closed_loop
 from tiltbench.control.indi import QuadPlaneINDI
-from tiltbench.envs.scenarios import quadplane_manoeuvre
 from tiltbench.vehicles import make_vehicle
+from tiltbench.vehicles.quadplane_profile import manoeuvre as quadplane_manoeuvre
 
 DT = 0.002
 

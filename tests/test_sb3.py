@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 import yaml
 
-from tiltbench.training.sb3 import load_agent, load_config, train
+from tiltbench.eval.policies import load_agent
+from tiltbench.training.sb3 import load_config, train
 
 SMOKE = {"train": {"timesteps": 1200, "eval_freq": 600, "eval_episodes": 1,
                    "checkpoint_freq": 600, "n_envs": 1, "eval_scenarios": ["random_steps"],

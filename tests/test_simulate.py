@@ -6,9 +6,8 @@ import numpy as np
 import pytest
 from conftest import random_actuators, random_states
 
-from tiltbench.allocators.fastmodel import FastStepper
-from tiltbench.control.simulate import rk4_step
 from tiltbench.vehicles import make_vehicle
+from tiltbench.vehicles.compiled import FastStepper, rk4_step
 
 
 @pytest.mark.parametrize("name", ["pvtol", "quadplane", "tiltrotor"])

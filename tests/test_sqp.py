@@ -9,8 +9,9 @@ import pytest
 from tiltbench.allocators import make_allocator
 from tiltbench.allocators.activeset import initial_working_set
 from tiltbench.allocators.sqp import FAILED, OPTIMAL, _make_kernel
-from tiltbench.eval.local_minima import local_minimum_study, sample_table5
+from tiltbench.eval.local_minima import local_minimum_study
 from tiltbench.vehicles import make_vehicle
+from tiltbench.vehicles.quadplane_profile import sample_table5
 
 
 @pytest.fixture(scope="module")

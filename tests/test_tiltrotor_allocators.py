@@ -7,9 +7,10 @@ import pytest
 
 from tiltbench.allocators import make_allocator
 from tiltbench.allocators.edms import attainable_max, rcai
-from tiltbench.allocators.nullspace import channel_mask, min_energy_nullspace
+from tiltbench.allocators.nullspace import min_energy_nullspace
 from tiltbench.allocators.svd import svd_decomposition
 from tiltbench.vehicles import make_vehicle
+from tiltbench.vehicles.tiltrotor_profile import SCHEDULE
 
 NAMES = ("T_m", "T_n", "T_b", "A_b", "A_t", "A_d")
 
@@ -28,11 +29,11 @@ def test_rcai_worked_examples_eq15_to_17():
 
 
 def test_channel_masks_follow_table3():
-    m = channel_mask(NAMES, "vtol")
+    m = SCHEDULE.mask(NAMES, "vtol")
     assert [NAMES[j] for j in np.flatnonzero(m[0])] == ["T_n"]
     assert [NAMES[j] for j in np.flatnonzero(m[1])] == ["T_b"]
     assert [NAMES[j] for j in np.flatnonzero(m[2])] == ["A_b"]
-    m = channel_mask(NAMES, "transition_2")
+    m = SCHEDULE.mask(NAMES, "transition_2")
     assert set(np.array(NAMES)[m[2]]) == {"A_b", "T_n"}
     assert not m[:, 0].any()  # T_m in no channel
 
@@ -63,7 +64,7 @@ def test_decoupling_removes_the_cross_coupling_error(veh):
     err_plain = np.linalg.norm(b @ (plain.allocate(v, u0=u0, x=x).u - u0) - dv)
     assert err_local < 1e-9 and err_plain < 1e-9
     # the uncorrected local pseudo-inverse (eq. 26 with B_local) would leave B_err Δu0
-    mask = channel_mask(NAMES, "transition_2")
+    mask = SCHEDULE.mask(NAMES, "transition_2")
     used = mask.any(axis=0)
     used[0] = False
     b_local = np.where(mask[:, used], b[:, used], 0.0)

@@ -8,11 +8,11 @@ import pytest
 from tiltbench.allocators import make_allocator
 from tiltbench.control.closed_loop import run_closed_loop
 from tiltbench.control.tiltrotor import TiltrotorAttitudeController, TransitionOuterLoop
-from tiltbench.envs.scenarios import tiltrotor_transition
 from tiltbench.eval import metrics
 from tiltbench.vehicles import make_vehicle
 from tiltbench.vehicles.tiltrotor import PHASES
 from tiltbench.vehicles.tiltrotor import state_phase as _phase
+from tiltbench.vehicles.tiltrotor_profile import transition as tiltrotor_transition
 
 
 def fly(vehicle, allocator, scenario):

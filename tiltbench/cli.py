@@ -23,9 +23,9 @@ def _cmd_vehicles(args: argparse.Namespace) -> int:
 def _cmd_envs(args: argparse.Namespace) -> int:
     import gymnasium as gym
 
-    from tiltbench.envs import ENV_IDS
+    from tiltbench.envs import env_ids
 
-    for env_id in ENV_IDS:
+    for env_id in env_ids():
         for mode in ("pseudo", "actuator"):
             env = gym.make(env_id, action_mode=mode)
             print(f"{env_id}  action_mode={mode:<8}  action {env.action_space}  "

@@ -1,4 +1,4 @@
-"""Allocator base class, option handling, per-vehicle defaults and the registry.
+"""Allocator base class, option handling, the profile's defaults and the registry.
 
 An allocator is created by name (``make_allocator("wls", vehicle, W_u=...)``), validates its
 options once, and then ``allocate`` turns a (batched) demand into an :class:`AllocationResult`:
@@ -16,7 +16,6 @@ from typing import Any, ClassVar
 import numba
 import numpy as np
 
-from tiltbench.allocators.fastmodel import FastModel, fast_model
 from tiltbench.allocators.problem import (
     Problem,
     _all_finite,
@@ -28,6 +27,8 @@ from tiltbench.allocators.problem import (
 )
 from tiltbench.allocators.result import STATUSES, AllocationResult
 from tiltbench.vehicles.base import Vehicle
+from tiltbench.vehicles.compiled import FastModel, fast_model
+from tiltbench.vehicles.profile import get_profile
 
 REQUIRED = object()
 """Marker for an option without a default."""
@@ -49,40 +50,18 @@ def _finish(u, lower, upper, u0, health, tol):  # pragma: no cover
     return us, delivered, sat
 
 
-SEED_TABLE3_SCALES = np.array([425.0] * 4 + [2.705] * 4 + [0.785] * 4)
-"""Seed 001 Table 3 normalisation scales for the quad-plane (motors, elevation, azimuth)."""
-
-
 def vehicle_defaults(vehicle: Vehicle) -> dict[str, Any]:
-    """Weights and priorities of the seeds for a vehicle (PARAMETERS.md §B; 002 §IV).
+    """Weights and priorities of the vehicle's profile.
 
-    Quad-plane: seed 001 §4.2.3 (eqs. 19–20, γ_v = 1e5, γ_u = 1e-5, ``u_d`` motors at
-    100 rad/s and tilts 0, 60 iterations). PVTOL: unit weights, ``u_d`` the Table 1 trim.
-    Tiltrotor: unit weights and ``u_d = u0`` (seed 002 minimises the change from the previous
-    cycle, eq. 22).
+    ``W_v``, ``W_u``, ``u_d``, ``gamma_v``, ``gamma_u``, ``max_iter`` from its
+    :class:`~tiltbench.vehicles.profile.AllocationProfile`.
     """
-    n_u, n_v = vehicle.n_u, vehicle.n_v
-    if vehicle.name == "quadplane":
-        return {
-            "W_v": np.array([0.01, 0.01, 0.02, 0.2, 0.2, 0.01]),
-            "W_u": np.array([3.0] * 4 + [1.0] * 8),
-            "u_d": np.concatenate([np.full(4, vehicle.params.omega_min), np.zeros(8)]),
-            "gamma_v": 1e5,
-            "gamma_u": 1e-5,
-            "max_iter": 60,
-        }
-    u_d = vehicle.trim()[1] if vehicle.name == "pvtol" else None
-    return {"W_v": np.ones(n_v), "W_u": np.ones(n_u), "u_d": u_d, "gamma_v": 1e5,
-            "gamma_u": 1e-5, "max_iter": 60}
+    return get_profile(vehicle).allocation.defaults(vehicle)
 
 
 def held_actuators(vehicle: Vehicle) -> tuple[str, ...]:
-    """Actuators the moment allocators leave to the outer loop by default.
-
-    Tiltrotor: the synchronous main-rotor thrust ``T_m`` carries the lift and speed and is in
-    no control channel of seed 002 Table 3, so it is held at ``u0``. None elsewhere.
-    """
-    return ("T_m",) if vehicle.name == "tiltrotor" else ()
+    """Actuators the allocators leave to the outer loop by default (the profile's ``hold``)."""
+    return tuple(get_profile(vehicle).allocation.hold)
 
 
 def actuator_scales(vehicle: Vehicle, normalise: Any, lower: np.ndarray,
@@ -92,9 +71,9 @@ def actuator_scales(vehicle: Vehicle, normalise: Any, lower: np.ndarray,
     Args:
         vehicle: The vehicle.
         normalise: ``"half_travel"`` (default: every actuator's travel becomes 2, the rule of
-            eq. 25), ``"seed_table3"`` (the quad-plane scales printed in Table 3, whose
-            elevation scale 2.705 rad is not half the 2.007 rad travel), ``"none"``/``False``
-            (physical units) or an explicit array.
+            eq. 25), ``"none"``/``False`` (physical units), a name from the profile's
+            ``normalisations`` (the quad-plane's ``"seed_table3"``: the scales printed in
+            seed 001 Table 3) or an explicit array.
         lower: Position lower bounds.
         upper: Position upper bounds.
     """
@@ -104,11 +83,11 @@ def actuator_scales(vehicle: Vehicle, normalise: Any, lower: np.ndarray,
     if normalise is False or normalise == "none":
         return np.ones(vehicle.n_u)
     if isinstance(normalise, str):
-        if normalise == "seed_table3":
-            if vehicle.name != "quadplane":
-                raise ValueError("normalise: 'seed_table3' exists for the quad-plane only")
-            return SEED_TABLE3_SCALES.copy()
-        raise ValueError(f"normalise: unknown mode {normalise!r}")
+        named = get_profile(vehicle).allocation.normalisations
+        if normalise in named:
+            return as_vector("normalise", named[normalise](vehicle), vehicle.n_u)
+        raise ValueError(f"normalise: unknown mode {normalise!r}; use 'half_travel', 'none' "
+                         f"or one of {sorted(named)} for the {vehicle.name}")
     g = as_vector("normalise", normalise, vehicle.n_u)
     if np.any(g <= 0):
         raise ValueError("normalise: scales must be positive")
@@ -130,16 +109,18 @@ class Allocator(ABC):
     """
 
     name: ClassVar[str] = ""
-    vehicles: ClassVar[tuple[str, ...] | None] = None
+    requires: ClassVar[tuple[str, ...]] = ()
+    """Fields of the vehicle's :class:`~tiltbench.vehicles.profile.AllocationProfile` this
+    allocator needs (``"linear_mixer"``, ``"schedule"``); a vehicle without them is refused."""
     OPTIONS: ClassVar[dict[str, Any]] = {}
     COMMON: ClassVar[dict[str, Any]] = {"lower": None, "upper": None, "hold": None}
 
     def __init__(self, vehicle: Vehicle, **options: Any) -> None:
         if not isinstance(vehicle, Vehicle):
             raise TypeError(f"vehicle: expected a Vehicle, got {type(vehicle).__name__}")
-        if self.vehicles is not None and vehicle.name not in self.vehicles:
-            raise ValueError(f"vehicle: allocator {self.name!r} supports {list(self.vehicles)}, "
-                             f"not {vehicle.name!r}")
+        if not self.supports(vehicle):
+            raise ValueError(f"vehicle: allocator {self.name!r} needs a profile with "
+                             f"{list(self.requires)}; the {vehicle.name} has none")
         spec = {**self.COMMON, **self.OPTIONS}
         unknown = sorted(set(options) - set(spec))
         if unknown:
@@ -165,6 +146,12 @@ class Allocator(ABC):
         self._trim = vehicle.trim()
         self._rate = vehicle.rate_limit
         self._setup()
+
+    @classmethod
+    def supports(cls, vehicle: Vehicle | str) -> bool:
+        """Whether the vehicle's profile has what this allocator requires."""
+        alloc = get_profile(vehicle).allocation
+        return all(getattr(alloc, r) is not None for r in cls.requires)
 
     TRANSIENT: ClassVar[tuple[str, ...]] = ("model",)
     """Attributes rebuilt after unpickling (compiled code, solver workspaces)."""
@@ -214,20 +201,24 @@ class Allocator(ABC):
 
     def allocate(self, v: Any, u0: Any = None, x: Any = None, dt: float | None = None,
                  health: Any = None, *, ydot0: Any = None, lower: Any = None,
-                 upper: Any = None) -> AllocationResult:
+                 upper: Any = None, u_prev: Any = None) -> AllocationResult:
         """Allocate a pseudo-control demand.
 
         Args:
             v: Demanded pseudo-control, shape ``(n_v,)`` or ``(batch, n_v)``.
             u0: Current actuators, ``(n_u,)`` or ``(batch, n_u)``; default the trim.
             x: State, ``(n_x,)`` or ``(batch, n_x)``; default the trim.
-            dt: Control step [s]; when given, rate limits become bounds (seed 002 eq. 5).
+            dt: Control step [s]; when given, rate limits become bounds (seed 002 eq. 5)
+                around ``u_prev``.
             health: Actuator health in [0, 1] per actuator (0 = failed, held at ``u0``;
                 0 < h < 1 = only ``h`` of a commanded change is delivered).
             ydot0: Measured pseudo-control for the INDI form (seed 001 eqs. 6–9): the target
                 becomes ``v − ẏ0 + f(x0, u0)``. Default: ``ẏ0 = f(x0, u0)`` (absolute demand).
             lower: Position lower bounds for this call (default the allocator's).
             upper: Position upper bounds for this call.
+            u_prev: The previous command, ``(n_u,)`` or ``(batch, n_u)``: the centre of the
+                rate box (default ``u0``). A control loop passes it so that consecutive
+                commands respect ``rate_limit · dt`` even while the actuators lag.
 
         Returns:
             An :class:`AllocationResult`, unbatched when ``v`` was ``(n_v,)``.
@@ -239,13 +230,13 @@ class Allocator(ABC):
         veh = self.vehicle
         if lower is None and upper is None and isinstance(v, np.ndarray) and v.ndim == 1 \
                 and v.shape[0] == veh.n_v:
-            return self._allocate_one(v.astype(float), u0, x, dt, health, ydot0)
+            return self._allocate_one(v.astype(float), u0, x, dt, health, ydot0, u_prev)
         lo = self.lower if lower is None else as_vector("lower", lower, veh.n_u, allow_inf=True)
         hi = self.upper if upper is None else as_vector("upper", upper, veh.n_u, allow_inf=True)
         check_bounds(lo, hi)
         problems, batched = build_problems(veh, v, u0, x, dt, health, ydot0, lo, hi,
                                            held=self.held, trim=self._trim, rate=self._rate,
-                                           evaluate=self._pseudo_control)
+                                           evaluate=self._pseudo_control, u_prev=u_prev)
         nb = len(problems)
         us = np.empty((nb, veh.n_u))
         raw = np.empty((nb, veh.n_u))
@@ -284,13 +275,13 @@ class Allocator(ABC):
                                 lower=lows[0], upper=highs[0], u_request=raw[0])
 
     def _allocate_one(self, v: np.ndarray, u0: Any, x: Any, dt: Any, health: Any,
-                      ydot0: Any) -> AllocationResult:
+                      ydot0: Any, u_prev: Any = None) -> AllocationResult:
         """:meth:`allocate` for one demand with the allocator's bounds.
 
         Same result, less overhead: the control loops call this at every step.
         """
         p = build_problem(self.vehicle, v, u0, x, dt, health, ydot0, self.lower, self.upper,
-                          self.held, self._trim, self._rate, self.model)
+                          self.held, self._trim, self._rate, self.model, u_prev)
         u, it, st, msg, elapsed = self._guarded_solve(p)
         us, delivered, saturated = _finish(u, p.lower, p.upper, p.u0, p.health, self._tol)
         achieved = self.model.value(p.x, delivered)
@@ -313,7 +304,8 @@ class Allocator(ABC):
         except (np.linalg.LinAlgError, FloatingPointError) as exc:
             u, it, st, msg = p.u0.copy(), 0, "failed", f"numerical failure: {exc}"
         elapsed = time.perf_counter() - t0
-        assert st in STATUSES, st
+        if st not in STATUSES:
+            raise RuntimeError(f"{self.name}: solver returned the unknown status {st!r}")
         return u, it, st, msg, elapsed
 
     def _jacobian(self, p: Problem) -> np.ndarray:
@@ -383,9 +375,7 @@ def register(cls: type[Allocator]) -> type[Allocator]:
 
 def available_allocators(vehicle: Vehicle | str | None = None) -> list[str]:
     """Registered allocator names (those that support ``vehicle`` when one is given)."""
-    name = vehicle if isinstance(vehicle, str) or vehicle is None else vehicle.name
-    return sorted(k for k, c in REGISTRY.items() if name is None or c.vehicles is None
-                  or name in c.vehicles)
+    return sorted(k for k, c in REGISTRY.items() if vehicle is None or c.supports(vehicle))
 
 
 def make_allocator(name: str, vehicle: Vehicle, **options: Any) -> Allocator:

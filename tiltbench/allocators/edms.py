@@ -25,10 +25,7 @@ import numpy as np
 
 from tiltbench.allocators.base import Allocator, make_allocator, register
 from tiltbench.allocators.problem import Problem
-from tiltbench.vehicles.tiltrotor import CHANNELS
-
-THRUST_VECTORING = {"roll": "T_n", "pitch": "T_b", "yaw": "A_b"}
-SURFACE = {"roll": "A_d", "pitch": "A_t", "yaw": "T_n"}
+from tiltbench.vehicles.profile import get_profile
 
 
 def rcai(demand: float, xi: float) -> float:
@@ -70,7 +67,7 @@ class EDMSAllocator(Allocator):
     """
 
     name: ClassVar[str] = "edms"
-    vehicles: ClassVar[tuple[str, ...]] = ("tiltrotor",)
+    requires: ClassVar[tuple[str, ...]] = ("schedule",)
     OPTIONS: ClassVar[dict[str, Any]] = {"inner": "wls", "inner_options": None,
                                          "demand": None, "margin": 0.5}
 
@@ -79,14 +76,17 @@ class EDMSAllocator(Allocator):
         if opt["inner"] == self.name:
             raise ValueError("inner: edms cannot wrap itself")
         self.inner = make_allocator(opt["inner"], self.vehicle, **(opt["inner_options"] or {}))
+        self.schedule = get_profile(self.vehicle).allocation.schedule
         if opt["demand"] is None:
             p = self.vehicle.params
             jerk = 1.5 * 2.0 * np.radians(10.0) / 0.7**2  # eq. 16 with the 1.5 margin
-            self.demand = jerk * np.array([p.J_x, p.J_y, p.J_z])
+            self.demand = jerk * np.array([getattr(p, nm)
+                                           for nm in self.schedule.demand_inertia])
         else:
             self.demand = np.asarray(opt["demand"], dtype=float)
-        if self.demand.shape != (3,) or np.any(self.demand <= 0):
-            raise ValueError("demand: expected three positive moments [N m]")
+        n_ch = len(self.schedule.channels)
+        if self.demand.shape != (n_ch,) or np.any(self.demand <= 0):
+            raise ValueError(f"demand: expected {n_ch} positive moments [N m]")
         self.margin = float(opt["margin"])
         if not 0 < self.margin < 1:
             raise ValueError("margin: must lie in (0, 1)")
@@ -102,12 +102,13 @@ class EDMSAllocator(Allocator):
         idx = {n: i for i, n in enumerate(self.names)}
         active = np.zeros(len(self.names), dtype=bool)
         report: dict[str, dict[str, float]] = {}
-        for c, ch in enumerate(CHANNELS):
-            tv, sf = idx[THRUST_VECTORING[ch]], idx[SURFACE[ch]]
+        sched = self.schedule
+        for c, ch in enumerate(sched.channels):
+            tv, sf = idx[sched.thrust_vectoring[ch]], idx[sched.surface[ch]]
             rho, xis = {}, {}
             for j in (tv, sf):
                 col = jac[c, j:j + 1]
-                cur = float(col[0] * p.u0[j]) if self.names[j] != "T_n" else 0.0
+                cur = 0.0 if self.names[j] in sched.zero_share else float(col[0] * p.u0[j])
                 xi = attainable_max(col, p.u0[j:j + 1], p.lower[j:j + 1], p.upper[j:j + 1],
                                     cur)
                 rho[self.names[j]] = rcai(self.demand[c], xi)

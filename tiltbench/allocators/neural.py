@@ -224,8 +224,6 @@ def load_model(path: str | os.PathLike, vehicle: Vehicle | None = None) -> Neura
         ValueError: for a missing, truncated or corrupted file, a weight file whose SHA-256
             differs from the metadata, or a vehicle / parameter mismatch.
     """
-    from tiltbench.training.dataset import params_hash
-
     path = Path(path)
     try:
         meta = json.loads(path.read_text())
@@ -241,9 +239,9 @@ def load_model(path: str | os.PathLike, vehicle: Vehicle | None = None) -> Neura
     if vehicle is not None:
         if meta["vehicle"] != vehicle.name:
             raise ValueError(f"model: trained for the {meta['vehicle']}, not the {vehicle.name}")
-        if meta["params_hash"] != params_hash(vehicle):
+        if meta["params_hash"] != vehicle.params_hash():
             raise ValueError(f"model: trained for other {vehicle.name} parameters (hash "
-                             f"{meta['params_hash']}, this vehicle {params_hash(vehicle)})")
+                             f"{meta['params_hash']}, this vehicle {vehicle.params_hash()})")
     with np.load(npz, allow_pickle=False) as f:
         n = meta["n_layers"]
         weights = [np.ascontiguousarray(f[f"w{k}"], dtype=float) for k in range(n)]

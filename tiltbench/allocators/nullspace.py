@@ -33,16 +33,7 @@ import numpy as np
 from tiltbench.allocators.base import Allocator, register
 from tiltbench.allocators.problem import Problem
 from tiltbench.allocators.svd import svd_decomposition
-from tiltbench.vehicles.tiltrotor import CHANNELS, EFFECTOR_SETS, state_phase
-
-
-def channel_mask(names: tuple[str, ...], phase: str) -> np.ndarray:
-    """``(3, n_u)`` boolean: effector ``j`` serves channel ``c`` in ``phase`` (Table 3)."""
-    mask = np.zeros((len(CHANNELS), len(names)), dtype=bool)
-    for c, ch in enumerate(CHANNELS):
-        for e in EFFECTOR_SETS[phase][ch]:
-            mask[c, names.index(e)] = True
-    return mask
+from tiltbench.vehicles.profile import get_profile
 
 
 def min_energy_nullspace(u1: np.ndarray, null: np.ndarray, energy: np.ndarray) -> np.ndarray:
@@ -72,7 +63,7 @@ class NullspaceAllocator(Allocator):
     """
 
     name: ClassVar[str] = "nullspace"
-    vehicles: ClassVar[tuple[str, ...]] = ("tiltrotor",)
+    requires: ClassVar[tuple[str, ...]] = ("schedule",)
     OPTIONS: ClassVar[dict[str, Any]] = {"decouple": True, "minimise_energy": True,
                                          "schedule": True}
 
@@ -80,17 +71,21 @@ class NullspaceAllocator(Allocator):
         for k in ("decouple", "minimise_energy", "schedule"):
             if not isinstance(self.options[k], bool):
                 raise ValueError(f"{k}: expected a bool, got {self.options[k]!r}")
+        if self.options["minimise_energy"] and not hasattr(self.vehicle, "energy_coefficients"):
+            raise ValueError(f"minimise_energy: the {self.vehicle.name} has no energy model "
+                             f"(energy_coefficients)")
+        self.schedule = get_profile(self.vehicle).allocation.schedule
         self.names = self.vehicle.actuator_names
         self.last_phase = ""
 
     def phase_of(self, x: np.ndarray) -> str:
-        """Flight phase of a state (tilt in ``x[12]``, airspeed from the velocity)."""
-        return state_phase(x)
+        """Flight phase of a state (the profile's schedule)."""
+        return self.schedule.phase_of(x)
 
     def _solve(self, p: Problem) -> tuple[np.ndarray, int, str, str]:
         phase = self.phase_of(p.x)
         self.last_phase = phase
-        mask = channel_mask(self.names, phase)
+        mask = self.schedule.mask(self.names, phase)
         used = mask.any(axis=0) if self.options["schedule"] else np.ones(len(self.names), bool)
         retired = ~used & p.free if self.options["schedule"] else np.zeros_like(used)
         used &= p.free  # held (T_m by default) and failed effectors stay put

@@ -109,17 +109,21 @@ class Problem:
 
 def effective_bounds(lower: np.ndarray, upper: np.ndarray, u0: np.ndarray,
                      rate_limit: np.ndarray, dt: float | None,
-                     health: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                     health: np.ndarray, base: np.ndarray | None = None
+                     ) -> tuple[np.ndarray, np.ndarray]:
     """Position bounds intersected with rate bounds (seed 002 eq. 5) and failed actuators.
 
-    A failed actuator (health 0) is held at its current value. When the rate box around
-    ``u0`` misses the position box (``u0`` outside it), the nearest position bound is used.
+    The rate box is ``base ± rate_limit · dt`` with ``base`` the previous command (default
+    ``u0``), so that consecutive commands never move faster than the rate limit. A failed
+    actuator (health 0) is held at its current value. When the rate box misses the position
+    box, the nearest position bound is used.
     """
     lo, hi = lower.copy(), upper.copy()
     if dt is not None:
         step = rate_limit * dt
-        lo = np.clip(np.maximum(lo, u0 - step), lower, upper)
-        hi = np.clip(np.minimum(hi, u0 + step), lower, upper)
+        ref = u0 if base is None else base
+        lo = np.clip(np.maximum(lo, ref - step), lower, upper)
+        hi = np.clip(np.minimum(hi, ref + step), lower, upper)
     failed = health <= 0.0
     held = np.clip(u0, lo, hi)
     lo = np.where(failed, held, lo)
@@ -142,7 +146,7 @@ def _one(name: str, value: Any, n: int, default: np.ndarray) -> np.ndarray:
 def build_problem(vehicle: Vehicle, v: np.ndarray, u0: Any, x: Any, dt: Any, health: Any,
                   ydot0: Any, lower: np.ndarray, upper: np.ndarray, held: np.ndarray,
                   trim: tuple[np.ndarray, np.ndarray], rate: np.ndarray,
-                  model: Any) -> Problem:
+                  model: Any, u_prev: Any = None) -> Problem:
     """:func:`build_problems` for one sample (``v`` of shape ``(n_v,)``), with less overhead.
 
     Same checks and the same :class:`Problem`, with ``jac0`` filled; ``model(x, u) -> (v,
@@ -166,10 +170,11 @@ def build_problem(vehicle: Vehicle, v: np.ndarray, u0: Any, x: Any, dt: Any, hea
     ub = np.minimum(np.maximum(ub, lower), upper)
     f0, jac0 = model(xb, ub)
     target = v if ydot0 is None else v - _one("ydot0", ydot0, n_v, f0) + f0
+    base = None if u_prev is None else _one("u_prev", u_prev, n_u, ub)
     if dt is None and health is None:
         lo, hi = lower, upper
     else:
-        lo, hi = effective_bounds(lower, upper, ub, rate, dt, hb)
+        lo, hi = effective_bounds(lower, upper, ub, rate, dt, hb, base)
     if held.any():
         lo = np.where(held, ub, lo)
         hi = np.where(held, ub, hi)
@@ -185,7 +190,7 @@ def build_problems(vehicle: Vehicle, v: Any, u0: Any, x: Any, dt: Any, health: A
                    held: np.ndarray | None = None,
                    trim: tuple[np.ndarray, np.ndarray] | None = None,
                    rate: np.ndarray | None = None,
-                   evaluate: Any = None) -> tuple[list[Problem], bool]:
+                   evaluate: Any = None, u_prev: Any = None) -> tuple[list[Problem], bool]:
     """Validate the arguments of ``allocate`` and build one :class:`Problem` per sample.
 
     Actuators in ``held`` are pinned at ``u0`` like failed ones (but keep their effect).
@@ -231,12 +236,14 @@ def build_problems(vehicle: Vehicle, v: Any, u0: Any, x: Any, dt: Any, health: A
             raise ValueError(f"dt: must be a positive finite control step, got {dt!r}")
         dt = float(dt)
     ub = np.clip(ub, lower, upper)
+    pb = None if u_prev is None else per_sample("u_prev", u_prev, n_u, u_trim)
     f0 = (vehicle.pseudo_control if evaluate is None else evaluate)(xb, ub)
     target = vb if ydot0 is None else vb - per_sample("ydot0", ydot0, n_v, np.zeros(n_v)) + f0
     rate = vehicle.rate_limit if rate is None else rate
     problems = []
     for i in range(nb):
-        lo, hi = effective_bounds(lower, upper, ub[i], rate, dt, hb[i])
+        lo, hi = effective_bounds(lower, upper, ub[i], rate, dt, hb[i],
+                                  None if pb is None else pb[i])
         if held is not None and np.any(held):
             lo = np.where(held, ub[i], lo)
             hi = np.where(held, ub[i], hi)

@@ -33,8 +33,8 @@ import numba
 import numpy as np
 
 from tiltbench.allocators.activeset import active_set_lsq
-from tiltbench.allocators.fastmodel import FastModel, numba_functions
 from tiltbench.allocators.linalg import cholesky_solve, modified_cholesky
+from tiltbench.vehicles.compiled import FastModel, numba_functions
 
 _KERNELS: dict[Any, Any] = {}
 

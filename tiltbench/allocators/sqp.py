@@ -20,7 +20,7 @@ Minimise ``||γ_u^½ W_u (u − u_d)||² + ||W_v (f(x0, u) − v_n)||²`` over t
   negligible, at the iteration cap (default 60, the seed's) or at an optional time budget.
 
 The loop runs in numba and calls the vehicle model compiled from its CasADi graph
-(:mod:`tiltbench.allocators.fastmodel`), so no Python runs between iterations.
+(:mod:`tiltbench.vehicles.compiled`), so no Python runs between iterations.
 
 ``method="ipopt"`` solves the same problem with CasADi's IPOPT (exact Hessian) from the same
 start: the reference solver.
@@ -36,10 +36,10 @@ import numpy as np
 
 from tiltbench.allocators.activeset import active_set_lsq, initial_working_set
 from tiltbench.allocators.base import WeightedAllocator, register
-from tiltbench.allocators.fastmodel import FastModel, numba_functions
 from tiltbench.allocators.linalg import modified_cholesky
 from tiltbench.allocators.problem import Problem
 from tiltbench.allocators.projection import actuator_term, make_residual_merit
+from tiltbench.vehicles.compiled import FastModel, numba_functions
 
 OPTIMAL, MAX_ITER, FAILED = 0, 1, 2
 _KERNELS: dict[Any, Any] = {}

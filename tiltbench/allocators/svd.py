@@ -28,6 +28,7 @@ from scipy import optimize
 from tiltbench.allocators.base import WeightedAllocator, register
 from tiltbench.allocators.problem import Problem
 from tiltbench.vehicles.base import Vehicle
+from tiltbench.vehicles.profile import get_profile
 
 
 def svd_decomposition(P: np.ndarray, rcond: float = 1e-10) -> tuple[np.ndarray, np.ndarray, int]:
@@ -89,8 +90,9 @@ class SVDAllocator(WeightedAllocator):
     """SVD allocation with null-space injection (seed 000 eqs. 28–39).
 
     Options:
-        mode: ``"static"`` (the seed's fixed mixer; PVTOL only, its default) or
-            ``"adaptive"`` (re-linearised every call; default for the other vehicles).
+        mode: ``"static"`` (the seed's fixed mixer, where the profile allows it: the PVTOL's
+            default) or ``"adaptive"`` (re-linearised every call; the profile's ``svd_mode``
+            is the default).
         refine_steps: Gauss–Newton steps on the null-space coefficients (adaptive mode).
         demand_range: Half-width of the demand grid of the static design [N m].
     """
@@ -100,11 +102,13 @@ class SVDAllocator(WeightedAllocator):
 
     def _setup(self) -> None:
         super()._setup()
-        mode = self.options["mode"] or ("static" if self.vehicle.name == "pvtol" else "adaptive")
+        alloc = get_profile(self.vehicle).allocation
+        mode = self.options["mode"] or alloc.svd_mode
         if mode not in ("static", "adaptive"):
             raise ValueError(f"mode: expected 'static' or 'adaptive', got {mode!r}")
-        if mode == "static" and self.vehicle.name != "pvtol":
-            raise ValueError("mode: 'static' is the seed-000 design for the PVTOL only")
+        if mode == "static" and not alloc.svd_static:
+            raise ValueError(f"mode: 'static' is seed 000's design for the PVTOL bench; the "
+                             f"{self.vehicle.name}'s profile does not allow it")
         self.mode = mode
         self.refine_steps = int(self.options["refine_steps"])
         if self.refine_steps < 0:

@@ -1,8 +1,9 @@
-"""The closed loop shared by the environments and the evaluation suite.
+"""The classical closed loop and the one trajectory log of every run.
 
 ``controller → pseudo-control → allocator → actuator commands → actuator dynamics → vehicle``,
-at the control rate, logging everything the metrics need. An RL policy in an environment and a
-classical controller here go through the same allocator, actuator model and integrator.
+at the control rate, through the one flight step (:class:`~tiltbench.control.flight.Flight`)
+that the environments and policy rollouts use too, logging everything the metrics need in a
+:class:`TrajectoryLog` built by a :class:`LogRecorder`.
 """
 
 from __future__ import annotations
@@ -14,9 +15,10 @@ from typing import Any
 import numpy as np
 
 from tiltbench.allocators.base import Allocator
-from tiltbench.allocators.fastmodel import FastStepper
-from tiltbench.envs.scenarios import Scenario
+from tiltbench.control.flight import Flight
 from tiltbench.vehicles.base import Vehicle
+from tiltbench.vehicles.compiled import fast_model
+from tiltbench.vehicles.scenario import Scenario
 
 
 @dataclass
@@ -63,13 +65,58 @@ class TrajectoryLog:
         return self.x[:, self.meta["state_index"][i]], self.reference[:, i]
 
 
+class LogRecorder:
+    """Collects one run sample by sample and builds its :class:`TrajectoryLog`.
+
+    Args:
+        vehicle: The vehicle (its compiled model gives the pseudo-controls of the commands and
+            of the applied positions).
+        channels: Reference channel names.
+        commanded: Mask of the commanded channels.
+        meta: The log's metadata.
+    """
+
+    FIELDS = ("t", "x", "ref", "vd", "va", "vr", "uc", "u", "st", "it", "status")
+
+    def __init__(self, vehicle: Vehicle, channels: tuple[str, ...], commanded: np.ndarray,
+                 meta: dict[str, Any]) -> None:
+        self.model = fast_model(vehicle)
+        self.channels, self.commanded, self.meta = tuple(channels), commanded, meta
+        self.rows: dict[str, list] = {k: [] for k in self.FIELDS}
+
+    def add(self, t: float, x: np.ndarray, reference: np.ndarray, v_demand: np.ndarray,
+            u_command: np.ndarray, applied: np.ndarray, solve_time: float, iterations: int,
+            status: str, v_allocated: np.ndarray | None = None) -> None:
+        """One sample: the state the decision saw, what was asked and what was applied."""
+        r = self.rows
+        r["t"].append(t)
+        r["x"].append(np.array(x, dtype=float))
+        r["ref"].append(np.array(reference, dtype=float))
+        r["vd"].append(np.array(v_demand, dtype=float))
+        r["va"].append(self.model.value(x, u_command) if v_allocated is None else v_allocated)
+        r["vr"].append(self.model.value(x, applied))
+        r["uc"].append(np.array(u_command, dtype=float))
+        r["u"].append(np.array(applied, dtype=float))
+        r["st"].append(solve_time)
+        r["it"].append(iterations)
+        r["status"].append(status)
+
+    def build(self, terminated: bool) -> TrajectoryLog:
+        """The :class:`TrajectoryLog` of the samples so far."""
+        a = {k: np.array(v) for k, v in self.rows.items()}
+        return TrajectoryLog(
+            t=a["t"], x=a["x"], reference=a["ref"], v_demand=a["vd"], v_allocated=a["va"],
+            v_actual=a["vr"], u_command=a["uc"], u=a["u"], solve_time=a["st"],
+            iterations=a["it"], status=a["status"].astype(object), channels=self.channels,
+            commanded=self.commanded, meta=self.meta, terminated=terminated)
+
+
 def run_closed_loop(vehicle: Vehicle, controller: Callable[[np.ndarray, np.ndarray], np.ndarray],
                     allocator: Allocator, scenario: Scenario, *, dt: float | None = None,
                     actuator_dynamics: bool = True, x0: np.ndarray | None = None,
                     u0: np.ndarray | None = None, state_index: tuple[int, ...] | None = None,
                     envelope: Callable[[np.ndarray], bool] | None = None,
-                    health: Callable[[float], np.ndarray | None] | None = None,
-                    substeps: int = 1, incremental: bool = False,
+                    fault: Any = None, substeps: int = 1, incremental: bool = False,
                     outer_loop: Callable[[float, np.ndarray, np.ndarray, np.ndarray],
                                          tuple[np.ndarray, np.ndarray]] | None = None,
                     rng: np.random.Generator | None = None,
@@ -82,17 +129,19 @@ def run_closed_loop(vehicle: Vehicle, controller: Callable[[np.ndarray, np.ndarr
             ``reset()`` is called first when it has one.
         allocator: Any allocator of the registry.
         scenario: Reference profile.
-        dt: Control period [s] (default the vehicle's).
+        dt: Control period [s] (default the vehicle's); the allocator gets it, so the rate
+            limits bound consecutive commands (seed 002 eq. 5).
         actuator_dynamics: Pass the commands through the vehicle's actuator model.
         x0: Initial state (default the trim).
         u0: Initial actuators (default the trim).
         state_index: State element measured by each reference channel (default: the state
             named like the channel).
         envelope: ``envelope(x) -> True`` while inside; the run stops when it returns False.
-        health: ``health(t) -> array | None`` actuator health over time (fault injection).
+        fault: An actuator fault (:class:`~tiltbench.control.flight.Fault` or its dict), told
+            to the allocator.
         substeps: RK4 steps per control period.
         incremental: INDI: pass the measured pseudo-control (the full model's, at the actual
-            actuator state, ``vehicle.measured_pseudo_control``) to the allocator as ``ydot0``.
+            actuator state) to the allocator as ``ydot0``.
         outer_loop: ``outer_loop(t, x, u, reference) -> (x, u)`` run first each period: sets
             what the allocator does not (a scheduled state such as the tiltrotor's rotor tilt,
             a held actuator such as its ``T_m``, which the allocator then keeps).
@@ -106,64 +155,37 @@ def run_closed_loop(vehicle: Vehicle, controller: Callable[[np.ndarray, np.ndarr
     dt = vehicle.control_dt if dt is None else float(dt)
     n = int(round(scenario.duration / dt))
     xt, ut = vehicle.trim()
-    x = (xt if x0 is None else np.asarray(x0, float)).copy()
-    u_pos = (ut if u0 is None else np.asarray(u0, float)).copy()
+    x_start = xt if x0 is None else np.asarray(x0, float)
+    u_start = ut if u0 is None else np.asarray(u0, float)
     if state_index is None:
         state_index = tuple(vehicle.state_names.index(c) for c in scenario.channels)
     act = (vehicle.actuator_model(dt, rng=rng, spread=actuator_spread) if actuator_dynamics
            else None)
-    stepper = FastStepper(vehicle, substeps)
-    if act is not None:
-        act.reset(u_pos)
+    flight = Flight(vehicle, 1, dt, actuator_dynamics=actuator_dynamics, actuators=act,
+                    substeps=substeps, incremental=incremental, fault=fault)
+    flight.reset_instance(0, x_start, u_start)
     for part in (controller, outer_loop):
         if hasattr(part, "reset"):
             part.reset()
     allocator.reset()
-    logs: dict[str, list] = {k: [] for k in ("t", "x", "ref", "vd", "va", "vr", "uc", "u", "st",
-                                             "it", "status")}
+    rec = LogRecorder(vehicle, scenario.channels, scenario.commanded_mask,
+                      {"vehicle": vehicle.name, "allocator": allocator.name,
+                       "scenario": scenario.name, "dt": dt, "state_index": state_index,
+                       "actuator_dynamics": actuator_dynamics, "incremental": incremental})
     terminated = False
-    rate = np.zeros(vehicle.n_u)
-    accel = np.zeros(vehicle.n_u)
     for k in range(n):
         t = k * dt
         ref = scenario.reference(t)
-        if outer_loop is not None:
-            x, u_pos = outer_loop(t, x, u_pos, ref)
+        # the outer loop first: the controller sees its scheduled state
+        u_start = None if outer_loop is None else flight.outer(0, outer_loop, ref)
+        x = flight.x[0].copy()
         v = np.asarray(controller(x[None, :], ref[None, :]))[0]
-        h = None if health is None else health(t)
-        ydot0 = stepper.measured_pseudo_control(x, u_pos, rate, accel) if incremental else None
-        res = allocator.allocate(v, u0=u_pos, x=x, health=h, ydot0=ydot0)
-        u_cmd = res.u
-        if act is not None:
-            u_new = act.step(u_cmd)[0]
-            rate, accel = act.rate[0], act.accel[0]
-        else:
-            u_new = u_cmd
-        applied = u_new if h is None else u_pos + h * (u_new - u_pos)
-        logs["t"].append(t)
-        logs["x"].append(x.copy())
-        logs["ref"].append(ref)
-        logs["vd"].append(v)
-        logs["va"].append(res.achieved)
-        logs["vr"].append(allocator.model.value(x, applied))  # compiled: same equations
-        logs["uc"].append(u_cmd)
-        logs["u"].append(applied)
-        logs["st"].append(res.solve_time)
-        logs["it"].append(res.iterations)
-        logs["status"].append(res.status)
-        x = stepper.step(x[None, :], applied[None, :], rate[None, :], accel[None, :], None,
-                         dt)[0]
-        u_pos = applied
-        if not np.all(np.isfinite(x)) or (envelope is not None and not envelope(x)):
+        res = flight.allocate(0, allocator, v, u_start)
+        applied = flight.advance(res.u[None, :])[0]
+        rec.add(t, x, ref, v, res.u, applied, res.solve_time, res.iterations, res.status,
+                v_allocated=res.achieved)
+        x_new = flight.x[0]
+        if not np.all(np.isfinite(x_new)) or (envelope is not None and not envelope(x_new)):
             terminated = True
             break
-    arr = {k: np.array(v) for k, v in logs.items()}
-    return TrajectoryLog(
-        t=arr["t"], x=arr["x"], reference=arr["ref"], v_demand=arr["vd"], v_allocated=arr["va"],
-        v_actual=arr["vr"], u_command=arr["uc"], u=arr["u"], solve_time=arr["st"],
-        iterations=arr["it"], status=arr["status"].astype(object), channels=scenario.channels,
-        commanded=scenario.commanded_mask,
-        meta={"vehicle": vehicle.name, "allocator": allocator.name, "scenario": scenario.name,
-              "dt": dt, "state_index": state_index, "actuator_dynamics": actuator_dynamics,
-              "incremental": incremental},
-        terminated=terminated)
+    return rec.build(terminated)

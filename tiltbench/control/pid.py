@@ -12,7 +12,9 @@ physical inertias instead, both loops would settle in about 0.03 s, far from the
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -111,3 +113,78 @@ class PVTOLAttitudeController:
         u_t = self.pitch(reference[:, 0] - x[:, 0], x[:, 2])
         u_p = self.yaw(reference[:, 1] - x[:, 1], x[:, 3])
         return np.column_stack([u_t, u_p]) * self.scale
+
+
+class ChannelPID:
+    """Decoupled PIDs, one per pseudo-control element, scaled to physical units.
+
+    Loop ``k`` drives pseudo-control element ``out`` from the error of reference channel
+    ``ref`` on state ``state``: ``v[out] = v0[out] + scale (k_p e + k_i ∫e dt − k_d x[rate])``
+    with rate damping on the measured rate (no kick at reference steps). ``scale`` is a number
+    or a parameter name of the vehicle, optionally negated (``"-mass"``: more thrust when the
+    down-pointing altitude error is negative). ``wrap`` takes the error the short way round
+    (yaw). ``v0`` is the trim's pseudo-control with ``about_trim`` (a thrust channel), else 0.
+
+    Args:
+        vehicle: The vehicle (parameters for the scales, trim for ``about_trim``).
+        loops: One mapping per loop with ``out``, ``ref``, ``state``, ``rate``, ``scale``,
+            ``k_p`` [1/s²], ``k_i`` [1/s³], ``k_d`` [1/s] and optionally ``wrap``.
+        dt: Control period [s] (default the vehicle's).
+        about_trim: Add the trim's pseudo-control.
+    """
+
+    KEYS = frozenset({"out", "ref", "state", "rate", "scale", "k_p", "k_i", "k_d", "wrap"})
+
+    def __init__(self, vehicle: Any, loops: Sequence[Mapping[str, Any]], dt: float | None = None,
+                 about_trim: bool = False) -> None:
+        if not loops:
+            raise ValueError("loops: at least one loop is needed")
+        for k, loop in enumerate(loops):
+            unknown = set(loop) - self.KEYS
+            missing = self.KEYS - {"wrap"} - set(loop)
+            if unknown or missing:
+                raise ValueError(f"loops[{k}]: unknown keys {sorted(unknown)}, missing "
+                                 f"{sorted(missing)}")
+        self.dt = vehicle.control_dt if dt is None else float(dt)
+        if not self.dt > 0:
+            raise ValueError("dt: must be positive")
+        self.n_v = vehicle.n_v
+
+        def col(key: str, kind: type = float) -> np.ndarray:
+            return np.array([kind(loop[key]) for loop in loops])
+
+        self.out, self.ref = col("out", int), col("ref", int)
+        self.state, self.rate = col("state", int), col("rate", int)
+        self.k_p, self.k_i, self.k_d = col("k_p"), col("k_i"), col("k_d")
+        self.wrap = np.array([bool(loop.get("wrap", False)) for loop in loops])
+        self.scale = np.array([_scale(vehicle, loop["scale"]) for loop in loops])
+        self.v0 = np.zeros(self.n_v)
+        if about_trim:
+            self.v0 = np.asarray(vehicle.pseudo_control(*vehicle.trim()), dtype=float)
+        self.reset()
+
+    def reset(self, batch: int = 1) -> None:
+        """Zero the integrators."""
+        self.integral = np.zeros((batch, len(self.out)))
+
+    def __call__(self, x: np.ndarray, reference: np.ndarray) -> np.ndarray:
+        """Pseudo-controls ``(batch, n_v)`` for states ``(batch, n_x)`` and references."""
+        err = reference[:, self.ref] - x[:, self.state]
+        if self.wrap.any():
+            err[:, self.wrap] = (err[:, self.wrap] + np.pi) % (2 * np.pi) - np.pi
+        self.integral = self.integral + err * self.dt
+        loop = self.scale * (self.k_p * err + self.k_i * self.integral - self.k_d *
+                             x[:, self.rate])
+        v = np.tile(self.v0, (x.shape[0], 1))
+        v[:, self.out] += loop
+        return v
+
+
+def _scale(vehicle: Any, spec: Any) -> float:
+    """A loop's output scale: a number, or a (possibly ``-``-prefixed) parameter name."""
+    if isinstance(spec, str):
+        sign, name = (-1.0, spec[1:]) if spec.startswith("-") else (1.0, spec)
+        if not hasattr(vehicle.params, name):
+            raise ValueError(f"scale: the {vehicle.name} has no parameter {name!r}")
+        return sign * float(getattr(vehicle.params, name))
+    return float(spec)

@@ -18,13 +18,16 @@ from __future__ import annotations
 
 import numpy as np
 
+from tiltbench.control.pid import ChannelPID
 from tiltbench.vehicles.tiltrotor import Tiltrotor
 
 
-class TiltrotorAttitudeController:
+class TiltrotorAttitudeController(ChannelPID):
     """Roll/pitch/yaw PID on the Euler-angle errors, inertia-scaled to body moments.
 
-    ``M = J ⊙ (k_p e + k_i ∫e dt − k_d ω)`` (N m), rate damping on the measured body rates.
+    ``M = J ⊙ (k_p e + k_i ∫e dt − k_d ω)`` (N m), rate damping on the measured body rates: a
+    :class:`~tiltbench.control.pid.ChannelPID` with the tiltrotor's three attitude loops
+    (references ``(φ, θ, ψ)`` first).
 
     Args:
         vehicle: The tiltrotor (its inertias scale the output).
@@ -36,27 +39,10 @@ class TiltrotorAttitudeController:
 
     def __init__(self, vehicle: Tiltrotor, dt: float | None = None, k_p: float = 16.0,
                  k_i: float = 4.0, k_d: float = 8.0) -> None:
-        p = vehicle.params
-        self.inertia = np.array([p.J_x, p.J_y, p.J_z])
-        self.dt = vehicle.control_dt if dt is None else float(dt)
-        self.k_p, self.k_i, self.k_d = float(k_p), float(k_i), float(k_d)
-        self.reset()
-
-    def reset(self, batch: int = 1) -> None:
-        """Zero the integrators."""
-        self.integral = np.zeros((batch, 3))
-
-    def __call__(self, x: np.ndarray, reference: np.ndarray) -> np.ndarray:
-        """Body moments ``(batch, 3)`` [N m].
-
-        Args:
-            x: States, ``(batch, 13)``.
-            reference: References whose first three channels are ``(φ, θ, ψ)`` [rad].
-        """
-        err = reference[:, :3] - x[:, 6:9]
-        err[:, 2] = (err[:, 2] + np.pi) % (2 * np.pi) - np.pi
-        self.integral = self.integral + err * self.dt
-        return self.inertia * (self.k_p * err + self.k_i * self.integral - self.k_d * x[:, 9:12])
+        loops = [{"out": k, "ref": k, "state": 6 + k, "rate": 9 + k, "scale": nm, "k_p": k_p,
+                  "k_i": k_i, "k_d": k_d, "wrap": k == 2}
+                 for k, nm in enumerate(("J_x", "J_y", "J_z"))]
+        super().__init__(vehicle, loops, dt)
 
 
 class TransitionOuterLoop:
@@ -75,6 +61,9 @@ class TransitionOuterLoop:
         k_z: Altitude gain [1/s²].
         k_vz: Climb-rate gain [1/s].
         tilt_rate: Tilt rate limit [rad/s] (default 15°/s).
+
+    Without ``z`` and ``vx`` references (an environment that commands the attitude only) it
+    holds the altitude and airspeed of its first call after :meth:`reset`.
     """
 
     def __init__(self, vehicle: Tiltrotor, dt: float | None = None, k_v: float = 0.8,
@@ -86,13 +75,19 @@ class TransitionOuterLoop:
         self.reset()
 
     def reset(self) -> None:
-        """Forget the previous reference (used for its rate feed-forward)."""
+        """Forget the previous reference (used for its rate feed-forward) and the hold point."""
         self._prev: np.ndarray | None = None
+        self._hold: tuple[float, float] | None = None
 
     def __call__(self, t: float, x: np.ndarray, u: np.ndarray,
                  reference: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         veh, p = self.vehicle, self.vehicle.params
-        z_ref, vx_ref = float(reference[3]), float(reference[4])
+        if len(reference) >= 5:
+            z_ref, vx_ref = float(reference[3]), float(reference[4])
+        else:
+            if self._hold is None:
+                self._hold = (float(x[2]), float(x[3]))
+            z_ref, vx_ref = self._hold
         prev = self._prev if self._prev is not None else np.array([z_ref, vx_ref])
         vz_ff, ax_ff = (np.array([z_ref, vx_ref]) - prev) / self.dt
         self._prev = np.array([z_ref, vx_ref])

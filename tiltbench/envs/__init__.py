@@ -1,26 +1,31 @@
-"""Gymnasium environments, scenarios and their registration.
+"""Gymnasium environments, their rewards and their registration.
 
-Importing :mod:`tiltbench` registers the ids, so ``gym.make("tiltbench:tiltbench/PVTOL-v0")``
-works from a program that imports nothing else.
+Importing :mod:`tiltbench` registers one environment id per vehicle profile
+(``tiltbench/PVTOL-v0``, ``tiltbench/QuadPlane-v0``, ``tiltbench/Tiltrotor-v0``,
+``tiltbench/Quadrotor-v0``), so ``gym.make("tiltbench:tiltbench/PVTOL-v0")`` works from a
+program that imports nothing else. Every id is the same :class:`~tiltbench.envs.core.
+TiltbenchEnv` (and :class:`~tiltbench.envs.core.TiltbenchVectorEnv` for ``gym.make_vec``) with
+the profile's vehicle; its documentation is the profile's ``env.doc``.
 """
 
 from __future__ import annotations
 
-ENV_IDS = {
-    "tiltbench/PVTOL-v0": ("tiltbench.envs.pvtol_env:PVTOLEnv",
-                           "tiltbench.envs.pvtol_env:PVTOLVectorEnv"),
-    "tiltbench/QuadPlane-v0": ("tiltbench.envs.quadplane_env:QuadPlaneEnv",
-                               "tiltbench.envs.quadplane_env:QuadPlaneVectorEnv"),
-    "tiltbench/Tiltrotor-v0": ("tiltbench.envs.tiltrotor_env:TiltrotorEnv",
-                               "tiltbench.envs.tiltrotor_env:TiltrotorVectorEnv"),
-}
-"""Registered environment ids → (entry point, vector entry point)."""
+import gymnasium as gym
+
+from tiltbench.vehicles.profile import registered_profiles
+
+ENTRY_POINT = "tiltbench.envs.core:TiltbenchEnv"
+VECTOR_ENTRY_POINT = "tiltbench.envs.core:TiltbenchVectorEnv"
+
+
+def env_ids() -> dict[str, str]:
+    """Registered environment ids → vehicle name."""
+    return {p.env.env_id: name for name, p in registered_profiles().items()}
 
 
 def register_envs() -> None:
-    """Register the environments with Gymnasium (idempotent)."""
-    import gymnasium as gym
-
-    for env_id, (entry, vector_entry) in ENV_IDS.items():
+    """Register every profile's environment with Gymnasium (idempotent)."""
+    for env_id, vehicle in env_ids().items():
         if env_id not in gym.registry:
-            gym.register(id=env_id, entry_point=entry, vector_entry_point=vector_entry)
+            gym.register(id=env_id, entry_point=ENTRY_POINT,
+                         vector_entry_point=VECTOR_ENTRY_POINT, kwargs={"vehicle": vehicle})

@@ -1,16 +1,16 @@
 """The batched environment core shared by every vehicle's single and vector environment.
 
 One :class:`VehicleEnvCore` steps ``batch`` independent instances (each with its own random
-generator, allocator, scenario and actuator state) through the same closed loop as
-:func:`~tiltbench.control.closed_loop.run_closed_loop`: allocator (pseudo mode) or raw
-commands, actuator dynamics, faults and disturbances, the compiled RK4 of the full dynamics.
-An :class:`EnvSpec` says what differs between vehicles.
+generator, allocator, outer loop, scenario and actuator state) through the package's one flight
+step (:class:`~tiltbench.control.flight.Flight`, also under
+:func:`~tiltbench.control.closed_loop.run_closed_loop`): allocator with ``dt`` (pseudo mode) or
+raw commands, faults and disturbances, actuator dynamics, the compiled RK4 of the full
+dynamics. The vehicle's profile (:class:`~tiltbench.vehicles.profile.EnvProfile`) says what
+differs between vehicles; the reward is the declared terms of :mod:`tiltbench.envs.rewards`.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
@@ -22,12 +22,12 @@ from gymnasium.vector import VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from tiltbench.allocators import Allocator, make_allocator
-from tiltbench.allocators.fastmodel import FastStepper
-from tiltbench.envs.scenarios import Scenario, random_steps
-from tiltbench.vehicles import make_vehicle
-from tiltbench.vehicles.actuators import ActuatorModel
-
-FAULT_KINDS = ("failed", "stuck", "loss")
+from tiltbench.control.flight import Fault, Flight
+from tiltbench.control.registry import make_outer_loop
+from tiltbench.envs.render import close_figure, render_vehicle
+from tiltbench.envs.rewards import StepSignals, evaluate_terms, resolve_weights
+from tiltbench.vehicles import get_profile, make_vehicle
+from tiltbench.vehicles.scenario import Scenario, random_steps
 
 
 @numba.njit(cache=True)
@@ -44,13 +44,13 @@ def _lookup_references(times, values, t, out):  # pragma: no cover
 
 @numba.njit(cache=True)
 def _post_step(x, cmd, ref_t, ref_v, steps, dt, max_steps, mask, state_idx, rate_idx,
-               err_scale, weights, u_trim, half, env_idx, env_lim, rate_limit, ref, terms,
+               err_scale, u_trim, half, env_idx, env_lim, rate_limit, ref, signals,
                terminated, truncated):  # pragma: no cover
-    """References, reward terms, termination and truncation of every instance after a step.
+    """References, the reward signals, termination and truncation of every instance.
 
-    ``weights`` = (w_track, w_cc, w_effort, w_term); ``terms[b]`` receives (tracking,
-    cross-coupling, effort, termination, their sum). Non-finite states are zeroed in place
-    (after being counted as terminated).
+    ``signals[b]`` receives (tracking, cross-coupling, effort) of
+    :class:`~tiltbench.envs.rewards.StepSignals`. Non-finite states are zeroed in place (after
+    being counted as terminated).
     """
     nb, nc, _ = ref_t.shape
     n_u = cmd.shape[1]
@@ -89,11 +89,9 @@ def _post_step(x, cmd, ref_t, ref_v, steps, dt, max_steps, mask, state_idx, rate
                 inside = False
         terminated[b] = not (finite and inside)
         truncated[b] = steps[b] >= max_steps and not terminated[b]
-        terms[b, 0] = -weights[0] * track
-        terms[b, 1] = -weights[1] * cross
-        terms[b, 2] = -weights[2] * (eff / n_u)
-        terms[b, 3] = -weights[3] * float(max_steps - steps[b]) if terminated[b] else 0.0
-        terms[b, 4] = terms[b, 0] + terms[b, 1] + terms[b, 2] + terms[b, 3]
+        signals[b, 0] = track
+        signals[b, 1] = cross
+        signals[b, 2] = eff / n_u
 
 
 @numba.njit(cache=True)
@@ -138,73 +136,32 @@ def _clip_unit(a, out):  # pragma: no cover
     return True
 
 
-@dataclass(frozen=True)
-class EnvSpec:
-    """What differs between the vehicles' environments.
-
-    Attributes:
-        vehicle: Vehicle name for :func:`~tiltbench.vehicles.make_vehicle`.
-        channels: Reference channel names.
-        state_index: State element each channel measures.
-        rate_index: State elements observed as rates/velocities.
-        error_scale: Error per channel that costs 1 in the reward (SI units).
-        random_limits: Largest random-step reference per channel.
-        scenarios: Named scenario factories.
-        pseudo_scale: Pseudo-control per unit action, ``(n_v,)``.
-        default_allocator: Allocator of the pseudo mode.
-        incremental: Allocate in the INDI form on the measured acceleration.
-        disturbance_index: State-derivative elements the external moments act on.
-        inertia: Inertia dividing each external moment [kg m²].
-        angle_envelope: Largest ``|angle|`` per envelope-checked state element, mapping.
-        rate_limit: Largest rate/velocity magnitude before termination.
-        start_jitter: Initial perturbation per channel (uniform ± this, SI units).
-        episode_seconds: Episode length for random steps [s].
-        outer_loop: ``outer_loop(core, i, cmd_i) -> cmd_i``: the vehicle's own loop on the
-            actuators the pseudo mode leaves to it (the tiltrotor's collective ``T_m``).
-    """
-
-    vehicle: str
-    channels: tuple[str, ...]
-    state_index: tuple[int, ...]
-    rate_index: tuple[int, ...]
-    error_scale: tuple[float, ...]
-    random_limits: tuple[float, ...]
-    scenarios: dict[str, Callable[[], Scenario]]
-    pseudo_scale: tuple[float, ...]
-    default_allocator: str
-    incremental: bool
-    disturbance_index: tuple[int, ...]
-    inertia: tuple[str, ...]
-    angle_envelope: dict[int, float]
-    rate_limit: float
-    start_jitter: tuple[float, ...]
-    episode_seconds: float = 20.0
-    outer_loop: Callable[..., np.ndarray] | None = None
-
-
 class VehicleEnvCore:
     """Batched simulation behind both the single and the vector environment of a vehicle.
 
-    Every instance has its own random generator, allocator and scenario, so a batch of ``N``
-    evolves exactly as ``N`` single environments seeded alike.
+    Every instance has its own random generator, allocator, outer loop and scenario, so a batch
+    of ``N`` evolves exactly as ``N`` single environments seeded alike. The flight itself is
+    the package's one flight step (:class:`~tiltbench.control.flight.Flight`); what differs
+    between vehicles comes from their profile's :class:`~tiltbench.vehicles.profile.EnvProfile`.
     """
 
-    def __init__(self, spec: EnvSpec, batch: int, *, action_mode: str = "pseudo",
+    def __init__(self, vehicle: str, batch: int, *, action_mode: str = "pseudo",
                  allocator: str | Allocator | None = None,
                  scenario: str | Scenario = "random_steps",
                  control_dt: float | None = None, actuator_dynamics: bool = True,
                  randomise_actuators: float = 0.0, observation_noise: tuple[float, float] =
                  (0.0, 0.0), disturbance: Any = 0.0,
-                 disturbance_std: float = 0.0, fault: dict | None = None,
+                 disturbance_std: float = 0.0, fault: dict | Fault | None = None,
                  fault_known: bool = True, max_episode_steps: int | None = None,
-                 pseudo_scale: Any = None, reward_weights: tuple[float, float, float] =
-                 (1.0, 1.0, 0.01), termination_penalty: float = 4.0,
-                 episode_seconds: float | None = None,
-                 trim: dict[str, Any] | None = None, **vehicle_overrides: Any) -> None:
+                 pseudo_scale: Any = None, reward_weights: Any = None,
+                 termination_penalty: float | None = None,
+                 episode_seconds: float | None = None, **overrides: Any) -> None:
         if action_mode not in ("pseudo", "actuator"):
             raise ValueError(f"action_mode: expected 'pseudo' or 'actuator', got {action_mode!r}")
-        self.spec = spec
-        self.vehicle = make_vehicle(spec.vehicle, **vehicle_overrides)
+        self.profile = get_profile(vehicle)
+        spec = self.spec = self.profile.env
+        trim_kw = {k: overrides.pop(k, d) for k, d in spec.trim_options.items()}
+        self.vehicle = make_vehicle(self.profile.name, **overrides)
         n_ch = len(spec.channels)
         scenarios = spec.scenarios
         veh = self.vehicle
@@ -218,7 +175,6 @@ class VehicleEnvCore:
             raise ValueError(f"scenario: unknown {scenario!r}; use 'random_steps', "
                              f"{sorted(scenarios)} or a Scenario")
         self.scenario_spec = scenario
-        self.actuator_dynamics = bool(actuator_dynamics)
         if not 0 <= randomise_actuators < 1:
             raise ValueError("randomise_actuators: spread must lie in [0, 1)")
         self.spread = float(randomise_actuators)
@@ -230,21 +186,14 @@ class VehicleEnvCore:
             raise ValueError(f"observation_noise, disturbance: expected (angle, rate) noise and "
                              f"{n_d} external moments")
         self.disturbance_std = float(disturbance_std)
-        if fault is not None:
-            unknown = set(fault) - {"actuator", "time", "kind", "value"}
-            if unknown or fault.get("kind") not in FAULT_KINDS or \
-                    not 0 <= int(fault.get("actuator", -1)) < veh.n_u:
-                raise ValueError(f"fault: expected {{'actuator': 0..{veh.n_u - 1}, 'time': s, "
-                                 f"'kind': {FAULT_KINDS}, 'value': h}}, got {fault!r}")
-        self.fault = fault
-        self.fault_known = fault_known
+        self.flight = Flight(veh, batch, self.dt, actuator_dynamics=actuator_dynamics,
+                             incremental=spec.incremental, fault=fault,
+                             fault_known=fault_known)
+        self.fault = self.flight.fault
         self.pseudo_scale = np.broadcast_to(np.asarray(
             spec.pseudo_scale if pseudo_scale is None else pseudo_scale, dtype=float),
             (self.vehicle.n_v,)).copy()
-        self.w_track, self.w_cc, self.w_effort = (float(w) for w in reward_weights)
-        if not termination_penalty >= 0:
-            raise ValueError("termination_penalty: must be non-negative")
-        self.w_term = float(termination_penalty)
+        self.weights = resolve_weights(reward_weights, termination_penalty)
         seconds = spec.episode_seconds if episode_seconds is None else float(episode_seconds)
         if isinstance(scenario, Scenario):
             self.max_steps = int(round(scenario.duration / self.dt))
@@ -254,7 +203,9 @@ class VehicleEnvCore:
             self.max_steps = int(round(seconds / self.dt))
         if max_episode_steps is not None:
             self.max_steps = int(max_episode_steps)
-        self.x_trim, self.u_trim = veh.trim(**(trim or {}))
+        self.x_trim, self.u_trim = veh.trim(**trim_kw)
+        self.v_offset = (np.asarray(veh.pseudo_control(self.x_trim, self.u_trim), dtype=float)
+                         if spec.pseudo_about_trim else None)
         self.half = 0.5 * (veh.upper - veh.lower)
         self.mid = 0.5 * (veh.upper + veh.lower)
         self.n_action = veh.n_v if action_mode == "pseudo" else veh.n_u
@@ -262,38 +213,52 @@ class VehicleEnvCore:
         self.error_scale = np.asarray(spec.error_scale, dtype=float)
         self._inertia = np.array([getattr(veh.params, nm) for nm in spec.inertia])
         allocator = spec.default_allocator if allocator is None else allocator
+        self.outer_loops: list[Any] = []
         if action_mode == "pseudo":
             self.allocators = [allocator if isinstance(allocator, Allocator)
                                else make_allocator(allocator, veh) for _ in range(batch)]
             if batch > 1 and isinstance(allocator, Allocator):
                 raise ValueError("allocator: pass a name for a vector env (one allocator each)")
+            if spec.outer_loop is not None:
+                self.outer_loops = [make_outer_loop(spec.outer_loop, veh, self.dt,
+                                                    **spec.outer_loop_options)
+                                    for _ in range(batch)]
         else:
             self.allocators = []
         self.rngs: list[np.random.Generator] = [np.random.default_rng() for _ in range(batch)]
-        self.x = np.tile(self.x_trim, (batch, 1))
-        self.u = np.tile(self.u_trim, (batch, 1))
-        self.steps = np.zeros(batch, dtype=int)
+        for i in range(batch):
+            self.flight.reset_instance(i, self.x_trim, self.u_trim)
         self.scenarios: list[Scenario] = [None] * batch  # type: ignore[list-item]
-        self.act: ActuatorModel | None = None
-        self.stepper = FastStepper(veh)
         # references of every instance as padded step tables (vectorised lookup)
         self._ref_t = np.full((batch, n_ch, 1), np.inf)
         self._ref_v = np.zeros((batch, n_ch, 1))
         self._mask = np.zeros((batch, n_ch), dtype=bool)
-        self._rates = np.zeros((batch, veh.n_u))
-        self._accels = np.zeros((batch, veh.n_u))
-        self.stuck = np.full((batch, veh.n_u), np.nan)
-        # index arrays and weights for the compiled step kernels
+        # index arrays for the compiled step kernels
         self._state_idx = np.array(spec.state_index, dtype=np.int64)
         self._rate_idx = np.array(spec.rate_index, dtype=np.int64)
         self._dist_idx = list(spec.disturbance_index)
-        self._env_idx = np.array(list(spec.angle_envelope), dtype=np.int64)
-        self._env_lim = np.array(list(spec.angle_envelope.values()), dtype=float)
-        self._weights = np.array([self.w_track, self.w_cc, self.w_effort, self.w_term])
+        self._env_idx = np.array(list(spec.envelope), dtype=np.int64)
+        self._env_lim = np.array(list(spec.envelope.values()), dtype=float)
         self._ref_now: np.ndarray | None = None  # references after the last step
         self._noisy = bool(np.any(self.obs_noise > 0))
         self._rate_limit = float(spec.rate_limit)
         self._disturbed = bool(self.disturbance_std > 0 or np.any(self.disturbance != 0))
+
+    # -- the flight's state, for readers of the core -----------------------------------------
+    @property
+    def x(self) -> np.ndarray:
+        """States, ``(batch, n_x)``."""
+        return self.flight.x
+
+    @property
+    def u(self) -> np.ndarray:
+        """Actuator positions, ``(batch, n_u)``."""
+        return self.flight.u
+
+    @property
+    def steps(self) -> np.ndarray:
+        """Steps since each instance's reset, ``(batch,)``."""
+        return self.flight.steps
 
     # -- episodes ----------------------------------------------------------------------
     def reset_instance(self, i: int) -> None:
@@ -312,19 +277,15 @@ class VehicleEnvCore:
         x = self.x_trim.copy()
         jitter = np.asarray(self.spec.start_jitter)
         x[list(self.spec.state_index)] += rng.uniform(-1, 1, len(jitter)) * jitter
-        self.x[i] = x
-        self._rates[i] = 0.0
-        self._accels[i] = 0.0
-        self.u[i] = self.u_trim
-        self.steps[i] = 0
         self._ref_now = None
-        self.stuck[i] = np.nan
         scales = None
         if self.spread > 0:
             scales = rng.uniform(1 - self.spread, 1 + self.spread, (3, veh.n_u))
-        self._actuators().reset_instance(i, self.u_trim, scales)
+        self.flight.reset_instance(i, x, self.u_trim, scales)
         if self.allocators:
             self.allocators[i].reset()
+        if self.outer_loops:
+            self.outer_loops[i].reset()
 
     def _store_references(self, i: int, sc: Scenario) -> None:
         k = max(len(t) for t in sc.times)
@@ -340,14 +301,6 @@ class VehicleEnvCore:
             self._ref_t[i, c, :len(ts)] = ts
             self._ref_v[i, c, :len(vs)] = vs
         self._mask[i] = sc.commanded_mask
-
-    def _actuators(self) -> ActuatorModel:
-        if self.act is None:
-            veh = self.vehicle
-            self.act = ActuatorModel(veh.actuator_channels(), veh.lower, veh.upper, self.dt,
-                                     batch=self.batch)
-            self.act.reset(self.u)
-        return self.act
 
     # -- stepping -------------------------------------------------------------------------
     def references(self) -> np.ndarray:
@@ -366,21 +319,20 @@ class VehicleEnvCore:
             return out
         meas = self.x[:, list(self.spec.state_index)].copy()
         rate = self.x[:, list(self.spec.rate_index)].copy()
-        if np.any(self.obs_noise > 0):
-            for i, rng in enumerate(self.rngs):
-                meas[i] += rng.normal(0.0, self.obs_noise[0], meas.shape[1])
-                rate[i] += rng.normal(0.0, self.obs_noise[1], rate.shape[1])
+        for i, rng in enumerate(self.rngs):
+            meas[i] += rng.normal(0.0, self.obs_noise[0], meas.shape[1])
+            rate[i] += rng.normal(0.0, self.obs_noise[1], rate.shape[1])
         act = (self.u - self.mid) / self.half
         return np.concatenate([ref - meas, rate, ref, act], axis=1).astype(np.float32)
 
     def health(self, i: int) -> np.ndarray | None:
         """Actuator health of instance ``i`` now (None before a fault)."""
-        f = self.fault
-        if f is None or self.steps[i] * self.dt < float(f["time"]):
-            return None
-        h = np.ones(self.vehicle.n_u)
-        h[int(f["actuator"])] = float(f.get("value", 0.0)) if f["kind"] == "loss" else 0.0
-        return h
+        return self.flight.health(i)
+
+    def pseudo_demand(self, action: np.ndarray) -> np.ndarray:
+        """Pseudo-control of a pseudo-mode action ``(..., n_v)`` (scaled, about the trim)."""
+        v = action * self.pseudo_scale
+        return v if self.v_offset is None else v + self.v_offset
 
     def step(self, action: np.ndarray, active: np.ndarray | None = None
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, np.ndarray]]:
@@ -390,62 +342,25 @@ class VehicleEnvCore:
         is about to be reset). Returns ``(reward, terminated, truncated, info)``; observe with
         :meth:`observe` afterwards.
         """
-        veh = self.vehicle
         a = action
         act_mask = active
         if act_mask is None and (self.action_mode == "pseudo" or self.disturbance_std > 0):
             act_mask = np.ones(self.batch, bool)
         status = np.empty(self.batch, dtype=object)
         status.fill("")
+        flight = self.flight
         if self.action_mode == "pseudo":
-            cmd = self.u.copy()
+            cmd = flight.u.copy()
+            ref_before = (self._ref_now if self._ref_now is not None else self.references()) \
+                if self.outer_loops else None
             for i in np.flatnonzero(act_mask):
-                h = self.health(i) if self.fault_known else None
-                ydot0 = (self.stepper.measured_pseudo_control(self.x[i], self.u[i],
-                                                              self._rates[i], self._accels[i])
-                         if self.spec.incremental else None)
-                res = self.allocators[i].allocate(a[i] * self.pseudo_scale, u0=self.u[i],
-                                                  x=self.x[i], health=h, ydot0=ydot0)
+                u0 = (flight.outer(i, self.outer_loops[i], ref_before[i])
+                      if self.outer_loops else None)
+                res = flight.allocate(i, self.allocators[i], self.pseudo_demand(a[i]), u0)
                 cmd[i] = res.u
                 status[i] = res.status
-                if self.spec.outer_loop is not None:
-                    cmd[i] = self.spec.outer_loop(self, i, cmd[i])
         else:
             cmd = self.mid + a * self.half
-        if self.fault is not None:
-            j = int(self.fault["actuator"])
-            for i in range(self.batch):
-                if self.health(i) is None:
-                    continue
-                kind = self.fault["kind"]
-                if kind == "failed" and veh.actuator_units[j] != "rad":
-                    cmd[i, j] = veh.lower[j]  # a dead motor: commanded off (zeroed below)
-                elif kind in ("failed", "stuck"):
-                    if np.isnan(self.stuck[i, j]):
-                        self.stuck[i, j] = self.u[i, j]
-                    cmd[i, j] = self.stuck[i, j]
-        if self.actuator_dynamics:
-            act = self._actuators()
-            new = act.step(cmd, check=False)
-            rate, accel = act.rate, act.accel
-        else:
-            new, rate, accel = np.clip(cmd, veh.lower, veh.upper), None, None
-        if self.fault is not None and self.fault["kind"] == "failed":
-            j = int(self.fault["actuator"])
-            if veh.actuator_units[j] != "rad":
-                for i in range(self.batch):
-                    if self.health(i) is not None:
-                        new[i, j] = 0.0  # no thrust, whatever the speed limit says
-        if rate is not None:
-            self._rates[:] = rate
-            self._accels[:] = accel
-        if self.fault is not None and self.fault["kind"] == "loss":
-            for i in range(self.batch):
-                h = self.health(i)
-                if h is not None:
-                    new[i] = self.u[i] + h * (new[i] - self.u[i])
-                    if self.actuator_dynamics:
-                        self._actuators().y1[i] = new[i]  # the servo sits where it got to
         extra = None
         if self._disturbed:
             extra = np.zeros_like(self.x)
@@ -454,25 +369,23 @@ class VehicleEnvCore:
                 for i in np.flatnonzero(act_mask):
                     moment[i] += self.rngs[i].normal(0.0, self.disturbance_std, moment.shape[1])
             extra[:, self._dist_idx] = moment / self._inertia
-        self.x = self.stepper.step(self.x, new, rate, accel, extra, self.dt)
-        self.u = new
-        self.steps += 1
+        flight.advance(cmd, extra)
         ref = np.empty(self._ref_t.shape[:2])
-        terms = np.empty((5, self.batch)).T  # columns contiguous: each term a plain vector
+        sig = np.empty((3, self.batch)).T  # columns contiguous: each signal a plain vector
         terminated = np.empty(self.batch, dtype=bool)
         truncated = np.empty(self.batch, dtype=bool)
-        # leaving the envelope costs the rest of the episode at w_term per step (4 = a
-        # sustained 20° error), so that crashing never pays better than flying badly
-        _post_step(self.x, cmd, self._ref_t, self._ref_v, self.steps, self.dt, self.max_steps,
-                   self._mask, self._state_idx, self._rate_idx, self.error_scale,
-                   self._weights, self.u_trim, self.half, self._env_idx, self._env_lim,
-                   self._rate_limit, ref, terms, terminated, truncated)
+        _post_step(flight.x, cmd, self._ref_t, self._ref_v, flight.steps, self.dt,
+                   self.max_steps, self._mask, self._state_idx, self._rate_idx,
+                   self.error_scale, self.u_trim, self.half, self._env_idx, self._env_lim,
+                   self._rate_limit, ref, sig, terminated, truncated)
         self._ref_now = ref
-        tracking, cross, effort, termination, reward = terms.T
-        info = {"reward_tracking": tracking, "reward_cross_coupling": cross,
-                "reward_effort": effort, "reward_termination": termination,
-                "u_command": cmd, "u": self.u.copy(),
-                "reference": ref, "time": self.steps * self.dt, "allocator_status": status}
+        signals = StepSignals(tracking=sig[:, 0], cross_coupling=sig[:, 1], effort=sig[:, 2],
+                              terminated=terminated, steps_left=self.max_steps - flight.steps,
+                              x=flight.x, command=cmd)
+        reward, terms = evaluate_terms(signals, self.weights)
+        info = {**{f"reward_{k}": v for k, v in terms.items()},
+                "u_command": cmd, "u": flight.u.copy(), "reference": ref,
+                "time": flight.steps * self.dt, "allocator_status": status}
         return reward, terminated, truncated, info
 
     def observation_space(self) -> spaces.Box:
@@ -488,16 +401,23 @@ class VehicleEnvCore:
 
 
 class TiltbenchEnv(gym.Env):
-    """A vehicle's tracking environment; subclasses set ``spec`` (and may add rendering)."""
+    """A vehicle's tracking environment (the vehicle's profile documents it; see ``__doc__``).
+
+    Args:
+        vehicle: Registered vehicle name (the env id's registration passes it).
+        render_mode: ``"rgb_array"``, ``"human"`` or None.
+        **kwargs: Options of :class:`VehicleEnvCore` and vehicle overrides.
+    """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 50}
-    spec_data: EnvSpec
 
-    def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
+    def __init__(self, vehicle: str = "pvtol", render_mode: str | None = None,
+                 **kwargs: Any) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode: expected one of {self.metadata['render_modes']}")
         self.render_mode = render_mode
-        self.core = VehicleEnvCore(self.spec_data, 1, **kwargs)
+        self.core = VehicleEnvCore(vehicle, 1, **kwargs)
+        self.__doc__ = self.core.spec.doc
         self.observation_space = self.core.observation_space()
         self.action_space = self.core.action_space()
         self._last_info: dict[str, Any] = {}
@@ -518,21 +438,14 @@ class TiltbenchEnv(gym.Env):
         a = check_action(action, self.core.n_action)[None, :]
         rew, term, trunc, info = self.core.step(a)
         obs = self.core.observe()
-        out = {"reward_tracking": float(info["reward_tracking"][0]),
-               "reward_cross_coupling": float(info["reward_cross_coupling"][0]),
-               "reward_effort": float(info["reward_effort"][0]),
-               "reward_termination": float(info["reward_termination"][0]),
-               "u_command": info["u_command"][0], "u": info["u"][0],
-               "reference": info["reference"][0], "time": info["time"][0],
-               "allocator_status": info["allocator_status"][0]}
+        out = {k: (float(v[0]) if k.startswith("reward_") or k == "time" else v[0])
+               for k, v in info.items()}
         self._last_info = out
         if self.render_mode == "human":
             self.render()
         return obs[0], float(rew[0]), bool(term[0]), bool(trunc[0]), out
 
     def render(self) -> np.ndarray | None:
-        from tiltbench.envs.render import render_vehicle
-
         frame, self._figure = render_vehicle(self.core.vehicle, self.core.x[0], self.core.u[0],
                                              self.core.references()[0], self._figure,
                                              human=self.render_mode == "human")
@@ -540,9 +453,7 @@ class TiltbenchEnv(gym.Env):
 
     def close(self) -> None:
         if self._figure is not None:
-            import matplotlib.pyplot as plt
-
-            plt.close(self._figure)
+            close_figure(self._figure)
             self._figure = None
 
 
@@ -552,18 +463,16 @@ class TiltbenchVectorEnv(VectorEnv):
     Equal step for step to ``num_envs`` single environments seeded ``seed, seed + 1, …``.
     """
 
-    spec_data: EnvSpec
-
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50,
                 "autoreset_mode": gym.vector.AutoresetMode.NEXT_STEP}
 
-    def __init__(self, num_envs: int = 1, render_mode: str | None = None,
-                 **kwargs: Any) -> None:
+    def __init__(self, vehicle: str = "pvtol", num_envs: int = 1,
+                 render_mode: str | None = None, **kwargs: Any) -> None:
         if num_envs < 1:
             raise ValueError("num_envs: must be >= 1")
         self.num_envs = num_envs
         self.render_mode = render_mode
-        self.core = VehicleEnvCore(self.spec_data, num_envs, **kwargs)
+        self.core = VehicleEnvCore(vehicle, num_envs, **kwargs)
         self.single_observation_space = self.core.observation_space()
         self.single_action_space = self.core.action_space()
         self.observation_space = batch_space(self.single_observation_space, num_envs)

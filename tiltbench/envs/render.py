@@ -1,10 +1,20 @@
-"""Drawing the vehicles for ``render_mode="rgb_array"`` / ``"human"`` (matplotlib)."""
+"""Drawing the vehicles for ``render_mode="rgb_array"`` / ``"human"`` (matplotlib).
+
+Two views, chosen by the vehicle's profile (:class:`~tiltbench.vehicles.profile.
+RenderProfile`): ``"bench"`` (the PVTOL beam) and ``"body"`` (a rigid body in top and side
+views, with the rotors the profile describes). matplotlib is imported on the first frame, so
+environments that never render do not pay for it.
+"""
 
 from __future__ import annotations
 
 from typing import Any
 
 import numpy as np
+
+from tiltbench.vehicles import frames as fr
+from tiltbench.vehicles.backend import NUMPY
+from tiltbench.vehicles.profile import get_profile
 
 
 def _figure_to_array(fig: Any) -> np.ndarray:
@@ -86,8 +96,8 @@ def render_body(vehicle: Any, x: np.ndarray, u: np.ndarray, reference: np.ndarra
                 fig: Any = None, human: bool = False) -> tuple[np.ndarray, Any]:
     """Top (x–y) and side (x–z) views of a 6-DOF vehicle with its rotors' thrust vectors.
 
-    Works from ``pseudo_control``-independent geometry: the body axes from the Euler angles
-    and, for the quad-plane, each rotor's position and thrust direction (seed 001 eq. 27).
+    Works from geometry alone: the body axes from the Euler angles and, where the profile
+    gives them, each rotor's position and thrust vector in body axes.
     """
     import matplotlib
 
@@ -95,13 +105,11 @@ def render_body(vehicle: Any, x: np.ndarray, u: np.ndarray, reference: np.ndarra
         matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
 
-    from tiltbench.vehicles import frames as fr
-    from tiltbench.vehicles.backend import NUMPY
+    rotors = get_profile(vehicle).render.rotors
 
     if fig is None:
         fig, _ = plt.subplots(1, 2, figsize=(6.4, 3.2), dpi=80)
     reb = np.array(fr.r_eb(NUMPY, x[6], x[7], x[8]), dtype=float)
-    p = vehicle.params
     for ax, (i, j), title in zip(fig.axes, ((1, 0), (0, 2)), ("top (east, north)",
                                                               "side (north, down)"),
                                  strict=True):
@@ -117,14 +125,13 @@ def render_body(vehicle: Any, x: np.ndarray, u: np.ndarray, reference: np.ndarra
                      fontsize=8)
         err = reference[:3] - x[:3] if reference.shape[0] >= 3 else np.zeros(3)
         ax.plot(err[i], err[j], "x", color="0.5")  # the target, relative to the vehicle
-        if vehicle.name == "quadplane":
-            for k, pos in enumerate(p.rotor_positions):
-                pe = reb @ np.array(pos)
-                rbp = np.array(fr.r_bp(NUMPY, u[4 + k], u[8 + k]), dtype=float)
-                thrust = reb @ (rbp @ np.array([0.0, 0.0, -1.0]))
-                scale = 0.5 * (u[k] / p.omega_max) ** 2
+        if rotors is not None:
+            positions, thrusts = rotors(vehicle, u)
+            for pos, thrust_b in zip(positions, thrusts, strict=True):
+                pe = reb @ pos
+                thrust = reb @ thrust_b
                 ax.plot([0, pe[i]], [0, pe[j]], color="k", lw=2)
-                ax.arrow(pe[i], pe[j], scale * thrust[i], scale * thrust[j], width=0.01,
+                ax.arrow(pe[i], pe[j], thrust[i], thrust[j], width=0.01,
                          color="tab:red", length_includes_head=True)
         else:
             nose = reb @ np.array([0.6, 0.0, 0.0])
@@ -134,7 +141,19 @@ def render_body(vehicle: Any, x: np.ndarray, u: np.ndarray, reference: np.ndarra
 
 def render_vehicle(vehicle: Any, x: np.ndarray, u: np.ndarray, reference: np.ndarray,
                    fig: Any = None, human: bool = False) -> tuple[np.ndarray, Any]:
-    """The renderer of a vehicle's environment."""
-    if vehicle.name == "pvtol":
-        return render_pvtol(vehicle, x, u, reference, fig, human)
-    return render_body(vehicle, x, u, reference, fig, human)
+    """The renderer the vehicle's profile names."""
+    view = get_profile(vehicle).render.view
+    if view not in VIEWS:
+        raise ValueError(f"view: unknown render view {view!r}; choose from {sorted(VIEWS)}")
+    return VIEWS[view](vehicle, x, u, reference, fig, human)
+
+
+VIEWS = {"bench": render_pvtol, "body": render_body}
+"""Render views by name (:attr:`~tiltbench.vehicles.profile.RenderProfile.view`)."""
+
+
+def close_figure(fig: Any) -> None:
+    """Close a figure a renderer made."""
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)

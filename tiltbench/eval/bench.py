@@ -19,9 +19,24 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from tqdm import tqdm
 
 from tiltbench import __version__
-from tiltbench.eval.runs import SCENARIOS, SIZES, RunSpec, build_allocator, execute_run
+from tiltbench.allocators.neural import shipped_model_path
+from tiltbench.eval.coupling import coupling_matrix
+from tiltbench.eval.local_minima import local_minimum_study
+from tiltbench.eval.report import write_report
+from tiltbench.eval.runs import (
+    SIZES,
+    RunSpec,
+    build_allocator,
+    execute_run,
+    policy_vehicle,
+    scenario,
+    scenario_names,
+)
+from tiltbench.vehicles import available_vehicles, get_profile, make_vehicle
+from tiltbench.vehicles.profile import registered_profiles
 
 
 @dataclass(frozen=True)
@@ -45,48 +60,44 @@ class Preset:
     local_minima: bool = False
 
 
-QUADPLANE_PAPER = ("piu", "wls", "wls_identity", "wls_local_10", "wls_local_5", "sqp")
-"""Seed 001 Table 4's allocators (``neural`` joins when a shipped model exists)."""
-
-PRESETS: dict[str, Preset] = {
-    "pvtol-paper": Preset(
-        "pvtol-paper", "seed 000 §3.1: mixer vs svd (and sqp, neural), pitch- and yaw-varying "
-        "(Table 5, Figs. 9-13)",
-        {"pvtol": ("mixer", "svd", "sqp")}, {"pvtol": ("pitch_steps", "yaw_steps")}),
-    "quadplane-paper": Preset(
-        "quadplane-paper", "seed 001 §4.4-4.5: INDI with each allocator of Table 4 on the "
-        "attitude/altitude/position manoeuvre (Figs. 12-14)",
-        {"quadplane": QUADPLANE_PAPER}, {"quadplane": ("manoeuvre",)}),
-    "tiltrotor-paper": Preset(
-        "tiltrotor-paper", "seed 002 §V.B: generalised inverse vs nullspace minimum energy over "
-        "the VTOL -> transition -> level profile (energy per phase, RCAI, Figs. 16-22)",
-        {"tiltrotor": ("gi", "nullspace", "sqp")}, {"tiltrotor": ("transition",)}),
-    "monte-carlo": Preset(
+def _profile_presets() -> dict[str, Preset]:
+    """One preset per vehicle profile that declares one (its paper's runs), then the studies."""
+    out: dict[str, Preset] = {}
+    for vname, prof in registered_profiles().items():
+        if prof.flight.preset is None:
+            continue
+        name, desc, allocs, scens = prof.flight.preset
+        out[name] = Preset(name, desc, {vname: tuple(allocs)}, {vname: tuple(scens)})
+    out["monte-carlo"] = Preset(
         "monte-carlo", "seed 001 §5: does SQP started at u0 find the best local minimum "
-        "(reduced size)", coupling=False, local_minima=True),
-}
-PRESETS["all"] = Preset(
-    "all", "every preset above (the default)",
-    {k: v for p in PRESETS.values() for k, v in p.allocators.items()},
-    {k: v for p in PRESETS.values() for k, v in p.scenarios.items()}, local_minima=True)
+        "(reduced size)", coupling=False, local_minima=True)
+    out["all"] = Preset(
+        "all", "every preset above (the default)",
+        {k: v for p in out.values() for k, v in p.allocators.items()},
+        {k: v for p in out.values() for k, v in p.scenarios.items()}, local_minima=True)
+    return out
+
+
+PRESETS: dict[str, Preset] = _profile_presets()
+"""The presets: each vehicle profile's paper preset, ``monte-carlo`` and ``all``."""
+
+LOCAL_MINIMA_VEHICLE = "quadplane"
+"""The vehicle of the local-minimum study (seed 001 §5 studies its quad-plane)."""
 
 LOCAL_MINIMA_SIZE = {"full": (100, 20), "tiny": (4, 3)}
 """(tests, random starts) of the local-minimum study per size (the seed: 7000 × 300)."""
 
 
 def _with_neural(preset: Preset) -> Preset:
-    """Add the learned allocators to each vehicle whose shipped model exists.
+    """Add the learned allocators of each vehicle's profile when its shipped model exists.
 
-    ``neural`` everywhere (compared with ``sqp``, its teacher), ``neural_refined`` on the
-    quad-plane.
+    ``neural`` everywhere (compared with ``sqp``, its teacher), ``neural_refined`` where the
+    profile lists it (the quad-plane).
     """
-    from tiltbench.allocators.neural import shipped_model_path
-
     allocs = dict(preset.allocators)
     for v, names in allocs.items():
         if shipped_model_path(v).exists():
-            extra = ("neural", "neural_refined") if v == "quadplane" else ("neural",)
-            allocs[v] = (*names, *extra)
+            allocs[v] = (*names, *get_profile(v).allocation.learned)
     return Preset(preset.name, preset.description, allocs, preset.scenarios, preset.coupling,
                   preset.local_minima)
 
@@ -116,21 +127,20 @@ def plan_runs(preset: str = "all", vehicles: list[str] | None = None,
     p = _with_neural(PRESETS[preset])
     veh_names = list(p.allocators)
     if vehicles:
-        unknown = [v for v in vehicles if v not in SCENARIOS]
+        unknown = [v for v in vehicles if v not in available_vehicles()]
         if unknown:
-            raise ValueError(f"vehicles: unknown {unknown}; choose from {sorted(SCENARIOS)}")
+            raise ValueError(f"vehicles: unknown {unknown}; choose from {available_vehicles()}")
         veh_names = [v for v in vehicles if v in p.allocators or allocators]
     runs = []
     for v in veh_names:
         allocs = tuple(allocators) if allocators else p.allocators.get(v, ())
-        scens = p.scenarios.get(v, tuple(SCENARIOS[v]))
+        scens = p.scenarios.get(v, tuple(scenario_names(v)))
         if scenarios:
-            unknown = [s for s in scenarios if not any(s in SCENARIOS[w] for w in SCENARIOS)]
+            known = {s for w in available_vehicles() for s in scenario_names(w)}
+            unknown = [s for s in scenarios if s not in known]
             if unknown:
                 raise ValueError(f"scenarios: unknown {unknown}")
-            scens = tuple(s for s in scenarios if s in SCENARIOS[v])
-        from tiltbench.vehicles import make_vehicle
-
+            scens = tuple(s for s in scenarios if s in scenario_names(v))
         vehicle = make_vehicle(v)
         for a in allocs:
             try:
@@ -150,8 +160,6 @@ def plan_policy_runs(policies: list[str], preset: Preset, scenarios: list[str] |
     Raises:
         ValueError: for a folder that holds no trained policy.
     """
-    from tiltbench.eval.runs import policy_vehicle
-
     out = []
     for folder in policies:
         try:
@@ -159,13 +167,15 @@ def plan_policy_runs(policies: list[str], preset: Preset, scenarios: list[str] |
         except (OSError, KeyError, ValueError) as exc:
             raise ValueError(f"policy: {folder} is not a `tiltbench train` folder ({exc})") \
                 from exc
-        scens = preset.scenarios.get(v, tuple(SCENARIOS[v]))
+        scens = preset.scenarios.get(v, tuple(scenario_names(v)))
         if scenarios:
-            scens = tuple(s for s in scenarios if s in SCENARIOS[v])
+            scens = tuple(s for s in scenarios if s in scenario_names(v))
         label = "policy:" + Path(folder).name
+        env_channels = get_profile(v).env.channels
         for s in scens:
-            if v == "tiltrotor" and s == "transition":
-                continue  # the transition profile is a classical-loop scenario, not an episode
+            if scenario(v, s).channels != env_channels:
+                continue  # e.g. the tiltrotor transition: a classical-loop scenario, whose
+                # references the environment does not observe
             for seed in range(seeds):
                 out.append((RunSpec(v, label, s, seed, size), folder))
     return out
@@ -178,8 +188,6 @@ def _run_all(runs: list[RunSpec], jobs: int, progress: bool,
     results: list[dict[str, Any] | None] = [None] * len(runs)
     bar = None
     if progress:
-        from tqdm import tqdm
-
         bar = tqdm(total=len(runs) + len(policy_runs), desc="benchmark runs", unit="run")
     if jobs > 1 and len(runs) > 1:
         with ProcessPoolExecutor(max_workers=jobs) as pool:
@@ -203,9 +211,6 @@ def _run_all(runs: list[RunSpec], jobs: int, progress: bool,
 
 
 def _coupling_study(preset: Preset, runs: list[RunSpec]) -> dict[str, dict[str, Any]]:
-    from tiltbench.eval.coupling import coupling_matrix
-    from tiltbench.vehicles import make_vehicle
-
     out: dict[str, dict[str, Any]] = {}
     for v in dict.fromkeys(r.vehicle for r in runs):
         vehicle = make_vehicle(v)
@@ -218,11 +223,10 @@ def _coupling_study(preset: Preset, runs: list[RunSpec]) -> dict[str, dict[str, 
 
 
 def _local_minima(size: str, progress: bool) -> dict[str, Any]:
-    from tiltbench.eval.local_minima import local_minimum_study
-
     n_tests, n_starts = LOCAL_MINIMA_SIZE[size]
     t0 = time.perf_counter()
-    study = local_minimum_study(n_tests, n_starts, seed=0, progress=progress)
+    study = local_minimum_study(n_tests, n_starts, seed=0, progress=progress,
+                                vehicle=make_vehicle(LOCAL_MINIMA_VEHICLE))
     ratio = study.cost_u0 / np.maximum(study.cost_best, 1e-300)
     return {"n_tests": n_tests, "n_starts": n_starts,
             "fraction_within_10pct": study.fraction_within(0.10),
@@ -275,12 +279,10 @@ def run_bench(preset: str = "all", *, vehicles: list[str] | None = None,
     }
     if p.coupling and runs:
         doc["coupling"] = _coupling_study(p, runs)
-    if p.local_minima and (not vehicles or "quadplane" in vehicles):
+    if p.local_minima and (not vehicles or LOCAL_MINIMA_VEHICLE in vehicles):
         doc["local_minima"] = _local_minima(size, progress)
     doc["wall_s"] = time.perf_counter() - t0
     if out is not None:
-        from tiltbench.eval.report import write_report
-
         folder = Path(out)
         folder.mkdir(parents=True, exist_ok=True)
         tmp = folder / "results.json.tmp"

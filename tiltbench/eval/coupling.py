@@ -1,4 +1,4 @@
-"""Open-loop coupling matrix: what a unit demand on one axis does to every axis (DESIGN §7).
+"""Open-loop coupling matrix: what a unit demand on one axis does to every axis.
 
 At each operating point ``(x, u0)`` (the vehicle's trims), the allocator is asked for
 ``v = f(x, u0) + s_j e_j`` — a step of ``s_j`` on axis ``j`` alone — and the achieved change
@@ -13,23 +13,20 @@ import numpy as np
 
 from tiltbench.allocators.base import Allocator
 from tiltbench.vehicles.base import Vehicle
+from tiltbench.vehicles.profile import get_profile
 
-DEMAND_SCALE = {"pvtol": (0.025, 0.025), "quadplane": (1.25, 1.25, 1.25, 5.0, 5.0, 5.0),
-                "tiltrotor": (7.5, 3.75, 2.5)}
-"""Unit demand per axis: a quarter of each environment's ``pseudo_scale`` (N m for the PVTOL
-and the tiltrotor; m/s² and rad/s² for the quad-plane)."""
+
+def demand_scale(vehicle: Vehicle) -> np.ndarray:
+    """Unit demand per axis: a quarter of the environment's ``pseudo_scale`` (its profile)."""
+    return 0.25 * np.asarray(get_profile(vehicle).env.pseudo_scale, dtype=float)
 
 
 def operating_points(vehicle: Vehicle) -> list[tuple[str, np.ndarray, np.ndarray]]:
     """``(name, x, u0)`` at which the matrix is measured.
 
-    The hover trim; for the tiltrotor the trim of every flight phase.
+    The profile's points: the trim by default, for the tiltrotor every flight phase's trim.
     """
-    if vehicle.name == "tiltrotor":
-        from tiltbench.vehicles.tiltrotor import PHASES
-
-        return [(ph, *vehicle.trim(ph)) for ph in PHASES]
-    return [("hover", *vehicle.trim())]
+    return get_profile(vehicle).flight.points(vehicle)
 
 
 def coupling_matrix(vehicle: Vehicle, allocator: Allocator,
@@ -39,13 +36,13 @@ def coupling_matrix(vehicle: Vehicle, allocator: Allocator,
     Args:
         vehicle: The vehicle.
         allocator: The allocator (called without rate bounds).
-        scale: Demand step per axis, ``(n_v,)`` (default :data:`DEMAND_SCALE`).
+        scale: Demand step per axis, ``(n_v,)`` (default :func:`demand_scale`).
 
     Returns:
         ``{point name: (n_v, n_v) matrix, …, "mean": mean over the points}``; entry ``(i, j)``
         is the achieved change on axis ``i`` per unit demanded on axis ``j``.
     """
-    s = np.asarray(DEMAND_SCALE[vehicle.name] if scale is None else scale, dtype=float)
+    s = np.asarray(demand_scale(vehicle) if scale is None else scale, dtype=float)
     if s.shape != (vehicle.n_v,) or np.any(s <= 0):
         raise ValueError(f"scale: expected {vehicle.n_v} positive values")
     out: dict[str, np.ndarray] = {}

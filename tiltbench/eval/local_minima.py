@@ -1,6 +1,7 @@
 """The local-minimum study of seed 001 §5: does SQP started at ``u0`` find the best minimum?
 
-For random states, actuator states and demands over seed 001 Table 5, the ``sqp`` allocator is
+For random states, actuator states and demands over seed 001 Table 5 (the quad-plane profile's
+sampling ranges; any vehicle with a sampling profile can be studied), the ``sqp`` allocator is
 run from the current actuators ``u0`` and from many random start points; the study records the
 eq. 9 cost of each, the residual norms and the scaled displacement ``|u_n − u_n0|`` (Figs. 15
 and 16). The seed reports that the ``u0`` start is within 10 % of the best cost in 98.6 % of
@@ -12,38 +13,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from tqdm import tqdm
 
 from tiltbench.allocators import make_allocator
 from tiltbench.allocators.sqp import SQPAllocator
-from tiltbench.vehicles import make_vehicle
+from tiltbench.vehicles import get_profile, make_vehicle
 from tiltbench.vehicles.base import Vehicle
-
-
-def sample_table5(vehicle: Vehicle, rng: np.random.Generator,
-                  n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """States, actuators and demands over seed 001 Table 5.
-
-    Randomised: rotor speeds 150–950 rad/s, elevation −90°…25°, azimuth ±45°, linear and
-    angular acceleration increments ±5 (m/s², rad/s²), pitch and roll ±20°, forward speed
-    0–3 m/s. Constant: body rates, lateral and vertical speed and yaw zero.
-
-    Returns:
-        ``(x, u0, v)`` of shapes ``(n, 12)``, ``(n, 12)``, ``(n, 6)``; ``v`` is the absolute
-        demand ``f(x, u0) + Δ``.
-    """
-    if vehicle.name != "quadplane":
-        raise ValueError("vehicle: Table 5 describes the quad-plane")
-    x = np.zeros((n, 12))
-    x[:, 6] = np.radians(rng.uniform(-20, 20, n))
-    x[:, 7] = np.radians(rng.uniform(-20, 20, n))
-    x[:, 3] = rng.uniform(0, 3, n)
-    u0 = np.column_stack([
-        rng.uniform(150, 950, (n, 4)),
-        np.radians(rng.uniform(-90, 25, (n, 4))),
-        np.radians(rng.uniform(-45, 45, (n, 4))),
-    ])
-    dv = rng.uniform(-5, 5, (n, 6))
-    return x, u0, vehicle.pseudo_control(x, u0) + dv
 
 
 @dataclass(frozen=True)
@@ -90,20 +65,23 @@ def local_minimum_study(n_tests: int = 100, n_starts: int = 30, seed: int = 0,
         n_starts: Random start points per draw (the seed: 300).
         seed: Seed of the random generator.
         progress: Show a progress bar.
-        vehicle: Quad-plane model (default Gen-2).
+        vehicle: The vehicle (default the Gen-2 quad-plane of the seed); its profile's sampler
+            draws the tests.
         **sqp_options: Options for the ``sqp`` allocator.
     """
     veh = vehicle or make_vehicle("quadplane")
     rng = np.random.default_rng(seed)
     alloc = make_allocator("sqp", veh, **sqp_options)
-    assert isinstance(alloc, SQPAllocator)
-    x, u0, v = sample_table5(veh, rng, n_tests)
+    if not isinstance(alloc, SQPAllocator):
+        raise TypeError("sqp: the registry's 'sqp' is not the SQP allocator")
+    sampling = get_profile(veh).sampling
+    if sampling is None:
+        raise ValueError(f"vehicle: the {veh.name} profile has no sampling ranges")
+    x, u0, v = sampling.sample(veh, rng, n_tests)
     g = alloc.scale
     out = {k: np.empty(n_tests) for k in LocalMinimaStudy.__dataclass_fields__}
     iterator = range(n_tests)
     if progress:
-        from tqdm import tqdm
-
         iterator = tqdm(iterator, desc="local-minimum study", unit="test")
     for i in iterator:
         starts = rng.uniform(veh.lower, veh.upper, size=(n_starts, veh.n_u))

@@ -14,6 +14,10 @@ from typing import Any
 
 import numpy as np
 
+from tiltbench.allocators.edms import attainable_max, rcai
+from tiltbench.eval.metrics import ANGLE_CHANNELS, percent_change
+from tiltbench.vehicles import get_profile, make_vehicle
+
 UNITS = ("MSE: deg² (angles), m² (positions), (m/s)² (speeds). Residual RMS: norm of "
          "allocated − demanded pseudo-control (N m; quad-plane m/s² and rad/s²). Saturation: "
          "share of samples with a command at a bound. Tilt variation: Σ|Δ tilt command| per "
@@ -62,15 +66,13 @@ def _nominal(runs: list[dict[str, Any]], vehicle: str) -> list[dict[str, Any]]:
     return [r for r in runs if r["vehicle"] == vehicle and r["seed"] == 0 and not r["error"]]
 
 
-def _pvtol_section(runs: list[dict[str, Any]]) -> list[str]:
-    from tiltbench.eval.metrics import percent_change
-
-    nom = _nominal(runs, "pvtol")
+def _mixer_vs_svd_section(runs: list[dict[str, Any]], vehicle: str) -> list[str]:
+    nom = _nominal(runs, vehicle)
     by = {(r["scenario"], r["allocator"]): r["metrics"] for r in nom}
     if not ({"mixer", "svd"} <= {a for _, a in by}):
         return []
     rows, reading = [], []
-    for scen in ("pitch_steps", "yaw_steps"):
+    for scen in dict.fromkeys(r["scenario"] for r in nom):
         if (scen, "mixer") not in by or (scen, "svd") not in by:
             continue
         mm, ms = by[scen, "mixer"], by[scen, "svd"]
@@ -90,8 +92,8 @@ def _pvtol_section(runs: list[dict[str, Any]]) -> list[str]:
             "decentralised mixer in both experiments (its Table 5).", ""]
 
 
-def _quadplane_section(runs: list[dict[str, Any]]) -> list[str]:
-    nom = _nominal(runs, "quadplane")
+def _tilts_section(runs: list[dict[str, Any]], vehicle: str) -> list[str]:
+    nom = _nominal(runs, vehicle)
     if not nom:
         return []
     rows = []
@@ -116,11 +118,11 @@ def _quadplane_section(runs: list[dict[str, Any]]) -> list[str]:
             "bounded oscillation with the local tilting constraint.", ""]
 
 
-def _tiltrotor_section(runs: list[dict[str, Any]]) -> list[str]:
-    nom = {r["allocator"]: r["metrics"] for r in _nominal(runs, "tiltrotor")}
+def _energy_section(runs: list[dict[str, Any]], vehicle: str) -> list[str]:
+    nom = {r["allocator"]: r["metrics"] for r in _nominal(runs, vehicle)}
     if not nom:
         return []
-    phases = ["vtol", "transition_1", "transition_2", "transition_3", "level"]
+    phases = _phases(nom.values())
     rows = []
     for a, m in nom.items():
         e = m.get("energy_by_phase_j", {})
@@ -143,6 +145,19 @@ def _tiltrotor_section(runs: list[dict[str, Any]]) -> list[str]:
                        f"allocation energy than the generalised inverse ({100 * (1 - tb / ta):.1f}"
                        " % of the total), against the seed's 63.5 %.")
     return [*out, ""]
+
+
+def _phases(metrics: Any) -> list[str]:
+    """Flight phases in the order the runs met them (energy by phase)."""
+    out: dict[str, None] = {}
+    for m in metrics:
+        out.update(dict.fromkeys(m.get("energy_by_phase_j", {})))
+    return list(out)
+
+
+SECTIONS = {"seed000_table5": _mixer_vs_svd_section, "seed001_table4": _tilts_section,
+            "seed002_energy": _energy_section}
+"""Report sections a profile may name in ``flight.report`` (each compares a seed's table)."""
 
 
 def _monte_carlo_section(doc: dict[str, Any]) -> list[str]:
@@ -180,7 +195,10 @@ def write_report(doc: dict[str, Any], series: list[dict[str, Any] | None], folde
              f"{len(runs)} runs in {doc['wall_s']:.0f} s (size {doc['size']}, "
              f"{doc['seeds']} seed(s): seed 0 nominal actuators, others randomised).", "",
              f"Command: `{doc['command'] or 'tiltbench bench'}`", "", UNITS, ""]
-    lines += _pvtol_section(runs) + _quadplane_section(runs) + _tiltrotor_section(runs)
+    for v in dict.fromkeys(r["vehicle"] for r in runs):
+        for kind in get_profile(v).flight.report:
+            if kind in SECTIONS:
+                lines += SECTIONS[kind](runs, v)
     lines += _monte_carlo_section(doc)
     lines += ["## Every run", "",
               _table(["vehicle", "allocator", "scenario", "seed", "success", "tracking MSE",
@@ -189,7 +207,7 @@ def write_report(doc: dict[str, Any], series: list[dict[str, Any] | None], folde
                      _summary_rows(runs)), ""]
     if failed:
         lines += [f"{len(failed)} run(s) failed (left the envelope, raised, or tracked worse "
-                  "than the bounds of `tiltbench.eval.runs.SUCCESS_BOUNDS`): "
+                  "than the profile's `flight.success_bounds`): "
                   + ", ".join(f"{r['vehicle']}/{r['allocator']}/{r['scenario']}/seed "
                               f"{r['seed']}" for r in failed) + ".", ""]
     if figures:
@@ -220,89 +238,12 @@ def draw_plots(doc: dict[str, Any], series: list[dict[str, Any] | None],
         plt.close(fig)
         paths.append(path)
 
-    for scen in ("pitch_steps", "yaw_steps"):  # seed 000 Figs. 9-13
-        sel = [(r, s) for r, s in pairs if r["vehicle"] == "pvtol" and r["scenario"] == scen]
-        if not sel:
-            continue
-        fig, axes = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
-        for k, ch in enumerate(sel[0][1]["channels"]):
-            axes[k].plot(sel[0][1]["t"], np.degrees(sel[0][1]["reference"][:, k]), "k--",
-                         lw=1, label="reference")
-            for r, s in sel:
-                axes[k].plot(s["t"], np.degrees(s["measured"][:, k]), label=r["allocator"])
-            axes[k].set_ylabel(f"{ch} [deg]")
-        axes[0].legend()
-        axes[-1].set_xlabel("t [s]")
-        axes[0].set_title(f"PVTOL {scen}: PID (seed 000 Table 3 gains)")
-        save(fig, f"pvtol_{scen}")
-
-    sel = [(r, s) for r, s in pairs if r["vehicle"] == "quadplane"]
-    if sel:  # seed 001 Figs. 12-14
-        fig, axes = plt.subplots(len(sel), 1, figsize=(8, 1.8 * len(sel) + 0.6), sharex=True,
-                                 squeeze=False)
-        for ax, (r, s) in zip(axes[:, 0], sel, strict=True):
-            ax.plot(s["t"], np.degrees(s["u_command"][:, 4:8]), lw=0.8)
-            ax.plot(s["t"], np.degrees(s["u_command"][:, 8:12]), lw=0.8, ls=":")
-            ax.set_ylabel(f"{r['allocator']}\n[deg]")
-        axes[0, 0].set_title("Quad-plane tilt commands (elevation solid, azimuth dotted)")
-        axes[-1, 0].set_xlabel("t [s]")
-        save(fig, "quadplane_tilts")
-        fig, axes = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
-        for r, s in sel:
-            err = s["measured"] - s["reference"]
-            axes[0].plot(s["t"], np.linalg.norm(err[:, :3], axis=1), label=r["allocator"])
-            axes[1].plot(s["t"], np.degrees(np.linalg.norm(err[:, 3:5], axis=1)))
-        axes[0].set_ylabel("position error [m]")
-        axes[1].set_ylabel("attitude error [deg]")
-        axes[0].legend(fontsize=7, ncol=3)
-        axes[-1].set_xlabel("t [s]")
-        save(fig, "quadplane_tracking")
-
-    sel = [(r, s) for r, s in pairs if r["vehicle"] == "tiltrotor"]
-    if sel:  # seed 002 Figs. 14-22
-        s0 = sel[0][1]
-        fig, axes = plt.subplots(3, 1, figsize=(8, 6), sharex=True)
-        axes[0].plot(s0["t"], s0["tilt_deg"], label="rotor tilt [deg]")
-        axes[0].plot(s0["t"], s0["airspeed"], label="airspeed [m/s]")
-        axes[0].plot(s0["t"], -s0["measured"][:, 3], label="altitude [m]")
-        axes[0].legend(fontsize=7)
-        for r, s in sel:
-            axes[1].plot(s["t"], np.degrees(s["measured"][:, 1]), label=r["allocator"])
-        axes[1].plot(s0["t"], np.degrees(s0["reference"][:, 1]), "k--", lw=1)
-        axes[1].set_ylabel("pitch [deg]")
-        axes[1].legend(fontsize=7)
-        names = ["T_n", "T_b", "A_b", "A_t", "A_d"]
-        for r, s in sel:
-            ls = "-" if r["allocator"] == "nullspace" else ":"
-            for j, nm in enumerate(names, start=1):
-                val = s["u"][:, j] * (1.0 if j <= 2 else np.degrees(1.0))
-                axes[2].plot(s["t"], val, ls=ls, lw=0.9, color=f"C{j}",
-                             label=nm if r is sel[0][0] else None)
-        axes[2].set_ylabel("N / deg")
-        axes[2].legend(fontsize=7, ncol=5)
-        axes[2].set_title("effectors (nullspace solid, others dotted)", fontsize=8)
-        axes[-1].set_xlabel("t [s]")
-        save(fig, "tiltrotor_transition")
-        fig, ax = plt.subplots(figsize=(7, 3.5))
-        phases = ["vtol", "transition_1", "transition_2", "transition_3", "level"]
-        w = 0.8 / len(sel)
-        for k, (r, _) in enumerate(sel):
-            e = r["metrics"].get("allocation_energy_by_phase_j", {})
-            ax.bar(np.arange(5) + k * w, [e.get(p, 0.0) / 1e3 for p in phases], w,
-                   label=r["allocator"])
-        ax.set_xticks(np.arange(5) + 0.4 - w / 2, phases, fontsize=8)
-        ax.set_ylabel("allocation energy [kJ]")
-        ax.legend()
-        save(fig, "tiltrotor_energy")
-        fig, ax = plt.subplots(figsize=(7, 3))
-        ax.plot(s0["t"], rcai_along(s0), label=["T_b (pitch)", "A_t (pitch)"])
-        ax.axhline(50, color="k", lw=0.8, ls="--")
-        ax.set_ylabel("RCAI [%]")
-        ax.set_xlabel("t [s]")
-        ax.set_ylim(-100, 100)
-        ax.legend()
-        ax.set_title("Remaining control ability for the 15 N m pitch demand (eq. 15)")
-        save(fig, "tiltrotor_rcai")
+    for v in dict.fromkeys(r["vehicle"] for r, _ in pairs):
+        sel = [(r, sr) for r, sr in pairs if r["vehicle"] == v]
+        for kind in get_profile(v).flight.report:
+            if kind in FIGURES:
+                for fig, name in FIGURES[kind](v, sel):
+                    save(fig, name)
 
     for v, mats in doc.get("coupling", {}).items():
         allocs = [a for a in mats if a != "axes"]
@@ -329,26 +270,156 @@ def draw_plots(doc: dict[str, Any], series: list[dict[str, Any] | None],
     return paths
 
 
-def rcai_along(series: dict[str, Any]) -> np.ndarray:
-    """RCAI [%] of ``T_b`` and ``A_t`` alone for the seed's 15 N m pitch demand along a run.
+def rcai_along(veh: Any, series: dict[str, Any], effectors: tuple[str, str],
+               channel: int = 1) -> np.ndarray:
+    """RCAI [%] of two effectors alone for the seed's 15 N m demand along a run (eq. 15).
 
     Args:
-        series: A tiltrotor run's series (with ``x`` and ``u``).
+        veh: The vehicle.
+        series: A run's series (with ``x`` and ``u``).
+        effectors: The effector names (the tiltrotor's pitch pair ``T_b``, ``A_t``).
+        channel: The pseudo-control row (pitch).
 
     Returns:
         ``(N, 2)`` percentages (clipped below at −100).
     """
-    from tiltbench.allocators.edms import attainable_max, rcai
-    from tiltbench.vehicles import make_vehicle
-
-    veh = make_vehicle("tiltrotor")
     jac = veh.effectiveness(series["x"], series["u"])
     out = np.empty((len(series["t"]), 2))
+    idx = [veh.actuator_names.index(n) for n in effectors]
     for k in range(len(out)):
-        for c, j in enumerate((2, 4)):  # T_b, A_t on the pitch row
-            col = jac[k, 1, j:j + 1]
+        for c, j in enumerate(idx):
+            col = jac[k, channel, j:j + 1]
             cur = float(col[0] * series["u"][k, j])
             xi = attainable_max(col, series["u"][k, j:j + 1], veh.lower[j:j + 1],
                                 veh.upper[j:j + 1], cur)
             out[k, c] = max(100.0 * rcai(15.0, xi), -100.0)
     return out
+
+
+def _steps_figures(vehicle: str, sel: list[tuple[dict, dict]]) -> list[tuple[Any, str]]:
+    """Per scenario: every channel's reference and each allocator's response.
+
+    Seed 000 Figs. 9-13 for the PVTOL.
+    """
+    import matplotlib.pyplot as plt
+
+    out = []
+    for scen in dict.fromkeys(r["scenario"] for r, _ in sel):
+        runs = [(r, s) for r, s in sel if r["scenario"] == scen]
+        chans = runs[0][1]["channels"]
+        fig, axes = plt.subplots(len(chans), 1, figsize=(8, 1.6 + 1.7 * len(chans)),
+                                 sharex=True, squeeze=False)
+        axes = axes[:, 0]
+        for k, ch in enumerate(chans):
+            f = np.degrees(1.0) if ch in ANGLE_CHANNELS else 1.0
+            unit = "deg" if ch in ANGLE_CHANNELS else "m"
+            axes[k].plot(runs[0][1]["t"], f * runs[0][1]["reference"][:, k], "k--", lw=1,
+                         label="reference")
+            for r, s in runs:
+                axes[k].plot(s["t"], f * s["measured"][:, k], label=r["allocator"])
+            axes[k].set_ylabel(f"{ch} [{unit}]")
+        axes[0].legend(fontsize=7, ncol=4)
+        axes[-1].set_xlabel("t [s]")
+        ctrl = get_profile(vehicle).flight.controller
+        axes[0].set_title(f"{vehicle} {scen}: {ctrl}")
+        out.append((fig, f"{vehicle}_{scen}"))
+    return out
+
+
+def _tilt_figures(vehicle: str, sel: list[tuple[dict, dict]]) -> list[tuple[Any, str]]:
+    """Tilt commands and tracking errors per allocator (seed 001 Figs. 12-14)."""
+    import matplotlib.pyplot as plt
+
+    veh = make_vehicle(vehicle)
+    tilts = [j for j, unit in enumerate(veh.actuator_units) if unit == "rad"]
+    out = []
+    fig, axes = plt.subplots(len(sel), 1, figsize=(8, 1.8 * len(sel) + 0.6), sharex=True,
+                             squeeze=False)
+    for ax, (r, s) in zip(axes[:, 0], sel, strict=True):
+        half = len(tilts) // 2
+        ax.plot(s["t"], np.degrees(s["u_command"][:, tilts[:half]]), lw=0.8)
+        ax.plot(s["t"], np.degrees(s["u_command"][:, tilts[half:]]), lw=0.8, ls=":")
+        ax.set_ylabel(f"{r['allocator']}\n[deg]")
+    axes[0, 0].set_title(f"{vehicle} tilt commands (first half solid, second dotted: "
+                         f"{', '.join(veh.actuator_names[j] for j in tilts)})", fontsize=8)
+    axes[-1, 0].set_xlabel("t [s]")
+    out.append((fig, f"{vehicle}_tilts"))
+    fig, axes = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
+    for r, s in sel:
+        err = s["measured"] - s["reference"]
+        lin = [k for k, c in enumerate(s["channels"]) if c not in ANGLE_CHANNELS]
+        ang = [k for k, c in enumerate(s["channels"]) if c in ANGLE_CHANNELS]
+        axes[0].plot(s["t"], np.linalg.norm(err[:, lin], axis=1), label=r["allocator"])
+        axes[1].plot(s["t"], np.degrees(np.linalg.norm(err[:, ang], axis=1)))
+    axes[0].set_ylabel("position error [m]")
+    axes[1].set_ylabel("attitude error [deg]")
+    axes[0].legend(fontsize=7, ncol=3)
+    axes[-1].set_xlabel("t [s]")
+    out.append((fig, f"{vehicle}_tracking"))
+    return out
+
+
+def _transition_figures(vehicle: str, sel: list[tuple[dict, dict]]) -> list[tuple[Any, str]]:
+    """Transition states, pitch, effectors, allocation energy per phase and RCAI.
+
+    Seed 002 Figs. 14-22.
+    """
+    import matplotlib.pyplot as plt
+
+    veh = make_vehicle(vehicle)
+    sched = get_profile(vehicle).allocation.schedule
+    out = []
+    s0 = sel[0][1]
+    fig, axes = plt.subplots(3, 1, figsize=(8, 6), sharex=True)
+    axes[0].plot(s0["t"], s0["tilt_deg"], label="rotor tilt [deg]")
+    axes[0].plot(s0["t"], s0["airspeed"], label="airspeed [m/s]")
+    axes[0].plot(s0["t"], -s0["measured"][:, 3], label="altitude [m]")
+    axes[0].legend(fontsize=7)
+    for r, s in sel:
+        axes[1].plot(s["t"], np.degrees(s["measured"][:, 1]), label=r["allocator"])
+    axes[1].plot(s0["t"], np.degrees(s0["reference"][:, 1]), "k--", lw=1)
+    axes[1].set_ylabel("pitch [deg]")
+    axes[1].legend(fontsize=7)
+    held = set(get_profile(vehicle).allocation.hold)
+    effectors = [(j, n) for j, n in enumerate(veh.actuator_names) if n not in held]
+    for r, s in sel:
+        ls = "-" if r is sel[0][0] else ":"
+        for j, nm in effectors:
+            f = np.degrees(1.0) if veh.actuator_units[j] == "rad" else 1.0
+            axes[2].plot(s["t"], s["u"][:, j] * f, ls=ls, lw=0.9, color=f"C{j}",
+                         label=nm if r is sel[0][0] else None)
+    axes[2].set_ylabel("N / deg")
+    axes[2].legend(fontsize=7, ncol=5)
+    axes[2].set_title(f"effectors ({sel[0][0]['allocator']} solid, others dotted)", fontsize=8)
+    axes[-1].set_xlabel("t [s]")
+    out.append((fig, f"{vehicle}_transition"))
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    phases = _phases([r["metrics"] for r, _ in sel])
+    w = 0.8 / len(sel)
+    for k, (r, _) in enumerate(sel):
+        e = r["metrics"].get("allocation_energy_by_phase_j", {})
+        ax.bar(np.arange(len(phases)) + k * w, [e.get(p, 0.0) / 1e3 for p in phases], w,
+               label=r["allocator"])
+    ax.set_xticks(np.arange(len(phases)) + 0.4 - w / 2, phases, fontsize=8)
+    ax.set_ylabel("allocation energy [kJ]")
+    ax.set_xlabel("flight phase")
+    ax.set_title(f"{vehicle}: allocation energy per flight phase")
+    ax.legend()
+    out.append((fig, f"{vehicle}_energy"))
+    if sched is not None and "pitch" in sched.thrust_vectoring:
+        pair = (sched.thrust_vectoring["pitch"], sched.surface["pitch"])
+        fig, ax = plt.subplots(figsize=(7, 3))
+        ax.plot(s0["t"], rcai_along(veh, s0, pair), label=[f"{n} (pitch)" for n in pair])
+        ax.axhline(50, color="k", lw=0.8, ls="--")
+        ax.set_ylabel("RCAI [%]")
+        ax.set_xlabel("t [s]")
+        ax.set_ylim(-100, 100)
+        ax.legend()
+        ax.set_title(f"Remaining control ability for the 15 N m pitch demand (eq. 15), "
+                     f"{sel[0][0]['allocator']}")
+        out.append((fig, f"{vehicle}_rcai"))
+    return out
+
+
+FIGURES = {"steps": _steps_figures, "tilts": _tilt_figures, "transition": _transition_figures}
+"""Report figures a profile may name in ``flight.report``."""

@@ -1,8 +1,9 @@
 """One benchmark run: a vehicle, an allocator variant, a scenario and a seed → metrics.
 
-A :class:`RunSpec` names the run; :func:`execute_run` builds the vehicle's classical closed loop
-(PID on the PVTOL, seed 000; INDI on the quad-plane, seed 001; attitude PID and thrust-vector
-outer loop on the tiltrotor, seed 002), flies the scenario with
+A :class:`RunSpec` names the run; :func:`execute_run` builds the classical closed loop the
+vehicle's profile names (PID on the PVTOL, seed 000; INDI on the quad-plane, seed 001; attitude
+PID and thrust-vector outer loop on the tiltrotor, seed 002; altitude and attitude PIDs on the
+quadrotor), flies the profile's scenario with
 :func:`~tiltbench.control.closed_loop.run_closed_loop` and turns the log into the metrics of
 :mod:`tiltbench.eval.metrics`. Runs are plain data in and out, so they go to worker processes.
 
@@ -13,22 +14,27 @@ several seeds measure robustness to the actuators rather than repeat one number.
 
 from __future__ import annotations
 
+import json
 import time
 from collections import Counter
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
+from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 
 from tiltbench.allocators import make_allocator
 from tiltbench.allocators.base import Allocator
 from tiltbench.control.closed_loop import TrajectoryLog, run_closed_loop
-from tiltbench.envs import scenarios as sc
+from tiltbench.control.registry import classical_controller, classical_outer_loop
 from tiltbench.eval import metrics
-from tiltbench.vehicles import make_vehicle
+from tiltbench.eval.policies import load_agent, rollout, sb3_policy
+from tiltbench.vehicles import available_vehicles, get_profile, make_vehicle
 from tiltbench.vehicles.base import Vehicle
-from tiltbench.vehicles.tiltrotor import state_phase
+from tiltbench.vehicles.profile import env_profile
+from tiltbench.vehicles.scenario import Scenario
 
 SIZES = ("full", "tiny")
 """Run sizes: the seed's scenario, or a few seconds of it (end-to-end checks)."""
@@ -64,9 +70,9 @@ class RunSpec:
     """One run of the benchmark.
 
     Attributes:
-        vehicle: ``"pvtol"``, ``"quadplane"`` or ``"tiltrotor"``.
+        vehicle: A registered vehicle (:func:`~tiltbench.vehicles.available_vehicles`).
         allocator: Variant label (:data:`ALLOCATOR_VARIANTS`) or registry name.
-        scenario: Scenario name of that vehicle (:data:`SCENARIOS`).
+        scenario: Scenario name of that vehicle's profile (``flight.scenarios``).
         seed: 0 = nominal actuators; ``s > 0`` = randomised actuators from ``default_rng(s)``.
         size: ``"full"`` or ``"tiny"``.
     """
@@ -78,59 +84,40 @@ class RunSpec:
     size: str = "full"
 
     def __post_init__(self) -> None:
-        if self.vehicle not in SCENARIOS:
-            raise ValueError(f"vehicle: unknown {self.vehicle!r}; choose from {sorted(SCENARIOS)}")
-        if self.scenario not in SCENARIOS[self.vehicle]:
+        if self.vehicle not in available_vehicles():
+            raise ValueError(f"vehicle: unknown {self.vehicle!r}; choose from "
+                             f"{available_vehicles()}")
+        names = scenario_names(self.vehicle)
+        if self.scenario not in names:
             raise ValueError(f"scenario: {self.scenario!r} is not a {self.vehicle} scenario; "
-                             f"choose from {sorted(SCENARIOS[self.vehicle])}")
+                             f"choose from {names}")
         if self.size not in SIZES:
             raise ValueError(f"size: expected one of {SIZES}, got {self.size!r}")
         if self.seed < 0:
             raise ValueError("seed: must be non-negative")
 
 
-SCENARIOS: dict[str, dict[str, Callable[[str], sc.Scenario]]] = {
-    "pvtol": {
-        "pitch_steps": lambda size: sc.pvtol_pitch_steps(hold=20.0 if size == "full" else 3.0),
-        "yaw_steps": lambda size: sc.pvtol_yaw_steps(hold=20.0 if size == "full" else 3.0),
-    },
-    "quadplane": {
-        "manoeuvre": lambda size: (sc.quadplane_manoeuvre() if size == "full"
-                                   else sc.quadplane_manoeuvre().truncated(3.0)),
-    },
-    "tiltrotor": {
-        "transition": lambda size: (sc.tiltrotor_transition() if size == "full" else
-                                    sc.tiltrotor_transition(hover=1.0, transition=14.0,
-                                                            level=1.0)),
-    },
-}
-"""Scenario factories per vehicle, by size."""
+def scenario_names(vehicle: str) -> list[str]:
+    """The benchmark scenarios of a vehicle's profile."""
+    return sorted(get_profile(vehicle).flight.scenarios)
 
-SUCCESS_BOUNDS: dict[str, dict[str, float]] = {
-    "pvtol": {"theta": 12.0, "psi": 12.0},
-    "quadplane": {"x": 0.5, "y": 0.5, "z": 0.5, "phi": 6.0, "theta": 6.0},
-    "tiltrotor": {"theta": 3.0, "z": 3.0, "vx": 3.0},
-}
-"""Largest RMS tracking error (deg or m, m/s) per channel for a run to count as a success,
-besides staying in the envelope. PVTOL: the 40° steps of seed 000 §3.1 give about 7–8° RMS with
-the seed's PIDs (the transients dominate); 12° flags a loop that no longer settles.
-Quad-plane: 0.5 m and 6° over seed 001 §4.4 (SQP: 0.1 m, 1.5°). Tiltrotor: 3° of pitch, 3 m
-and 3 m/s over the transition."""
 
-TILT_INDICES = {"pvtol": [1, 3], "quadplane": list(range(4, 12)), "tiltrotor": [3, 4, 5]}
-"""Actuators whose command variation is the 'oscillation' metric: rotor tilts (PVTOL δ_i,
-quad-plane elevations and azimuths), the tiltrotor's fan swing and elevons."""
+def scenario(vehicle: str, name: str, size: str = "full") -> Scenario:
+    """A benchmark scenario of a vehicle at a size (``"full"`` or ``"tiny"``)."""
+    return get_profile(vehicle).flight.scenarios[name](size)
+
+
+def tilt_indices(vehicle: Vehicle) -> list[int]:
+    """Actuators whose command variation is the 'oscillation' metric.
+
+    The angles: rotor tilts, the quad-plane's elevations and azimuths, the tiltrotor's fan
+    swing and elevons.
+    """
+    return [j for j, unit in enumerate(vehicle.actuator_units) if unit == "rad"]
+
 
 HIGH_FREQUENCY_HZ = 5.0
 """Cut-off of the high-frequency share of the tilt commands [Hz]."""
-
-
-def _envelope(vehicle: str) -> Callable[[np.ndarray], bool]:
-    if vehicle == "pvtol":
-        return lambda x: abs(x[0]) < np.radians(60.0)
-    if vehicle == "quadplane":
-        return lambda x: abs(x[6]) < 1.2 and abs(x[7]) < 1.2 and abs(x[2]) < 20.0
-    return lambda x: abs(x[6]) < 1.0 and abs(x[7]) < 1.0
 
 
 def fly(spec: RunSpec, allocator: Allocator | None = None) -> TrajectoryLog:
@@ -141,30 +128,22 @@ def fly(spec: RunSpec, allocator: Allocator | None = None) -> TrajectoryLog:
         allocator: Use this allocator instead of building ``spec.allocator`` (e.g. a loaded
             neural model).
     """
-    from tiltbench.control.indi import QuadPlaneINDI
-    from tiltbench.control.pid import PVTOLAttitudeController
-    from tiltbench.control.tiltrotor import TiltrotorAttitudeController, TransitionOuterLoop
-
     vehicle = make_vehicle(spec.vehicle)
+    fp = get_profile(vehicle).flight
     alloc = allocator if allocator is not None else build_allocator(spec.allocator, vehicle)
-    scenario = SCENARIOS[spec.vehicle][spec.scenario](spec.size)
     rng = np.random.default_rng(spec.seed) if spec.seed > 0 else None
-    kw: dict[str, Any] = {"envelope": _envelope(spec.vehicle), "rng": rng,
-                          "actuator_spread": ACTUATOR_SPREAD if spec.seed > 0 else 0.0}
-    if spec.vehicle == "pvtol":
-        controller: Any = PVTOLAttitudeController(vehicle)
-    elif spec.vehicle == "quadplane":
-        controller = QuadPlaneINDI()
-        kw["incremental"] = True
-    else:
-        controller = TiltrotorAttitudeController(vehicle)
-        kw["outer_loop"] = TransitionOuterLoop(vehicle)
-    return run_closed_loop(vehicle, controller, alloc, scenario, **kw)
+    return run_closed_loop(vehicle, classical_controller(vehicle), alloc,
+                           scenario(spec.vehicle, spec.scenario, spec.size),
+                           envelope=fp.inside, rng=rng,
+                           actuator_spread=ACTUATOR_SPREAD if spec.seed > 0 else 0.0,
+                           incremental=fp.incremental,
+                           outer_loop=classical_outer_loop(vehicle))
 
 
 def log_metrics(spec: RunSpec, log: TrajectoryLog, vehicle: Vehicle) -> dict[str, Any]:
     """The benchmark's metrics of a run (units in :mod:`tiltbench.eval.report`)."""
-    tilt = TILT_INDICES[spec.vehicle]
+    fp = get_profile(vehicle).flight
+    tilt = tilt_indices(vehicle)
     out: dict[str, Any] = {
         "cross_coupling_mse": metrics.cross_coupling_mse(log),
         "tracking_mse": metrics.tracking_mse(log),
@@ -178,12 +157,12 @@ def log_metrics(spec: RunSpec, log: TrajectoryLog, vehicle: Vehicle) -> dict[str
         "statuses": dict(Counter(str(s) for s in log.status)),
         "duration_s": float(len(log.t) * log.meta["dt"]),
         "terminated": bool(log.terminated),
-        "success": metrics.success(log, SUCCESS_BOUNDS[spec.vehicle]),
+        "success": metrics.success(log, dict(fp.success_bounds)),
         "energy_j": None,
     }
-    if spec.vehicle == "tiltrotor":
-        total = metrics.energy(log, vehicle.power, state_phase)
-        alloc = metrics.energy(log, vehicle.allocation_power, state_phase)
+    if fp.energy:
+        total = metrics.energy(log, vehicle.power, fp.phase_of)
+        alloc = metrics.energy(log, vehicle.allocation_power, fp.phase_of)
         out["energy_j"] = total["total"]
         out["energy_by_phase_j"] = {k: v for k, v in total.items() if k != "total"}
         out["allocation_energy_j"] = alloc["total"]
@@ -199,11 +178,9 @@ def _series(log: TrajectoryLog, max_points: int = 1500) -> dict[str, Any]:
     out = {"t": log.t[sl], "measured": log.x[sl][:, idx], "reference": log.reference[sl],
            "u_command": log.u_command[sl], "u": log.u[sl], "channels": list(log.channels),
            "v_demand": log.v_demand[sl], "v_allocated": log.v_allocated[sl]}
-    if log.meta["vehicle"] == "tiltrotor":
-        out["tilt_deg"] = np.degrees(log.x[sl, 12])
-        out["airspeed"] = np.linalg.norm(log.x[sl, 3:6], axis=1)
-        out["phase"] = [state_phase(x) for x in log.x[sl]]
-        out["x"] = log.x[sl]
+    extra = get_profile(log.meta["vehicle"]).flight.series
+    if extra is not None:
+        out.update(extra(log.x[sl]))
     return out
 
 
@@ -213,14 +190,8 @@ def fly_policy(spec: RunSpec, policy_dir: str) -> TrajectoryLog:
     The environment runs the policy's action mode and allocator, with the run's scenario and
     seed (the actuators randomised for seeds > 0, as :func:`fly` does).
     """
-    import gymnasium as gym
-
-    from tiltbench.training.policy_eval import rollout, sb3_policy
-    from tiltbench.training.sb3 import load_agent
-
     model, stats, info = load_agent(policy_dir)
-    scenario = SCENARIOS[spec.vehicle][spec.scenario](spec.size)
-    kw = {**info["env_kwargs"], "scenario": scenario,
+    kw = {**info["env_kwargs"], "scenario": scenario(spec.vehicle, spec.scenario, spec.size),
           "randomise_actuators": ACTUATOR_SPREAD if spec.seed > 0 else 0.0}
     env = gym.make(info["env_id"], **kw)
     if env.unwrapped.core.vehicle.name != spec.vehicle:
@@ -232,12 +203,8 @@ def fly_policy(spec: RunSpec, policy_dir: str) -> TrajectoryLog:
 
 def policy_vehicle(policy_dir: str) -> str:
     """The vehicle a trained policy folder flies."""
-    import json
-    from pathlib import Path
-
     run = json.loads((Path(policy_dir) / "run.json").read_text())
-    return {"tiltbench/PVTOL-v0": "pvtol", "tiltbench/QuadPlane-v0": "quadplane",
-            "tiltbench/Tiltrotor-v0": "tiltrotor"}[run["env_id"]]
+    return env_profile(run["env_id"]).name
 
 
 def execute_run(spec: RunSpec, allocator: Allocator | None = None,

@@ -1,4 +1,4 @@
-"""Teacher-labelled datasets for the distilled allocator (DESIGN §6, seed 001 eq. 9).
+"""Teacher-labelled datasets for the distilled allocator (seed 001 eq. 9).
 
 Samples ``(x, u0, v)`` over the vehicle's ranges (:mod:`tiltbench.training.sampling`) are
 labelled by the ``sqp`` allocator: its solution, status, iterations, residual norm and eq. 9
@@ -20,7 +20,7 @@ import json
 import os
 import zipfile
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -28,6 +28,7 @@ import numpy as np
 
 from tiltbench.allocators import make_allocator
 from tiltbench.allocators.problem import build_problems
+from tiltbench.training.sampling import features, ranges, sample
 from tiltbench.vehicles import make_vehicle
 from tiltbench.vehicles.base import Vehicle
 
@@ -37,10 +38,8 @@ OK_STATUSES = ("optimal", "saturated", "infeasible_demand")
 
 
 def params_hash(vehicle: Vehicle) -> str:
-    """Short SHA-256 of a vehicle's name and parameters (identifies the model trained on)."""
-    blob = json.dumps({"vehicle": vehicle.name, "params": asdict(vehicle.params)},
-                      sort_keys=True, default=str)
-    return hashlib.sha256(blob.encode()).hexdigest()[:16]
+    """Short SHA-256 of a vehicle's name and parameters (``Vehicle.params_hash``)."""
+    return vehicle.params_hash()
 
 
 def content_hash(arrays: dict[str, np.ndarray]) -> str:
@@ -178,8 +177,6 @@ def label(vehicle: Vehicle, x: np.ndarray, u0: np.ndarray, target: np.ndarray,
 
 def _make_chunk(vehicle_name: str, seed: int, index: int, size: int,
                 teacher_options: dict[str, Any], path: str) -> str:
-    from tiltbench.training.sampling import sample
-
     vehicle = make_vehicle(vehicle_name)
     rng = np.random.default_rng([seed, index])
     x, u0, v = sample(vehicle, rng, size)
@@ -205,7 +202,7 @@ def generate(vehicle_name: str, n_samples: int, seed: int = 0, *,
     """Generate (or resume) a teacher-labelled dataset.
 
     Args:
-        vehicle_name: ``"pvtol"``, ``"quadplane"`` or ``"tiltrotor"`` (default parameters).
+        vehicle_name: A vehicle whose profile has sampling ranges (default parameters).
         n_samples: Number of samples (rounded up to whole chunks).
         seed: Seed of the sampling.
         workdir: Folder for the chunks (resumable); the assembled dataset is returned.
@@ -220,8 +217,6 @@ def generate(vehicle_name: str, n_samples: int, seed: int = 0, *,
         The dataset, with metadata (vehicle, parameter hash, ranges, teacher options, seed,
         counts, content hash).
     """
-    from tiltbench.training.sampling import RANGES
-
     if n_samples < 1 or chunk_size < 1:
         raise ValueError("n_samples, chunk_size: must be positive")
     vehicle = make_vehicle(vehicle_name)
@@ -231,7 +226,7 @@ def generate(vehicle_name: str, n_samples: int, seed: int = 0, *,
     n_chunks = -(-n_samples // chunk_size)
     # the name pins everything a chunk's content depends on: a changed range or teacher
     # option never reuses stale chunks
-    key = hashlib.sha256(json.dumps([RANGES[vehicle_name], opts, params_hash(vehicle)],
+    key = hashlib.sha256(json.dumps([dict(ranges(vehicle)), opts, params_hash(vehicle)],
                                     sort_keys=True, default=str).encode()).hexdigest()[:10]
     paths = [work / f"chunk_{vehicle_name}_{key}_{seed}_{i:05d}_{chunk_size}.npz"
              for i in range(n_chunks)]
@@ -265,10 +260,8 @@ def generate(vehicle_name: str, n_samples: int, seed: int = 0, *,
         with np.load(p) as f:
             parts.append({k: f[k] for k in ARRAYS})
     arrs = {k: np.concatenate([q[k] for q in parts])[:n_samples] for k in ARRAYS}
-    from tiltbench.training.sampling import FEATURES
-
     meta = {"vehicle": vehicle_name, "params_hash": params_hash(vehicle),
-            "ranges": RANGES[vehicle_name], "state_features": list(FEATURES[vehicle_name]),
+            "ranges": dict(ranges(vehicle)), "state_features": list(features(vehicle)),
             "teacher": {"name": "sqp", **{k: _plain(v) for k, v in opts.items()}},
             "seed": seed, "chunk_size": chunk_size, **_counts(arrs),
             "content_hash": content_hash(arrs)}

@@ -27,9 +27,11 @@ from typing import Any
 import numpy as np
 import torch
 
+from tiltbench.allocators import make_allocator
 from tiltbench.allocators.base import held_actuators
 from tiltbench.allocators.neural import CLIP, FORMAT, file_sha256
-from tiltbench.training.dataset import Dataset, label, params_hash
+from tiltbench.eval.runs import RunSpec, fly, scenario_names
+from tiltbench.training.dataset import Dataset, generate, label, params_hash
 from tiltbench.vehicles import make_vehicle
 from tiltbench.vehicles.base import Vehicle
 
@@ -291,12 +293,9 @@ def dagger_states(runtime_path: Path, vehicle_name: str, size: str = "full",
     Returns:
         ``(x, u0, target)`` of the visited problems.
     """
-    from tiltbench.allocators import make_allocator
-    from tiltbench.eval.runs import SCENARIOS, RunSpec, fly
-
     vehicle = make_vehicle(vehicle_name)
     xs, us, ts = [], [], []
-    for scen in SCENARIOS[vehicle_name]:
+    for scen in scenario_names(vehicle_name):
         alloc = make_allocator("neural", vehicle, model=str(runtime_path), fallback=None,
                                record=True)
         fly(RunSpec(vehicle_name, "neural", scen, 0, size), allocator=alloc)
@@ -331,8 +330,6 @@ def distill(vehicle_name: str, n_samples: int, rounds: int, out: str | Path, *,
     Returns:
         The model's ``.json`` path.
     """
-    from tiltbench.training.dataset import generate
-
     out = Path(out)
     cfg = config or TrainConfig(seed=seed)
     ds = generate(vehicle_name, n_samples, seed, workdir=workdir or out / "work" / "chunks",

@@ -31,25 +31,28 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 import yaml
 
-ALGOS = ("ppo", "sac", "td3")
+from tiltbench.eval.policies import (
+    ALGOS,
+    algo_class,
+    classical_policy,
+    evaluate,
+    random_policy,
+    sb3_policy,
+)
+from tiltbench.vehicles.profile import env_profile
+
 TRAIN_KEYS = {"n_envs", "timesteps", "eval_freq", "eval_episodes", "checkpoint_freq",
               "normalize_reward", "eval_scenarios", "final_episodes"}
 TOP_KEYS = {"algo", "env_kwargs", "train"}
-EVAL_SCENARIOS = {"tiltbench/PVTOL-v0": ["pitch_steps", "yaw_steps", "random_steps"],
-                  "tiltbench/QuadPlane-v0": ["manoeuvre", "random_steps"],
-                  "tiltbench/Tiltrotor-v0": ["random_steps"]}
-"""Scenarios of the final evaluation (the seeds' where the environment has them)."""
 
 
-def _algo_class(algo: str) -> Any:
-    import stable_baselines3 as sb3
-
-    if algo not in ALGOS:
-        raise ValueError(f"algo: expected one of {ALGOS}, got {algo!r}")
-    return {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[algo]
+def eval_scenarios(env_id: str) -> list[str]:
+    """Scenarios of the final evaluation: the environment's named ones and random steps."""
+    return [*env_profile(env_id).env.scenarios, "random_steps"]
 
 
 def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
@@ -81,7 +84,7 @@ def validate_config(cfg: dict[str, Any], algo: str) -> None:
     if unknown:
         raise ValueError(f"config: unknown train key(s) {sorted(unknown)}; "
                          f"valid: {sorted(TRAIN_KEYS)}")
-    params = set(inspect.signature(_algo_class(algo).__init__).parameters) - {"self", "policy",
+    params = set(inspect.signature(algo_class(algo).__init__).parameters) - {"self", "policy",
                                                                               "env"}
     unknown = set(cfg.get("algo", {})) - params
     if unknown:
@@ -120,8 +123,6 @@ def _atomic_save(obj_save: Any, path: Path) -> None:
 
 def _eval_episodes(env_id: str, env_kwargs: dict[str, Any], policy_factory: Any,
                    episodes: int, scenarios: list[str] | None = None) -> dict[str, Any]:
-    from tiltbench.training.policy_eval import evaluate
-
     return evaluate(env_id, policy_factory, env_kwargs, scenarios or ["random_steps"],
                     seeds=list(range(1000, 1000 + episodes)))
 
@@ -129,8 +130,6 @@ def _eval_episodes(env_id: str, env_kwargs: dict[str, Any], policy_factory: Any,
 def _callback(out: Path, env_id: str, env_kwargs: dict[str, Any], cfg: dict[str, Any],
               vecnorm: Any) -> Any:
     from stable_baselines3.common.callbacks import BaseCallback
-
-    from tiltbench.training.policy_eval import sb3_policy
 
     train = cfg["train"]
 
@@ -216,18 +215,15 @@ def train(env_id: str, algo: str = "ppo", action_mode: str = "pseudo", *,
     Returns:
         The content of ``metrics.json``.
     """
-    import gymnasium as gym
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize
 
-    import tiltbench  # noqa: F401 - registers the environments
-    from tiltbench.training.policy_eval import classical_policy, random_policy, sb3_policy
 
     if env_id not in gym.registry:
         raise ValueError(f"env: unknown environment {env_id!r}")
     if action_mode not in ("pseudo", "actuator"):
         raise ValueError(f"action_mode: expected 'pseudo' or 'actuator', got {action_mode!r}")
-    cls = _algo_class(algo)
+    cls = algo_class(algo)
     out = Path(out)
     state = None
     if resume is not None:
@@ -238,7 +234,7 @@ def train(env_id: str, algo: str = "ppo", action_mode: str = "pseudo", *,
         state = json.loads(latest.read_text())
         run = json.loads((res_dir / "run.json").read_text())
         env_id, algo, action_mode = run["env_id"], run["algo"], run["action_mode"]
-        cls = _algo_class(algo)
+        cls = algo_class(algo)
         cfg = yaml.safe_load((res_dir / "config.yaml").read_text())
         validate_config(cfg, algo)
         out = res_dir
@@ -282,8 +278,7 @@ def train(env_id: str, algo: str = "ppo", action_mode: str = "pseudo", *,
     venv.close()
     stats = copy.deepcopy(vecnorm)
     stats.training = False
-    scen = list(cfg["train"].get("eval_scenarios") or EVAL_SCENARIOS.get(env_id,
-                                                                          ["random_steps"]))
+    scen = list(cfg["train"].get("eval_scenarios") or eval_scenarios(env_id))
     final_episodes = int(cfg["train"].get("final_episodes", final_episodes))
     results = {
         "agent": _eval_episodes(env_id, env_kwargs, lambda env: sb3_policy(model, stats),
@@ -353,23 +348,3 @@ def plot_learning_curve(out: Path) -> Path | None:
     fig.savefig(png, dpi=90)
     plt.close(fig)
     return png
-
-
-def load_agent(folder: str | os.PathLike) -> tuple[Any, Any, dict[str, Any]]:
-    """``(model, vecnormalize statistics, run info)`` of a trained folder."""
-    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
-
-    folder = Path(folder)
-    if not (folder / "model.zip").exists():
-        raise ValueError(f"policy: {folder} has no model.zip")
-    run = json.loads((folder / "run.json").read_text())
-    cls = _algo_class(run["algo"])
-    model = cls.load(str(folder / "model.zip"), device="cpu")
-    stats = None
-    if (folder / "vecnormalize.pkl").exists():
-        import gymnasium as gym
-
-        dummy = DummyVecEnv([lambda: gym.make(run["env_id"], **run["env_kwargs"])])
-        stats = VecNormalize.load(str(folder / "vecnormalize.pkl"), dummy)
-        stats.training = False
-    return model, stats, run

@@ -1,4 +1,4 @@
-"""Vehicle models: physics only (parameters, equations of motion, effectiveness, actuators).
+"""Vehicle models (physics) and their profiles (everything else vehicle-specific).
 
 Use :func:`make_vehicle` to build one by name::
 
@@ -7,55 +7,54 @@ Use :func:`make_vehicle` to build one by name::
     veh = make_vehicle("quadplane", preset="gen1")
     veh = make_vehicle("pvtol", n_rotors=4, I_yy=0.02)
     veh = make_vehicle("tiltrotor", mass=20.0)
+    veh = make_vehicle("quadrotor")
+
+Each vehicle is a model file (``pvtol.py``) and a profile file (``pvtol_profile.py``); the
+profile registers itself when imported below — the one list a new vehicle is added to
+(``docs/architecture.md``).
 """
 
 from __future__ import annotations
 
 from typing import Any
 
+from tiltbench.vehicles import (  # noqa: F401  (importing a profile registers it)
+    pvtol_profile,
+    quadplane_profile,
+    quadrotor_profile,
+    tiltrotor_profile,
+)
 from tiltbench.vehicles.base import Vehicle
+from tiltbench.vehicles.profile import VehicleProfile, get_profile, registered_profiles
 from tiltbench.vehicles.pvtol import PVTOL, PVTOLParams
 from tiltbench.vehicles.quadplane import QuadPlane, QuadPlaneParams
+from tiltbench.vehicles.quadrotor import Quadrotor, QuadrotorParams
 from tiltbench.vehicles.tiltrotor import Tiltrotor, TiltrotorParams
-
-VEHICLES: dict[str, type[Vehicle]] = {"pvtol": PVTOL, "quadplane": QuadPlane,
-                                      "tiltrotor": Tiltrotor}
 
 
 def available_vehicles() -> list[str]:
     """Names accepted by :func:`make_vehicle`."""
-    return sorted(VEHICLES)
+    return sorted(registered_profiles())
 
 
 def make_vehicle(name: str, **overrides: Any) -> Vehicle:
     """Build a vehicle model by name with parameter overrides.
 
     Args:
-        name: ``pvtol``, ``quadplane`` or ``tiltrotor``.
-        **overrides: Parameter fields of the vehicle's dataclass. Also ``n_rotors`` for the
-            PVTOL (alternating FWD-CCW / aft-CW rotors) and ``preset="gen1"`` for the
-            quad-plane.
+        name: A registered vehicle (:func:`available_vehicles`).
+        **overrides: Parameter fields of the vehicle's dataclass, and what its profile's
+            ``build`` accepts besides (``n_rotors`` for the PVTOL, ``preset="gen1"`` for the
+            quad-plane).
 
     Raises:
         ValueError: for an unknown vehicle name or an invalid parameter value.
         TypeError: for an unknown override (the message names it).
     """
-    if name not in VEHICLES:
+    if name not in registered_profiles():
         raise ValueError(f"name: unknown vehicle {name!r}; choose from {available_vehicles()}")
-    if name == "pvtol":
-        n = overrides.pop("n_rotors", None)
-        if n is not None:
-            return PVTOL(PVTOLParams.with_rotors(n, **overrides))
-        return PVTOL(PVTOLParams(**overrides))
-    if name == "quadplane":
-        preset = overrides.pop("preset", "gen2")
-        if preset == "gen1":
-            return QuadPlane(QuadPlaneParams.gen1(**overrides))
-        if preset != "gen2":
-            raise ValueError(f"preset: unknown quad-plane preset {preset!r}; use 'gen1' or 'gen2'")
-        return QuadPlane(QuadPlaneParams(**overrides))
-    return Tiltrotor(TiltrotorParams(**overrides))
+    return get_profile(name).build(**overrides)
 
 
-__all__ = ["Vehicle", "PVTOL", "PVTOLParams", "QuadPlane", "QuadPlaneParams", "Tiltrotor",
-           "TiltrotorParams", "available_vehicles", "make_vehicle"]
+__all__ = ["Vehicle", "VehicleProfile", "PVTOL", "PVTOLParams", "QuadPlane", "QuadPlaneParams",
+           "Quadrotor", "QuadrotorParams", "Tiltrotor", "TiltrotorParams", "available_vehicles",
+           "get_profile", "make_vehicle"]

@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import hashlib
+import json
 from abc import ABC, abstractmethod
 from typing import Any, ClassVar
 
@@ -119,6 +121,12 @@ class Vehicle(ABC):
         state = self.__dict__.copy()
         state["_ca_funcs"] = {}  # CasADi functions are rebuilt on demand
         return state
+
+    def params_hash(self) -> str:
+        """Short SHA-256 of the vehicle's name and parameters (a trained model's plant)."""
+        blob = json.dumps({"vehicle": self.name, "params": dataclasses.asdict(self.params)},
+                          sort_keys=True, default=str)
+        return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
     def replace(self, **overrides: Any) -> Vehicle:
         """A copy of this vehicle with some parameters replaced (unknown names raise TypeError)."""

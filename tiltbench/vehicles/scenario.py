@@ -1,9 +1,11 @@
 """Scenarios as data: reference profiles shared by RL episodes and classical closed loops.
 
-A :class:`Scenario` is a set of piecewise-constant step sequences, one per reference channel,
-plus its duration. The same scenario drives an environment episode and
+A :class:`Scenario` is a set of piecewise-constant (or piecewise-linear) sequences, one per
+reference channel, plus its duration. The same scenario drives an environment episode and
 :func:`tiltbench.control.closed_loop.run_closed_loop`, so a policy and a classical controller
-are measured on identical references.
+are measured on identical references. Each vehicle's named scenarios live in its profile
+(``tiltbench/vehicles/*_profile.py``); this module holds the type and the random steps used
+for training. It sits in the bottom layer so that every layer can read scenarios.
 """
 
 from __future__ import annotations
@@ -82,22 +84,6 @@ class Scenario:
         return [(ts[k], vs[k - 1], vs[k]) for k in range(1, len(ts))]
 
 
-def pvtol_pitch_steps(amplitude_deg: float = 20.0, hold: float = 20.0) -> Scenario:
-    """Seed 000 §3.1 pitch-varying case: θ steps 0 → +A → −A → 0, ψ held at 0."""
-    a = np.radians(amplitude_deg)
-    return Scenario("pitch_steps", ("theta", "psi"),
-                    ((0.0, 2.0, 2.0 + hold, 2.0 + 2 * hold), (0.0,)),
-                    ((0.0, a, -a, 0.0), (0.0,)), 2.0 + 3 * hold, commanded=("theta",))
-
-
-def pvtol_yaw_steps(amplitude_deg: float = 20.0, hold: float = 20.0) -> Scenario:
-    """Seed 000 §3.1 yaw-varying case: ψ steps 0 → +A → −A → 0, θ held at 0."""
-    a = np.radians(amplitude_deg)
-    return Scenario("yaw_steps", ("theta", "psi"),
-                    ((0.0,), (0.0, 2.0, 2.0 + hold, 2.0 + 2 * hold)),
-                    ((0.0,), (0.0, a, -a, 0.0)), 2.0 + 3 * hold, commanded=("psi",))
-
-
 def random_steps(rng: np.random.Generator, channels: tuple[str, ...], limits: np.ndarray,
                  duration: float, mean_hold: float = 4.0) -> Scenario:
     """Random step sequences for training: exponential hold times, uniform levels.
@@ -121,51 +107,3 @@ def random_steps(rng: np.random.Generator, channels: tuple[str, ...], limits: np
         values.append(tuple(float(v) for v in rng.uniform(-lim, lim, len(ts))))
     return Scenario("random_steps", tuple(channels), tuple(times), tuple(values), duration,
                     commanded=tuple(channels))
-
-
-def quadplane_manoeuvre(attitude_deg: float = 20.0, altitude_step: float = 1.0,
-                        position_step: float = 1.0) -> Scenario:
-    """Seed 001 §4.4: roll and pitch to 20°, then an altitude and a position step.
-
-    Hover 2 s; roll and pitch commanded to ``attitude_deg`` at 2 s and held; at 8 s a climb of
-    ``altitude_step`` [m] and a step of ``position_step`` [m] north and east; 18 s in all.
-    """
-    a = np.radians(attitude_deg)
-    return Scenario(
-        "quadplane_manoeuvre", ("x", "y", "z", "phi", "theta", "psi"),
-        ((0.0, 8.0), (0.0, 8.0), (0.0, 8.0), (0.0, 2.0), (0.0, 2.0), (0.0,)),
-        ((0.0, position_step), (0.0, position_step), (0.0, -altitude_step), (0.0, a), (0.0, a),
-         (0.0,)),
-        18.0, commanded=("x", "y", "z", "phi", "theta"))
-
-
-def tiltrotor_transition(hover: float = 5.0, transition: float = 35.0, level: float = 10.0,
-                         climb: float = 40.0, airspeed: float = 34.0,
-                         pitch_max_deg: float = 10.0, pitch_level_deg: float = 2.1) -> Scenario:
-    """Seed 002 §V.B: hover, inclined take-off through transitions I–III, level flight.
-
-    Hover ``hover`` s at 0 m; then, over ``transition`` s, climb to ``climb`` m while the
-    airspeed ramps to ``airspeed`` m/s; then level flight for ``level`` s (the seed: 5 s,
-    35 s, 40 m, 33 m/s; 34 m/s here so that the run ends inside Table 3's "level flight,
-    airspeed > 33 m/s"). Pitch goes to ``pitch_max_deg`` at the start of the transition and
-    falls back to ``pitch_level_deg`` (the model's level trim at 34 m/s, 2.1°; the seed's
-    Fig. 15 shows 10° falling to 2°) as the airspeed grows. Roll and yaw stay 0. The main-rotor
-    tilt is not a reference: the outer loop (:class:`~tiltbench.control.tiltrotor.
-    TransitionOuterLoop`) turns it with the thrust direction it needs.
-
-    Channels ``("phi", "theta", "psi", "z", "vx")`` (rad, rad, rad, m down, m/s north), linear
-    interpolation.
-    """
-    t1, t2 = hover, hover + transition
-    pmax, plev = np.radians(pitch_max_deg), np.radians(pitch_level_deg)
-    return Scenario(
-        "tiltrotor_transition", ("phi", "theta", "psi", "z", "vx"),
-        ((0.0,), (0.0, t1, t1 + 1.0, t1 + 0.6 * transition, t2), (0.0,), (0.0, t1, t2),
-         (0.0, t1, t2)),
-        ((0.0,), (0.0, 0.0, pmax, plev, plev), (0.0,), (0.0, 0.0, -climb),
-         (0.0, 0.0, airspeed)),
-        t2 + level, commanded=("theta", "z", "vx"), interpolation="linear")
-
-
-PVTOL_SCENARIOS = {"pitch_steps": pvtol_pitch_steps, "yaw_steps": pvtol_yaw_steps}
-"""Named PVTOL scenarios (seed 000 §3.1)."""

@@ -12,19 +12,32 @@ episode return. Policies are callables ``policy(obs, env) -> action``:
 * :func:`classical_policy` — the vehicle's classical controller (PID of seed 000, INDI of
   seed 001, the tiltrotor attitude PID), its output scaled to the action space (pseudo mode), or
   allocated by the environment's allocator and normalised (actuator mode);
-* :func:`sb3_policy` — a Stable-Baselines3 model, with its ``VecNormalize`` statistics.
+* :func:`sb3_policy` — a Stable-Baselines3 model, with its ``VecNormalize`` statistics
+  (:func:`load_agent` reads a folder ``tiltbench train`` wrote).
+
+Stable-Baselines3 (and with it torch) is imported only by the functions that load or run an
+SB3 model, so the benchmark of classical loops does not pay for it.
 """
 
 from __future__ import annotations
 
+import json
+import os
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
-from tiltbench.control.closed_loop import TrajectoryLog
+from tiltbench.allocators import make_allocator
+from tiltbench.control.closed_loop import LogRecorder, TrajectoryLog
+from tiltbench.control.registry import classical_controller
+from tiltbench.eval import metrics
+
+ALGOS = ("ppo", "sac", "td3")
+"""Stable-Baselines3 algorithms ``tiltbench train`` offers."""
 
 Policy = Callable[[np.ndarray, Any], np.ndarray]
 
@@ -35,19 +48,6 @@ def random_policy(seed: int = 0) -> Policy:
     return lambda obs, env: rng.uniform(-1.0, 1.0, env.action_space.shape).astype(np.float32)
 
 
-def classical_controller(vehicle: Any, dt: float) -> Any:
-    """The vehicle's classical outer loop producing pseudo-controls."""
-    from tiltbench.control.indi import QuadPlaneINDI
-    from tiltbench.control.pid import PVTOLAttitudeController
-    from tiltbench.control.tiltrotor import TiltrotorAttitudeController
-
-    if vehicle.name == "pvtol":
-        return PVTOLAttitudeController(vehicle, dt=dt)
-    if vehicle.name == "quadplane":
-        return QuadPlaneINDI()
-    return TiltrotorAttitudeController(vehicle, dt=dt)
-
-
 def classical_policy(env: Any, allocator: str | None = None) -> Policy:
     """The classical baseline of an environment, as a policy.
 
@@ -55,8 +55,6 @@ def classical_policy(env: Any, allocator: str | None = None) -> Policy:
         env: The (unwrapped) environment; its core gives the vehicle, scales and allocator.
         allocator: Allocator for the actuator mode (default the environment's default).
     """
-    from tiltbench.allocators import make_allocator
-
     core = env.unwrapped.core
     ctrl = classical_controller(core.vehicle, core.dt)
     alloc = None
@@ -69,12 +67,9 @@ def classical_policy(env: Any, allocator: str | None = None) -> Policy:
             ctrl.reset()
         v = np.asarray(ctrl(c.x[:1], c.references()[:1]))[0]
         if c.action_mode == "pseudo":
-            return np.clip(v / c.pseudo_scale, -1.0, 1.0).astype(np.float32)
-        ydot0 = (c.stepper.measured_pseudo_control(c.x[0], c.u[0], c._rates[0], c._accels[0])
-                 if c.spec.incremental else None)
-        u = alloc.allocate(v, u0=c.u[0], x=c.x[0], ydot0=ydot0).u
-        if c.spec.outer_loop is not None:
-            u = c.spec.outer_loop(c, 0, u)
+            offset = 0.0 if c.v_offset is None else c.v_offset
+            return np.clip((v - offset) / c.pseudo_scale, -1.0, 1.0).astype(np.float32)
+        u = c.flight.allocate(0, alloc, v).u  # the env's own flight step: dt, INDI, faults
         return np.clip((u - c.mid) / c.half, -1.0, 1.0).astype(np.float32)
 
     return policy
@@ -94,7 +89,7 @@ def sb3_policy(model: Any, vecnormalize: Any = None, deterministic: bool = True)
 
 def rollout(env: gym.Env, policy: Policy, seed: int = 0,
             max_steps: int | None = None) -> tuple[TrajectoryLog, float]:
-    """One episode; the log and the episode return.
+    """One episode; the log (the classical loop's :class:`LogRecorder`) and the return.
 
     Args:
         env: A single tiltbench environment (wrapped or not).
@@ -102,14 +97,15 @@ def rollout(env: gym.Env, policy: Policy, seed: int = 0,
         seed: Reset seed.
         max_steps: Stop after this many steps (default: the episode's end).
     """
-    from tiltbench.allocators.fastmodel import fast_model
-
     core = env.unwrapped.core
     veh = core.vehicle
-    model = fast_model(veh)  # compiled pseudo-control: the same equations, one sample each
     obs, _ = env.reset(seed=seed)
-    logs: dict[str, list] = {k: [] for k in ("t", "x", "ref", "vd", "va", "uc", "u", "st",
-                                             "status")}
+    sc = core.scenarios[0]
+    rec = LogRecorder(veh, tuple(core.spec.channels), sc.commanded_mask,
+                      {"vehicle": veh.name, "allocator": "policy", "scenario": sc.name,
+                       "dt": core.dt, "state_index": tuple(core.spec.state_index),
+                       "actuator_dynamics": core.flight.actuator_dynamics,
+                       "incremental": core.spec.incremental})
     total, terminated, k = 0.0, False, 0
     while True:
         t_state, x, ref = core.steps[0] * core.dt, core.x[0].copy(), core.references()[0]
@@ -118,36 +114,17 @@ def rollout(env: gym.Env, policy: Policy, seed: int = 0,
         decide = time.perf_counter() - t0
         obs, r, term, trunc, info = env.step(action)
         total += float(r)
-        u = np.asarray(info["u"], float)
-        if core.action_mode == "pseudo":
-            vd = np.clip(action, -1, 1) * core.pseudo_scale
-        else:
-            vd = model.value(x, core.mid + np.clip(action, -1, 1) * core.half)
-        logs["t"].append(t_state)
-        logs["x"].append(x)
-        logs["ref"].append(ref)
-        logs["vd"].append(vd)
-        logs["va"].append(model.value(x, np.asarray(info["u_command"], float)))
-        logs["uc"].append(np.asarray(info["u_command"], float))
-        logs["u"].append(u)
-        logs["st"].append(decide)
-        logs["status"].append(str(info.get("allocator_status", "")) or "policy")
+        a = np.clip(action, -1, 1)
+        cmd = np.asarray(info["u_command"], float)
+        vd = core.pseudo_demand(a) if core.action_mode == "pseudo" else \
+            rec.model.value(x, core.mid + a * core.half)
+        rec.add(t_state, x, ref, vd, cmd, np.asarray(info["u"], float), decide, 1,
+                str(info.get("allocator_status", "")) or "policy")
         k += 1
         if term or trunc or (max_steps is not None and k >= max_steps):
             terminated = bool(term)
             break
-    arr = {key: np.array(v) for key, v in logs.items()}
-    sc = core.scenarios[0]
-    log = TrajectoryLog(
-        t=arr["t"], x=arr["x"], reference=arr["ref"], v_demand=arr["vd"], v_allocated=arr["va"],
-        v_actual=arr["va"], u_command=arr["uc"], u=arr["u"], solve_time=arr["st"],
-        iterations=np.ones(len(arr["t"]), int), status=arr["status"].astype(object),
-        channels=tuple(core.spec.channels), commanded=sc.commanded_mask,
-        meta={"vehicle": veh.name, "allocator": "policy", "scenario": sc.name, "dt": core.dt,
-              "state_index": tuple(core.spec.state_index), "actuator_dynamics": True,
-              "incremental": core.spec.incremental},
-        terminated=terminated)
-    return log, total
+    return rec.build(terminated), total
 
 
 def evaluate(env_id: str, policy_factory: Callable[[gym.Env], Policy],
@@ -166,8 +143,6 @@ def evaluate(env_id: str, policy_factory: Callable[[gym.Env], Policy],
         ``{"mean_return", "tracking_mse", "cross_coupling_mse", "terminated", "per_scenario"}``
         (MSE in deg² / m², averaged over channels and runs).
     """
-    from tiltbench.eval import metrics
-
     per: dict[str, Any] = {}
     rets, track, cross, terms = [], [], [], 0
     for sc in scenarios:
@@ -186,3 +161,37 @@ def evaluate(env_id: str, policy_factory: Callable[[gym.Env], Policy],
     return {"mean_return": float(np.mean(rets)), "tracking_mse": float(np.mean(track)),
             "cross_coupling_mse": float(np.mean(cross)), "terminated": terms,
             "per_scenario": per}
+
+
+def algo_class(algo: str) -> Any:
+    """The Stable-Baselines3 class of an algorithm name.
+
+    Raises:
+        ValueError: for a name not in :data:`ALGOS`.
+    """
+    if algo not in ALGOS:
+        raise ValueError(f"algo: expected one of {ALGOS}, got {algo!r}")
+    import stable_baselines3 as sb3  # heavy (torch): only when a model is loaded or trained
+
+    return {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[algo]
+
+
+def load_agent(folder: str | os.PathLike) -> tuple[Any, Any, dict[str, Any]]:
+    """``(model, vecnormalize statistics, run info)`` of a folder ``tiltbench train`` wrote.
+
+    Raises:
+        ValueError: for a folder without ``model.zip``.
+    """
+    folder = Path(folder)
+    if not (folder / "model.zip").exists():
+        raise ValueError(f"policy: {folder} has no model.zip")
+    run = json.loads((folder / "run.json").read_text())
+    model = algo_class(run["algo"]).load(str(folder / "model.zip"), device="cpu")
+    stats = None
+    if (folder / "vecnormalize.pkl").exists():
+        from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+        dummy = DummyVecEnv([lambda: gym.make(run["env_id"], **run["env_kwargs"])])
+        stats = VecNormalize.load(str(folder / "vecnormalize.pkl"), dummy)
+        stats.training = False
+    return model, stats, run

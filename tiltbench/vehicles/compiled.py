@@ -1,4 +1,4 @@
-"""Fast single-sample evaluation of a vehicle's pseudo-control and effectiveness.
+"""Compiled evaluation of a vehicle's equations: pseudo-control, effectiveness, RK4 steps.
 
 Allocators evaluate ``v = f(x, u)`` and ``B = ∂f/∂u`` at one point many times per control
 step. This module takes the vehicle's CasADi graph (built from the one set of equations, see
@@ -19,6 +19,7 @@ import os
 import shutil
 import subprocess
 import tempfile
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -47,6 +48,14 @@ void tb_hess(const double* x, const double* u, const double* lam, double* hess) 
 """
 
 _LIBS: dict[str, ctypes.CDLL] = {}
+_WARNED: list[str] = []
+
+
+def _warn_once(message: str) -> None:
+    """Warn about a failed compile once per process (the slow path is then used)."""
+    if message not in _WARNED:
+        _WARNED.append(message)
+        warnings.warn(message, RuntimeWarning, stacklevel=3)
 
 
 def cache_dir() -> Path:
@@ -222,7 +231,11 @@ def _compile(code: str) -> ctypes.CDLL | None:
             subprocess.run([cc, "-O2", "-shared", "-fPIC", "-o", str(tmp_lib), str(c_path),
                             "-lm"], check=True, capture_output=True, timeout=120)
             os.replace(tmp_lib, lib_path)  # atomic: parallel builders never see a partial file
-        except (OSError, subprocess.SubprocessError):
+        except (OSError, subprocess.SubprocessError) as exc:
+            detail = getattr(exc, "stderr", b"") or b""
+            _warn_once(f"tiltbench: compiling the model library with {cc} failed ({exc}; "
+                       f"{detail.decode(errors='replace')[:200]}); falling back to the "
+                       f"uncompiled CasADi path, which gives the same results more slowly")
             return None
     lib = ctypes.CDLL(str(lib_path))
     _LIBS[key] = lib
@@ -234,7 +247,7 @@ class FastStepper:
 
     ``step(x, u, u_dot, u_ddot, extra, dt)`` advances a batch in place (actuators held over
     the period, ``extra`` a constant derivative term), in one C call; without a compiler it
-    falls back to :func:`tiltbench.control.simulate.rk4_step` in numpy. Both integrate the
+    falls back to :func:`rk4_step` in numpy. Both integrate the
     same equations (tested to 1e-12).
 
     Args:
@@ -291,8 +304,6 @@ class FastStepper:
              u_ddot: np.ndarray | None, extra: np.ndarray | None, dt: float) -> np.ndarray:
         """The state after ``dt`` for a batch (``x`` ``(B, n_x)``, the rest ``(B, n_u)``)."""
         if not self.compiled:
-            from tiltbench.control.simulate import rk4_step
-
             return rk4_step(self.vehicle, x, u, dt, u_dot, u_ddot, self.substeps, extra)
         b = x.shape[0]
         bufs, ptrs = self._buffers(b)  # persistent, so their addresses are taken once
@@ -417,3 +428,41 @@ def _python_functions(model: FastModel) -> tuple[Any, Any]:
         out[:, :] = hh
 
     return evaluate, hessian
+
+
+def rk4_step(vehicle: Vehicle, x: np.ndarray, u: np.ndarray, dt: float,
+             u_dot: np.ndarray | None = None, u_ddot: np.ndarray | None = None,
+             substeps: int = 1, extra: np.ndarray | None = None) -> np.ndarray:
+    """Advance ``x`` by ``dt`` with classical Runge–Kutta, actuators held over the period.
+
+    Args:
+        vehicle: Model whose ``dynamics`` is integrated.
+        x: State, shape ``(..., n_x)``.
+        u: Actuator positions, shape ``(..., n_u)``.
+        dt: Period [s].
+        u_dot: Actuator rates for the inertial terms, shape ``(..., n_u)``.
+        u_ddot: Actuator accelerations, shape ``(..., n_u)``.
+        substeps: RK4 steps per period.
+        extra: Constant term added to the state derivative over the period (external
+            disturbances, e.g. a moment divided by the inertia), shape ``(..., n_x)``.
+
+    Returns:
+        The state after ``dt``, same shape as ``x``.
+    """
+    h = dt / substeps
+    add = 0.0 if extra is None else extra
+
+    u = np.asarray(u, dtype=float)
+    if not (np.all(np.isfinite(u)) and u.shape[-1] == vehicle.n_u):
+        raise ValueError("u: expected finite actuator positions of shape (..., n_u)")
+
+    def f(xx: np.ndarray) -> np.ndarray:
+        return vehicle.dynamics_unchecked(xx, u, u_dot, u_ddot) + add
+
+    for _ in range(substeps):
+        k1 = f(x)
+        k2 = f(x + 0.5 * h * k1)
+        k3 = f(x + 0.5 * h * k2)
+        k4 = f(x + h * k3)
+        x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return x

@@ -1,0 +1,255 @@
+"""The one flight step every loop in the package runs: environments, closed loops, rollouts.
+
+``actuators → dynamics → measured acceleration → controller or agent → allocator → actuators``:
+:class:`Flight` holds a batch of independent aircraft (state, actuator positions, the previous
+commands, actuator rates and accelerations, the actuator model and the compiled integrator)
+and offers the two halves of a control period:
+
+* :meth:`Flight.outer` — the vehicle's outer loop, when it has one (scheduled states, held
+  actuators);
+* :meth:`Flight.allocate` — the allocator with the control period ``dt`` (so the rate bounds
+  of seed 002 eq. 5 apply around the previous command), the fault's health (when known) and,
+  for INDI, the measured pseudo-control of the full model (seed 001 eqs. 6–9);
+* :meth:`Flight.advance` — faults, actuator dynamics and one RK4 period of the full dynamics.
+
+:class:`Fault` is the validated description of an actuator fault, shared by all of them.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from tiltbench.allocators.base import Allocator
+from tiltbench.allocators.result import AllocationResult
+from tiltbench.vehicles.actuators import ActuatorModel
+from tiltbench.vehicles.base import Vehicle
+from tiltbench.vehicles.compiled import FastStepper
+
+FAULT_KINDS = ("failed", "stuck", "loss")
+"""``failed``: a motor stops (no thrust) or a servo freezes where it is; ``stuck``: the
+actuator freezes where it is; ``loss``: only ``value`` of every commanded change is
+delivered."""
+
+
+@dataclass(frozen=True)
+class Fault:
+    """An actuator fault from a time on.
+
+    Attributes:
+        actuator: Actuator index.
+        time: Onset [s], finite and non-negative.
+        kind: One of :data:`FAULT_KINDS`.
+        value: Remaining effectiveness in [0, 1] for ``loss`` (ignored otherwise).
+    """
+
+    actuator: int
+    time: float
+    kind: str
+    value: float = 0.0
+
+    @classmethod
+    def parse(cls, spec: Fault | dict | None, vehicle: Vehicle) -> Fault | None:
+        """Validate a fault given as a :class:`Fault` or a dict with the same keys.
+
+        Raises:
+            ValueError: naming the key that is missing or wrong.
+        """
+        if spec is None or isinstance(spec, Fault):
+            fault = spec
+        else:
+            if not isinstance(spec, dict):
+                raise ValueError(f"fault: expected a dict or a Fault, got {type(spec).__name__}")
+            unknown = sorted(set(spec) - {"actuator", "time", "kind", "value"})
+            if unknown:
+                raise ValueError(f"fault: unknown key(s) {unknown}; expected actuator, time, "
+                                 f"kind and (for loss) value")
+            for key in ("actuator", "time", "kind"):
+                if key not in spec:
+                    raise ValueError(f"fault: missing key {key!r}")
+            act = spec["actuator"]
+            if isinstance(act, bool) or not isinstance(act, (int, np.integer)):
+                raise ValueError(f"fault: 'actuator' must be an integer index, got {act!r}")
+            try:
+                t, value = float(spec["time"]), float(spec.get("value", 0.0))
+            except (TypeError, ValueError):
+                raise ValueError("fault: 'time' and 'value' must be numbers") from None
+            fault = cls(int(act), t, str(spec["kind"]), value)
+        if fault is None:
+            return None
+        if fault.kind not in FAULT_KINDS:
+            raise ValueError(f"fault: 'kind' must be one of {FAULT_KINDS}, got {fault.kind!r}")
+        if not 0 <= fault.actuator < vehicle.n_u:
+            raise ValueError(f"fault: 'actuator' must lie in 0..{vehicle.n_u - 1}, got "
+                             f"{fault.actuator}")
+        if not (math.isfinite(fault.time) and fault.time >= 0):
+            raise ValueError(f"fault: 'time' must be finite and >= 0, got {fault.time}")
+        if fault.kind == "loss" and not 0 <= fault.value <= 1:
+            raise ValueError(f"fault: 'value' (remaining effectiveness) must lie in [0, 1], got "
+                             f"{fault.value}")
+        return fault
+
+    def health(self, n_u: int) -> np.ndarray:
+        """Actuator health after the onset, ``(n_u,)``."""
+        h = np.ones(n_u)
+        h[self.actuator] = self.value if self.kind == "loss" else 0.0
+        return h
+
+
+class Flight:
+    """A batch of aircraft stepped through the one flight step.
+
+    Args:
+        vehicle: The vehicle.
+        batch: Number of independent instances.
+        dt: Control period [s] (default the vehicle's).
+        actuator_dynamics: Pass commands through the actuator model (else they act at once,
+            clipped to the position limits).
+        actuators: A prepared actuator model (e.g. randomised), ``batch`` instances; default
+            the vehicle's nominal one.
+        substeps: RK4 steps per period.
+        incremental: Allocate in the INDI form on the measured pseudo-control.
+        fault: A :class:`Fault` (or its dict), applied to every instance.
+        fault_known: Tell the allocator the fault's health.
+
+    Attributes:
+        x: States, ``(batch, n_x)``.
+        u: Actuator positions, ``(batch, n_u)``.
+        cmd: The last commands, ``(batch, n_u)`` (the centre of the next rate box).
+        steps: Periods flown since each instance's reset, ``(batch,)``.
+    """
+
+    def __init__(self, vehicle: Vehicle, batch: int = 1, dt: float | None = None, *,
+                 actuator_dynamics: bool = True, actuators: ActuatorModel | None = None,
+                 substeps: int = 1, incremental: bool = False, fault: Any = None,
+                 fault_known: bool = True) -> None:
+        self.vehicle = vehicle
+        self.batch = int(batch)
+        self.dt = vehicle.control_dt if dt is None else float(dt)
+        if not (math.isfinite(self.dt) and self.dt > 0):
+            raise ValueError(f"dt: must be a positive control period, got {dt!r}")
+        self.actuator_dynamics = bool(actuator_dynamics)
+        self.incremental = bool(incremental)
+        self.fault = Fault.parse(fault, vehicle)
+        self.fault_known = bool(fault_known)
+        self.stepper = FastStepper(vehicle, substeps)
+        n_x, n_u = vehicle.n_x, vehicle.n_u
+        self.x = np.zeros((batch, n_x))
+        self.u = np.zeros((batch, n_u))
+        self.cmd = np.zeros((batch, n_u))
+        self.rates = np.zeros((batch, n_u))
+        self.accels = np.zeros((batch, n_u))
+        self.steps = np.zeros(batch, dtype=int)
+        self.stuck = np.full((batch, n_u), np.nan)
+        self._rate = vehicle.rate_limit
+        self._motor = np.array([unit != "rad" for unit in vehicle.actuator_units])
+        self.act = actuators
+        if self.act is None and self.actuator_dynamics:
+            self.act = ActuatorModel(vehicle.actuator_channels(), vehicle.lower, vehicle.upper,
+                                     self.dt, batch=batch)
+
+    def reset_instance(self, i: int, x0: np.ndarray, u0: np.ndarray,
+                       scales: np.ndarray | None = None) -> None:
+        """Start instance ``i`` at ``(x0, u0)`` at rest (``scales``: randomised actuators)."""
+        self.x[i] = x0
+        self.u[i] = u0
+        self.cmd[i] = u0
+        self.rates[i] = 0.0
+        self.accels[i] = 0.0
+        self.steps[i] = 0
+        self.stuck[i] = np.nan
+        if self.act is not None:
+            self.act.reset_instance(i, u0, scales)
+
+    def time(self, i: int) -> float:
+        """Time of instance ``i`` since its reset [s]."""
+        return float(self.steps[i] * self.dt)
+
+    def health(self, i: int) -> np.ndarray | None:
+        """Actuator health of instance ``i`` now (None before a fault)."""
+        f = self.fault
+        if f is None or self.steps[i] * self.dt < f.time:
+            return None
+        return f.health(self.vehicle.n_u)
+
+    def outer(self, i: int, outer: Any, reference: np.ndarray) -> np.ndarray:
+        """Run an outer loop ``outer(t, x, u, reference) -> (x, u)`` on instance ``i``.
+
+        Its scheduled states (the tiltrotor's rotor tilt) are written into the instance; the
+        returned actuators — what the allocator should start from, with the outer loop's
+        commands in the held actuators — are limited to the rate box around the previous
+        command. Pass them to :meth:`allocate` as ``u0``.
+        """
+        x, u0 = outer(self.time(i), self.x[i], self.u[i], reference)
+        self.x[i] = x
+        step = self._rate * self.dt
+        changed = np.asarray(u0) != self.u[i]
+        return np.where(changed, np.clip(u0, self.cmd[i] - step, self.cmd[i] + step), u0)
+
+    def allocate(self, i: int, allocator: Allocator, v: np.ndarray,
+                 u0: np.ndarray | None = None) -> AllocationResult:
+        """Allocation of instance ``i`` for the demand ``v`` ``(n_v,)``.
+
+        The allocator gets ``dt`` and the previous command (so its answer respects the rate
+        limits), the fault's health when it is known, and for INDI the measured
+        pseudo-control. ``u0`` (default the actuator positions) is :meth:`outer`'s answer
+        when an outer loop runs.
+        """
+        x = self.x[i]
+        h = self.health(i) if self.fault_known else None
+        ydot0 = (self.stepper.measured_pseudo_control(x, self.u[i], self.rates[i],
+                                                      self.accels[i])
+                 if self.incremental else None)
+        return allocator.allocate(v, u0=self.u[i] if u0 is None else u0, x=x, dt=self.dt,
+                                  health=h, ydot0=ydot0, u_prev=self.cmd[i])
+
+    def advance(self, cmd: np.ndarray, extra: np.ndarray | None = None) -> np.ndarray:
+        """Fly one control period with the commands ``cmd`` ``(batch, n_u)``.
+
+        Faults act on the commands and the delivered positions; ``extra`` is a constant term
+        of the state derivative ``(batch, n_x)`` (external moments over the inertia).
+
+        Returns:
+            The actuator positions applied over the period, ``(batch, n_u)``.
+        """
+        veh = self.vehicle
+        self.cmd = np.array(cmd, dtype=float)
+        cmd = self.cmd
+        f = self.fault
+        on = None
+        if f is not None:
+            on = self.steps * self.dt >= f.time
+            j = f.actuator
+            if on.any():
+                cmd = cmd.copy()
+            for i in np.flatnonzero(on):
+                if f.kind == "failed" and self._motor[j]:
+                    cmd[i, j] = veh.lower[j]  # a dead motor: commanded off (zeroed below)
+                elif f.kind in ("failed", "stuck"):
+                    if np.isnan(self.stuck[i, j]):
+                        self.stuck[i, j] = self.u[i, j]
+                    cmd[i, j] = self.stuck[i, j]
+        if self.act is not None:
+            new = self.act.step(cmd, check=False)
+            rate, accel = self.act.rate, self.act.accel
+            self.rates[:] = rate
+            self.accels[:] = accel
+        else:
+            new, rate, accel = np.clip(cmd, veh.lower, veh.upper), None, None
+        if on is not None and on.any():
+            j = f.actuator
+            if f.kind == "failed" and self._motor[j]:
+                new[on, j] = 0.0  # no thrust, whatever the speed limit says
+            elif f.kind == "loss":
+                h = f.health(veh.n_u)
+                for i in np.flatnonzero(on):
+                    new[i] = self.u[i] + h * (new[i] - self.u[i])
+                    if self.act is not None:
+                        self.act.y1[i] = new[i]  # the servo sits where it got to
+        self.x = self.stepper.step(self.x, new, rate, accel, extra, self.dt)
+        self.u = new
+        self.steps += 1
+        return new

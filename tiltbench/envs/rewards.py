@@ -1,0 +1,117 @@
+"""Reward terms as declared data: a name, a default weight, a cost function and its doc.
+
+Every environment's reward is ``r = −Σ_k w_k c_k``, one cost ``c_k ≥ 0`` per declared term,
+each reported in ``info["reward_<name>"]`` as ``−w_k c_k`` (so the reported terms sum to the
+reward). A term's cost is a function of the step's :class:`StepSignals`, computed once per step
+for the whole batch. Adding a term is one :class:`RewardTerm` in :data:`REWARD_TERMS` plus its
+test; the environments' ``reward_weights`` option, ``info`` and the table in
+``docs/architecture.md`` follow from the declaration.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+
+@dataclass
+class StepSignals:
+    """What a reward term may read after a step (``B`` instances).
+
+    Attributes:
+        tracking: ``Σ_commanded (e / scale)²`` per instance, ``(B,)``; ``e`` = reference −
+            measured, ``scale`` the profile's error scale (a non-finite error counts as 1e3).
+        cross_coupling: The same over the channels the scenario does not command (seed 000
+            Table 5), ``(B,)``.
+        effort: ``mean_j ((u_cmd − u_trim) / half-travel)²``, ``(B,)``.
+        terminated: Left the envelope or the state is not finite, ``(B,)`` bool.
+        steps_left: Control periods left in the episode, ``(B,)``.
+        x: States after the step, ``(B, n_x)``.
+        command: Actuator commands of the step, ``(B, n_u)``.
+    """
+
+    tracking: np.ndarray
+    cross_coupling: np.ndarray
+    effort: np.ndarray
+    terminated: np.ndarray
+    steps_left: np.ndarray
+    x: np.ndarray
+    command: np.ndarray
+
+
+@dataclass(frozen=True)
+class RewardTerm:
+    """One declared reward term.
+
+    Attributes:
+        name: Identifier (``info["reward_<name>"]``, ``reward_weights[name]``).
+        weight: Default weight.
+        cost: ``cost(signals) -> (B,)`` non-negative cost.
+        doc: One line for the documentation.
+    """
+
+    name: str
+    weight: float
+    cost: Callable[[StepSignals], np.ndarray]
+    doc: str
+
+
+REWARD_TERMS: tuple[RewardTerm, ...] = (
+    RewardTerm("tracking", 1.0, lambda s: s.tracking,
+               "squared error on the commanded channels, in error scales"),
+    RewardTerm("cross_coupling", 1.0, lambda s: s.cross_coupling,
+               "squared error on the channels the scenario holds (seed 000 Table 5)"),
+    RewardTerm("effort", 0.01, lambda s: s.effort,
+               "mean squared actuator command away from the trim, in half-travels"),
+    RewardTerm("termination", 4.0,
+               lambda s: np.where(s.terminated, s.steps_left, 0).astype(float),
+               "on leaving the envelope: the steps left in the episode (4 per step is a "
+               "sustained 20° error), so that crashing never pays better than flying badly"),
+)
+"""The reward terms of every environment, in ``info`` order."""
+
+
+def resolve_weights(weights: Any = None, termination_penalty: float | None = None
+                    ) -> dict[str, float]:
+    """Weights per declared term from the environments' options.
+
+    Args:
+        weights: None (the defaults), a mapping ``name → weight`` (others keep their
+            default), or a sequence of weights in declaration order (the first ones).
+        termination_penalty: Weight of ``termination`` (kept for the option of that name).
+
+    Raises:
+        ValueError: for an unknown term, too many weights, or a negative or non-finite weight.
+    """
+    out = {t.name: t.weight for t in REWARD_TERMS}
+    if isinstance(weights, Mapping):
+        unknown = sorted(set(weights) - set(out))
+        if unknown:
+            raise ValueError(f"reward_weights: unknown term(s) {unknown}; terms are {list(out)}")
+        out.update({k: float(v) for k, v in weights.items()})
+    elif weights is not None:
+        seq = [float(w) for w in weights]
+        if len(seq) > len(out):
+            raise ValueError(f"reward_weights: {len(seq)} weights for {len(out)} terms")
+        out.update(dict(zip(out, seq, strict=False)))
+    if termination_penalty is not None:
+        out["termination"] = float(termination_penalty)
+    for k, w in out.items():
+        if not (np.isfinite(w) and w >= 0):
+            name = "termination_penalty" if k == "termination" else "reward_weights"
+            raise ValueError(f"{name}: the weight of {k!r} must be finite and non-negative")
+    return out
+
+
+def evaluate_terms(signals: StepSignals, weights: Mapping[str, float]
+                   ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """The reward ``(B,)`` and each term ``−w c`` ``(B,)``, by name."""
+    terms = {t.name: -weights[t.name] * np.asarray(t.cost(signals), dtype=float)
+             for t in REWARD_TERMS}
+    reward = np.zeros_like(signals.tracking)
+    for v in terms.values():
+        reward = reward + v
+    return reward, terms

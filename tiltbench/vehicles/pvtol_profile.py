@@ -1,0 +1,145 @@
+"""Profile of the PVTOL bench (seed 000): its allocators, environment, loops and scenarios.
+
+See :mod:`tiltbench.vehicles.profile` for what a profile holds. Sources of the numbers are
+given beside each; ``docs/parameters.md`` lists them for users.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from tiltbench.vehicles.base import Vehicle
+from tiltbench.vehicles.profile import (
+    AllocationProfile,
+    EnvProfile,
+    FlightProfile,
+    RenderProfile,
+    SamplingProfile,
+    VehicleProfile,
+    register_profile,
+)
+from tiltbench.vehicles.pvtol import PVTOL, PVTOLParams
+from tiltbench.vehicles.scenario import Scenario
+
+_DEG = float(np.radians(1.0))
+
+
+def build(**overrides: Any) -> PVTOL:
+    """A PVTOL; ``n_rotors=n`` gives ``n`` alternating FWD-CCW / aft-CW rotors."""
+    n = overrides.pop("n_rotors", None)
+    if n is not None:
+        return PVTOL(PVTOLParams.with_rotors(n, **overrides))
+    return PVTOL(PVTOLParams(**overrides))
+
+
+def pitch_steps(amplitude_deg: float = 20.0, hold: float = 20.0) -> Scenario:
+    """Seed 000 §3.1 pitch-varying case: θ steps 0 → +A → −A → 0, ψ held at 0."""
+    a = np.radians(amplitude_deg)
+    return Scenario("pitch_steps", ("theta", "psi"),
+                    ((0.0, 2.0, 2.0 + hold, 2.0 + 2 * hold), (0.0,)),
+                    ((0.0, a, -a, 0.0), (0.0,)), 2.0 + 3 * hold, commanded=("theta",))
+
+
+def yaw_steps(amplitude_deg: float = 20.0, hold: float = 20.0) -> Scenario:
+    """Seed 000 §3.1 yaw-varying case: ψ steps 0 → +A → −A → 0, θ held at 0."""
+    a = np.radians(amplitude_deg)
+    return Scenario("yaw_steps", ("theta", "psi"),
+                    ((0.0,), (0.0, 2.0, 2.0 + hold, 2.0 + 2 * hold)),
+                    ((0.0,), (0.0, a, -a, 0.0)), 2.0 + 3 * hold, commanded=("psi",))
+
+
+def mixer_matrix(vehicle: Vehicle) -> tuple[np.ndarray, np.ndarray]:
+    """Linear map ``u = offset + K [M_des, N_des]`` of the decentralised mixer.
+
+    Seed 000 eqs. 24 and 27 for the 2-rotor bench (pitch by differential thrust, yaw by
+    differential tilt, each computed as if the other demand were zero), generalised to ``n``
+    rotors by sharing each demand equally: ``T_i = T_0 + s_i M / (n l_i)``,
+    ``δ_i = s_i N / (n T_0 l_i)`` with ``s_i = +1`` FWD, −1 aft.
+
+    Returns:
+        ``(K, offset)`` with shapes ``(2n, 2)`` and ``(2n,)``.
+    """
+    p = vehicle.params
+    n = len(p.arm)
+    k = np.zeros((2 * n, 2))
+    offset = np.zeros(2 * n)
+    for i in range(n):
+        s = 1.0 if p.forward[i] else -1.0
+        k[2 * i, 0] = s / (n * p.arm[i])
+        k[2 * i + 1, 1] = s / (n * p.thrust_eq * p.arm[i])
+        offset[2 * i] = p.thrust_eq
+    return k, offset
+
+
+RANGES = {"thrust [fraction of max]": (0.05, 0.95), "tilt [fraction of range]": (-0.9, 0.9),
+          "demand increment [N m]": (-0.05, 0.05)}
+"""Distillation ranges: chosen to cover what the seed 000 §3.1 loops visit, with margin."""
+
+
+def sample(vehicle: Vehicle, rng: np.random.Generator, n: int,
+           ranges: Mapping[str, tuple[float, float]]) -> tuple[np.ndarray, np.ndarray,
+                                                               np.ndarray]:
+    """Thrusts and tilts uniform over fractions of their range; moments do not depend on x."""
+    hi = vehicle.upper
+    x = np.zeros((n, vehicle.n_x))
+    u0 = np.empty((n, vehicle.n_u))
+    half = vehicle.n_u // 2
+    u0[:, 0::2] = hi[0::2] * rng.uniform(*ranges["thrust [fraction of max]"], (n, half))
+    u0[:, 1::2] = hi[1::2] * rng.uniform(*ranges["tilt [fraction of range]"], (n, half))
+    dv = rng.uniform(*ranges["demand increment [N m]"], (n, vehicle.n_v))
+    return x, u0, vehicle.pseudo_control(x, u0) + dv
+
+
+ENV_DOC = """``tiltbench/PVTOL-v0``: track pitch and yaw references on the n-rotor PVTOL bench.
+
+Action space (``Box(-1, 1)``):
+
+* ``action_mode="pseudo"`` — shape ``(2,)``: the virtual moments ``[M_des, N_des]`` scaled by
+  ``pseudo_scale`` (0.1 N m); an allocator from the registry (default ``svd``) turns them into
+  actuator commands at every step;
+* ``action_mode="actuator"`` — shape ``(2n,)``: ``[T_1, δ_1, …]`` mapped linearly onto the
+  actuator ranges.
+
+Observation (``float32``, shape ``(6 + 2n,)``): pitch and yaw tracking errors
+``θ_ref − θ``, ``ψ_ref − ψ`` [rad]; pitch and yaw rates ``q``, ``r`` [rad/s]; the references
+``θ_ref``, ``ψ_ref`` [rad]; the actuator positions normalised to ``[-1, 1]``.
+
+Reward: the declared terms of :mod:`tiltbench.envs.rewards` (error scale 10°).
+
+Episodes: ``"random_steps"`` (20 s) by default, or ``"pitch_steps"`` / ``"yaw_steps"`` of
+seed 000 §3.1; ``terminated`` past ``|θ| > 45°``, ``|ψ| > 120°`` or a rate above 20 rad/s.
+Vehicle overrides such as ``n_rotors=4``, ``I_yy=…`` are accepted.
+"""
+
+PROFILE = register_profile(VehicleProfile(
+    name="pvtol",
+    build=build,
+    allocation=AllocationProfile(u_d="trim", svd_mode="static", svd_static=True,
+                                 linear_mixer=mixer_matrix),
+    env=EnvProfile(
+        env_id="tiltbench/PVTOL-v0", doc=ENV_DOC, channels=("theta", "psi"),
+        state_index=(0, 1), rate_index=(2, 3), error_scale=(10 * _DEG, 10 * _DEG),
+        random_limits=(20 * _DEG, 30 * _DEG), pseudo_scale=(0.1, 0.1),
+        default_allocator="svd", incremental=False, disturbance_index=(2, 3),
+        inertia=("I_yy", "I_zz"), envelope={0: 45 * _DEG, 1: 120 * _DEG}, rate_limit=20.0,
+        start_jitter=(2 * _DEG, 2 * _DEG), episode_seconds=20.0,
+        scenarios={"pitch_steps": pitch_steps, "yaw_steps": yaw_steps}),
+    flight=FlightProfile(
+        controller="pvtol_pid",
+        scenarios={"pitch_steps": lambda size: pitch_steps(hold=20.0 if size == "full" else 3.0),
+                   "yaw_steps": lambda size: yaw_steps(hold=20.0 if size == "full" else 3.0)},
+        # the 40° steps of seed 000 §3.1 give about 7–8° RMS with the seed's PIDs (the
+        # transients dominate); 12° flags a loop that no longer settles
+        success_bounds={"theta": 12.0, "psi": 12.0},
+        envelope={0: 60 * _DEG},
+        preset=("pvtol-paper", "seed 000 §3.1: mixer vs svd (and sqp, neural), pitch- and "
+                "yaw-varying (Table 5, Figs. 9-13)", ("mixer", "svd", "sqp"),
+                ("pitch_steps", "yaw_steps")),
+        report=("seed000_table5", "steps")),
+    sampling=SamplingProfile(ranges=RANGES, features=(), sampler=sample),
+    render=RenderProfile(view="bench"),
+))
+"""The registered PVTOL profile."""

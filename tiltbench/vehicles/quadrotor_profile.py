@@ -1,0 +1,152 @@
+"""Profile of the plain X quadrotor: allocators, environment, loops, scenarios.
+
+See :mod:`tiltbench.vehicles.profile` for what a profile holds; ``docs/parameters.md`` for the
+sources of the numbers. This vehicle was added as the test of the architecture: its model, this
+file, the import in ``tiltbench/vehicles/__init__.py`` and its tests are all it took.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from tiltbench.vehicles.base import Vehicle
+from tiltbench.vehicles.profile import (
+    AllocationProfile,
+    EnvProfile,
+    FlightProfile,
+    RenderProfile,
+    SamplingProfile,
+    VehicleProfile,
+    register_profile,
+)
+from tiltbench.vehicles.quadrotor import Quadrotor, QuadrotorParams
+from tiltbench.vehicles.scenario import Scenario
+
+_DEG = float(np.radians(1.0))
+_P = QuadrotorParams()
+
+
+def build(**overrides: Any) -> Quadrotor:
+    """A quadrotor with parameter overrides."""
+    return Quadrotor(QuadrotorParams(**overrides))
+
+
+def attitude_steps(amplitude_deg: float = 15.0, hold: float = 3.0) -> Scenario:
+    """Roll steps 0 → +A → −A → 0, then the same in pitch; altitude and yaw held."""
+    a = np.radians(amplitude_deg)
+    t0 = 1.0
+    roll_t = (0.0, t0, t0 + hold, t0 + 2 * hold)
+    pitch_t = tuple(t + 3 * hold for t in roll_t)
+    pitch_t = (0.0, *pitch_t[1:])
+    return Scenario("attitude_steps", ("z", "phi", "theta", "psi"),
+                    ((0.0,), roll_t, pitch_t, (0.0,)),
+                    ((0.0,), (0.0, a, -a, 0.0), (0.0, a, -a, 0.0), (0.0,)),
+                    t0 + 6 * hold + 1.0, commanded=("phi", "theta"))
+
+
+def altitude_step(climb: float = 1.0, hold: float = 4.0) -> Scenario:
+    """A climb of ``climb`` m at 1 s and back down after ``hold`` s; attitude held level."""
+    return Scenario("altitude_step", ("z", "phi", "theta", "psi"),
+                    ((0.0, 1.0, 1.0 + hold), (0.0,), (0.0,), (0.0,)),
+                    ((0.0, -climb, 0.0), (0.0,), (0.0,), (0.0,)), 2.0 + 2 * hold,
+                    commanded=("z",))
+
+
+def mixer_matrix(vehicle: Vehicle) -> tuple[np.ndarray, np.ndarray]:
+    """The classical X mixer: the inverse of the constant effectiveness, no offset."""
+    x0 = np.zeros(vehicle.n_x)
+    return np.linalg.inv(vehicle.effectiveness(x0, np.zeros(vehicle.n_u))), np.zeros(vehicle.n_u)
+
+
+RANGES = {"thrust [fraction of max]": (0.05, 0.95),
+          "thrust increment [fraction of weight]": (-0.5, 0.5),
+          "moment increment [N m]": (-2e-3, 2e-3)}
+"""Distillation ranges: thrust and moments do not depend on the state."""
+
+
+def sample(vehicle: Vehicle, rng: np.random.Generator, n: int,
+           ranges: Mapping[str, tuple[float, float]]) -> tuple[np.ndarray, np.ndarray,
+                                                               np.ndarray]:
+    """Rotor thrusts uniform over a fraction of their range, demand increments around them."""
+    p = vehicle.params
+    x = np.zeros((n, vehicle.n_x))
+    u0 = vehicle.upper * rng.uniform(*ranges["thrust [fraction of max]"], (n, vehicle.n_u))
+    dv = np.column_stack([
+        p.mass * p.gravity * rng.uniform(*ranges["thrust increment [fraction of weight]"], n),
+        rng.uniform(*ranges["moment increment [N m]"], (n, 3))])
+    return x, u0, vehicle.pseudo_control(x, u0) + dv
+
+
+def rotors(vehicle: Vehicle, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rotor positions (scaled to the drawing) and thrust along −z body."""
+    p = vehicle.params
+    pos = np.array(p.rotor_positions) / p.arm * 0.5
+    thrust = np.zeros((4, 3))
+    thrust[:, 2] = -0.5 * u / p.thrust_max
+    return pos, thrust
+
+
+ENV_DOC = """``tiltbench/Quadrotor-v0``: track altitude and attitude references on a plain X
+quadrotor (Crazyflie 2.x parameters) — the classical RL baseline airframe, with nothing to
+allocate beyond a square, constant effectiveness.
+
+Action space (``Box(-1, 1)``):
+
+* ``action_mode="pseudo"`` — shape ``(4,)``: increments of ``[T, M_x, M_y, M_z]`` around
+  hover, scaled by half the weight and by 200 rad/s² of angular acceleration
+  (``pseudo_scale``); an allocator (default ``wls``) turns them into rotor thrusts;
+* ``action_mode="actuator"`` — shape ``(4,)``: the four rotor thrusts on their range.
+
+Observation (``float32``, ``(16,)``): errors of ``[z, φ, θ, ψ]``, the vertical speed and body
+rates, the references, the thrusts normalised to ``[-1, 1]``. Reward: the declared terms of
+:mod:`tiltbench.envs.rewards` (error scales 0.5 m and 10°). Terminated past 60° of roll or
+pitch, 10 m from the start or a rate of 30; truncated after 10 s (``"random_steps"``), or fly
+``"attitude_steps"`` / ``"altitude_step"``.
+"""
+
+_LOOPS = ({"out": 0, "ref": 0, "state": 2, "rate": 5, "scale": "-mass", "k_p": 4.0,
+           "k_i": 1.0, "k_d": 4.0},
+          {"out": 1, "ref": 1, "state": 6, "rate": 9, "scale": "I_xx", "k_p": 25.0,
+           "k_i": 5.0, "k_d": 10.0},
+          {"out": 2, "ref": 2, "state": 7, "rate": 10, "scale": "I_yy", "k_p": 25.0,
+           "k_i": 5.0, "k_d": 10.0},
+          {"out": 3, "ref": 3, "state": 8, "rate": 11, "scale": "I_zz", "k_p": 16.0,
+           "k_i": 2.0, "k_d": 8.0, "wrap": True})
+"""Altitude and attitude PIDs (gains chosen here: ~1 s altitude, ~0.4 s attitude)."""
+
+PROFILE = register_profile(VehicleProfile(
+    name="quadrotor",
+    build=build,
+    allocation=AllocationProfile(u_d="trim", linear_mixer=mixer_matrix),
+    env=EnvProfile(
+        env_id="tiltbench/Quadrotor-v0", doc=ENV_DOC, channels=("z", "phi", "theta", "psi"),
+        state_index=(2, 6, 7, 8), rate_index=(5, 9, 10, 11),
+        error_scale=(0.5, 10 * _DEG, 10 * _DEG, 10 * _DEG),
+        random_limits=(1.0, 20 * _DEG, 20 * _DEG, 30 * _DEG),
+        pseudo_scale=(0.5 * _P.mass * _P.gravity, 200 * _P.I_xx, 200 * _P.I_yy,
+                      200 * _P.I_zz),
+        default_allocator="wls", incremental=False, disturbance_index=(9, 10, 11),
+        inertia=("I_xx", "I_yy", "I_zz"),
+        envelope={6: 60 * _DEG, 7: 60 * _DEG, 0: 10.0, 1: 10.0, 2: 10.0}, rate_limit=30.0,
+        start_jitter=(0.05, 2 * _DEG, 2 * _DEG, 2 * _DEG), episode_seconds=10.0,
+        scenarios={"attitude_steps": attitude_steps, "altitude_step": altitude_step},
+        pseudo_about_trim=True),
+    flight=FlightProfile(
+        controller="channel_pid", controller_options={"loops": _LOOPS, "about_trim": True},
+        scenarios={"attitude_steps": lambda size: attitude_steps(
+                       hold=3.0 if size == "full" else 1.0),
+                   "altitude_step": lambda size: altitude_step(
+                       hold=4.0 if size == "full" else 1.5)},
+        success_bounds={"z": 0.5, "phi": 8.0, "theta": 8.0, "psi": 3.0},
+        envelope={6: 1.2, 7: 1.2, 2: 20.0},
+        preset=("quadrotor", "plain X quadrotor: the classical mixer against piu, wls and sqp "
+                "on attitude and altitude steps", ("mixer", "piu", "wls", "sqp"),
+                ("attitude_steps", "altitude_step")),
+        report=("steps",)),
+    sampling=SamplingProfile(ranges=RANGES, features=(), sampler=sample),
+    render=RenderProfile(view="body", rotors=rotors),
+))
+"""The registered quadrotor profile."""
