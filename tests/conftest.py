@@ -12,9 +12,9 @@ def random_states(name: str, rng: np.random.Generator, n: int) -> np.ndarray:
     """States spread over the envelope the models are meant for."""
     if name == "pvtol":
         return rng.uniform([-0.6, -1.0, -2, -2], [0.6, 1.0, 2, 2], size=(n, 4))
-    x = np.empty((n, 12 if name == "quadplane" else 13))
+    x = np.empty((n, 13 if name == "tiltrotor" else 12))
     x[:, 0:3] = rng.uniform(-20, 20, size=(n, 3))
-    x[:, 3:6] = rng.uniform(-15, 15, size=(n, 3)) if name == "quadplane" else \
+    x[:, 3:6] = rng.uniform(-15, 15, size=(n, 3)) if name != "tiltrotor" else \
         np.column_stack([rng.uniform(0, 35, n), rng.uniform(-3, 3, n), rng.uniform(-3, 3, n)])
     x[:, 6:8] = rng.uniform(-0.6, 0.6, size=(n, 2))
     x[:, 8] = rng.uniform(-np.pi, np.pi, n)
@@ -28,7 +28,7 @@ def random_actuators(veh, rng: np.random.Generator, n: int) -> np.ndarray:
     return rng.uniform(veh.lower, veh.upper, size=(n, veh.n_u))
 
 
-@pytest.fixture(params=["pvtol", "quadplane", "tiltrotor"])
+@pytest.fixture(params=["pvtol", "quadplane", "tiltrotor", "quadrotor"])
 def vehicle(request):
     return make_vehicle(request.param)
 

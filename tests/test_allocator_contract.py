@@ -15,7 +15,7 @@ from tiltbench.allocators import (
 )
 from tiltbench.vehicles import make_vehicle
 
-VEHICLES = ["pvtol", "quadplane", "tiltrotor"]
+VEHICLES = ["pvtol", "quadplane", "tiltrotor", "quadrotor"]
 CASES = [(veh, name) for veh in VEHICLES for name in available_allocators(veh)]
 # Allocators that trade demand against weights (the infeasible-demand priority test).
 WEIGHTED = {"wls", "wls_local", "qp", "sqp"}

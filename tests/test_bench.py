@@ -9,9 +9,8 @@ import pytest
 
 from tiltbench.cli import main
 from tiltbench.eval import bench, runs
-from tiltbench.vehicles import get_profile
 from tiltbench.eval.bench import PRESETS, plan_runs, run_bench
-from tiltbench.vehicles import make_vehicle
+from tiltbench.vehicles import available_vehicles, get_profile, make_vehicle
 
 RUN_METRICS = {"cross_coupling_mse", "tracking_mse", "residual_rms", "saturation_fraction",
                "tilt_variation", "energy_j", "solve_time_us_median", "solve_time_us_p99",
@@ -116,7 +115,9 @@ def test_envelope_exit_is_a_failure():
 def test_plan_validates_its_arguments():
     p, planned = plan_runs("all", size="tiny", seeds=2)
     assert {r.seed for r in planned} == {0, 1}
-    assert {r.vehicle for r in planned} == {"pvtol", "quadplane", "tiltrotor"}
+    with_preset = {v for v in available_vehicles() if get_profile(v).flight.preset}
+    assert {r.vehicle for r in planned} == with_preset == {"pvtol", "quadplane", "tiltrotor",
+                                                           "quadrotor"}
     _, only = plan_runs("all", vehicles=["pvtol"], allocators=["wls"])
     assert {(r.vehicle, r.allocator) for r in only} == {("pvtol", "wls")}
     for kwargs, name in (({"preset": "nope"}, "preset"), ({"seeds": 0}, "seeds"),
@@ -125,7 +126,8 @@ def test_plan_validates_its_arguments():
                          ({"scenarios": ["loop"]}, "scenarios"), ({"size": "huge"}, "size")):
         with pytest.raises(ValueError, match=name):
             plan_runs(**kwargs)
-    assert set(PRESETS) == {"pvtol-paper", "quadplane-paper", "tiltrotor-paper", "monte-carlo",
+    assert set(PRESETS) == {"pvtol-paper", "quadplane-paper", "tiltrotor-paper", "quadrotor",
+                            "monte-carlo",
                             "all"}
 
 

@@ -50,13 +50,15 @@ def test_yaw_settles_within_table2_but_overshoots_as_its_gains_imply(runs, alloc
     """Table 2 asks yaw overshoot < 25 %, settling < 15 s. Settling is met; overshoot is not,
     and cannot be with the Table 3 yaw gains: on the seed's own design model (eq. 21, unit
     inertia) they give 38.8 % (characteristic polynomial s³ + s² + 1.5 s + 0.1, Simulink PID
-    with N = 100). Without actuator dynamics the simulated bench gives that figure; with them
-    the tilt servos that carry yaw (25 rad/s, 15 ms delay) add about five points (measured 44 %).
-    The discrepancy with Table 2 is the seed's gains', not the simulation's."""
+    with N = 100). Without actuator dynamics and rate limits the simulated bench gives that
+    figure. With the tilt servos that carry yaw in the loop — their 5.2 rad/s rate limit bounding
+    consecutive commands (seed 002 eq. 5) and their 25 rad/s, 15 ms dynamics — it is 35.3 %
+    (measured): still above the 25 % of Table 2. The discrepancy with Table 2 is the seed's
+    gains', not the simulation's."""
     for resp in _responses(runs, "yaw_steps", allocator, "psi"):
         assert resp.settling_time < SPECS["psi"][1]
-        assert 0.388 < resp.overshoot < 0.50
-    veh = make_vehicle("pvtol")
+        assert 0.30 < resp.overshoot < 0.45
+    veh = make_vehicle("pvtol", servo_rate_limit=1e9)  # the design model: no rate limit
     scenario = pvtol_yaw_steps()
     ideal = run_closed_loop(veh, PVTOLAttitudeController(veh), make_allocator(allocator, veh),
                             scenario, actuator_dynamics=False)
@@ -72,8 +74,10 @@ def test_svd_decouples_better_than_the_mixer(runs, scenario_name, other):
     for name in ("mixer", "svd"):
         y, ref = runs[scenario_name, name][1].channel(other)
         mse[name] = np.mean(np.degrees(y - ref) ** 2)
-    assert mse["svd"] < mse["mixer"]
-    assert mse["svd"] < 0.1 * mse["mixer"]  # measured: about 400× lower
+    # measured with the servo rate limit bounding the commands: 95× lower in the pitch steps,
+    # 3.2× in the yaw steps, where the rate-limited tilts cut the static mixer's thrust/tilt
+    # pairing during the transients (without the bound: about 400×)
+    assert mse["svd"] < 0.5 * mse["mixer"]
 
 
 def test_trajectory_log_contents(runs):

@@ -127,7 +127,7 @@ def test_batch_shapes_must_broadcast(vehicle):
         vehicle.pseudo_control(x, u)
 
 
-@pytest.mark.parametrize("name", ["pvtol", "quadplane", "tiltrotor"])
+@pytest.mark.parametrize("name", ["pvtol", "quadplane", "tiltrotor", "quadrotor"])
 def test_unknown_override_is_named(name):
     with pytest.raises(TypeError, match="wingspan_typo"):
         make_vehicle(name, wingspan_typo=1.0)

@@ -1,4 +1,8 @@
-"""The ``tiltbench`` command."""
+"""The ``tiltbench`` command.
+
+Each subcommand imports its layer when it runs, so ``tiltbench --help`` and ``tiltbench
+vehicles`` start without loading torch, Stable-Baselines3 or matplotlib.
+"""
 
 from __future__ import annotations
 
@@ -7,10 +11,11 @@ import os
 import sys
 
 from tiltbench import __version__
+from tiltbench.vehicles import available_vehicles
 
 
 def _cmd_vehicles(args: argparse.Namespace) -> int:
-    from tiltbench.vehicles import available_vehicles, make_vehicle
+    from tiltbench.vehicles import make_vehicle
 
     names = args.names or available_vehicles()
     for i, name in enumerate(names):
@@ -133,7 +138,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_bench, argv=None)
     p = sub.add_parser("distill", help="train the neural allocator from SQP solutions "
                        "(label, train, DAgger, export)")
-    p.add_argument("--vehicle", required=True, choices=["pvtol", "quadplane", "tiltrotor"])
+    p.add_argument("--vehicle", required=True, choices=available_vehicles())
     p.add_argument("--samples", type=int, default=20000, help="teacher-labelled samples")
     p.add_argument("--rounds", type=int, default=1, help="DAgger rounds after the first fit")
     p.add_argument("--out", default="distilled", help="output folder (tiltbench/data "

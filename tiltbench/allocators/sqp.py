@@ -37,7 +37,7 @@ import numpy as np
 from tiltbench.allocators.activeset import active_set_lsq, initial_working_set
 from tiltbench.allocators.base import WeightedAllocator, register
 from tiltbench.allocators.linalg import modified_cholesky
-from tiltbench.allocators.problem import Problem
+from tiltbench.allocators.problem import Problem, build_problems
 from tiltbench.allocators.projection import actuator_term, make_residual_merit
 from tiltbench.vehicles.compiled import FastModel, numba_functions
 
@@ -273,8 +273,6 @@ class SQPAllocator(WeightedAllocator):
         Returns:
             ``(u, cost, status)``.
         """
-        from tiltbench.allocators.problem import build_problems
-
         p = build_problems(self.vehicle, v, u0, x, None, None, None, self.lower, self.upper,
                            held=self.held, trim=self._trim, rate=self._rate,
                            evaluate=self._pseudo_control)[0][0]

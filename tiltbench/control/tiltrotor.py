@@ -61,6 +61,8 @@ class TransitionOuterLoop:
         k_z: Altitude gain [1/s²].
         k_vz: Climb-rate gain [1/s].
         tilt_rate: Tilt rate limit [rad/s] (default 15°/s).
+    hold_tilt: Keep the rotor tilt where it is (an environment at one flight phase): then
+        only ``T_m`` acts, along the current thrust direction.
 
     Without ``z`` and ``vx`` references (an environment that commands the attitude only) it
     holds the altitude and airspeed of its first call after :meth:`reset`.
@@ -68,8 +70,9 @@ class TransitionOuterLoop:
 
     def __init__(self, vehicle: Tiltrotor, dt: float | None = None, k_v: float = 0.8,
                  k_z: float = 0.6, k_vz: float = 1.5,
-                 tilt_rate: float = float(np.radians(15.0))) -> None:
+                 tilt_rate: float = float(np.radians(15.0)), hold_tilt: bool = False) -> None:
         self.vehicle = vehicle
+        self.hold_tilt = bool(hold_tilt)
         self.dt = vehicle.control_dt if dt is None else float(dt)
         self.k_v, self.k_z, self.k_vz, self.tilt_rate = k_v, k_z, k_vz, tilt_rate
         self.reset()
@@ -99,7 +102,7 @@ class TransitionOuterLoop:
         force = p.mass * (a_des - acc0)  # what the two main rotors must make (north, down)
         beta = np.arctan2(force[0], -force[1])  # thrust direction from the vertical
         tilt_cmd = np.clip(beta + x[7], 0.0, p.tilt_max)
-        step = self.tilt_rate * self.dt
+        step = 0.0 if self.hold_tilt else self.tilt_rate * self.dt
         tilt = float(np.clip(tilt_cmd, x[12] - step, x[12] + step))
         along = np.array([np.sin(tilt - x[7]), -np.cos(tilt - x[7])])
         x_out, u_out = x.copy(), u.copy()

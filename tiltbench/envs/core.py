@@ -411,7 +411,7 @@ class TiltbenchEnv(gym.Env):
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 50}
 
-    def __init__(self, vehicle: str = "pvtol", render_mode: str | None = None,
+    def __init__(self, vehicle: str, render_mode: str | None = None,
                  **kwargs: Any) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode: expected one of {self.metadata['render_modes']}")
@@ -466,7 +466,7 @@ class TiltbenchVectorEnv(VectorEnv):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50,
                 "autoreset_mode": gym.vector.AutoresetMode.NEXT_STEP}
 
-    def __init__(self, vehicle: str = "pvtol", num_envs: int = 1,
+    def __init__(self, vehicle: str, num_envs: int = 1,
                  render_mode: str | None = None, **kwargs: Any) -> None:
         if num_envs < 1:
             raise ValueError("num_envs: must be >= 1")

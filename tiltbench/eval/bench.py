@@ -24,7 +24,7 @@ from tqdm import tqdm
 from tiltbench import __version__
 from tiltbench.allocators.neural import shipped_model_path
 from tiltbench.eval.coupling import coupling_matrix
-from tiltbench.eval.local_minima import local_minimum_study
+from tiltbench.eval.local_minima import LOCAL_MINIMA_VEHICLE, local_minimum_study
 from tiltbench.eval.report import write_report
 from tiltbench.eval.runs import (
     SIZES,
@@ -80,9 +80,6 @@ def _profile_presets() -> dict[str, Preset]:
 
 PRESETS: dict[str, Preset] = _profile_presets()
 """The presets: each vehicle profile's paper preset, ``monte-carlo`` and ``all``."""
-
-LOCAL_MINIMA_VEHICLE = "quadplane"
-"""The vehicle of the local-minimum study (seed 001 §5 studies its quad-plane)."""
 
 LOCAL_MINIMA_SIZE = {"full": (100, 20), "tiny": (4, 3)}
 """(tests, random starts) of the local-minimum study per size (the seed: 7000 × 300)."""

@@ -20,6 +20,9 @@ from tiltbench.allocators.sqp import SQPAllocator
 from tiltbench.vehicles import get_profile, make_vehicle
 from tiltbench.vehicles.base import Vehicle
 
+LOCAL_MINIMA_VEHICLE = "quadplane"
+"""The vehicle of the study by default: seed 001 §5 studies its quad-plane."""
+
 
 @dataclass(frozen=True)
 class LocalMinimaStudy:
@@ -69,7 +72,7 @@ def local_minimum_study(n_tests: int = 100, n_starts: int = 30, seed: int = 0,
             draws the tests.
         **sqp_options: Options for the ``sqp`` allocator.
     """
-    veh = vehicle or make_vehicle("quadplane")
+    veh = vehicle or make_vehicle(LOCAL_MINIMA_VEHICLE)
     rng = np.random.default_rng(seed)
     alloc = make_allocator("sqp", veh, **sqp_options)
     if not isinstance(alloc, SQPAllocator):

@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from tqdm import tqdm
 
 from tiltbench.allocators import make_allocator
 from tiltbench.allocators.problem import build_problems
@@ -236,8 +237,6 @@ def generate(vehicle_name: str, n_samples: int, seed: int = 0, *,
         todo = todo[:max_chunks]
     bar = None
     if progress:
-        from tqdm import tqdm
-
         bar = tqdm(total=n_chunks, initial=n_chunks - len(todo), desc=f"labelling {vehicle_name}",
                    unit="chunk")
     args = [(vehicle_name, seed, i, chunk_size, opts, str(paths[i])) for i in todo]

@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 import torch
+from tqdm import tqdm
 
 from tiltbench.allocators import make_allocator
 from tiltbench.allocators.base import held_actuators
@@ -179,8 +180,6 @@ def train(dataset: Dataset, config: TrainConfig | None = None, *, net: Allocator
     t0 = time.perf_counter()
     epochs: Any = range(cfg.epochs)
     if progress:
-        from tqdm import tqdm
-
         epochs = tqdm(epochs, desc=f"training {vehicle.name}", unit="epoch")
     for epoch in epochs:
         net.train()

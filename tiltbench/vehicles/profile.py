@@ -19,7 +19,6 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -32,8 +31,9 @@ Sampler = Callable[[Vehicle, np.random.Generator, int, Mapping[str, tuple[float,
 """``sampler(vehicle, rng, n, ranges) -> (x (n, n_x), u0 (n, n_u), v (n, n_v))``."""
 
 
-def _frozen(d: Mapping | None) -> Mapping:
-    return MappingProxyType(dict(d or {}))
+def _frozen(d: Mapping | None) -> dict:
+    """A copy of a mapping field (a profile never shares a caller's dict)."""
+    return dict(d or {})
 
 
 @dataclass(frozen=True)

@@ -117,8 +117,9 @@ Action space (``Box(-1, 1)``):
   ``(30, 15, 10)`` N m (``pseudo_scale``; about the hover authority of ``T_n``, ``T_b`` and
   ``A_b``), allocated by ``nullspace`` (seed 002's chain) or any registry name (``edms``…). The
   synchronous thrust ``T_m`` and the rotor tilt belong to the vehicle's one outer loop (the
-  thrust-vector loop of the classical transition), which holds the altitude and airspeed of
-  the episode's start.
+  thrust-vector loop of the classical transition, here with the tilt held at the phase's
+  trim), which holds the altitude and airspeed of the episode's start along the rotors'
+  thrust direction.
 * ``action_mode="actuator"`` — shape ``(6,)``: ``[T_m, T_n, T_b, A_b, A_t, A_d]`` on their
   ranges (the rotor tilt stays at the phase's trim).
 
@@ -149,7 +150,8 @@ PROFILE = register_profile(VehicleProfile(
         default_allocator="nullspace", incremental=False, disturbance_index=(9, 10, 11),
         inertia=("J_x", "J_y", "J_z"), envelope={6: 60 * _DEG, 7: 60 * _DEG}, rate_limit=20.0,
         start_jitter=(1 * _DEG,) * 3, episode_seconds=10.0,
-        outer_loop="tiltrotor_thrust_vector", trim_options={"phase": "vtol"}),
+        outer_loop="tiltrotor_thrust_vector", outer_loop_options={"hold_tilt": True},
+        trim_options={"phase": "vtol"}),
     flight=FlightProfile(
         controller="tiltrotor_attitude_pid", controller_options={"k_p": 16.0, "k_i": 4.0,
                                                                  "k_d": 8.0},
