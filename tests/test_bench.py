@@ -83,7 +83,12 @@ def test_monte_carlo_preset(tmp_path):
     assert doc["runs"] == []
     lm = doc["local_minima"]
     assert lm["n_tests"] == bench.LOCAL_MINIMA_SIZE["tiny"][0]
-    assert 0.0 <= lm["fraction_within_10pct"] <= 1.0 and lm["worst_ratio"] >= 1.0 - 1e-9
+    ratio = np.array(lm["cost_ratio"])
+    assert len(ratio) == lm["n_tests"]
+    assert lm["fraction_within_10pct"] == pytest.approx(np.mean(ratio <= 1.1 + 1e-12))
+    assert lm["worst_ratio"] == pytest.approx(ratio.max())
+    # random starts land elsewhere than the u0 start: the study compares distinct solutions
+    assert lm["displacement_arbitrary"] != lm["displacement_u0"]
     assert (tmp_path / "local_minima.png").exists()
 
 

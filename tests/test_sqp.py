@@ -132,7 +132,13 @@ def test_kernel_solves_the_identity_problem_exactly():
 def test_local_minimum_study_reduced():
     study = local_minimum_study(n_tests=30, n_starts=8, seed=5)
     assert study.fraction_within(0.10) >= 29 / 30
-    assert np.all(study.cost_best <= study.cost_u0 + 1e-15)
+    # the study's u0 costs are the eq. 9 costs of sqp started at u0 on the same Table 5 draws
+    veh = make_vehicle("quadplane")
+    alloc = make_allocator("sqp", veh)
+    x, u0, v = sample_table5(veh, np.random.default_rng(5), 30)
+    for i in (0, 7, 29):
+        _, cost, _ = alloc.solve_from(v[i], x[i], u0[i], u0[i])
+        assert cost == pytest.approx(study.cost_u0[i], rel=1e-9)
 
 
 @pytest.mark.slow

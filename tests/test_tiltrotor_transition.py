@@ -15,9 +15,9 @@ from tiltbench.vehicles.tiltrotor import state_phase as _phase
 from tiltbench.vehicles.tiltrotor_profile import transition as tiltrotor_transition
 
 
-def fly(vehicle, allocator, scenario):
+def fly(vehicle, allocator, scenario, x0=None):
     return run_closed_loop(vehicle, TiltrotorAttitudeController(vehicle), allocator, scenario,
-                           outer_loop=TransitionOuterLoop(vehicle),
+                           outer_loop=TransitionOuterLoop(vehicle), x0=x0,
                            envelope=lambda x: abs(x[6]) < 1.0 and abs(x[7]) < 1.0)
 
 
@@ -55,8 +55,7 @@ def test_nullspace_flies_the_whole_transition(nullspace_log):
     assert np.degrees(end[12]) == pytest.approx(90.0)  # rotors fully forward
     assert np.linalg.norm(end[3:6]) == pytest.approx(34.0, abs=1.0)
     assert end[2] == pytest.approx(-40.0, abs=2.0)  # 40 m up
-    # roll and yaw, never commanded, stay put; pitch follows its profile
-    assert np.degrees(np.abs(log.x[:, [6, 8]])).max() < 0.5
+    # pitch follows its profile (roll and yaw: test_lateral_channels_reject_an_offset)
     assert metrics.tracking_mse(log)["theta"] < 4.0  # deg², i.e. under 2° RMS
     # the fan retires in transition III (the seed's Fig. 17): no fan thrust in level flight
     level = np.array([p == "level" for p in phases])
@@ -72,3 +71,23 @@ def test_nullspace_spends_less_allocation_energy_than_gi(veh, nullspace_log):
     e_gi = metrics.energy(gi, veh.allocation_power, _phase)
     assert e_ns["transition_2"] < e_gi["transition_2"]
     assert e_ns["total"] < e_gi["total"]
+
+
+@pytest.mark.parametrize("allocator", ["nullspace", "gi"])
+def test_lateral_channels_reject_an_offset(veh, allocator):
+    """Roll and yaw start 4° and 6° off: the lateral effectors (T_n, A_b, then A_d) bring them
+    back and hold them through the transition. (The symmetric model with no disturbance leaves
+    them at 1e-17°, so an undisturbed run would test nothing.)"""
+    x0, _ = veh.trim()
+    x0 = x0.copy()
+    x0[6], x0[8] = np.radians(4.0), np.radians(6.0)
+    alloc = make_allocator("nullspace", veh) if allocator == "nullspace" else \
+        make_allocator("nullspace", veh, decouple=False, minimise_energy=False)
+    log = fly(veh, alloc, tiltrotor_transition(), x0=x0)
+    assert not log.terminated
+    lateral = np.degrees(np.abs(log.x[:, [6, 8]]))
+    assert lateral.max() < 8.0
+    settled = log.t > 5.0
+    assert lateral[settled].max() < 0.5
+    moved = np.abs(np.diff(log.u[:, [1, 3]], axis=0)).max()
+    assert moved > 0  # the roll/yaw effectors were used

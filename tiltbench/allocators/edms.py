@@ -109,8 +109,9 @@ class EDMSAllocator(Allocator):
             for j in (tv, sf):
                 col = jac[c, j:j + 1]
                 cur = 0.0 if self.names[j] in sched.zero_share else float(col[0] * p.u0[j])
-                xi = attainable_max(col, p.u0[j:j + 1], p.lower[j:j + 1], p.upper[j:j + 1],
-                                    cur)
+                # the remaining ability is over the position range, not this step's rate box
+                xi = attainable_max(col, p.u0[j:j + 1], self.lower[j:j + 1],
+                                    self.upper[j:j + 1], cur)
                 rho[self.names[j]] = rcai(self.demand[c], xi)
                 xis[j] = xi
             report[ch] = rho

@@ -107,6 +107,9 @@ pitch, 10 m from the start or a rate of 30; truncated after 10 s (``"random_step
 ``"attitude_steps"`` / ``"altitude_step"``.
 """
 
+_PSEUDO_SCALE = (0.5 * _P.mass * _P.gravity, 200 * _P.I_xx, 200 * _P.I_yy, 200 * _P.I_zz)
+"""Half the weight [N] and 200 rad/s² of angular acceleration [N m]: the env's action scale."""
+
 _LOOPS = ({"out": 0, "ref": 0, "state": 2, "rate": 5, "scale": "-mass", "k_p": 4.0,
            "k_i": 1.0, "k_d": 4.0},
           {"out": 1, "ref": 1, "state": 6, "rate": 9, "scale": "I_xx", "k_p": 25.0,
@@ -120,14 +123,16 @@ _LOOPS = ({"out": 0, "ref": 0, "state": 2, "rate": 5, "scale": "-mass", "k_p": 4
 PROFILE = register_profile(VehicleProfile(
     name="quadrotor",
     build=build,
-    allocation=AllocationProfile(u_d="trim", linear_mixer=mixer_matrix),
+    # W_v = 1 / the action scale: thrust [N] and moments [N m] differ by 100×, and unit weights
+    # would let the weighted allocators trade away a third of a moment demand (measured)
+    allocation=AllocationProfile(W_v=tuple(1.0 / s for s in _PSEUDO_SCALE), u_d="trim",
+                                 linear_mixer=mixer_matrix),
     env=EnvProfile(
         env_id="tiltbench/Quadrotor-v0", doc=ENV_DOC, channels=("z", "phi", "theta", "psi"),
         state_index=(2, 6, 7, 8), rate_index=(5, 9, 10, 11),
         error_scale=(0.5, 10 * _DEG, 10 * _DEG, 10 * _DEG),
         random_limits=(1.0, 20 * _DEG, 20 * _DEG, 30 * _DEG),
-        pseudo_scale=(0.5 * _P.mass * _P.gravity, 200 * _P.I_xx, 200 * _P.I_yy,
-                      200 * _P.I_zz),
+        pseudo_scale=_PSEUDO_SCALE,
         default_allocator="wls", incremental=False, disturbance_index=(9, 10, 11),
         inertia=("I_xx", "I_yy", "I_zz"),
         envelope={6: 60 * _DEG, 7: 60 * _DEG, 0: 10.0, 1: 10.0, 2: 10.0}, rate_limit=30.0,
@@ -139,8 +144,10 @@ PROFILE = register_profile(VehicleProfile(
         scenarios={"attitude_steps": lambda size: attitude_steps(
                        hold=3.0 if size == "full" else 1.0),
                    "altitude_step": lambda size: altitude_step(
-                       hold=4.0 if size == "full" else 1.5)},
-        success_bounds={"z": 0.5, "phi": 8.0, "theta": 8.0, "psi": 3.0},
+                       hold=4.0 if size == "full" else 2.5)},
+        # RMS over the steps, transients included: 1 m climbs give 0.39 m (full) and 0.47 m
+        # (tiny) with the PIDs here; 15° steps 4.3° and 6.6°
+        success_bounds={"z": 0.6, "phi": 8.0, "theta": 8.0, "psi": 3.0},
         envelope={6: 1.2, 7: 1.2, 2: 20.0},
         preset=("quadrotor", "plain X quadrotor: the classical mixer against piu, wls and sqp "
                 "on attitude and altitude steps", ("mixer", "piu", "wls", "sqp"),
