@@ -132,6 +132,8 @@ def test_failed_actuator_is_held(allocators, veh_name, name):
 
 @pytest.mark.parametrize("veh_name, name", CASES)
 def test_rank_deficient_effectiveness(allocators, veh_name, name):
+    if veh_name == "quadrotor":
+        pytest.skip("the quadrotor's effectiveness is constant and of full rank everywhere")
     alloc = allocators(veh_name, name)
     veh = alloc.vehicle
     x, u0 = veh.trim()
@@ -153,8 +155,8 @@ def test_rank_deficient_effectiveness(allocators, veh_name, name):
 
 
 # Two axes that compete for the same actuators (quad-plane: the motors carry z and pitch;
-# tiltrotor: T_n serves roll and yaw).
-COMPETING = {"pvtol": (0, 1), "quadplane": (2, 4), "tiltrotor": (0, 2)}
+# tiltrotor: T_n serves roll and yaw; quadrotor: the rotors carry thrust and roll).
+COMPETING = {"pvtol": (0, 1), "quadplane": (2, 4), "tiltrotor": (0, 2), "quadrotor": (0, 1)}
 
 
 @pytest.mark.parametrize("veh_name, name", [c for c in CASES if c[1] in WEIGHTED])

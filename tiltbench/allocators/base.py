@@ -112,15 +112,18 @@ class Allocator(ABC):
     requires: ClassVar[tuple[str, ...]] = ()
     """Fields of the vehicle's :class:`~tiltbench.vehicles.profile.AllocationProfile` this
     allocator needs (``"linear_mixer"``, ``"schedule"``); a vehicle without them is refused."""
+    HINT: ClassVar[str] = ""
+    """Appended to the error for a vehicle the allocator does not run on."""
     OPTIONS: ClassVar[dict[str, Any]] = {}
     COMMON: ClassVar[dict[str, Any]] = {"lower": None, "upper": None, "hold": None}
 
     def __init__(self, vehicle: Vehicle, **options: Any) -> None:
         if not isinstance(vehicle, Vehicle):
             raise TypeError(f"vehicle: expected a Vehicle, got {type(vehicle).__name__}")
-        if not self.supports(vehicle):
-            raise ValueError(f"vehicle: allocator {self.name!r} needs a profile with "
-                             f"{list(self.requires)}; the {vehicle.name} has none")
+        if not self.supports(vehicle, **options):
+            need = f" (it needs {list(self.requires)} in the profile)" if self.requires else ""
+            raise ValueError(f"vehicle: allocator {self.name!r} does not run on the "
+                             f"{vehicle.name}{need}{self.HINT}")
         spec = {**self.COMMON, **self.OPTIONS}
         unknown = sorted(set(options) - set(spec))
         if unknown:
@@ -148,8 +151,8 @@ class Allocator(ABC):
         self._setup()
 
     @classmethod
-    def supports(cls, vehicle: Vehicle | str) -> bool:
-        """Whether the vehicle's profile has what this allocator requires."""
+    def supports(cls, vehicle: Vehicle | str, **options: Any) -> bool:
+        """Whether the allocator runs on the vehicle (its profile has what it requires)."""
         alloc = get_profile(vehicle).allocation
         return all(getattr(alloc, r) is not None for r in cls.requires)
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -28,7 +28,7 @@ class MixerAllocator(Allocator):
     name: ClassVar[str] = "mixer"
 
     @classmethod
-    def supports(cls, vehicle: Vehicle | str) -> bool:
+    def supports(cls, vehicle: Vehicle | str, **options: Any) -> bool:
         alloc = get_profile(vehicle).allocation
         return alloc.linear_mixer is not None or alloc.schedule is not None
 

@@ -313,10 +313,17 @@ class NeuralAllocator(Allocator):
     """
 
     name: ClassVar[str] = "neural"
+    HINT: ClassVar[str] = ": no shipped model; pass model= or run `tiltbench distill`"
     OPTIONS: ClassVar[dict[str, Any]] = {"model": None, "project": 6, "rtol": 0.01, "pull": None,
                                          "fallback": "wls", "record": False}
     TRANSIENT: ClassVar[tuple[str, ...]] = ("model", "runtime", "_fallback", "_weights",
                                             "_kernel")
+
+    @classmethod
+    def supports(cls, vehicle: Vehicle | str, **options: Any) -> bool:
+        """Runs where a model is given, or shipped for the vehicle."""
+        name = vehicle if isinstance(vehicle, str) else vehicle.name
+        return options.get("model") is not None or shipped_model_path(name).exists()
 
     def _setup(self) -> None:
         m = self.options["model"]

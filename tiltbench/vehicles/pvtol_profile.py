@@ -74,6 +74,16 @@ def mixer_matrix(vehicle: Vehicle) -> tuple[np.ndarray, np.ndarray]:
     return k, offset
 
 
+def bench_pitch_steps(size: str) -> Scenario:
+    """The benchmark's pitch steps: 20 s holds (``"full"``, the seed's) or 3 s (``"tiny"``)."""
+    return pitch_steps(hold=20.0 if size == "full" else 3.0)
+
+
+def bench_yaw_steps(size: str) -> Scenario:
+    """The benchmark's yaw steps: 20 s holds (``"full"``, the seed's) or 3 s (``"tiny"``)."""
+    return yaw_steps(hold=20.0 if size == "full" else 3.0)
+
+
 RANGES = {"thrust [fraction of max]": (0.05, 0.95), "tilt [fraction of range]": (-0.9, 0.9),
           "demand increment [N m]": (-0.05, 0.05)}
 """Distillation ranges: chosen to cover what the seed 000 §3.1 loops visit, with margin."""
@@ -129,8 +139,7 @@ PROFILE = register_profile(VehicleProfile(
         scenarios={"pitch_steps": pitch_steps, "yaw_steps": yaw_steps}),
     flight=FlightProfile(
         controller="pvtol_pid",
-        scenarios={"pitch_steps": lambda size: pitch_steps(hold=20.0 if size == "full" else 3.0),
-                   "yaw_steps": lambda size: yaw_steps(hold=20.0 if size == "full" else 3.0)},
+        scenarios={"pitch_steps": bench_pitch_steps, "yaw_steps": bench_yaw_steps},
         # the 40° steps of seed 000 §3.1 give about 7–8° RMS with the seed's PIDs (the
         # transients dominate); 12° flags a loop that no longer settles
         success_bounds={"theta": 12.0, "psi": 12.0},

@@ -59,6 +59,21 @@ def manoeuvre(attitude_deg: float = 20.0, altitude_step: float = 1.0,
         18.0, commanded=("x", "y", "z", "phi", "theta"))
 
 
+def bench_manoeuvre(size: str) -> Scenario:
+    """The benchmark's manoeuvre: the seed's 18 s (``"full"``) or its first 3 s (``"tiny"``)."""
+    return manoeuvre() if size == "full" else manoeuvre().truncated(3.0)
+
+
+def desired_actuators(vehicle: Vehicle) -> np.ndarray:
+    """Seed 001 eq. 20's ``u_d``: motors at their minimum speed, tilts 0."""
+    return np.concatenate([np.full(4, vehicle.params.omega_min), np.zeros(8)])
+
+
+def seed_table3_scales(vehicle: Vehicle) -> np.ndarray:
+    """The normalisation scales printed in seed 001 Table 3."""
+    return np.array(SEED_TABLE3_SCALES)
+
+
 RANGES = {
     "rotor speed [rad/s]": (150.0, 950.0), "elevation [deg]": (-90.0, 25.0),
     "azimuth [deg]": (-45.0, 45.0), "roll, pitch [deg]": (-20.0, 20.0),
@@ -135,8 +150,7 @@ PROFILE = register_profile(VehicleProfile(
     # seed 001 §4.2.3 (eqs. 19–20): W_v, W_u, u_d motors at the minimum speed and tilts 0
     allocation=AllocationProfile(
         W_v=(0.01, 0.01, 0.02, 0.2, 0.2, 0.01), W_u=(3.0,) * 4 + (1.0,) * 8,
-        u_d=lambda v: np.concatenate([np.full(4, v.params.omega_min), np.zeros(8)]),
-        normalisations={"seed_table3": lambda v: np.array(SEED_TABLE3_SCALES)},
+        u_d=desired_actuators, normalisations={"seed_table3": seed_table3_scales},
         learned=("neural", "neural_refined")),
     env=EnvProfile(
         env_id="tiltbench/QuadPlane-v0", doc=ENV_DOC,
@@ -151,8 +165,7 @@ PROFILE = register_profile(VehicleProfile(
         scenarios={"manoeuvre": manoeuvre}),
     flight=FlightProfile(
         controller="quadplane_indi", incremental=True,
-        scenarios={"manoeuvre": lambda size: (manoeuvre() if size == "full"
-                                              else manoeuvre().truncated(3.0))},
+        scenarios={"manoeuvre": bench_manoeuvre},
         # 0.5 m and 6° over seed 001 §4.4 (SQP: 0.1 m, 1.5°)
         success_bounds={"x": 0.5, "y": 0.5, "z": 0.5, "phi": 6.0, "theta": 6.0},
         envelope={6: 1.2, 7: 1.2, 2: 20.0},

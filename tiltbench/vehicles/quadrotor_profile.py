@@ -55,6 +55,16 @@ def altitude_step(climb: float = 1.0, hold: float = 4.0) -> Scenario:
                     commanded=("z",))
 
 
+def bench_attitude_steps(size: str) -> Scenario:
+    """The benchmark's attitude steps: 3 s holds (``"full"``) or 1 s (``"tiny"``)."""
+    return attitude_steps(hold=3.0 if size == "full" else 1.0)
+
+
+def bench_altitude_step(size: str) -> Scenario:
+    """The benchmark's altitude step: 4 s holds (``"full"``) or 2.5 s (``"tiny"``)."""
+    return altitude_step(hold=4.0 if size == "full" else 2.5)
+
+
 def mixer_matrix(vehicle: Vehicle) -> tuple[np.ndarray, np.ndarray]:
     """The classical X mixer: the inverse of the constant effectiveness, no offset."""
     x0 = np.zeros(vehicle.n_x)
@@ -141,10 +151,7 @@ PROFILE = register_profile(VehicleProfile(
         pseudo_about_trim=True),
     flight=FlightProfile(
         controller="channel_pid", controller_options={"loops": _LOOPS, "about_trim": True},
-        scenarios={"attitude_steps": lambda size: attitude_steps(
-                       hold=3.0 if size == "full" else 1.0),
-                   "altitude_step": lambda size: altitude_step(
-                       hold=4.0 if size == "full" else 2.5)},
+        scenarios={"attitude_steps": bench_attitude_steps, "altitude_step": bench_altitude_step},
         # RMS over the steps, transients included: 1 m climbs give 0.39 m (full) and 0.47 m
         # (tiny) with the PIDs here; 15° steps 4.3° and 6.6°
         success_bounds={"z": 0.6, "phi": 8.0, "theta": 8.0, "psi": 3.0},

@@ -68,6 +68,12 @@ def transition(hover: float = 5.0, transition: float = 35.0, level: float = 10.0
         t2 + level, commanded=("theta", "z", "vx"), interpolation="linear")
 
 
+def bench_transition(size: str) -> Scenario:
+    """The benchmark's transition: the seed's 50 s (``"full"``) or a 16 s one (``"tiny"``)."""
+    return transition() if size == "full" else transition(hover=1.0, transition=14.0,
+                                                          level=1.0)
+
+
 RANGES = {
     "rotor tilt [deg]": (0.0, 90.0), "airspeed [m/s]": (0.0, 35.0),
     "pitch [deg]": (-5.0, 12.0), "T_m [fraction of max]": (0.05, 0.8),
@@ -156,9 +162,7 @@ PROFILE = register_profile(VehicleProfile(
         controller="tiltrotor_attitude_pid", controller_options={"k_p": 16.0, "k_i": 4.0,
                                                                  "k_d": 8.0},
         outer_loop="tiltrotor_thrust_vector",
-        scenarios={"transition": lambda size: (
-            transition() if size == "full" else transition(hover=1.0, transition=14.0,
-                                                           level=1.0))},
+        scenarios={"transition": bench_transition},
         # 3° of pitch, 3 m and 3 m/s over the transition
         success_bounds={"theta": 3.0, "z": 3.0, "vx": 3.0},
         envelope={6: 1.0, 7: 1.0},
