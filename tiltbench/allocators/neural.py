@@ -1,4 +1,4 @@
-"""The neural allocator distilled from the SQP teacher (DESIGN §6), runtime without torch.
+"""The neural allocator distilled from the SQP teacher, runtime without torch.
 
 A model is a small MLP trained by :mod:`tiltbench.training.distill`. Its input is the demand the
 teacher solved for, the current actuators and the state features the vehicle's pseudo-control

@@ -183,7 +183,7 @@ def _make_kernel(evaluate: Any, hessian: Any) -> Any:
 
 
 def sqp_kernel(model: FastModel) -> Any:
-    """The Gauss–Newton kernel bound to a model (compiled C, or CasADi through objmode)."""
+    """The exact-Hessian SQP kernel bound to a model (compiled C, or CasADi through objmode)."""
     key = model.function_pointer or id(model)
     if key not in _KERNELS:
         _KERNELS[key] = _make_kernel(*numba_functions(model))

@@ -1,6 +1,6 @@
 """Metrics: pure functions of a :class:`~tiltbench.control.closed_loop.TrajectoryLog`.
 
-The quantities the benchmark compares allocators and policies on (DESIGN §7):
+The quantities the benchmark compares allocators and policies on:
 
 * tracking MSE on the commanded channels and cross-coupling MSE on the others (seed 000
   Table 5), angles in deg², positions in m², and their percentage change between two runs;

@@ -1,4 +1,4 @@
-"""Distil the SQP teacher into a bounded MLP: training, DAgger rounds, export (DESIGN §6).
+"""Distil the SQP teacher into a bounded MLP: training, DAgger rounds, export.
 
 Model (:class:`AllocatorNet`): inputs ``[target, u0, x[features]]`` normalised by the training
 set's mean and spread; tanh hidden layers; the output ``o`` moves each actuator in the bounded
@@ -7,7 +7,7 @@ so every answer is inside the position bounds by construction; held actuators ke
 
 Loss: ``imitation + λ · physics``. Imitation: mean squared difference from the teacher in
 half-travel units. Physics: the student's pseudo-control through the torch backend of the same
-vehicle model (``vehicle.pseudo_control`` on torch tensors, DESIGN §3) against the teacher's
+vehicle model (``vehicle.pseudo_control`` on torch tensors, ``docs/architecture.md``) against the teacher's
 achieved pseudo-control — the demand itself wherever the teacher met it — per axis in units of
 the demand's spread. Adam, a validation split, early stopping on the validation loss, seeded.
 

@@ -32,7 +32,7 @@ SPIN = (1.0, -1.0, 1.0, -1.0)
 
 @dataclass(frozen=True, kw_only=True)
 class QuadPlaneParams:
-    """Quad-plane parameters. Defaults: the Gen-2 airframe the seed flew (PARAMETERS.md §B).
+    """Quad-plane parameters. Defaults: the Gen-2 airframe the seed flew (``docs/parameters.md``).
 
     Attributes:
         mass: Take-off mass [kg]. found (Gen-2 airframe, 2.33).
@@ -127,7 +127,7 @@ class QuadPlaneParams:
     def rotor_positions(self) -> tuple[tuple[float, float, float], ...]:
         """Rotor positions in body FRD [m]: 1 front-left, 2 front-right, 3 rear-right, 4 rear-left.
 
-        Derived from the authors' model (PARAMETERS.md §B).
+        Derived from the authors' model (``docs/parameters.md``).
         """
         return (
             (self.l_4, -self.l_1, -self.l_z),
@@ -213,7 +213,7 @@ class QuadPlane(Vehicle):
     def _pseudo_control(self, ops: Any, xs: list, us: list) -> list:
         """Seed 001 eq. 18: thrust, drag torque and the wing's lift, drag and pitching moment.
 
-        Aerodynamics of the allocator model (PARAMETERS.md §B): ``α = θ − γ`` with γ the flight
+        Aerodynamics of the allocator model (``docs/parameters.md``): ``α = θ − γ`` with γ the flight
         path angle, no sideslip, ``L = Q (C_L0 + C_Lα α)``, ``D = Q (C_D0 + k_CD C_L²)``,
         ``M = Q c (C_m0 + C_mα α)``, ``Q = ½ ρ V² S``.
         """
@@ -239,7 +239,7 @@ class QuadPlane(Vehicle):
         """Full 6-DOF model, seed 001 eq. 30 with the moments of eqs. 34–40.
 
         Adds to the allocator model: body-frame α and sideslip β, side force and the lateral
-        moments of eq. 34 (derivatives from PARAMETERS.md), propeller inertia ``M^i`` (eq. 37),
+        moments of eq. 34 (derivatives in ``docs/parameters.md``), propeller inertia ``M^i`` (eq. 37),
         precession ``M^p`` (eq. 38), tilt inertia ``M^tilt`` (eq. 39) and the rotor inertial
         term ``M^r`` (eq. 40). ``uds``/``udds`` are the actuator rates and accelerations.
         """

@@ -17,7 +17,7 @@ thrust-moment sign (e.g. its ``M_tx = 2 L T_n cos A_rl``); here ``∂M_x/∂T_n 
 unchanged: in hover ``T_n`` acts on roll, ``T_b`` on pitch and ``A_b`` on yaw.
 
 Geometry, inertia and aerodynamic derivatives are not in the seed: they are documented
-estimates (PARAMETERS.md §C) and stay overridable.
+estimates (``docs/parameters.md``) and stay overridable.
 """
 
 from __future__ import annotations
@@ -82,7 +82,7 @@ def state_phase(x: Any) -> str:
 
 @dataclass(frozen=True, kw_only=True)
 class TiltrotorParams:
-    """Tiltrotor parameters (PARAMETERS.md §C). Tags: paper / derived / estimate.
+    """Tiltrotor parameters (``docs/parameters.md``). Tags: paper / derived / estimate.
 
     Attributes:
         mass: Mass [kg]. estimate: hover at σ ≈ 1.0 on the main rotors. The seed's "about
