@@ -58,6 +58,7 @@ def _attributes(doc: str) -> dict[str, str]:
 
 
 def render() -> str:
+    """The Markdown of docs/parameters.md."""
     parts = [INTRO]
     for name in available_vehicles():
         veh = make_vehicle(name)

@@ -32,7 +32,9 @@ SPIN = (1.0, -1.0, 1.0, -1.0)
 
 @dataclass(frozen=True, kw_only=True)
 class QuadPlaneParams:
-    """Quad-plane parameters. Defaults: the Gen-2 airframe the seed flew (``docs/parameters.md``).
+    """Quad-plane parameters. Defaults: the Gen-2 airframe the seed flew.
+
+    Sources in ``docs/parameters.md``.
 
     Attributes:
         mass: Take-off mass [kg]. found (Gen-2 airframe, 2.33).
@@ -213,8 +215,8 @@ class QuadPlane(Vehicle):
     def _pseudo_control(self, ops: Any, xs: list, us: list) -> list:
         """Seed 001 eq. 18: thrust, drag torque and the wing's lift, drag and pitching moment.
 
-        Aerodynamics of the allocator model (``docs/parameters.md``): ``α = θ − γ`` with γ the flight
-        path angle, no sideslip, ``L = Q (C_L0 + C_Lα α)``, ``D = Q (C_D0 + k_CD C_L²)``,
+        Aerodynamics of the allocator model (see ``docs/parameters.md``): ``α = θ − γ``, γ
+        the flight path angle, no sideslip, ``L = Q (C_L0 + C_Lα α)``, ``D = Q (C_D0 + k_CD C_L²)``,
         ``M = Q c (C_m0 + C_mα α)``, ``Q = ½ ρ V² S``.
         """
         p = self.params
@@ -239,8 +241,8 @@ class QuadPlane(Vehicle):
         """Full 6-DOF model, seed 001 eq. 30 with the moments of eqs. 34–40.
 
         Adds to the allocator model: body-frame α and sideslip β, side force and the lateral
-        moments of eq. 34 (derivatives in ``docs/parameters.md``), propeller inertia ``M^i`` (eq. 37),
-        precession ``M^p`` (eq. 38), tilt inertia ``M^tilt`` (eq. 39) and the rotor inertial
+        moments of eq. 34 (derivatives in ``docs/parameters.md``), propeller inertia ``M^i``
+        (eq. 37), precession ``M^p`` (eq. 38), tilt inertia ``M^tilt`` (eq. 39) and the rotor inertial
         term ``M^r`` (eq. 40). ``uds``/``udds`` are the actuator rates and accelerations.
         """
         p = self.params
