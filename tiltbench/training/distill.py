@@ -8,8 +8,9 @@ so every answer is inside the position bounds by construction; held actuators ke
 Loss: ``imitation + λ · physics``. Imitation: mean squared difference from the teacher in
 half-travel units. Physics: the student's pseudo-control through the torch backend of the same
 vehicle model (``vehicle.pseudo_control`` on torch tensors; ``docs/architecture.md``) against
-the teacher's achieved pseudo-control — the demand itself wherever the teacher met it — per axis in units of
-the demand's spread. Adam, a validation split, early stopping on the validation loss, seeded.
+the teacher's achieved pseudo-control — the demand itself wherever the teacher met it — per
+axis in units of the demand's spread. Adam, a validation split, early stopping on the
+validation loss, seeded.
 
 DAgger (:func:`distill`): after the first fit, the student flies the vehicle's benchmark
 scenarios (:mod:`tiltbench.eval.runs`), the problems it met are labelled by the teacher, added

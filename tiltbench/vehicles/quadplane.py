@@ -242,8 +242,8 @@ class QuadPlane(Vehicle):
 
         Adds to the allocator model: body-frame α and sideslip β, side force and the lateral
         moments of eq. 34 (derivatives in ``docs/parameters.md``), propeller inertia ``M^i``
-        (eq. 37), precession ``M^p`` (eq. 38), tilt inertia ``M^tilt`` (eq. 39) and the rotor inertial
-        term ``M^r`` (eq. 40). ``uds``/``udds`` are the actuator rates and accelerations.
+        (eq. 37), precession ``M^p`` (eq. 38), tilt inertia ``M^tilt`` (eq. 39) and the rotor
+        inertial term ``M^r`` (eq. 40). ``uds``/``udds`` are the actuator rates and accelerations.
         """
         p = self.params
         vel = xs[3:6]
