@@ -220,3 +220,23 @@ def test_registry():
         make_allocator("wls", make_vehicle("pvtol"), gamma=-1.0)
     with pytest.raises(ValueError, match="W_u"):
         make_allocator("wls", make_vehicle("pvtol"), W_u=[1.0, 2.0])
+
+
+def test_compiled_bounds_equal_the_reference_rule():
+    """The single-sample path's compiled rate/position/fault box equals effective_bounds."""
+    from tiltbench.allocators.problem import _bounds_kernel, effective_bounds
+
+    rng = np.random.default_rng(0)
+    for _ in range(500):
+        n = 6
+        lo = rng.uniform(-2, 0, n)
+        hi = lo + rng.uniform(0, 3, n)
+        u0, base = rng.uniform(-3, 3, n), rng.uniform(-3, 3, n)
+        rate = rng.uniform(0, 10, n)
+        rate[0] = np.inf
+        dt = 0.01 if rng.random() < 0.7 else None
+        health = rng.choice([0.0, 0.5, 1.0], n)
+        want = effective_bounds(lo, hi, u0, rate, dt, health, base)
+        got = _bounds_kernel(lo, hi, u0, base, rate, -1.0 if dt is None else dt, health)
+        np.testing.assert_array_equal(got[0], want[0])
+        np.testing.assert_array_equal(got[1], want[1])

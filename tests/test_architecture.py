@@ -157,6 +157,34 @@ def test_reward_terms_follow_their_declaration():
     assert r == pytest.approx(sum(info[f"reward_{n}"] for n in names), abs=1e-12)
 
 
+def test_kernel_signals_equal_the_declared_costs():
+    """A term the step kernel computes has the value its declared cost gives."""
+    env = gym.make("tiltbench/PVTOL-v0", action_mode="actuator", max_episode_steps=400)
+    core = env.unwrapped.core
+    env.reset(seed=3)
+    rng = np.random.default_rng(3)
+    seen_termination = False
+    for _ in range(400):
+        a = rng.uniform(-1, 1, 4)
+        _, _, term, trunc, info = env.step(a)
+        cmd = core.mid + np.clip(a, -1, 1) * core.half
+        err = (core.references()[0] - core.x[0, [0, 1]]) / core.error_scale
+        mask = core._mask[0]
+        sig = rewards.StepSignals(
+            tracking=np.array([np.sum(err[mask] ** 2)]),
+            cross_coupling=np.array([np.sum(err[~mask] ** 2)]),
+            effort=np.array([np.mean(((cmd - core.u_trim) / core.half) ** 2)]),
+            terminated=np.array([term]), steps_left=core.max_steps - core.steps,
+            x=core.x, command=cmd[None, :])
+        for t in rewards.REWARD_TERMS:
+            want = -core.weights[t.name] * t.cost(sig)[0]
+            assert info[f"reward_{t.name}"] == pytest.approx(want, rel=1e-9, abs=1e-12), t.name
+        seen_termination |= term
+        if term or trunc:
+            break
+    assert seen_termination  # random full-range thrusts leave the envelope
+
+
 def test_a_new_reward_term_is_one_declaration(monkeypatch):
     term = rewards.RewardTerm("body_rate", 0.5, lambda s: np.sum(s.x[:, 2:4] ** 2, axis=1),
                               "squared body rates")

@@ -131,6 +131,27 @@ def effective_bounds(lower: np.ndarray, upper: np.ndarray, u0: np.ndarray,
     return lo, hi
 
 
+@numba.njit(cache=True)
+def _bounds_kernel(lower, upper, u0, base, rate, dt, health):  # pragma: no cover
+    """:func:`effective_bounds` for one sample, compiled (``dt <= 0``: no rate box)."""
+    n = lower.shape[0]
+    lo = np.empty(n)
+    hi = np.empty(n)
+    for j in range(n):
+        a, b = lower[j], upper[j]
+        if dt > 0:
+            step = rate[j] * dt
+            a = min(max(max(a, base[j] - step), lower[j]), upper[j])
+            b = min(max(min(b, base[j] + step), lower[j]), upper[j])
+        if health[j] <= 0.0:
+            held = min(max(u0[j], a), b)
+            a = held
+            b = held
+        lo[j] = a
+        hi[j] = b
+    return lo, hi
+
+
 def _one(name: str, value: Any, n: int, default: np.ndarray) -> np.ndarray:
     """One sample's vector: the default when None; shape and finiteness checked."""
     if value is None:
@@ -170,11 +191,11 @@ def build_problem(vehicle: Vehicle, v: np.ndarray, u0: Any, x: Any, dt: Any, hea
     ub = np.minimum(np.maximum(ub, lower), upper)
     f0, jac0 = model(xb, ub)
     target = v if ydot0 is None else v - _one("ydot0", ydot0, n_v, f0) + f0
-    base = None if u_prev is None else _one("u_prev", u_prev, n_u, ub)
+    base = ub if u_prev is None else _one("u_prev", u_prev, n_u, ub)
     if dt is None and health is None:
         lo, hi = lower, upper
     else:
-        lo, hi = effective_bounds(lower, upper, ub, rate, dt, hb, base)
+        lo, hi = _bounds_kernel(lower, upper, ub, base, rate, -1.0 if dt is None else dt, hb)
     if held.any():
         lo = np.where(held, ub, lo)
         hi = np.where(held, ub, hi)

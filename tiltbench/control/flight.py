@@ -216,8 +216,9 @@ class Flight:
             The actuator positions applied over the period, ``(batch, n_u)``.
         """
         veh = self.vehicle
-        self.cmd = np.array(cmd, dtype=float)
-        cmd = self.cmd
+        cmd = cmd if isinstance(cmd, np.ndarray) and cmd.dtype == np.float64 else \
+            np.asarray(cmd, dtype=float)
+        self.cmd = cmd
         f = self.fault
         on = None
         if f is not None:

@@ -24,8 +24,9 @@ from gymnasium.vector.utils import batch_space
 from tiltbench.allocators import Allocator, make_allocator
 from tiltbench.control.flight import Fault, Flight
 from tiltbench.control.registry import make_outer_loop
+from tiltbench.envs import rewards
 from tiltbench.envs.render import close_figure, render_vehicle
-from tiltbench.envs.rewards import StepSignals, evaluate_terms, resolve_weights
+from tiltbench.envs.rewards import KERNEL_SIGNALS, RewardTerm, StepSignals, resolve_weights
 from tiltbench.vehicles import get_profile, make_vehicle
 from tiltbench.vehicles.scenario import Scenario, random_steps
 
@@ -48,8 +49,8 @@ def _post_step(x, cmd, ref_t, ref_v, steps, dt, max_steps, mask, state_idx, rate
                terminated, truncated):  # pragma: no cover
     """References, the reward signals, termination and truncation of every instance.
 
-    ``signals[b]`` receives (tracking, cross-coupling, effort) of
-    :class:`~tiltbench.envs.rewards.StepSignals`. Non-finite states are zeroed in place (after
+    ``signals[b]`` receives the :data:`~tiltbench.envs.rewards.KERNEL_SIGNALS` columns
+    (tracking, cross-coupling, effort, termination). Non-finite states are zeroed in place (after
     being counted as terminated).
     """
     nb, nc, _ = ref_t.shape
@@ -92,6 +93,7 @@ def _post_step(x, cmd, ref_t, ref_v, steps, dt, max_steps, mask, state_idx, rate
         signals[b, 0] = track
         signals[b, 1] = cross
         signals[b, 2] = eff / n_u
+        signals[b, 3] = float(max_steps - steps[b]) if terminated[b] else 0.0
 
 
 @numba.njit(cache=True)
@@ -194,6 +196,16 @@ class VehicleEnvCore:
             spec.pseudo_scale if pseudo_scale is None else pseudo_scale, dtype=float),
             (self.vehicle.n_v,)).copy()
         self.weights = resolve_weights(reward_weights, termination_penalty)
+        self._neg_w = np.zeros(len(KERNEL_SIGNALS))
+        self._kernel_terms: list[tuple[str, int]] = []
+        self._other_terms: list[tuple[str, RewardTerm]] = []
+        for term in rewards.REWARD_TERMS:  # the declaration order is the info order
+            if term.signal is not None:
+                k = KERNEL_SIGNALS.index(term.signal)
+                self._neg_w[k] = -self.weights[term.name]
+                self._kernel_terms.append((f"reward_{term.name}", k))
+            else:
+                self._other_terms.append((f"reward_{term.name}", term))
         seconds = spec.episode_seconds if episode_seconds is None else float(episode_seconds)
         if isinstance(scenario, Scenario):
             self.max_steps = int(round(scenario.duration / self.dt))
@@ -371,7 +383,7 @@ class VehicleEnvCore:
             extra[:, self._dist_idx] = moment / self._inertia
         flight.advance(cmd, extra)
         ref = np.empty(self._ref_t.shape[:2])
-        sig = np.empty((3, self.batch)).T  # columns contiguous: each signal a plain vector
+        sig = np.empty((len(KERNEL_SIGNALS), self.batch)).T  # columns contiguous
         terminated = np.empty(self.batch, dtype=bool)
         truncated = np.empty(self.batch, dtype=bool)
         _post_step(flight.x, cmd, self._ref_t, self._ref_v, flight.steps, self.dt,
@@ -379,13 +391,20 @@ class VehicleEnvCore:
                    self.error_scale, self.u_trim, self.half, self._env_idx, self._env_lim,
                    self._rate_limit, ref, sig, terminated, truncated)
         self._ref_now = ref
-        signals = StepSignals(tracking=sig[:, 0], cross_coupling=sig[:, 1], effort=sig[:, 2],
-                              terminated=terminated, steps_left=self.max_steps - flight.steps,
-                              x=flight.x, command=cmd)
-        reward, terms = evaluate_terms(signals, self.weights)
-        info = {**{f"reward_{k}": v for k, v in terms.items()},
-                "u_command": cmd, "u": flight.u.copy(), "reference": ref,
-                "time": flight.steps * self.dt, "allocator_status": status}
+        # declared terms on a kernel column: one product; any other term calls its cost
+        weighted = sig * self._neg_w
+        reward = weighted.sum(axis=1)
+        info = {key: weighted[:, k] for key, k in self._kernel_terms}
+        if self._other_terms:
+            signals = StepSignals(tracking=sig[:, 0], cross_coupling=sig[:, 1],
+                                  effort=sig[:, 2], terminated=terminated,
+                                  steps_left=self.max_steps - flight.steps, x=flight.x,
+                                  command=cmd)
+            for key, term in self._other_terms:
+                info[key] = -self.weights[term.name] * np.asarray(term.cost(signals), float)
+                reward = reward + info[key]
+        info.update({"u_command": cmd, "u": flight.u.copy(), "reference": ref,
+                     "time": flight.steps * self.dt, "allocator_status": status})
         return reward, terminated, truncated, info
 
     def observation_space(self) -> spaces.Box:
@@ -422,6 +441,8 @@ class TiltbenchEnv(gym.Env):
         self.action_space = self.core.action_space()
         self._last_info: dict[str, Any] = {}
         self._figure = None
+        self._scalar_keys = frozenset({"time"} | {f"reward_{t.name}"
+                                                  for t in rewards.REWARD_TERMS})
 
     def reset(self, *, seed: int | None = None,
               options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
@@ -438,7 +459,7 @@ class TiltbenchEnv(gym.Env):
         a = check_action(action, self.core.n_action)[None, :]
         rew, term, trunc, info = self.core.step(a)
         obs = self.core.observe()
-        out = {k: (float(v[0]) if k.startswith("reward_") or k == "time" else v[0])
+        out = {k: float(v[0]) if k in self._scalar_keys or k.startswith("reward_") else v[0]
                for k, v in info.items()}
         self._last_info = out
         if self.render_mode == "human":

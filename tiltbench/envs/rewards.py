@@ -51,25 +51,40 @@ class RewardTerm:
         weight: Default weight.
         cost: ``cost(signals) -> (B,)`` non-negative cost.
         doc: One line for the documentation.
+        signal: The :data:`KERNEL_SIGNALS` column this cost equals, if any: the environment
+            core then takes it from its compiled step kernel instead of calling ``cost``
+            (same value, tested), which keeps the single-env step fast.
     """
 
     name: str
     weight: float
     cost: Callable[[StepSignals], np.ndarray]
     doc: str
+    signal: str | None = None
+
+
+KERNEL_SIGNALS = ("tracking", "cross_coupling", "effort", "termination")
+"""Columns the environment core's step kernel computes for every instance: the first three as
+in :class:`StepSignals`, ``termination`` = the steps left when terminated, else 0."""
+
+
+def termination_cost(s: StepSignals) -> np.ndarray:
+    """The steps left in the episode where an instance left the envelope, else 0."""
+    return np.where(s.terminated, s.steps_left, 0).astype(float)
 
 
 REWARD_TERMS: tuple[RewardTerm, ...] = (
     RewardTerm("tracking", 1.0, lambda s: s.tracking,
-               "squared error on the commanded channels, in error scales"),
+               "squared error on the commanded channels, in error scales", "tracking"),
     RewardTerm("cross_coupling", 1.0, lambda s: s.cross_coupling,
-               "squared error on the channels the scenario holds (seed 000 Table 5)"),
+               "squared error on the channels the scenario holds (seed 000 Table 5)",
+               "cross_coupling"),
     RewardTerm("effort", 0.01, lambda s: s.effort,
-               "mean squared actuator command away from the trim, in half-travels"),
-    RewardTerm("termination", 4.0,
-               lambda s: np.where(s.terminated, s.steps_left, 0).astype(float),
+               "mean squared actuator command away from the trim, in half-travels", "effort"),
+    RewardTerm("termination", 4.0, termination_cost,
                "on leaving the envelope: the steps left in the episode (4 per step is a "
-               "sustained 20° error), so that crashing never pays better than flying badly"),
+               "sustained 20° error), so that crashing never pays better than flying badly",
+               "termination"),
 )
 """The reward terms of every environment, in ``info`` order."""
 
@@ -104,14 +119,3 @@ def resolve_weights(weights: Any = None, termination_penalty: float | None = Non
             name = "termination_penalty" if k == "termination" else "reward_weights"
             raise ValueError(f"{name}: the weight of {k!r} must be finite and non-negative")
     return out
-
-
-def evaluate_terms(signals: StepSignals, weights: Mapping[str, float]
-                   ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-    """The reward ``(B,)`` and each term ``−w c`` ``(B,)``, by name."""
-    terms = {t.name: -weights[t.name] * np.asarray(t.cost(signals), dtype=float)
-             for t in REWARD_TERMS}
-    reward = np.zeros_like(signals.tracking)
-    for v in terms.values():
-        reward = reward + v
-    return reward, terms
