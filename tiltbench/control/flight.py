@@ -216,8 +216,7 @@ class Flight:
             The actuator positions applied over the period, ``(batch, n_u)``.
         """
         veh = self.vehicle
-        cmd = cmd if isinstance(cmd, np.ndarray) and cmd.dtype == np.float64 else \
-            np.asarray(cmd, dtype=float)
+        cmd = np.array(cmd, dtype=float)  # a copy: resets write into self.cmd in place
         self.cmd = cmd
         f = self.fault
         on = None
