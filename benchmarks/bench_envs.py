@@ -51,6 +51,10 @@ def main() -> None:
         env = gym.make("tiltbench/QuadPlane-v0", **kw)
         label = f"QuadPlane-v0 {mode}" + (f" ({alloc})" if alloc else "")
         rows.append((label, steps_per_second(env, args.steps // 3)))
+    for env_id in ("tiltbench/Tiltrotor-v0", "tiltbench/Quadrotor-v0"):
+        for mode in ("actuator", "pseudo"):
+            env = gym.make(env_id, action_mode=mode)
+            rows.append((f"{env_id.split('/')[1]} {mode}", steps_per_second(env, args.steps // 3)))
     vec = gym.make_vec("tiltbench/PVTOL-v0", num_envs=args.vector,
                        vectorization_mode="vector_entry_point", action_mode="actuator")
     vec.reset(seed=0)

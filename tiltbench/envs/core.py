@@ -45,13 +45,14 @@ def _lookup_references(times, values, t, out):  # pragma: no cover
 
 @numba.njit(cache=True)
 def _post_step(x, cmd, ref_t, ref_v, steps, dt, max_steps, mask, state_idx, rate_idx,
-               err_scale, u_trim, half, env_idx, env_lim, rate_limit, ref, signals,
-               terminated, truncated):  # pragma: no cover
+               err_scale, u_trim, half, env_idx, env_lim, rate_limit, neg_w, ref, signals,
+               weighted, reward, terminated, truncated):  # pragma: no cover
     """References, the reward signals, termination and truncation of every instance.
 
     ``signals[b]`` receives the :data:`~tiltbench.envs.rewards.KERNEL_SIGNALS` columns
-    (tracking, cross-coupling, effort, termination). Non-finite states are zeroed in place (after
-    being counted as terminated).
+    (tracking, cross-coupling, effort, termination), ``weighted[b] = neg_w * signals[b]`` (the
+    declared terms on those columns) and ``reward[b]`` their sum. Non-finite states are zeroed
+    in place (after being counted as terminated).
     """
     nb, nc, _ = ref_t.shape
     n_u = cmd.shape[1]
@@ -94,6 +95,11 @@ def _post_step(x, cmd, ref_t, ref_v, steps, dt, max_steps, mask, state_idx, rate
         signals[b, 1] = cross
         signals[b, 2] = eff / n_u
         signals[b, 3] = float(max_steps - steps[b]) if terminated[b] else 0.0
+        total = 0.0
+        for k in range(signals.shape[1]):
+            weighted[b, k] = neg_w[k] * signals[b, k]
+            total += weighted[b, k]
+        reward[b] = total
 
 
 @numba.njit(cache=True)
@@ -383,17 +389,19 @@ class VehicleEnvCore:
             extra[:, self._dist_idx] = moment / self._inertia
         flight.advance(cmd, extra)
         ref = np.empty(self._ref_t.shape[:2])
-        sig = np.empty((len(KERNEL_SIGNALS), self.batch)).T  # columns contiguous
+        nk = len(KERNEL_SIGNALS)
+        sig = np.empty((nk, self.batch)).T  # columns contiguous: each a plain vector
+        weighted = np.empty((nk, self.batch)).T
+        reward = np.empty(self.batch)
         terminated = np.empty(self.batch, dtype=bool)
         truncated = np.empty(self.batch, dtype=bool)
         _post_step(flight.x, cmd, self._ref_t, self._ref_v, flight.steps, self.dt,
                    self.max_steps, self._mask, self._state_idx, self._rate_idx,
                    self.error_scale, self.u_trim, self.half, self._env_idx, self._env_lim,
-                   self._rate_limit, ref, sig, terminated, truncated)
+                   self._rate_limit, self._neg_w, ref, sig, weighted, reward, terminated,
+                   truncated)
         self._ref_now = ref
-        # declared terms on a kernel column: one product; any other term calls its cost
-        weighted = sig * self._neg_w
-        reward = weighted.sum(axis=1)
+        # declared terms on a kernel column come out of the kernel; any other calls its cost
         info = {key: weighted[:, k] for key, k in self._kernel_terms}
         if self._other_terms:
             signals = StepSignals(tracking=sig[:, 0], cross_coupling=sig[:, 1],
