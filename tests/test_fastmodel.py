@@ -71,3 +71,34 @@ def test_compiled_derivative_and_measured_acceleration(name):
             np.testing.assert_allclose(st.measured_pseudo_control(x, u, ud, udd),
                                        veh.measured_pseudo_control(x, u, ud, udd),
                                        rtol=1e-12, atol=1e-10)
+
+
+def test_a_failed_compile_warns_once_and_falls_back(tmp_path, monkeypatch):
+    from tiltbench.vehicles import compiled
+
+    monkeypatch.setenv("CC", "false")  # a compiler that always fails
+    monkeypatch.setenv("TILTBENCH_CACHE", str(tmp_path))
+    monkeypatch.setattr(compiled, "_WARNED", [])
+    veh = make_vehicle("pvtol", arm=(0.20513, 0.20513))  # new equations: nothing cached
+    with pytest.warns(RuntimeWarning, match="falling back") as record:
+        model = FastModel(veh)
+        FastModel(veh.replace(arm=(0.20517, 0.20517)))
+    assert not model.compiled
+    assert len([w for w in record if "falling back" in str(w.message)]) == 1
+    x, u = veh.trim()
+    np.testing.assert_allclose(model(x, u)[1], veh.effectiveness(x, u), rtol=1e-12)
+
+
+def test_an_unknown_solver_status_is_an_error_even_under_python_O():
+    from tiltbench.allocators.pinv import PIUAllocator
+
+    class Liar(PIUAllocator):
+        name = "liar"
+
+        def _solve(self, p):
+            u, it, _, msg = super()._solve(p)
+            return u, it, "probably_fine", msg
+
+    veh = make_vehicle("pvtol")
+    with pytest.raises(RuntimeError, match="probably_fine"):
+        Liar(veh).allocate(np.zeros(2))

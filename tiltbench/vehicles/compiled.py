@@ -52,8 +52,8 @@ _WARNED: list[str] = []
 
 
 def _warn_once(message: str) -> None:
-    """Warn about a failed compile once per process (the slow path is then used)."""
-    if message not in _WARNED:
+    """Warn about the first failed compile of the process (the slow path is then used)."""
+    if not _WARNED:
         _WARNED.append(message)
         warnings.warn(message, RuntimeWarning, stacklevel=3)
 
