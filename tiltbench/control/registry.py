@@ -50,9 +50,7 @@ def make_controller(name: str, vehicle: Vehicle, dt: float | None = None,
     Raises:
         ValueError: for an unknown name.
     """
-    if name not in CONTROLLERS:
-        raise ValueError(f"name: unknown controller {name!r}; choose from {sorted(CONTROLLERS)}")
-    return CONTROLLERS[name](vehicle, vehicle.control_dt if dt is None else dt, **options)
+    return _build(CONTROLLERS, "controller", name, vehicle, dt, options)
 
 
 def make_outer_loop(name: str, vehicle: Vehicle, dt: float | None = None,
@@ -62,9 +60,14 @@ def make_outer_loop(name: str, vehicle: Vehicle, dt: float | None = None,
     Raises:
         ValueError: for an unknown name.
     """
-    if name not in OUTER_LOOPS:
-        raise ValueError(f"name: unknown outer loop {name!r}; choose from {sorted(OUTER_LOOPS)}")
-    return OUTER_LOOPS[name](vehicle, vehicle.control_dt if dt is None else dt, **options)
+    return _build(OUTER_LOOPS, "outer loop", name, vehicle, dt, options)
+
+
+def _build(table: dict[str, Factory], kind: str, name: str, vehicle: Vehicle,
+           dt: float | None, options: dict[str, Any]) -> Any:
+    if name not in table:
+        raise ValueError(f"name: unknown {kind} {name!r}; choose from {sorted(table)}")
+    return table[name](vehicle, vehicle.control_dt if dt is None else dt, **options)
 
 
 def classical_controller(vehicle: Vehicle, dt: float | None = None) -> Any:
