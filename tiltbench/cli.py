@@ -11,6 +11,7 @@ import os
 import sys
 
 from tiltbench import __version__
+from tiltbench.envs import env_ids
 from tiltbench.vehicles import available_vehicles
 
 
@@ -27,8 +28,6 @@ def _cmd_vehicles(args: argparse.Namespace) -> int:
 
 def _cmd_envs(args: argparse.Namespace) -> int:
     import gymnasium as gym
-
-    from tiltbench.envs import env_ids
 
     for env_id in env_ids():
         for mode in ("pseudo", "actuator"):
@@ -86,7 +85,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
     doc = train(args.env, args.algo, args.action_mode, allocator=args.allocator,
                 timesteps=args.timesteps, n_envs=args.n_envs, seed=args.seed,
                 config=args.config, out=args.out, resume=args.resume,
-                progress=not args.quiet)
+                progress=not args.quiet, vec_env=args.vec_env)
     print(f"{doc['algo']} on {doc['env_id']} ({doc['action_mode']}): {doc['timesteps']} steps "
           f"in {doc['train_seconds']:.0f} s; results in {args.resume or args.out}")
     for who in ("agent", "random", "classical"):
@@ -95,6 +94,15 @@ def _cmd_train(args: argparse.Namespace) -> int:
               f"{m['tracking_mse']:10.3f}  cross-coupling MSE {m['cross_coupling_mse']:10.4f}"
               f"  terminated {m['terminated']}")
     return 0
+
+
+class _DefaultsFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Shows an option's default where it has one (the config supplies the others)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        if action.default is None or action.default is argparse.SUPPRESS:
+            return action.help or ""
+        return super()._get_help_string(action)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -152,14 +160,27 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(func=_cmd_distill)
     p = sub.add_parser("train", help="train a Stable-Baselines3 agent on an environment and "
-                       "compare it with a random policy and the classical baseline")
-    p.add_argument("--env", default="tiltbench/PVTOL-v0", help="environment id")
-    p.add_argument("--algo", default="ppo", choices=["ppo", "sac", "td3"])
-    p.add_argument("--action-mode", default="pseudo", choices=["pseudo", "actuator"])
-    p.add_argument("--allocator", help="allocator of the pseudo mode (default: the config's)")
-    p.add_argument("--timesteps", type=int, help="environment steps (default: the config's)")
-    p.add_argument("--n-envs", type=int, help="parallel environments (default: the config's)")
-    p.add_argument("--seed", type=int, default=0)
+                       "compare it with a random policy and the classical baseline",
+                       formatter_class=_DefaultsFormatter,
+                       description="Defaults not shown here come from the packaged config "
+                       "tiltbench/training/configs/sb3.yaml (per algorithm, env and action "
+                       "mode): PPO steps 64 environments of the batched VecEnv.")
+    p.add_argument("--env", default="tiltbench/PVTOL-v0", choices=sorted(env_ids()),
+                   help="environment id")
+    p.add_argument("--algo", default="ppo", choices=["ppo", "sac", "td3"],
+                   help="Stable-Baselines3 algorithm")
+    p.add_argument("--action-mode", default="pseudo", choices=["pseudo", "actuator"],
+                   help="pseudo: pseudo-controls through the allocator; actuator: raw commands")
+    p.add_argument("--allocator", help="allocator of the pseudo mode (config: svd on the PVTOL, "
+                   "wls on the quad-plane and quadrotor, nullspace on the tiltrotor)")
+    p.add_argument("--timesteps", type=int, help="environment steps (config: 200000)")
+    p.add_argument("--n-envs", type=int, help="training environments, the batch (config: 64 for "
+                   "PPO, 4 for SAC and TD3)")
+    p.add_argument("--vec-env", choices=["batched", "dummy", "subproc"],
+                   help="batched: one process over the batched core (config: batched); "
+                   "dummy/subproc: SB3's VecEnvs over single environments")
+    p.add_argument("--seed", type=int, default=0,
+                   help="seed of SB3 and the training environments")
     p.add_argument("--config", help="YAML file overriding the packaged defaults")
     p.add_argument("--out", default="runs/agent", help="output folder")
     p.add_argument("--resume", help="continue the run in this folder from its last checkpoint")

@@ -27,6 +27,7 @@ import inspect
 import json
 import os
 import time
+import warnings
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -43,10 +44,11 @@ from tiltbench.eval.policies import (
     random_policy,
     sb3_policy,
 )
+from tiltbench.training.vec_env import make_vec_env
 from tiltbench.vehicles.profile import env_profile
 
 TRAIN_KEYS = {"n_envs", "timesteps", "eval_freq", "eval_episodes", "checkpoint_freq",
-              "normalize_reward", "eval_scenarios", "final_episodes"}
+              "normalize_reward", "eval_scenarios", "final_episodes", "vec_env", "torch_threads"}
 TOP_KEYS = {"algo", "env_kwargs", "train"}
 
 
@@ -194,7 +196,8 @@ def train(env_id: str, algo: str = "ppo", action_mode: str = "pseudo", *,
           allocator: str | None = None, timesteps: int | None = None,
           n_envs: int | None = None, seed: int = 0, config: str | os.PathLike | None = None,
           out: str | os.PathLike = "runs/agent", resume: str | os.PathLike | None = None,
-          progress: bool = True, final_episodes: int = 2) -> dict[str, Any]:
+          progress: bool = True, final_episodes: int = 2,
+          vec_env: str | None = None) -> dict[str, Any]:
     """Train an agent and evaluate it against a random policy and the classical baseline.
 
     Args:
@@ -204,19 +207,21 @@ def train(env_id: str, algo: str = "ppo", action_mode: str = "pseudo", *,
         allocator: Allocator of the pseudo mode (default from the config).
         timesteps: Total environment steps (default from the config); with ``resume``, the
             total to reach.
-        n_envs: Parallel training environments.
+        n_envs: Training environments (the batch of the batched VecEnv).
         seed: Seed of SB3, the environments and the evaluation.
         config: YAML file overriding the defaults (unknown keys raise ``ValueError``).
         out: Output folder.
         resume: Folder of an earlier run to continue from its newest checkpoint.
         progress: Progress bar.
         final_episodes: Episodes per scenario in the final evaluation.
+        vec_env: ``"batched"`` (one process, the default of the config), ``"dummy"`` or
+            ``"subproc"`` (:func:`~tiltbench.training.vec_env.make_vec_env`).
 
     Returns:
         The content of ``metrics.json``.
     """
-    from stable_baselines3.common.env_util import make_vec_env
-    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize
+    import torch
+    from stable_baselines3.common.vec_env import VecNormalize
 
 
     if env_id not in gym.registry:
@@ -246,12 +251,16 @@ def train(env_id: str, algo: str = "ppo", action_mode: str = "pseudo", *,
         cfg["train"]["n_envs"] = int(n_envs)
     if allocator is not None:
         cfg["env_kwargs"]["allocator"] = allocator
+    if vec_env is not None:
+        cfg["train"]["vec_env"] = vec_env
     env_kwargs = _env_kwargs(cfg, action_mode, allocator)
+    _warn_quick_paths(cfg, algo)
+    torch.set_num_threads(int(cfg["train"].get("torch_threads", 1)))
     out.mkdir(parents=True, exist_ok=True)
     (out / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=True))
     n = int(cfg["train"]["n_envs"])
-    venv = make_vec_env(env_id, n_envs=n, seed=seed, env_kwargs=env_kwargs,
-                        vec_env_cls=SubprocVecEnv if n > 1 else DummyVecEnv)
+    venv = make_vec_env(env_id, n, seed=seed, vec_env=cfg["train"].get("vec_env", "batched"),
+                        **env_kwargs)
     if state is not None:
         ck = out / "checkpoints"
         vecnorm = VecNormalize.load(str(ck / f"step_{state['step']}_vecnormalize.pkl"), venv)
@@ -261,7 +270,7 @@ def train(env_id: str, algo: str = "ppo", action_mode: str = "pseudo", *,
                                norm_reward=bool(cfg["train"]["normalize_reward"]),
                                gamma=float(cfg["algo"].get("gamma", 0.99)))
         model = cls("MlpPolicy", vecnorm, seed=seed, verbose=0, tensorboard_log=str(out / "tb"),
-                    **cfg["algo"])
+                    device="cpu", **cfg["algo"])
     (out / "run.json").write_text(json.dumps({"env_id": env_id, "algo": algo,
                                               "action_mode": action_mode, "seed": seed,
                                               "env_kwargs": env_kwargs}, indent=1))
@@ -272,6 +281,9 @@ def train(env_id: str, algo: str = "ppo", action_mode: str = "pseudo", *,
         model.learn(total_timesteps=remaining, callback=callback, progress_bar=progress,
                     reset_num_timesteps=state is None, tb_log_name=algo)
     seconds = time.perf_counter() - t0
+    if remaining > 0 and (not callback.history or
+                          callback.history[-1]["timesteps"] != int(model.num_timesteps)):
+        callback.evaluate()  # the curve always ends at the final model, however short the run
     save_checkpoint(out, model, vecnorm)
     _atomic_save(model.save, out / "model.zip")
     _atomic_save(vecnorm.save, out / "vecnormalize.pkl")
@@ -298,6 +310,20 @@ def train(env_id: str, algo: str = "ppo", action_mode: str = "pseudo", *,
     (out / "metrics.json").write_text(json.dumps(doc, indent=1, default=float))
     plot_learning_curve(out)
     return doc
+
+
+def _warn_quick_paths(cfg: dict[str, Any], algo: str) -> None:
+    """Say so when a run is too short to learn or to be evaluated along the way."""
+    total = int(cfg["train"]["timesteps"])
+    starts = cfg["algo"].get("learning_starts")
+    if starts is not None and total <= int(starts):
+        warnings.warn(f"timesteps: {total} steps do not pass {algo}'s learning_starts "
+                      f"({starts}): no gradient step will be taken; the final evaluation is "
+                      f"that of the untrained policy", UserWarning, stacklevel=3)
+    if total < int(cfg["train"]["eval_freq"]):
+        warnings.warn(f"timesteps: {total} steps are fewer than eval_freq "
+                      f"({cfg['train']['eval_freq']}): the learning curve has one point, the "
+                      f"final evaluation", UserWarning, stacklevel=3)
 
 
 def plot_learning_curve(out: Path) -> Path | None:

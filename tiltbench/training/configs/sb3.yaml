@@ -4,26 +4,35 @@
 #   env_kwargs: keyword arguments of the environment (gym.make)
 #   train:      n_envs, timesteps, eval_freq, eval_episodes, checkpoint_freq, normalize_reward,
 #               eval_scenarios (final evaluation; default the seeds' scenarios of the env),
-#               final_episodes (per scenario, default 2)
+#               final_episodes (per scenario, default 2), vec_env (batched | dummy |
+#               subproc), torch_threads
 # How these were chosen: SB3's PPO defaults with gamma 0.98 (a 0.25 s horizon at the 5 ms
 # control rate), then a 4-point sweep on PVTOL-v0 pseudo (svd), PPO, 150k steps, seed 1,
 # tracking MSE on 3 random-step episodes: log_std_init -1 → 409 deg², gamma 0.99 → 339,
 # learning_rate 1e-3 → 306, log_std_init 0 → 22.6 (PID + svd on the same episodes: 28.9).
 # log_std_init 0 is kept. SAC and TD3 settings are SB3-style defaults, not swept.
+#
+# Training environments: the batched VecEnv (vec_env: batched, one process), n_envs envs. PPO
+# steps 64 envs with 128-step rollouts (8192 samples, as n_steps 2048 x 4 envs) and minibatches
+# of 1024 (8 per epoch): the many-envs / short-rollout / large-minibatch layout of RL Zoo's
+# settings for fast simulators; torch on one thread (a 64x64 MLP gains nothing from two on
+# 2 cores, measured). SAC/TD3 take one gradient step per 4 env steps (4 envs, train_freq 1).
 defaults:
-  train: {n_envs: 2, timesteps: 200000, eval_freq: 20000, eval_episodes: 2,
-          checkpoint_freq: 20000, normalize_reward: true}
+  train: {n_envs: 64, timesteps: 200000, eval_freq: 20000, eval_episodes: 2,
+          checkpoint_freq: 20000, normalize_reward: true, vec_env: batched, torch_threads: 1}
   ppo:
-    algo: {learning_rate: 0.0003, n_steps: 2048, batch_size: 256, n_epochs: 10, gamma: 0.98,
+    algo: {learning_rate: 0.0003, n_steps: 128, batch_size: 1024, n_epochs: 10, gamma: 0.98,
            gae_lambda: 0.95, clip_range: 0.2, ent_coef: 0.0,
            policy_kwargs: {net_arch: [64, 64], log_std_init: 0.0}}
   sac:
+    train: {n_envs: 4}
     algo: {learning_rate: 0.0003, buffer_size: 300000, batch_size: 256, gamma: 0.98, tau: 0.01,
-           learning_starts: 5000, train_freq: 4, gradient_steps: 1,
+           learning_starts: 5000, train_freq: 1, gradient_steps: 1,
            policy_kwargs: {net_arch: [128, 128]}}
   td3:
+    train: {n_envs: 4}
     algo: {learning_rate: 0.0003, buffer_size: 300000, batch_size: 256, gamma: 0.98,
-           learning_starts: 5000, train_freq: 4, gradient_steps: 1,
+           learning_starts: 5000, train_freq: 1, gradient_steps: 1,
            policy_kwargs: {net_arch: [128, 128]}}
 envs:
   tiltbench/PVTOL-v0:
