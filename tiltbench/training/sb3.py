@@ -123,10 +123,16 @@ def _atomic_save(obj_save: Any, path: Path) -> None:
     os.replace(written, path)
 
 
+EVAL_SEED_BASE = 1_000_000
+"""First reset seed of the evaluation episodes. Training resets are seeded ``seed`` …
+``seed + n_envs − 1`` once and then continue their generators, so no evaluation episode
+replays a training one (for training seeds below this)."""
+
+
 def _eval_episodes(env_id: str, env_kwargs: dict[str, Any], policy_factory: Any,
                    episodes: int, scenarios: list[str] | None = None) -> dict[str, Any]:
     return evaluate(env_id, policy_factory, env_kwargs, scenarios or ["random_steps"],
-                    seeds=list(range(1000, 1000 + episodes)))
+                    seeds=list(range(EVAL_SEED_BASE, EVAL_SEED_BASE + episodes)))
 
 
 def _callback(out: Path, env_id: str, env_kwargs: dict[str, Any], cfg: dict[str, Any],
@@ -303,6 +309,14 @@ def train(env_id: str, algo: str = "ppo", action_mode: str = "pseudo", *,
     doc = {"env_id": env_id, "algo": algo, "action_mode": action_mode, "seed": seed,
            "timesteps": int(model.num_timesteps), "train_seconds": seconds,
            "scenarios": scen, "episodes_per_scenario": final_episodes,
+           "evaluation": {
+               "held_out": [c for c in scen if c != "random_steps"],
+               "training_distribution": [c for c in scen if c == "random_steps"],
+               "seeds": list(range(EVAL_SEED_BASE, EVAL_SEED_BASE + final_episodes)),
+               "about": "training episodes are random step sequences from seeds "
+                        f"{seed}..{seed + n - 1} and their generators; 'held_out' are the "
+                        "seeds' named scenarios, never trained on; 'training_distribution' "
+                        "random steps drawn from evaluation seeds never used in training"},
            "units": "MSE in deg² (angles) and m² (positions), mean over channels and episodes",
            **{k: {m: v[m] for m in ("mean_return", "tracking_mse", "cross_coupling_mse",
                                     "terminated")} for k, v in results.items()},
