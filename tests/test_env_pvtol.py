@@ -196,3 +196,31 @@ def test_render_rgb_array():
 def test_bad_options_raise(kwargs, name):
     with pytest.raises(ValueError, match=name):
         PVTOLEnv(**kwargs)
+
+
+def test_random_steps_can_hold_channels_to_measure_cross_coupling():
+    from tiltbench.vehicles.scenario import random_steps
+
+    rng = np.random.default_rng(0)
+    held = []
+    for _ in range(200):
+        sc = random_steps(rng, ("theta", "psi"), np.radians([20.0, 30.0]), 10.0,
+                          hold_fraction=0.5)
+        assert sc.commanded  # at least one channel is commanded
+        for c, ts, vs in zip(sc.channels, sc.times, sc.values, strict=True):
+            if c not in sc.commanded:
+                assert ts == (0.0,) and vs == (0.0,)
+        held.append(len(sc.commanded) == 1)
+    assert 0.4 < np.mean(held) < 0.8  # P(one held) = 2·0.25 of 0.75 kept draws ≈ 0.67
+    # hold_fraction 0 draws exactly what it always drew
+    a = random_steps(np.random.default_rng(1), ("theta", "psi"), np.ones(2), 10.0)
+    b = random_steps(np.random.default_rng(1), ("theta", "psi"), np.ones(2), 10.0,
+                     hold_fraction=0.0)
+    assert a == b and a.commanded == ("theta", "psi")
+    env = PVTOLEnv(hold_fraction=0.9)
+    env.reset(seed=2)
+    _, _, _, _, info = env.step(np.zeros(2))
+    assert env.core.scenarios[0].commanded != ("theta", "psi")
+    assert info["reward_cross_coupling"] <= 0.0
+    with pytest.raises(ValueError, match="hold_fraction"):
+        PVTOLEnv(hold_fraction=1.0)

@@ -109,3 +109,56 @@ def test_bench_measures_a_policy_like_the_allocators(tmp_path):
         assert {"tracking_mse", "cross_coupling_mse", "success"} <= set(r["metrics"])
     with pytest.raises(ValueError, match="policy"):
         run_bench("pvtol-paper", size="tiny", policies=[str(tmp_path)], progress=False)
+
+
+def test_a_run_too_short_to_learn_says_so_and_still_reports(tmp_path):
+    """SAC with fewer steps than learning_starts: a warning, a final evaluation, a curve."""
+    out = tmp_path / "short"
+    path = tmp_path / "short.yaml"
+    path.write_text(yaml.safe_dump({**SMOKE, "algo": {"buffer_size": 5000, "batch_size": 64},
+                                    "train": {**SMOKE["train"], "timesteps": 400,
+                                              "eval_freq": 5000}}))
+    with pytest.warns(UserWarning) as record:
+        doc = train("tiltbench/PVTOL-v0", "sac", "pseudo", config=str(path), out=out,
+                    progress=False)
+    text = " ".join(str(w.message) for w in record)
+    assert "learning_starts" in text and "eval_freq" in text
+    assert (out / "learning_curve.png").exists()
+    evals = json.loads((out / "evaluations.json").read_text())
+    assert evals[-1]["timesteps"] == doc["timesteps"]
+    assert doc["evaluation"]["training_distribution"] == ["random_steps"]
+    assert min(doc["evaluation"]["seeds"]) >= 1_000_000
+
+
+def test_load_policy_predicts_with_the_saved_normalisation(tmp_path):
+    from tiltbench.training import load_policy
+
+    out = tmp_path / "run"
+    train("tiltbench/PVTOL-v0", "ppo", "actuator", config=_config(tmp_path, "ppo"), out=out,
+          progress=False)
+    pol = load_policy(out)
+    model, stats, _ = load_agent(out)
+    env = pol.make_env()
+    assert env.unwrapped.core.action_mode == "actuator"
+    obs, _ = env.reset(seed=4)
+    for _ in range(30):
+        want, _ = model.predict(stats.normalize_obs(obs[None, :]), deterministic=True)
+        got = pol.predict(obs)
+        np.testing.assert_array_equal(got, want[0])
+        obs, *_ = env.step(got)
+    batch = np.stack([obs, obs])
+    np.testing.assert_allclose(pol.predict(batch)[0], pol.predict(obs), atol=1e-6)
+
+
+def test_batched_training_is_the_default_and_steps_the_batch(tmp_path):
+    out = tmp_path / "batched"
+    path = tmp_path / "b.yaml"
+    path.write_text(yaml.safe_dump({**SMOKE, "algo": {"n_steps": 16, "batch_size": 64,
+                                                      "n_epochs": 1},
+                                    "train": {**SMOKE["train"], "n_envs": 8,
+                                              "timesteps": 256}}))
+    doc = train("tiltbench/PVTOL-v0", "ppo", "actuator", config=str(path), out=out,
+                progress=False)
+    assert doc["timesteps"] == 256  # two rollouts of 8 envs × 16 steps
+    cfg = yaml.safe_load((out / "config.yaml").read_text())
+    assert cfg["train"]["vec_env"] == "batched"

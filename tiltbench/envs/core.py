@@ -163,7 +163,8 @@ class VehicleEnvCore:
                  fault_known: bool = True, max_episode_steps: int | None = None,
                  pseudo_scale: Any = None, reward_weights: Any = None,
                  termination_penalty: float | None = None,
-                 episode_seconds: float | None = None, **overrides: Any) -> None:
+                 episode_seconds: float | None = None, hold_fraction: float = 0.0,
+                 **overrides: Any) -> None:
         if action_mode not in ("pseudo", "actuator"):
             raise ValueError(f"action_mode: expected 'pseudo' or 'actuator', got {action_mode!r}")
         self.profile = get_profile(vehicle)
@@ -183,6 +184,9 @@ class VehicleEnvCore:
             raise ValueError(f"scenario: unknown {scenario!r}; use 'random_steps', "
                              f"{sorted(scenarios)} or a Scenario")
         self.scenario_spec = scenario
+        if not 0.0 <= hold_fraction < 1.0:
+            raise ValueError(f"hold_fraction: must lie in [0, 1), got {hold_fraction}")
+        self.hold_fraction = float(hold_fraction)
         if not 0 <= randomise_actuators < 1:
             raise ValueError("randomise_actuators: spread must lie in [0, 1)")
         self.spread = float(randomise_actuators)
@@ -288,7 +292,8 @@ class VehicleEnvCore:
         elif chosen == "random_steps":
             self.scenarios[i] = random_steps(rng, self.spec.channels,
                                              np.asarray(self.spec.random_limits),
-                                             self.max_steps * self.dt)
+                                             self.max_steps * self.dt,
+                                             hold_fraction=self.hold_fraction)
         else:
             self.scenarios[i] = self.spec.scenarios[chosen]()
         self._store_references(i, self.scenarios[i])

@@ -85,8 +85,14 @@ class Scenario:
 
 
 def random_steps(rng: np.random.Generator, channels: tuple[str, ...], limits: np.ndarray,
-                 duration: float, mean_hold: float = 4.0) -> Scenario:
+                 duration: float, mean_hold: float = 4.0,
+                 hold_fraction: float = 0.0) -> Scenario:
     """Random step sequences for training: exponential hold times, uniform levels.
+
+    With ``hold_fraction > 0`` each channel is, with that probability, held at 0 for the whole
+    episode and not commanded (at least one channel stays commanded), so that the episode
+    measures cross-coupling on it as the seeds' single-axis experiments do (seed 000 §3.1);
+    with 0 every channel is commanded and no extra random number is drawn.
 
     Args:
         rng: Random generator (the env's ``np_random``).
@@ -94,10 +100,22 @@ def random_steps(rng: np.random.Generator, channels: tuple[str, ...], limits: np
         limits: Largest reference magnitude per channel (rad).
         duration: Length [s].
         mean_hold: Mean time between steps [s].
+        hold_fraction: Probability that a channel is held instead of commanded.
     """
+    if not 0.0 <= hold_fraction < 1.0:
+        raise ValueError(f"hold_fraction: must lie in [0, 1), got {hold_fraction}")
+    held = np.zeros(len(channels), dtype=bool)
+    if hold_fraction > 0:
+        held = rng.random(len(channels)) < hold_fraction
+        if held.all():
+            held[rng.integers(len(channels))] = False
     times, values = [], []
-    for lim in np.asarray(limits, dtype=float):
+    for lim, hold in zip(np.asarray(limits, dtype=float), held, strict=True):
         ts = [0.0]
+        if hold:
+            times.append((0.0,))
+            values.append((0.0,))
+            continue
         while True:
             nxt = ts[-1] + rng.exponential(mean_hold) + 0.5
             if nxt >= duration:
@@ -105,5 +123,6 @@ def random_steps(rng: np.random.Generator, channels: tuple[str, ...], limits: np
             ts.append(float(nxt))
         times.append(tuple(ts))
         values.append(tuple(float(v) for v in rng.uniform(-lim, lim, len(ts))))
+    commanded = tuple(c for c, h in zip(channels, held, strict=True) if not h)
     return Scenario("random_steps", tuple(channels), tuple(times), tuple(values), duration,
-                    commanded=tuple(channels))
+                    commanded=commanded)
