@@ -162,3 +162,14 @@ def test_batched_training_is_the_default_and_steps_the_batch(tmp_path):
     assert doc["timesteps"] == 256  # two rollouts of 8 envs × 16 steps
     cfg = yaml.safe_load((out / "config.yaml").read_text())
     assert cfg["train"]["vec_env"] == "batched"
+
+
+def test_only_the_newest_checkpoints_are_kept(tmp_path):
+    out = tmp_path / "ck"
+    doc = train("tiltbench/PVTOL-v0", "ppo", "pseudo",
+                config=_config(tmp_path, "ppo", checkpoint_freq=150), out=out, progress=False)
+    zips = sorted((out / "checkpoints").glob("step_*.zip"))
+    assert 1 <= len(zips) <= 3
+    latest = json.loads((out / "checkpoints" / "latest.json").read_text())
+    assert latest["step"] == doc["timesteps"] and (out / "checkpoints" / latest["model"]).exists()
+    assert len(list((out / "checkpoints").glob("step_*_vecnormalize.pkl"))) == len(zips)

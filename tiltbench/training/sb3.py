@@ -184,7 +184,10 @@ def _callback(out: Path, env_id: str, env_kwargs: dict[str, Any], cfg: dict[str,
 
 
 def save_checkpoint(out: Path, model: Any, vecnorm: Any) -> Path:
-    """Write ``checkpoints/step_N.zip`` + statistics atomically; point ``latest.json`` at it."""
+    """Write ``checkpoints/step_N.zip`` + statistics atomically; point ``latest.json`` at it.
+
+    Older checkpoints than the newest :data:`KEEP_CHECKPOINTS` are removed.
+    """
     ck = out / "checkpoints"
     ck.mkdir(parents=True, exist_ok=True)
     step = int(model.num_timesteps)
@@ -195,7 +198,16 @@ def save_checkpoint(out: Path, model: Any, vecnorm: Any) -> Path:
     latest = ck / "latest.json.tmp"
     latest.write_text(json.dumps({"step": step, "model": model_path.name}))
     latest.replace(ck / "latest.json")
+    # keep the newest KEEP_CHECKPOINTS (a long run would otherwise keep hundreds)
+    steps = sorted(int(p.stem.split("_")[1]) for p in ck.glob("step_*.zip"))
+    for old in steps[:-KEEP_CHECKPOINTS]:
+        for p in (ck / f"step_{old}.zip", ck / f"step_{old}_vecnormalize.pkl"):
+            p.unlink(missing_ok=True)
     return model_path
+
+
+KEEP_CHECKPOINTS = 3
+"""Checkpoints kept in ``checkpoints/`` (the newest; ``latest.json`` names the last)."""
 
 
 def train(env_id: str, algo: str = "ppo", action_mode: str = "pseudo", *,
