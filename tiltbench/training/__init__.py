@@ -4,7 +4,7 @@
 the batched core; ``load_policy(DIR)`` a trained agent ready to ``predict``.
 """
 
-from tiltbench.training.policy import LoadedPolicy, load_policy
+from tiltbench.training.policy import LoadedPolicy, load_policy, shipped_policies
 from tiltbench.training.vec_env import BatchedVecEnv, make_vec_env
 
-__all__ = ["BatchedVecEnv", "LoadedPolicy", "load_policy", "make_vec_env"]
+__all__ = ["BatchedVecEnv", "LoadedPolicy", "load_policy", "make_vec_env", "shipped_policies"]

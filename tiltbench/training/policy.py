@@ -51,12 +51,27 @@ class LoadedPolicy:
         return gym.make(self.env_id, **{**self.env_kwargs, **overrides})
 
 
+SHIPPED = Path(__file__).resolve().parent.parent / "data" / "policies"
+"""Folder of the shipped agents (``<vehicle>-<mode>-<algo>``)."""
+
+
+def shipped_policies() -> list[str]:
+    """Names of the shipped agents, for :func:`load_policy`."""
+    return sorted(p.name for p in SHIPPED.iterdir() if (p / "model.zip").exists()) \
+        if SHIPPED.exists() else []
+
+
 def load_policy(folder: str | os.PathLike) -> LoadedPolicy:
-    """Load a folder ``tiltbench train`` wrote (or a shipped one in ``tiltbench/data/``).
+    """Load a folder ``tiltbench train`` wrote, or a shipped agent by name.
+
+    Args:
+        folder: A run folder, or a name of :func:`shipped_policies` (``"pvtol-actuator-ppo"``).
 
     Raises:
         ValueError: for a folder without a trained model.
     """
+    if not Path(folder).exists() and str(folder) in shipped_policies():
+        folder = SHIPPED / str(folder)
     model, stats, run = load_agent(folder)
     return LoadedPolicy(model=model, normalisation=stats, env_id=run["env_id"],
                         env_kwargs=dict(run["env_kwargs"]), algo=run["algo"],

@@ -35,11 +35,22 @@ defaults:
            learning_starts: 5000, train_freq: 1, gradient_steps: 1,
            policy_kwargs: {net_arch: [128, 128]}}
 envs:
+  # PVTOL: with every axis commanded in the random steps the cross-coupling term is always 0
+  # in training and the agents left 8 deg² on the held axis of the seed's experiments, so half
+  # the channels are held (hold_fraction 0.5) and that term weighs 20 (PPO actuator mode,
+  # 3M steps, measured on the seed 000 scenarios: weight 4 gave pitch-varying 2.8 / yaw-varying
+  # 0.41 deg² of cross-coupling; weight 20 with 10 s episodes 19.5 / 0.56 (the held yaw drifts
+  # over the seed's 20 s holds, longer than an episode); with 30 s episodes 0.52 / 1.62).
+  # 6M steps: the README's shipped agents (tiltbench/data/policies/).
   tiltbench/PVTOL-v0:
     pseudo:
-      env_kwargs: {allocator: svd, episode_seconds: 10.0}
+      env_kwargs: {allocator: svd, episode_seconds: 10.0, hold_fraction: 0.5,
+                   reward_weights: {cross_coupling: 20.0}}
+      train: {timesteps: 6000000}
     actuator:
-      env_kwargs: {episode_seconds: 10.0}
+      env_kwargs: {episode_seconds: 30.0, hold_fraction: 0.5,
+                   reward_weights: {cross_coupling: 20.0}}
+      train: {timesteps: 6000000}
   tiltbench/QuadPlane-v0:
     pseudo:
       env_kwargs: {allocator: wls, episode_seconds: 5.0}
