@@ -7,16 +7,19 @@
 #               final_episodes (per scenario, default 2), vec_env (batched | dummy |
 #               subproc), torch_threads
 # How these were chosen: SB3's PPO defaults with gamma 0.98 (a 0.25 s horizon at the 5 ms
-# control rate), then a 4-point sweep on PVTOL-v0 pseudo (svd), PPO, 150k steps, seed 1,
+# control rate), then a 4-point sweep (with the earlier 2 envs x 2048-step rollouts, minibatch
+# 256) on PVTOL-v0 pseudo (svd), PPO, 150k steps, seed 1,
 # tracking MSE on 3 random-step episodes: log_std_init -1 → 409 deg², gamma 0.99 → 339,
 # learning_rate 1e-3 → 306, log_std_init 0 → 22.6 (PID + svd on the same episodes: 28.9).
 # log_std_init 0 is kept. SAC and TD3 settings are SB3-style defaults, not swept.
 #
 # Training environments: the batched VecEnv (vec_env: batched, one process), n_envs envs. PPO
 # steps 64 envs with 128-step rollouts (8192 samples, as n_steps 2048 x 4 envs) and minibatches
-# of 1024 (8 per epoch): the many-envs / short-rollout / large-minibatch layout of RL Zoo's
-# settings for fast simulators; torch on one thread (a 64x64 MLP gains nothing from two on
-# 2 cores, measured). SAC/TD3 take one gradient step per 4 env steps (4 envs, train_freq 1).
+# of 1024 (8 per epoch): the many-envs / short-rollout / large-minibatch layout used for fast
+# simulators; minibatch 256 halved the throughput (PVTOL actuator, 64 envs: 11.4k against
+# 23.6k env-steps/s, measured). torch runs on one thread (torch_threads), leaving the second
+# core to the environments. SAC/TD3 take one gradient step per 4 env steps (4 envs,
+# train_freq 1).
 defaults:
   train: {n_envs: 64, timesteps: 200000, eval_freq: 20000, eval_episodes: 2,
           checkpoint_freq: 20000, normalize_reward: true, vec_env: batched, torch_threads: 1}
