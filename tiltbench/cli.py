@@ -29,10 +29,11 @@ def _cmd_vehicles(args: argparse.Namespace) -> int:
 def _cmd_envs(args: argparse.Namespace) -> int:
     import gymnasium as gym
 
-    for env_id in env_ids():
+    width = max(len(e) for e in env_ids())
+    for env_id in sorted(env_ids()):
         for mode in ("pseudo", "actuator"):
             env = gym.make(env_id, action_mode=mode)
-            print(f"{env_id}  action_mode={mode:<8}  action {env.action_space}  "
+            print(f"{env_id:<{width}}  action_mode={mode:<8}  action {env.action_space}  "
                   f"observation {env.observation_space.shape}")
             env.close()
     return 0
