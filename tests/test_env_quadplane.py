@@ -163,3 +163,17 @@ def test_render_rgb_array():
     frame = env.render()
     assert frame.ndim == 3 and frame.dtype == np.uint8 and frame.std() > 0
     env.close()
+
+
+@pytest.mark.parametrize("mode", ["pseudo", "actuator"])
+def test_a_dead_motor_stays_inside_the_observation_space(mode):
+    """A failed motor stops at 0 rad/s, below its 100 rad/s bound: still a valid observation."""
+    env = QuadPlaneEnv(action_mode=mode, allocator="wls",
+                       fault={"actuator": 0, "time": 0.02, "kind": "failed"})
+    obs, _ = env.reset(seed=0)
+    for _ in range(200):
+        obs, _, term, trunc, _ = env.step(np.zeros(env.action_space.shape))
+        assert env.observation_space.contains(obs), obs[-12:]
+        if term or trunc:
+            break
+    assert env.unwrapped.core.u[0, 0] == 0.0  # the motor did stop

@@ -421,10 +421,19 @@ class VehicleEnvCore:
         return reward, terminated, truncated, info
 
     def observation_space(self) -> spaces.Box:
-        """The single-instance observation space."""
+        """The single-instance observation space.
+
+        The actuator entries are the positions normalised to their range, so ±1, except a
+        motor whose range starts above 0: a failed one stops (0), below its lower bound,
+        and its entry reaches ``(0 − mid) / half``.
+        """
         n_ch, n_r = len(self.spec.channels), len(self.spec.rate_index)
+        veh = self.vehicle
+        stopped = np.array([unit != "rad" and lo > 0 for unit, lo in
+                            zip(veh.actuator_units, veh.lower, strict=True)])
+        act = np.where(stopped, np.maximum(1.0, np.abs((0.0 - self.mid) / self.half)), 1.0)
         high = np.concatenate([np.full(n_ch, 100.0), np.full(n_r, 100.0), np.full(n_ch, 100.0),
-                               np.ones(self.vehicle.n_u)]).astype(np.float32)
+                               act]).astype(np.float32)
         return spaces.Box(-high, high, dtype=np.float32)
 
     def action_space(self) -> spaces.Box:
