@@ -240,3 +240,13 @@ def test_compiled_bounds_equal_the_reference_rule():
         got = _bounds_kernel(lo, hi, u0, base, rate, -1.0 if dt is None else dt, health)
         np.testing.assert_array_equal(got[0], want[0])
         np.testing.assert_array_equal(got[1], want[1])
+
+
+@pytest.mark.parametrize("dt", ["0.01", True, -0.01, float("nan"), [0.01]])
+def test_a_bad_dt_is_a_value_error_naming_it(dt):
+    veh = make_vehicle("pvtol")
+    alloc = make_allocator("wls", veh)
+    x, u0 = veh.trim()
+    for v in (np.zeros(2), np.zeros((3, 2))):
+        with pytest.raises(ValueError, match="dt"):
+            alloc.allocate(v + veh.pseudo_control(x, u0), u0=u0, x=x, dt=dt)

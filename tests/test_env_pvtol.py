@@ -224,3 +224,13 @@ def test_random_steps_can_hold_channels_to_measure_cross_coupling():
     assert info["reward_cross_coupling"] <= 0.0
     with pytest.raises(ValueError, match="hold_fraction"):
         PVTOLEnv(hold_fraction=1.0)
+
+
+def test_vector_reset_seed_lists_must_name_every_instance():
+    vec = PVTOLVectorEnv(num_envs=3)
+    with pytest.raises(ValueError, match="seed"):
+        vec.reset(seed=[1])
+    with pytest.raises(ValueError, match="seed"):
+        vec.reset(seed=[1, 2, 3, 4])
+    obs, _ = vec.reset(seed=[4, 5, 6])
+    np.testing.assert_array_equal(obs, vec.reset(seed=4)[0])

@@ -152,6 +152,16 @@ def _bounds_kernel(lower, upper, u0, base, rate, dt, health):  # pragma: no cove
     return lo, hi
 
 
+def _control_step(dt: Any) -> float:
+    """A validated control step [s]: a positive finite real number (not a string or a bool)."""
+    if isinstance(dt, (bool, np.bool_)) or not isinstance(dt, (int, float, np.integer,
+                                                             np.floating)):
+        raise ValueError(f"dt: must be a positive finite control step in seconds, got {dt!r}")
+    if not (np.isfinite(dt) and dt > 0):
+        raise ValueError(f"dt: must be a positive finite control step in seconds, got {dt!r}")
+    return float(dt)
+
+
 def _one(name: str, value: Any, n: int, default: np.ndarray) -> np.ndarray:
     """One sample's vector: the default when None; shape and finiteness checked."""
     if value is None:
@@ -185,9 +195,7 @@ def build_problem(vehicle: Vehicle, v: np.ndarray, u0: Any, x: Any, dt: Any, hea
     if health is not None and (hb.min() < 0 or hb.max() > 1):
         raise ValueError("health: values must lie in [0, 1]")
     if dt is not None:
-        if not np.isscalar(dt) or not np.isfinite(dt) or dt <= 0:
-            raise ValueError(f"dt: must be a positive finite control step, got {dt!r}")
-        dt = float(dt)
+        dt = _control_step(dt)
     ub = np.minimum(np.maximum(ub, lower), upper)
     f0, jac0 = model(xb, ub)
     target = v if ydot0 is None else v - _one("ydot0", ydot0, n_v, f0) + f0
@@ -253,9 +261,7 @@ def build_problems(vehicle: Vehicle, v: Any, u0: Any, x: Any, dt: Any, health: A
     if np.any(hb < 0) or np.any(hb > 1):
         raise ValueError("health: values must lie in [0, 1]")
     if dt is not None:
-        if not np.isscalar(dt) or not np.isfinite(dt) or dt <= 0:
-            raise ValueError(f"dt: must be a positive finite control step, got {dt!r}")
-        dt = float(dt)
+        dt = _control_step(dt)
     ub = np.clip(ub, lower, upper)
     pb = None if u_prev is None else per_sample("u_prev", u_prev, n_u, u_trim)
     f0 = (vehicle.pseudo_control if evaluate is None else evaluate)(xb, ub)

@@ -530,6 +530,9 @@ class TiltbenchVectorEnv(VectorEnv):
             seeds = [None] * self.num_envs
         else:
             seeds = list(seed)
+            if len(seeds) != self.num_envs:
+                raise ValueError(f"seed: expected an int or {self.num_envs} seeds (one per "
+                                 f"instance), got {len(seeds)}")
         for i, s in enumerate(seeds):
             self.core.rngs[i], _ = seeding.np_random(s)
             self.core.reset_instance(i)
