@@ -222,9 +222,20 @@ def test_registry():
         make_allocator("wls", make_vehicle("pvtol"), W_u=[1.0, 2.0])
 
 
+def _bounds_by_definition(lo, hi, u0, rate, dt, health, base):
+    """Seed 002 eq. 5 written out: position box ∩ (base ± rate·dt), failed held at u0."""
+    a, b = lo.copy(), hi.copy()
+    if dt is not None:
+        a = np.clip(np.maximum(lo, base - rate * dt), lo, hi)
+        b = np.clip(np.minimum(hi, base + rate * dt), lo, hi)
+    held = np.clip(u0, a, b)
+    failed = health <= 0.0
+    return np.where(failed, held, a), np.where(failed, held, b)
+
+
 def test_compiled_bounds_equal_the_reference_rule():
-    """The single-sample path's compiled rate/position/fault box equals effective_bounds."""
-    from tiltbench.allocators.problem import _bounds_kernel, effective_bounds
+    """The compiled rate/position/fault box is the rule of seed 002 eq. 5, sample by sample."""
+    from tiltbench.allocators.problem import effective_bounds
 
     rng = np.random.default_rng(0)
     for _ in range(500):
@@ -236,8 +247,8 @@ def test_compiled_bounds_equal_the_reference_rule():
         rate[0] = np.inf
         dt = 0.01 if rng.random() < 0.7 else None
         health = rng.choice([0.0, 0.5, 1.0], n)
-        want = effective_bounds(lo, hi, u0, rate, dt, health, base)
-        got = _bounds_kernel(lo, hi, u0, base, rate, -1.0 if dt is None else dt, health)
+        want = _bounds_by_definition(lo, hi, u0, rate, dt, health, base)
+        got = effective_bounds(lo, hi, u0, rate, dt, health, base)
         np.testing.assert_array_equal(got[0], want[0])
         np.testing.assert_array_equal(got[1], want[1])
 

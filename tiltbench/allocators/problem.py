@@ -116,24 +116,15 @@ def effective_bounds(lower: np.ndarray, upper: np.ndarray, u0: np.ndarray,
     The rate box is ``base ± rate_limit · dt`` with ``base`` the previous command (default
     ``u0``), so that consecutive commands never move faster than the rate limit. A failed
     actuator (health 0) is held at its current value. When the rate box misses the position
-    box, the nearest position bound is used.
+    box, the nearest position bound is used. One sample, all arrays ``(n_u,)``.
     """
-    lo, hi = lower.copy(), upper.copy()
-    if dt is not None:
-        step = rate_limit * dt
-        ref = u0 if base is None else base
-        lo = np.clip(np.maximum(lo, ref - step), lower, upper)
-        hi = np.clip(np.minimum(hi, ref + step), lower, upper)
-    failed = health <= 0.0
-    held = np.clip(u0, lo, hi)
-    lo = np.where(failed, held, lo)
-    hi = np.where(failed, held, hi)
-    return lo, hi
+    return _bounds_kernel(lower, upper, u0, u0 if base is None else base, rate_limit,
+                          -1.0 if dt is None else float(dt), health)
 
 
 @numba.njit(cache=True)
 def _bounds_kernel(lower, upper, u0, base, rate, dt, health):  # pragma: no cover
-    """:func:`effective_bounds` for one sample, compiled (``dt <= 0``: no rate box)."""
+    """:func:`effective_bounds`, compiled (``dt <= 0``: no rate box)."""
     n = lower.shape[0]
     lo = np.empty(n)
     hi = np.empty(n)
@@ -203,7 +194,7 @@ def build_problem(vehicle: Vehicle, v: np.ndarray, u0: Any, x: Any, dt: Any, hea
     if dt is None and health is None:
         lo, hi = lower, upper
     else:
-        lo, hi = _bounds_kernel(lower, upper, ub, base, rate, -1.0 if dt is None else dt, hb)
+        lo, hi = effective_bounds(lower, upper, ub, rate, dt, hb, base)
     if held.any():
         lo = np.where(held, ub, lo)
         hi = np.where(held, ub, hi)
