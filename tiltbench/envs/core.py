@@ -420,6 +420,14 @@ class VehicleEnvCore:
                      "time": flight.steps * self.dt, "allocator_status": status})
         return reward, terminated, truncated, info
 
+    def instance_info(self, info: dict[str, np.ndarray], i: int) -> dict[str, Any]:
+        """Instance ``i``'s share of a batched step ``info`` (what a single env returns).
+
+        Reward terms and the time as floats, the rest as that instance's entry.
+        """
+        return {k: float(v[i]) if k == "time" or k.startswith("reward_") else v[i]
+                for k, v in info.items()}
+
     def observation_space(self) -> spaces.Box:
         """The single-instance observation space.
 
@@ -463,8 +471,6 @@ class TiltbenchEnv(gym.Env):
         self.action_space = self.core.action_space()
         self._last_info: dict[str, Any] = {}
         self._figure = None
-        self._scalar_keys = frozenset({"time"} | {f"reward_{t.name}"
-                                                  for t in rewards.REWARD_TERMS})
 
     def reset(self, *, seed: int | None = None,
               options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
@@ -481,8 +487,7 @@ class TiltbenchEnv(gym.Env):
         a = check_action(action, self.core.n_action)[None, :]
         rew, term, trunc, info = self.core.step(a)
         obs = self.core.observe()
-        out = {k: float(v[0]) if k in self._scalar_keys or k.startswith("reward_") else v[0]
-               for k, v in info.items()}
+        out = self.core.instance_info(info, 0)
         self._last_info = out
         if self.render_mode == "human":
             self.render()

@@ -16,6 +16,7 @@ import numpy as np
 
 from tiltbench.allocators.edms import attainable_max, rcai
 from tiltbench.eval.metrics import ANGLE_CHANNELS, percent_change
+from tiltbench.eval.runs import tilt_indices
 from tiltbench.vehicles import get_profile, make_vehicle
 
 UNITS = ("MSE: deg² (angles), m² (positions), (m/s)² (speeds). Residual RMS: norm of "
@@ -331,7 +332,7 @@ def _tilt_figures(vehicle: str, sel: list[tuple[dict, dict]]) -> list[tuple[Any,
     import matplotlib.pyplot as plt
 
     veh = make_vehicle(vehicle)
-    tilts = [j for j, unit in enumerate(veh.actuator_units) if unit == "rad"]
+    tilts = tilt_indices(veh)
     out = []
     fig, axes = plt.subplots(len(sel), 1, figsize=(8, 1.8 * len(sel) + 0.6), sharex=True,
                              squeeze=False)

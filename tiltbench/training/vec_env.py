@@ -125,11 +125,8 @@ class BatchedVecEnv(VecEnv):
         obs = core.observe()
         done = terminated | truncated
         infos = []
-        scalar = [k for k in info if k.startswith("reward_")] + ["time"]
-        arrays = [k for k in info if k not in scalar]
         for i in range(self.num_envs):
-            d = {k: float(info[k][i]) for k in scalar}
-            d.update({k: info[k][i] for k in arrays})
+            d = core.instance_info(info, i)
             d["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
             infos.append(d)
         if done.any():
