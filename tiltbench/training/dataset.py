@@ -38,11 +38,6 @@ OK_STATUSES = ("optimal", "saturated", "infeasible_demand")
 """Teacher statuses used as labels (a converged solve, whether or not the demand was met)."""
 
 
-def params_hash(vehicle: Vehicle) -> str:
-    """Short SHA-256 of a vehicle's name and parameters (``Vehicle.params_hash``)."""
-    return vehicle.params_hash()
-
-
 def content_hash(arrays: dict[str, np.ndarray]) -> str:
     """SHA-256 of the arrays' bytes, in :data:`ARRAYS` order."""
     h = hashlib.sha256()
@@ -227,7 +222,7 @@ def generate(vehicle_name: str, n_samples: int, seed: int = 0, *,
     n_chunks = -(-n_samples // chunk_size)
     # the name pins everything a chunk's content depends on: a changed range or teacher
     # option never reuses stale chunks
-    key = hashlib.sha256(json.dumps([dict(ranges(vehicle)), opts, params_hash(vehicle)],
+    key = hashlib.sha256(json.dumps([dict(ranges(vehicle)), opts, vehicle.params_hash()],
                                     sort_keys=True, default=str).encode()).hexdigest()[:10]
     paths = [work / f"chunk_{vehicle_name}_{key}_{seed}_{i:05d}_{chunk_size}.npz"
              for i in range(n_chunks)]
@@ -259,7 +254,7 @@ def generate(vehicle_name: str, n_samples: int, seed: int = 0, *,
         with np.load(p) as f:
             parts.append({k: f[k] for k in ARRAYS})
     arrs = {k: np.concatenate([q[k] for q in parts])[:n_samples] for k in ARRAYS}
-    meta = {"vehicle": vehicle_name, "params_hash": params_hash(vehicle),
+    meta = {"vehicle": vehicle_name, "params_hash": vehicle.params_hash(),
             "ranges": dict(ranges(vehicle)), "state_features": list(features(vehicle)),
             "teacher": {"name": "sqp", **{k: _plain(v) for k, v in opts.items()}},
             "seed": seed, "chunk_size": chunk_size, **_counts(arrs),

@@ -33,7 +33,7 @@ from tiltbench.allocators import make_allocator
 from tiltbench.allocators.base import held_actuators
 from tiltbench.allocators.neural import CLIP, FORMAT, file_sha256
 from tiltbench.eval.runs import RunSpec, fly, scenario_names
-from tiltbench.training.dataset import Dataset, generate, label, params_hash
+from tiltbench.training.dataset import Dataset, generate, label
 from tiltbench.vehicles import make_vehicle
 from tiltbench.vehicles.base import Vehicle
 
@@ -241,7 +241,7 @@ def export(net: AllocatorNet, dataset: Dataset, path: str | Path,
     torch.save(net.state_dict(), pt)
     held = [i for i, n in enumerate(vehicle.actuator_names) if n in held_actuators(vehicle)]
     meta = {
-        "format": FORMAT, "vehicle": vehicle.name, "params_hash": params_hash(vehicle),
+        "format": FORMAT, "vehicle": vehicle.name, "params_hash": vehicle.params_hash(),
         "actuators": list(vehicle.actuator_names), "n_layers": len(net.layers),
         "hidden": [layer.out_features for layer in net.layers[:-1]], "activation": "tanh",
         "state_features": features,
