@@ -151,6 +151,31 @@ class VehicleEnvCore:
     of ``N`` evolves exactly as ``N`` single environments seeded alike. The flight itself is
     the package's one flight step (:class:`~tiltbench.control.flight.Flight`); what differs
     between vehicles comes from their profile's :class:`~tiltbench.vehicles.profile.EnvProfile`.
+
+    Args (the options of ``gym.make``):
+        vehicle: Registered vehicle name.
+        batch: Number of instances.
+        action_mode: ``"pseudo"`` (the allocator inside) or ``"actuator"``.
+        allocator: Pseudo mode's allocator (registry name or instance; default the profile's).
+        scenario: ``"random_steps"``, a scenario name of the profile, or a
+            :class:`~tiltbench.vehicles.scenario.Scenario`.
+        control_dt: Control period [s] (default the vehicle's).
+        actuator_dynamics: Pass commands through the actuator model.
+        randomise_actuators: Relative spread of each instance's actuator gains, in [0, 1).
+        observation_noise: Standard deviations of the (angle, rate) observation noise.
+        disturbance: Constant external moments [N m], scalar or one per disturbed axis.
+        disturbance_std: Standard deviation of a white external moment [N m].
+        fault: An actuator fault (:class:`~tiltbench.control.flight.Fault` or its dict).
+        fault_known: Tell the allocator the fault's health mask.
+        max_episode_steps: Episode length in control periods (overrides the seconds).
+        pseudo_scale: Pseudo-control per unit action, ``(n_v,)`` or a scalar.
+        reward_weights: Weights of the declared reward terms (:mod:`tiltbench.envs.rewards`).
+        termination_penalty: Weight of the termination term.
+        episode_seconds: Random-step episode length [s].
+        hold_fraction: Probability that a random-step channel is held at 0.
+        action_repeat: Control periods per agent step, the action held over them (the agent
+            decides at ``1 / (action_repeat · control_dt)``).
+        **overrides: Vehicle parameter overrides (and the profile's trim options).
     """
 
     def __init__(self, vehicle: str, batch: int, *, action_mode: str = "pseudo",
@@ -164,7 +189,7 @@ class VehicleEnvCore:
                  pseudo_scale: Any = None, reward_weights: Any = None,
                  termination_penalty: float | None = None,
                  episode_seconds: float | None = None, hold_fraction: float = 0.0,
-                 **overrides: Any) -> None:
+                 action_repeat: int = 1, **overrides: Any) -> None:
         if action_mode not in ("pseudo", "actuator"):
             raise ValueError(f"action_mode: expected 'pseudo' or 'actuator', got {action_mode!r}")
         self.profile = get_profile(vehicle)
@@ -187,6 +212,11 @@ class VehicleEnvCore:
         if not 0.0 <= hold_fraction < 1.0:
             raise ValueError(f"hold_fraction: must lie in [0, 1), got {hold_fraction}")
         self.hold_fraction = float(hold_fraction)
+        if isinstance(action_repeat, bool) or not isinstance(action_repeat, (int, np.integer)) \
+                or action_repeat < 1:
+            raise ValueError(f"action_repeat: must be a positive integer, got {action_repeat!r}")
+        self.action_repeat = int(action_repeat)
+        self._held_obs: dict[int, np.ndarray] = {}
         if not 0 <= randomise_actuators < 1:
             raise ValueError("randomise_actuators: spread must lie in [0, 1)")
         self.spread = float(randomise_actuators)
@@ -205,7 +235,9 @@ class VehicleEnvCore:
         self.pseudo_scale = np.broadcast_to(np.asarray(
             spec.pseudo_scale if pseudo_scale is None else pseudo_scale, dtype=float),
             (self.vehicle.n_v,)).copy()
-        self.weights = resolve_weights(reward_weights, termination_penalty)
+        self.weights = resolve_weights(
+            reward_weights, termination_penalty,
+            {"termination": rewards.termination_weight(spec.random_limits, spec.error_scale)})
         self._neg_w = np.zeros(len(KERNEL_SIGNALS))
         self._kernel_terms: list[tuple[str, int]] = []
         self._other_terms: list[tuple[str, RewardTerm]] = []
@@ -301,6 +333,7 @@ class VehicleEnvCore:
         jitter = np.asarray(self.spec.start_jitter)
         x[list(self.spec.state_index)] += rng.uniform(-1, 1, len(jitter)) * jitter
         self._ref_now = None
+        self._held_obs.pop(i, None)
         scales = None
         if self.spread > 0:
             scales = rng.uniform(1 - self.spread, 1 + self.spread, (3, veh.n_u))
@@ -333,7 +366,17 @@ class VehicleEnvCore:
         return out
 
     def observe(self) -> np.ndarray:
-        """Observations, shape ``(batch, n_obs)``, float32."""
+        """Observations, shape ``(batch, n_obs)``, float32.
+
+        An instance whose episode ended inside a repeated action (``action_repeat``) shows
+        the observation of the period it ended in until it is reset.
+        """
+        out = self._observe_now()
+        for i, row in self._held_obs.items():
+            out[i] = row
+        return out
+
+    def _observe_now(self) -> np.ndarray:
         ref = self._ref_now if self._ref_now is not None else self.references()
         if not self._noisy:
             out = np.empty((self.batch, self.n_obs), dtype=np.float32)
@@ -359,12 +402,53 @@ class VehicleEnvCore:
 
     def step(self, action: np.ndarray, active: np.ndarray | None = None
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, np.ndarray]]:
-        """Advance the instances one control period with actions ``(batch, n_action)``.
+        """Advance the instances by one agent step with actions ``(batch, n_action)``.
 
-        Instances not in ``active`` draw no random numbers and call no allocator (their state
-        is about to be reset). Returns ``(reward, terminated, truncated, info)``; observe with
-        :meth:`observe` afterwards.
+        An agent step is ``action_repeat`` control periods with the action held (the agent
+        decides at ``1 / (action_repeat · dt)``; the allocator and the flight still run every
+        period). Rewards and reward terms are summed over the periods; an instance whose
+        episode ends inside the step stops counting there, and its ``info`` and observation
+        are those of that period. Instances not in ``active`` draw no random numbers and call
+        no allocator (their state is about to be reset). Returns ``(reward, terminated,
+        truncated, info)``; observe with :meth:`observe` afterwards.
         """
+        self._held_obs.clear()
+        if self.action_repeat == 1:
+            return self._step_period(action, active)
+        live = np.ones(self.batch, bool) if active is None else np.asarray(active, bool).copy()
+        reward = np.zeros(self.batch)
+        terminated = np.zeros(self.batch, bool)
+        truncated = np.zeros(self.batch, bool)
+        out: dict[str, np.ndarray] = {}
+        for _ in range(self.action_repeat):
+            r, term, trunc, info = self._step_period(action, live)
+            reward += np.where(live, r, 0.0)
+            if not out:
+                out = {k: np.array(v, copy=True) for k, v in info.items()}
+                for k in out:
+                    if k.startswith("reward_"):
+                        out[k] = np.where(live, out[k], 0.0)
+            else:
+                for k, v in info.items():
+                    if k.startswith("reward_"):
+                        out[k] += np.where(live, v, 0.0)
+                    else:
+                        out[k][live] = v[live]
+            ended = live & (term | trunc)
+            terminated |= ended & term
+            truncated |= ended & trunc
+            if ended.any():
+                now = self._observe_now()
+                for i in np.flatnonzero(ended):
+                    self._held_obs[i] = now[i].copy()
+                live &= ~ended
+            if not live.any():
+                break
+        return reward, terminated, truncated, out
+
+    def _step_period(self, action: np.ndarray, active: np.ndarray | None
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+        """One control period (:meth:`step` with ``action_repeat`` 1)."""
         a = action
         act_mask = active
         if act_mask is None and (self.action_mode == "pseudo" or self.disturbance_std > 0):

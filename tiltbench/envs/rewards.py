@@ -82,26 +82,48 @@ REWARD_TERMS: tuple[RewardTerm, ...] = (
     RewardTerm("effort", 0.01, lambda s: s.effort,
                "mean squared actuator command away from the trim, in half-travels", "effort"),
     RewardTerm("termination", 4.0, termination_cost,
-               "on leaving the envelope: the steps left in the episode (4 per step is a "
-               "sustained 20° error), so that crashing never pays better than flying badly",
-               "termination"),
+               "on leaving the envelope: the steps left in the episode, weighted by at "
+               "least the tracking cost of hovering with every channel at its largest random "
+               "step (termination_weight), so that crashing never pays better than flying "
+               "badly", "termination"),
 )
 """The reward terms of every environment, in ``info`` order."""
 
 
-def resolve_weights(weights: Any = None, termination_penalty: float | None = None
-                    ) -> dict[str, float]:
+def termination_weight(random_limits: Any, error_scale: Any) -> float:
+    """Default weight of the termination term for an environment.
+
+    The declared 4 (a sustained error of two error scales on one channel), or, where more,
+    ``Σ_c (limit_c / scale_c)²``: the tracking cost per step of hovering while every channel
+    holds its largest random step. Below that an agent that cannot yet track earns more by
+    leaving the envelope than by staying (measured on the quad-plane, whose hover costs 29
+    per step against a termination weight of 4: its agents learned to crash).
+
+    Args:
+        random_limits: Largest random-step reference per channel, ``(n_ch,)``.
+        error_scale: Error per channel that costs 1, ``(n_ch,)``.
+    """
+    ratio = np.asarray(random_limits, dtype=float) / np.asarray(error_scale, dtype=float)
+    declared = next(t.weight for t in REWARD_TERMS if t.name == "termination")
+    return max(declared, float(np.sum(ratio ** 2)))
+
+
+def resolve_weights(weights: Any = None, termination_penalty: float | None = None,
+                    defaults: Mapping[str, float] | None = None) -> dict[str, float]:
     """Weights per declared term from the environments' options.
 
     Args:
         weights: None (the defaults), a mapping ``name → weight`` (others keep their
             default), or a sequence of weights in declaration order (the first ones).
         termination_penalty: Weight of ``termination`` (kept for the option of that name).
+        defaults: The environment's defaults where they differ from the declared weights
+            (e.g. :func:`termination_weight`).
 
     Raises:
         ValueError: for an unknown term, too many weights, or a negative or non-finite weight.
     """
     out = {t.name: t.weight for t in REWARD_TERMS}
+    out.update(defaults or {})
     if isinstance(weights, Mapping):
         unknown = sorted(set(weights) - set(out))
         if unknown:

@@ -45,22 +45,30 @@ envs:
   # 0.41 deg² of cross-coupling; weight 20 with 10 s episodes 19.5 / 0.56 (the held yaw drifts
   # over the seed's 20 s holds, longer than an episode); with 30 s episodes 0.52 / 1.62).
   # 6M steps: the README's shipped agents (tiltbench/data/policies/).
+  # termination 4: the weight these were trained with (the default is now 13 for the PVTOL,
+  # see envs/rewards.py termination_weight).
   tiltbench/PVTOL-v0:
     pseudo:
       env_kwargs: {allocator: svd, episode_seconds: 10.0, hold_fraction: 0.5,
-                   reward_weights: {cross_coupling: 20.0}}
+                   reward_weights: {cross_coupling: 20.0, termination: 4.0}}
       train: {timesteps: 6000000}
     actuator:
       env_kwargs: {episode_seconds: 30.0, hold_fraction: 0.5,
-                   reward_weights: {cross_coupling: 20.0}}
+                   reward_weights: {cross_coupling: 20.0, termination: 4.0}}
       train: {timesteps: 6000000}
+  # Quad-plane: at its 500 Hz control rate gamma 0.98 looked 0.1 s ahead and the termination
+  # weight 4 paid better than hovering (29 per period): both earlier PPO runs crashed in every
+  # evaluation episode. The agent now decides at 50 Hz (action_repeat 10; the allocator and
+  # INDI still run at 500 Hz) with gamma 0.99 (a 2 s horizon), and the termination weight is
+  # the env default (29).
   tiltbench/QuadPlane-v0:
     pseudo:
-      env_kwargs: {allocator: wls, episode_seconds: 5.0}
+      env_kwargs: {allocator: wls, episode_seconds: 5.0, action_repeat: 10}
       # log_std_init 0 drifted here (tracking MSE 8.8e5 at 80k steps); -1 gave the README run
-      ppo: {algo: {policy_kwargs: {net_arch: [64, 64], log_std_init: -1.0}}}
+      ppo: {algo: {gamma: 0.99, policy_kwargs: {net_arch: [64, 64], log_std_init: -1.0}}}
     actuator:
-      env_kwargs: {episode_seconds: 5.0}
+      env_kwargs: {episode_seconds: 5.0, action_repeat: 10}
+      ppo: {algo: {gamma: 0.99}}
   tiltbench/Tiltrotor-v0:
     pseudo:
       env_kwargs: {allocator: nullspace}

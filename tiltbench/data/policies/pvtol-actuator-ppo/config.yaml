@@ -17,6 +17,7 @@ env_kwargs:
   hold_fraction: 0.5
   reward_weights:
     cross_coupling: 20.0
+    termination: 4.0
 train:
   checkpoint_freq: 20000
   eval_episodes: 2

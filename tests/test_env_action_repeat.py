@@ -1,0 +1,114 @@
+"""``action_repeat``: one agent step is k control periods with the action held."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import tiltbench  # noqa: F401
+from tiltbench.envs import rewards
+
+
+def _held(env_id: str, k: int, actions: np.ndarray, **kw):
+    """Step a repeat-1 env k periods per action; sums as the repeat-k env should."""
+    env = gym.make(env_id, **kw)
+    obs, _ = env.reset(seed=3)
+    out = []
+    for a in actions:
+        total, info = 0.0, {}
+        terms: dict[str, float] = {}
+        for _ in range(k):
+            obs, r, term, trunc, info = env.step(a)
+            total += r
+            for key, v in info.items():
+                if key.startswith("reward_"):
+                    terms[key] = terms.get(key, 0.0) + v
+            if term or trunc:
+                break
+        out.append((obs, total, term, trunc, terms, info["time"]))
+        if term or trunc:
+            break
+    return out
+
+
+@pytest.mark.parametrize("env_id, mode", [("tiltbench/PVTOL-v0", "actuator"),
+                                          ("tiltbench/QuadPlane-v0", "pseudo")])
+def test_repeat_equals_held_actions(env_id: str, mode: str) -> None:
+    kw = dict(action_mode=mode, episode_seconds=0.2)
+    if mode == "pseudo":
+        kw["allocator"] = "wls"
+    k = 7  # the episode's periods are not a multiple of 7: it is truncated inside a step
+    probe = gym.make(env_id, **kw)
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-0.3, 0.3, (200, probe.action_space.shape[0])).astype(np.float32)
+    want = _held(env_id, k, actions, **kw)
+    env = gym.make(env_id, action_repeat=k, **kw)
+    obs, _ = env.reset(seed=3)
+    n = 0
+    for a, (w_obs, w_r, w_term, w_trunc, w_terms, w_time) in zip(actions, want, strict=False):
+        obs, r, term, trunc, info = env.step(a)
+        n += 1
+        np.testing.assert_array_equal(obs, w_obs)
+        assert r == pytest.approx(w_r, rel=1e-12, abs=1e-12)
+        assert (term, trunc) == (w_term, w_trunc)
+        assert info["time"] == pytest.approx(w_time)
+        for key, v in w_terms.items():
+            assert info[key] == pytest.approx(v, rel=1e-12, abs=1e-12)
+        if term or trunc:
+            break
+    assert n == len(want) and trunc  # it ran to the truncation
+
+
+def test_repeat_stops_counting_at_termination() -> None:
+    """A crash inside a repeated step: observation and penalty of the period it crashed in."""
+    kw = dict(action_mode="actuator", episode_seconds=2.0)
+    a = np.array([1, -1, 0, 0], dtype=np.float32)  # one rotor full, one off: it tips over
+    want = _held("tiltbench/PVTOL-v0", 25, [a] * 200, **kw)
+    assert want[-1][2], "the unbalanced action must leave the envelope"
+    assert len(want) == 2  # terminated in the second agent step (period 40 of 50)
+    env = gym.make("tiltbench/PVTOL-v0", action_repeat=25, **kw)
+    env.reset(seed=3)
+    for w in want:
+        obs, r, term, trunc, info = env.step(a)
+    np.testing.assert_array_equal(obs, want[-1][0])
+    assert term and r == pytest.approx(want[-1][1])
+    assert info["reward_termination"] < 0
+
+
+def test_repeat_vector_env_matches_single() -> None:
+    kw = dict(action_mode="actuator", episode_seconds=0.3, action_repeat=4)
+    vec = gym.make_vec("tiltbench/PVTOL-v0", num_envs=3, vectorization_mode="vector_entry_point",
+                       **kw)
+    singles = [gym.make("tiltbench/PVTOL-v0", **kw) for _ in range(3)]
+    obs, _ = vec.reset(seed=[1, 2, 3])
+    for s, e in zip((1, 2, 3), singles, strict=True):
+        e.reset(seed=s)
+    rng = np.random.default_rng(1)
+    for _ in range(30):
+        a = rng.uniform(-1, 1, (3, 4)).astype(np.float32)
+        obs, r, term, trunc, _ = vec.step(a)
+        for i, e in enumerate(singles):
+            o, ri, ti, tu, _ = e.step(a[i])
+            np.testing.assert_array_equal(obs[i], o)
+            assert r[i] == pytest.approx(ri)
+            if ti or tu:
+                e.reset()
+        # vector env autoresets on the next step, the singles at once: compare until the first end
+        if (term | trunc).any():
+            break
+
+
+@pytest.mark.parametrize("bad", [0, -1, 1.5, "2", True])
+def test_repeat_validated(bad) -> None:
+    with pytest.raises(ValueError, match="action_repeat"):
+        gym.make("tiltbench/PVTOL-v0", action_repeat=bad)
+
+
+def test_termination_weight_covers_hover_cost() -> None:
+    assert rewards.termination_weight([2.0, 2.0], [1.0, 1.0]) == 8.0
+    assert rewards.termination_weight([0.5], [1.0]) == 4.0  # the declared floor
+    env = gym.make("tiltbench/QuadPlane-v0", action_mode="actuator")
+    assert env.unwrapped.core.weights["termination"] == pytest.approx(29.0)
+    env = gym.make("tiltbench/QuadPlane-v0", action_mode="actuator", termination_penalty=4.0)
+    assert env.unwrapped.core.weights["termination"] == 4.0
