@@ -69,7 +69,7 @@ def test_repeat_stops_counting_at_termination() -> None:
     assert len(want) == 2  # terminated in the second agent step (period 40 of 50)
     env = gym.make("tiltbench/PVTOL-v0", action_repeat=25, **kw)
     env.reset(seed=3)
-    for w in want:
+    for _ in want:
         obs, r, term, trunc, info = env.step(a)
     np.testing.assert_array_equal(obs, want[-1][0])
     assert term and r == pytest.approx(want[-1][1])

@@ -11,7 +11,7 @@ import pytest
 import torch
 
 from tiltbench.allocators import make_allocator
-from tiltbench.allocators.neural import load_model, shipped_model_path
+from tiltbench.allocators.neural import load_model, model_files, shipped_model_path
 from tiltbench.training.dataset import Dataset, generate
 from tiltbench.training.distill import TrainConfig, export, export_onnx, train
 from tiltbench.training.sampling import sample
@@ -40,7 +40,7 @@ def test_tiny_dataset_trains_and_loss_falls_tenfold(tiny):
 def test_export_import_is_exact(tiny):
     _, result, path = tiny
     rt = load_model(path, make_vehicle("pvtol"))
-    state = torch.load(path.with_suffix(".pt"))
+    state = torch.load(model_files(path, json.loads(path.read_text()))["pt"][0])
     for k, layer in enumerate(result.net.layers):
         np.testing.assert_array_equal(rt.weights[k], layer.weight.detach().numpy().T)
         np.testing.assert_array_equal(rt.biases[k], layer.bias.detach().numpy())
@@ -73,15 +73,17 @@ def test_onnx_export_matches_torch(tiny, tmp_path):
 
 def test_bad_model_files_raise(tiny, tmp_path):
     _, _, path = tiny
-    for suffix in (".json", ".npz", ".pt"):
-        shutil.copy(path.with_suffix(suffix), tmp_path / f"m{suffix}")
+    files = model_files(path, json.loads(path.read_text()))
+    for p, _ in files.values():
+        shutil.copy(p, tmp_path / p.name)
     good = tmp_path / "m.json"
+    shutil.copy(path, good)
     load_model(good, make_vehicle("pvtol"))
     with pytest.raises(ValueError, match="trained for the pvtol"):
         load_model(good, make_vehicle("quadplane"))
     with pytest.raises(ValueError, match="other pvtol parameters"):
         load_model(good, make_vehicle("pvtol").replace(I_yy=1.0))
-    npz = tmp_path / "m.npz"
+    npz = tmp_path / files["npz"][0].name
     npz.write_bytes(npz.read_bytes()[:-100])  # truncated
     with pytest.raises(ValueError, match="corrupted or truncated"):
         load_model(good)

@@ -19,6 +19,7 @@ import numpy as np
 from tiltbench.allocators.problem import (
     Problem,
     _all_finite,
+    as_floats,
     as_vector,
     as_weight,
     build_problem,
@@ -48,6 +49,52 @@ def _finish(u, lower, upper, u0, health, tol):  # pragma: no cover
         at = (v <= lower[j] + tol[j] or v >= upper[j] - tol[j]) and upper[j] > lower[j]
         sat[j] = at or u[j] < lower[j] or u[j] > upper[j]
     return us, delivered, sat
+
+
+RESIDUAL_TOL = 1e-3
+"""A demand counts as met when every ``|residual_i|`` is at most this fraction of channel
+``i``'s authority (``Σ_j |∂f_i/∂u_j|`` · half-travel_j at the trim)."""
+
+
+@numba.njit(cache=True)
+def _met(residual, tol):  # pragma: no cover
+    """Whether ``|residual_i| <= tol_i`` for every channel (a NaN is not met)."""
+    for i in range(residual.shape[0]):
+        if not abs(residual[i]) <= tol[i]:
+            return False
+    return True
+
+
+@numba.njit(cache=True)
+def _reducible(jac, residual, tol, u, lower, upper, health, utol):  # pragma: no cover
+    """Actuators that could still reduce ``½ Σ (r_i / tol_i)²`` to first order.
+
+    An actuator counts when it is free (``upper > lower``, health > 0), the descent direction
+    ``−h_j ∂/∂u_j`` is not blocked by the bound it sits on, and its gradient is at least 1e-6
+    of the largest possible over its half-travel.
+    """
+    n_v, n_u = jac.shape
+    g = np.zeros(n_u)
+    total = 0.0
+    for i in range(n_v):
+        w = residual[i] / (tol[i] * tol[i])
+        total += (residual[i] / tol[i]) ** 2
+        for j in range(n_u):
+            g[j] += jac[i, j] * w
+    count = 0
+    for j in range(n_u):
+        if not (upper[j] > lower[j]) or health[j] <= 0.0:
+            continue
+        gj = health[j] * g[j]
+        half = 0.5 * (upper[j] - lower[j])
+        if abs(gj) * half <= 1e-6 * total:
+            continue
+        if gj > 0.0 and u[j] <= lower[j] + utol[j]:
+            continue
+        if gj < 0.0 and u[j] >= upper[j] - utol[j]:
+            continue
+        count += 1
+    return count
 
 
 def vehicle_defaults(vehicle: Vehicle) -> dict[str, Any]:
@@ -114,6 +161,11 @@ class Allocator(ABC):
     allocator needs (``"linear_mixer"``, ``"schedule"``); a vehicle without them is refused."""
     HINT: ClassVar[str] = ""
     """Appended to the error for a vehicle the allocator does not run on."""
+    NONLINEAR: ClassVar[bool] = False
+    """The solver works on the nonlinear model and classifies its own residual (``sqp``,
+    the learned allocators' projection): its ``optimal`` is the optimum of its weighted
+    problem, where the weights may leave a residual on purpose. :meth:`_judge` then only
+    checks that some actuator could still move."""
     OPTIONS: ClassVar[dict[str, Any]] = {}
     COMMON: ClassVar[dict[str, Any]] = {"lower": None, "upper": None, "hold": None}
 
@@ -139,7 +191,12 @@ class Allocator(ABC):
             as_vector("upper", options["upper"], vehicle.n_u, allow_inf=True)
         check_bounds(lo, hi)
         self.lower, self.upper = np.asarray(lo, float), np.asarray(hi, float)
-        hold = held_actuators(vehicle) if options.get("hold") is None else tuple(options["hold"])
+        hold = held_actuators(vehicle) if options.get("hold") is None else options["hold"]
+        if isinstance(hold, str):
+            hold = (hold,)
+        if not isinstance(hold, (tuple, list)) or not all(isinstance(h, str) for h in hold):
+            raise ValueError(f"hold: expected actuator names, got {hold!r}")
+        hold = tuple(hold)
         unknown_act = [h for h in hold if h not in vehicle.actuator_names]
         if unknown_act:
             raise ValueError(f"hold: unknown actuator(s) {unknown_act}; "
@@ -148,7 +205,30 @@ class Allocator(ABC):
         self.model: FastModel = fast_model(vehicle)
         self._trim = vehicle.trim()
         self._rate = vehicle.rate_limit
+        self._v_tol = self.residual_tolerance()
         self._setup()
+        self.warm_up()
+
+    def residual_tolerance(self) -> np.ndarray:
+        """Largest ``|residual_i|`` of a met demand, ``(n_v,)`` (:data:`RESIDUAL_TOL`)."""
+        veh = self.vehicle
+        jac = self.model(*self._trim)[1]
+        lo = np.where(np.isfinite(self.lower), self.lower, veh.lower)
+        hi = np.where(np.isfinite(self.upper), self.upper, veh.upper)
+        authority = np.abs(jac) @ (0.5 * (hi - lo))
+        floor = 1e-6 * max(float(authority.max()), 1e-12)
+        return RESIDUAL_TOL * np.maximum(authority, floor)
+
+    def warm_up(self) -> None:
+        """One allocation at the trim, then :meth:`reset`: compiles what the first call would.
+
+        Run by the constructor, so that no ``solve_time`` includes compilation.
+        """
+        x0, u0 = self._trim
+        try:
+            self._allocate_one(np.array(self.model.value(x0, u0)), u0, x0, None, None, None)
+        finally:
+            self.reset()
 
     @classmethod
     def supports(cls, vehicle: Vehicle | str, **options: Any) -> bool:
@@ -224,7 +304,10 @@ class Allocator(ABC):
                 commands respect ``rate_limit · dt`` even while the actuators lag.
 
         Returns:
-            An :class:`AllocationResult`, unbatched when ``v`` was ``(n_v,)``.
+            An :class:`AllocationResult`, unbatched when ``v`` was ``(n_v,)``. The samples
+            of a batch are solved independently (the allocator is reset before each), so a
+            batch equals single calls on freshly reset allocators; consecutive single calls
+            may warm-start from each other (as in a control loop).
 
         Raises:
             ValueError: naming the argument for NaN, wrong shapes, ``lower > upper``, bad
@@ -233,7 +316,9 @@ class Allocator(ABC):
         veh = self.vehicle
         if lower is None and upper is None and isinstance(v, np.ndarray) and v.ndim == 1 \
                 and v.shape[0] == veh.n_v:
-            return self._allocate_one(v.astype(float), u0, x, dt, health, ydot0, u_prev)
+            return self._allocate_one(v.astype(float), u0, x, dt, health, ydot0, u_prev) \
+                if v.dtype.kind in "fiu" else self._allocate_one(
+                    as_floats("v", v), u0, x, dt, health, ydot0, u_prev)
         lo = self.lower if lower is None else as_vector("lower", lower, veh.n_u, allow_inf=True)
         hi = self.upper if upper is None else as_vector("upper", upper, veh.n_u, allow_inf=True)
         check_bounds(lo, hi)
@@ -249,6 +334,8 @@ class Allocator(ABC):
         times = np.empty(nb)
         clipped = np.zeros((nb, veh.n_u), dtype=bool)
         for i, p in enumerate(problems):
+            if batched:  # the samples of a batch are independent: none warm-starts another
+                self.reset()
             u, it, st, msg, times[i] = self._guarded_solve(p)
             clipped[i] = (u < p.lower) | (u > p.upper)  # unconstrained methods (piu, wpi)
             raw[i] = u
@@ -265,7 +352,11 @@ class Allocator(ABC):
         span = np.maximum(self.upper - self.lower, 1e-12)
         tol = 1e-9 * np.where(np.isfinite(span), span, 1.0)
         saturated = (((us <= lows + tol) | (us >= highs - tol)) & (highs > lows)) | clipped
-        res = AllocationResult(u=us, achieved=achieved, demand=demand, residual=achieved - demand,
+        residual = achieved - demand
+        for i, p in enumerate(problems):
+            status[i], message[i] = self._judge(p, us[i], delivered[i], residual[i],
+                                                status[i], message[i])
+        res = AllocationResult(u=us, achieved=achieved, demand=demand, residual=residual,
                                saturated=saturated, iterations=iters, status=status,
                                message=message, solve_time=times, lower=lows, upper=highs,
                                u_request=raw)
@@ -288,10 +379,39 @@ class Allocator(ABC):
         u, it, st, msg, elapsed = self._guarded_solve(p)
         us, delivered, saturated = _finish(u, p.lower, p.upper, p.u0, p.health, self._tol)
         achieved = self.model.value(p.x, delivered)
+        residual = achieved - p.target
+        st, msg = self._judge(p, us, delivered, residual, st, msg)
         return AllocationResult(u=us, achieved=achieved, demand=p.target,
-                                residual=achieved - p.target, saturated=saturated,
+                                residual=residual, saturated=saturated,
                                 iterations=int(it), status=str(st), message=str(msg),
                                 solve_time=elapsed, lower=p.lower, upper=p.upper, u_request=u)
+
+    def _judge(self, p: Problem, u: np.ndarray, delivered: np.ndarray, residual: np.ndarray,
+               status: str, message: str) -> tuple[str, str]:
+        """The status the nonlinear residual supports.
+
+        A solver's ``optimal`` refers to its own model (a linearisation for most). When the
+        nonlinear residual is larger than :meth:`residual_tolerance`, the status becomes
+        ``infeasible_demand`` if no free actuator can reduce it (all failed, held or at the
+        bound in the helpful direction: the demand lies outside what this call can reach),
+        else ``approximate`` (the solver's model is met, the aircraft's is not) — except for
+        a :attr:`NONLINEAR` solver, whose weighted optimum stands.
+        """
+        if status != "optimal" or _met(residual, self._v_tol):
+            return status, message
+        worst = float(np.max(np.abs(residual) / self._v_tol))
+        jac = self.model(p.x, delivered)[1]
+        stuck = _reducible(jac, residual, self._v_tol, u, p.lower, p.upper, p.health,
+                           self._tol) == 0
+        if self.NONLINEAR and not stuck:
+            return status, message
+        if stuck:
+            n_fixed = int(np.sum(~(p.upper > p.lower) | (p.health <= 0)))
+            return "infeasible_demand", (
+                f"{message}; the residual is {worst:.3g}x the tolerance and no free actuator "
+                f"can reduce it ({n_fixed} of {len(u)} failed or held, the rest at a bound)")
+        return "approximate", (f"{message} on the solver's model; the nonlinear residual is "
+                               f"{worst:.3g}x the tolerance")
 
     def _guarded_solve(self, p: Problem) -> tuple[np.ndarray, int, str, str, float]:
         """``_solve``, timed; a non-finite or failing answer becomes ``failed`` at ``u0``.
@@ -325,10 +445,13 @@ class Allocator(ABC):
         return tol
 
     def _pseudo_control(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """Batched nonlinear pseudo-control; one sample goes through the compiled model."""
-        if x.shape[0] == 1:
-            return self.model.value(x[0], u[0])[None, :]
-        return self.vehicle.pseudo_control(x, u)
+        """Nonlinear pseudo-control of each sample, ``(batch, n_v)``, by the compiled model.
+
+        The same numbers as a single call, so batched and single answers agree.
+        """
+        value = self.model.value
+        return np.array([value(x[i], u[i]) for i in range(x.shape[0])]).reshape(
+            x.shape[0], self.vehicle.n_v)
 
     def __repr__(self) -> str:
         shown = {k: v for k, v in self.options.items() if k not in ("lower", "upper")}

@@ -24,7 +24,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from tiltbench.allocators.base import Allocator, make_allocator, register
-from tiltbench.allocators.problem import Problem
+from tiltbench.allocators.problem import Problem, as_floats, as_number
 from tiltbench.vehicles.profile import get_profile
 
 
@@ -83,13 +83,11 @@ class EDMSAllocator(Allocator):
             self.demand = jerk * np.array([getattr(p, nm)
                                            for nm in self.schedule.demand_inertia])
         else:
-            self.demand = np.asarray(opt["demand"], dtype=float)
+            self.demand = as_floats("demand", opt["demand"])
         n_ch = len(self.schedule.channels)
         if self.demand.shape != (n_ch,) or np.any(self.demand <= 0):
             raise ValueError(f"demand: expected {n_ch} positive moments [N m]")
-        self.margin = float(opt["margin"])
-        if not 0 < self.margin < 1:
-            raise ValueError("margin: must lie in (0, 1)")
+        self.margin = as_number("margin", opt["margin"], low=0.0, high=1.0, strict=True)
         self.names = self.vehicle.actuator_names
         self.last_rcai: dict[str, dict[str, float]] = {}
         self.last_active: tuple[str, ...] = ()

@@ -34,7 +34,7 @@ from typing import Any, ClassVar
 import numba
 import numpy as np
 
-from tiltbench.allocators.base import Allocator, make_allocator, register
+from tiltbench.allocators.base import Allocator, available_allocators, make_allocator, register
 from tiltbench.allocators.problem import Problem
 from tiltbench.allocators.projection import projection_kernel
 from tiltbench.vehicles.base import Vehicle
@@ -120,6 +120,7 @@ class NeuralRuntime:
 
     def __post_init__(self) -> None:
         m = self.meta
+        validate_model(m, self.weights, self.biases)
         self.features = np.asarray(m["state_features"], dtype=np.int64)
         self.in_mean = np.asarray(m["input_mean"], float)
         self.in_std = np.asarray(m["input_std"], float)
@@ -212,17 +213,112 @@ class NeuralRuntime:
         return out, inside
 
 
+REQUIRED_META: dict[str, type | tuple[type, ...]] = {
+    "format": str, "vehicle": str, "params_hash": str, "actuators": list, "n_layers": int,
+    "state_features": list, "input_mean": list, "input_std": list, "input_min": list,
+    "input_max": list, "mid": list, "half": list, "held": list, "files": dict,
+}
+"""Metadata keys every model file must have, with their JSON types."""
+
+
+def model_files(path: Path, meta: dict[str, Any]) -> dict[str, tuple[Path, str]]:
+    """The files a model's manifest names: ``key → (path, sha256)``.
+
+    Two layouts: ``{"npz": {"name": …, "sha256": …}}`` (written by
+    :func:`tiltbench.artefacts.write_file_set`) and the older ``{"npz": sha256}`` with the
+    file ``<stem>.npz`` beside the manifest.
+    """
+    out = {}
+    for key, entry in meta["files"].items():
+        if isinstance(entry, dict) and isinstance(entry.get("name"), str) and \
+                isinstance(entry.get("sha256"), str) and "/" not in entry["name"]:
+            out[key] = (path.parent / entry["name"], entry["sha256"])
+        elif isinstance(entry, str):
+            out[key] = (path.with_name(f"{path.stem}.{key}"), entry)
+        else:
+            raise ValueError(f"model: {path}: malformed files entry {key!r}")
+    if "npz" not in out:
+        raise ValueError(f"model: {path}: the manifest names no .npz weight file")
+    return out
+
+
+def validate_model(meta: dict[str, Any], weights: list[np.ndarray], biases: list[np.ndarray],
+                   n_x: int | None = None, where: str = "model") -> None:
+    """Check every field of a model against the others (and the vehicle's state size).
+
+    Raises:
+        ValueError: naming the field, for a missing key, a wrong type, a NaN, a zero or
+            negative scale, an index out of range or layer shapes that do not chain from the
+            inputs to the actuators.
+    """
+    for key, kind in REQUIRED_META.items():
+        if key not in meta:
+            raise ValueError(f"{where}: metadata lacks {key!r}")
+        if not isinstance(meta[key], kind) or (kind is int and isinstance(meta[key], bool)):
+            raise ValueError(f"{where}: {key!r} has the wrong type ({type(meta[key]).__name__})")
+    n_u = len(meta["actuators"])
+    feats, held = meta["state_features"], meta["held"]
+    for key, idx, limit in (("state_features", feats, n_x), ("held", held, n_u)):
+        if not all(isinstance(k, int) and not isinstance(k, bool) for k in idx):
+            raise ValueError(f"{where}: {key!r} must hold integer indices")
+        if any(k < 0 or (limit is not None and k >= limit) for k in idx):
+            raise ValueError(f"{where}: {key!r} has an index outside [0, {limit})")
+        if len(set(idx)) != len(idx):
+            raise ValueError(f"{where}: {key!r} repeats an index")
+    n_layers = meta["n_layers"]
+    if n_layers < 1 or len(weights) != n_layers or len(biases) != n_layers:
+        raise ValueError(f"{where}: 'n_layers' is {n_layers} but the weight file has "
+                         f"{len(weights)} layers")
+    n_in = weights[0].shape[0] if weights[0].ndim == 2 else -1
+    n_v = n_in - n_u - len(feats)
+    if n_v < 1:
+        raise ValueError(f"{where}: the first layer takes {n_in} inputs, fewer than the "
+                         f"{n_u} actuators and {len(feats)} state features need")
+    sizes = {"input_mean": n_in, "input_std": n_in, "input_min": n_in, "input_max": n_in,
+             "mid": n_u, "half": n_u}
+    arrays = {}
+    for key, n in sizes.items():
+        try:
+            arr = np.asarray(meta[key], dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f"{where}: {key!r} must hold numbers") from None
+        if arr.shape != (n,):
+            raise ValueError(f"{where}: {key!r} has {arr.size} entries, expected {n}")
+        if not np.all(np.isfinite(arr)):
+            raise ValueError(f"{where}: {key!r} contains NaN or infinite values")
+        arrays[key] = arr
+    if np.any(arrays["input_std"] <= 0):
+        raise ValueError(f"{where}: 'input_std' must be positive")
+    if np.any(arrays["half"] <= 0):
+        raise ValueError(f"{where}: 'half' must be positive")
+    if np.any(arrays["input_min"] > arrays["input_max"]):
+        raise ValueError(f"{where}: 'input_min' exceeds 'input_max'")
+    prev = n_in
+    for k, (w, b) in enumerate(zip(weights, biases, strict=True)):
+        if w.ndim != 2 or w.shape[0] != prev or b.shape != (w.shape[1],):
+            raise ValueError(f"{where}: layer {k} has shape {w.shape} / bias {b.shape}; "
+                             f"expected ({prev}, n) / (n,)")
+        if not (np.all(np.isfinite(w)) and np.all(np.isfinite(b))):
+            raise ValueError(f"{where}: layer {k} contains NaN or infinite weights")
+        prev = w.shape[1]
+    if prev != n_u:
+        raise ValueError(f"{where}: the last layer gives {prev} outputs for {n_u} actuators")
+
+
 def load_model(path: str | os.PathLike, vehicle: Vehicle | None = None) -> NeuralRuntime:
     """Load a model's metadata and weights, checking they belong together and to ``vehicle``.
 
+    Every file the manifest names (weights, state dict, ONNX) must match its SHA-256, and
+    every metadata field is checked (:func:`validate_model`).
+
     Args:
-        path: The ``.json`` metadata file (its ``.npz`` beside it).
+        path: The ``.json`` metadata file (its weight files beside it).
         vehicle: When given, the model must have been trained for this vehicle's name and
             parameters (parameter hash).
 
     Raises:
-        ValueError: for a missing, truncated or corrupted file, a weight file whose SHA-256
-            differs from the metadata, or a vehicle / parameter mismatch.
+        ValueError: for a missing, truncated or corrupted file, a file whose SHA-256
+            differs from the metadata, an invalid field, or a vehicle / parameter mismatch.
     """
     path = Path(path)
     try:
@@ -231,21 +327,40 @@ def load_model(path: str | os.PathLike, vehicle: Vehicle | None = None) -> Neura
         raise ValueError(f"model: cannot read {path}: {exc}") from exc
     if not isinstance(meta, dict) or meta.get("format") != FORMAT:
         raise ValueError(f"model: {path} is not a {FORMAT} file")
-    npz = path.with_suffix(".npz")
-    if not npz.exists():
-        raise ValueError(f"model: weight file {npz} is missing")
-    if file_sha256(npz) != meta["files"]["npz"]:
-        raise ValueError(f"model: {npz} is corrupted or truncated (SHA-256 does not match)")
+    if not isinstance(meta.get("files"), dict):
+        raise ValueError(f"model: {path}: metadata lacks 'files'")
+    files = model_files(path, meta)
+    for key, (p, digest) in files.items():
+        if not p.exists():
+            raise ValueError(f"model: {key} file {p} is missing")
+        if file_sha256(p) != digest:
+            raise ValueError(f"model: {p} is corrupted or truncated (SHA-256 does not match)")
     if vehicle is not None:
-        if meta["vehicle"] != vehicle.name:
-            raise ValueError(f"model: trained for the {meta['vehicle']}, not the {vehicle.name}")
-        if meta["params_hash"] != vehicle.params_hash():
+        if meta.get("vehicle") != vehicle.name:
+            raise ValueError(f"model: trained for the {meta.get('vehicle')}, not the "
+                             f"{vehicle.name}")
+        if meta.get("params_hash") != vehicle.params_hash():
             raise ValueError(f"model: trained for other {vehicle.name} parameters (hash "
-                             f"{meta['params_hash']}, this vehicle {vehicle.params_hash()})")
-    with np.load(npz, allow_pickle=False) as f:
-        n = meta["n_layers"]
-        weights = [np.ascontiguousarray(f[f"w{k}"], dtype=float) for k in range(n)]
-        biases = [np.ascontiguousarray(f[f"b{k}"], dtype=float) for k in range(n)]
+                             f"{meta.get('params_hash')}, this vehicle {vehicle.params_hash()})")
+        if list(meta.get("actuators", [])) != list(vehicle.actuator_names):
+            raise ValueError(f"model: actuators {meta.get('actuators')} are not the "
+                             f"{vehicle.name}'s {list(vehicle.actuator_names)}")
+    n = meta.get("n_layers")
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise ValueError(f"model: {path}: 'n_layers' must be a positive integer, got {n!r}")
+    try:
+        with np.load(files["npz"][0], allow_pickle=False) as f:
+            names = set(f.files)
+            want = {f"{c}{k}" for k in range(n) for c in "wb"}
+            if names != want:
+                raise ValueError(f"model: 'n_layers' is {n} but the weight file holds "
+                                 f"{sorted(names)}")
+            weights = [np.ascontiguousarray(f[f"w{k}"], dtype=float) for k in range(n)]
+            biases = [np.ascontiguousarray(f[f"b{k}"], dtype=float) for k in range(n)]
+    except (KeyError, OSError) as exc:
+        raise ValueError(f"model: {files['npz'][0]}: {exc}") from None
+    validate_model(meta, weights, biases, None if vehicle is None else vehicle.n_x,
+                   f"model {path.name}")
     return NeuralRuntime(meta, weights, biases)
 
 
@@ -313,6 +428,7 @@ class NeuralAllocator(Allocator):
     """
 
     name: ClassVar[str] = "neural"
+    NONLINEAR: ClassVar[bool] = True
     HINT: ClassVar[str] = ": no shipped model; pass model= or run `tiltbench distill`"
     OPTIONS: ClassVar[dict[str, Any]] = {"model": None, "project": 6, "rtol": 0.01, "pull": None,
                                          "fallback": "wls", "record": False}
@@ -329,8 +445,9 @@ class NeuralAllocator(Allocator):
         m = self.options["model"]
         if isinstance(m, NeuralRuntime):
             rt = m
-            if rt.meta["vehicle"] != self.vehicle.name:
-                raise ValueError(f"model: trained for the {rt.meta['vehicle']}")
+            if rt.meta.get("vehicle") != self.vehicle.name:
+                raise ValueError(f"model: trained for the {rt.meta.get('vehicle')}")
+            validate_model(rt.meta, rt.weights, rt.biases, self.vehicle.n_x)
         else:
             path = shipped_model_path(self.vehicle.name) if m is None else Path(m)
             if m is None and not path.exists():
@@ -345,6 +462,10 @@ class NeuralAllocator(Allocator):
         if not (isinstance(rtol, (int, float)) and 0 < rtol < 1):
             raise ValueError(f"rtol: must be a number in (0, 1), got {rtol!r}")
         fb = self.options["fallback"]
+        if fb is not None and (not isinstance(fb, str) or fb not in available_allocators(
+                self.vehicle) or fb in ("neural", "neural_refined")):
+            raise ValueError(f"fallback: expected None or a classical allocator of the "
+                             f"{self.vehicle.name}, got {fb!r}")
         self._fallback = None if fb is None else make_allocator(fb, self.vehicle)
         # the teacher's weights and normalisation: the projection lowers the teacher's cost
         self._weights = make_allocator("sqp", self.vehicle, lower=self.options["lower"],

@@ -25,16 +25,68 @@ def _all_finite(a: np.ndarray) -> bool:  # pragma: no cover
     return True
 
 
+def as_floats(name: str, value: Any) -> np.ndarray:
+    """``value`` as a float array; strings, complex numbers and other objects are refused.
+
+    Raises:
+        ValueError: naming ``name`` when the value is not real numbers.
+    """
+    if isinstance(value, np.ndarray) and value.dtype.kind in "fiu":
+        return value.astype(float, copy=False) if value.dtype != np.float64 else value
+    if isinstance(value, (str, bytes)):
+        raise ValueError(f"{name}: expected numbers, got the string {value!r}")
+    try:
+        arr = np.asarray(value)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name}: cannot convert to a float array ({exc})") from None
+    if arr.dtype.kind == "b":
+        raise ValueError(f"{name}: expected numbers, got booleans")
+    if arr.dtype.kind not in "fiu":
+        kind = {"c": "complex numbers", "U": "strings", "S": "strings"}.get(arr.dtype.kind,
+                                                                         "objects")
+        raise ValueError(f"{name}: expected real numbers, got {kind}")
+    return arr.astype(float)
+
+
+def as_number(name: str, value: Any, *, integer: bool = False, low: float | None = None,
+              high: float | None = None, strict: bool = False) -> float:
+    """A validated real scalar option (an ``int`` when ``integer``).
+
+    Args:
+        name: Option name used in the error message.
+        value: The value.
+        integer: Require a whole number.
+        low: Lower limit (inclusive unless ``strict``).
+        high: Upper limit (inclusive unless ``strict``).
+        strict: Exclude the limits themselves.
+
+    Raises:
+        ValueError: naming ``name`` for a non-number, NaN, infinity, a fraction where an
+            integer is needed, or a value out of range.
+    """
+    if isinstance(value, (bool, np.bool_)) or not isinstance(
+            value, (int, float, np.integer, np.floating)):
+        raise ValueError(f"{name}: expected a {'whole ' if integer else ''}number, "
+                         f"got {value!r}")
+    v = float(value)
+    if not np.isfinite(v):
+        raise ValueError(f"{name}: must be finite, got {value!r}")
+    if integer and v != int(v):
+        raise ValueError(f"{name}: expected a whole number, got {value!r}")
+    if low is not None and (v < low or (strict and v == low)):
+        raise ValueError(f"{name}: must be {'>' if strict else '>='} {low:g}, got {value!r}")
+    if high is not None and (v > high or (strict and v == high)):
+        raise ValueError(f"{name}: must be {'<' if strict else '<='} {high:g}, got {value!r}")
+    return int(v) if integer else v
+
+
 def as_vector(name: str, value: Any, n: int, *, allow_inf: bool = False) -> np.ndarray:
     """A float vector of length ``n`` (a scalar broadcasts), validated.
 
     Raises:
         ValueError: naming ``name`` for a wrong shape or a NaN (or an infinity when not allowed).
     """
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name}: cannot convert to a float array ({exc})") from None
+    arr = as_floats(name, value)
     if arr.ndim == 0:
         arr = np.full(n, float(arr))
     if arr.shape != (n,):
@@ -50,7 +102,7 @@ def as_weight(name: str, value: Any, n: int) -> np.ndarray:
     Raises:
         ValueError: for a wrong shape, a non-diagonal matrix, NaN or a negative weight.
     """
-    arr = np.asarray(value, dtype=float)
+    arr = as_floats(name, value)
     if arr.ndim == 2:
         if arr.shape != (n, n):
             raise ValueError(f"{name}: expected ({n}, {n}) or ({n},), got {arr.shape}")
@@ -157,7 +209,7 @@ def _one(name: str, value: Any, n: int, default: np.ndarray) -> np.ndarray:
     """One sample's vector: the default when None; shape and finiteness checked."""
     if value is None:
         return default
-    arr = np.asarray(value, dtype=float)
+    arr = as_floats(name, value)
     if arr.shape != (n,):
         raise ValueError(f"{name}: expected shape ({n},), got {arr.shape}")
     if not _all_finite(arr):
@@ -224,9 +276,11 @@ def build_problems(vehicle: Vehicle, v: Any, u0: Any, x: Any, dt: Any, health: A
         ValueError: naming the argument for NaN, wrong shapes, bad ``dt`` or ``health``.
     """
     n_v, n_u, n_x = vehicle.n_v, vehicle.n_u, vehicle.n_x
-    va = np.asarray(v, dtype=float) if not isinstance(v, np.ndarray) else v.astype(float)
+    va = as_floats("v", v)
     if va.ndim not in (1, 2) or va.shape[-1] != n_v:
         raise ValueError(f"v: expected shape ({n_v},) or (batch, {n_v}), got {va.shape}")
+    if va.shape[0] == 0:
+        raise ValueError(f"v: an empty batch (shape {va.shape}); pass at least one demand")
     if not np.all(np.isfinite(va)):
         raise ValueError("v: contains NaN or infinite values")
     batched = va.ndim == 2
@@ -236,7 +290,7 @@ def build_problems(vehicle: Vehicle, v: Any, u0: Any, x: Any, dt: Any, health: A
     def per_sample(name: str, value: Any, n: int, default: np.ndarray) -> np.ndarray:
         if value is None:
             return np.broadcast_to(default, (nb, n))
-        arr = np.asarray(value, dtype=float)
+        arr = as_floats(name, value)
         if arr.shape == (n,):
             arr = np.broadcast_to(arr, (nb, n))
         if arr.shape != (nb, n):

@@ -18,7 +18,7 @@ import osqp
 from scipy import sparse
 
 from tiltbench.allocators.base import register
-from tiltbench.allocators.problem import Problem
+from tiltbench.allocators.problem import Problem, as_number
 from tiltbench.allocators.wls import WLSAllocator, _stack, demand_unmet
 
 
@@ -74,9 +74,7 @@ class QPAllocator(WLSAllocator):
 
     def _setup(self) -> None:
         super()._setup()
-        eps = float(self.options["eps"])
-        if not (np.isfinite(eps) and eps > 0):
-            raise ValueError(f"eps: must be positive, got {eps!r}")
+        eps = as_number("eps", self.options["eps"], low=0.0, strict=True)
         self._qp = OSQPBoxLSQ(self.vehicle.n_u, eps, self.max_iter)
         self._prev: np.ndarray | None = None
 
@@ -86,7 +84,14 @@ class QPAllocator(WLSAllocator):
         self._qp = OSQPBoxLSQ(self.vehicle.n_u, float(self.options["eps"]), self.max_iter)
 
     def reset(self) -> None:
+        """Forget the warm start: a new OSQP workspace.
+
+        OSQP keeps its primal, dual and ρ between solves, so only a fresh workspace answers
+        as on the first call.
+        """
         self._prev = None
+        if hasattr(self, "_qp"):
+            self._rebuild()
 
     def _solve(self, p: Problem) -> tuple[np.ndarray, int, str, str]:
         jac = self._jacobian(p)

@@ -13,7 +13,8 @@ STATUSES = (
     "max_iterations",  # iteration cap reached before convergence
     "time_budget",  # time budget reached before convergence
     "fallback",  # the primary method could not be used; another one answered
-    "approximate",  # a learned allocator's answer: not certified optimal (see the residual)
+    "approximate",  # not certified: a learned allocator's answer, or a solver whose own
+    # (linearised) model is met while the nonlinear residual is above tolerance
     "out_of_range",  # a learned allocator's input lies outside its training ranges
     "failed",  # no valid solution; u holds the (bounded) starting point
 )

@@ -37,7 +37,7 @@ import numpy as np
 from tiltbench.allocators.activeset import active_set_lsq, initial_working_set
 from tiltbench.allocators.base import WeightedAllocator, register
 from tiltbench.allocators.linalg import modified_cholesky
-from tiltbench.allocators.problem import Problem, build_problems
+from tiltbench.allocators.problem import Problem, as_number, build_problems
 from tiltbench.allocators.projection import actuator_term, make_residual_merit
 from tiltbench.vehicles.compiled import FastModel, numba_functions
 
@@ -207,6 +207,7 @@ class SQPAllocator(WeightedAllocator):
     """
 
     name: ClassVar[str] = "sqp"
+    NONLINEAR: ClassVar[bool] = True
     OPTIONS: ClassVar[dict[str, Any]] = {"gamma_u": None, "max_iter": None, "time_budget": None,
                                          "xtol": 1e-9, "ftol": 1e-12, "method": "newton",
                                          "warm_start": "u0"}
@@ -214,17 +215,15 @@ class SQPAllocator(WeightedAllocator):
     def _setup(self) -> None:
         super()._setup()
         opt, d = self.options, self.defaults
-        self.gamma_u = float(d["gamma_u"] if opt["gamma_u"] is None else opt["gamma_u"])
-        if not (np.isfinite(self.gamma_u) and self.gamma_u > 0):
-            raise ValueError(f"gamma_u: must be positive, got {self.gamma_u!r}")
-        self.max_iter = int(d["max_iter"] if opt["max_iter"] is None else opt["max_iter"])
-        if self.max_iter < 1:
-            raise ValueError("max_iter: must be >= 1")
+        self.gamma_u = as_number("gamma_u", d["gamma_u"] if opt["gamma_u"] is None
+                                 else opt["gamma_u"], low=0.0, strict=True)
+        self.max_iter = as_number("max_iter", d["max_iter"] if opt["max_iter"] is None
+                                  else opt["max_iter"], integer=True, low=1)
         tb = opt["time_budget"]
-        if tb is not None and not (np.isfinite(tb) and tb > 0):
-            raise ValueError(f"time_budget: must be positive seconds, got {tb!r}")
-        self.time_budget = tb
-        self.xtol, self.ftol = float(opt["xtol"]), float(opt["ftol"])
+        self.time_budget = None if tb is None else as_number("time_budget", tb, low=0.0,
+                                                             strict=True)
+        self.xtol = as_number("xtol", opt["xtol"], low=0.0, strict=True)
+        self.ftol = as_number("ftol", opt["ftol"], low=0.0, strict=True)
         if opt["method"] not in ("newton", "gauss_newton", "ipopt"):
             raise ValueError(f"method: expected 'newton', 'gauss_newton' or 'ipopt', got "
                              f"{opt['method']!r}")

@@ -26,7 +26,7 @@ import numpy as np
 from scipy import optimize
 
 from tiltbench.allocators.base import WeightedAllocator, register
-from tiltbench.allocators.problem import Problem
+from tiltbench.allocators.problem import Problem, as_number
 from tiltbench.vehicles.base import Vehicle
 from tiltbench.vehicles.profile import get_profile
 
@@ -110,11 +110,12 @@ class SVDAllocator(WeightedAllocator):
             raise ValueError(f"mode: 'static' is seed 000's design for the PVTOL bench; the "
                              f"{self.vehicle.name}'s profile does not allow it")
         self.mode = mode
-        self.refine_steps = int(self.options["refine_steps"])
-        if self.refine_steps < 0:
-            raise ValueError("refine_steps: must be >= 0")
+        self.refine_steps = as_number("refine_steps", self.options["refine_steps"],
+                                      integer=True, low=0)
         if mode == "static":
-            self.design = pvtol_static_design(self.vehicle, float(self.options["demand_range"]))
+            self.design = pvtol_static_design(
+                self.vehicle, as_number("demand_range", self.options["demand_range"], low=0.0,
+                                        strict=True))
 
     def _solve(self, p: Problem) -> tuple[np.ndarray, int, str, str]:
         if self.mode == "static":

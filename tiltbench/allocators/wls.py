@@ -15,7 +15,7 @@ import numpy as np
 from tiltbench.allocators.activeset import MAX_ITERATIONS, active_set_lsq
 from tiltbench.allocators.base import WeightedAllocator, register
 from tiltbench.allocators.linalg import householder_lstsq
-from tiltbench.allocators.problem import Problem
+from tiltbench.allocators.problem import Problem, as_number
 
 
 def _stack(B: np.ndarray, v: np.ndarray, W_v: np.ndarray, W_u: np.ndarray, u_d: np.ndarray,
@@ -278,12 +278,8 @@ class WLSAllocator(WeightedAllocator):
     def _setup(self) -> None:
         super()._setup()
         g = self.defaults["gamma_v"] if self.options["gamma"] is None else self.options["gamma"]
-        if not (np.isfinite(g) and g > 0):
-            raise ValueError(f"gamma: must be positive and finite, got {g!r}")
-        self.gamma = float(g)
-        self.max_iter = int(self.options["max_iter"])
-        if self.max_iter < 1:
-            raise ValueError("max_iter: must be >= 1")
+        self.gamma = as_number("gamma", g, low=0.0, strict=True)
+        self.max_iter = as_number("max_iter", self.options["max_iter"], integer=True, low=1)
         self._ws: np.ndarray | None = None
 
     def reset(self) -> None:
@@ -327,10 +323,7 @@ class WLSLocalAllocator(WLSAllocator):
 
     def _setup(self) -> None:
         super()._setup()
-        dc = float(self.options["delta_c"])
-        if not (np.isfinite(dc) and dc > 0):
-            raise ValueError(f"delta_c: must be a positive angle in rad, got {dc!r}")
-        self.delta_c = dc
+        self.delta_c = as_number("delta_c", self.options["delta_c"], low=0.0, strict=True)
         self._angular = np.array([unit == "rad" for unit in self.vehicle.actuator_units])
 
     def _bounds(self, p: Problem) -> tuple[np.ndarray, np.ndarray]:

@@ -123,7 +123,10 @@ def check_action(action: Any, n: int, batch: int | None = None) -> np.ndarray:
     Raises:
         ValueError: for a wrong shape or a NaN/infinite entry.
     """
-    a = np.asarray(action, dtype=np.float64)
+    a = np.asarray(action)
+    if a.dtype.kind not in "fiu":
+        raise ValueError(f"action: expected real numbers, got dtype {a.dtype}")
+    a = a.astype(np.float64, copy=False)
     want = (n,) if batch is None else (batch, n)
     if a.shape != want:
         raise ValueError(f"action: expected shape {want}, got {a.shape}")
@@ -630,6 +633,8 @@ class TiltbenchVectorEnv(VectorEnv):
 
     def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
                                           dict[str, Any]]:
+        if any(sc is None for sc in self.core.scenarios):
+            raise RuntimeError("reset: call reset() before step()")
         a = check_action(actions, self.core.n_action, self.num_envs)
         done_before = self._done.copy()
         rew, term, trunc, info = self.core.step(a, active=~done_before)

@@ -9,7 +9,6 @@ plots (:mod:`tiltbench.eval.report`) to the output folder.
 
 from __future__ import annotations
 
-import json
 import os
 import platform
 import time
@@ -23,6 +22,7 @@ from tqdm import tqdm
 
 from tiltbench import __version__
 from tiltbench.allocators.neural import shipped_model_path
+from tiltbench.artefacts import atomic_write_json
 from tiltbench.eval.coupling import coupling_matrix
 from tiltbench.eval.local_minima import LOCAL_MINIMA_VEHICLE, local_minimum_study
 from tiltbench.eval.report import write_report
@@ -282,9 +282,7 @@ def run_bench(preset: str = "all", *, vehicles: list[str] | None = None,
     if out is not None:
         folder = Path(out)
         folder.mkdir(parents=True, exist_ok=True)
-        tmp = folder / "results.json.tmp"
-        tmp.write_text(json.dumps(doc, indent=1, default=_jsonable))
-        tmp.replace(folder / "results.json")
+        atomic_write_json(folder / "results.json", doc, default=_jsonable)
         write_report(doc, series, folder, plots=plots)
     return doc
 

@@ -103,7 +103,8 @@ def rollout(env: gym.Env, policy: Policy, seed: int = 0,
     sc = core.scenarios[0]
     rec = LogRecorder(veh, tuple(core.spec.channels), sc.commanded_mask,
                       {"vehicle": veh.name, "allocator": "policy", "scenario": sc.name,
-                       "dt": core.dt * core.action_repeat, "state_index": tuple(core.spec.state_index),
+                       "dt": core.dt * core.action_repeat,
+                       "state_index": tuple(core.spec.state_index),
                        "actuator_dynamics": core.flight.actuator_dynamics,
                        "incremental": core.spec.incremental})
     total, terminated, k = 0.0, False, 0

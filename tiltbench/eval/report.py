@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from tiltbench.allocators.edms import attainable_max, rcai
+from tiltbench.artefacts import atomic_write, atomic_write_with
 from tiltbench.eval.metrics import ANGLE_CHANNELS, percent_change
 from tiltbench.eval.runs import tilt_indices
 from tiltbench.vehicles import get_profile, make_vehicle
@@ -214,7 +215,7 @@ def write_report(doc: dict[str, Any], series: list[dict[str, Any] | None], folde
     if figures:
         lines += ["## Figures", ""] + [f"![{f.stem}]({f.name})" for f in figures] + [""]
     path = folder / "report.md"
-    path.write_text("\n".join(lines))
+    atomic_write(path, "\n".join(lines))
     return path
 
 
@@ -235,7 +236,7 @@ def draw_plots(doc: dict[str, Any], series: list[dict[str, Any] | None],
     def save(fig: Any, name: str) -> None:
         fig.tight_layout()
         path = folder / f"{name}.png"
-        fig.savefig(path, dpi=90)
+        atomic_write_with(path, lambda tmp, fig=fig: fig.savefig(tmp, dpi=90))
         plt.close(fig)
         paths.append(path)
 

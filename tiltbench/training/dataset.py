@@ -29,6 +29,7 @@ from tqdm import tqdm
 
 from tiltbench.allocators import make_allocator
 from tiltbench.allocators.problem import build_problems
+from tiltbench.artefacts import atomic_write_with
 from tiltbench.training.sampling import features, ranges, sample
 from tiltbench.vehicles import make_vehicle
 from tiltbench.vehicles.base import Vehicle
@@ -92,13 +93,9 @@ class Dataset:
 
     def save(self, path: str | os.PathLike) -> Path:
         """Write the ``.npz`` file (arrays plus the JSON metadata), atomically."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(path.name + ".tmp.npz")
-        np.savez_compressed(tmp, meta=np.array(json.dumps(self.meta, sort_keys=True)),
-                            **self.arrays())
-        tmp.replace(path)
-        return path
+        meta = np.array(json.dumps(self.meta, sort_keys=True))
+        return atomic_write_with(
+            path, lambda tmp: np.savez_compressed(tmp, meta=meta, **self.arrays()))
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> Dataset:
@@ -177,9 +174,7 @@ def _make_chunk(vehicle_name: str, seed: int, index: int, size: int,
     rng = np.random.default_rng([seed, index])
     x, u0, v = sample(vehicle, rng, size)
     arrs = label(vehicle, x, u0, v, teacher_options)
-    tmp = path + ".tmp.npz"
-    np.savez(tmp, **arrs)
-    os.replace(tmp, path)
+    atomic_write_with(path, lambda tmp: np.savez(tmp, **arrs))
     return path
 
 

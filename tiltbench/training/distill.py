@@ -19,7 +19,7 @@ to the data, and the student is trained again.
 
 from __future__ import annotations
 
-import json
+import hashlib
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -31,7 +31,8 @@ from tqdm import tqdm
 
 from tiltbench.allocators import make_allocator
 from tiltbench.allocators.base import held_actuators
-from tiltbench.allocators.neural import CLIP, FORMAT, file_sha256
+from tiltbench.allocators.neural import CLIP, FORMAT
+from tiltbench.artefacts import write_file_set
 from tiltbench.eval.runs import RunSpec, fly, scenario_names
 from tiltbench.training.dataset import Dataset, generate, label
 from tiltbench.vehicles import make_vehicle
@@ -213,15 +214,25 @@ def train(dataset: Dataset, config: TrainConfig | None = None, *, net: Allocator
     return TrainResult(net, hist, best_epoch, time.perf_counter() - t0)
 
 
+def _save_npz(path: Path, weights: dict[str, np.ndarray]) -> None:
+    with open(path, "wb") as f:  # a file object: np.savez would append ``.npz`` to a name
+        np.savez(f, **weights)
+
+
 def export(net: AllocatorNet, dataset: Dataset, path: str | Path,
-           extra: dict[str, Any] | None = None) -> Path:
-    """Write ``PATH.json``, ``PATH.npz`` (numpy runtime) and ``PATH.pt`` (state_dict).
+           extra: dict[str, Any] | None = None, onnx: bool = False) -> Path:
+    """Write the model as one unit (:func:`tiltbench.artefacts.write_file_set`).
+
+    ``PATH.json`` is the manifest, written last; it names ``PATH.<token>.npz`` (numpy
+    runtime), ``.pt`` (state_dict) and, with ``onnx``, ``.onnx`` (+ ``.onnx.data``), each
+    with its SHA-256.
 
     Args:
         net: The trained network.
         dataset: The data it was trained on (vehicle, hash, input ranges).
         path: Output path; the suffix is replaced.
         extra: More metadata (training summary, evaluation).
+        onnx: Also export ONNX (:func:`export_onnx`).
 
     Returns:
         The ``.json`` path.
@@ -236,9 +247,6 @@ def export(net: AllocatorNet, dataset: Dataset, path: str | Path,
     for k, layer in enumerate(net.layers):
         weights[f"w{k}"] = layer.weight.detach().numpy().T.copy()
         weights[f"b{k}"] = layer.bias.detach().numpy().copy()
-    npz, pt = path.with_suffix(".npz"), path.with_suffix(".pt")
-    np.savez(npz, **weights)
-    torch.save(net.state_dict(), pt)
     held = [i for i, n in enumerate(vehicle.actuator_names) if n in held_actuators(vehicle)]
     meta = {
         "format": FORMAT, "vehicle": vehicle.name, "params_hash": vehicle.params_hash(),
@@ -252,12 +260,16 @@ def export(net: AllocatorNet, dataset: Dataset, path: str | Path,
         "dataset": {k: dataset.meta.get(k) for k in ("content_hash", "n_samples",
                                                      "n_teacher_failed", "seed", "ranges",
                                                      "teacher")},
-        "files": {"npz": file_sha256(npz), "pt": file_sha256(pt)},
         **(extra or {}),
     }
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(meta, indent=1))
-    tmp.replace(path)
+    writers: dict[str, Any] = {
+        "npz": lambda p: _save_npz(p, weights),
+        "pt": lambda p: torch.save(net.state_dict(), p),
+    }
+    if onnx:
+        writers["onnx"] = lambda p: export_onnx(net, p)
+    token = hashlib.sha256(b"".join(w.tobytes() for w in weights.values())).hexdigest()[:12]
+    write_file_set(path, writers, meta, token)
     return path
 
 
@@ -351,13 +363,13 @@ def distill(vehicle_name: str, n_samples: int, rounds: int, out: str | Path, *,
                     "seconds": result.seconds})
     ds.meta["dagger_rounds"] = rounds
     ds.save(out / "work" / f"dataset_{vehicle_name}.npz")
-    model = export(result.net, ds, out / f"neural_{vehicle_name}",
-                   extra={"training": {"config": {**cfg.__dict__, "hidden": list(cfg.hidden)},
-                                       "rounds": log}})
+    extra = {"training": {"config": {**cfg.__dict__, "hidden": list(cfg.hidden)},
+                          "rounds": log}}
     try:
-        export_onnx(result.net, model)
+        model = export(result.net, ds, out / f"neural_{vehicle_name}", extra=extra, onnx=True)
     except Exception as exc:  # noqa: BLE001 - ONNX is optional; say why it was skipped
         print(f"ONNX export skipped: {type(exc).__name__}: {exc}")
+        model = export(result.net, ds, out / f"neural_{vehicle_name}", extra=extra)
     return model
 
 

@@ -36,6 +36,7 @@ import gymnasium as gym
 import numpy as np
 import yaml
 
+from tiltbench.artefacts import atomic_write, atomic_write_json, atomic_write_with
 from tiltbench.eval.policies import (
     ALGOS,
     algo_class,
@@ -117,10 +118,8 @@ def _env_kwargs(cfg: dict[str, Any], action_mode: str, allocator: str | None) ->
 
 
 def _atomic_save(obj_save: Any, path: Path) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    obj_save(str(tmp))
-    written = tmp if tmp.exists() else tmp.with_name(tmp.name + ".zip")
-    os.replace(written, path)
+    """``obj_save(name)`` (SB3's ``save``) through a temporary file, fsynced and renamed."""
+    atomic_write_with(path, lambda tmp: obj_save(str(tmp)))
 
 
 EVAL_SEED_BASE = 1_000_000
@@ -176,9 +175,7 @@ def _callback(out: Path, env_id: str, env_kwargs: dict[str, Any], cfg: dict[str,
             for k in ("mean_return", "tracking_mse", "cross_coupling_mse"):
                 self.logger.record(f"eval/{k}", row[k])
             self.logger.dump(self.num_timesteps)
-            tmp = out / "evaluations.json.tmp"
-            tmp.write_text(json.dumps(self.history, indent=1))
-            tmp.replace(out / "evaluations.json")
+            atomic_write_json(out / "evaluations.json", self.history)
 
     return TiltbenchCallback()
 
@@ -195,9 +192,7 @@ def save_checkpoint(out: Path, model: Any, vecnorm: Any) -> Path:
     _atomic_save(model.save, model_path)
     if vecnorm is not None:
         _atomic_save(vecnorm.save, ck / f"step_{step}_vecnormalize.pkl")
-    latest = ck / "latest.json.tmp"
-    latest.write_text(json.dumps({"step": step, "model": model_path.name}))
-    latest.replace(ck / "latest.json")
+    atomic_write_json(ck / "latest.json", {"step": step, "model": model_path.name})
     # keep the newest KEEP_CHECKPOINTS (a long run would otherwise keep hundreds)
     steps = sorted(int(p.stem.split("_")[1]) for p in ck.glob("step_*.zip"))
     for old in steps[:-KEEP_CHECKPOINTS]:
@@ -275,7 +270,7 @@ def train(env_id: str, algo: str = "ppo", action_mode: str = "pseudo", *,
     _warn_quick_paths(cfg, algo)
     torch.set_num_threads(int(cfg["train"].get("torch_threads", 1)))
     out.mkdir(parents=True, exist_ok=True)
-    (out / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=True))
+    atomic_write(out / "config.yaml", yaml.safe_dump(cfg, sort_keys=True))
     n = int(cfg["train"]["n_envs"])
     venv = make_vec_env(env_id, n, seed=seed, vec_env=cfg["train"].get("vec_env", "batched"),
                         **env_kwargs)
@@ -289,9 +284,9 @@ def train(env_id: str, algo: str = "ppo", action_mode: str = "pseudo", *,
                                gamma=float(cfg["algo"].get("gamma", 0.99)))
         model = cls("MlpPolicy", vecnorm, seed=seed, verbose=0, tensorboard_log=str(out / "tb"),
                     device="cpu", **cfg["algo"])
-    (out / "run.json").write_text(json.dumps({"env_id": env_id, "algo": algo,
-                                              "action_mode": action_mode, "seed": seed,
-                                              "env_kwargs": env_kwargs}, indent=1))
+    atomic_write_json(out / "run.json", {"env_id": env_id, "algo": algo,
+                                         "action_mode": action_mode, "seed": seed,
+                                         "env_kwargs": env_kwargs})
     callback = _callback(out, env_id, env_kwargs, cfg, vecnorm)
     remaining = int(cfg["train"]["timesteps"]) - int(model.num_timesteps)
     t0 = time.perf_counter()
@@ -333,7 +328,7 @@ def train(env_id: str, algo: str = "ppo", action_mode: str = "pseudo", *,
            **{k: {m: v[m] for m in ("mean_return", "tracking_mse", "cross_coupling_mse",
                                     "terminated")} for k, v in results.items()},
            "per_scenario": {k: v["per_scenario"] for k, v in results.items()}}
-    (out / "metrics.json").write_text(json.dumps(doc, indent=1, default=float))
+    atomic_write_json(out / "metrics.json", doc, default=float)
     plot_learning_curve(out)
     return doc
 
@@ -397,6 +392,6 @@ def plot_learning_curve(out: Path) -> Path | None:
     fig.suptitle(title, fontsize=9)
     fig.tight_layout()
     png = out / "learning_curve.png"
-    fig.savefig(png, dpi=90)
+    atomic_write_with(png, lambda tmp: fig.savefig(tmp, dpi=90))
     plt.close(fig)
     return png

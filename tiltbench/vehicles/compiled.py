@@ -26,6 +26,7 @@ from typing import Any
 import numba
 import numpy as np
 
+from tiltbench.artefacts import atomic_write
 from tiltbench.vehicles.base import Vehicle
 
 _WRAPPER = """
@@ -226,7 +227,7 @@ def _compile(code: str) -> ctypes.CDLL | None:
         try:
             out_dir.mkdir(parents=True, exist_ok=True)
             c_path = out_dir / f"tb_{key}.c"
-            c_path.write_text(code)
+            atomic_write(c_path, code)
             tmp_lib = out_dir / f"tb_{key}.{os.getpid()}.so"
             subprocess.run([cc, "-O2", "-shared", "-fPIC", "-o", str(tmp_lib), str(c_path),
                             "-lm"], check=True, capture_output=True, timeout=120)
