@@ -307,3 +307,17 @@ def test_file_set_is_replaced_as_one_unit(tmp_path):
     assert meta["version"] == 3
     names = sorted(p.name for p in tmp_path.iterdir())
     assert "model.aaaa.npz" not in names and "model.cccc.npz" in names  # old version removed
+
+
+@pytest.mark.parametrize("name", ["piu", "wpi", "rpi"])
+def test_pseudo_inverse_without_authority_is_finite(name):
+    """Healthy actuators with no effect (found by benchmarks/fuzz.py): the Gram matrix is
+    zero; the answer was NaN ('failed'), now the desired point, honestly unmet."""
+    veh = make_vehicle("tiltrotor")
+    x0, _ = veh.trim()
+    u0 = np.array([67.27309656, 0.0, 8.6328, 0.0, -0.14558285, 0.0])
+    res = make_allocator(name, veh).allocate(
+        np.array([-0.06226511, -3.47606365, 0.0095573]), u0=u0, x=x0, dt=0.005,
+        health=np.array([0.5, 0, 0, 0, 0, 0.5]))
+    assert res.status != "failed" and np.all(np.isfinite(res.u))
+    assert res.status in ("infeasible_demand", "saturated", "approximate")

@@ -46,7 +46,11 @@ def min_norm_core(B: np.ndarray, dv: np.ndarray, w: np.ndarray, du_d: np.ndarray
             gram[i, k] = s
             gram[k, i] = s
         tr += gram[i, i]
-    eps = 1e-12 * max(tr, 1e-300)
+    if not tr > 1e-200:  # no actuator has any effect: the desired point is the answer
+        for j in range(n_u):
+            out[j] = du_d[j]
+        return
+    eps = 1e-12 * tr
     for i in range(n_v):
         gram[i, i] += eps
     low = np.zeros((n_v, n_v))
