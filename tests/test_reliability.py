@@ -18,6 +18,7 @@ from tiltbench.allocators import available_allocators, make_allocator
 from tiltbench.allocators.base import RESIDUAL_TOL
 from tiltbench.allocators.neural import load_model, shipped_model_path
 from tiltbench.artefacts import atomic_write, atomic_write_with, sha256, write_file_set
+from tiltbench.eval import fuzz
 from tiltbench.vehicles import make_vehicle
 
 VEHICLES = ["pvtol", "quadplane", "tiltrotor", "quadrotor"]
@@ -44,22 +45,10 @@ def _authority(alloc) -> np.ndarray:
     return alloc._v_tol / RESIDUAL_TOL
 
 
-@pytest.fixture(scope="module")
-def allocators():
-    cache = {}
-
-    def get(veh_name, name):
-        if (veh_name, name) not in cache:
-            cache[veh_name, name] = make_allocator(name, make_vehicle(veh_name))
-        return cache[veh_name, name]
-
-    return get
-
-
 @pytest.mark.parametrize("veh_name, name", CASES)
-def test_nothing_can_move_is_not_optimal(allocators, veh_name, name):
+def test_nothing_can_move_is_not_optimal(veh_name, name):
     """Every actuator failed and a demand unmet: never ``optimal`` (28 of 34 pairs were)."""
-    alloc = allocators(veh_name, name)
+    alloc = fuzz.allocator(veh_name, name)  # one cached allocator per pair
     veh = alloc.vehicle
     x0, u0 = veh.trim()
     rng = np.random.default_rng(2)
@@ -73,9 +62,9 @@ def test_nothing_can_move_is_not_optimal(allocators, veh_name, name):
 
 
 @pytest.mark.parametrize("veh_name, name", CASES)
-def test_huge_and_stuck_demands_have_honest_status(allocators, veh_name, name):
+def test_huge_and_stuck_demands_have_honest_status(veh_name, name):
     """Huge demands, and one actuator stuck at a bound: the status follows the residual."""
-    alloc = allocators(veh_name, name)
+    alloc = fuzz.allocator(veh_name, name)  # one cached allocator per pair
     veh = alloc.vehicle
     x0, u0 = veh.trim()
     rng = np.random.default_rng(3)
