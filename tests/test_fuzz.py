@@ -93,7 +93,8 @@ def test_checks_can_fail():
 
     class Liar:
         vehicle = alloc.vehicle
-        _v_tol = alloc._v_tol
+        authority = alloc.authority
+        residual_tolerance = alloc.residual_tolerance
         NONLINEAR = False
 
         def allocate(self, **kw):

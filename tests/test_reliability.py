@@ -15,7 +15,6 @@ import pytest
 
 import tiltbench  # noqa: F401
 from tiltbench.allocators import available_allocators, make_allocator
-from tiltbench.allocators.base import RESIDUAL_TOL
 from tiltbench.allocators.neural import load_model, shipped_model_path
 from tiltbench.artefacts import atomic_write, atomic_write_with, sha256, write_file_set
 from tiltbench.eval import fuzz
@@ -36,13 +35,8 @@ def _honest(alloc, res) -> None:
     r = np.atleast_2d(res.residual)
     free = np.atleast_2d((res.upper > res.lower) & ~res.saturated)
     for s, row, f in zip(st, r, free, strict=True):
-        if s in SOLVED and not np.all(np.abs(row) <= alloc._v_tol):
-            assert alloc.NONLINEAR and f.any(), (s, row, alloc._v_tol)
-
-
-def _authority(alloc) -> np.ndarray:
-    """Each pseudo-control channel's authority at the trim (the tolerance's reference)."""
-    return alloc._v_tol / RESIDUAL_TOL
+        if s in SOLVED and not np.all(np.abs(row) <= alloc.residual_tolerance()):
+            assert alloc.NONLINEAR and f.any(), (s, row, alloc.residual_tolerance())
 
 
 @pytest.mark.parametrize("veh_name, name", CASES)
@@ -53,10 +47,10 @@ def test_nothing_can_move_is_not_optimal(veh_name, name):
     x0, u0 = veh.trim()
     rng = np.random.default_rng(2)
     for _ in range(5):
-        v = veh.pseudo_control(x0, u0) + rng.normal(size=veh.n_v) * 0.05 * _authority(alloc)
+        v = veh.pseudo_control(x0, u0) + rng.normal(size=veh.n_v) * 0.05 * alloc.authority
         res = alloc.allocate(v, u0=u0, x=x0, health=np.zeros(veh.n_u))
         np.testing.assert_array_equal(res.u, u0)
-        if np.any(np.abs(res.residual) > alloc._v_tol):
+        if np.any(np.abs(res.residual) > alloc.residual_tolerance()):
             assert res.status != "optimal", res.message
         _honest(alloc, res)
 
@@ -69,7 +63,7 @@ def test_huge_and_stuck_demands_have_honest_status(veh_name, name):
     x0, u0 = veh.trim()
     rng = np.random.default_rng(3)
     f0 = veh.pseudo_control(x0, u0)
-    span = _authority(alloc)
+    span = alloc.authority
     v = f0 + rng.normal(size=(6, veh.n_v)) * span * np.array([[0.1], [0.3], [1], [3], [10],
                                                                [100]])
     _honest(alloc, alloc.allocate(v, u0=np.tile(u0, (6, 1)), x=np.tile(x0, (6, 1))))
@@ -96,7 +90,7 @@ def test_linear_model_met_but_not_the_aircraft_is_approximate():
     veh = make_vehicle("pvtol")
     alloc = make_allocator("mixer", veh)
     res = alloc.allocate([-0.033, -0.025])
-    assert np.any(np.abs(res.residual) > alloc._v_tol)
+    assert np.any(np.abs(res.residual) > alloc.residual_tolerance())
     assert res.status == "approximate" and "nonlinear residual" in res.message
 
 

@@ -132,12 +132,11 @@ def write_file_set(manifest: str | os.PathLike, writers: Mapping[str, Callable[[
     for key, writer in writers.items():
         target = folder / f"{stem}.{token}.{key}"
         writer(target)
-        for p in (target, Path(f"{target}.data")):
+        for name, p in ((key, target), (f"{key}.data", Path(f"{target}.data"))):
             if p.exists():
                 with open(p, "rb+") as f:
                     os.fsync(f.fileno())
-                files[p.name[len(stem) + len(token) + 2:]] = {"name": p.name,
-                                                              "sha256": sha256(p)}
+                files[name] = {"name": p.name, "sha256": sha256(p)}
     _fsync_dir(folder)
     atomic_write_json(manifest, {**meta, "files": files})
     keep = {entry["name"] for entry in files.values()}

@@ -150,6 +150,10 @@ class Allocator(ABC):
             ``lower`` and ``upper`` (position bounds, default the vehicle's) and ``hold``
             (actuator names held at ``u0``; default :func:`held_actuators`).
 
+    Attributes:
+        authority: Each pseudo-control channel's authority at the trim, ``(n_v,)`` (the
+            reference of :meth:`residual_tolerance`).
+
     Raises:
         TypeError: for an unknown option (the message names it).
         ValueError: for an invalid option value, or a vehicle the allocator does not support.
@@ -205,19 +209,29 @@ class Allocator(ABC):
         self.model: FastModel = fast_model(vehicle)
         self._trim = vehicle.trim()
         self._rate = vehicle.rate_limit
-        self._v_tol = self.residual_tolerance()
+        self.authority = self._authority()
+        self._v_tol = RESIDUAL_TOL * self.authority
         self._setup()
         self.warm_up()
 
-    def residual_tolerance(self) -> np.ndarray:
-        """Largest ``|residual_i|`` of a met demand, ``(n_v,)`` (:data:`RESIDUAL_TOL`)."""
+    def _authority(self) -> np.ndarray:
+        """Each channel's authority at the trim, ``(n_v,)``.
+
+        ``Σ_j |∂f_i/∂u_j|`` · half-travel_j, floored at 1e-6 of the largest.
+        """
         veh = self.vehicle
         jac = self.model(*self._trim)[1]
         lo = np.where(np.isfinite(self.lower), self.lower, veh.lower)
         hi = np.where(np.isfinite(self.upper), self.upper, veh.upper)
         authority = np.abs(jac) @ (0.5 * (hi - lo))
-        floor = 1e-6 * max(float(authority.max()), 1e-12)
-        return RESIDUAL_TOL * np.maximum(authority, floor)
+        return np.maximum(authority, 1e-6 * max(float(authority.max()), 1e-12))
+
+    def residual_tolerance(self) -> np.ndarray:
+        """Largest ``|residual_i|`` of a met demand, ``(n_v,)``.
+
+        :data:`RESIDUAL_TOL` times :attr:`authority`.
+        """
+        return self._v_tol.copy()
 
     def warm_up(self) -> None:
         """One allocation at the trim, then :meth:`reset`: compiles what the first call would.
@@ -316,9 +330,8 @@ class Allocator(ABC):
         veh = self.vehicle
         if lower is None and upper is None and isinstance(v, np.ndarray) and v.ndim == 1 \
                 and v.shape[0] == veh.n_v:
-            return self._allocate_one(v.astype(float), u0, x, dt, health, ydot0, u_prev) \
-                if v.dtype.kind in "fiu" else self._allocate_one(
-                    as_floats("v", v), u0, x, dt, health, ydot0, u_prev)
+            return self._allocate_one(np.array(as_floats("v", v)), u0, x, dt, health, ydot0,
+                                      u_prev)
         lo = self.lower if lower is None else as_vector("lower", lower, veh.n_u, allow_inf=True)
         hi = self.upper if upper is None else as_vector("upper", upper, veh.n_u, allow_inf=True)
         check_bounds(lo, hi)
@@ -349,8 +362,7 @@ class Allocator(ABC):
         demand = np.array([p.target for p in problems])
         lows = np.array([p.lower for p in problems])
         highs = np.array([p.upper for p in problems])
-        span = np.maximum(self.upper - self.lower, 1e-12)
-        tol = 1e-9 * np.where(np.isfinite(span), span, 1.0)
+        tol = self._tol
         saturated = (((us <= lows + tol) | (us >= highs - tol)) & (highs > lows)) | clipped
         residual = achieved - demand
         for i, p in enumerate(problems):

@@ -24,7 +24,6 @@ ranges get the status ``out_of_range`` and, by default, the ``wls`` answer) and
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 from dataclasses import dataclass
@@ -37,6 +36,7 @@ import numpy as np
 from tiltbench.allocators.base import Allocator, available_allocators, make_allocator, register
 from tiltbench.allocators.problem import Problem
 from tiltbench.allocators.projection import projection_kernel
+from tiltbench.artefacts import sha256
 from tiltbench.vehicles.base import Vehicle
 
 FORMAT = "tiltbench-neural-allocator/1"
@@ -47,11 +47,6 @@ CLIP = 0.999999  # |s0| cap before artanh (bounds themselves map to ±∞)
 def shipped_model_path(vehicle: str) -> Path:
     """Path of the shipped default model's metadata file for a vehicle."""
     return DATA_DIR / f"neural_{vehicle}.json"
-
-
-def file_sha256(path: str | os.PathLike) -> str:
-    """SHA-256 of a file's bytes."""
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 @numba.njit(cache=True)
@@ -333,7 +328,7 @@ def load_model(path: str | os.PathLike, vehicle: Vehicle | None = None) -> Neura
     for key, (p, digest) in files.items():
         if not p.exists():
             raise ValueError(f"model: {key} file {p} is missing")
-        if file_sha256(p) != digest:
+        if sha256(p) != digest:
             raise ValueError(f"model: {p} is corrupted or truncated (SHA-256 does not match)")
     if vehicle is not None:
         if meta.get("vehicle") != vehicle.name:

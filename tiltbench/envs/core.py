@@ -22,6 +22,7 @@ from gymnasium.vector import VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from tiltbench.allocators import Allocator, make_allocator
+from tiltbench.allocators.problem import as_number
 from tiltbench.control.flight import Fault, Flight
 from tiltbench.control.registry import make_outer_loop
 from tiltbench.envs import rewards
@@ -215,10 +216,7 @@ class VehicleEnvCore:
         if not 0.0 <= hold_fraction < 1.0:
             raise ValueError(f"hold_fraction: must lie in [0, 1), got {hold_fraction}")
         self.hold_fraction = float(hold_fraction)
-        if isinstance(action_repeat, bool) or not isinstance(action_repeat, (int, np.integer)) \
-                or action_repeat < 1:
-            raise ValueError(f"action_repeat: must be a positive integer, got {action_repeat!r}")
-        self.action_repeat = int(action_repeat)
+        self.action_repeat = as_number("action_repeat", action_repeat, integer=True, low=1)
         self._held_obs: dict[int, np.ndarray] = {}
         if not 0 <= randomise_actuators < 1:
             raise ValueError("randomise_actuators: spread must lie in [0, 1)")

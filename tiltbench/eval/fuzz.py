@@ -47,7 +47,7 @@ def random_problem(alloc: Allocator, rng: np.random.Generator) -> dict[str, Any]
     x, u_trim = veh.trim()
     lo, hi = veh.lower, veh.upper
     u0 = np.where(rng.random(veh.n_u) < 0.5, u_trim, rng.uniform(lo, hi))
-    authority = alloc.residual_tolerance() / 1e-3
+    authority = alloc.authority
     scale = 10.0 ** rng.uniform(-4, 2)
     v = np.asarray(veh.pseudo_control(x, u0)) + rng.normal(size=veh.n_v) * authority * scale
     kw: dict[str, Any] = {"v": v, "u0": u0, "x": x}
@@ -88,7 +88,7 @@ def check_allocation(alloc: Allocator, kw: dict[str, Any],
         return "out_of_bounds"
     if res.status not in STATUSES:
         return "dishonest_status"
-    if res.status == "optimal" and np.any(np.abs(res.residual) > alloc._v_tol):
+    if res.status == "optimal" and np.any(np.abs(res.residual) > alloc.residual_tolerance()):
         free = (res.upper > res.lower) & ~res.saturated
         if not (alloc.NONLINEAR and free.any()):
             return "dishonest_status"
