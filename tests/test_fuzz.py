@@ -14,6 +14,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from tiltbench.control.flight import FAULT_KINDS
 from tiltbench.eval import fuzz
 
 PAIRS = fuzz.pairs()
@@ -76,7 +77,7 @@ def test_env_contract_under_faults_large(index, seed):
     _env_property(CASES[index], seed)
 
 
-@pytest.mark.parametrize("kind", ["failed", "stuck", "loss"])
+@pytest.mark.parametrize("kind", FAULT_KINDS)
 def test_every_fault_on_every_actuator_stays_in_the_space(kind):
     """Exhaustive over actuators (the fuzz draws them at random)."""
     for env_id, mode in CASES:

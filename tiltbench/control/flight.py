@@ -29,10 +29,10 @@ from tiltbench.vehicles.actuators import ActuatorModel
 from tiltbench.vehicles.base import Vehicle
 from tiltbench.vehicles.compiled import FastStepper
 
-FAULT_KINDS = ("failed", "stuck", "loss")
+FAULT_KINDS = ("failed", "stuck", "stuck_lower", "stuck_upper", "loss")
 """``failed``: a motor stops (no thrust) or a servo freezes where it is; ``stuck``: the
-actuator freezes where it is; ``loss``: only ``value`` of every commanded change is
-delivered."""
+actuator freezes where it is; ``stuck_lower`` / ``stuck_upper``: it jams at that position
+limit; ``loss``: only ``value`` of every commanded change is delivered."""
 
 
 @dataclass(frozen=True)
@@ -232,6 +232,8 @@ class Flight:
                     if np.isnan(self.stuck[i, j]):
                         self.stuck[i, j] = self.u[i, j]
                     cmd[i, j] = self.stuck[i, j]
+                elif f.kind in ("stuck_lower", "stuck_upper"):
+                    cmd[i, j] = veh.lower[j] if f.kind == "stuck_lower" else veh.upper[j]
         if self.act is not None:
             new = self.act.step(cmd, check=False)
             rate, accel = self.act.rate, self.act.accel
@@ -243,6 +245,10 @@ class Flight:
             j = f.actuator
             if f.kind == "failed" and self._motor[j]:
                 new[on, j] = 0.0  # no thrust, whatever the speed limit says
+            elif f.kind in ("stuck_lower", "stuck_upper"):
+                new[on, j] = cmd[on, j]  # jammed at the limit from the onset
+                if self.act is not None:
+                    self.act.y1[on, j] = cmd[on, j]
             elif f.kind == "loss":
                 h = f.health(veh.n_u)
                 for i in np.flatnonzero(on):

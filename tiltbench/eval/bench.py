@@ -24,6 +24,7 @@ from tiltbench import __version__
 from tiltbench.allocators.neural import shipped_model_path
 from tiltbench.artefacts import atomic_write_json
 from tiltbench.eval.coupling import coupling_matrix
+from tiltbench.eval.failures import failure_matrix
 from tiltbench.eval.local_minima import LOCAL_MINIMA_VEHICLE, local_minimum_study
 from tiltbench.eval.report import write_report
 from tiltbench.eval.runs import (
@@ -50,6 +51,8 @@ class Preset:
         scenarios: Scenario names per vehicle.
         coupling: Measure the open-loop coupling matrices of the preset's allocators.
         local_minima: Run the local-minimum study (seed 001 §5).
+        failures: Run the single-actuator failure matrix (:mod:`tiltbench.eval.failures`);
+            ``--allocators`` then narrows the matrix and no benchmark runs are flown.
     """
 
     name: str
@@ -58,6 +61,7 @@ class Preset:
     scenarios: dict[str, tuple[str, ...]] = field(default_factory=dict)
     coupling: bool = True
     local_minima: bool = False
+    failures: bool = False
 
 
 def _profile_presets() -> dict[str, Preset]:
@@ -71,6 +75,10 @@ def _profile_presets() -> dict[str, Preset]:
     out["monte-carlo"] = Preset(
         "monte-carlo", "seed 001 §5: does SQP started at u0 find the best local minimum "
         "(reduced size)", coupling=False, local_minima=True)
+    out["failures"] = Preset(
+        "failures", "each actuator failed, jammed at each limit and at 50 % effectiveness, in "
+        "hover: which allocators keep flying, against a multi-start feasibility check",
+        coupling=False, failures=True)
     out["all"] = Preset(
         "all", "every preset above (the default)",
         {k: v for p in out.values() for k, v in p.allocators.items()},
@@ -96,7 +104,7 @@ def _with_neural(preset: Preset) -> Preset:
         if shipped_model_path(v).exists():
             allocs[v] = (*names, *get_profile(v).allocation.learned)
     return Preset(preset.name, preset.description, allocs, preset.scenarios, preset.coupling,
-                  preset.local_minima)
+                  preset.local_minima, preset.failures)
 
 
 def plan_runs(preset: str = "all", vehicles: list[str] | None = None,
@@ -122,6 +130,8 @@ def plan_runs(preset: str = "all", vehicles: list[str] | None = None,
     if seeds < 1:
         raise ValueError("seeds: need at least 1")
     p = _with_neural(PRESETS[preset])
+    if p.failures:
+        return p, []
     veh_names = list(p.allocators)
     if vehicles:
         unknown = [v for v in vehicles if v not in available_vehicles()]
@@ -278,6 +288,9 @@ def run_bench(preset: str = "all", *, vehicles: list[str] | None = None,
         doc["coupling"] = _coupling_study(p, runs)
     if p.local_minima and (not vehicles or LOCAL_MINIMA_VEHICLE in vehicles):
         doc["local_minima"] = _local_minima(size, progress)
+    if p.failures:
+        doc["failures"] = failure_matrix(vehicles or available_vehicles(), size, jobs, progress,
+                                         allocators)
     doc["wall_s"] = time.perf_counter() - t0
     if out is not None:
         folder = Path(out)

@@ -175,6 +175,40 @@ def _monte_carlo_section(doc: dict[str, Any]) -> list[str]:
             "(the seed: 98.6 % of 7000 × 300).", ""]
 
 
+def _failures_section(doc: dict[str, Any]) -> list[str]:
+    """The single-actuator failure matrix (:mod:`tiltbench.eval.failures`)."""
+    fm = doc.get("failures")
+    if not fm:
+        return []
+    lines = ["## Single-actuator failures (hover)", "",
+             "Each actuator failed (a motor stopped, a servo frozen), jammed at its lower or "
+             "upper limit, or at 50 % effectiveness, from "
+             f"{next(iter(fm.values()))['fault_time_s']:g} s of a hover, the fault told to the "
+             "allocator. *feasible*: a multi-start `sqp` check meets the hover demand and ±2 % "
+             "of every channel's authority with the actuator pinned (else the first demand "
+             "missed). Per allocator: ✓ kept flying within the profile's tracking bounds, "
+             "✗ did not, then the status it reported most after the fault.", ""]
+    for v, d in fm.items():
+        allocs = d["allocators"]
+        rows = []
+        for r in d["rows"]:
+            cells = []
+            for a in allocs:
+                run = r["runs"][a]
+                top = max(run["statuses"], key=run["statuses"].get) if run["statuses"] \
+                    else (run["error"] or "—")
+                cells.append(f"{'✓' if run['flies'] else '✗'} {top}")
+            feas = "yes" if r["feasible"] else f"no ({r['unmet']})"
+            rows.append([r["name"], r["case"], feas, *cells])
+        s = d["summary"]
+        rows.append(["**kept**", "", f"{s[allocs[0]]['feasible']} feasible",
+                     *[f"{s[a]['feasible_kept']} feasible, {s[a]['infeasible_kept']} infeasible"
+                       for a in allocs]])
+        lines += [f"### {v} ({d['hover_s']:g} s hover)", "",
+                  _table(["actuator", "fault", "feasible", *allocs], rows), ""]
+    return lines
+
+
 def write_report(doc: dict[str, Any], series: list[dict[str, Any] | None], folder: Path,
                  plots: bool = True) -> Path:
     """Write ``report.md`` (and the plots) for a benchmark document.
@@ -202,11 +236,13 @@ def write_report(doc: dict[str, Any], series: list[dict[str, Any] | None], folde
             if kind in SECTIONS:
                 lines += SECTIONS[kind](runs, v)
     lines += _monte_carlo_section(doc)
-    lines += ["## Every run", "",
-              _table(["vehicle", "allocator", "scenario", "seed", "success", "tracking MSE",
-                      "cross-coupling MSE", "residual RMS", "saturated", "tilt var. [rad/s]",
-                      "energy [J]", "solve med [µs]", "solve p99 [µs]", "error"],
-                     _summary_rows(runs)), ""]
+    lines += _failures_section(doc)
+    if runs:
+        lines += ["## Every run", "",
+                  _table(["vehicle", "allocator", "scenario", "seed", "success", "tracking MSE",
+                          "cross-coupling MSE", "residual RMS", "saturated",
+                          "tilt var. [rad/s]", "energy [J]", "solve med [µs]",
+                          "solve p99 [µs]", "error"], _summary_rows(runs)), ""]
     if failed:
         lines += [f"{len(failed)} run(s) failed (left the envelope, raised, or tracked worse "
                   "than the profile's `flight.success_bounds`): "

@@ -120,21 +120,26 @@ HIGH_FREQUENCY_HZ = 5.0
 """Cut-off of the high-frequency share of the tilt commands [Hz]."""
 
 
-def fly(spec: RunSpec, allocator: Allocator | None = None) -> TrajectoryLog:
+def fly(spec: RunSpec, allocator: Allocator | None = None, fault: Any = None,
+        scenario_override: Scenario | None = None) -> TrajectoryLog:
     """Fly one run's closed loop and return its log.
 
     Args:
         spec: The run.
         allocator: Use this allocator instead of building ``spec.allocator`` (e.g. a loaded
             neural model).
+        fault: An actuator fault (:class:`~tiltbench.control.flight.Fault` or its dict), told
+            to the allocator.
+        scenario_override: Fly this scenario instead of ``spec.scenario`` (e.g. a hover).
     """
     vehicle = make_vehicle(spec.vehicle)
     fp = get_profile(vehicle).flight
     alloc = allocator if allocator is not None else build_allocator(spec.allocator, vehicle)
     rng = np.random.default_rng(spec.seed) if spec.seed > 0 else None
-    return run_closed_loop(vehicle, classical_controller(vehicle), alloc,
-                           scenario(spec.vehicle, spec.scenario, spec.size),
-                           envelope=fp.inside, rng=rng,
+    sc = scenario_override if scenario_override is not None else \
+        scenario(spec.vehicle, spec.scenario, spec.size)
+    return run_closed_loop(vehicle, classical_controller(vehicle), alloc, sc,
+                           envelope=fp.inside, rng=rng, fault=fault,
                            actuator_spread=ACTUATOR_SPREAD if spec.seed > 0 else 0.0,
                            incremental=fp.incremental,
                            outer_loop=classical_outer_loop(vehicle))

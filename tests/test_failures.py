@@ -1,0 +1,64 @@
+"""The single-actuator failure matrix (issue 15) and the jammed-at-a-limit faults."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import tiltbench  # noqa: F401
+from tiltbench.control.flight import Fault, Flight
+from tiltbench.eval.bench import run_bench
+from tiltbench.eval.failures import CASES, hover_feasible, pinned_value
+from tiltbench.vehicles import make_vehicle
+
+
+@pytest.mark.parametrize("kind, bound", [("stuck_lower", "lower"), ("stuck_upper", "upper")])
+def test_jammed_actuator_sits_at_its_limit(kind, bound):
+    veh = make_vehicle("quadplane")
+    x0, u0 = veh.trim()
+    flight = Flight(veh, 1, fault={"actuator": 5, "time": 0.01, "kind": kind})
+    flight.reset_instance(0, x0, u0)
+    for _ in range(20):
+        flight.advance(u0[None, :])
+    assert flight.u[0, 5] == getattr(veh, bound)[5]
+    np.testing.assert_array_equal(flight.health(0), Fault(5, 0.01, kind).health(veh.n_u))
+
+
+def test_jammed_fault_keeps_the_observation_in_the_space():
+    env = gym.make("tiltbench/QuadPlane-v0", action_mode="actuator",
+                   fault={"actuator": 0, "time": 0.0, "kind": "stuck_upper"})
+    obs, _ = env.reset(seed=0)
+    for _ in range(20):
+        obs, *_ = env.step(np.zeros(12, dtype=np.float32))
+        assert env.observation_space.contains(obs)
+
+
+def test_feasibility_check_tells_jams_from_losses():
+    """A PVTOL rotor jammed at a limit leaves one torque sign unreachable; 50 % does not."""
+    veh = make_vehicle("pvtol")
+    assert pinned_value(veh, "loss50", 0) is None
+    assert pinned_value(veh, "failed", 0) == 0.0  # a stopped motor
+    assert hover_feasible("pvtol", "loss50", 0, starts=2)["feasible"]
+    jam = hover_feasible("pvtol", "stuck_upper", 0, starts=2)
+    assert not jam["feasible"] and jam["unmet"] in ("+M", "-M")
+    assert hover_feasible("quadplane", "failed", 4, starts=2)["feasible"]  # one elevation
+
+
+def test_failure_preset_writes_the_matrix(tmp_path):
+    doc = run_bench("failures", vehicles=["pvtol"], allocators=["wls", "sqp"], size="tiny",
+                    out=tmp_path, progress=False, plots=False)
+    fm = doc["failures"]["pvtol"]
+    assert fm["allocators"] == ["wls", "sqp"]
+    assert len(fm["rows"]) == 4 * len(CASES)
+    for r in fm["rows"]:
+        for a in ("wls", "sqp"):
+            run = r["runs"][a]
+            assert run["error"] is None and isinstance(run["flies"], bool)
+            if r["case"] == "loss50":
+                assert run["flies"]  # half a rotor's effectiveness is flown through
+            if not r["feasible"]:
+                assert not run["flies"]  # nothing holds a hover the check says is lost
+    report = (tmp_path / "report.md").read_text()
+    assert "## Single-actuator failures" in report and "stuck_upper" in report
+    assert "## Every run" not in report  # the preset flies no benchmark runs

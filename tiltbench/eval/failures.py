@@ -1,0 +1,205 @@
+"""Single-actuator failure matrix: which allocators keep flying, and what they report.
+
+For every vehicle, every actuator and every case of :data:`CASES` (failed, jammed at its
+lower or upper position limit, 50 % effectiveness) the study asks two questions:
+
+1. **Can the aircraft still hover and be controlled at all?** A multi-start feasibility
+   check: the hover pseudo-control of the trim, and the same plus and minus
+   :data:`MARGIN` of each channel's authority (a loop needs both signs of every channel
+   to hold a reference), are solved with the actuator pinned (a failed motor at 0, a failed
+   servo at its trim position, a jammed one at its limit) by ``sqp`` with a negligible
+   actuator weight (so only the residual counts), every holdable actuator released, from the
+   answer to the previous demand, the trim and ``starts`` random points. Feasible when every
+   demand is met within
+   :meth:`~tiltbench.allocators.base.Allocator.residual_tolerance` from some start. Loss of
+   effectiveness changes how fast, not where, the actuator gets: it is feasible exactly when
+   the nominal hover is.
+2. **Does each allocator keep flying?** The vehicle's classical loop flies a hover (every
+   reference held at the value its first benchmark scenario starts from) with the fault from
+   ``FAULT_TIME`` on, told to the allocator; "flies" = stays in the envelope and within the
+   profile's tracking bounds (:func:`tiltbench.eval.metrics.success`). The statuses the
+   allocator reported after the fault are counted.
+
+An allocator that loses a feasible case is a finding; one that keeps an infeasible one
+flying for the run's duration shows the check is static (the loop may hold on for seconds).
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from concurrent.futures import ProcessPoolExecutor
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+from tiltbench.allocators import available_allocators, make_allocator
+from tiltbench.eval import metrics
+from tiltbench.eval.runs import RunSpec, build_allocator, fly, scenario, scenario_names
+from tiltbench.vehicles import get_profile, make_vehicle
+from tiltbench.vehicles.scenario import Scenario
+
+CASES = ("failed", "stuck_lower", "stuck_upper", "loss50")
+"""The fault cases per actuator."""
+
+FAULT_TIME = 0.5
+"""Fault onset in the hover [s]."""
+
+HOVER_SECONDS = {"full": 8.0, "tiny": 2.0}
+"""Hover length per benchmark size [s]."""
+
+MARGIN = 0.02
+"""Demand offsets of the feasibility check, as a fraction of each channel's authority."""
+
+STARTS = {"full": 30, "tiny": 8}
+"""Random starts of the feasibility check per size (plus the trim)."""
+
+
+def fault_spec(case: str, actuator: int) -> dict[str, Any]:
+    """The :class:`~tiltbench.control.flight.Fault` dict of a case."""
+    if case == "loss50":
+        return {"actuator": actuator, "time": FAULT_TIME, "kind": "loss", "value": 0.5}
+    return {"actuator": actuator, "time": FAULT_TIME, "kind": case}
+
+
+def hover(vehicle: str, size: str) -> Scenario:
+    """Every reference of the vehicle's first benchmark scenario held at its start value."""
+    sc = scenario(vehicle, scenario_names(vehicle)[0], size)
+    n = len(sc.channels)
+    return Scenario("hover", sc.channels, ((0.0,),) * n, tuple((v[0],) for v in sc.values),
+                    HOVER_SECONDS[size])
+
+
+def pinned_value(vehicle: Any, case: str, actuator: int) -> float | None:
+    """Where the case pins the actuator (None: not pinned, ``loss50``)."""
+    j = actuator
+    if case == "loss50":
+        return None
+    if case == "stuck_lower":
+        return float(vehicle.lower[j])
+    if case == "stuck_upper":
+        return float(vehicle.upper[j])
+    motor = vehicle.actuator_units[j] != "rad"  # as the flight's failed motor: it stops
+    return 0.0 if motor else float(vehicle.trim()[1][j])
+
+
+def hover_feasible(vehicle_name: str, case: str, actuator: int, starts: int,
+                   seed: int = 0) -> dict[str, Any]:
+    """The multi-start check of question 1 (module docstring).
+
+    Returns:
+        ``{"feasible", "worst_residual"`` (over the demands, the best start's worst channel
+        over the tolerance), ``"unmet"`` (the first demand no start met: ``"hover"`` or
+        ``"+phi"``-style), ``"starts"}``.
+    """
+    veh = make_vehicle(vehicle_name)
+    x0, u_trim = veh.trim()
+    v_hover = np.asarray(veh.pseudo_control(x0, u_trim), dtype=float)
+    pin = pinned_value(veh, case, actuator)
+    lo, hi = veh.lower.copy(), veh.upper.copy()
+    if pin is not None:
+        lo[actuator] = hi[actuator] = pin
+    sqp = make_allocator("sqp", veh, hold=(), gamma_u=1e-9, max_iter=300)
+    tol = sqp.residual_tolerance()
+    demands = [("hover", v_hover)]
+    for i, name in enumerate(veh.pseudo_control_names):
+        for sign in (1.0, -1.0):
+            d = v_hover.copy()
+            d[i] += sign * MARGIN * sqp.authority[i]
+            demands.append((f"{'+' if sign > 0 else '-'}{name}", d))
+    rng = np.random.default_rng([seed, actuator, CASES.index(case)])
+    randoms = [rng.uniform(veh.lower, veh.upper) for _ in range(starts)]
+    worst, unmet, last = 0.0, None, u_trim
+    for label, v in demands:
+        best, best_u = np.inf, last
+        for u0 in [last, u_trim, *randoms]:
+            sqp.reset()
+            res = sqp.allocate(v, u0=np.clip(u0, lo, hi), x=x0, lower=lo, upper=hi)
+            r = float(np.max(np.abs(res.residual) / tol))
+            if r < best:
+                best, best_u = r, res.u
+            if best <= 1.0:
+                break
+        worst, last = max(worst, best), best_u
+        if best > 1.0:
+            unmet = label
+            break
+    return {"feasible": unmet is None, "worst_residual": worst, "unmet": unmet,
+            "starts": starts + 2}
+
+
+def _one(args: tuple[str, str, str, int, str]) -> dict[str, Any]:
+    """Fly one allocator through one fault case (a worker task)."""
+    vehicle_name, allocator, case, actuator, size = args
+    veh = make_vehicle(vehicle_name)
+    spec = RunSpec(vehicle_name, allocator, scenario_names(vehicle_name)[0], 0, size)
+    out: dict[str, Any] = {"allocator": allocator, "error": None}
+    try:
+        log = fly(spec, build_allocator(allocator, veh), fault=fault_spec(case, actuator),
+                  scenario_override=hover(vehicle_name, size))
+        bounds = dict(get_profile(veh).flight.success_bounds)
+        out["flies"] = bool(metrics.success(log, bounds))
+        out["terminated"] = bool(log.terminated)
+        after = log.t >= FAULT_TIME
+        out["statuses"] = dict(Counter(str(s) for s in np.asarray(log.status)[after]))
+    except Exception as exc:  # noqa: BLE001 - a failed run is a result, reported as such
+        out.update(flies=False, terminated=True, statuses={},
+                   error=f"{type(exc).__name__}: {exc}")
+    return out
+
+
+def matrix_allocators(vehicle: str) -> list[str]:
+    """The classical allocators of a vehicle (the learned ones need their own models)."""
+    learned = set(get_profile(vehicle).allocation.learned)
+    return [a for a in available_allocators(vehicle) if a not in learned]
+
+
+def failure_matrix(vehicles: list[str], size: str = "full", jobs: int = 1,
+                   progress: bool = True, allocators: list[str] | None = None
+                   ) -> dict[str, Any]:
+    """The whole study for ``vehicles`` (see the module docstring).
+
+    Returns:
+        ``{vehicle: {"allocators": [...], "rows": [{"actuator", "name", "case",
+        "feasible", "best_residual", "runs": {allocator: {...}}}]}}``.
+    """
+    out: dict[str, Any] = {}
+    tasks, rows = [], []
+    for v in vehicles:
+        veh = make_vehicle(v)
+        allocs = [a for a in (allocators or matrix_allocators(v))
+                  if a in available_allocators(v)]
+        out[v] = {"allocators": allocs, "rows": [], "hover_s": HOVER_SECONDS[size],
+                  "fault_time_s": FAULT_TIME}
+        for j, name in enumerate(veh.actuator_names):
+            for case in CASES:
+                row = {"actuator": j, "name": name, "case": case, "runs": {}}
+                out[v]["rows"].append(row)
+                rows.append((v, row))
+                tasks += [(v, a, case, j, size) for a in allocs]
+    bar = tqdm(total=len(rows) + len(tasks), desc="failure matrix", unit="task",
+               disable=not progress)
+    for v, row in rows:
+        row.update(hover_feasible(v, row["case"], row["actuator"], STARTS[size]))
+        bar.update()
+    index = {(v, r["actuator"], r["case"]): r for v, r in rows}
+    if jobs > 1:
+        with ProcessPoolExecutor(jobs) as pool:
+            results = pool.map(_one, tasks, chunksize=4)
+            for task, res in zip(tasks, results, strict=True):
+                index[task[0], task[3], task[2]]["runs"][task[1]] = res
+                bar.update()
+    else:
+        for task in tasks:
+            index[task[0], task[3], task[2]]["runs"][task[1]] = _one(task)
+            bar.update()
+    bar.close()
+    for v in out:
+        rs = out[v]["rows"]
+        out[v]["summary"] = {
+            a: {"feasible_kept": sum(r["feasible"] and r["runs"][a]["flies"] for r in rs),
+                "feasible": sum(r["feasible"] for r in rs),
+                "infeasible_kept": sum(not r["feasible"] and r["runs"][a]["flies"]
+                                       for r in rs)}
+            for a in out[v]["allocators"]}
+    return out
