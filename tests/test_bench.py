@@ -132,8 +132,7 @@ def test_plan_validates_its_arguments():
         with pytest.raises(ValueError, match=name):
             plan_runs(**kwargs)
     assert set(PRESETS) == {"pvtol-paper", "quadplane-paper", "tiltrotor-paper", "quadrotor",
-                            "monte-carlo",
-                            "all"}
+                            "monte-carlo", "failures", "all"}
 
 
 def test_seeds_randomise_the_actuators():
