@@ -112,3 +112,18 @@ def test_termination_weight_covers_hover_cost() -> None:
     assert env.unwrapped.core.weights["termination"] == pytest.approx(29.0)
     env = gym.make("tiltbench/QuadPlane-v0", action_mode="actuator", termination_penalty=4.0)
     assert env.unwrapped.core.weights["termination"] == 4.0
+
+
+def test_alive_bonus_counts_the_periods_in_the_envelope():
+    env = gym.make("tiltbench/PVTOL-v0", action_mode="actuator", episode_seconds=2.0,
+                   action_repeat=25, reward_weights={"alive": 3.0, "termination": 0.0})
+    env.reset(seed=3)
+    a = np.array([1, -1, 0, 0], dtype=np.float32)  # tips over in period 40 (see above)
+    _, _, term, _, info = env.step(a)
+    assert not term and info["reward_alive"] == pytest.approx(3.0 * 25)
+    _, _, term, _, info = env.step(a)
+    assert term and info["reward_alive"] == pytest.approx(3.0 * 14)  # periods 26..39 alive
+    assert info["reward_termination"] == 0.0
+    plain = gym.make("tiltbench/PVTOL-v0", action_mode="actuator")
+    plain.reset(seed=0)
+    assert plain.step(a)[4]["reward_alive"] == 0.0  # off by default

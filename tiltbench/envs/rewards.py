@@ -1,6 +1,7 @@
 """Reward terms as declared data: a name, a default weight, a cost function and its doc.
 
-Every environment's reward is ``r = −Σ_k w_k c_k``, one cost ``c_k ≥ 0`` per declared term,
+Every environment's reward is ``r = −Σ_k w_k c_k``, one cost ``c_k ≥ 0`` per declared term
+(except ``alive``, a bonus written as the cost −1 per period in the envelope),
 each reported in ``info["reward_<name>"]`` as ``−w_k c_k`` (so the reported terms sum to the
 reward). A term's cost is a function of the step's :class:`StepSignals`, computed once per step
 for the whole batch. Adding a term is one :class:`RewardTerm` in :data:`REWARD_TERMS` plus its
@@ -86,6 +87,10 @@ REWARD_TERMS: tuple[RewardTerm, ...] = (
                "least the tracking cost of hovering with every channel at its largest random "
                "step (termination_weight), so that crashing never pays better than flying "
                "badly", "termination"),
+    RewardTerm("alive", 0.0, lambda s: -(~np.asarray(s.terminated, bool)).astype(float),
+               "a bonus per period spent in the envelope (the cost −1; off by default): with "
+               "termination 0 it replaces the lump paid on leaving by the bonuses lost, the "
+               "healthy reward of Gymnasium's locomotion tasks"),
 )
 """The reward terms of every environment, in ``info`` order."""
 

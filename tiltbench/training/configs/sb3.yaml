@@ -59,15 +59,19 @@ envs:
   # Quad-plane: at its 500 Hz control rate gamma 0.98 looked 0.1 s ahead and the termination
   # weight 4 paid better than hovering (29 per period): both earlier PPO runs crashed in every
   # evaluation episode. The agent now decides at 50 Hz (action_repeat 10; the allocator and
-  # INDI still run at 500 Hz) with gamma 0.99 (a 2 s horizon), and the termination weight is
-  # the env default (29).
+  # INDI still run at 500 Hz) with gamma 0.99 (a 2 s horizon). With the termination weight 29
+  # (the env default) PPO pseudo/wls still crashed in every evaluation at 1.24M agent steps
+  # (return plateau -65k; a hand PD at 50 Hz: -6k, no crash), so crashing is priced as the
+  # alive bonuses it loses (alive 30 per period, termination 0) instead of one lump.
   tiltbench/QuadPlane-v0:
     pseudo:
-      env_kwargs: {allocator: wls, episode_seconds: 5.0, action_repeat: 10}
+      env_kwargs: {allocator: wls, episode_seconds: 5.0, action_repeat: 10,
+                   reward_weights: {termination: 0.0, alive: 30.0}}
       # log_std_init 0 drifted here (tracking MSE 8.8e5 at 80k steps); -1 gave the README run
       ppo: {algo: {gamma: 0.99, policy_kwargs: {net_arch: [64, 64], log_std_init: -1.0}}}
     actuator:
-      env_kwargs: {episode_seconds: 5.0, action_repeat: 10}
+      env_kwargs: {episode_seconds: 5.0, action_repeat: 10,
+                   reward_weights: {termination: 0.0, alive: 30.0}}
       ppo: {algo: {gamma: 0.99}}
   tiltbench/Tiltrotor-v0:
     pseudo:
