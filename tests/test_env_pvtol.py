@@ -53,7 +53,7 @@ def test_gymnasium_check_env_without_warnings(mode):
 
 @pytest.mark.parametrize("mode", MODES)
 def test_sb3_check_env(mode):
-    from stable_baselines3.common.env_checker import check_env as sb3_check
+    sb3_check = pytest.importorskip("stable_baselines3.common.env_checker").check_env
 
     with warnings.catch_warnings():
         warnings.simplefilter("error")

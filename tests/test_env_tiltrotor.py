@@ -21,7 +21,7 @@ MODES = ["pseudo", "actuator"]
 
 @pytest.mark.parametrize("mode", MODES)
 def test_check_env_gymnasium_and_sb3(mode):
-    from stable_baselines3.common.env_checker import check_env as sb3_check
+    sb3_check = pytest.importorskip("stable_baselines3.common.env_checker").check_env
 
     with warnings.catch_warnings():
         warnings.simplefilter("error")

@@ -50,8 +50,11 @@ def test_failure_preset_writes_the_matrix(tmp_path):
                     out=tmp_path, progress=False, plots=False)
     fm = doc["failures"]["pvtol"]
     assert fm["allocators"] == ["wls", "sqp"]
-    assert len(fm["rows"]) == 4 * len(CASES)
-    for r in fm["rows"]:
+    base, *rows = fm["rows"]
+    assert base["case"] == "none" and base["feasible"]
+    assert all(base["runs"][a]["flies"] for a in ("wls", "sqp"))  # the hover without a fault
+    assert len(rows) == 4 * len(CASES)
+    for r in rows:
         for a in ("wls", "sqp"):
             run = r["runs"][a]
             assert run["error"] is None and isinstance(run["flies"], bool)

@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 from conftest import assert_vector_equals_singles
 from gymnasium.utils.env_checker import check_env
-from stable_baselines3.common.env_checker import check_env as sb3_check
 
 from tiltbench.allocators import available_allocators, make_allocator
 from tiltbench.eval import runs
@@ -54,6 +53,7 @@ def test_thrust_accelerates_up_in_ned():
 def test_env_passes_both_checkers(mode):
     env = gym.make("tiltbench/Quadrotor-v0", action_mode=mode)
     check_env(env.unwrapped, skip_render_check=True)
+    sb3_check = pytest.importorskip("stable_baselines3.common.env_checker").check_env
     sb3_check(env.unwrapped, warn=True)
     assert env.action_space.shape == (4,)
     assert env.observation_space.shape == (16,)

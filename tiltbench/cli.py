@@ -204,6 +204,19 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:
         print(f"tiltbench: error: {exc}", file=sys.stderr)
         return 2
+    except ModuleNotFoundError as exc:
+        extra = _EXTRAS.get((exc.name or "").split(".")[0])
+        if extra is None:
+            raise
+        print(f"tiltbench: error: `tiltbench {args.command}` needs {exc.name}, which the core "
+              f"install leaves out: pip install 'tiltbench[{extra}]' (torch: install the CPU "
+              "wheel first, see the README)", file=sys.stderr)
+        return 2
+
+
+_EXTRAS = {"torch": "neural", "stable_baselines3": "rl", "tensorboard": "rl",
+           "onnx": "onnx", "onnxruntime": "onnx", "onnxscript": "onnx"}
+"""Optional modules and the extra that installs each (pyproject.toml)."""
 
 
 if __name__ == "__main__":

@@ -74,6 +74,14 @@ def termination_cost(s: StepSignals) -> np.ndarray:
     return np.where(s.terminated, s.steps_left, 0).astype(float)
 
 
+def alive_cost(s: StepSignals) -> np.ndarray:
+    """−1 for each instance still in the envelope (a bonus once weighted), else 0.
+
+    A named function, not a lambda: environments holding it must pickle.
+    """
+    return -(~np.asarray(s.terminated, bool)).astype(float)
+
+
 REWARD_TERMS: tuple[RewardTerm, ...] = (
     RewardTerm("tracking", 1.0, lambda s: s.tracking,
                "squared error on the commanded channels, in error scales", "tracking"),
@@ -87,7 +95,7 @@ REWARD_TERMS: tuple[RewardTerm, ...] = (
                "least the tracking cost of hovering with every channel at its largest random "
                "step (termination_weight), so that crashing never pays better than flying "
                "badly", "termination"),
-    RewardTerm("alive", 0.0, lambda s: -(~np.asarray(s.terminated, bool)).astype(float),
+    RewardTerm("alive", 0.0, alive_cost,
                "a bonus per period spent in the envelope (the cost −1; off by default): with "
                "termination 0 it replaces the lump paid on leaving by the bonuses lost, the "
                "healthy reward of Gymnasium's locomotion tasks"),

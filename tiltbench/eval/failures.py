@@ -55,8 +55,10 @@ STARTS = {"full": 30, "tiny": 8}
 """Random starts of the feasibility check per size (plus the trim)."""
 
 
-def fault_spec(case: str, actuator: int) -> dict[str, Any]:
-    """The :class:`~tiltbench.control.flight.Fault` dict of a case."""
+def fault_spec(case: str, actuator: int) -> dict[str, Any] | None:
+    """The :class:`~tiltbench.control.flight.Fault` dict of a case (None for ``"none"``)."""
+    if case == "none":
+        return None
     if case == "loss50":
         return {"actuator": actuator, "time": FAULT_TIME, "kind": "loss", "value": 0.5}
     return {"actuator": actuator, "time": FAULT_TIME, "kind": case}
@@ -73,7 +75,7 @@ def hover(vehicle: str, size: str) -> Scenario:
 def pinned_value(vehicle: Any, case: str, actuator: int) -> float | None:
     """Where the case pins the actuator (None: not pinned, ``loss50``)."""
     j = actuator
-    if case == "loss50":
+    if case in ("loss50", "none"):
         return None
     if case == "stuck_lower":
         return float(vehicle.lower[j])
@@ -107,7 +109,7 @@ def hover_feasible(vehicle_name: str, case: str, actuator: int, starts: int,
             d = v_hover.copy()
             d[i] += sign * MARGIN * sqp.authority[i]
             demands.append((f"{'+' if sign > 0 else '-'}{name}", d))
-    rng = np.random.default_rng([seed, actuator, CASES.index(case)])
+    rng = np.random.default_rng([seed, max(actuator, 0), (*CASES, "none").index(case)])
     randoms = [rng.uniform(veh.lower, veh.upper) for _ in range(starts)]
     worst, unmet, last = 0.0, None, u_trim
     for label, v in demands:
@@ -161,7 +163,9 @@ def failure_matrix(vehicles: list[str], size: str = "full", jobs: int = 1,
 
     Returns:
         ``{vehicle: {"allocators": [...], "rows": [{"actuator", "name", "case",
-        "feasible", "best_residual", "runs": {allocator: {...}}}]}}``.
+        "feasible", "worst_residual", "unmet", "runs": {allocator: {...}}}], "summary"}}``;
+        the first row of each vehicle is the hover without a fault (case ``"none"``), which
+        the summary leaves out.
     """
     out: dict[str, Any] = {}
     tasks, rows = [], []
@@ -171,12 +175,13 @@ def failure_matrix(vehicles: list[str], size: str = "full", jobs: int = 1,
                   if a in available_allocators(v)]
         out[v] = {"allocators": allocs, "rows": [], "hover_s": HOVER_SECONDS[size],
                   "fault_time_s": FAULT_TIME}
-        for j, name in enumerate(veh.actuator_names):
-            for case in CASES:
-                row = {"actuator": j, "name": name, "case": case, "runs": {}}
-                out[v]["rows"].append(row)
-                rows.append((v, row))
-                tasks += [(v, a, case, j, size) for a in allocs]
+        cases = [(-1, "(no fault)", "none")] + [(j, name, case) for j, name in
+                                                enumerate(veh.actuator_names) for case in CASES]
+        for j, name, case in cases:
+            row = {"actuator": j, "name": name, "case": case, "runs": {}}
+            out[v]["rows"].append(row)
+            rows.append((v, row))
+            tasks += [(v, a, case, j, size) for a in allocs]
     bar = tqdm(total=len(rows) + len(tasks), desc="failure matrix", unit="task",
                disable=not progress)
     for v, row in rows:
@@ -195,7 +200,7 @@ def failure_matrix(vehicles: list[str], size: str = "full", jobs: int = 1,
             bar.update()
     bar.close()
     for v in out:
-        rs = out[v]["rows"]
+        rs = [r for r in out[v]["rows"] if r["case"] != "none"]
         out[v]["summary"] = {
             a: {"feasible_kept": sum(r["feasible"] and r["runs"][a]["flies"] for r in rs),
                 "feasible": sum(r["feasible"] for r in rs),
