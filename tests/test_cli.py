@@ -33,6 +33,19 @@ def test_envs_lists_the_registered_environments(capsys):
     assert "tiltbench/PVTOL-v0" in out and "action_mode=actuator" in out
 
 
+def test_envs_columns_are_aligned(capsys):
+    assert main(["envs"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert len({line.index("observation") for line in lines}) == 1
+
+
+def test_unknown_vehicle_parameter_names_it():
+    from tiltbench.vehicles import make_vehicle
+
+    with pytest.raises(TypeError, match=r"tiltrotor: unknown parameter\(s\) \['preset'\]"):
+        make_vehicle("tiltrotor", preset="gen1")
+
+
 def test_unknown_vehicle_is_an_error(capsys):
     assert main(["vehicles", "blimp"]) == 2
     assert "unknown vehicle" in capsys.readouterr().err

@@ -29,13 +29,16 @@ def _cmd_vehicles(args: argparse.Namespace) -> int:
 def _cmd_envs(args: argparse.Namespace) -> int:
     import gymnasium as gym
 
-    width = max(len(e) for e in env_ids())
+    rows = []
     for env_id in sorted(env_ids()):
         for mode in ("pseudo", "actuator"):
             env = gym.make(env_id, action_mode=mode)
-            print(f"{env_id:<{width}}  action_mode={mode:<8}  action {env.action_space}  "
-                  f"observation {env.observation_space.shape}")
+            rows.append((env_id, f"action_mode={mode}", f"action {env.action_space}",
+                         f"observation {env.observation_space.shape}"))
             env.close()
+    widths = [max(len(r[k]) for r in rows) for k in range(4)]
+    for r in rows:
+        print("  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip())
     return 0
 
 

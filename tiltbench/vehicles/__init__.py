@@ -16,6 +16,8 @@ profile registers itself when imported below — the one list a new vehicle is a
 
 from __future__ import annotations
 
+import dataclasses
+import inspect
 from typing import Any
 
 from tiltbench.vehicles import (  # noqa: F401  (importing a profile registers it)
@@ -52,7 +54,18 @@ def make_vehicle(name: str, **overrides: Any) -> Vehicle:
     """
     if name not in registered_profiles():
         raise ValueError(f"name: unknown vehicle {name!r}; choose from {available_vehicles()}")
-    return get_profile(name).build(**overrides)
+    build = get_profile(name).build
+    try:
+        return build(**overrides)
+    except TypeError as exc:
+        if "unexpected keyword argument" not in str(exc):
+            raise
+        fields = [f.name for f in dataclasses.fields(type(build().params))]
+        extra = [p for p in inspect.signature(build).parameters
+                 if p not in ("overrides", "kwargs")]
+        unknown = sorted(set(overrides) - set(fields) - set(extra))
+        raise TypeError(f"{name}: unknown parameter(s) {unknown}; the {name} takes "
+                        f"{sorted(fields)}" + (f" and {extra}" if extra else "")) from None
 
 
 __all__ = ["Vehicle", "VehicleProfile", "PVTOL", "PVTOLParams", "QuadPlane", "QuadPlaneParams",
