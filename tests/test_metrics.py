@@ -98,3 +98,12 @@ def test_metrics_on_a_real_run():
         assert set(metrics.tracking_mse(log)) == {"theta"}
         assert metrics.success(log, {"theta": 10.0})
     assert metrics.percent_change(cc["mixer"], cc["svd"]) < -90.0
+
+
+def test_failure_reason_says_why():
+    log = _log()
+    assert metrics.failure_reason(log, {"theta": 1.5}) is None
+    reason = metrics.failure_reason(log, {"theta": 0.5})
+    assert reason.startswith("tracking: theta RMS") and "> 0.5" in reason
+    assert metrics.failure_reason(_log(terminated=True), {"theta": 1.5}).startswith(
+        "left the envelope")

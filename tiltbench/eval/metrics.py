@@ -153,6 +153,23 @@ def solve_time_stats(log) -> dict[str, float]:
             "solve_time_us_p99": float(np.percentile(t, 99))}
 
 
+def failure_reason(log, max_tracking_rms: dict[str, float]) -> str | None:
+    """Why :func:`success` is False (None when it is True).
+
+    ``"left the envelope at t = … s"``, or every channel whose RMS error passed its bound,
+    with both numbers (deg or m).
+    """
+    if log.terminated:
+        return f"left the envelope at t = {float(log.t[-1]):.2f} s"
+    err = _errors(log)
+    over = []
+    for name, bound in max_tracking_rms.items():
+        rms = float(np.sqrt(np.mean(err[:, log.channels.index(name)] ** 2)))
+        if rms > bound:
+            over.append(f"{name} RMS {rms:.3g} > {bound:g}")
+    return ("tracking: " + ", ".join(over)) if over else None
+
+
 def success(log, max_tracking_rms: dict[str, float]) -> bool:
     """True when the run stayed in the envelope and tracked well enough.
 

@@ -60,7 +60,7 @@ def _summary_rows(runs: list[dict[str, Any]]) -> list[list[Any]]:
                      m.get("residual_rms"), m.get("saturation_fraction"),
                      m.get("tilt_variation"), m.get("energy_j"),
                      m.get("solve_time_us_median"), m.get("solve_time_us_p99"),
-                     r.get("error") or ""])
+                     r.get("error") or m.get("failure") or ""])
     return rows
 
 
@@ -247,7 +247,8 @@ def write_report(doc: dict[str, Any], series: list[dict[str, Any] | None], folde
         lines += [f"{len(failed)} run(s) failed (left the envelope, raised, or tracked worse "
                   "than the profile's `flight.success_bounds`): "
                   + ", ".join(f"{r['vehicle']}/{r['allocator']}/{r['scenario']}/seed "
-                              f"{r['seed']}" for r in failed) + ".", ""]
+                              f"{r['seed']} ({r.get('error') or r['metrics'].get('failure')})"
+                              for r in failed) + ".", ""]
     if figures:
         lines += ["## Figures", ""] + [f"![{f.stem}]({f.name})" for f in figures] + [""]
     path = folder / "report.md"

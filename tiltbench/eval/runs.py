@@ -163,6 +163,7 @@ def log_metrics(spec: RunSpec, log: TrajectoryLog, vehicle: Vehicle) -> dict[str
         "duration_s": float(len(log.t) * log.meta["dt"]),
         "terminated": bool(log.terminated),
         "success": metrics.success(log, dict(fp.success_bounds)),
+        "failure": metrics.failure_reason(log, dict(fp.success_bounds)),
         "energy_j": None,
     }
     if fp.energy:
