@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 import tiltbench
 
 ROOT = Path(tiltbench.__file__).parent.parent
@@ -41,3 +43,37 @@ def test_docstrings_cite_files_that_exist():
                 missing.append(f"{path.name}: {cited}")
         assert "DESIGN" not in path.read_text() and "PARAMETERS.md" not in path.read_text()
     assert missing == []
+
+
+def _python_blocks(path: Path) -> list[str]:
+    """The ```python blocks of a Markdown file, in order."""
+    return re.findall(r"```python\n(.*?)```", path.read_text(), flags=re.S)
+
+
+def _run_blocks(blocks: list[str], where: str) -> None:
+    namespace: dict = {"__name__": "__readme__"}
+    for i, code in enumerate(blocks):
+        try:
+            exec(compile(code, f"{where} block {i + 1}", "exec"), namespace)  # noqa: S102
+        except Exception as exc:  # pragma: no cover - the message is the point
+            raise AssertionError(f"{where} block {i + 1} fails: {exc!r}\n{code}") from exc
+
+
+def test_readme_python_blocks_run():
+    """Every README snippet runs as written, in order (the training one in the slow test)."""
+    blocks = [b for b in _python_blocks(ROOT / "README.md") if "stable_baselines3" not in b]
+    assert len(blocks) >= 4
+    _run_blocks(blocks, "README.md")
+
+
+@pytest.mark.slow
+def test_readme_training_block_runs():
+    pytest.importorskip("stable_baselines3")
+    blocks = [b for b in _python_blocks(ROOT / "README.md") if "stable_baselines3" in b]
+    assert blocks
+    _run_blocks(blocks, "README.md")
+
+
+def test_docs_python_blocks_run():
+    for path in sorted((ROOT / "docs").glob("*.md")):
+        _run_blocks(_python_blocks(path), str(path.relative_to(ROOT)))

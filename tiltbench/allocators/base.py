@@ -97,6 +97,10 @@ def _reducible(jac, residual, tol, u, lower, upper, health, utol):  # pragma: no
     return count
 
 
+_WARM: set[tuple[Any, ...]] = set()
+"""Allocator configurations already warmed up in this process (:meth:`Allocator.warm_up`)."""
+
+
 def vehicle_defaults(vehicle: Vehicle) -> dict[str, Any]:
     """Weights and priorities of the vehicle's profile.
 
@@ -236,13 +240,19 @@ class Allocator(ABC):
     def warm_up(self) -> None:
         """One allocation at the trim, then :meth:`reset`: compiles what the first call would.
 
-        Run by the constructor, so that no ``solve_time`` includes compilation.
+        Run by the constructor, so that no ``solve_time`` includes compilation; once per
+        process for each allocator class, vehicle and options (what is compiled is shared),
+        so a vector env of thousands of allocators pays it once.
         """
+        key = (type(self), self.vehicle.name, self.vehicle.params_hash(), repr(self.options))
+        if key in _WARM:
+            return
         x0, u0 = self._trim
         try:
             self._allocate_one(np.array(self.model.value(x0, u0)), u0, x0, None, None, None)
         finally:
             self.reset()
+        _WARM.add(key)
 
     @classmethod
     def supports(cls, vehicle: Vehicle | str, **options: Any) -> bool:

@@ -49,9 +49,15 @@ def svd_decomposition(P: np.ndarray, rcond: float = 1e-10) -> tuple[np.ndarray, 
     return pinv, V[:, rank:], rank
 
 
+_STATIC_MIXERS: dict[tuple[str, float, int], dict[str, Any]] = {}
+
+
 def pvtol_static_design(vehicle: Vehicle, demand_range: float = 0.05,
                         grid: int = 9) -> dict[str, Any]:
-    """The seed's static SVD mixer for a PVTOL (eqs. 33–39).
+    """The seed's static SVD mixer for a PVTOL (eqs. 33–39), designed once per parameters.
+
+    The design is a least-squares fit; allocators of the same vehicle share it (a vector env
+    builds one allocator per instance). Treat the returned arrays as read-only.
 
     Args:
         vehicle: A PVTOL model.
@@ -63,6 +69,14 @@ def pvtol_static_design(vehicle: Vehicle, demand_range: float = 0.05,
         of the coefficients keeping the rotors level at zero demand), ``coeff`` (``y_2N``, the
         seed's ``[a, b]`` for n = 2), ``offset`` (``N y_2N``) and ``cost``.
     """
+    key = (vehicle.params_hash(), float(demand_range), int(grid))
+    if key not in _STATIC_MIXERS:
+        _STATIC_MIXERS[key] = _design(vehicle, demand_range, grid)
+    return _STATIC_MIXERS[key]
+
+
+def _design(vehicle: Vehicle, demand_range: float, grid: int) -> dict[str, Any]:
+    """:func:`pvtol_static_design`, computed."""
     x0, u0 = vehicle.trim()
     P = vehicle.effectiveness(x0, u0)
     pinv, null, _ = svd_decomposition(P)

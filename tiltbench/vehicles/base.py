@@ -94,13 +94,16 @@ class Vehicle(ABC):
     def upper(self) -> np.ndarray:
         """Actuator position upper bounds, shape ``(n_u,)``, SI units."""
 
-    @property
+    @functools.cached_property
     def rate_limit(self) -> np.ndarray:
         """Actuator rate limits, shape ``(n_u,)``, SI units per second (``inf`` = none).
 
-        Taken from :meth:`actuator_channels`, so the allocator and the simulator share them.
+        Taken from :meth:`actuator_channels`, so the allocator and the simulator share them;
+        computed once per vehicle (a discretisation per actuator) and read-only.
         """
-        return np.array([ch.rate_limit for ch in self.actuator_channels()])
+        out = np.array([ch.rate_limit for ch in self.actuator_channels()])
+        out.setflags(write=False)
+        return out
 
     @functools.cached_property
     def n_u(self) -> int:
@@ -123,10 +126,16 @@ class Vehicle(ABC):
         return state
 
     def params_hash(self) -> str:
-        """Short SHA-256 of the vehicle's name and parameters (a trained model's plant)."""
-        blob = json.dumps({"vehicle": self.name, "params": dataclasses.asdict(self.params)},
-                          sort_keys=True, default=str)
-        return hashlib.sha256(blob.encode()).hexdigest()[:16]
+        """Short SHA-256 of the vehicle's name and parameters (a trained model's plant).
+
+        Computed once per vehicle (its parameters are frozen).
+        """
+        cached = self.__dict__.get("_params_hash")
+        if cached is None:
+            blob = json.dumps({"vehicle": self.name, "params": dataclasses.asdict(self.params)},
+                              sort_keys=True, default=str)
+            cached = self.__dict__["_params_hash"] = hashlib.sha256(blob.encode()).hexdigest()[:16]
+        return cached
 
     def replace(self, **overrides: Any) -> Vehicle:
         """A copy of this vehicle with some parameters replaced (unknown names raise TypeError)."""
