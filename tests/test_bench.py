@@ -57,6 +57,18 @@ def test_pvtol_paper_preset(pvtol_doc):
     np.testing.assert_allclose(coupling, np.eye(2), atol=1e-3)  # svd decouples open loop
 
 
+def test_tiny_runs_are_judged_by_bounds_that_fit_them(pvtol_doc):
+    """Tiny holds are 3 s instead of 20: the bounds grow by √(20/3), the full ones do not."""
+    fp = get_profile("pvtol").flight
+    assert fp.bounds("full") == dict(fp.success_bounds)
+    assert fp.bounds("tiny")["psi"] == pytest.approx(12.0 * np.sqrt(20.0 / 3.0))
+    assert get_profile("quadplane").flight.bounds("tiny") == dict(
+        get_profile("quadplane").flight.success_bounds)  # a truncation, not a compression
+    doc, _ = pvtol_doc
+    assert all(r["metrics"]["success"] for r in doc["runs"]), [
+        (r["allocator"], r["scenario"], r["metrics"].get("failure")) for r in doc["runs"]]
+
+
 def test_tiltrotor_paper_preset(tmp_path):
     doc = run_bench("tiltrotor-paper", size="tiny", out=tmp_path, progress=False, plots=False)
     _check_schema(doc)

@@ -139,7 +139,7 @@ def _one(args: tuple[str, str, str, int, str]) -> dict[str, Any]:
     try:
         log = fly(spec, build_allocator(allocator, veh), fault=fault_spec(case, actuator),
                   scenario_override=hover(vehicle_name, size))
-        bounds = dict(get_profile(veh).flight.success_bounds)
+        bounds = get_profile(veh).flight.bounds("full")  # a hover: held, not compressed
         out["flies"] = bool(metrics.success(log, bounds))
         out["terminated"] = bool(log.terminated)
         after = log.t >= FAULT_TIME

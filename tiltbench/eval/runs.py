@@ -162,8 +162,8 @@ def log_metrics(spec: RunSpec, log: TrajectoryLog, vehicle: Vehicle) -> dict[str
         "statuses": dict(Counter(str(s) for s in log.status)),
         "duration_s": float(len(log.t) * log.meta["dt"]),
         "terminated": bool(log.terminated),
-        "success": metrics.success(log, dict(fp.success_bounds)),
-        "failure": metrics.failure_reason(log, dict(fp.success_bounds)),
+        "success": metrics.success(log, fp.bounds(spec.size)),
+        "failure": metrics.failure_reason(log, fp.bounds(spec.size)),
         "energy_j": None,
     }
     if fp.energy:

@@ -198,7 +198,11 @@ class FlightProfile:
         incremental: INDI: the allocator gets the measured pseudo-control.
         scenarios: ``scenarios[name](size) -> Scenario`` for ``size`` in ``("full", "tiny")``.
         success_bounds: Largest RMS tracking error per channel (deg for angles, else SI) for a
-            run to count as a success.
+            run to count as a success (at the ``"full"`` size; see :meth:`bounds`).
+        tiny_compression: How much shorter the ``"tiny"`` scenarios hold each reference than
+            the full ones (full hold / tiny hold; 1 for a truncation). The RMS error of a
+            transient-dominated run grows as the square root of that ratio, and so do the
+            tiny bounds.
         envelope: Largest ``|x[i]|`` per state element before a run is stopped.
         tilt_indices: Actuators whose command variation is the 'oscillation' metric.
         preset: ``(name, description, allocators, scenarios)`` of the vehicle's paper preset
@@ -220,6 +224,7 @@ class FlightProfile:
     incremental: bool = False
     scenarios: Mapping[str, Callable[[str], Scenario]] = field(default_factory=dict)
     success_bounds: Mapping[str, float] = field(default_factory=dict)
+    tiny_compression: float = 1.0
     envelope: Mapping[int, float] = field(default_factory=dict)
     tilt_indices: tuple[int, ...] = ()
     preset: tuple[str, str, tuple[str, ...], tuple[str, ...]] | None = None
@@ -243,6 +248,11 @@ class FlightProfile:
     def inside(self, x: np.ndarray) -> bool:
         """Whether a state ``(n_x,)`` is inside the benchmark envelope."""
         return all(abs(x[i]) < lim for i, lim in self.envelope.items())
+
+    def bounds(self, size: str = "full") -> dict[str, float]:
+        """The success bounds at a benchmark size (tiny: × √``tiny_compression``)."""
+        scale = float(np.sqrt(self.tiny_compression)) if size == "tiny" else 1.0
+        return {k: v * scale for k, v in self.success_bounds.items()}
 
 
 @dataclass(frozen=True)

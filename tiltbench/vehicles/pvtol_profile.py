@@ -143,6 +143,9 @@ PROFILE = register_profile(VehicleProfile(
         # the 40° steps of seed 000 §3.1 give about 7–8° RMS with the seed's PIDs (the
         # transients dominate); 12° flags a loop that no longer settles
         success_bounds={"theta": 12.0, "psi": 12.0},
+        # tiny holds 3 s instead of 20: measured RMS 9.5° / 14.9° (tiny) against 3.86° / 5.52°
+        # (full), ratios 2.5 and 2.7 against √(20/3) = 2.58
+        tiny_compression=20.0 / 3.0,
         envelope={0: 60 * _DEG},
         preset=("pvtol-paper", "seed 000 §3.1: mixer vs svd (and sqp, neural), pitch- and "
                 "yaw-varying (Table 5, Figs. 9-13)", ("mixer", "svd", "sqp"),

@@ -165,6 +165,7 @@ PROFILE = register_profile(VehicleProfile(
         scenarios={"transition": bench_transition},
         # 3° of pitch, 3 m and 3 m/s over the transition
         success_bounds={"theta": 3.0, "z": 3.0, "vx": 3.0},
+        tiny_compression=50.0 / 16.0,  # the 50 s transition flown in 16 s
         envelope={6: 1.0, 7: 1.0},
         preset=("tiltrotor-paper", "seed 002 §V.B: generalised inverse vs nullspace minimum "
                 "energy over the VTOL -> transition -> level profile (energy per phase, RCAI, "
