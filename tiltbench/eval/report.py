@@ -167,9 +167,9 @@ def _monte_carlo_section(doc: dict[str, Any]) -> list[str]:
     if not lm:
         return []
     return ["## Local minima (seed 001 §5)", "",
-            _table(["tests", "starts", "u0 within 10 % of best", "seed", "worst ratio"],
-                   [[lm["n_tests"], lm["n_starts"], lm["fraction_within_10pct"],
-                     lm["seed_fraction_within_10pct"], lm["worst_ratio"]]]), "",
+            _table(["tests", "starts", "u0 within 10 % of best [%]", "seed [%]", "worst ratio"],
+                   [[lm["n_tests"], lm["n_starts"], 100 * lm["fraction_within_10pct"],
+                     100 * lm["seed_fraction_within_10pct"], lm["worst_ratio"]]]), "",
             "SQP warm-started at the current actuators reaches a minimum within 10 % of the "
             f"best of all starts in {100 * lm['fraction_within_10pct']:.1f} % of the tests "
             "(the seed: 98.6 % of 7000 × 300).", ""]
@@ -271,7 +271,8 @@ def draw_plots(doc: dict[str, Any], series: list[dict[str, Any] | None],
              r["seed"] == 0]
 
     def save(fig: Any, name: str) -> None:
-        fig.tight_layout()
+        if fig.get_layout_engine() is None:  # a figure may bring its own (colour bars)
+            fig.tight_layout()
         path = folder / f"{name}.png"
         atomic_write_with(path, lambda tmp, fig=fig: fig.savefig(tmp, dpi=90))
         plt.close(fig)
@@ -286,15 +287,25 @@ def draw_plots(doc: dict[str, Any], series: list[dict[str, Any] | None],
 
     for v, mats in doc.get("coupling", {}).items():
         allocs = [a for a in mats if a != "axes"]
-        fig, axes = plt.subplots(1, len(allocs), figsize=(2.6 * len(allocs) + 0.6, 2.9),
-                                 squeeze=False)
-        for ax, a in zip(axes[0], allocs, strict=True):
-            m = np.array(mats[a]["mean"])
-            ax.imshow(np.abs(m - np.eye(len(m))), vmin=0, vmax=0.3, cmap="magma_r")
-            ax.set_title(a, fontsize=9)
-            ax.set_xticks(range(len(m)), mats["axes"], fontsize=6, rotation=90)
-            ax.set_yticks(range(len(m)), mats["axes"], fontsize=6)
-        fig.suptitle(f"{v}: |coupling − I| (0 white … ≥ 0.3 dark)", fontsize=9)
+        ncol = min(4, len(allocs))
+        nrow = -(-len(allocs) // ncol)
+        fig, axes = plt.subplots(nrow, ncol, figsize=(2.7 * ncol + 1.2, 2.9 * nrow + 0.5),
+                                 squeeze=False, layout="constrained")
+        image = None
+        for k, ax in enumerate(axes.flat):
+            if k >= len(allocs):
+                ax.set_visible(False)
+                continue
+            m = np.array(mats[allocs[k]]["mean"])
+            image = ax.imshow(np.abs(m - np.eye(len(m))), vmin=0, vmax=0.3, cmap="magma_r")
+            ax.set_title(allocs[k], fontsize=9)
+            ax.set_xticks(range(len(m)), mats["axes"], fontsize=7, rotation=45, ha="right")
+            ax.set_yticks(range(len(m)), mats["axes"], fontsize=7)
+            ax.set_xlabel("demanded axis", fontsize=7)
+            ax.set_ylabel("achieved axis", fontsize=7)
+        fig.suptitle(f"{v}: open-loop coupling |achieved per unit demand − I|", fontsize=10)
+        fig.colorbar(image, ax=axes.ravel().tolist(), shrink=0.8,
+                     label="|coupling − I| (clipped at 0.3)")
         save(fig, f"coupling_{v}")
 
     lm = doc.get("local_minima")
@@ -372,15 +383,22 @@ def _tilt_figures(vehicle: str, sel: list[tuple[dict, dict]]) -> list[tuple[Any,
     veh = make_vehicle(vehicle)
     tilts = tilt_indices(veh)
     out = []
-    fig, axes = plt.subplots(len(sel), 1, figsize=(8, 1.8 * len(sel) + 0.6), sharex=True,
-                             squeeze=False)
+    fig, axes = plt.subplots(len(sel), 1, figsize=(8, 1.8 * len(sel) + 0.9), sharex=True,
+                             sharey=True, squeeze=False)
+    half = len(tilts) // 2
+    colours = [f"C{k}" for k in range(half)]
     for ax, (r, s) in zip(axes[:, 0], sel, strict=True):
-        half = len(tilts) // 2
-        ax.plot(s["t"], np.degrees(s["u_command"][:, tilts[:half]]), lw=0.8)
-        ax.plot(s["t"], np.degrees(s["u_command"][:, tilts[half:]]), lw=0.8, ls=":")
+        for k in range(half):
+            ax.plot(s["t"], np.degrees(s["u_command"][:, tilts[k]]), lw=0.8, color=colours[k],
+                    label=veh.actuator_names[tilts[k]])
+            ax.plot(s["t"], np.degrees(s["u_command"][:, tilts[half + k]]), lw=0.8, ls=":",
+                    color=colours[k], label=veh.actuator_names[tilts[half + k]])
         ax.set_ylabel(f"{r['allocator']}\n[deg]")
-    axes[0, 0].set_title(f"{vehicle} tilt commands (first half solid, second dotted: "
-                         f"{', '.join(veh.actuator_names[j] for j in tilts)})", fontsize=8)
+    first = ", ".join(veh.actuator_names[j] for j in tilts[:half])
+    second = ", ".join(veh.actuator_names[j] for j in tilts[half:])
+    axes[0, 0].set_title(f"{vehicle} tilt commands per allocator ({first} solid, {second} "
+                         "dotted; one colour per rotor)", fontsize=8)
+    axes[0, 0].legend(fontsize=6, ncol=2 * half, loc="lower left")
     axes[-1, 0].set_xlabel("t [s]")
     out.append((fig, f"{vehicle}_tilts"))
     fig, axes = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
@@ -414,9 +432,11 @@ def _transition_figures(vehicle: str, sel: list[tuple[dict, dict]]) -> list[tupl
     axes[0].plot(s0["t"], s0["airspeed"], label="airspeed [m/s]")
     axes[0].plot(s0["t"], -s0["measured"][:, 3], label="altitude [m]")
     axes[0].legend(fontsize=7)
+    axes[0].set_title(f"{vehicle} transition ({sel[0][0]['scenario']}): tilt schedule, airspeed "
+                      f"and altitude with {sel[0][0]['allocator']}", fontsize=9)
     for r, s in sel:
         axes[1].plot(s["t"], np.degrees(s["measured"][:, 1]), label=r["allocator"])
-    axes[1].plot(s0["t"], np.degrees(s0["reference"][:, 1]), "k--", lw=1)
+    axes[1].plot(s0["t"], np.degrees(s0["reference"][:, 1]), "k--", lw=1, label="reference")
     axes[1].set_ylabel("pitch [deg]")
     axes[1].legend(fontsize=7)
     held = set(get_profile(vehicle).allocation.hold)
