@@ -63,6 +63,10 @@ envs:
   # (the env default) PPO pseudo/wls still crashed in every evaluation at 1.24M agent steps
   # (return plateau -65k; a hand PD at 50 Hz: -6k, no crash), so crashing is priced as the
   # alive bonuses it loses (alive 30 per period, termination 0) instead of one lump.
+  # Measured with it (seed 0): log_std_init -1, 660k steps: eval return +3.6k, still rolls
+  # past 75 deg within about 1 s in every evaluation; log_std_init -2, 1M steps (704 s):
+  # return 11.8k, terminated in 4 of 4 final evaluations (INDI + wls: 168.8k, none). SAC, 60k
+  # steps: drifts away. The quad-plane agents do not fly yet.
   tiltbench/QuadPlane-v0:
     pseudo:
       env_kwargs: {allocator: wls, episode_seconds: 5.0, action_repeat: 10,
