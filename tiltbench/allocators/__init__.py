@@ -30,6 +30,16 @@ from tiltbench.allocators.base import (
 )
 from tiltbench.allocators.result import STATUSES, AllocationResult
 from tiltbench.allocators.wls import solve_wls
+from tiltbench.plugins import load_group as _load_group
+
+
+def _accept_allocator(obj: object) -> None:
+    """A plugin's entry point: an Allocator subclass to register, or a module that did."""
+    if isinstance(obj, type) and issubclass(obj, Allocator):
+        register(obj)
+
+
+_load_group("tiltbench.allocators", _accept_allocator)
 
 __all__ = ["REGISTRY", "STATUSES", "AllocationResult", "Allocator", "WeightedAllocator",
            "available_allocators", "make_allocator", "register", "solve_wls",

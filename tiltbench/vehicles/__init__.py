@@ -20,6 +20,7 @@ import dataclasses
 import inspect
 from typing import Any
 
+from tiltbench.plugins import load_group as _load_group
 from tiltbench.vehicles import (  # noqa: F401  (importing a profile registers it)
     pvtol_profile,
     quadplane_profile,
@@ -71,3 +72,5 @@ def make_vehicle(name: str, **overrides: Any) -> Vehicle:
 __all__ = ["Vehicle", "VehicleProfile", "PVTOL", "PVTOLParams", "QuadPlane", "QuadPlaneParams",
            "Quadrotor", "QuadrotorParams", "Tiltrotor", "TiltrotorParams", "available_vehicles",
            "get_profile", "make_vehicle"]
+
+_load_group("tiltbench.vehicles")  # last: a plugin module may import from this package

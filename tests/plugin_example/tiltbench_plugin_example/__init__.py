@@ -1,0 +1,1 @@
+"""Example tiltbench plugin (see its pyproject.toml for the entry points)."""
