@@ -304,3 +304,16 @@ def test_pseudo_inverse_without_authority_is_finite(name):
         health=np.array([0.5, 0, 0, 0, 0, 0.5]))
     assert res.status != "failed" and np.all(np.isfinite(res.u))
     assert res.status in ("infeasible_demand", "saturated", "approximate")
+
+
+@pytest.mark.parametrize("n", [3, 4, 6])
+def test_static_svd_with_more_rotors_meets_small_demands(n):
+    """Found by examples/custom_pvtol.py: with n > 2 rotors the static design's fit had many
+    exact solutions and picked one far from the trim (6 rotors: saturated, 0.75 N m missed)."""
+    veh = make_vehicle("pvtol", n_rotors=n)
+    x0, u0 = veh.trim()
+    alloc = make_allocator("svd", veh, mode="static")
+    for v in ([0.05, 0.02], [-0.03, 0.01], [0.0, -0.02]):
+        res = alloc.allocate(np.array(v), u0=u0, x=x0)
+        assert res.status == "optimal", (v, res.status, res.residual)
+        assert np.all(np.abs(res.residual) <= alloc.residual_tolerance())

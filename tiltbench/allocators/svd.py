@@ -49,6 +49,9 @@ def svd_decomposition(P: np.ndarray, rcond: float = 1e-10) -> tuple[np.ndarray, 
     return pinv, V[:, rank:], rank
 
 
+TRIM_PULL = 1e-6
+"""Weight of the static design's pull towards the trim thrusts (see ``_design``)."""
+
 _STATIC_MIXERS: dict[tuple[str, float, int], dict[str, Any]] = {}
 
 
@@ -90,7 +93,10 @@ def _design(vehicle: Vehicle, demand_range: float, grid: int) -> dict[str, Any]:
 
     def err(z: np.ndarray) -> np.ndarray:  # eqs. 37–38 over the grid
         u = demands @ pinv.T + null @ (level @ z)
-        return (vehicle.pseudo_control(x0, u) - demands).ravel()
+        fit = (vehicle.pseudo_control(x0, u) - demands).ravel()
+        # with more than two rotors many injections fit the grid equally well (the seed's
+        # n = 2 has one); a faint pull to the trim thrusts picks the one nearest to them
+        return np.concatenate([fit, TRIM_PULL * (null @ (level @ z) - u0)])
 
     z0 = np.linalg.lstsq(null @ level, u0, rcond=None)[0]  # start at the trim thrusts
     sol = optimize.least_squares(err, z0, xtol=1e-14, ftol=1e-14, gtol=1e-14)
