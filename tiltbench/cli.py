@@ -51,7 +51,8 @@ def _cmd_bench(args: argparse.Namespace) -> int:
                     scenarios=args.scenarios, seeds=args.seeds, size=args.size, out=args.out,
                     jobs=args.jobs, progress=not args.quiet, plots=not args.no_plots,
                     command="tiltbench " + shlex.join(sys.argv[1:]) if args.argv is None
-                    else "tiltbench " + shlex.join(args.argv), policies=args.policy)
+                    else "tiltbench " + shlex.join(args.argv), policies=args.policy,
+                    backend=args.backend, address=args.address, fresh=args.fresh)
     runs = doc["runs"]
     ok = sum(bool(r["metrics"].get("success")) for r in runs)
     print(f"{len(runs)} runs ({ok} succeeded) in {doc['wall_s']:.0f} s; "
@@ -72,15 +73,43 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 def _cmd_distill(args: argparse.Namespace) -> int:
     import time
 
+    from tiltbench.executor import make_executor
     from tiltbench.training.distill import TrainConfig, distill
 
     t0 = time.perf_counter()
     cfg = TrainConfig(epochs=args.epochs, seed=args.seed,
                       hidden=tuple(int(h) for h in args.hidden.split(",")))
-    path = distill(args.vehicle, args.samples, args.rounds, args.out, seed=args.seed,
-                   jobs=args.jobs, config=cfg, progress=not args.quiet, size=args.size)
+    with make_executor(args.backend, args.jobs, args.address) as ex:
+        path = distill(args.vehicle, args.samples, args.rounds, args.out, seed=args.seed,
+                       jobs=args.jobs, config=cfg, progress=not args.quiet, size=args.size,
+                       executor=ex)
     print(f"model written to {path} in {time.perf_counter() - t0:.0f} s")
     return 0
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from tiltbench.training.sweep import run_sweep
+
+    doc = run_sweep(args.grid, args.out, backend=args.backend, jobs=args.jobs,
+                    address=args.address, progress=not args.quiet, fresh=args.fresh)
+    failed = [c for c in doc["cells"] if c["error"]]
+    print(f"{len(doc['cells'])} cells ({doc['trained']} trained now, {len(failed)} failed) in "
+          f"{doc['wall_s']:.0f} s; report in {args.out}/report.md")
+    for c in doc["cells"]:
+        print(f"  {c['cell']:<60} " + (f"error: {c['error']}" if c["error"] else
+              f"return {c['agent_mean_return']:10.4g}  tracking {c['agent_tracking_mse']:.4g}"))
+    return 1 if failed else 0
+
+
+def _executor_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--backend", default="local", choices=["local", "ray"],
+                   help="local: processes on this machine; ray: Ray tasks (pip install "
+                   "'tiltbench[cluster]')")
+    p.add_argument("--address", default=None,
+                   help="Ray cluster to join, host:port of its head (default RAY_ADDRESS; "
+                   "neither: a private Ray instance with --jobs CPUs)")
+    p.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1),
+                   help="local worker processes, or the CPUs of a private Ray instance")
 
 
 def _cmd_export_c(args: argparse.Namespace) -> int:
@@ -152,8 +181,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--size", default="full", choices=["full", "tiny"],
                    help="tiny: a few seconds of each scenario (a quick check)")
     p.add_argument("--out", default="bench-results", help="output folder")
-    p.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1),
-                   help="worker processes")
+    _executor_args(p)
+    p.add_argument("--fresh", action="store_true", help="discard the finished runs an "
+                   "interrupted benchmark left in --out instead of resuming")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     p.add_argument("--policy", nargs="+", help="trained policy folders (tiltbench train --out) "
@@ -207,6 +237,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--resume", help="continue the run in this folder from its last checkpoint")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_train)
+    p = sub.add_parser("sweep", help="train one SB3 agent per cell of a YAML grid (env, action "
+                       "mode, allocator, algorithm, hyperparameters, seeds), one report",
+                       description="See tiltbench/training/sweep.py for the grid format; each "
+                       "cell's folder is what tiltbench train writes.")
+    p.add_argument("grid", help="the sweep YAML file")
+    p.add_argument("--out", default="sweeps/sweep", help="output folder")
+    _executor_args(p)
+    p.add_argument("--fresh", action="store_true",
+                   help="train every cell again (default: only those not finished in --out)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_sweep)
     return parser
 
 
@@ -235,7 +276,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 _EXTRAS = {"torch": "neural", "stable_baselines3": "rl", "tensorboard": "rl",
-           "onnx": "onnx", "onnxruntime": "onnx", "onnxscript": "onnx"}
+           "onnx": "onnx", "onnxruntime": "onnx", "onnxscript": "onnx", "ray": "cluster"}
 """Optional modules and the extra that installs each (pyproject.toml)."""
 
 

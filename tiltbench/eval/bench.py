@@ -2,9 +2,12 @@
 
 A preset lists runs (vehicle × allocator × scenario × seed, :class:`~tiltbench.eval.runs.
 RunSpec`) and studies (the open-loop coupling matrices, the seed 001 §5 local-minimum study).
-Runs go to local worker processes (``jobs``) with a progress bar; a run that fails is reported
-as failed, never dropped. :func:`run_bench` writes ``results.json``, ``report.md`` and the PNG
-plots (:mod:`tiltbench.eval.report`) to the output folder.
+Runs and studies are tasks of an executor (:mod:`tiltbench.executor`: local processes, or Ray
+with ``backend="ray"``) with a progress bar; a run that fails is reported as failed, never
+dropped. Each finished task is kept in ``<out>/.partial/`` until ``results.json`` is written, so
+an interrupted benchmark started again with the same arguments resumes from what finished.
+:func:`run_bench` writes ``results.json``, ``report.md`` and the PNG plots
+(:mod:`tiltbench.eval.report`) to the output folder.
 """
 
 from __future__ import annotations
@@ -12,13 +15,11 @@ from __future__ import annotations
 import os
 import platform
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from tqdm import tqdm
 
 from tiltbench import __version__
 from tiltbench.allocators.neural import shipped_model_path
@@ -36,6 +37,7 @@ from tiltbench.eval.runs import (
     scenario,
     scenario_names,
 )
+from tiltbench.executor import Executor, TaskStore, make_executor
 from tiltbench.vehicles import available_vehicles, get_profile, make_vehicle
 from tiltbench.vehicles.profile import registered_profiles
 
@@ -53,6 +55,8 @@ class Preset:
         local_minima: Run the local-minimum study (seed 001 §5).
         failures: Run the single-actuator failure matrix (:mod:`tiltbench.eval.failures`);
             ``--allocators`` then narrows the matrix and no benchmark runs are flown.
+        local_minima_size: (tests, starts) of the local-minimum study at full size (default
+            :data:`LOCAL_MINIMA_SIZE`).
     """
 
     name: str
@@ -62,6 +66,7 @@ class Preset:
     coupling: bool = True
     local_minima: bool = False
     failures: bool = False
+    local_minima_size: tuple[int, int] | None = None
 
 
 def _profile_presets() -> dict[str, Preset]:
@@ -75,6 +80,10 @@ def _profile_presets() -> dict[str, Preset]:
     out["monte-carlo"] = Preset(
         "monte-carlo", "seed 001 §5: does SQP started at u0 find the best local minimum "
         "(reduced size)", coupling=False, local_minima=True)
+    out["monte-carlo-seed"] = Preset(
+        "monte-carlo-seed", "seed 001 §5 at the seed's scale: 7000 draws x 300 starts "
+        "(about 2.1 million SQP solves; --backend ray for a cluster)", coupling=False,
+        local_minima=True, local_minima_size=(7000, 300))
     out["failures"] = Preset(
         "failures", "each actuator failed, jammed at each limit and at 50 % effectiveness, in "
         "hover: which allocators keep flying, against a multi-start feasibility check",
@@ -104,7 +113,7 @@ def _with_neural(preset: Preset) -> Preset:
         if shipped_model_path(v).exists():
             allocs[v] = (*names, *get_profile(v).allocation.learned)
     return Preset(preset.name, preset.description, allocs, preset.scenarios, preset.coupling,
-                  preset.local_minima, preset.failures)
+                  preset.local_minima, preset.failures, preset.local_minima_size)
 
 
 def plan_runs(preset: str = "all", vehicles: list[str] | None = None,
@@ -188,33 +197,18 @@ def plan_policy_runs(policies: list[str], preset: Preset, scenarios: list[str] |
     return out
 
 
-def _run_all(runs: list[RunSpec], jobs: int, progress: bool,
-             policy_runs: list[tuple[RunSpec, str]] | None = None) -> list[dict[str, Any]]:
-    """Execute runs (in ``jobs`` processes when > 1), then policy runs, in the order given."""
-    policy_runs = policy_runs or []
-    results: list[dict[str, Any] | None] = [None] * len(runs)
-    bar = None
-    if progress:
-        bar = tqdm(total=len(runs) + len(policy_runs), desc="benchmark runs", unit="run")
-    if jobs > 1 and len(runs) > 1:
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
-            futures = {pool.submit(execute_run, r): i for i, r in enumerate(runs)}
-            for fut in as_completed(futures):
-                results[futures[fut]] = fut.result()
-                if bar is not None:
-                    bar.update()
-    else:
-        for i, r in enumerate(runs):
-            results[i] = execute_run(r)
-            if bar is not None:
-                bar.update()
-    for spec, folder in policy_runs:
-        results.append(execute_run(spec, policy=folder))
-        if bar is not None:
-            bar.update()
-    if bar is not None:
-        bar.close()
-    return [r for r in results if r is not None]
+def bench_task(spec: RunSpec, policy: str | None = None) -> dict[str, Any]:
+    """One benchmark run as an executor task (:func:`~tiltbench.eval.runs.execute_run`)."""
+    return execute_run(spec, policy=policy)
+
+
+def _run_all(runs: list[RunSpec], executor: Executor, progress: bool,
+             policy_runs: list[tuple[RunSpec, str]] | None = None,
+             store: TaskStore | None = None) -> list[dict[str, Any]]:
+    """Execute the runs, then the policy runs; the results in the order given."""
+    tasks = [(r, None) for r in runs] + [(spec, folder) for spec, folder in policy_runs or []]
+    return executor.map(bench_task, tasks, desc="benchmark runs", progress=progress,
+                        store=store, unit="run")
 
 
 def _coupling_study(preset: Preset, runs: list[RunSpec]) -> dict[str, dict[str, Any]]:
@@ -229,14 +223,22 @@ def _coupling_study(preset: Preset, runs: list[RunSpec]) -> dict[str, dict[str, 
     return out
 
 
-def _local_minima(size: str, progress: bool) -> dict[str, Any]:
+def _local_minima(preset: Preset, size: str, progress: bool, executor: Executor,
+                  store: TaskStore | None) -> dict[str, Any]:
     n_tests, n_starts = LOCAL_MINIMA_SIZE[size]
+    if preset.local_minima_size is not None and size == "full":
+        n_tests, n_starts = preset.local_minima_size
     t0 = time.perf_counter()
     study = local_minimum_study(n_tests, n_starts, seed=0, progress=progress,
-                                vehicle=make_vehicle(LOCAL_MINIMA_VEHICLE))
+                                vehicle=make_vehicle(LOCAL_MINIMA_VEHICLE), executor=executor,
+                                store=store)
     ratio = study.cost_u0 / np.maximum(study.cost_best, 1e-300)
+    feas = study.feasible
     return {"n_tests": n_tests, "n_starts": n_starts,
             "fraction_within_10pct": study.fraction_within(0.10),
+            "n_feasible": int(feas.sum()), "n_infeasible": int((~feas).sum()),
+            "fraction_within_10pct_feasible": study.fraction_within(0.10, feas),
+            "fraction_within_10pct_infeasible": study.fraction_within(0.10, ~feas),
             "seed_fraction_within_10pct": 0.986, "worst_ratio": float(ratio.max()),
             "cost_ratio": ratio.tolist(),
             "displacement_u0": study.displacement_u0.tolist(),
@@ -248,7 +250,9 @@ def run_bench(preset: str = "all", *, vehicles: list[str] | None = None,
               allocators: list[str] | None = None, scenarios: list[str] | None = None,
               seeds: int = 1, size: str = "full", out: str | os.PathLike | None = None,
               jobs: int = 1, progress: bool = True, plots: bool = True,
-              command: str = "", policies: list[str] | None = None) -> dict[str, Any]:
+              command: str = "", policies: list[str] | None = None,
+              backend: str = "local", address: str | None = None,
+              executor: Executor | None = None, fresh: bool = False) -> dict[str, Any]:
     """Run a preset and write its results.
 
     Args:
@@ -260,44 +264,77 @@ def run_bench(preset: str = "all", *, vehicles: list[str] | None = None,
         size: ``"full"`` or ``"tiny"`` (all as :func:`plan_runs`).
         out: Output folder for ``results.json``, ``report.md`` and the plots (None: nothing
             written).
-        jobs: Worker processes for the runs.
+        jobs: Worker processes for the runs (local backend), or the CPUs of a private Ray
+            instance.
         progress: Show progress bars.
         plots: Draw the PNG plots (``out`` needed).
         command: The command line, recorded in the report.
         policies: Trained policy folders (``tiltbench train`` output) flown on their
             vehicle's scenarios of the preset, measured like the allocators.
+        backend: ``"local"`` or ``"ray"`` (:func:`~tiltbench.executor.make_executor`).
+        address: A Ray cluster to join (default ``RAY_ADDRESS``; neither: a private instance).
+        executor: Run the tasks here instead of making one from ``backend``/``jobs``.
+        fresh: Discard the finished tasks of an interrupted earlier run in ``out``.
 
     Returns:
         The ``results.json`` content.
     """
-    if jobs < 1:
+    if not isinstance(jobs, int) or jobs < 1:
         raise ValueError("jobs: need at least 1")
     p, runs = plan_runs(preset, vehicles, allocators, scenarios, seeds, size)
     policy_runs = plan_policy_runs(policies or [], p, scenarios, seeds, size)
-    t0 = time.perf_counter()
-    results = _run_all(runs, jobs, progress, policy_runs)
-    series = [r.pop("series") for r in results]
-    doc: dict[str, Any] = {
-        "preset": p.name, "version": __version__, "size": size, "seeds": seeds,
-        "command": command, "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-        "machine": {"platform": platform.platform(), "python": platform.python_version(),
-                    "cpus": os.cpu_count(), "jobs": jobs},
-        "runs": results,
-    }
-    if p.coupling and runs:
-        doc["coupling"] = _coupling_study(p, runs)
-    if p.local_minima and (not vehicles or LOCAL_MINIMA_VEHICLE in vehicles):
-        doc["local_minima"] = _local_minima(size, progress)
-    if p.failures:
-        doc["failures"] = failure_matrix(vehicles or available_vehicles(), size, jobs, progress,
-                                         allocators)
-    doc["wall_s"] = time.perf_counter() - t0
+    store = None
+    if out is not None:
+        store = TaskStore(Path(out) / ".partial")
+        if fresh:
+            store.clear()
+    own = executor is None
+    ex = executor if executor is not None else make_executor(backend, jobs, address)
+    try:
+        t0 = time.perf_counter()
+        results = _run_all(runs, ex, progress, policy_runs, store)
+        series = [r.pop("series") for r in results]
+        doc: dict[str, Any] = {
+            "preset": p.name, "version": __version__, "size": size, "seeds": seeds,
+            "command": command, "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+            "machine": {"platform": platform.platform(), "python": platform.python_version(),
+                        "cpus": os.cpu_count(), "jobs": jobs, "executor": ex.describe()},
+            "runs": results,
+        }
+        if p.coupling and runs:
+            doc["coupling"] = _coupling_study(p, runs)
+        if p.local_minima and (not vehicles or LOCAL_MINIMA_VEHICLE in vehicles):
+            doc["local_minima"] = _local_minima(p, size, progress, ex, store)
+        if p.failures:
+            doc["failures"] = failure_matrix(vehicles or available_vehicles(), size, ex,
+                                             progress, allocators, store=store)
+        doc["wall_s"] = time.perf_counter() - t0
+    finally:
+        if own:
+            ex.close()
     if out is not None:
         folder = Path(out)
         folder.mkdir(parents=True, exist_ok=True)
         atomic_write_json(folder / "results.json", doc, default=_jsonable)
         write_report(doc, series, folder, plots=plots)
+        if store is not None:
+            store.clear()  # finished: the next run with this folder starts afresh
     return doc
+
+
+TIMING_KEYS = ("wall_s", "solve_time_us_median", "solve_time_us_p99")
+"""Fields of a run that measure this machine's clock (they differ between any two runs)."""
+
+
+def without_timings(run: dict[str, Any]) -> dict[str, Any]:
+    """A run of ``results.json`` without :data:`TIMING_KEYS`.
+
+    What remains must agree across backends, machines and repetitions.
+    """
+    out = {k: v for k, v in run.items() if k not in TIMING_KEYS}
+    if isinstance(out.get("metrics"), dict):
+        out["metrics"] = {k: v for k, v in out["metrics"].items() if k not in TIMING_KEYS}
+    return out
 
 
 def _jsonable(obj: Any) -> Any:

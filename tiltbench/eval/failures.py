@@ -27,15 +27,14 @@ flying for the run's duration shows the check is static (the loop may hold on fo
 from __future__ import annotations
 
 from collections import Counter
-from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
 import numpy as np
-from tqdm import tqdm
 
 from tiltbench.allocators import available_allocators, make_allocator
 from tiltbench.eval import metrics
 from tiltbench.eval.runs import RunSpec, build_allocator, fly, scenario, scenario_names
+from tiltbench.executor import Executor, LocalExecutor, TaskStore
 from tiltbench.vehicles import get_profile, make_vehicle
 from tiltbench.vehicles.scenario import Scenario
 
@@ -156,10 +155,18 @@ def matrix_allocators(vehicle: str) -> list[str]:
     return [a for a in available_allocators(vehicle) if a not in learned]
 
 
-def failure_matrix(vehicles: list[str], size: str = "full", jobs: int = 1,
-                   progress: bool = True, allocators: list[str] | None = None
-                   ) -> dict[str, Any]:
+def failure_matrix(vehicles: list[str], size: str = "full", jobs: int | Executor = 1,
+                   progress: bool = True, allocators: list[str] | None = None,
+                   store: TaskStore | None = None) -> dict[str, Any]:
     """The whole study for ``vehicles`` (see the module docstring).
+
+    Args:
+        vehicles: Vehicle names.
+        size: ``"full"`` or ``"tiny"``.
+        jobs: Local worker processes, or the executor to run the tasks on.
+        progress: Progress bars.
+        allocators: Narrow the matrix to these allocators.
+        store: Keep finished tasks here (an interrupted study resumes).
 
     Returns:
         ``{vehicle: {"allocators": [...], "rows": [{"actuator", "name", "case",
@@ -182,23 +189,17 @@ def failure_matrix(vehicles: list[str], size: str = "full", jobs: int = 1,
             out[v]["rows"].append(row)
             rows.append((v, row))
             tasks += [(v, a, case, j, size) for a in allocs]
-    bar = tqdm(total=len(rows) + len(tasks), desc="failure matrix", unit="task",
-               disable=not progress)
-    for v, row in rows:
-        row.update(hover_feasible(v, row["case"], row["actuator"], STARTS[size]))
-        bar.update()
+    ex = jobs if isinstance(jobs, Executor) else LocalExecutor(jobs)
+    checks = ex.map(hover_feasible, [(v, row["case"], row["actuator"], STARTS[size])
+                                     for v, row in rows],
+                    desc="failure matrix: feasibility", progress=progress, store=store)
+    for (_, row), check in zip(rows, checks, strict=True):
+        row.update(check)
     index = {(v, r["actuator"], r["case"]): r for v, r in rows}
-    if jobs > 1:
-        with ProcessPoolExecutor(jobs) as pool:
-            results = pool.map(_one, tasks, chunksize=4)
-            for task, res in zip(tasks, results, strict=True):
-                index[task[0], task[3], task[2]]["runs"][task[1]] = res
-                bar.update()
-    else:
-        for task in tasks:
-            index[task[0], task[3], task[2]]["runs"][task[1]] = _one(task)
-            bar.update()
-    bar.close()
+    results = ex.map(_one, [(t,) for t in tasks], desc="failure matrix: flights",
+                     progress=progress, store=store)
+    for task, res in zip(tasks, results, strict=True):
+        index[task[0], task[3], task[2]]["runs"][task[1]] = res
     for v in out:
         rs = [r for r in out[v]["rows"] if r["case"] != "none"]
         out[v]["summary"] = {

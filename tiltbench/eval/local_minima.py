@@ -11,12 +11,13 @@ and 16). The seed reports that the ``u0`` start is within 10 % of the best cost 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
-from tqdm import tqdm
 
 from tiltbench.allocators import make_allocator
 from tiltbench.allocators.sqp import SQPAllocator
+from tiltbench.executor import Executor, LocalExecutor, TaskStore
 from tiltbench.vehicles import get_profile, make_vehicle
 from tiltbench.vehicles.base import Vehicle
 
@@ -36,6 +37,9 @@ class LocalMinimaStudy:
         residual_u0: Residual norm of the ``u0`` solution minus the minimum residual norm.
         residual_arbitrary: Same for the first random start.
         residual_max: Largest minus smallest residual norm over the starts.
+        residual_best: Smallest residual norm over the starts.
+        feasible: Some start met the demand within the allocator's residual tolerance
+            (0.1 % of each channel's authority); the others are draws no start can meet.
         displacement_u0: Scaled displacement ``|u_n − u_n0|`` of the ``u0`` solution.
         displacement_arbitrary: Same for the first random start.
         displacement_min_residual: Same for the minimum-residual solution.
@@ -48,20 +52,37 @@ class LocalMinimaStudy:
     residual_u0: np.ndarray
     residual_arbitrary: np.ndarray
     residual_max: np.ndarray
+    residual_best: np.ndarray
+    feasible: np.ndarray
     displacement_u0: np.ndarray
     displacement_arbitrary: np.ndarray
     displacement_min_residual: np.ndarray
 
-    def fraction_within(self, rel: float = 0.10) -> float:
-        """Share of tests whose ``u0`` cost is within ``rel`` of the best cost."""
-        ok = self.cost_u0 <= (1.0 + rel) * self.cost_best + 1e-15
-        return float(np.mean(ok))
+    def within(self, rel: float = 0.10) -> np.ndarray:
+        """Per test: the ``u0`` cost is within ``rel`` of the best cost, ``(n_tests,)``."""
+        return self.cost_u0 <= (1.0 + rel) * self.cost_best + 1e-15
+
+    def fraction_within(self, rel: float = 0.10, subset: np.ndarray | None = None) -> float:
+        """Share of tests whose ``u0`` cost is within ``rel`` of the best cost.
+
+        Of ``subset`` (a boolean mask) when given; NaN for an empty subset.
+        """
+        ok = self.within(rel)
+        if subset is not None:
+            ok = ok[np.asarray(subset, bool)]
+        return float(np.mean(ok)) if ok.size else float("nan")
 
 
 def local_minimum_study(n_tests: int = 100, n_starts: int = 30, seed: int = 0,
                         progress: bool = False, vehicle: Vehicle | None = None,
+                        executor: Executor | None = None, chunk: int = 10,
+                        store: TaskStore | None = None,
                         **sqp_options: object) -> LocalMinimaStudy:
     """Run the study of seed 001 §5 at a chosen size.
+
+    The draws come from ``default_rng(seed)``; the random starts of test ``i`` from
+    ``default_rng([seed, i])``, so the tests split into independent tasks of ``chunk`` tests
+    and the result does not depend on where or in which order they ran.
 
     Args:
         n_tests: Random (state, actuators, demand) draws (the seed: 7000).
@@ -70,30 +91,63 @@ def local_minimum_study(n_tests: int = 100, n_starts: int = 30, seed: int = 0,
         progress: Show a progress bar.
         vehicle: The vehicle (default the Gen-2 quad-plane of the seed); its profile's sampler
             draws the tests.
+        executor: Where the tasks run (default: this process).
+        chunk: Tests per task.
+        store: Keep finished tasks here (an interrupted study resumes).
         **sqp_options: Options for the ``sqp`` allocator.
     """
+    if n_tests < 1 or n_starts < 1 or chunk < 1:
+        raise ValueError("n_tests, n_starts, chunk: must be positive")
     veh = vehicle or make_vehicle(LOCAL_MINIMA_VEHICLE)
-    rng = np.random.default_rng(seed)
-    alloc = make_allocator("sqp", veh, **sqp_options)
-    if not isinstance(alloc, SQPAllocator):
-        raise TypeError("sqp: the registry's 'sqp' is not the SQP allocator")
     sampling = get_profile(veh).sampling
     if sampling is None:
         raise ValueError(f"vehicle: the {veh.name} profile has no sampling ranges")
-    x, u0, v = sampling.sample(veh, rng, n_tests)
+    x, u0, v = sampling.sample(veh, np.random.default_rng(seed), n_tests)
+    tasks = [(veh, dict(sqp_options), x[a:a + chunk], u0[a:a + chunk], v[a:a + chunk],
+              seed, a, n_starts) for a in range(0, n_tests, chunk)]
+    ex = executor or LocalExecutor(1)
+    parts = ex.map(study_chunk, tasks, desc="local-minimum study", progress=progress,
+                   store=store)
+    out = {k: np.concatenate([p[k] for p in parts]) for k in LocalMinimaStudy.__dataclass_fields__}
+    return LocalMinimaStudy(**out)
+
+
+def study_chunk(veh: Vehicle, sqp_options: dict[str, Any], x: np.ndarray, u0: np.ndarray,
+                v: np.ndarray, seed: int, first: int, n_starts: int) -> dict[str, np.ndarray]:
+    """The study's measures for tests ``first … first + len(x) − 1`` (one executor task).
+
+    Args:
+        veh: The vehicle.
+        sqp_options: Options of the ``sqp`` allocator.
+        x: States of these tests, ``(m, n_x)``.
+        u0: Current actuators, ``(m, n_u)``.
+        v: Demands, ``(m, n_v)``.
+        seed: The study's seed (test ``i`` starts from ``default_rng([seed, i])``).
+        first: Index of the first of these tests in the study.
+        n_starts: Random starts per test.
+
+    Returns:
+        Each :class:`LocalMinimaStudy` field for these tests, ``(m,)``.
+    """
+    alloc = make_allocator("sqp", veh, **sqp_options)
+    if not isinstance(alloc, SQPAllocator):
+        raise TypeError("sqp: the registry's 'sqp' is not the SQP allocator")
     g = alloc.scale
-    out = {k: np.empty(n_tests) for k in LocalMinimaStudy.__dataclass_fields__}
-    iterator = range(n_tests)
-    if progress:
-        iterator = tqdm(iterator, desc="local-minimum study", unit="test")
-    for i in iterator:
-        starts = rng.uniform(veh.lower, veh.upper, size=(n_starts, veh.n_u))
-        sols, costs, resid = [], [], []
+    tol = alloc.residual_tolerance()
+    n = len(x)
+    out = {k: np.empty(n, dtype=bool if k == "feasible" else float)
+           for k in LocalMinimaStudy.__dataclass_fields__}
+    for i in range(n):
+        starts = np.random.default_rng([seed, first + i]).uniform(
+            veh.lower, veh.upper, size=(n_starts, veh.n_u))
+        sols, costs, resid, met = [], [], [], []
         for start in [u0[i], *starts]:
             u, c, _ = alloc.solve_from(v[i], x[i], u0[i], start)
+            r = veh.pseudo_control(x[i], u) - v[i]
             sols.append(u)
             costs.append(c)
-            resid.append(np.linalg.norm(veh.pseudo_control(x[i], u) - v[i]))
+            resid.append(np.linalg.norm(r))
+            met.append(bool(np.all(np.abs(r) <= tol)))
         costs_a, resid_a = np.array(costs), np.array(resid)
         disp = np.array([np.linalg.norm((s - u0[i]) / g) for s in sols])
         r_min = resid_a.min()
@@ -104,7 +158,9 @@ def local_minimum_study(n_tests: int = 100, n_starts: int = 30, seed: int = 0,
         out["residual_u0"][i] = resid_a[0] - r_min
         out["residual_arbitrary"][i] = resid_a[1] - r_min
         out["residual_max"][i] = resid_a.max() - r_min
+        out["residual_best"][i] = r_min
+        out["feasible"][i] = any(met)
         out["displacement_u0"][i] = disp[0]
         out["displacement_arbitrary"][i] = disp[1]
         out["displacement_min_residual"][i] = disp[int(np.argmin(resid_a))]
-    return LocalMinimaStudy(**out)
+    return out

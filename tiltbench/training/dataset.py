@@ -8,9 +8,11 @@ nothing is dropped.
 
 Generation is split in fixed chunks, each drawn from ``default_rng([seed, chunk])`` and
 labelled by a fresh teacher with its warm-start memory reset before every sample, so a chunk's
-content does not depend on which process made it or when. Chunks are written atomically to a
-work folder; an interrupted generation resumes by skipping the chunks already there, and the
-assembled file is identical to an uninterrupted run (same content hash).
+content does not depend on which process or machine made it or when. Chunks are executor tasks
+(:mod:`tiltbench.executor`: local processes or Ray); each returns its arrays and the calling
+process writes them atomically to a work folder, so a cluster needs no shared file system. An
+interrupted generation resumes by skipping the chunks already there, and the assembled file is
+identical to an uninterrupted run and to one labelled on another backend (same content hash).
 """
 
 from __future__ import annotations
@@ -19,17 +21,16 @@ import hashlib
 import json
 import os
 import zipfile
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from tqdm import tqdm
 
 from tiltbench.allocators import make_allocator
 from tiltbench.allocators.problem import build_problems
 from tiltbench.artefacts import atomic_write_with
+from tiltbench.executor import Executor, LocalExecutor
 from tiltbench.training.sampling import features, ranges, sample
 from tiltbench.vehicles import make_vehicle
 from tiltbench.vehicles.base import Vehicle
@@ -168,14 +169,32 @@ def label(vehicle: Vehicle, x: np.ndarray, u0: np.ndarray, target: np.ndarray,
     return out
 
 
-def _make_chunk(vehicle_name: str, seed: int, index: int, size: int,
-                teacher_options: dict[str, Any], path: str) -> str:
+def label_on(executor: Executor | None, vehicle: Vehicle, x: np.ndarray, u0: np.ndarray,
+             target: np.ndarray, teacher_options: dict[str, Any] | None = None,
+             chunk: int = 500) -> dict[str, np.ndarray]:
+    """:func:`label` split into tasks of ``chunk`` samples on an executor (None: here).
+
+    The same arrays as one :func:`label` call: the teacher is reset before every sample.
+    """
+    if executor is None or len(x) <= chunk:
+        return label(vehicle, x, u0, target, teacher_options)
+    tasks = [(vehicle, x[a:a + chunk], u0[a:a + chunk], target[a:a + chunk], teacher_options)
+             for a in range(0, len(x), chunk)]
+    parts = executor.map(label, tasks)
+    return {k: np.concatenate([p[k] for p in parts]) for k in ARRAYS}
+
+
+def label_chunk(vehicle_name: str, seed: int, index: int, size: int,
+                teacher_options: dict[str, Any]) -> dict[str, np.ndarray]:
+    """Draw chunk ``index`` from ``default_rng([seed, index])`` and label it (an executor task).
+
+    Returns:
+        The :data:`ARRAYS` of the chunk's ``size`` samples.
+    """
     vehicle = make_vehicle(vehicle_name)
     rng = np.random.default_rng([seed, index])
     x, u0, v = sample(vehicle, rng, size)
-    arrs = label(vehicle, x, u0, v, teacher_options)
-    atomic_write_with(path, lambda tmp: np.savez(tmp, **arrs))
-    return path
+    return label(vehicle, x, u0, v, teacher_options)
 
 
 def _chunk_ok(path: Path) -> bool:
@@ -189,7 +208,7 @@ def _chunk_ok(path: Path) -> bool:
 def generate(vehicle_name: str, n_samples: int, seed: int = 0, *,
              workdir: str | os.PathLike, chunk_size: int = 500, jobs: int = 1,
              teacher_options: dict[str, Any] | None = None, progress: bool = False,
-             max_chunks: int | None = None) -> Dataset:
+             max_chunks: int | None = None, executor: Executor | None = None) -> Dataset:
     """Generate (or resume) a teacher-labelled dataset.
 
     Args:
@@ -198,11 +217,12 @@ def generate(vehicle_name: str, n_samples: int, seed: int = 0, *,
         seed: Seed of the sampling.
         workdir: Folder for the chunks (resumable); the assembled dataset is returned.
         chunk_size: Samples per chunk.
-        jobs: Worker processes.
+        jobs: Local worker processes (when no ``executor`` is given).
         teacher_options: Options for the ``sqp`` teacher.
         progress: Show a progress bar.
         max_chunks: Make at most this many new chunks, then stop (raises ``InterruptedError``;
             used to test resumption).
+        executor: Where the chunks are labelled (default local processes, ``jobs``).
 
     Returns:
         The dataset, with metadata (vehicle, parameter hash, ranges, teacher options, seed,
@@ -225,23 +245,15 @@ def generate(vehicle_name: str, n_samples: int, seed: int = 0, *,
     interrupted = max_chunks is not None and len(todo) > max_chunks
     if interrupted:
         todo = todo[:max_chunks]
-    bar = None
-    if progress:
-        bar = tqdm(total=n_chunks, initial=n_chunks - len(todo), desc=f"labelling {vehicle_name}",
-                   unit="chunk")
-    args = [(vehicle_name, seed, i, chunk_size, opts, str(paths[i])) for i in todo]
-    if jobs > 1 and len(args) > 1:
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
-            for _ in pool.map(_make_chunk, *zip(*args, strict=True)):
-                if bar is not None:
-                    bar.update()
-    else:
-        for a in args:
-            _make_chunk(*a)
-            if bar is not None:
-                bar.update()
-    if bar is not None:
-        bar.close()
+    ex = executor if executor is not None else LocalExecutor(jobs)
+
+    def write(k: int, arrs: dict[str, np.ndarray]) -> None:
+        # each chunk is written as soon as it is back: an interruption loses only the
+        # chunks in flight
+        atomic_write_with(paths[todo[k]], lambda tmp: np.savez(tmp, **arrs))
+
+    ex.map(label_chunk, [(vehicle_name, seed, i, chunk_size, opts) for i in todo],
+           desc=f"labelling {vehicle_name}", progress=progress, unit="chunk", on_result=write)
     if interrupted:
         raise InterruptedError(f"stopped after {max_chunks} new chunks; run again to resume")
     parts = []

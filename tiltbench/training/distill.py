@@ -34,7 +34,8 @@ from tiltbench.allocators.base import held_actuators
 from tiltbench.allocators.neural import CLIP, FORMAT
 from tiltbench.artefacts import write_file_set
 from tiltbench.eval.runs import RunSpec, fly, scenario_names
-from tiltbench.training.dataset import Dataset, generate, label
+from tiltbench.executor import Executor
+from tiltbench.training.dataset import Dataset, generate, label_on
 from tiltbench.vehicles import make_vehicle
 from tiltbench.vehicles.base import Vehicle
 
@@ -321,7 +322,7 @@ def dagger_states(runtime_path: Path, vehicle_name: str, size: str = "full",
 def distill(vehicle_name: str, n_samples: int, rounds: int, out: str | Path, *,
             seed: int = 0, jobs: int = 1, config: TrainConfig | None = None,
             progress: bool = True, size: str = "full", workdir: str | Path | None = None,
-            dagger_every: int = 10) -> Path:
+            dagger_every: int = 10, executor: Executor | None = None) -> Path:
     """The whole pipeline: label, train, DAgger ``rounds`` times, export.
 
     Args:
@@ -332,12 +333,14 @@ def distill(vehicle_name: str, n_samples: int, rounds: int, out: str | Path, *,
             ``.onnx`` when ONNX export is available); the data goes to
             ``out/work/dataset_VEHICLE.npz`` and the chunks to ``out/work/chunks``.
         seed: Sampling and training seed.
-        jobs: Worker processes for labelling.
+        jobs: Worker processes for labelling (when no ``executor`` is given).
         config: Training settings.
         progress: Progress bars.
         size: Scenario size for the DAgger flights.
         workdir: Chunk folder (default ``out/work/chunks``), reused to resume.
         dagger_every: Keep one visited problem in this many control steps.
+        executor: Where the teacher labels (:mod:`tiltbench.executor`; default local
+            processes, ``jobs``).
 
     Returns:
         The model's ``.json`` path.
@@ -345,7 +348,8 @@ def distill(vehicle_name: str, n_samples: int, rounds: int, out: str | Path, *,
     out = Path(out)
     cfg = config or TrainConfig(seed=seed)
     ds = generate(vehicle_name, n_samples, seed, workdir=workdir or out / "work" / "chunks",
-                  jobs=jobs, teacher_options=TEACHER_OPTIONS, progress=progress)
+                  jobs=jobs, teacher_options=TEACHER_OPTIONS, progress=progress,
+                  executor=executor)
     vehicle = make_vehicle(vehicle_name)
     result = train(ds, cfg, progress=progress)
     model = export(result.net, ds, out / f"neural_{vehicle_name}")
@@ -353,7 +357,7 @@ def distill(vehicle_name: str, n_samples: int, rounds: int, out: str | Path, *,
             "val_loss": min(result.history["val"]), "seconds": result.seconds}]
     for r in range(1, rounds + 1):
         x, u0, tgt = dagger_states(model, vehicle_name, size, dagger_every)
-        extra = Dataset(**label(vehicle, x, u0, tgt, TEACHER_OPTIONS), meta={})
+        extra = Dataset(**label_on(executor, vehicle, x, u0, tgt, TEACHER_OPTIONS), meta={})
         ds = ds.concat(extra)
         result = train(ds, TrainConfig(**{**cfg.__dict__, "lr": cfg.lr / 3}),
                        net=result.net, progress=progress)
