@@ -1,7 +1,7 @@
 """Fuzz the allocator and environment contracts by the million; print counts by outcome.
 
     python benchmarks/fuzz.py --calls 1000000 [--steps N] [--jobs K] [--seed S]
-                              [--out FILE.json]
+                              [--backend local|ray] [--address HOST:PORT] [--out FILE.json]
 
 ``--calls`` random ``allocate`` calls spread evenly over every registered (vehicle,
 allocator) pair (:func:`tiltbench.eval.fuzz.random_problem`: demands from 1e-4 to 100 times a
@@ -18,12 +18,11 @@ import argparse
 import json
 import time
 from collections import Counter
-from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
-from tqdm import tqdm
 
 from tiltbench.eval import fuzz
+from tiltbench.executor import make_executor
 
 
 def _alloc_chunk(args: tuple[int, int, int]) -> dict:
@@ -72,7 +71,10 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--calls", type=int, default=100_000, help="allocator calls")
     ap.add_argument("--steps", type=int, default=None, help="env steps (default: --calls)")
-    ap.add_argument("--jobs", type=int, default=2, help="worker processes")
+    ap.add_argument("--jobs", type=int, default=2,
+                    help="worker processes (or CPUs of a private Ray instance)")
+    ap.add_argument("--backend", default="local", choices=["local", "ray"])
+    ap.add_argument("--address", default=None, help="Ray cluster to join")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", default=None, help="write the counts as JSON here")
     a = ap.parse_args()
@@ -84,24 +86,31 @@ def main() -> None:
     env_counts: Counter = Counter()
     examples: dict[str, list] = {}
     flown = 0
-    with ProcessPoolExecutor(a.jobs) as pool:
+    with make_executor(a.backend, a.jobs, a.address) as ex:
         jobs = [(a.seed, s, min(chunk, a.calls - s)) for s in range(0, a.calls, chunk)]
-        for r in tqdm(pool.map(_alloc_chunk, jobs), total=len(jobs), desc="allocate calls",
-                      unit="chunk"):
+
+        def add_calls(_: int, r: dict) -> None:
             alloc_counts.update(r["counts"])
             status_counts.update(r["statuses"])
-            for key, ex in r["examples"].items():
-                examples.setdefault(f"allocate:{key}", []).extend(ex[:5])
+            for key, e in r["examples"].items():
+                examples.setdefault(f"allocate:{key}", []).extend(e[:5])
+
+        ex.map(_alloc_chunk, jobs, desc="allocate calls", progress=True, unit="chunk",
+               on_result=add_calls)
         t_alloc = time.perf_counter() - t0
         env_chunk = 5000
         jobs = [(a.seed, 10_000_000 * i, min(env_chunk, steps - s))
                 for i, s in enumerate(range(0, steps, env_chunk))]
-        for r in tqdm(pool.map(_env_chunk, jobs), total=len(jobs), desc="env steps",
-                      unit="chunk"):
+
+        def add_steps(_: int, r: dict) -> None:
+            nonlocal flown
             env_counts.update(r["counts"])
             flown += r["steps"]
-            for key, ex in r["examples"].items():
-                examples.setdefault(f"env:{key}", []).extend(ex[:5])
+            for key, e in r["examples"].items():
+                examples.setdefault(f"env:{key}", []).extend(e[:5])
+
+        ex.map(_env_chunk, jobs, desc="env steps", progress=True, unit="chunk",
+               on_result=add_steps)
     doc = {"calls": a.calls, "env_steps": flown, "seed": a.seed,
            "allocate": dict(sorted(alloc_counts.items())),
            "statuses": dict(sorted(status_counts.items())),

@@ -54,14 +54,21 @@ def test_failure_preset_writes_the_matrix(tmp_path):
     assert base["case"] == "none" and base["feasible"]
     assert all(base["runs"][a]["flies"] for a in ("wls", "sqp"))  # the hover without a fault
     assert len(rows) == 4 * len(CASES)
+    assert fm["manoeuvre"] == "pitch_steps"
+    assert all(base["manoeuvre_runs"][a]["flies"] for a in ("wls", "sqp"))
     for r in rows:
         for a in ("wls", "sqp"):
-            run = r["runs"][a]
-            assert run["error"] is None and isinstance(run["flies"], bool)
+            for key in ("runs", "manoeuvre_runs"):
+                run = r[key][a]
+                assert run["error"] is None and isinstance(run["flies"], bool)
+                if not r["feasible"]:
+                    assert not run["flies"]  # nothing flies what the check says is lost
             if r["case"] == "loss50":
-                assert run["flies"]  # half a rotor's effectiveness is flown through
-            if not r["feasible"]:
-                assert not run["flies"]  # nothing holds a hover the check says is lost
+                assert r["runs"][a]["flies"]  # half a rotor's effectiveness is flown through
+    summ = fm["summary_manoeuvre"]["wls"]
+    assert summ["feasible_kept"] == sum(r["feasible"] and r["manoeuvre_runs"]["wls"]["flies"]
+                                        for r in rows)
     report = (tmp_path / "report.md").read_text()
     assert "## Single-actuator failures" in report and "stuck_upper" in report
+    assert "### pvtol (pitch_steps" in report
     assert "## Every run" not in report  # the preset flies no benchmark runs

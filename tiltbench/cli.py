@@ -66,7 +66,9 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     if "local_minima" in doc:
         lm = doc["local_minima"]
         print(f"  local minima: u0 within 10 % of best in "
-              f"{100 * lm['fraction_within_10pct']:.1f} % of {lm['n_tests']} tests")
+              f"{100 * lm['fraction_within_10pct']:.1f} % of {lm['n_tests']} tests "
+              f"({lm['n_feasible']} feasible: "
+              f"{100 * lm['fraction_within_10pct_feasible']:.1f} %)")
     return 0
 
 
@@ -196,7 +198,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--rounds", type=int, default=1, help="DAgger rounds after the first fit")
     p.add_argument("--out", default="distilled", help="output folder (tiltbench/data "
                    "rebuilds the shipped model)")
-    p.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1))
+    _executor_args(p)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--epochs", type=int, default=200, help="epoch cap (early stopping)")
     p.add_argument("--hidden", default="128,128", help="hidden layer widths")

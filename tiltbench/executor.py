@@ -124,7 +124,11 @@ class Executor(ABC):
 
 
 class LocalExecutor(Executor):
-    """A process pool on this machine (``jobs = 1``: in this process, no pool)."""
+    """A process pool on this machine (``jobs = 1``: in this process, no pool).
+
+    The pool starts on the first call with more than one task and is kept until
+    :meth:`close`, so later calls reuse warm workers (their compiled kernels loaded).
+    """
 
     backend = "local"
 
@@ -133,6 +137,7 @@ class LocalExecutor(Executor):
             raise ValueError(f"jobs: need a positive integer, got {jobs!r}")
         self.cpus = jobs
         self.max_retries = max_retries
+        self._pool: ProcessPoolExecutor | None = None
 
     def _run(self, fn: Callable[..., Any], tasks: list[tuple]) -> Iterator[tuple[int, Any]]:
         if self.cpus == 1 or len(tasks) <= 1:
@@ -141,21 +146,33 @@ class LocalExecutor(Executor):
             return
         pending = set(range(len(tasks)))
         for attempt in range(self.max_retries + 1):
+            if self._pool is None:
+                self._pool = ProcessPoolExecutor(max_workers=self.cpus)
             try:
-                with ProcessPoolExecutor(max_workers=self.cpus) as pool:
-                    futures = {pool.submit(fn, *tasks[i]): i for i in sorted(pending)}
-                    waiting = set(futures)
+                futures = {self._pool.submit(fn, *tasks[i]): i for i in sorted(pending)}
+                waiting = set(futures)
+                try:
                     while waiting:
                         done, waiting = wait(waiting, return_when=FIRST_COMPLETED)
                         for fut in done:
                             res = fut.result()  # a task's own exception propagates
                             pending.discard(futures[fut])
                             yield futures[fut], res
+                finally:
+                    for fut in waiting:  # an error or an interruption: drop the rest
+                        fut.cancel()
                 return
             except BrokenProcessPool:
+                # a worker died (killed, out of memory): a fresh pool runs what did not finish
+                self._pool.shutdown(wait=False, cancel_futures=True)
+                self._pool = None
                 if attempt == self.max_retries:
                     raise
-                # a worker died (killed, out of memory): run what did not finish again
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
 
 
 class RayExecutor(Executor):

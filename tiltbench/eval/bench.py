@@ -86,7 +86,8 @@ def _profile_presets() -> dict[str, Preset]:
         local_minima=True, local_minima_size=(7000, 300))
     out["failures"] = Preset(
         "failures", "each actuator failed, jammed at each limit and at 50 % effectiveness, in "
-        "hover: which allocators keep flying, against a multi-start feasibility check",
+        "hover and in the seed's manoeuvre: which allocators keep flying, against a "
+        "multi-start feasibility check",
         coupling=False, failures=True)
     out["all"] = Preset(
         "all", "every preset above (the default)",

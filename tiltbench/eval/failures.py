@@ -14,11 +14,15 @@ lower or upper position limit, 50 % effectiveness) the study asks two questions:
    :meth:`~tiltbench.allocators.base.Allocator.residual_tolerance` from some start. Loss of
    effectiveness changes how fast, not where, the actuator gets: it is feasible exactly when
    the nominal hover is.
-2. **Does each allocator keep flying?** The vehicle's classical loop flies a hover (every
-   reference held at the value its first benchmark scenario starts from) with the fault from
-   ``FAULT_TIME`` on, told to the allocator; "flies" = stays in the envelope and within the
-   profile's tracking bounds (:func:`tiltbench.eval.metrics.success`). The statuses the
-   allocator reported after the fault are counted.
+2. **Does each allocator keep flying?** The vehicle's classical loop flies, with the fault
+   from ``FAULT_TIME`` on, told to the allocator, each of :data:`PHASES`: a hover (every
+   reference held at the value its first benchmark scenario starts from) and that first
+   scenario itself, the seed's manoeuvre (the PVTOL's pitch steps, the quad-plane's §4.4
+   manoeuvre, the tiltrotor's transition, the quadrotor's altitude step). "Flies" = stays in
+   the envelope and within the profile's tracking bounds
+   (:func:`tiltbench.eval.metrics.success`). The statuses the allocator reported after the
+   fault are counted. The feasibility check is the hover's: a manoeuvre asks for more, so an
+   allocator that loses a feasible case there may have met a demand no allocator can.
 
 An allocator that loses a feasible case is a finding; one that keeps an infeasible one
 flying for the run's duration shows the check is static (the loop may hold on for seconds).
@@ -42,7 +46,10 @@ CASES = ("failed", "stuck_lower", "stuck_upper", "loss50")
 """The fault cases per actuator."""
 
 FAULT_TIME = 0.5
-"""Fault onset in the hover [s]."""
+"""Fault onset in the hover and the manoeuvre [s]."""
+
+PHASES = ("hover", "manoeuvre")
+"""Flights of each fault case: the hover and the vehicle's first benchmark scenario."""
 
 HOVER_SECONDS = {"full": 8.0, "tiny": 2.0}
 """Hover length per benchmark size [s]."""
@@ -129,16 +136,17 @@ def hover_feasible(vehicle_name: str, case: str, actuator: int, starts: int,
             "starts": starts + 2}
 
 
-def _one(args: tuple[str, str, str, int, str]) -> dict[str, Any]:
-    """Fly one allocator through one fault case (a worker task)."""
-    vehicle_name, allocator, case, actuator, size = args
+def _one(args: tuple[str, str, str, int, str, str]) -> dict[str, Any]:
+    """Fly one allocator through one fault case in one phase (a worker task)."""
+    vehicle_name, allocator, case, actuator, size, phase = args
     veh = make_vehicle(vehicle_name)
     spec = RunSpec(vehicle_name, allocator, scenario_names(vehicle_name)[0], 0, size)
     out: dict[str, Any] = {"allocator": allocator, "error": None}
     try:
         log = fly(spec, build_allocator(allocator, veh), fault=fault_spec(case, actuator),
-                  scenario_override=hover(vehicle_name, size))
-        bounds = get_profile(veh).flight.bounds("full")  # a hover: held, not compressed
+                  scenario_override=hover(vehicle_name, size) if phase == "hover" else None)
+        # a hover is held, not compressed: its bounds are the full size's
+        bounds = get_profile(veh).flight.bounds("full" if phase == "hover" else size)
         out["flies"] = bool(metrics.success(log, bounds))
         out["terminated"] = bool(log.terminated)
         after = log.t >= FAULT_TIME
@@ -169,10 +177,11 @@ def failure_matrix(vehicles: list[str], size: str = "full", jobs: int | Executor
         store: Keep finished tasks here (an interrupted study resumes).
 
     Returns:
-        ``{vehicle: {"allocators": [...], "rows": [{"actuator", "name", "case",
-        "feasible", "worst_residual", "unmet", "runs": {allocator: {...}}}], "summary"}}``;
-        the first row of each vehicle is the hover without a fault (case ``"none"``), which
-        the summary leaves out.
+        ``{vehicle: {"allocators": [...], "manoeuvre": scenario name, "rows": [{"actuator",
+        "name", "case", "feasible", "worst_residual", "unmet", "runs": {allocator: {...}},
+        "manoeuvre_runs": {allocator: {...}}}], "summary", "summary_manoeuvre"}}`` (``runs``:
+        the hover); the first row of each vehicle is the flight without a fault (case
+        ``"none"``), which the summaries leave out.
     """
     out: dict[str, Any] = {}
     tasks, rows = [], []
@@ -181,31 +190,39 @@ def failure_matrix(vehicles: list[str], size: str = "full", jobs: int | Executor
         allocs = [a for a in (allocators or matrix_allocators(v))
                   if a in available_allocators(v)]
         out[v] = {"allocators": allocs, "rows": [], "hover_s": HOVER_SECONDS[size],
-                  "fault_time_s": FAULT_TIME}
+                  "fault_time_s": FAULT_TIME, "manoeuvre": scenario_names(v)[0],
+                  "manoeuvre_s": scenario(v, scenario_names(v)[0], size).duration}
         cases = [(-1, "(no fault)", "none")] + [(j, name, case) for j, name in
                                                 enumerate(veh.actuator_names) for case in CASES]
         for j, name, case in cases:
-            row = {"actuator": j, "name": name, "case": case, "runs": {}}
+            row = {"actuator": j, "name": name, "case": case, "runs": {},
+                   "manoeuvre_runs": {}}
             out[v]["rows"].append(row)
             rows.append((v, row))
-            tasks += [(v, a, case, j, size) for a in allocs]
+            tasks += [(v, a, case, j, size, phase) for phase in PHASES for a in allocs]
     ex = jobs if isinstance(jobs, Executor) else LocalExecutor(jobs)
-    checks = ex.map(hover_feasible, [(v, row["case"], row["actuator"], STARTS[size])
-                                     for v, row in rows],
-                    desc="failure matrix: feasibility", progress=progress, store=store)
-    for (_, row), check in zip(rows, checks, strict=True):
-        row.update(check)
-    index = {(v, r["actuator"], r["case"]): r for v, r in rows}
-    results = ex.map(_one, [(t,) for t in tasks], desc="failure matrix: flights",
-                     progress=progress, store=store)
-    for task, res in zip(tasks, results, strict=True):
-        index[task[0], task[3], task[2]]["runs"][task[1]] = res
+    try:
+        checks = ex.map(hover_feasible, [(v, row["case"], row["actuator"], STARTS[size])
+                                         for v, row in rows],
+                        desc="failure matrix: feasibility", progress=progress, store=store)
+        for (_, row), check in zip(rows, checks, strict=True):
+            row.update(check)
+        index = {(v, r["actuator"], r["case"]): r for v, r in rows}
+        results = ex.map(_one, [(t,) for t in tasks], desc="failure matrix: flights",
+                         progress=progress, store=store)
+        for task, res in zip(tasks, results, strict=True):
+            key = "runs" if task[5] == "hover" else "manoeuvre_runs"
+            index[task[0], task[3], task[2]][key][task[1]] = res
+    finally:
+        if ex is not jobs:
+            ex.close()
     for v in out:
         rs = [r for r in out[v]["rows"] if r["case"] != "none"]
-        out[v]["summary"] = {
-            a: {"feasible_kept": sum(r["feasible"] and r["runs"][a]["flies"] for r in rs),
-                "feasible": sum(r["feasible"] for r in rs),
-                "infeasible_kept": sum(not r["feasible"] and r["runs"][a]["flies"]
-                                       for r in rs)}
-            for a in out[v]["allocators"]}
+        for name, key in (("summary", "runs"), ("summary_manoeuvre", "manoeuvre_runs")):
+            out[v][name] = {
+                a: {"feasible_kept": sum(r["feasible"] and r[key][a]["flies"] for r in rs),
+                    "feasible": sum(r["feasible"] for r in rs),
+                    "infeasible_kept": sum(not r["feasible"] and r[key][a]["flies"]
+                                           for r in rs)}
+                for a in out[v]["allocators"]}
     return out

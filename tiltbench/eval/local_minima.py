@@ -21,6 +21,9 @@ from tiltbench.executor import Executor, LocalExecutor, TaskStore
 from tiltbench.vehicles import get_profile, make_vehicle
 from tiltbench.vehicles.base import Vehicle
 
+FEASIBILITY_OPTIONS = {"gamma_u": 1e-12, "max_iter": 300}
+"""``sqp`` options of the feasibility check: eq. 9 without its actuator term, run longer."""
+
 LOCAL_MINIMA_VEHICLE = "quadplane"
 """The vehicle of the study by default: seed 001 §5 studies its quad-plane."""
 
@@ -38,8 +41,11 @@ class LocalMinimaStudy:
         residual_arbitrary: Same for the first random start.
         residual_max: Largest minus smallest residual norm over the starts.
         residual_best: Smallest residual norm over the starts.
-        feasible: Some start met the demand within the allocator's residual tolerance
-            (0.1 % of each channel's authority); the others are draws no start can meet.
+        feasible: The demand can be met: a minimum-residual solve (``sqp`` with
+            ``gamma_u`` = 1e-12 and 300 iterations, from ``u0`` and from the study's
+            minimum-residual solution) meets it within the allocator's residual tolerance (0.1 %
+            of each channel's authority). eq. 9's own optimum trades residual for actuator
+            effort, so its residual is not the test; the others are draws no start can meet.
         displacement_u0: Scaled displacement ``|u_n − u_n0|`` of the ``u0`` solution.
         displacement_arbitrary: Same for the first random start.
         displacement_min_residual: Same for the minimum-residual solution.
@@ -132,6 +138,7 @@ def study_chunk(veh: Vehicle, sqp_options: dict[str, Any], x: np.ndarray, u0: np
     alloc = make_allocator("sqp", veh, **sqp_options)
     if not isinstance(alloc, SQPAllocator):
         raise TypeError("sqp: the registry's 'sqp' is not the SQP allocator")
+    check = make_allocator("sqp", veh, **{**sqp_options, **FEASIBILITY_OPTIONS})
     g = alloc.scale
     tol = alloc.residual_tolerance()
     n = len(x)
@@ -140,15 +147,17 @@ def study_chunk(veh: Vehicle, sqp_options: dict[str, Any], x: np.ndarray, u0: np
     for i in range(n):
         starts = np.random.default_rng([seed, first + i]).uniform(
             veh.lower, veh.upper, size=(n_starts, veh.n_u))
-        sols, costs, resid, met = [], [], [], []
+        sols, costs, resid = [], [], []
         for start in [u0[i], *starts]:
             u, c, _ = alloc.solve_from(v[i], x[i], u0[i], start)
-            r = veh.pseudo_control(x[i], u) - v[i]
             sols.append(u)
             costs.append(c)
-            resid.append(np.linalg.norm(r))
-            met.append(bool(np.all(np.abs(r) <= tol)))
+            resid.append(np.linalg.norm(veh.pseudo_control(x[i], u) - v[i]))
         costs_a, resid_a = np.array(costs), np.array(resid)
+        met = []
+        for start in (u0[i], sols[int(np.argmin(resid_a))]):
+            u, _, _ = check.solve_from(v[i], x[i], u0[i], start)
+            met.append(bool(np.all(np.abs(veh.pseudo_control(x[i], u) - v[i]) <= tol)))
         disp = np.array([np.linalg.norm((s - u0[i]) / g) for s in sols])
         r_min = resid_a.min()
         out["cost_u0"][i] = costs_a[0]

@@ -166,13 +166,24 @@ def _monte_carlo_section(doc: dict[str, Any]) -> list[str]:
     lm = doc.get("local_minima")
     if not lm:
         return []
+
+    def pct(key: str) -> str:
+        v = lm.get(key)
+        return "–" if v is None or v != v else f"{100 * v:.1f}"
+
+    rows = [["all", lm["n_tests"], pct("fraction_within_10pct")]]
+    if "n_feasible" in lm:
+        rows += [["feasible", lm["n_feasible"], pct("fraction_within_10pct_feasible")],
+                 ["infeasible", lm["n_infeasible"], pct("fraction_within_10pct_infeasible")]]
     return ["## Local minima (seed 001 §5)", "",
-            _table(["tests", "starts", "u0 within 10 % of best [%]", "seed [%]", "worst ratio"],
-                   [[lm["n_tests"], lm["n_starts"], 100 * lm["fraction_within_10pct"],
-                     100 * lm["seed_fraction_within_10pct"], lm["worst_ratio"]]]), "",
+            f"{lm['n_tests']} draws × {lm['n_starts']} random starts; worst cost ratio "
+            f"{lm['worst_ratio']:.3g}; the seed: 98.6 % of 7000 × 300.", "",
+            _table(["draws", "count", "u0 within 10 % of best [%]"], rows), "",
             "SQP warm-started at the current actuators reaches a minimum within 10 % of the "
-            f"best of all starts in {100 * lm['fraction_within_10pct']:.1f} % of the tests "
-            "(the seed: 98.6 % of 7000 × 300).", ""]
+            f"best of all starts in {pct('fraction_within_10pct')} % of the draws. *Feasible* "
+            "draws are those whose demand a minimum-residual solve can meet within 0.1 % of "
+            "each channel's authority; on the others every start leaves a residual and the "
+            "comparison is between residuals no start removes.", ""]
 
 
 def _failures_section(doc: dict[str, Any]) -> list[str]:
@@ -180,32 +191,39 @@ def _failures_section(doc: dict[str, Any]) -> list[str]:
     fm = doc.get("failures")
     if not fm:
         return []
-    lines = ["## Single-actuator failures (hover)", "",
+    lines = ["## Single-actuator failures (hover and manoeuvre)", "",
              "Each actuator failed (a motor stopped, a servo frozen), jammed at its lower or "
              "upper limit, or at 50 % effectiveness, from "
-             f"{next(iter(fm.values()))['fault_time_s']:g} s of a hover, the fault told to the "
+             f"{next(iter(fm.values()))['fault_time_s']:g} s of a hover and of the vehicle's "
+             "first benchmark scenario (the seed's manoeuvre), the fault told to the "
              "allocator. *feasible*: a multi-start `sqp` check meets the hover demand and ±2 % "
              "of every channel's authority with the actuator pinned (else the first demand "
-             "missed). Per allocator: ✓ kept flying within the profile's tracking bounds, "
-             "✗ did not, then the status it reported most after the fault.", ""]
+             "missed); a manoeuvre asks for more. Per allocator: ✓ kept flying within the "
+             "profile's tracking bounds, ✗ did not, then the status it reported most after "
+             "the fault.", ""]
     for v, d in fm.items():
         allocs = d["allocators"]
-        rows = []
-        for r in d["rows"]:
-            cells = []
-            for a in allocs:
-                run = r["runs"][a]
-                top = max(run["statuses"], key=run["statuses"].get) if run["statuses"] \
-                    else (run["error"] or "—")
-                cells.append(f"{'✓' if run['flies'] else '✗'} {top}")
-            feas = "yes" if r["feasible"] else f"no ({r['unmet']})"
-            rows.append([r["name"], r["case"], feas, *cells])
-        s = d["summary"]
-        rows.append(["**kept**", "", f"{s[allocs[0]]['feasible']} feasible",
-                     *[f"{s[a]['feasible_kept']} feasible, {s[a]['infeasible_kept']} infeasible"
-                       for a in allocs]])
-        lines += [f"### {v} ({d['hover_s']:g} s hover)", "",
-                  _table(["actuator", "fault", "feasible", *allocs], rows), ""]
+        phases = [("runs", "summary", f"{d['hover_s']:g} s hover")]
+        if "summary_manoeuvre" in d:
+            phases.append(("manoeuvre_runs", "summary_manoeuvre",
+                           f"{d['manoeuvre']}, {d['manoeuvre_s']:g} s"))
+        for key, summary, title in phases:
+            rows = []
+            for r in d["rows"]:
+                cells = []
+                for a in allocs:
+                    run = r[key][a]
+                    top = max(run["statuses"], key=run["statuses"].get) if run["statuses"] \
+                        else (run["error"] or "—")
+                    cells.append(f"{'✓' if run['flies'] else '✗'} {top}")
+                feas = "yes" if r["feasible"] else f"no ({r['unmet']})"
+                rows.append([r["name"], r["case"], feas, *cells])
+            s = d[summary]
+            rows.append(["**kept**", "", f"{s[allocs[0]]['feasible']} feasible",
+                         *[f"{s[a]['feasible_kept']} feasible, {s[a]['infeasible_kept']} "
+                           "infeasible" for a in allocs]])
+            lines += [f"### {v} ({title})", "",
+                      _table(["actuator", "fault", "feasible", *allocs], rows), ""]
     return lines
 
 

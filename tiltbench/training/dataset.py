@@ -252,8 +252,13 @@ def generate(vehicle_name: str, n_samples: int, seed: int = 0, *,
         # chunks in flight
         atomic_write_with(paths[todo[k]], lambda tmp: np.savez(tmp, **arrs))
 
-    ex.map(label_chunk, [(vehicle_name, seed, i, chunk_size, opts) for i in todo],
-           desc=f"labelling {vehicle_name}", progress=progress, unit="chunk", on_result=write)
+    try:
+        ex.map(label_chunk, [(vehicle_name, seed, i, chunk_size, opts) for i in todo],
+               desc=f"labelling {vehicle_name}", progress=progress, unit="chunk",
+               on_result=write)
+    finally:
+        if executor is None:
+            ex.close()
     if interrupted:
         raise InterruptedError(f"stopped after {max_chunks} new chunks; run again to resume")
     parts = []
