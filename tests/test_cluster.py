@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import os
 import secrets
+import shutil
 import signal
 import socket
 import subprocess
@@ -121,6 +122,7 @@ def cluster(tmp_path_factory):
         for pids in left.values():
             for pid in pids:
                 os.kill(pid, signal.SIGKILL)
+        shutil.rmtree(temp, ignore_errors=True)
         assert not any(left.values()), f"Ray processes left running: {left}"
 
 

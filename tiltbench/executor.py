@@ -227,14 +227,18 @@ class RayExecutor(Executor):
         remote = self._remote(fn)
         refs = {remote.remote(*t): i for i, t in enumerate(tasks)}
         waiting = list(refs)
-        while waiting:
-            done, waiting = ray.wait(waiting, num_returns=1)
-            for ref in done:
-                try:
-                    res = ray.get(ref)
-                except ray.exceptions.RayTaskError as exc:
-                    raise exc.as_instanceof_cause() from None
-                yield refs[ref], res
+        try:
+            while waiting:
+                done, waiting = ray.wait(waiting, num_returns=1)
+                for ref in done:
+                    try:
+                        res = ray.get(ref)
+                    except ray.exceptions.RayTaskError as exc:
+                        raise exc.as_instanceof_cause() from None
+                    yield refs[ref], res
+        finally:
+            for ref in waiting:  # an error or an interruption: stop what is still queued
+                ray.cancel(ref)
 
     def close(self) -> None:
         if self._owns and self._ray.is_initialized():
