@@ -64,6 +64,14 @@ def test_a_tasks_own_error_reaches_the_caller_and_finished_ones_resume(tmp_path)
     assert sorted(f.name for f in tmp_path.glob("ran_*")) == ["ran_4", "ran_5"]
 
 
+def test_results_handed_to_on_result_need_not_be_kept():
+    seen = {}
+    with LocalExecutor(2) as ex:
+        out = ex.map(_square_slowly, [(i,) for i in range(6)], keep=False,
+                     on_result=lambda i, r: seen.__setitem__(i, r))
+    assert out == [None] * 6 and seen == {i: i * i for i in range(6)}
+
+
 def test_task_keys_tell_tasks_and_functions_apart():
     k = TaskStore.key(_count_and_double, ("a", 1))
     assert k == TaskStore.key(_count_and_double, ("a", 1))

@@ -107,3 +107,23 @@ def test_checks_can_fail():
     kw["v"] = kw["v"] + 1.0
     assert fuzz.check_allocation(Liar(), kw) == "dishonest_status"
     assert fuzz.check_malformed(alloc, "v", [0.0, 0.0]) == "bad_error"  # a valid value
+
+
+@pytest.mark.slow
+def test_the_fuzz_benchmark_counts_every_call(tmp_path):
+    """``benchmarks/fuzz.py`` end to end (through the executor), small."""
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[1] / "benchmarks" / "fuzz.py"
+    out = tmp_path / "fuzz.json"
+    res = subprocess.run([sys.executable, str(script), "--calls", "300", "--steps", "300",
+                          "--jobs", "2", "--out", str(out)], capture_output=True, text=True,
+                         timeout=600)
+    assert res.returncode == 0, res.stderr
+    doc = json.loads(out.read_text())
+    assert sum(doc["allocate"].values()) == 300
+    assert doc["allocate"].get("ok", 0) == 270 and doc["allocate"].get("malformed:ok") == 30
+    assert doc["env_steps"] >= 300 and set(doc["episodes"]) == {"ok"}

@@ -65,8 +65,8 @@ class Executor(ABC):
 
     def map(self, fn: Callable[..., Any], tasks: Sequence[tuple], *, desc: str = "tasks",
             progress: bool = False, store: TaskStore | None = None,
-            unit: str = "task", on_result: Callable[[int, Any], None] | None = None
-            ) -> list[Any]:
+            unit: str = "task", on_result: Callable[[int, Any], None] | None = None,
+            keep: bool = True) -> list[Any]:
         """Run ``fn(*task)`` for every task; the results in the order of ``tasks``.
 
         Args:
@@ -79,6 +79,8 @@ class Executor(ABC):
             unit: Unit of the progress bar.
             on_result: Called as ``on_result(index, result)`` in this process as each new
                 result arrives (e.g. to write it), in the order they finish.
+            keep: Keep the results to return them; False returns Nones, so results handed
+                to ``on_result`` (e.g. millions of labelled samples) are not all held in memory.
 
         Raises:
             Exception: the first exception a task raised (other tasks may be lost with it,
@@ -99,7 +101,8 @@ class Executor(ABC):
         try:
             for j, res in self._run(fn, [tasks[i] for i in todo]):
                 i = todo[j]
-                results[i] = res
+                if keep:
+                    results[i] = res
                 if store is not None:
                     store.put(keys[i], res)
                 if on_result is not None:

@@ -255,7 +255,7 @@ def generate(vehicle_name: str, n_samples: int, seed: int = 0, *,
     try:
         ex.map(label_chunk, [(vehicle_name, seed, i, chunk_size, opts) for i in todo],
                desc=f"labelling {vehicle_name}", progress=progress, unit="chunk",
-               on_result=write)
+               on_result=write, keep=False)
     finally:
         if executor is None:
             ex.close()

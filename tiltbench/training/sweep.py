@@ -284,7 +284,8 @@ def run_sweep(path: str | os.PathLike, out: str | os.PathLike = "sweeps/sweep", 
     try:
         ex.map(train_cell, [(c,) for c in todo], desc="sweep cells", progress=progress,
                unit="cell",
-               on_result=lambda i, res: _write_cell(cells_dir / todo[i].name, todo[i], res))
+               on_result=lambda i, res: _write_cell(cells_dir / todo[i].name, todo[i], res),
+               keep=False)
         described = ex.describe()
     finally:
         if own:
