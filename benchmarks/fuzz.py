@@ -95,8 +95,8 @@ def main() -> None:
             for key, e in r["examples"].items():
                 examples.setdefault(f"allocate:{key}", []).extend(e[:5])
 
-        ex.map(_alloc_chunk, [(j,) for j in jobs], desc="allocate calls", progress=True, unit="chunk",
-               on_result=add_calls, keep=False)
+        ex.map(_alloc_chunk, [(j,) for j in jobs], desc="allocate calls", progress=True,
+               unit="chunk", on_result=add_calls, keep=False)
         t_alloc = time.perf_counter() - t0
         env_chunk = 5000
         jobs = [(a.seed, 10_000_000 * i, min(env_chunk, steps - s))

@@ -77,6 +77,11 @@ def test_task_keys_tell_tasks_and_functions_apart():
     assert k == TaskStore.key(_count_and_double, ("a", 1))
     assert k != TaskStore.key(_count_and_double, ("a", 2))
     assert k != TaskStore.key(_die_once, ("a", 1))
+    x = np.linspace(0.0, 1.0, 2000)
+    y = x.copy()
+    y[1500] += 1e-12  # repr would round this away and elide the middle of the array
+    assert TaskStore.key(_count_and_double, (x,)) != TaskStore.key(_count_and_double, (y,))
+    assert TaskStore.key(_count_and_double, (x,)) == TaskStore.key(_count_and_double, (x.copy(),))
 
 
 def test_a_corrupt_stored_result_is_recomputed(tmp_path):

@@ -34,6 +34,7 @@ from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from tqdm import tqdm
 
 from tiltbench import __version__
@@ -275,6 +276,19 @@ def make_executor(backend: str = "local", jobs: int = 1, address: str | None = N
     return RayExecutor(jobs, address)
 
 
+def _canonical(obj: Any) -> Any:
+    """A JSON-able identity of a task argument, exact for arrays."""
+    if isinstance(obj, np.ndarray):
+        data = np.ascontiguousarray(obj)
+        return ["ndarray", str(data.dtype), list(data.shape),
+                hashlib.sha256(data.tobytes()).hexdigest()]
+    if isinstance(obj, (list, tuple)):
+        return [type(obj).__name__, [_canonical(o) for o in obj]]
+    if isinstance(obj, dict):
+        return ["dict", [[repr(k), _canonical(v)] for k, v in sorted(obj.items(), key=repr)]]
+    return repr(obj)
+
+
 class TaskStore:
     """Finished task results in a folder, one file per task, written atomically.
 
@@ -290,8 +304,12 @@ class TaskStore:
 
     @staticmethod
     def key(fn: Callable[..., Any], task: tuple) -> str:
-        """The file name of a task's result."""
-        ident = [fn.__module__, fn.__qualname__, __version__, repr(task)]
+        """The file name of a task's result.
+
+        Arrays count by their exact bytes (``repr`` rounds and elides them); other objects by
+        ``repr`` (the vehicles' is their parameters).
+        """
+        ident = [fn.__module__, fn.__qualname__, __version__, _canonical(task)]
         return hashlib.sha256(json.dumps(ident).encode()).hexdigest()[:24]
 
     def _path(self, key: str) -> Path:
