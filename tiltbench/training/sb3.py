@@ -58,10 +58,11 @@ def eval_scenarios(env_id: str) -> list[str]:
     return [*env_profile(env_id).env.scenarios, "random_steps"]
 
 
-def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+def merge_config(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+    """``base`` with ``over`` merged in, mapping by mapping (a deep copy; ``over`` wins)."""
     out = copy.deepcopy(base)
     for k, v in over.items():
-        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) \
+        out[k] = merge_config(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) \
             else copy.deepcopy(v)
     return out
 
@@ -71,10 +72,10 @@ def default_config(env_id: str, algo: str, action_mode: str) -> dict[str, Any]:
     text = resources.files("tiltbench.training").joinpath("configs/sb3.yaml").read_text()
     doc = yaml.safe_load(text)
     cfg = {"algo": {}, "env_kwargs": {}, "train": dict(doc["defaults"]["train"])}
-    cfg = _merge(cfg, doc["defaults"].get(algo, {}))
+    cfg = merge_config(cfg, doc["defaults"].get(algo, {}))
     env_part = doc["envs"].get(env_id, {}).get(action_mode, {})
-    cfg = _merge(cfg, {k: v for k, v in env_part.items() if k not in ALGOS})
-    cfg = _merge(cfg, env_part.get(algo, {}))
+    cfg = merge_config(cfg, {k: v for k, v in env_part.items() if k not in ALGOS})
+    cfg = merge_config(cfg, env_part.get(algo, {}))
     return cfg
 
 
@@ -103,7 +104,7 @@ def load_config(env_id: str, algo: str, action_mode: str,
         if not isinstance(user, dict):
             raise ValueError(f"config: {path} must hold a mapping")
         validate_config(user, algo)
-        cfg = _merge(cfg, user)
+        cfg = merge_config(cfg, user)
     validate_config(cfg, algo)
     return cfg
 

@@ -113,14 +113,6 @@ def _nested(dotted: str, value: Any) -> dict[str, Any]:
     return out
 
 
-def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
-    out = dict(base)
-    for k, v in over.items():
-        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) \
-            else v
-    return out
-
-
 def load_sweep(path: str | os.PathLike) -> dict[str, Any]:
     """Read and check a sweep file.
 
@@ -161,7 +153,7 @@ def plan_cells(doc: dict[str, Any]) -> list[Cell]:
     import gymnasium as gym
 
     from tiltbench.eval.policies import ALGOS
-    from tiltbench.training.sb3 import default_config, validate_config
+    from tiltbench.training.sb3 import default_config, merge_config, validate_config
 
     g = doc["grid"]
     envs = _as_list("env_id", g["env_id"])
@@ -192,12 +184,12 @@ def plan_cells(doc: dict[str, Any]) -> list[Cell]:
         params = dict(zip(hp_keys, combo, strict=True))
         cfg = dict(fixed)
         for k, v in params.items():
-            cfg = _merge(cfg, _nested(k, v))
+            cfg = merge_config(cfg, _nested(k, v))
         cell = Cell(env_id, mode, alloc, algo, int(seed), params, cfg)
         if cell not in cells:
             try:
                 validate_config(cfg, algo)
-                validate_config(_merge(default_config(env_id, algo, mode), cfg), algo)
+                validate_config(merge_config(default_config(env_id, algo, mode), cfg), algo)
             except ValueError as exc:
                 raise ValueError(f"grid: cell {cell.name}: {exc}") from exc
             cells.append(cell)
