@@ -77,3 +77,24 @@ def test_readme_training_block_runs():
 def test_docs_python_blocks_run():
     for path in sorted((ROOT / "docs").glob("*.md")):
         _run_blocks(_python_blocks(path), str(path.relative_to(ROOT)))
+
+
+def test_readme_export_table_matches_its_results_file():
+    """The C-export table is docs/measurements/export_c.json (benchmarks/bench_export_c.py)."""
+    import json
+
+    data = json.loads((ROOT / "docs" / "measurements" / "export_c.json").read_text())
+    text = (ROOT / "README.md").read_text()
+    for vehicle, r in data["vehicles"].items():
+        w, n = r["wls"], r["neural"]
+        c, p = n["eq9_cost_over_teacher"]["c"], n["eq9_cost_over_teacher"]["python"]
+
+        def e(value: float) -> str:
+            return f"{value:.1e}".replace("e-0", "e-")
+
+        row = (f"| {vehicle} | {e(w['difference_over_travel']['max'])} | "
+               f"{w['c_call_us']:.1f} / {w['python_allocate_us']:.1f} | "
+               f"{e(n['difference_over_travel']['max'])} | "
+               f"{c['median']:.3f} / {c['p95']:.3f}; {p['median']:.3f} / {p['p95']:.3f} | "
+               f"{n['c_call_us']:.1f} / {n['python_allocate_us']:.1f} |")
+        assert row in text, row

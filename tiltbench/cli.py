@@ -117,10 +117,13 @@ def _executor_args(p: argparse.ArgumentParser) -> None:
 def _cmd_export_c(args: argparse.Namespace) -> int:
     from tiltbench.allocators import make_allocator
     from tiltbench.allocators.export_c import export_wls_c
+    from tiltbench.allocators.export_c_neural import export_neural_c
     from tiltbench.vehicles import make_vehicle
 
-    header, source = export_wls_c(make_allocator("wls", make_vehicle(args.vehicle)), args.out,
-                                  args.name)
+    export = export_wls_c if args.allocator == "wls" else export_neural_c
+    name = args.name or f"tb_{args.allocator}"
+    header, source = export(make_allocator(args.allocator, make_vehicle(args.vehicle)),
+                            args.out, name)
     print(f"wrote {header} and {source}")
     return 0
 
@@ -206,11 +209,15 @@ def build_parser() -> argparse.ArgumentParser:
                    help="scenario size of the DAgger flights")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(func=_cmd_distill)
-    p = sub.add_parser("export-c", help="write a vehicle's wls allocator as dependency-free C "
-                       "(a header and a source: fixed sizes, no allocation)")
+    p = sub.add_parser("export-c", help="write a vehicle's wls or neural allocator (network "
+                       "and demand projection) as dependency-free C (a header and a source: "
+                       "fixed sizes, no allocation)")
     p.add_argument("--vehicle", required=True, choices=available_vehicles())
+    p.add_argument("--allocator", default="wls", choices=["wls", "neural"],
+                   help="which allocator (default: wls; neural needs a shipped or given model)")
     p.add_argument("--out", default="export", help="output folder (default: export)")
-    p.add_argument("--name", default="tb_wls", help="C function name (default: tb_wls)")
+    p.add_argument("--name", default=None,
+                   help="C function name (default: tb_wls / tb_neural)")
     p.set_defaults(func=_cmd_export_c)
     p = sub.add_parser("train", help="train a Stable-Baselines3 agent on an environment and "
                        "compare it with a random policy and the classical baseline",

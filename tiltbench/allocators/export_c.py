@@ -29,9 +29,140 @@ from tiltbench.allocators.wls import WLSAllocator
 from tiltbench.artefacts import atomic_write
 
 
+def _c_double(v: float) -> str:
+    """A double literal that reads back exactly (``HUGE_VAL`` for an infinite bound)."""
+    if np.isinf(v):
+        return "HUGE_VAL" if v > 0 else "-HUGE_VAL"
+    if np.isnan(v):
+        raise ValueError("values: NaN cannot be exported")
+    return f"{float(v):.17g}"
+
+
 def _array(name: str, values: np.ndarray) -> str:
-    body = ", ".join(f"{float(v):.17g}" for v in np.ravel(values))
+    """``static const double name[n] = {...};`` of the values (row-major)."""
+    body = ", ".join(_c_double(v) for v in np.ravel(values))
     return f"static const double {name}[{np.size(values)}] = {{{body}}};"
+
+
+BVLS_C = r"""/* min ||A[:, F] p - r|| over the free columns F (Householder QR); p[j] = 0 off F. */
+static void lsq_free(const double A[NR][NU], const double r[NR], const int *fixed, double *p)
+{
+    double Q[NR][NU], y[NR];
+    int cols[NU], n = 0;
+    for (int j = 0; j < NU; ++j) {
+        p[j] = 0.0;
+        if (!fixed[j]) cols[n++] = j;
+    }
+    for (int i = 0; i < NR; ++i) {
+        y[i] = r[i];
+        for (int k = 0; k < n; ++k) Q[i][k] = A[i][cols[k]];
+    }
+    double diag[NU];
+    for (int k = 0; k < n; ++k) {
+        double norm = 0.0;
+        for (int i = k; i < NR; ++i) norm += Q[i][k] * Q[i][k];
+        norm = sqrt(norm);
+        if (norm == 0.0) { diag[k] = 0.0; continue; }
+        double alpha = Q[k][k] > 0 ? -norm : norm;
+        double v0 = Q[k][k] - alpha, vn = v0 * v0;
+        for (int i = k + 1; i < NR; ++i) vn += Q[i][k] * Q[i][k];
+        diag[k] = alpha;
+        if (vn == 0.0) continue;
+        Q[k][k] = v0;
+        for (int c = k + 1; c < n; ++c) {
+            double s = 0.0;
+            for (int i = k; i < NR; ++i) s += Q[i][k] * Q[i][c];
+            s = 2.0 * s / vn;
+            for (int i = k; i < NR; ++i) Q[i][c] -= s * Q[i][k];
+        }
+        double s = 0.0;
+        for (int i = k; i < NR; ++i) s += Q[i][k] * y[i];
+        s = 2.0 * s / vn;
+        for (int i = k; i < NR; ++i) y[i] -= s * Q[i][k];
+    }
+    for (int k = n - 1; k >= 0; --k) {
+        double s = y[k];
+        for (int c = k + 1; c < n; ++c) s -= Q[k][c] * p[cols[c]];
+        p[cols[k]] = diag[k] != 0.0 ? s / diag[k] : 0.0;
+    }
+}
+
+/* min ||A x - b|| over lo <= x <= hi: the primal active set of Harkegard (CDC 2002), least
+ * squares on the free columns; from the projection of 0 onto the box. x receives the solution
+ * (inside the box); returns the iterations, or -1 when max_iter ran out. */
+static int bvls(const double A[NR][NU], const double b[NR], const double lo[NU],
+                const double hi[NU], double x[NU], int max_iter)
+{
+    double r[NR], p[NU];
+    int ws[NU]; /* 0 free, -1 at lower, +1 at upper, 2 pinned (lower == upper) */
+    for (int j = 0; j < NU; ++j) {
+        x[j] = 0.0 < lo[j] ? lo[j] : (0.0 > hi[j] ? hi[j] : 0.0);
+        ws[j] = hi[j] <= lo[j] ? 2 : (x[j] <= lo[j] ? -1 : (x[j] >= hi[j] ? 1 : 0));
+        if (ws[j] == 2) x[j] = lo[j];
+    }
+    int it;
+    for (it = 1; it <= max_iter; ++it) {
+        for (int i = 0; i < NR; ++i) {
+            double s = b[i];
+            for (int j = 0; j < NU; ++j) s -= A[i][j] * x[j];
+            r[i] = s;
+        }
+        lsq_free(A, r, ws, p);
+        double pmax = 0.0, xmax = 1.0;
+        for (int j = 0; j < NU; ++j) {
+            if (fabs(p[j]) > pmax) pmax = fabs(p[j]);
+            if (fabs(x[j]) > xmax) xmax = fabs(x[j]);
+        }
+        if (pmax > 1e-13 * xmax) {
+            double alpha = 1.0;
+            int block = -1, side = 0;
+            for (int j = 0; j < NU; ++j) {
+                if (ws[j] != 0) continue;
+                if (p[j] < 0.0 && x[j] + p[j] < lo[j]) {
+                    double a = (lo[j] - x[j]) / p[j];
+                    if (a < alpha) { alpha = a; block = j; side = -1; }
+                } else if (p[j] > 0.0 && x[j] + p[j] > hi[j]) {
+                    double a = (hi[j] - x[j]) / p[j];
+                    if (a < alpha) { alpha = a; block = j; side = 1; }
+                }
+            }
+            for (int j = 0; j < NU; ++j) x[j] += alpha * p[j];
+            if (block >= 0) { /* a bound blocks the step: it joins the working set */
+                ws[block] = side;
+                x[block] = side < 0 ? lo[block] : hi[block];
+                continue;
+            }
+            /* a full step reaches the optimum on this working set (up to rounding) */
+            for (int i = 0; i < NR; ++i) {
+                double s = b[i];
+                for (int j = 0; j < NU; ++j) s -= A[i][j] * x[j];
+                r[i] = s;
+            }
+        }
+        /* the multipliers of the active bounds: release the most negative, or stop */
+        double grad[NU], gmax = 0.0;
+        for (int j = 0; j < NU; ++j) {
+            double g = 0.0; /* gradient of the cost / 2 = -A^T r */
+            for (int i = 0; i < NR; ++i) g -= A[i][j] * r[i];
+            grad[j] = g;
+            if (fabs(g) > gmax) gmax = fabs(g);
+        }
+        int worst = -1;
+        double wval = -1e-10 * (1.0 + gmax); /* above: rounding, not a wrong side */
+        for (int j = 0; j < NU; ++j) {
+            if (ws[j] != -1 && ws[j] != 1) continue;
+            double lam = ws[j] == -1 ? grad[j] : -grad[j];
+            if (lam < wval) { wval = lam; worst = j; }
+        }
+        if (worst < 0) break;
+        ws[worst] = 0;
+    }
+    for (int j = 0; j < NU; ++j) x[j] = x[j] < lo[j] ? lo[j] : (x[j] > hi[j] ? hi[j] : x[j]);
+    return it <= max_iter ? it : -1;
+}
+"""
+"""C source of ``bvls``: bounded least squares ``(NR × NU)`` by the primal active set, shared by the
+exports (expects ``NR`` and ``NU`` defined)."""
 
 
 _SOURCE = r"""/* Generated by tiltbench.allocators.export_c from the {vehicle} `wls` allocator.
@@ -50,55 +181,12 @@ _SOURCE = r"""/* Generated by tiltbench.allocators.export_c from the {vehicle} `
 static const double SQRT_GAMMA = {sqrt_gamma:.17g};
 static const int HAS_UD = {has_ud};
 
-/* min ||A[:, F] p - r|| over the free columns F (Householder QR); p[j] = 0 off F. */
-static void lsq_free(const double A[NR][NU], const double r[NR], const int *fixed, double *p)
-{{
-    double Q[NR][NU], y[NR];
-    int cols[NU], n = 0;
-    for (int j = 0; j < NU; ++j) {{
-        p[j] = 0.0;
-        if (!fixed[j]) cols[n++] = j;
-    }}
-    for (int i = 0; i < NR; ++i) {{
-        y[i] = r[i];
-        for (int k = 0; k < n; ++k) Q[i][k] = A[i][cols[k]];
-    }}
-    double diag[NU];
-    for (int k = 0; k < n; ++k) {{
-        double norm = 0.0;
-        for (int i = k; i < NR; ++i) norm += Q[i][k] * Q[i][k];
-        norm = sqrt(norm);
-        if (norm == 0.0) {{ diag[k] = 0.0; continue; }}
-        double alpha = Q[k][k] > 0 ? -norm : norm;
-        double v0 = Q[k][k] - alpha, vn = v0 * v0;
-        for (int i = k + 1; i < NR; ++i) vn += Q[i][k] * Q[i][k];
-        diag[k] = alpha;
-        if (vn == 0.0) continue;
-        Q[k][k] = v0;
-        for (int c = k + 1; c < n; ++c) {{
-            double s = 0.0;
-            for (int i = k; i < NR; ++i) s += Q[i][k] * Q[i][c];
-            s = 2.0 * s / vn;
-            for (int i = k; i < NR; ++i) Q[i][c] -= s * Q[i][k];
-        }}
-        double s = 0.0;
-        for (int i = k; i < NR; ++i) s += Q[i][k] * y[i];
-        s = 2.0 * s / vn;
-        for (int i = k; i < NR; ++i) y[i] -= s * Q[i][k];
-    }}
-    for (int k = n - 1; k >= 0; --k) {{
-        double s = y[k];
-        for (int c = k + 1; c < n; ++c) s -= Q[k][c] * p[cols[c]];
-        p[cols[k]] = diag[k] != 0.0 ? s / diag[k] : 0.0;
-    }}
-}}
-
+{bvls}
 int {name}(const double B[NV * NU], const double dv[NV], const double u0[NU],
            const double lower[NU], const double upper[NU], const double health[NU],
            double u[NU])
 {{
-    double A[NR][NU], b[NR], lo[NU], hi[NU], x[NU], r[NR], p[NU];
-    int ws[NU]; /* 0 free, -1 at lower, +1 at upper, 2 pinned (lower == upper) */
+    double A[NR][NU], b[NR], lo[NU], hi[NU], x[NU];
     for (int i = 0; i < NV; ++i) {{
         for (int j = 0; j < NU; ++j)
             A[i][j] = SQRT_GAMMA * WV[i] * B[i * NU + j] * health[j] * G[j];
@@ -110,72 +198,10 @@ int {name}(const double B[NV * NU], const double dv[NV], const double u0[NU],
         lo[j] = lower[j] / G[j] - u0n;
         hi[j] = upper[j] / G[j] - u0n;
         b[NV + j] = WU[j] * (HAS_UD ? UD[j] / G[j] - u0n : 0.0);
-        x[j] = 0.0 < lo[j] ? lo[j] : (0.0 > hi[j] ? hi[j] : 0.0);
-        ws[j] = hi[j] <= lo[j] ? 2 : (x[j] <= lo[j] ? -1 : (x[j] >= hi[j] ? 1 : 0));
-        if (ws[j] == 2) x[j] = lo[j];
     }}
-    int it;
-    for (it = 1; it <= {max_iter}; ++it) {{
-        for (int i = 0; i < NR; ++i) {{
-            double s = b[i];
-            for (int j = 0; j < NU; ++j) s -= A[i][j] * x[j];
-            r[i] = s;
-        }}
-        lsq_free(A, r, ws, p);
-        double pmax = 0.0, xmax = 1.0;
-        for (int j = 0; j < NU; ++j) {{
-            if (fabs(p[j]) > pmax) pmax = fabs(p[j]);
-            if (fabs(x[j]) > xmax) xmax = fabs(x[j]);
-        }}
-        if (pmax > 1e-13 * xmax) {{
-            double alpha = 1.0;
-            int block = -1, side = 0;
-            for (int j = 0; j < NU; ++j) {{
-                if (ws[j] != 0) continue;
-                if (p[j] < 0.0 && x[j] + p[j] < lo[j]) {{
-                    double a = (lo[j] - x[j]) / p[j];
-                    if (a < alpha) {{ alpha = a; block = j; side = -1; }}
-                }} else if (p[j] > 0.0 && x[j] + p[j] > hi[j]) {{
-                    double a = (hi[j] - x[j]) / p[j];
-                    if (a < alpha) {{ alpha = a; block = j; side = 1; }}
-                }}
-            }}
-            for (int j = 0; j < NU; ++j) x[j] += alpha * p[j];
-            if (block >= 0) {{ /* a bound blocks the step: it joins the working set */
-                ws[block] = side;
-                x[block] = side < 0 ? lo[block] : hi[block];
-                continue;
-            }}
-            /* a full step reaches the optimum on this working set (up to rounding) */
-            for (int i = 0; i < NR; ++i) {{
-                double s = b[i];
-                for (int j = 0; j < NU; ++j) s -= A[i][j] * x[j];
-                r[i] = s;
-            }}
-        }}
-        /* the multipliers of the active bounds: release the most negative, or stop */
-        double grad[NU], gmax = 0.0;
-        for (int j = 0; j < NU; ++j) {{
-            double g = 0.0; /* gradient of the cost / 2 = -A^T r */
-            for (int i = 0; i < NR; ++i) g -= A[i][j] * r[i];
-            grad[j] = g;
-            if (fabs(g) > gmax) gmax = fabs(g);
-        }}
-        int worst = -1;
-        double wval = -1e-10 * (1.0 + gmax); /* above: rounding, not a wrong side */
-        for (int j = 0; j < NU; ++j) {{
-            if (ws[j] != -1 && ws[j] != 1) continue;
-            double lam = ws[j] == -1 ? grad[j] : -grad[j];
-            if (lam < wval) {{ wval = lam; worst = j; }}
-        }}
-        if (worst < 0) break;
-        ws[worst] = 0;
-    }}
-    for (int j = 0; j < NU; ++j) {{
-        double xn = x[j] < lo[j] ? lo[j] : (x[j] > hi[j] ? hi[j] : x[j]);
-        u[j] = (u0[j] / G[j] + xn) * G[j];
-    }}
-    return it <= {max_iter} ? it : -1;
+    int it = bvls(A, b, lo, hi, x, {max_iter});
+    for (int j = 0; j < NU; ++j) u[j] = (u0[j] / G[j] + x[j]) * G[j];
+    return it;
 }}
 """
 
@@ -224,7 +250,7 @@ def export_wls_c(allocator: WLSAllocator, folder: str | Path, name: str = "tb_wl
         "wu": _array("WU", allocator.W_u),
         "ud": _array("UD", np.zeros(veh.n_u) if allocator.u_d is None else allocator.u_d),
         "has_ud": int(allocator.u_d is not None), "sqrt_gamma": float(np.sqrt(allocator.gamma)),
-        "max_iter": int(allocator.max_iter),
+        "max_iter": int(allocator.max_iter), "bvls": BVLS_C,
     }
     folder = Path(folder)
     header = atomic_write(folder / f"{name}.h", _HEADER.format(**fields))

@@ -71,26 +71,47 @@ def _compiler() -> str | None:
     return None
 
 
+def model_function(vehicle: Vehicle, name: str) -> Any:
+    """CasADi ``name(x (n_x,), u (n_u,)) -> (v (n_v,), B (n_v, n_u) dense)``.
+
+    The graph the compiled library and the C exports
+    (:mod:`tiltbench.allocators.export_c_neural`) generate code from; ``B`` is column-major
+    in generated code (``B[j * n_v + i] = ∂v_i/∂u_j``).
+    """
+    import casadi as ca
+
+    fn = vehicle.casadi_function("pseudo_control_and_effectiveness")
+    x = ca.SX.sym("x", vehicle.n_x)
+    u = ca.SX.sym("u", vehicle.n_u)
+    v, jac = fn(x, u)
+    return ca.Function(name, [x, u], [v, ca.densify(jac)])
+
+
+def generate_c(functions: list[Any], file_name: str) -> str:
+    """C source of CasADi functions from CasADi's code generator (only ``<math.h>``)."""
+    import casadi as ca
+
+    with tempfile.TemporaryDirectory() as tmp:
+        gen = ca.CodeGenerator(file_name, {"with_header": False})
+        for f in functions:
+            gen.add(f)
+        return Path(gen.generate(tmp + os.sep)).read_text()
+
+
 def _build_library(vehicle: Vehicle) -> ctypes.CDLL | None:
     import casadi as ca
 
     if _compiler() is None:
         return None
-    fn = vehicle.casadi_function("pseudo_control_and_effectiveness")
+    dense = model_function(vehicle, "tb_model")
     x = ca.SX.sym("x", vehicle.n_x)
     u = ca.SX.sym("u", vehicle.n_u)
-    v, jac = fn(x, u)
+    _, jac = vehicle.casadi_function("pseudo_control_and_effectiveness")(x, u)
     lam = ca.SX.sym("lam", vehicle.n_v)
-    dense = ca.Function("tb_model", [x, u], [v, ca.densify(jac)])
     # Σ_i λ_i ∇²f_i: the curvature term the exact-Hessian SQP needs
     hess = ca.Function("tb_hessian", [x, u, lam],
                        [ca.densify(ca.jacobian(ca.mtimes(jac.T, lam), u))])
-    with tempfile.TemporaryDirectory() as tmp:
-        gen = ca.CodeGenerator("tb_model.c", {"with_header": False})
-        gen.add(dense)
-        gen.add(hess)
-        src_path = gen.generate(tmp + os.sep)
-        code = Path(src_path).read_text()
+    code = generate_c([dense, hess], "tb_model.c")
     code += _WRAPPER.format(sz_w=max(dense.sz_w(), 1), sz_iw=max(dense.sz_iw(), 1),
                             sz_arg=max(dense.sz_arg(), 2), sz_res=max(dense.sz_res(), 2),
                             hsz_w=max(hess.sz_w(), 1), hsz_iw=max(hess.sz_iw(), 1),
