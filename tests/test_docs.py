@@ -98,3 +98,17 @@ def test_readme_export_table_matches_its_results_file():
                f"{c['median']:.3f} / {c['p95']:.3f}; {p['median']:.3f} / {p['p95']:.3f} | "
                f"{n['c_call_us']:.1f} / {n['python_allocate_us']:.1f} |")
         assert row in text, row
+
+
+def test_api_reference_builds_with_warnings_as_errors(tmp_path):
+    """``mkdocs build --strict`` (mkdocs.yml): every docstring renders, every link resolves."""
+    pytest.importorskip("mkdocstrings")
+    out = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "-d",
+                          str(tmp_path / "site")], cwd=ROOT, capture_output=True, text=True,
+                         timeout=300)
+    assert out.returncode == 0, out.stderr[-3000:]
+    page = (tmp_path / "site" / "api" / "allocators" / "index.html").read_text()
+    # the reference documents the allocators, with the docstrings' cross-references as links
+    assert 'id="tiltbench.allocators.wls.solve_wls"' in page
+    assert 'href="#tiltbench.allocators.neural.NeuralAllocator"' in page
+    assert ":class:" not in page and "``" not in page

@@ -40,7 +40,10 @@ _KERNELS: dict[Any, Any] = {}
 
 
 @numba.njit(cache=True)
-def damped_step(a, c, wd, lo_d, hi_d, step, state, aw, m, low, y, rhs):  # pragma: no cover
+def damped_step(a: np.ndarray, c: np.ndarray, wd: np.ndarray, lo_d: np.ndarray,
+                hi_d: np.ndarray, step: np.ndarray, state: np.ndarray, aw: np.ndarray,
+                m: np.ndarray, low: np.ndarray, y: np.ndarray,
+                rhs: np.ndarray) -> bool:  # pragma: no cover
     """``min_δ ||a δ − c||² + ||diag(wd) δ||²`` with ``lo_d ≤ δ ≤ hi_d`` (primal–dual active set).
 
     With the actuators not at a bound free, the minimiser is ``δ = D⁻² aᵀ (a D⁻² aᵀ + I)⁻¹ r``

@@ -57,7 +57,10 @@ def _sq_residual(a: np.ndarray, b: np.ndarray, u: np.ndarray,
 
 
 @numba.njit(cache=True)
-def wls_core(B, v, lo, hi, wv, wu, ud, gamma, u, ws, init_ws, max_iter, check):  # pragma: no cover
+def wls_core(B: np.ndarray, v: np.ndarray, lo: np.ndarray, hi: np.ndarray, wv: np.ndarray,
+             wu: np.ndarray, ud: np.ndarray, gamma: float, u: np.ndarray, ws: np.ndarray,
+             init_ws: bool, max_iter: int,
+             check: bool) -> tuple[int, int, float, int, float, float]:  # pragma: no cover
     """Validate, stack and solve the WLS problem in one compiled call.
 
     Returns:

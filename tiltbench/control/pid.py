@@ -18,6 +18,8 @@ from typing import Any
 
 import numpy as np
 
+from tiltbench.vehicles.base import Vehicle
+
 SIMULATION_GAINS = {"pitch": (2.0, 0.1, 1.5), "yaw": (1.5, 0.1, 1.0)}
 """(P, I, D) of seed 000 Table 3 (simulation)."""
 
@@ -90,7 +92,7 @@ class PVTOLAttitudeController:
         derivative: PID derivative form, see :class:`PID`.
     """
 
-    def __init__(self, vehicle, gains: str | dict = "simulation", dt: float | None = None,
+    def __init__(self, vehicle: Vehicle, gains: str | dict = "simulation", dt: float | None = None,
                  inertia_scaled: bool = True, derivative: str = "error") -> None:
         if isinstance(gains, str):
             if gains not in ("simulation", "experiment"):

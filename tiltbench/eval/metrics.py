@@ -16,14 +16,18 @@ The quantities the benchmark compares allocators and policies on:
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from tiltbench.control.closed_loop import TrajectoryLog
 
 ANGLE_CHANNELS = frozenset({"phi", "theta", "psi", "A_rl"})
 """Reference channels measured in radians (reported in degrees)."""
 
 
-def _errors(log) -> np.ndarray:
+def _errors(log: TrajectoryLog) -> np.ndarray:
     """Measured − reference per channel, ``(N, n_channels)``, angles in degrees."""
     idx = list(log.meta["state_index"])
     err = log.x[:, idx] - log.reference
@@ -31,14 +35,14 @@ def _errors(log) -> np.ndarray:
     return err * scale
 
 
-def tracking_mse(log) -> dict[str, float]:
+def tracking_mse(log: TrajectoryLog) -> dict[str, float]:
     """MSE of the error on each commanded channel (deg² for angles, m² for positions)."""
     err = _errors(log)
     return {c: float(np.mean(err[:, i] ** 2)) for i, c in enumerate(log.channels)
             if log.commanded[i]}
 
 
-def cross_coupling_mse(log) -> dict[str, float]:
+def cross_coupling_mse(log: TrajectoryLog) -> dict[str, float]:
     """MSE of the error on each channel the scenario does not command (seed 000 Table 5)."""
     err = _errors(log)
     return {c: float(np.mean(err[:, i] ** 2)) for i, c in enumerate(log.channels)
@@ -56,7 +60,7 @@ def percent_change(reference: float, value: float) -> float:
     return 100.0 * (value - reference) / reference
 
 
-def residual_stats(log) -> dict[str, float]:
+def residual_stats(log: TrajectoryLog) -> dict[str, float]:
     """Allocation residual ``v_allocated − v_demand``: RMS, max and direction error.
 
     Returns the RMS and max of the residual's norm and the mean angle between the demanded and
@@ -75,7 +79,7 @@ def residual_stats(log) -> dict[str, float]:
             "residual_angle_deg": angle}
 
 
-def saturation_fraction(log, lower: np.ndarray, upper: np.ndarray,
+def saturation_fraction(log: TrajectoryLog, lower: np.ndarray, upper: np.ndarray,
                         tol: float = 1e-9) -> float:
     """Fraction of samples with at least one actuator command at a bound.
 
@@ -90,7 +94,7 @@ def saturation_fraction(log, lower: np.ndarray, upper: np.ndarray,
     return float(np.mean(at.any(axis=1)))
 
 
-def tilt_variation(log, indices: list[int] | np.ndarray) -> float:
+def tilt_variation(log: TrajectoryLog, indices: list[int] | np.ndarray) -> float:
     """Total variation of the tilt commands per second [rad/s] (seed 001 §4.5).
 
     Args:
@@ -121,7 +125,7 @@ def high_frequency_share(signal: np.ndarray, dt: float, cutoff_hz: float) -> flo
     return float(power[freq > cutoff_hz].sum() / total)
 
 
-def energy(log, power: Callable[[np.ndarray, np.ndarray], np.ndarray],
+def energy(log: TrajectoryLog, power: Callable[[np.ndarray, np.ndarray], np.ndarray],
            phase: Callable[[np.ndarray], str] | None = None) -> dict[str, float]:
     """Energy [J] of the actuator trajectory through a power model, total and per phase.
 
@@ -146,14 +150,14 @@ def energy(log, power: Callable[[np.ndarray, np.ndarray], np.ndarray],
     return out
 
 
-def solve_time_stats(log) -> dict[str, float]:
+def solve_time_stats(log: TrajectoryLog) -> dict[str, float]:
     """Median and 99th percentile of the allocator's solve time per call [µs]."""
     t = np.asarray(log.solve_time, dtype=float) * 1e6
     return {"solve_time_us_median": float(np.median(t)),
             "solve_time_us_p99": float(np.percentile(t, 99))}
 
 
-def failure_reason(log, max_tracking_rms: dict[str, float]) -> str | None:
+def failure_reason(log: TrajectoryLog, max_tracking_rms: dict[str, float]) -> str | None:
     """Why :func:`success` is False (None when it is True).
 
     ``"left the envelope at t = … s"``, or every channel whose RMS error passed its bound,
@@ -170,7 +174,7 @@ def failure_reason(log, max_tracking_rms: dict[str, float]) -> str | None:
     return ("tracking: " + ", ".join(over)) if over else None
 
 
-def success(log, max_tracking_rms: dict[str, float]) -> bool:
+def success(log: TrajectoryLog, max_tracking_rms: dict[str, float]) -> bool:
     """True when the run stayed in the envelope and tracked well enough.
 
     Each listed channel's RMS error must stay below its bound (deg or m).
