@@ -16,9 +16,12 @@ from typing import Any, ClassVar
 import numba
 import numpy as np
 
+from tiltbench.allocators.fastcall import ERRORS, finish_kernel, prepare_kernel
 from tiltbench.allocators.problem import (
+    _ONES,
     Problem,
     _all_finite,
+    _control_step,
     as_floats,
     as_vector,
     as_weight,
@@ -35,20 +38,12 @@ REQUIRED = object()
 """Marker for an option without a default."""
 
 
-@numba.njit(cache=True)
-def _finish(u, lower, upper, u0, health, tol):  # pragma: no cover
-    """Clip to the bounds; delivered actuators; saturation flags (bound reached or clipped)."""
-    n = u.shape[0]
-    us = np.empty(n)
-    delivered = np.empty(n)
-    sat = np.zeros(n, dtype=np.bool_)
-    for j in range(n):
-        v = min(max(u[j], lower[j]), upper[j])
-        us[j] = v
-        delivered[j] = u0[j] + health[j] * (v - u0[j])
-        at = (v <= lower[j] + tol[j] or v >= upper[j] - tol[j]) and upper[j] > lower[j]
-        sat[j] = at or u[j] < lower[j] or u[j] > upper[j]
-    return us, delivered, sat
+_F64 = np.dtype(np.float64)
+
+
+def _plain(a: Any, n: int) -> bool:
+    """A float64 ndarray of shape ``(n,)``: what the compiled kernels take as they are."""
+    return type(a) is np.ndarray and a.dtype is _F64 and a.shape == (n,)
 
 
 RESIDUAL_TOL = 1e-3
@@ -271,7 +266,7 @@ class Allocator(ABC):
 
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
-        for key in self.TRANSIENT:
+        for key in (*self.TRANSIENT, "_fast_kernels"):  # compiled kernels: rebuilt on use
             state.pop(key, None)
         return state
 
@@ -394,22 +389,60 @@ class Allocator(ABC):
                       ydot0: Any, u_prev: Any = None) -> AllocationResult:
         """:meth:`allocate` for one demand with the allocator's bounds.
 
-        Same result, less overhead: the control loops call this at every step.
+        Same result, less overhead: the control loops call this at every step. Plain
+        float64 vectors of the right lengths go through the compiled kernels of
+        :mod:`tiltbench.allocators.fastcall`; anything else through the Python builder
+        (which raises the ``ValueError`` naming the argument).
         """
-        p = build_problem(self.vehicle, v, u0, x, dt, health, ydot0, self.lower, self.upper,
-                          self.held, self._trim, self._rate, self.model, u_prev)
+        p = self._fast_problem(v, u0, x, dt, health, ydot0, u_prev)
         u, it, st, msg, elapsed = self._guarded_solve(p)
-        us, delivered, saturated = _finish(u, p.lower, p.upper, p.u0, p.health, self._tol)
-        achieved = self.model.value(p.x, delivered)
-        residual = achieved - p.target
-        st, msg = self._judge(p, us, delivered, residual, st, msg)
-        return AllocationResult(u=us, achieved=achieved, demand=p.target,
-                                residual=residual, saturated=saturated,
-                                iterations=int(it), status=str(st), message=str(msg),
-                                solve_time=elapsed, lower=p.lower, upper=p.upper, u_request=u)
+        kernels = self.__dict__.get("_fast_kernels") or self._load_fast_kernels()
+        us, delivered, saturated, achieved, residual, met = kernels[1](
+            u, p.lower, p.upper, p.u0, p.health, self._tol, p.x, p.target, self._v_tol)
+        st, msg = self._judge(p, us, delivered, residual, st, msg, met)
+        return AllocationResult.make(u=us, achieved=achieved, demand=p.target,
+                                     residual=residual, saturated=saturated,
+                                     iterations=int(it), status=str(st), message=str(msg),
+                                     solve_time=elapsed, lower=p.lower, upper=p.upper,
+                                     u_request=u)
+
+    def _load_fast_kernels(self) -> tuple[Any, Any]:
+        k = self.__dict__["_fast_kernels"] = (prepare_kernel(self.model),
+                                              finish_kernel(self.model))
+        return k
+
+    def _fast_problem(self, v: np.ndarray, u0: Any, x: Any, dt: Any, health: Any,
+                      ydot0: Any, u_prev: Any) -> Problem:
+        """One sample's :class:`Problem`, by the compiled kernel where the inputs allow."""
+        veh = self.vehicle
+        xb = self._trim[0] if x is None else x
+        ub = self._trim[1] if u0 is None else u0
+        n_u = veh.n_u
+        if not (_plain(xb, veh.n_x) and _plain(ub, n_u) and _plain(v, veh.n_v)
+                and (health is None or _plain(health, n_u))
+                and (ydot0 is None or _plain(ydot0, veh.n_v))
+                and (u_prev is None or _plain(u_prev, n_u))):
+            return build_problem(veh, v, u0, x, dt, health, ydot0, self.lower, self.upper,
+                                 self.held, self._trim, self._rate, self.model, u_prev)
+        step = -1.0 if dt is None else _control_step(dt)
+        flags = (health is not None) | (ydot0 is not None) << 1 | (u_prev is not None) << 2
+        ones = _ONES.get(n_u)
+        if ones is None:
+            ones = _ONES.setdefault(n_u, np.ones(n_u))
+        hb = ones if health is None else health
+        kernels = self.__dict__.get("_fast_kernels") or self._load_fast_kernels()
+        code, ub_c, f0, jac0, target, lo, hi = kernels[0](
+            v, xb, ub, hb, v if ydot0 is None else ydot0, ub if u_prev is None else u_prev,
+            flags, self.lower, self.upper, self._rate, step, self.held)
+        if code:  # the Python builder names the argument
+            build_problem(veh, v, u0, x, dt, health, ydot0, self.lower, self.upper,
+                          self.held, self._trim, self._rate, self.model, u_prev)
+            raise RuntimeError(f"fast path refused {ERRORS[code]!r}, the builder did not")
+        return Problem.make(v=v, target=target, x=xb, u0=ub_c, f0=f0, lower=lo, upper=hi,
+                            health=hb, dt=None if dt is None else step, jac0=jac0)
 
     def _judge(self, p: Problem, u: np.ndarray, delivered: np.ndarray, residual: np.ndarray,
-               status: str, message: str) -> tuple[str, str]:
+               status: str, message: str, met: bool | None = None) -> tuple[str, str]:
         """The status the nonlinear residual supports.
 
         A solver's ``optimal`` refers to its own model (a linearisation for most). When the
@@ -419,7 +452,7 @@ class Allocator(ABC):
         else ``approximate`` (the solver's model is met, the aircraft's is not) — except for
         a :attr:`NONLINEAR` solver, whose weighted optimum stands.
         """
-        if status != "optimal" or _met(residual, self._v_tol):
+        if status != "optimal" or (_met(residual, self._v_tol) if met is None else met):
             return status, message
         worst = float(np.max(np.abs(residual) / self._v_tol))
         jac = self.model(p.x, delivered)[1]

@@ -153,6 +153,16 @@ class Problem:
     dt: float | None
     jac0: np.ndarray | None = None
 
+    @classmethod
+    def make(cls, **fields: Any) -> Problem:
+        """``Problem(**fields)`` without the frozen dataclass's per-field ``__setattr__``.
+
+        The single-sample path builds one per call; every field must be given.
+        """
+        obj = object.__new__(cls)
+        obj.__dict__.update(fields)
+        return obj
+
     @property
     def free(self) -> np.ndarray:
         """Mask of actuators the allocator may move."""

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -57,6 +58,16 @@ class AllocationResult:
     lower: np.ndarray
     upper: np.ndarray
     u_request: np.ndarray
+
+    @classmethod
+    def make(cls, **fields: Any) -> AllocationResult:
+        """``AllocationResult(**fields)`` without the frozen dataclass's ``__setattr__``s.
+
+        Every field must be given (the single-sample path builds one per call).
+        """
+        obj = object.__new__(cls)
+        obj.__dict__.update(fields)
+        return obj
 
     @property
     def residual_norm(self) -> np.ndarray | float:
