@@ -112,3 +112,12 @@ def test_api_reference_builds_with_warnings_as_errors(tmp_path):
     assert 'id="tiltbench.allocators.wls.solve_wls"' in page
     assert 'href="#tiltbench.allocators.neural.NeuralAllocator"' in page
     assert ":class:" not in page and "``" not in page
+
+
+def test_api_reference_names_every_module():
+    """Each module of the package has a ``::: module`` entry in docs/api/ (nothing hidden)."""
+    pages = "\n".join(p.read_text() for p in (ROOT / "docs" / "api").glob("*.md"))
+    listed = set(re.findall(r"^::: ([\w.]+)$", pages, flags=re.M))
+    modules = {".".join(p.relative_to(ROOT).with_suffix("").parts).removesuffix(".__init__")
+               for p in (ROOT / "tiltbench").rglob("*.py")}
+    assert sorted(modules - listed) == []

@@ -16,6 +16,7 @@ import numpy as np
 
 from tiltbench.allocators.base import Allocator
 from tiltbench.control.flight import Flight
+from tiltbench.control.plant import Plant
 from tiltbench.vehicles.base import Vehicle
 from tiltbench.vehicles.compiled import fast_model
 from tiltbench.vehicles.scenario import Scenario
@@ -120,7 +121,7 @@ def run_closed_loop(vehicle: Vehicle, controller: Callable[[np.ndarray, np.ndarr
                     outer_loop: Callable[[float, np.ndarray, np.ndarray, np.ndarray],
                                          tuple[np.ndarray, np.ndarray]] | None = None,
                     rng: np.random.Generator | None = None,
-                    actuator_spread: float = 0.0) -> TrajectoryLog:
+                    actuator_spread: float = 0.0, plant: Plant | None = None) -> TrajectoryLog:
     """Fly a scenario with a controller and an allocator.
 
     Args:
@@ -148,6 +149,9 @@ def run_closed_loop(vehicle: Vehicle, controller: Callable[[np.ndarray, np.ndarr
         rng: Random generator for a randomised actuator model.
         actuator_spread: Relative spread of the actuator bandwidth, delay and rate limit drawn
             with ``rng`` (domain randomisation; 0 = the nominal model).
+        plant: Fly this aircraft (:mod:`tiltbench.control.plant`: other parameters, sensor
+            noise and delay, servo offsets and backlash) with the loop built on ``vehicle``;
+            the log holds the true states, the controller and allocator see the measured.
 
     Returns:
         The :class:`TrajectoryLog`.
@@ -162,7 +166,7 @@ def run_closed_loop(vehicle: Vehicle, controller: Callable[[np.ndarray, np.ndarr
     act = (vehicle.actuator_model(dt, rng=rng, spread=actuator_spread) if actuator_dynamics
            else None)
     flight = Flight(vehicle, 1, dt, actuator_dynamics=actuator_dynamics, actuators=act,
-                    substeps=substeps, incremental=incremental, fault=fault)
+                    substeps=substeps, incremental=incremental, fault=fault, plant=plant)
     flight.reset_instance(0, x_start, u_start)
     for part in (controller, outer_loop):
         if hasattr(part, "reset"):
@@ -171,7 +175,8 @@ def run_closed_loop(vehicle: Vehicle, controller: Callable[[np.ndarray, np.ndarr
     rec = LogRecorder(vehicle, scenario.channels, scenario.commanded_mask,
                       {"vehicle": vehicle.name, "allocator": allocator.name,
                        "scenario": scenario.name, "dt": dt, "state_index": state_index,
-                       "actuator_dynamics": actuator_dynamics, "incremental": incremental})
+                       "actuator_dynamics": actuator_dynamics, "incremental": incremental,
+                       "plant": None if plant is None else plant.describe()})
     terminated = False
     for k in range(n):
         t = k * dt
@@ -179,7 +184,8 @@ def run_closed_loop(vehicle: Vehicle, controller: Callable[[np.ndarray, np.ndarr
         # the outer loop first: the controller sees its scheduled state
         u_start = None if outer_loop is None else flight.outer(0, outer_loop, ref)
         x = flight.x[0].copy()
-        v = np.asarray(controller(x[None, :], ref[None, :]))[0]
+        seen = flight.x_measured[0].copy() if plant is not None else x
+        v = np.asarray(controller(seen[None, :], ref[None, :]))[0]
         res = flight.allocate(0, allocator, v, u_start)
         applied = flight.advance(res.u[None, :])[0]
         rec.add(t, x, ref, v, res.u, applied, res.solve_time, res.iterations, res.status,

@@ -12,6 +12,10 @@ and offers the two halves of a control period:
   for INDI, the measured pseudo-control of the full model (seed 001 eqs. 6–9);
 * :meth:`Flight.advance` — faults, actuator dynamics and one RK4 period of the full dynamics.
 
+With a :class:`~tiltbench.control.plant.Plant` the dynamics are the plant's (parameters off
+the model's, servo offsets and backlash), and the loop sees the measured state
+(:attr:`Flight.x_measured`: noisy, delayed) while :attr:`Flight.x` stays the true one.
+
 :class:`Fault` is the validated description of an actuator fault, shared by all of them.
 """
 
@@ -25,6 +29,7 @@ import numpy as np
 
 from tiltbench.allocators.base import Allocator
 from tiltbench.allocators.result import AllocationResult
+from tiltbench.control.plant import Plant
 from tiltbench.vehicles.actuators import ActuatorModel
 from tiltbench.vehicles.base import Vehicle
 from tiltbench.vehicles.compiled import FastStepper
@@ -114,9 +119,13 @@ class Flight:
         incremental: Allocate in the INDI form on the measured pseudo-control.
         fault: A :class:`Fault` (or its dict), applied to every instance.
         fault_known: Tell the allocator the fault's health.
+        plant: The aircraft flown when it is not ``vehicle`` (the model the loop was built
+            on); None flies the model.
 
     Attributes:
-        x: States, ``(batch, n_x)``.
+        x: True states, ``(batch, n_x)``.
+        x_measured: What the loop measures, ``(batch, n_x)`` (``x`` without a plant's
+            sensor effects).
         u: Actuator positions, ``(batch, n_u)``.
         cmd: The last commands, ``(batch, n_u)`` (the centre of the next rate box).
         steps: Periods flown since each instance's reset, ``(batch,)``.
@@ -125,8 +134,12 @@ class Flight:
     def __init__(self, vehicle: Vehicle, batch: int = 1, dt: float | None = None, *,
                  actuator_dynamics: bool = True, actuators: ActuatorModel | None = None,
                  substeps: int = 1, incremental: bool = False, fault: Any = None,
-                 fault_known: bool = True) -> None:
+                 fault_known: bool = True, plant: Plant | None = None) -> None:
         self.vehicle = vehicle
+        if plant is not None and (not isinstance(plant, Plant) or plant.vehicle.name !=
+                                  vehicle.name):
+            raise ValueError(f"plant: expected a Plant of the {vehicle.name}, got {plant!r}")
+        self.plant = plant
         self.batch = int(batch)
         self.dt = vehicle.control_dt if dt is None else float(dt)
         if not (math.isfinite(self.dt) and self.dt > 0):
@@ -135,10 +148,18 @@ class Flight:
         self.incremental = bool(incremental)
         self.fault = Fault.parse(fault, vehicle)
         self.fault_known = bool(fault_known)
-        self.stepper = FastStepper(vehicle, substeps)
+        self.stepper = FastStepper(vehicle if plant is None else plant.vehicle, substeps)
         n_x, n_u = vehicle.n_x, vehicle.n_u
+        self._senses = plant is not None and plant.senses
+        self._servos = plant is not None and plant.servos
+        self._noise_rng = np.random.default_rng(0 if plant is None else plant.seed)
+        delay = 0 if plant is None else plant.sensor_delay
+        self._history = np.zeros((batch, delay + 1, n_x))  # oldest first
+        self._play = np.zeros((batch, n_u))  # backlash outputs
         self.x = np.zeros((batch, n_x))
+        self.x_measured = np.zeros((batch, n_x)) if self._senses else self.x
         self.u = np.zeros((batch, n_u))
+        self.u_physical = np.zeros((batch, n_u)) if self._servos else self.u
         self.cmd = np.zeros((batch, n_u))
         self.rates = np.zeros((batch, n_u))
         self.accels = np.zeros((batch, n_u))
@@ -157,12 +178,23 @@ class Flight:
         self.x[i] = x0
         self.u[i] = u0
         self.cmd[i] = u0
+        if self._servos:
+            self._play[i] = u0
+            self.u_physical[i] = u0 + self.plant.servo_offset
+        if self._senses:
+            self._history[i] = x0
+            self.x_measured[i] = self._measure(np.asarray(x0, float))
         self.rates[i] = 0.0
         self.accels[i] = 0.0
         self.steps[i] = 0
         self.stuck[i] = np.nan
         if self.act is not None:
             self.act.reset_instance(i, u0, scales)
+
+    def _measure(self, x: np.ndarray) -> np.ndarray:
+        """A measurement of true states ``x`` (noise only; the delay is the history's)."""
+        noise = self.plant.sensor_noise
+        return x + noise * self._noise_rng.standard_normal(x.shape)
 
     def time(self, i: int) -> float:
         """Time of instance ``i`` since its reset [s]."""
@@ -184,6 +216,9 @@ class Flight:
         command. Pass them to :meth:`allocate` as ``u0``.
         """
         x, u0 = outer(self.time(i), self.x[i], self.u[i], reference)
+        if self._senses:  # a scheduled state is known exactly: the loop sets it
+            changed = np.asarray(x) != self.x[i]
+            self.x_measured[i, changed] = np.asarray(x)[changed]
         self.x[i] = x
         step = self._rate * self.dt
         changed = np.asarray(u0) != self.u[i]
@@ -198,10 +233,11 @@ class Flight:
         pseudo-control. ``u0`` (default the actuator positions) is :meth:`outer`'s answer
         when an outer loop runs.
         """
-        x = self.x[i]
+        x = self.x_measured[i]
         h = self.health(i) if self.fault_known else None
-        ydot0 = (self.stepper.measured_pseudo_control(x, self.u[i], self.rates[i],
-                                                      self.accels[i])
+        # the INDI measurement is the airframe's (an IMU's): true state, physical positions
+        ydot0 = (self.stepper.measured_pseudo_control(self.x[i], self.u_physical[i],
+                                                      self.rates[i], self.accels[i])
                  if self.incremental else None)
         return allocator.allocate(v, u0=self.u[i] if u0 is None else u0, x=x, dt=self.dt,
                                   health=h, ydot0=ydot0, u_prev=self.cmd[i])
@@ -255,7 +291,18 @@ class Flight:
                     new[i] = self.u[i] + h * (new[i] - self.u[i])
                     if self.act is not None:
                         self.act.y1[i] = new[i]  # the servo sits where it got to
-        self.x = self.stepper.step(self.x, new, rate, accel, extra, self.dt)
+        phys = new
+        if self._servos:  # the airframe gets the backlash-lagged, offset positions
+            half = 0.5 * self.plant.backlash
+            self._play = np.clip(self._play, new - half, new + half)
+            phys = self._play + self.plant.servo_offset
+        self.x = self.stepper.step(self.x, phys, rate, accel, extra, self.dt)
         self.u = new
+        self.u_physical = phys
+        if self._senses:
+            self._history = np.concatenate([self._history[:, 1:], self.x[:, None]], axis=1)
+            self.x_measured = self._measure(self._history[:, 0])
+        else:
+            self.x_measured = self.x
         self.steps += 1
         return new

@@ -24,6 +24,7 @@ from gymnasium.vector.utils import batch_space
 from tiltbench.allocators import Allocator, make_allocator
 from tiltbench.allocators.problem import as_number
 from tiltbench.control.flight import Fault, Flight
+from tiltbench.control.plant import Plant, draw_plant
 from tiltbench.control.registry import make_outer_loop
 from tiltbench.envs import rewards
 from tiltbench.envs.render import close_figure, render_vehicle
@@ -179,6 +180,12 @@ class VehicleEnvCore:
         hold_fraction: Probability that a random-step channel is held at 0.
         action_repeat: Control periods per agent step, the action held over them (the agent
             decides at ``1 / (action_repeat · control_dt)``).
+        plant: The aircraft flown when it is not the model the allocator (and the reward's
+            trim) are built on: a :class:`~tiltbench.control.plant.Plant`, or a spread to
+            draw one with :func:`~tiltbench.control.plant.draw_plant` from ``plant_seed``
+            (the same plant for every episode and instance). Observations then show the
+            measured state (noise, delay), the reward the true one.
+        plant_seed: Seed of that draw.
         **overrides: Vehicle parameter overrides (and the profile's trim options).
     """
 
@@ -193,7 +200,8 @@ class VehicleEnvCore:
                  pseudo_scale: Any = None, reward_weights: Any = None,
                  termination_penalty: float | None = None,
                  episode_seconds: float | None = None, hold_fraction: float = 0.0,
-                 action_repeat: int = 1, **overrides: Any) -> None:
+                 action_repeat: int = 1, plant: Plant | float | None = None,
+                 plant_seed: int = 0, **overrides: Any) -> None:
         if action_mode not in ("pseudo", "actuator"):
             raise ValueError(f"action_mode: expected 'pseudo' or 'actuator', got {action_mode!r}")
         self.profile = get_profile(vehicle)
@@ -229,9 +237,14 @@ class VehicleEnvCore:
             raise ValueError(f"observation_noise, disturbance: expected (angle, rate) noise and "
                              f"{n_d} external moments")
         self.disturbance_std = float(disturbance_std)
+        if plant is not None and not isinstance(plant, Plant):
+            spread = as_number("plant", plant, low=0.0)
+            plant = draw_plant(veh, np.random.default_rng(
+                as_number("plant_seed", plant_seed, integer=True, low=0)), spread, dt=self.dt)
+        self.plant = plant
         self.flight = Flight(veh, batch, self.dt, actuator_dynamics=actuator_dynamics,
                              incremental=spec.incremental, fault=fault,
-                             fault_known=fault_known)
+                             fault_known=fault_known, plant=plant)
         self.fault = self.flight.fault
         self.pseudo_scale = np.broadcast_to(np.asarray(
             spec.pseudo_scale if pseudo_scale is None else pseudo_scale, dtype=float),
@@ -379,13 +392,14 @@ class VehicleEnvCore:
 
     def _observe_now(self) -> np.ndarray:
         ref = self._ref_now if self._ref_now is not None else self.references()
+        seen = self.flight.x_measured  # the true state without a plant's sensors
         if not self._noisy:
             out = np.empty((self.batch, self.n_obs), dtype=np.float32)
-            _observe(self.x, self.u, ref, self._state_idx, self._rate_idx, self.mid, self.half,
+            _observe(seen, self.u, ref, self._state_idx, self._rate_idx, self.mid, self.half,
                      out)
             return out
-        meas = self.x[:, list(self.spec.state_index)].copy()
-        rate = self.x[:, list(self.spec.rate_index)].copy()
+        meas = seen[:, list(self.spec.state_index)].copy()
+        rate = seen[:, list(self.spec.rate_index)].copy()
         for i, rng in enumerate(self.rngs):
             meas[i] += rng.normal(0.0, self.obs_noise[0], meas.shape[1])
             rate[i] += rng.normal(0.0, self.obs_noise[1], rate.shape[1])

@@ -106,7 +106,8 @@ def rollout(env: gym.Env, policy: Policy, seed: int = 0,
                        "dt": core.dt * core.action_repeat,
                        "state_index": tuple(core.spec.state_index),
                        "actuator_dynamics": core.flight.actuator_dynamics,
-                       "incremental": core.spec.incremental})
+                       "incremental": core.spec.incremental,
+                       "plant": None if core.plant is None else core.plant.describe()})
     total, terminated, k = 0.0, False, 0
     while True:
         t_state, x, ref = core.steps[0] * core.dt, core.x[0].copy(), core.references()[0]

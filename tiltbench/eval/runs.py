@@ -28,6 +28,7 @@ import numpy as np
 from tiltbench.allocators import make_allocator
 from tiltbench.allocators.base import Allocator
 from tiltbench.control.closed_loop import TrajectoryLog, run_closed_loop
+from tiltbench.control.plant import Plant, draw_plant
 from tiltbench.control.registry import classical_controller, classical_outer_loop
 from tiltbench.eval import metrics
 from tiltbench.eval.policies import load_agent, rollout, sb3_policy
@@ -41,6 +42,22 @@ SIZES = ("full", "tiny")
 
 ACTUATOR_SPREAD = 0.2
 """Relative spread of the randomised actuator model of seeds > 0."""
+
+PLANT_SPREAD = 1.0
+"""Spread of the perturbed plants of seeds > 0 (the profile's typical uncertainty)."""
+
+
+def run_plant(spec: RunSpec, vehicle: Vehicle) -> Plant | None:
+    """The aircraft a run flies: None (the model) for seed 0, else a drawn plant.
+
+    Drawn by :func:`~tiltbench.control.plant.draw_plant` from ``default_rng([seed, 7])`` (a
+    stream of its own: the randomised actuators keep ``default_rng(seed)``), so the classical
+    loop and a policy of the same run fly the same aircraft. None as well for a vehicle whose
+    profile describes no uncertainty.
+    """
+    if spec.seed == 0 or get_profile(vehicle).plant is None:
+        return None
+    return draw_plant(vehicle, np.random.default_rng([spec.seed, 7]), PLANT_SPREAD)
 
 
 def _variant(name: str, **options: Any) -> Callable[[Vehicle], Allocator]:
@@ -73,7 +90,8 @@ class RunSpec:
         vehicle: A registered vehicle (:func:`~tiltbench.vehicles.available_vehicles`).
         allocator: Variant label (:data:`ALLOCATOR_VARIANTS`) or registry name.
         scenario: Scenario name of that vehicle's profile (``flight.scenarios``).
-        seed: 0 = nominal actuators; ``s > 0`` = randomised actuators from ``default_rng(s)``.
+        seed: 0 = the design model; ``s > 0`` = a perturbed plant (:func:`run_plant`) with
+            randomised actuators from ``default_rng(s)``.
         size: ``"full"`` or ``"tiny"``.
     """
 
@@ -142,7 +160,8 @@ def fly(spec: RunSpec, allocator: Allocator | None = None, fault: Any = None,
                            envelope=fp.inside, rng=rng, fault=fault,
                            actuator_spread=ACTUATOR_SPREAD if spec.seed > 0 else 0.0,
                            incremental=fp.incremental,
-                           outer_loop=classical_outer_loop(vehicle))
+                           outer_loop=classical_outer_loop(vehicle),
+                           plant=run_plant(spec, vehicle))
 
 
 def log_metrics(spec: RunSpec, log: TrajectoryLog, vehicle: Vehicle) -> dict[str, Any]:
@@ -194,17 +213,27 @@ def fly_policy(spec: RunSpec, policy_dir: str) -> TrajectoryLog:
     """Fly a run's scenario with a trained SB3 policy in its environment (same metrics).
 
     The environment runs the policy's action mode and allocator, with the run's scenario and
-    seed (the actuators randomised for seeds > 0, as :func:`fly` does).
+    seed (for seeds > 0 the same perturbed plant and randomised actuators as :func:`fly`).
     """
     model, stats, info = load_agent(policy_dir)
     kw = {**info["env_kwargs"], "scenario": scenario(spec.vehicle, spec.scenario, spec.size),
-          "randomise_actuators": ACTUATOR_SPREAD if spec.seed > 0 else 0.0}
+          "randomise_actuators": ACTUATOR_SPREAD if spec.seed > 0 else 0.0,
+          "plant": run_plant(spec, make_vehicle(spec.vehicle, **_overrides(info)))}
     env = gym.make(info["env_id"], **kw)
     if env.unwrapped.core.vehicle.name != spec.vehicle:
         raise ValueError(f"policy: {policy_dir} flies the {env.unwrapped.core.vehicle.name}")
     log, _ = rollout(env, sb3_policy(model, stats), seed=spec.seed)
     env.close()
     return log
+
+
+def _overrides(info: dict[str, Any]) -> dict[str, Any]:
+    """The vehicle parameter overrides among a policy's env kwargs (the model it learnt on)."""
+    from dataclasses import fields
+
+    prof = env_profile(info["env_id"])
+    names = {f.name for f in fields(make_vehicle(prof.name).params)}
+    return {k: v for k, v in info["env_kwargs"].items() if k in names}
 
 
 def policy_vehicle(policy_dir: str) -> str:
@@ -236,6 +265,7 @@ def execute_run(spec: RunSpec, allocator: Allocator | None = None,
     try:
         log = fly_policy(spec, policy) if policy is not None else fly(spec, allocator)
         out["metrics"] = log_metrics(spec, log, make_vehicle(spec.vehicle))
+        out["plant"] = log.meta.get("plant")
         out["series"] = _series(log)
     except Exception as exc:  # noqa: BLE001 - a failed run is a result, reported as such
         out["metrics"] = {"success": False, "terminated": True}

@@ -297,6 +297,61 @@ class RenderProfile:
 
 
 @dataclass(frozen=True)
+class PlantProfile:
+    """How a real aircraft of this type may differ from its design model.
+
+    The benchmark's perturbed plants (``tiltbench/control/plant.py``) draw from this: every
+    range is at ``spread = 1``, the typical identification and build uncertainty of the
+    airframe, and scales linearly with ``spread``. Parameters are drawn uniformly, each
+    element of a per-rotor tuple independently (an arm or a torque ratio per rotor: an
+    imbalance).
+
+    Attributes:
+        relative: Parameter field → relative half-width ``w``: ``p · (1 + spread · U(−w, w))``,
+            or ``(c, e)`` for a per-rotor tuple: one factor ``1 + spread · U(−c, c)`` shared by
+            all rotors (a systematic error) times one ``1 + spread · U(−e, e)`` each (an
+            imbalance).
+        absolute: Parameter field → ``(low, high)`` added to the nominal value, times
+            ``spread`` (a CoG offset, friction).
+        sensor_noise: State index → standard deviation of white measurement noise.
+        sensor_delay: Measurement delay [s] (rounded to control periods).
+        servo_offset: Half-width of a constant zero offset of every angle actuator [rad].
+        backlash: Dead band of every angle actuator [rad] (its output follows its input
+            only once they differ by more than half of it).
+        sources: Where the ranges come from (one line each, for the report).
+    """
+
+    relative: Mapping[str, float | tuple[float, float]] = field(default_factory=dict)
+    absolute: Mapping[str, tuple[float, float]] = field(default_factory=dict)
+    sensor_noise: Mapping[int, float] = field(default_factory=dict)
+    sensor_delay: float = 0.0
+    servo_offset: float = 0.0
+    backlash: float = 0.0
+    sources: tuple[str, ...] = ()
+
+    def draw_params(self, vehicle: Vehicle, rng: np.random.Generator,
+                    spread: float) -> dict[str, Any]:
+        """Perturbed values of the uncertain parameters: ``field → value``."""
+        out: dict[str, Any] = {}
+        for name, width in self.relative.items():
+            nominal = getattr(vehicle.params, name)
+            common, each = width if isinstance(width, tuple) else (0.0, width)
+            shared = 1.0 + spread * rng.uniform(-common, common)
+            if isinstance(nominal, tuple):
+                out[name] = tuple(float(v * shared * (1.0 + spread * rng.uniform(-each, each)))
+                                  for v in nominal)
+            else:
+                out[name] = float(nominal * shared * (1.0 + spread * rng.uniform(-each, each)))
+        for name, (low, high) in self.absolute.items():
+            nominal = getattr(vehicle.params, name)
+            if isinstance(nominal, tuple):
+                out[name] = tuple(float(v + spread * rng.uniform(low, high)) for v in nominal)
+            else:
+                out[name] = float(nominal + spread * rng.uniform(low, high))
+        return out
+
+
+@dataclass(frozen=True)
 class VehicleProfile:
     """Everything vehicle-specific but not physics, for one vehicle.
 
@@ -308,6 +363,8 @@ class VehicleProfile:
         flight: Classical loop and benchmark.
         sampling: Distillation sampling (None: no neural allocator can be trained).
         render: Drawing.
+        plant: How a real aircraft differs from the model (None: the benchmark's seeds
+            > 0 perturb only the actuator dynamics).
     """
 
     name: str
@@ -317,6 +374,7 @@ class VehicleProfile:
     flight: FlightProfile
     sampling: SamplingProfile | None = None
     render: RenderProfile = field(default_factory=RenderProfile)
+    plant: PlantProfile | None = None
 
 
 _PROFILES: dict[str, VehicleProfile] = {}
@@ -359,3 +417,27 @@ def env_profile(env_id: str) -> VehicleProfile:
             return p
     raise ValueError(f"env_id: unknown {env_id!r}; choose from "
                      f"{sorted(p.env.env_id for p in _PROFILES.values())}")
+
+
+def perturbed(vehicle: Vehicle, rng: np.random.Generator, spread: float = 1.0) -> Vehicle:
+    """A plausible real aircraft of this type: its profile's uncertain parameters drawn.
+
+    Args:
+        vehicle: The design model.
+        rng: Random generator (the same state gives the same aircraft).
+        spread: Scale of the :class:`PlantProfile` ranges: 1 the typical uncertainty, 0 the
+            model itself.
+
+    Raises:
+        ValueError: for a negative or non-finite spread, or a vehicle whose profile
+            describes no plant uncertainty.
+    """
+    if isinstance(spread, bool) or not isinstance(spread, (int, float)) or \
+            not np.isfinite(spread) or spread < 0:
+        raise ValueError(f"spread: must be a finite number >= 0, got {spread!r}")
+    plant = get_profile(vehicle).plant
+    if plant is None:
+        raise ValueError(f"vehicle: the {vehicle.name} profile describes no plant uncertainty")
+    if spread == 0:
+        return vehicle
+    return vehicle.replace(**plant.draw_params(vehicle, rng, float(spread)))

@@ -16,6 +16,7 @@ from tiltbench.vehicles.profile import (
     AllocationProfile,
     EnvProfile,
     FlightProfile,
+    PlantProfile,
     RenderProfile,
     SamplingProfile,
     VehicleProfile,
@@ -124,6 +125,25 @@ seed 000 §3.1; ``terminated`` past ``|θ| > 45°``, ``|ψ| > 120°`` or a rate 
 Vehicle overrides such as ``n_rotors=4``, ``I_yy=…`` are accepted.
 """
 
+PLANT = PlantProfile(
+    relative={"torque_ratio": (0.3, 0.03), "arm": 0.0025, "I_yy": 0.2, "I_zz": 0.2},
+    absolute={"friction_pitch": (0.0, 0.02), "friction_yaw": (0.0, 0.02)},
+    sensor_noise={0: 0.2 * _DEG, 1: 0.2 * _DEG, 2: 1.0 * _DEG, 3: 1.0 * _DEG},
+    sensor_delay=0.005,
+    sources=("torque ratio ±30 % for both rotors (small-propeller k is poorly known) and "
+             "±3 % between them; arms ±0.25 % (0.5 mm): "
+             "the seed's inertia-scaled PIDs need 1.4 rad of pitch error to hold the 0.033 "
+             "N m of a 2 % imbalance, so a bench that flies is balanced to about a "
+             "millimetre (measured: 1 mm keeps it in, 4 mm drives it out of the envelope); "
+             "inertias ±20 %: the estimate's own range "
+             "(PVTOLParams); friction 0–0.02 N m s/rad: seed 000 §3.2 names friction, "
+             "uncalibrated; IMU 0.2°, 1°/s, one 5 ms sample late. No servo offset or "
+             "backlash: with the seed's soft PIDs a 0.2° tilt offset alone leaves 39 deg² of "
+             "yaw error and 0.1–0.5° of backlash makes the yaw loop hunt (70–700 deg², "
+             "measured with Plant by hand), so they would measure the PIDs, not the "
+             "allocators",))
+"""How a real pvtol differs from the model (the benchmark's perturbed plants)."""
+
 PROFILE = register_profile(VehicleProfile(
     name="pvtol",
     build=build,
@@ -153,5 +173,6 @@ PROFILE = register_profile(VehicleProfile(
         report=("seed000_table5", "steps")),
     sampling=SamplingProfile(ranges=RANGES, features=(), sampler=sample),
     render=RenderProfile(view="bench"),
+    plant=PLANT,
 ))
 """The registered PVTOL profile."""

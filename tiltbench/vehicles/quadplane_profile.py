@@ -18,6 +18,7 @@ from tiltbench.vehicles.profile import (
     AllocationProfile,
     EnvProfile,
     FlightProfile,
+    PlantProfile,
     RenderProfile,
     SamplingProfile,
     VehicleProfile,
@@ -144,6 +145,21 @@ as the vehicle's servos follow them — what makes the WLS oscillation of §4.5 
 overrides such as ``preset="gen1"`` are accepted.
 """
 
+PLANT = PlantProfile(
+    relative={"mass": 0.05, "I_xx": 0.15, "I_yy": 0.15, "I_zz": 0.15, "K_T": 0.10,
+              "K_M": 0.20, "l_1": 0.02, "l_2": 0.02, "l_3": 0.02, "l_4": 0.02,
+              "C_L_alpha": 0.10, "C_D0": 0.20, "C_m_alpha": 0.20},
+    absolute={"l_z": (-0.01, 0.01)},
+    sensor_noise={0: 0.02, 1: 0.02, 2: 0.02, 3: 0.05, 4: 0.05, 5: 0.05, 6: 0.2 * _DEG,
+                  7: 0.2 * _DEG, 8: 0.5 * _DEG, 9: 1.0 * _DEG, 10: 1.0 * _DEG,
+                  11: 1.0 * _DEG},
+    sensor_delay=0.004, servo_offset=1.0 * _DEG, backlash=0.5 * _DEG,
+    sources=("mass ±5 %, inertia ±15 %, K_T ±10 %, K_M ±20 %, arms ±2 %, CoG ±1 cm "
+             "vertical, lift slope ±10 %, C_D0 and C_m_alpha ±20 %: estimates of bench "
+             "identification; position 2 cm, velocity 5 cm/s, attitude 0.2–0.5°, rates 1°/s, "
+             "2 periods late: a GNSS/IMU estimate; tilt servo trim ±1°, 0.5° backlash",))
+"""How a real quadplane differs from the model (the benchmark's perturbed plants)."""
+
 PROFILE = register_profile(VehicleProfile(
     name="quadplane",
     build=build,
@@ -176,5 +192,6 @@ PROFILE = register_profile(VehicleProfile(
         report=("seed001_table4", "tilts")),
     sampling=SamplingProfile(ranges=RANGES, features=(3, 6, 7), sampler=sample_table5),
     render=RenderProfile(view="body", rotors=rotors),
+    plant=PLANT,
 ))
 """The registered quad-plane profile."""

@@ -17,6 +17,7 @@ from tiltbench.vehicles.profile import (
     EffectorSchedule,
     EnvProfile,
     FlightProfile,
+    PlantProfile,
     RenderProfile,
     SamplingProfile,
     VehicleProfile,
@@ -143,6 +144,19 @@ SCHEDULE = EffectorSchedule(
 """Seed 002 Table 3 and the thrust-vectoring / surface pairs of its RCAI (§III)."""
 
 
+PLANT = PlantProfile(
+    relative={"mass": 0.05, "J_x": 0.15, "J_y": 0.15, "J_z": 0.15, "L": 0.02, "l": 0.02,
+              "k_main": 0.10, "k_fan": 0.15, "C_L_alpha": 0.10, "C_m_de": 0.20,
+              "C_l_da": 0.20, "C_n_da": 0.30},
+    sensor_noise={0: 0.02, 1: 0.02, 2: 0.02, 3: 0.05, 4: 0.05, 5: 0.05, 6: 0.2 * _DEG,
+                  7: 0.2 * _DEG, 8: 0.5 * _DEG, 9: 1.0 * _DEG, 10: 1.0 * _DEG,
+                  11: 1.0 * _DEG},
+    sensor_delay=0.005, servo_offset=1.0 * _DEG, backlash=0.5 * _DEG,
+    sources=("mass ±5 %, inertia ±15 %, arms ±2 %, rotor and fan coefficients ±10–15 %, "
+             "control derivatives ±20–30 %: estimates; navigation noise as the quad-plane's, "
+             "one period late; elevon and fan servo trim ±1°, 0.5° backlash",))
+"""How a real tiltrotor differs from the model (the benchmark's perturbed plants)."""
+
 PROFILE = register_profile(VehicleProfile(
     name="tiltrotor",
     build=build,
@@ -174,5 +188,6 @@ PROFILE = register_profile(VehicleProfile(
         series=transition_series, report=("seed002_energy", "transition")),
     sampling=SamplingProfile(ranges=RANGES, features=(3, 7, 12), sampler=sample),
     render=RenderProfile(view="body"),
+    plant=PLANT,
 ))
 """The registered tiltrotor profile."""

@@ -1,0 +1,173 @@
+"""Plant ≠ model: perturbed parameters, sensors and servos (tiltbench/control/plant.py)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import tiltbench  # noqa: F401 - registers the environments
+from tiltbench.control.closed_loop import run_closed_loop
+from tiltbench.control.flight import Flight
+from tiltbench.control.plant import Plant, draw_plant, nominal_plant
+from tiltbench.control.registry import classical_controller, classical_outer_loop
+from tiltbench.eval import metrics
+from tiltbench.eval.bench import without_timings
+from tiltbench.eval.runs import RunSpec, build_allocator, execute_run, scenario
+from tiltbench.vehicles import available_vehicles, get_profile, make_vehicle
+from tiltbench.vehicles.profile import perturbed
+
+
+@pytest.mark.parametrize("name", available_vehicles())
+def test_perturbed_draws_inside_the_profile_ranges(name):
+    veh = make_vehicle(name)
+    prof = get_profile(veh).plant
+    a = perturbed(veh, np.random.default_rng(5))
+    b = perturbed(veh, np.random.default_rng(5))
+    assert a.params == b.params and a.params != veh.params
+    assert perturbed(veh, np.random.default_rng(5), 0.0) is veh
+    for field_name, width in prof.relative.items():
+        common, each = width if isinstance(width, tuple) else (0.0, width)
+        nom = np.atleast_1d(getattr(veh.params, field_name))
+        got = np.atleast_1d(getattr(a.params, field_name))
+        ratio = got / nom
+        lim = (1 + common) * (1 + each)
+        assert np.all(ratio <= lim + 1e-12) and np.all(ratio >= (1 - common) * (1 - each) - 1e-12)
+    half = perturbed(veh, np.random.default_rng(5), 0.5)  # the same draws, half as far
+    for field_name in prof.relative:
+        nom = np.atleast_1d(getattr(veh.params, field_name))
+        d_full = np.atleast_1d(getattr(a.params, field_name)) - nom
+        d_half = np.atleast_1d(getattr(half.params, field_name)) - nom
+        assert np.all(np.abs(d_half) <= np.abs(d_full) + 1e-12)
+
+
+def test_a_shared_factor_and_a_small_imbalance_per_rotor():
+    veh = make_vehicle("pvtol")
+    ks = np.array([perturbed(veh, np.random.default_rng(s)).params.torque_ratio
+                   for s in range(200)]) / veh.params.torque_ratio[0]
+    assert np.ptp(ks[:, 0]) > 0.4  # ±30 % for both
+    assert np.max(np.abs(ks[:, 0] / ks[:, 1] - 1)) < 0.07  # within ±3 % of each other
+
+
+def test_bad_spreads_and_plants_are_refused():
+    veh = make_vehicle("quadplane")
+    for bad in (-0.1, float("nan"), "1", True):
+        with pytest.raises(ValueError, match="spread"):
+            perturbed(veh, np.random.default_rng(0), bad)
+        with pytest.raises(ValueError, match="spread"):
+            draw_plant(veh, np.random.default_rng(0), bad)
+    with pytest.raises(ValueError, match="sensor_noise"):
+        Plant(veh, np.zeros(3))
+    with pytest.raises(ValueError, match="sensor_delay"):
+        Plant(veh, np.zeros(veh.n_x), -1)
+    with pytest.raises(ValueError, match="plant"):
+        Flight(make_vehicle("pvtol"), plant=nominal_plant(veh))
+
+
+def _fly(veh, alloc, sc, plant, size="tiny"):
+    fp = get_profile(veh).flight
+    return run_closed_loop(veh, classical_controller(veh), build_allocator(alloc, veh),
+                           scenario(veh.name, sc, size), envelope=fp.inside,
+                           incremental=fp.incremental, outer_loop=classical_outer_loop(veh),
+                           plant=plant)
+
+
+@pytest.mark.parametrize("name,alloc,sc", [("pvtol", "mixer", "pitch_steps"),
+                                           ("quadplane", "wls", "manoeuvre")])
+def test_the_model_as_plant_flies_exactly_the_nominal_loop(name, alloc, sc):
+    veh = make_vehicle(name)
+    a = _fly(veh, alloc, sc, None)
+    b = _fly(veh, alloc, sc, nominal_plant(veh))
+    c = _fly(veh, alloc, sc, draw_plant(veh, np.random.default_rng(3), 0.0))
+    assert np.array_equal(a.x, b.x) and np.array_equal(a.u_command, b.u_command)
+    assert np.array_equal(a.x, c.x)
+    d = _fly(veh, alloc, sc, draw_plant(veh, np.random.default_rng(3)))
+    assert not np.array_equal(a.x, d.x)
+
+
+def test_a_wrong_torque_ratio_costs_the_mixer_cross_coupling():
+    veh = make_vehicle("pvtol")
+    k = tuple(1.3 * v for v in veh.params.torque_ratio)
+    plant = Plant(veh.replace(torque_ratio=k), np.zeros(veh.n_x))
+    nominal = metrics.cross_coupling_mse(_fly(veh, "mixer", "pitch_steps", None))["psi"]
+    off = metrics.cross_coupling_mse(_fly(veh, "mixer", "pitch_steps", plant))["psi"]
+    assert off > 1.3 * nominal
+
+
+def test_sensors_delay_and_noise_what_the_loop_sees():
+    veh = make_vehicle("quadplane")
+    x0, u0 = veh.trim()
+    delayed = Plant(veh, np.zeros(veh.n_x), 3)
+    fl = Flight(veh, 1, plant=delayed, actuator_dynamics=False)
+    fl.reset_instance(0, x0, u0)
+    truth = []
+    cmd = u0.copy()
+    cmd[0] += 50.0  # one motor faster: the state moves
+    for _ in range(8):
+        truth.append(fl.x[0].copy())
+        fl.advance(cmd[None])
+    truth.append(fl.x[0].copy())
+    assert np.array_equal(fl.x_measured[0], truth[-4])  # three periods old
+    assert not np.array_equal(fl.x_measured[0], fl.x[0])
+    std = np.linspace(0.01, 0.12, veh.n_x)
+    noisy = Flight(veh, 400, plant=Plant(veh, std), actuator_dynamics=False)
+    for i in range(400):
+        noisy.reset_instance(i, x0, u0)
+    noisy.advance(np.tile(u0, (400, 1)))
+    err = noisy.x_measured - noisy.x
+    assert np.allclose(err.std(axis=0), std, rtol=0.15)
+    assert np.all(np.abs(err.mean(axis=0)) < 4 * std / np.sqrt(400))
+
+
+def test_backlash_and_offset_shift_what_the_airframe_gets():
+    veh = make_vehicle("quadplane")
+    x0, u0 = veh.trim()
+    j = veh.actuator_names.index("b1")
+    band = np.zeros(veh.n_u)
+    band[j] = 0.02
+    offset = np.zeros(veh.n_u)
+    offset[j] = 0.01
+    fl = Flight(veh, 1, plant=Plant(veh, np.zeros(veh.n_x), 0, offset, band),
+                actuator_dynamics=False)
+    fl.reset_instance(0, x0, u0)
+    assert fl.u_physical[0, j] == pytest.approx(u0[j] + 0.01)
+    seen = []
+    for delta in (0.005, 0.009, 0.02, 0.015, 0.0):
+        cmd = u0.copy()
+        cmd[j] += delta
+        fl.advance(cmd[None])
+        seen.append(fl.u_physical[0, j] - 0.01 - u0[j])
+        assert fl.u[0, j] == pytest.approx(u0[j] + delta)  # the loop's belief
+    # inside the ±0.01 band nothing moves; then it follows 0.01 behind, both ways
+    assert seen == pytest.approx([0.0, 0.0, 0.01, 0.01, 0.01])
+
+
+def test_seeds_above_zero_fly_a_drawn_plant_and_record_it():
+    nominal = execute_run(RunSpec("pvtol", "svd", "pitch_steps", 0, "tiny"))
+    drawn = execute_run(RunSpec("pvtol", "svd", "pitch_steps", 2, "tiny"))
+    again = execute_run(RunSpec("pvtol", "svd", "pitch_steps", 2, "tiny"))
+    assert nominal["plant"] is None and nominal["error"] is None
+    plant = drawn["plant"]
+    assert set(plant["parameters"]) >= {"torque_ratio", "I_yy", "I_zz"}
+    assert plant["sensor_delay_periods"] == 1 and plant["sensor_noise"]["theta"] > 0
+    assert drawn["plant"] == again["plant"]
+    assert without_timings(drawn)["metrics"] == without_timings(again)["metrics"]
+
+
+def test_env_option_flies_a_plant_and_observes_the_measured_state():
+    base = gym.make("tiltbench/PVTOL-v0", action_mode="actuator")
+    same = gym.make("tiltbench/PVTOL-v0", action_mode="actuator", plant=0.0, plant_seed=4)
+    other = gym.make("tiltbench/PVTOL-v0", action_mode="actuator", plant=1.0, plant_seed=4)
+    drawn = other.unwrapped.core.plant
+    assert drawn is not None and drawn.changes
+    assert dataclasses.asdict(drawn.vehicle.params) != dataclasses.asdict(
+        base.unwrapped.core.vehicle.params)
+    obs = [e.reset(seed=1)[0] for e in (base, same, other)]
+    action = np.full(base.action_space.shape, 0.1, dtype=np.float32)
+    for _ in range(20):
+        obs = [e.step(action)[0] for e in (base, same, other)]
+    assert np.array_equal(obs[0], obs[1]) and not np.array_equal(obs[0], obs[2])
+    with pytest.raises(ValueError, match="plant"):
+        gym.make("tiltbench/PVTOL-v0", plant=-1.0)

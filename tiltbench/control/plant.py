@@ -1,0 +1,152 @@
+"""The aircraft actually flown, when it is not the model the loop was designed on.
+
+Every allocator and controller is built on a vehicle *model*. A :class:`Plant` is what the
+flight step (:class:`~tiltbench.control.flight.Flight`) integrates instead: a vehicle whose
+parameters differ (mass, inertia, thrust and torque coefficients, arms, CoG, friction — drawn
+by :func:`~tiltbench.vehicles.profile.perturbed` from the profile's ``PlantProfile``),
+plus what no model parameter describes:
+
+- **sensors**: white noise on every state the loop measures and a delay of whole control
+  periods (the controller, the allocator's state and the observations see the measured
+  state; the metrics the true one);
+- **servos**: a constant zero offset and a backlash dead band on every angle actuator
+  (the loop believes the servo sits where its model says; the airframe gets the offset,
+  lagging position).
+
+The INDI measurement (seed 001 eq. 6) is taken on the plant, at the true state and the
+physical actuator positions: it is what an IMU would measure. :func:`draw_plant` draws all of
+it from one generator; ``spread = 0`` gives the model itself, and flying it reproduces the
+nominal loop exactly (tested).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from tiltbench.vehicles.base import Vehicle
+from tiltbench.vehicles.profile import get_profile, perturbed
+
+
+@dataclass(frozen=True)
+class Plant:
+    """The aircraft a loop flies (module docstring).
+
+    Attributes:
+        vehicle: The physics integrated (parameters possibly off the model's).
+        sensor_noise: Standard deviation of each state's measurement noise, ``(n_x,)``.
+        sensor_delay: Measurement delay [control periods].
+        servo_offset: Constant offset added to each actuator's position [rad], ``(n_u,)``.
+        backlash: Dead band of each actuator [rad], ``(n_u,)`` (0: none).
+        seed: Seed of the measurement-noise generator.
+        spread: The spread it was drawn with (None: built by hand).
+        changes: ``parameter → (model value, plant value)`` for every parameter that differs.
+    """
+
+    vehicle: Vehicle
+    sensor_noise: np.ndarray
+    sensor_delay: int = 0
+    servo_offset: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    backlash: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    seed: int = 0
+    spread: float | None = None
+    changes: dict[str, tuple[Any, Any]] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        veh = self.vehicle
+        for name, n in (("sensor_noise", veh.n_x), ("servo_offset", veh.n_u),
+                        ("backlash", veh.n_u)):
+            arr = np.asarray(getattr(self, name), dtype=float)
+            if arr.size == 0:
+                arr = np.zeros(n)
+            if arr.shape != (n,) or not np.all(np.isfinite(arr)):
+                raise ValueError(f"{name}: expected {n} finite values, got shape {arr.shape}")
+            object.__setattr__(self, name, arr)
+        if np.any(self.sensor_noise < 0) or np.any(self.backlash < 0):
+            raise ValueError("sensor_noise, backlash: must be non-negative")
+        if isinstance(self.sensor_delay, bool) or not isinstance(self.sensor_delay, int) \
+                or self.sensor_delay < 0:
+            raise ValueError(f"sensor_delay: expected a whole number of periods >= 0, got "
+                             f"{self.sensor_delay!r}")
+
+    @property
+    def senses(self) -> bool:
+        """Whether the measured state differs from the true one."""
+        return self.sensor_delay > 0 or bool(np.any(self.sensor_noise > 0))
+
+    @property
+    def servos(self) -> bool:
+        """Whether the airframe's actuator positions differ from the loop's."""
+        return bool(np.any(self.servo_offset != 0) or np.any(self.backlash > 0))
+
+    def describe(self) -> dict[str, Any]:
+        """JSON-ready description: what differs from the model, and by how much."""
+        veh = self.vehicle
+        return {
+            "spread": self.spread, "seed": self.seed,
+            "parameters": {k: {"model": m, "plant": p} for k, (m, p) in self.changes.items()},
+            "sensor_delay_periods": self.sensor_delay,
+            "sensor_noise": {veh.state_names[i]: float(s)
+                             for i, s in enumerate(self.sensor_noise) if s > 0},
+            "servo_offset_rad": {veh.actuator_names[j]: float(o)
+                                 for j, o in enumerate(self.servo_offset) if o != 0},
+            "backlash_rad": {veh.actuator_names[j]: float(b)
+                             for j, b in enumerate(self.backlash) if b > 0},
+        }
+
+
+def nominal_plant(vehicle: Vehicle) -> Plant:
+    """The model itself: no parameter, sensor or servo difference."""
+    return Plant(vehicle, np.zeros(vehicle.n_x), 0, np.zeros(vehicle.n_u),
+                 np.zeros(vehicle.n_u), spread=0.0)
+
+
+def _changes(model: Vehicle, plant: Vehicle) -> dict[str, tuple[Any, Any]]:
+    a, b = dataclasses.asdict(model.params), dataclasses.asdict(plant.params)
+    return {k: (a[k], b[k]) for k in a if a[k] != b[k]}
+
+
+def draw_plant(vehicle: Vehicle, rng: np.random.Generator, spread: float = 1.0, *,
+               dt: float | None = None, parameters: bool = True, sensors: bool = True,
+               servos: bool = True) -> Plant:
+    """A plausible real aircraft for a model, from its profile's ``PlantProfile``.
+
+    Args:
+        vehicle: The design model.
+        rng: Random generator: parameters, servo offsets and the noise seed come from it.
+        spread: Scale of the profile's ranges (1: typical; 0: the model).
+        dt: Control period [s] the delay is counted in (default the vehicle's).
+        parameters: Perturb the physical parameters.
+        sensors: Add measurement noise and delay.
+        servos: Add servo offsets and backlash.
+
+    Raises:
+        ValueError: for a negative spread or a vehicle whose profile has no ``plant``.
+    """
+    if not (isinstance(spread, (int, float)) and math.isfinite(spread) and spread >= 0):
+        raise ValueError(f"spread: must be a finite number >= 0, got {spread!r}")
+    prof = get_profile(vehicle).plant
+    if prof is None:
+        raise ValueError(f"vehicle: the {vehicle.name} profile describes no plant uncertainty")
+    dt = vehicle.control_dt if dt is None else float(dt)
+    phys = perturbed(vehicle, rng, spread) if parameters else vehicle
+    noise = np.zeros(vehicle.n_x)
+    delay = 0
+    if sensors:
+        for i, s in prof.sensor_noise.items():
+            noise[i] = spread * s
+        delay = int(round(spread * prof.sensor_delay / dt))
+    angle = np.array([unit == "rad" for unit in vehicle.actuator_units])
+    offset = np.zeros(vehicle.n_u)
+    backlash = np.zeros(vehicle.n_u)
+    if servos:
+        draw = rng.uniform(-1.0, 1.0, vehicle.n_u)
+        offset = np.where(angle, spread * prof.servo_offset * draw, 0.0)
+        backlash = np.where(angle, spread * prof.backlash, 0.0)
+    seed = int(rng.integers(2**31))
+    return Plant(phys, noise, delay, offset, backlash, seed=seed, spread=float(spread),
+                 changes=_changes(vehicle, phys))
