@@ -171,3 +171,21 @@ def test_env_option_flies_a_plant_and_observes_the_measured_state():
     assert np.array_equal(obs[0], obs[1]) and not np.array_equal(obs[0], obs[2])
     with pytest.raises(ValueError, match="plant"):
         gym.make("tiltbench/PVTOL-v0", plant=-1.0)
+
+
+def test_report_sets_the_model_beside_the_perturbed_plants(tmp_path):
+    import json
+
+    from tiltbench.cli import main
+
+    assert main(["bench", "--vehicles", "pvtol", "--allocators", "mixer", "svd",
+                 "--scenarios", "pitch_steps", "--seeds", "3", "--size", "tiny", "--out",
+                 str(tmp_path), "--jobs", "1", "--quiet", "--no-plots"]) in (0, 1)
+    doc = json.loads((tmp_path / "results.json").read_text())
+    plants = {r["seed"]: r["plant"] for r in doc["runs"] if r["allocator"] == "mixer"}
+    assert plants[0] is None and plants[1] and plants[2] and plants[1] != plants[2]
+    report = (tmp_path / "report.md").read_text()
+    assert "## Design model and perturbed plants" in report
+    assert "| pvtol | pitch_steps | mixer | cross-coupling psi |" in report
+    assert " ± " in report and "| 2 / 2 |" in report
+    assert "On the drawn plants" in report  # the seed 000 comparison, perturbed as well

@@ -182,7 +182,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "wls_local_10, gi) instead of the preset's")
     p.add_argument("--scenarios", nargs="+", help="these scenarios instead of the preset's")
     p.add_argument("--seeds", type=int, default=1,
-                   help="seeds 0..N-1 (seed 0 nominal, others randomised actuators)")
+                   help="seeds 0..N-1 (seed 0 the design model, others a drawn plant: "
+                   "other parameters, sensor noise and delay, servo offsets, randomised "
+                   "actuators)")
     p.add_argument("--size", default="full", choices=["full", "tiny"],
                    help="tiny: a few seconds of each scenario (a quick check)")
     p.add_argument("--out", default="bench-results", help="output folder")

@@ -68,6 +68,55 @@ def _nominal(runs: list[dict[str, Any]], vehicle: str) -> list[dict[str, Any]]:
     return [r for r in runs if r["vehicle"] == vehicle and r["seed"] == 0 and not r["error"]]
 
 
+def _perturbed(runs: list[dict[str, Any]], vehicle: str
+               ) -> dict[tuple[str, str], list[dict[str, Any]]]:
+    """Runs of seeds > 0 (drawn plants) by ``(scenario, allocator)``, failed ones included."""
+    out: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    for r in runs:
+        if r["vehicle"] == vehicle and r["seed"] > 0:
+            out.setdefault((r["scenario"], r["allocator"]), []).append(r)
+    return out
+
+
+def _spread(values: list[float]) -> str:
+    """``mean ± std`` over seeds (``–`` when none)."""
+    vals = [float(v) for v in values if v is not None and np.isfinite(v)]
+    if not vals:
+        return "–"
+    return f"{_fmt(float(np.mean(vals)))} ± {_fmt(float(np.std(vals)))}"
+
+
+def _plants_section(runs: list[dict[str, Any]]) -> list[str]:
+    """Every (vehicle, scenario, allocator): the design model against the drawn plants."""
+    rows = []
+    for v in dict.fromkeys(r["vehicle"] for r in runs):
+        nom = {(r["scenario"], r["allocator"]): r for r in runs
+               if r["vehicle"] == v and r["seed"] == 0}
+        for key, group in _perturbed(runs, v).items():
+            ok = [g for g in group if not g.get("error")]
+            n0 = nom.get(key)
+            m0 = n0["metrics"] if n0 is not None and not n0.get("error") else {}
+            for kind, label in (("tracking_mse", "tracking"),
+                                ("cross_coupling_mse", "cross-coupling")):
+                chans = dict.fromkeys([*m0.get(kind, {}),
+                                       *[c for g in ok for c in g["metrics"].get(kind, {})]])
+                for ch in chans:
+                    rows.append([v, key[0], key[1], f"{label} {ch}", m0.get(kind, {}).get(ch),
+                                 _spread([g["metrics"].get(kind, {}).get(ch) for g in ok]),
+                                 f"{sum(bool(g['metrics'].get('success')) for g in group)}"
+                                 f" / {len(group)}"])
+    if not rows:
+        return []
+    return ["## Design model and perturbed plants", "",
+            "Seed 0 flies the model the allocators and controllers were designed on; every "
+            "other seed flies a plant drawn from the vehicle profile's `PlantProfile` "
+            "(parameters, sensor noise and delay, servo offsets and backlash; "
+            "`results.json` records each one under `plant`), with randomised actuators. "
+            "Perturbed: mean ± standard deviation over those seeds (successful runs).", "",
+            _table(["vehicle", "scenario", "allocator", "MSE", "model", "perturbed plants",
+                    "perturbed runs that succeed"], rows), ""]
+
+
 def _mixer_vs_svd_section(runs: list[dict[str, Any]], vehicle: str) -> list[str]:
     nom = _nominal(runs, vehicle)
     by = {(r["scenario"], r["allocator"]): r["metrics"] for r in nom}
@@ -87,9 +136,28 @@ def _mixer_vs_svd_section(runs: list[dict[str, Any]], vehicle: str) -> list[str]
                     reading.append(f"{scen}: svd's cross-coupling on {ch} is "
                                    f"{'lower' if b < a else 'higher'} than the mixer's "
                                    f"({_fmt(b)} vs {_fmt(a)} deg²).")
+    pert = _perturbed(runs, vehicle)
+    prows = []
+    for scen in dict.fromkeys(r["scenario"] for r in nom):
+        mix = {g["seed"]: g["metrics"] for g in pert.get((scen, "mixer"), []) if not g["error"]}
+        svd = {g["seed"]: g["metrics"] for g in pert.get((scen, "svd"), []) if not g["error"]}
+        seeds = sorted(set(mix) & set(svd))
+        if not seeds:
+            continue
+        for ch in mix[seeds[0]]["cross_coupling_mse"]:
+            a = [mix[k]["cross_coupling_mse"][ch] for k in seeds]
+            b = [svd[k]["cross_coupling_mse"][ch] for k in seeds]
+            prows.append([scen, ch, len(seeds), _spread(a), _spread(b),
+                          _spread([percent_change(x, y) for x, y in zip(a, b, strict=True)
+                                   if x])])
+    if prows:
+        reading.append("On the drawn plants (seeds > 0, same plant for both allocators):")
     return ["## PVTOL bench (seed 000 §3.1, Table 5)", "",
             _table(["scenario", "axis", "error", "MSE mixer [deg²]", "MSE svd [deg²]",
-                    "change [%]"], rows), "", " ".join(reading),
+                    "change [%]"], rows), "", " ".join(reading), "",
+            *([_table(["scenario", "axis", "plants", "cross-coupling mixer [deg²]",
+                       "cross-coupling svd [deg²]", "change [%]"], prows), ""]
+              if prows else []),
             "The seed reports the SVD allocator reducing cross-coupling against the "
             "decentralised mixer in both experiments (its Table 5).", ""]
 
@@ -247,12 +315,14 @@ def write_report(doc: dict[str, Any], series: list[dict[str, Any] | None], folde
              f"tiltbench {doc['version']}, {doc['created']}, {doc['machine']['platform']}, "
              f"{doc['machine']['cpus']} CPUs, {doc['machine']['jobs']} jobs; "
              f"{len(runs)} runs in {doc['wall_s']:.0f} s (size {doc['size']}, "
-             f"{doc['seeds']} seed(s): seed 0 nominal actuators, others randomised).", "",
+             f"{doc['seeds']} seed(s): seed 0 the design model, others a drawn plant with "
+             "randomised actuators).", "",
              f"Command: `{doc['command'] or 'tiltbench bench'}`", "", UNITS, ""]
     for v in dict.fromkeys(r["vehicle"] for r in runs):
         for kind in get_profile(v).flight.report:
             if kind in SECTIONS:
                 lines += SECTIONS[kind](runs, v)
+    lines += _plants_section(runs)
     lines += _monte_carlo_section(doc)
     lines += _failures_section(doc)
     if runs:
