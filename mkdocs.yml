@@ -12,6 +12,7 @@ exclude_docs: |
 nav:
   - Home: index.md
   - Architecture: architecture.md
+  - Plant and model: plants.md
   - Cluster backend: cluster.md
   - Vehicle parameters: parameters.md
   - API reference:

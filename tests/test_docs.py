@@ -121,3 +121,25 @@ def test_api_reference_names_every_module():
     modules = {".".join(p.relative_to(ROOT).with_suffix("").parts).removesuffix(".__init__")
                for p in (ROOT / "tiltbench").rglob("*.py")}
     assert sorted(modules - listed) == []
+
+
+def test_readme_plant_table_matches_its_results_file():
+    """The model-vs-plants table is docs/measurements/plants/pvtol/results.json."""
+    import json
+
+    from tiltbench.eval.metrics import percent_change
+    from tiltbench.eval.report import _fmt, _spread
+
+    doc = json.loads((ROOT / "docs" / "measurements" / "plants" / "pvtol" /
+                      "results.json").read_text())
+    text = (ROOT / "README.md").read_text()
+    for sc, ch in (("pitch_steps", "psi"), ("yaw_steps", "theta")):
+        by = {(r["allocator"], r["seed"]): r["metrics"]["cross_coupling_mse"][ch]
+              for r in doc["runs"] if r["scenario"] == sc}
+        seeds = sorted({s for _, s in by if s > 0})
+        m0, s0 = by["mixer", 0], by["svd", 0]
+        mp, sp = [by["mixer", k] for k in seeds], [by["svd", k] for k in seeds]
+        change = _spread([percent_change(a, b) for a, b in zip(mp, sp, strict=True)])
+        row = (f"| {sc} | {ch} | {_fmt(m0)} | {_fmt(s0)} | {_fmt(percent_change(m0, s0))} | "
+               f"{_spread(mp)} | {_spread(sp)} | {change} |")
+        assert row in text, row
