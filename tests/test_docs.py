@@ -143,3 +143,19 @@ def test_readme_plant_table_matches_its_results_file():
         row = (f"| {sc} | {ch} | {_fmt(m0)} | {_fmt(s0)} | {_fmt(percent_change(m0, s0))} | "
                f"{_spread(mp)} | {_spread(sp)} | {change} |")
         assert row in text, row
+
+
+def test_readme_calibrated_bench_table_matches_its_results_file():
+    """The calibrated seed 000 bench table is docs/measurements/pvtol_bench.json."""
+    import json
+
+    doc = json.loads((ROOT / "docs" / "measurements" / "pvtol_bench.json").read_text())
+    text = (ROOT / "README.md").read_text()
+    for r in doc["rows"]:
+        kind = "tracking" if r["kind"] == "tracking" else "cross-coupling"
+        row = (f"| {r['experiment']} | {r['axis']} {kind} | {r['seed_mixer']:.2f} | "
+               f"{r['seed_svd']:.2f} | {r['seed_change_pct']:+.1f} | {r['mixer']:.2f} | "
+               f"{r['svd']:.2f} | {r['change_pct']:+.1f} |")
+        assert row in text, row
+    c = doc["calibrated"]
+    assert f"arm imbalance {c['arm_imbalance_m'] * 1e3:.2f} mm" in text

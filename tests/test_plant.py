@@ -189,3 +189,27 @@ def test_report_sets_the_model_beside_the_perturbed_plants(tmp_path):
     assert "| pvtol | pitch_steps | mixer | cross-coupling psi |" in report
     assert " ± " in report and "| 2 / 2 |" in report
     assert "On the drawn plants" in report  # the seed 000 comparison, perturbed as well
+
+
+def test_the_calibrated_seed000_bench_reproduces_its_results_file():
+    """docs/measurements/pvtol_bench.json (benchmarks/calibrate_pvtol_bench.py) holds."""
+    import importlib.util
+    import json
+    from pathlib import Path
+
+    root = Path(tiltbench.__file__).parent.parent
+    spec = importlib.util.spec_from_file_location(
+        "calibrate", root / "benchmarks" / "calibrate_pvtol_bench.py")
+    cal = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(cal)
+    doc = json.loads((root / "docs" / "measurements" / "pvtol_bench.json").read_text())
+    c = doc["calibrated"]
+    plant = cal.bench_plant(c["friction_n_m_s_per_rad"], c["arm_imbalance_m"],
+                            c["torque_ratio_imbalance"])
+    row = next(r for r in doc["rows"] if r["experiment"] == "yaw_steps" and r["kind"] == "cross")
+    got = cal.fly("mixer", plant, "yaw_steps")
+    assert got["cross"] == pytest.approx(row["mixer"], rel=1e-9)
+    # the issue's bar: the mixer's cross-coupling within 2x of the seed's hardware
+    for r in doc["rows"]:
+        if r["kind"] == "cross":
+            assert 0.5 < r["mixer"] / r["seed_mixer"] < 2.0
