@@ -159,3 +159,42 @@ def test_readme_calibrated_bench_table_matches_its_results_file():
         assert row in text, row
     c = doc["calibrated"]
     assert f"arm imbalance {c['arm_imbalance_m'] * 1e3:.2f} mm" in text
+
+
+def test_readme_scaling_tables_match_their_results_file():
+    """The How-cost-grows tables are docs/measurements/scaling.json (benchmarks/scaling.py)."""
+    import json
+
+    doc = json.loads((ROOT / "docs" / "measurements" / "scaling.json").read_text())
+    text = (ROOT / "README.md").read_text()
+    g = doc["growth"]
+    keys = ("piu", "wls", "qp", "sqp", "neural", "solve_wls", "daqp")
+    for r in doc["allocators"]["pvtol"] + doc["allocators"]["seed_vehicles"]:
+        cells = [f"{r[k]:.0f}" if r.get(k) is not None else "–" for k in keys]
+        assert f"| {r['vehicle']} | {r['n_u']} | " + " | ".join(cells) + " |" in text
+    slopes = " | ".join(f"{g['allocators'][k]:.2f}" if k in g["allocators"] else "–"
+                        for k in keys)
+    assert f"(log-log slope, time ∝ n_u^s) | | {slopes} |" in text
+    for v, rows in doc["envs"].items():
+        at = {r["num_envs"]: r["env_steps_per_s"] for r in rows}
+        assert (f"| {v} | {at[1]:,.0f} | {at[256]:,.0f} | {at[4096]:,.0f} | {at[65536]:,.0f} | "
+                f"{g['envs'][v]['us_per_env_step']:.2f} |") in text
+    assert ", ".join(f"{r['n_envs']}: {r['env_steps_per_s']:,.0f}" for r in doc["ppo"]) in text
+    for f in doc["figures"]:
+        assert (ROOT / "docs" / "measurements" / f).exists()
+
+
+@pytest.mark.slow
+def test_scaling_benchmark_runs(tmp_path):
+    """benchmarks/scaling.py end to end at its quick sizes (figures and JSON written)."""
+    pytest.importorskip("stable_baselines3")
+    import json
+
+    out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "scaling.py"), "--quick",
+                          "--out", str(tmp_path / "s.json")], capture_output=True, text=True,
+                         timeout=600)
+    assert out.returncode == 0, out.stderr[-2000:]
+    doc = json.loads((tmp_path / "s.json").read_text())
+    assert len(doc["allocators"]["pvtol"]) == 2 and set(doc["envs"]) == {
+        "pvtol", "quadplane", "tiltrotor", "quadrotor"}
+    assert all((tmp_path / f).exists() for f in doc["figures"])
