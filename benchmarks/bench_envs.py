@@ -3,8 +3,9 @@
     python benchmarks/bench_envs.py [--steps 5000] [--vector 4096]
 
 Single environments step random actions (resetting at episode ends) after 200 warm-up
-steps; the vector env steps ``--vector`` PVTOL benches at once in actuator mode. Prints a
-Markdown table.
+steps; the vector envs step ``--vector`` instances at once, every vehicle in actuator mode
+and two in pseudo mode (one allocator per instance), timed after 200 warm-up steps so that
+the autoresets of a steady state are counted. Prints a Markdown table.
 """
 
 from __future__ import annotations
@@ -55,16 +56,25 @@ def main() -> None:
         for mode in ("actuator", "pseudo"):
             env = gym.make(env_id, action_mode=mode)
             rows.append((f"{env_id.split('/')[1]} {mode}", steps_per_second(env, args.steps // 3)))
-    vec = gym.make_vec("tiltbench/PVTOL-v0", num_envs=args.vector,
-                       vectorization_mode="vector_entry_point", action_mode="actuator")
-    vec.reset(seed=0)
-    acts = np.random.default_rng(0).uniform(-1, 1, (20, *vec.action_space.shape))
-    vec.step(acts[0])  # warm up
-    t0 = time.perf_counter()
-    for a in acts:
-        vec.step(a)
-    rows.append((f"PVTOL-v0 vector actuator, {args.vector} envs (env-steps/s)",
-                 len(acts) * args.vector / (time.perf_counter() - t0)))
+    for env_id, mode, steps in (("PVTOL-v0", "actuator", 100), ("QuadPlane-v0", "actuator", 100),
+                                ("Tiltrotor-v0", "actuator", 100),
+                                ("Quadrotor-v0", "actuator", 100), ("PVTOL-v0", "pseudo", 5),
+                                ("QuadPlane-v0", "pseudo", 5)):
+        kw = {"allocator": "wls"} if mode == "pseudo" else {}
+        vec = gym.make_vec(f"tiltbench/{env_id}", num_envs=args.vector,
+                           vectorization_mode="vector_entry_point", action_mode=mode, **kw)
+        vec.reset(seed=0)
+        acts = np.random.default_rng(0).uniform(-1, 1, (20, *vec.action_space.shape))
+        # steady state: random actions end episodes, so the timed steps include autoresets
+        for k in range(200 if mode == "actuator" else 3):
+            vec.step(acts[k % 20])
+        t0 = time.perf_counter()
+        for k in range(steps):
+            vec.step(acts[k % 20])
+        label = f"{env_id} vector {mode}" + (" (per-instance wls)" if mode == "pseudo" else "")
+        rows.append((f"{label}, {args.vector} envs (env-steps/s)",
+                     steps * args.vector / (time.perf_counter() - t0)))
+        vec.close()
     base = rows[0][1]
     print("| environment | steps/s | vs CartPole |\n|---|---:|---:|")
     for label, sps in rows:

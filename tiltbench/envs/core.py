@@ -302,6 +302,7 @@ class VehicleEnvCore:
         self._ref_v = np.zeros((batch, n_ch, 1))
         self._mask = np.zeros((batch, n_ch), dtype=bool)
         # index arrays for the compiled step kernels
+        self._jitter: tuple[Any, np.ndarray, list[int]] = (None, np.zeros(0), [])
         self._state_idx = np.array(spec.state_index, dtype=np.int64)
         self._rate_idx = np.array(spec.rate_index, dtype=np.int64)
         self._dist_idx = list(spec.disturbance_index)
@@ -344,8 +345,11 @@ class VehicleEnvCore:
             self.scenarios[i] = self.spec.scenarios[chosen]()
         self._store_references(i, self.scenarios[i])
         x = self.x_trim.copy()
-        jitter = np.asarray(self.spec.start_jitter)
-        x[list(self.spec.state_index)] += rng.uniform(-1, 1, len(jitter)) * jitter
+        if self._jitter[0] is not self.spec:  # the spec may be replaced after construction
+            self._jitter = (self.spec, np.asarray(self.spec.start_jitter, dtype=float),
+                            list(self.spec.state_index))
+        _, jitter, idx = self._jitter
+        x[idx] += rng.uniform(-1, 1, len(jitter)) * jitter
         self._ref_now = None
         self._held_obs.pop(i, None)
         scales = None
@@ -625,6 +629,7 @@ class TiltbenchVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
         self._done = np.zeros(num_envs, dtype=bool)
+        self._started = False  # every instance has had a reset
 
     def reset(self, *, seed: int | list[int] | None = None,
               options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
@@ -645,8 +650,10 @@ class TiltbenchVectorEnv(VectorEnv):
 
     def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
                                           dict[str, Any]]:
-        if any(sc is None for sc in self.core.scenarios):
-            raise RuntimeError("reset: call reset() before step()")
+        if not self._started:
+            if any(sc is None for sc in self.core.scenarios):
+                raise RuntimeError("reset: call reset() before step()")
+            self._started = True
         a = check_action(actions, self.core.n_action, self.num_envs)
         done_before = self._done.copy()
         rew, term, trunc, info = self.core.step(a, active=~done_before)

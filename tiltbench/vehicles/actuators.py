@@ -235,6 +235,7 @@ class ActuatorModel:
         for b in range(self.batch):
             self._coefficients(b)
         self._dc = self.num.sum(-1) / self.den.sum(-1)
+        self._dc_safe = np.where(self._dc != 0, self._dc, 1.0)  # a pure delay: no gain
         self._hist_len = int(self.delay_samples.max()) + 2
         self._idx = self.delay_samples[..., None] + np.arange(2)  # c[k-d], c[k-d-1]
 
@@ -266,18 +267,17 @@ class ActuatorModel:
             self.bandwidth_scale[b], self.delay_scale[b], self.rate_scale[b] = sc
             self._coefficients(b)
             self._dc[b] = self.num[b].sum(-1) / self.den[b].sum(-1)
+            self._dc_safe[b] = np.where(self._dc[b] != 0, self._dc[b], 1.0)
             need = int(self.delay_samples[b].max()) + 2
             if need > self._hist_len:  # a longer delay: grow the history, holding its tail
                 pad = np.repeat(self.hist[..., -1:], need - self._hist_len, axis=-1)
                 self.hist = np.concatenate([self.hist, pad], axis=-1)
                 self._hist_len = need
             self._idx[b] = self.delay_samples[b][:, None] + np.arange(2)
-        pos = np.clip(np.asarray(position, dtype=float), self.lower, self.upper)
+        pos = np.minimum(np.maximum(np.asarray(position, dtype=float), self.lower), self.upper)
         self.y1[b] = pos
         self.y2[b] = pos
-        with np.errstate(divide="ignore", invalid="ignore"):
-            cmd = np.where(self._dc[b] != 0, pos / self._dc[b], pos)
-        self.hist[b] = cmd[:, None]
+        self.hist[b] = (pos / self._dc_safe[b])[:, None]  # the command that holds pos
         self.rate[b] = 0.0
         self.accel[b] = 0.0
 

@@ -201,21 +201,66 @@ class FastModel:
 
 
 _STEP_WRAPPER = """
-static casadi_real tb_sw[{sz_w}];
-static casadi_int tb_siw[{sz_iw}];
-/* n rows: x (n, nx) in place, u, ud, udd (n, nu), extra (n, nx); row-major */
-void tb_step_batch(int n, double* x, const double* u, const double* ud, const double* udd,
-                   const double* extra, double dt) {{
+/* n rows: x (n, nx) in place, u, ud, udd (n, nu), extra (n, nx); row-major. The rows are
+ * independent: from {parallel_from} rows on they are split over the online CPUs (POSIX
+ * threads started and joined in the call: nothing persists, so a fork never inherits a
+ * thread pool; TILTBENCH_THREADS caps the count). Each row has its own work arrays, so the
+ * result does not depend on the thread count. */
+#include <stdlib.h>
+static void tb_step_row(int i, double* x, const double* u, const double* ud,
+                        const double* udd, const double* extra, double dt) {{
   const casadi_real* arg[{sz_arg}] = {{0}};
   casadi_real* res[{sz_res}] = {{0}};
+  casadi_real w[{sz_w}];
+  casadi_int iw[{sz_iw}];
   double out[{nx}];
-  for (int i = 0; i < n; ++i) {{
-    arg[0] = x + i * {nx}; arg[1] = u + i * {nu}; arg[2] = ud + i * {nu};
-    arg[3] = udd + i * {nu}; arg[4] = extra + i * {nx}; arg[5] = &dt;
-    res[0] = out;
-    tb_rk4(arg, res, tb_siw, tb_sw, 0);
-    for (int k = 0; k < {nx}; ++k) x[i * {nx} + k] = out[k];
+  arg[0] = x + i * {nx}; arg[1] = u + i * {nu}; arg[2] = ud + i * {nu};
+  arg[3] = udd + i * {nu}; arg[4] = extra + i * {nx}; arg[5] = &dt;
+  res[0] = out;
+  tb_rk4(arg, res, iw, w, 0);
+  for (int k = 0; k < {nx}; ++k) x[i * {nx} + k] = out[k];
+}}
+typedef struct {{
+  int lo, hi; double* x; const double *u, *ud, *udd, *extra; double dt;
+}} tb_rows;
+static void* tb_run_rows(void* p) {{
+  tb_rows* r = (tb_rows*) p;
+  for (int i = r->lo; i < r->hi; ++i) tb_step_row(i, r->x, r->u, r->ud, r->udd, r->extra, r->dt);
+  return 0;
+}}
+#if defined(_WIN32)
+static int tb_threads(void) {{ return 1; }}
+#else
+#include <pthread.h>
+#include <unistd.h>
+static int tb_threads(void) {{
+  long n = sysconf(_SC_NPROCESSORS_ONLN);
+  const char* cap = getenv("TILTBENCH_THREADS");
+  if (cap && atoi(cap) > 0 && atoi(cap) < n) n = atoi(cap);
+  return n < 1 ? 1 : (n > 64 ? 64 : (int) n);
+}}
+#endif
+void tb_step_batch(int n, double* x, const double* u, const double* ud, const double* udd,
+                   const double* extra, double dt) {{
+  int t = n >= {parallel_from} ? tb_threads() : 1;
+  tb_rows rows[64];
+  for (int k = 0; k < t; ++k) {{
+    rows[k].lo = (int) ((long long) n * k / t); rows[k].hi = (int) ((long long) n * (k + 1) / t);
+    rows[k].x = x; rows[k].u = u; rows[k].ud = ud; rows[k].udd = udd; rows[k].extra = extra;
+    rows[k].dt = dt;
   }}
+#if !defined(_WIN32)
+  pthread_t th[64];
+  int started[64] = {{0}};
+  for (int k = 1; k < t; ++k) started[k] = pthread_create(&th[k], 0, tb_run_rows, &rows[k]) == 0;
+  tb_run_rows(&rows[0]);
+  for (int k = 1; k < t; ++k) {{
+    if (started[k]) pthread_join(th[k], 0);
+    else tb_run_rows(&rows[k]);  /* no thread: this one does it */
+  }}
+#else
+  for (int k = 0; k < t; ++k) tb_run_rows(&rows[k]);
+#endif
 }}
 """
 
@@ -234,12 +279,20 @@ void tb_dyn_eval(const double* x, const double* u, const double* ud, const doubl
 """
 
 
+PARALLEL_FROM = 512
+"""Batch size from which the compiled RK4 step runs on every CPU (smaller: one thread)."""
+
+
 def _compile(code: str) -> ctypes.CDLL | None:
-    """Compile C code into the cache (keyed by its hash) and load it; None without a compiler."""
+    """Compile C code into the cache (keyed by its hash) and load it; None without a compiler.
+
+    Built with ``-pthread`` (the batch stepper's threads); the flags are part of the key.
+    """
     cc = _compiler()
     if cc is None:
         return None
-    key = hashlib.sha256(code.encode()).hexdigest()[:20]
+    flags = ["-O2"] + (["-pthread"] if os.name != "nt" else [])
+    key = hashlib.sha256((" ".join(flags) + "\n" + code).encode()).hexdigest()[:20]
     if key in _LIBS:
         return _LIBS[key]
     out_dir = cache_dir()
@@ -250,7 +303,7 @@ def _compile(code: str) -> ctypes.CDLL | None:
             c_path = out_dir / f"tb_{key}.c"
             atomic_write(c_path, code)
             tmp_lib = out_dir / f"tb_{key}.{os.getpid()}.so"
-            subprocess.run([cc, "-O2", "-shared", "-fPIC", "-o", str(tmp_lib), str(c_path),
+            subprocess.run([cc, *flags, "-shared", "-fPIC", "-o", str(tmp_lib), str(c_path),
                             "-lm"], check=True, capture_output=True, timeout=120)
             os.replace(tmp_lib, lib_path)  # atomic: parallel builders never see a partial file
         except (OSError, subprocess.SubprocessError) as exc:
@@ -307,7 +360,7 @@ class FastStepper:
             code = Path(gen.generate(tmp + os.sep)).read_text()
         code += _STEP_WRAPPER.format(sz_w=max(fn.sz_w(), 1), sz_iw=max(fn.sz_iw(), 1),
                                      sz_arg=max(fn.sz_arg(), 6), sz_res=max(fn.sz_res(), 1),
-                                     nx=nx, nu=nu)
+                                     nx=nx, nu=nu, parallel_from=PARALLEL_FROM)
         code += _DYN_WRAPPER.format(sz_w=max(deriv.sz_w(), 1), sz_iw=max(deriv.sz_iw(), 1),
                                     sz_arg=max(deriv.sz_arg(), 4), sz_res=max(deriv.sz_res(), 1))
         lib = _compile(code)

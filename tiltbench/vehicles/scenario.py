@@ -47,7 +47,9 @@ class Scenario:
         if len(self.times) != len(self.channels) or len(self.values) != len(self.channels):
             raise ValueError("times, values: need one sequence per channel")
         for t, v in zip(self.times, self.values, strict=True):
-            if len(t) != len(v) or not t or t[0] != 0.0 or np.any(np.diff(t) <= 0):
+            # plain Python: a few switching times each, and an env builds one per reset
+            if len(t) != len(v) or not t or t[0] != 0.0 or \
+                    not all(b > a for a, b in zip(t, t[1:], strict=False)):
                 raise ValueError("times: each channel needs increasing times starting at 0")
         if not self.duration > 0:
             raise ValueError("duration: must be positive")
@@ -122,7 +124,7 @@ def random_steps(rng: np.random.Generator, channels: tuple[str, ...], limits: np
                 break
             ts.append(float(nxt))
         times.append(tuple(ts))
-        values.append(tuple(float(v) for v in rng.uniform(-lim, lim, len(ts))))
+        values.append(tuple(rng.uniform(-lim, lim, len(ts)).tolist()))
     commanded = tuple(c for c, h in zip(channels, held, strict=True) if not h)
     return Scenario("random_steps", tuple(channels), tuple(times), tuple(values), duration,
                     commanded=commanded)
