@@ -13,7 +13,8 @@ Three measurements, one run, on this machine:
    distillation each (about 5 minutes on 2 cores), not done here. The fitted growth is the
    log-log slope of time against actuators over the PVTOL sizes.
 2. **Env steps against the batch.** The vector env of every vehicle in actuator mode, random
-   actions, ``num_envs`` from 1 to 65,536: env-steps per second, and the fitted cost per
+   actions, ``num_envs`` from 1 to 65,536, timed after 200 warm-up steps (the steady state,
+   autoresets included): env-steps per second, and the fitted cost per
    env-step (the slope of batch-step time against ``num_envs``) and per batch step (the
    intercept).
 3. **PPO against n_envs.** Stable-Baselines3 PPO on ``PVTOL-v0`` (actuator mode) through the
@@ -116,9 +117,9 @@ def env_rates(env_id: str, sizes: list[int], steps: int) -> list[dict]:
         env.reset(seed=0)
         rng = np.random.default_rng(0)
         acts = rng.uniform(-1, 1, (4, *env.action_space.shape)).astype(np.float32)
-        for k in range(3):  # warm-up
+        for k in range(200):  # warm-up into the steady state: random actions end episodes
             env.step(acts[k % 4])
-        k_steps = max(3, min(steps, int(2e6 // n)))
+        k_steps = max(20, min(steps, int(2e6 // n)))
         t0 = time.perf_counter()
         for k in range(k_steps):
             env.step(acts[k % 4])
