@@ -158,6 +158,23 @@ def loglog_slope(xs: list[float], ys: list[float]) -> float:
     return float(np.polyfit(np.log(xs), np.log(ys), 1)[0])
 
 
+def _save(plt, fig, ax, path: Path, xlabel: str, ylabel: str, title: str, legend: int = 8,
+          ylog: bool = True) -> Path:
+    """Log axes (base 2 in x), labels, grid, legend; written to ``path`` and closed."""
+    ax.set_xscale("log", base=2)
+    if ylog:
+        ax.set_yscale("log")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=legend, ncol=2 if len(ax.get_lines()) > 6 else 1)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def _figures(doc: dict, folder: Path) -> list[Path]:
     import matplotlib
 
@@ -179,50 +196,28 @@ def _figures(doc: dict, folder: Path) -> list[Path]:
                  if r.get(name)]
         if seeds:
             ax.plot(*zip(*seeds, strict=True), "s", color=colours[name], mfc="none", ms=9)
-    ax.set_xscale("log", base=2)
-    ax.set_yscale("log")
-    ax.set_xlabel("actuators n_u (PVTOL 2…32 rotors: circles; tiltrotor, quad-plane: squares)")
-    ax.set_ylabel("median time per call [µs]")
-    ax.set_title("Allocator time against the number of actuators (allocate(); bare solvers)")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8, ncol=2)
-    fig.tight_layout()
-    paths.append(folder / "scaling_allocators.png")
-    fig.savefig(paths[-1], dpi=110)
-    plt.close(fig)
-
+    paths.append(_save(plt, fig, ax, folder / "scaling_allocators.png",
+                       "actuators n_u (PVTOL 2…32 rotors: circles; tiltrotor, quad-plane: "
+                       "squares)", "median time per call [µs]",
+                       "Allocator time against the number of actuators (allocate(); bare "
+                       "solvers)"))
     fig, ax = plt.subplots(figsize=(7.5, 4.8))
     for veh, rows in doc["envs"].items():
         g = doc["growth"]["envs"][veh]
         ax.plot([r["num_envs"] for r in rows], [r["env_steps_per_s"] for r in rows], "o-",
                 label=f"{veh} ({g['us_per_env_step']:.2f} µs / env-step)")
-    ax.set_xscale("log", base=2)
-    ax.set_yscale("log")
-    ax.set_xlabel("num_envs (vector env, actuator mode)")
-    ax.set_ylabel("env-steps per second")
-    ax.set_title("Vector-env throughput against the batch")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    paths.append(folder / "scaling_envs.png")
-    fig.savefig(paths[-1], dpi=110)
-    plt.close(fig)
-
+    paths.append(_save(plt, fig, ax, folder / "scaling_envs.png",
+                       "num_envs (vector env, actuator mode, steady state)",
+                       "env-steps per second", "Vector-env throughput against the batch"))
     if doc.get("ppo"):
         fig, ax = plt.subplots(figsize=(7.5, 4.5))
         rows = doc["ppo"]
         ax.plot([r["n_envs"] for r in rows], [r["env_steps_per_s"] for r in rows], "o-",
                 color="C3", label="PPO learn(), PVTOL-v0 actuator mode, batched VecEnv")
-        ax.set_xscale("log", base=2)
-        ax.set_xlabel("n_envs (2048 env-steps per rollout in total)")
-        ax.set_ylabel("env-steps per second")
-        ax.set_title("Stable-Baselines3 PPO throughput against n_envs")
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=8)
-        fig.tight_layout()
-        paths.append(folder / "scaling_ppo.png")
-        fig.savefig(paths[-1], dpi=110)
-        plt.close(fig)
+        paths.append(_save(plt, fig, ax, folder / "scaling_ppo.png",
+                           "n_envs (2048 env-steps per rollout in total)",
+                           "env-steps per second",
+                           "Stable-Baselines3 PPO throughput against n_envs", ylog=False))
     return paths
 
 

@@ -29,6 +29,19 @@ from tiltbench.allocators.wls import WLSAllocator
 from tiltbench.artefacts import atomic_write
 
 
+def check_export(allocator: object, kind: type, name: str) -> None:
+    """Refuse an allocator of another type (exactly ``kind``) or a name that is not C.
+
+    Raises:
+        ValueError: naming ``allocator`` or ``name``.
+    """
+    if type(allocator) is not kind:
+        raise ValueError(f"allocator: expected a `{kind.name}` allocator, got "
+                         f"{getattr(allocator, 'name', type(allocator).__name__)!r}")
+    if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
+        raise ValueError(f"name: not a C identifier: {name!r}")
+
+
 def _c_double(v: float) -> str:
     """A double literal that reads back exactly (``HUGE_VAL`` for an infinite bound)."""
     if np.isinf(v):
@@ -239,10 +252,7 @@ def export_wls_c(allocator: WLSAllocator, folder: str | Path, name: str = "tb_wl
     Raises:
         ValueError: for another allocator type or a name that is not a C identifier.
     """
-    if type(allocator) is not WLSAllocator:
-        raise ValueError(f"allocator: expected a `wls` allocator, got {allocator.name!r}")
-    if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
-        raise ValueError(f"name: not a C identifier: {name!r}")
+    check_export(allocator, WLSAllocator, name)
     veh = allocator.vehicle
     fields = {
         "name": name, "NAME": name.upper(), "vehicle": veh.name, "n_v": veh.n_v, "n_u": veh.n_u,

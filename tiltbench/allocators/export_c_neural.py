@@ -38,12 +38,11 @@ library beyond ``<math.h>``, no static state.
 
 from __future__ import annotations
 
-import re
 from pathlib import Path
 
 import numpy as np
 
-from tiltbench.allocators.export_c import BVLS_C, _array
+from tiltbench.allocators.export_c import BVLS_C, _array, check_export
 from tiltbench.allocators.neural import CLIP, NeuralAllocator
 from tiltbench.artefacts import atomic_write
 from tiltbench.vehicles.compiled import generate_c, model_function
@@ -308,10 +307,7 @@ def export_neural_c(allocator: NeuralAllocator, folder: str | Path, name: str = 
     Raises:
         ValueError: for another allocator type or a name that is not a C identifier.
     """
-    if type(allocator) is not NeuralAllocator:
-        raise ValueError(f"allocator: expected a `neural` allocator, got {allocator.name!r}")
-    if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
-        raise ValueError(f"name: not a C identifier: {name!r}")
+    check_export(allocator, NeuralAllocator, name)
     veh, rt, w = allocator.vehicle, allocator.runtime, allocator._weights
     fn = model_function(veh, f"{name}_model")
     model_code = generate_c([fn], f"{name}_model.c")
