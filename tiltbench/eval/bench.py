@@ -127,7 +127,8 @@ def plan_runs(preset: str = "all", vehicles: list[str] | None = None,
         vehicles: Keep only these vehicles.
         allocators: Use these allocator labels on every vehicle instead of the preset's.
         scenarios: Use these scenario names (those of each vehicle) instead of the preset's.
-        seeds: Number of seeds, ``0 … seeds−1`` (seed 0 nominal, others randomised actuators).
+        seeds: Number of seeds, ``0 … seeds−1`` (seed 0 the design model, others a drawn
+            plant with randomised actuators).
         size: ``"full"`` or ``"tiny"``.
 
     Raises:
