@@ -198,3 +198,16 @@ def test_scaling_benchmark_runs(tmp_path):
     assert len(doc["allocators"]["pvtol"]) == 2 and set(doc["envs"]) == {
         "pvtol", "quadplane", "tiltrotor", "quadrotor"}
     assert all((tmp_path / f).exists() for f in doc["figures"])
+
+
+def test_readme_env_speed_table_is_its_results_file():
+    """The env-speed table is the first run in docs/measurements/bench_envs.md, row by row."""
+    results = (ROOT / "docs" / "measurements" / "bench_envs.md").read_text()
+    text = (ROOT / "README.md").read_text()
+    start = text.index("Speed, `python benchmarks/bench_envs.py")
+    rows = [line for line in text[start:].split("\n\n")[1].splitlines()
+            if line.startswith("| ") and "---" not in line]
+    assert len(rows) >= 18
+    first = results.split("\n## ")[1]
+    for row in rows:
+        assert row in first, row
