@@ -211,3 +211,30 @@ def test_readme_env_speed_table_is_its_results_file():
     first = results.split("\n## ")[1]
     for row in rows:
         assert row in first, row
+
+
+def test_readme_quadplane_bench_table_matches_its_results_file():
+    """The quad-plane table of the Benchmark section is docs/measurements/bench_all.json."""
+    import json
+
+    import numpy as np
+
+    doc = json.loads((ROOT / "docs" / "measurements" / "bench_all.json").read_text())
+    runs = {r["allocator"]: r["metrics"] for r in doc["runs"]
+            if r["vehicle"] == "quadplane" and r["seed"] == 0}
+    labels = {"piu": "piu", "wls (seed W_u)": "wls", "wls, W_u = I": "wls_identity",
+              "wls_local δc = 10°": "wls_local_10", "wls_local δc = 5°": "wls_local_5",
+              "sqp": "sqp", "neural": "neural", "neural_refined": "neural_refined"}
+    text = (ROOT / "README.md").read_text()
+    table = text[text.index("| allocator | outcome | position RMS [m]"):].split("\n\n")[0]
+    rows = [r.split("|")[1:-1] for r in table.splitlines()[2:]]
+    assert len(rows) == len(labels)
+    for cells in rows:
+        label, _, pos, att, tilt, solve = (c.strip() for c in cells)
+        m = runs[labels[label]]
+        t = m["tracking_mse"]
+        want = [np.sqrt(np.mean([t[k] for k in ("x", "y", "z")])),
+                np.sqrt(np.mean([t[k] for k in ("phi", "theta")])), m["tilt_variation"]]
+        for shown, value in zip((pos, att, tilt), want, strict=True):
+            assert float(shown) == pytest.approx(value, rel=6e-3), (label, shown, value)
+        assert abs(float(solve) - m["solve_time_us_median"]) < 1.0, (label, solve)
