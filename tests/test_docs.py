@@ -238,3 +238,20 @@ def test_readme_quadplane_bench_table_matches_its_results_file():
         for shown, value in zip((pos, att, tilt), want, strict=True):
             assert float(shown) == pytest.approx(value, rel=6e-3), (label, shown, value)
         assert abs(float(solve) - m["solve_time_us_median"]) < 1.0, (label, solve)
+
+
+def test_readme_training_throughput_table_matches_its_results_file():
+    """The PPO throughput table's numbers are rows of docs/measurements/bench_training.md."""
+    results = (ROOT / "docs" / "measurements" / "bench_training.md").read_text()
+    text = (ROOT / "README.md").read_text()
+    table = text[text.index("| env | mode | batched (64 envs)"):].split("\n\n")[0]
+
+    def numbers(row: str) -> tuple[str, tuple[str, ...]]:
+        cells = [c.strip() for c in row.split("|")[1:-1]]
+        return cells[0].removeprefix("tiltbench/"), tuple(cells[2:])
+
+    measured = {numbers(r) for r in results.splitlines() if r.startswith("| tiltbench/")}
+    rows = [numbers(r) for r in table.splitlines()[2:]]
+    assert len(rows) == 8
+    for row in rows:
+        assert row in measured, row
