@@ -213,3 +213,11 @@ def test_the_calibrated_seed000_bench_reproduces_its_results_file():
     for r in doc["rows"]:
         if r["kind"] == "cross":
             assert 0.5 < r["mixer"] / r["seed_mixer"] < 2.0
+
+
+def test_a_plant_record_reads_back_from_json_unchanged():
+    import json
+
+    plant = draw_plant(make_vehicle("pvtol"), np.random.default_rng(1))
+    record = plant.describe()
+    assert json.loads(json.dumps(record)) == record

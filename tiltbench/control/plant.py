@@ -88,7 +88,8 @@ class Plant:
         veh = self.vehicle
         return {
             "spread": self.spread, "seed": self.seed,
-            "parameters": {k: {"model": m, "plant": p} for k, (m, p) in self.changes.items()},
+            "parameters": {k: {"model": _json(m), "plant": _json(p)}
+                           for k, (m, p) in self.changes.items()},
             "sensor_delay_periods": self.sensor_delay,
             "sensor_noise": {veh.state_names[i]: float(s)
                              for i, s in enumerate(self.sensor_noise) if s > 0},
@@ -97,6 +98,14 @@ class Plant:
             "backlash_rad": {veh.actuator_names[j]: float(b)
                              for j, b in enumerate(self.backlash) if b > 0},
         }
+
+
+def _json(value: Any) -> Any:
+    """A parameter value as JSON holds it: tuples become lists.
+
+    A record read back from ``results.json`` then equals the one in memory.
+    """
+    return [_json(v) for v in value] if isinstance(value, (tuple, list)) else value
 
 
 def nominal_plant(vehicle: Vehicle) -> Plant:
