@@ -255,3 +255,14 @@ def test_readme_training_throughput_table_matches_its_results_file():
     assert len(rows) == 8
     for row in rows:
         assert row in measured, row
+
+
+def test_readme_neural_tables_are_their_results_file():
+    """Both neural-allocator tables are rows of docs/measurements/bench_neural.md."""
+    results = (ROOT / "docs" / "measurements" / "bench_neural.md").read_text()
+    text = (ROOT / "README.md").read_text()
+    for head in ("| vehicle | held-out (teacher converged)", "| vehicle | runtime one call"):
+        table = text[text.index(head):].split("\n\n")[0].splitlines()
+        assert len(table) == 5
+        for row in table:
+            assert row in results, row
