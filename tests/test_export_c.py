@@ -18,6 +18,13 @@ from tiltbench.vehicles import make_vehicle
 CC = shutil.which("cc") or shutil.which("gcc")
 
 
+def _compile(source, tmp_path, symbol):
+    lib_path = tmp_path / f"lib{symbol}.so"
+    subprocess.run([CC, "-O2", "-std=c99", "-Wall", "-Wextra", "-Werror", "-shared", "-fPIC",
+                    "-o", str(lib_path), str(source), "-lm"], check=True, capture_output=True)
+    return getattr(ctypes.CDLL(str(lib_path)), symbol)
+
+
 @pytest.mark.skipif(CC is None, reason="no C compiler")
 @pytest.mark.parametrize("vehicle", ["quadplane", "pvtol", "tiltrotor"])
 def test_c_wls_equals_python_on_1000_held_out_demands(vehicle, tmp_path):
@@ -25,10 +32,7 @@ def test_c_wls_equals_python_on_1000_held_out_demands(vehicle, tmp_path):
     alloc = make_allocator("wls", veh, hold=())
     header, source = export_wls_c(alloc, tmp_path)
     assert "#include <math.h>" in source.read_text() and "malloc" not in source.read_text()
-    lib_path = tmp_path / "libwls.so"
-    subprocess.run([CC, "-O2", "-std=c99", "-Wall", "-Wextra", "-Werror", "-shared", "-fPIC",
-                    "-o", str(lib_path), str(source), "-lm"], check=True, capture_output=True)
-    fn = ctypes.CDLL(str(lib_path)).tb_wls
+    fn = _compile(source, tmp_path, "tb_wls")
     ptr = ctypes.POINTER(ctypes.c_double)
     fn.argtypes, fn.restype = [ptr] * 7, ctypes.c_int
     x, u0, v = sample(veh, np.random.default_rng(2024), 1000)  # draws no model was fitted on
@@ -50,12 +54,17 @@ def test_c_wls_equals_python_on_1000_held_out_demands(vehicle, tmp_path):
     assert worst < 1e-9, worst
 
 
-def test_export_refuses_other_allocators_and_bad_names(tmp_path):
+@pytest.mark.parametrize("kind,other,bad_name", [("wls", "sqp", "1bad name"),
+                                                  ("neural", "wls", "x-y")])
+def test_export_refuses_other_allocators_and_bad_names(kind, other, bad_name, tmp_path):
+    from tiltbench.allocators.export_c_neural import export_neural_c
+
+    export = {"wls": export_wls_c, "neural": export_neural_c}[kind]
     veh = make_vehicle("pvtol")
     with pytest.raises(ValueError, match="allocator"):
-        export_wls_c(make_allocator("sqp", veh), tmp_path)
+        export(make_allocator(other, veh), tmp_path)
     with pytest.raises(ValueError, match="name"):
-        export_wls_c(make_allocator("wls", veh), tmp_path, name="1bad name")
+        export(make_allocator(kind, veh), tmp_path, name=bad_name)
 
 
 def test_cli_writes_the_files(tmp_path, capsys):
@@ -65,13 +74,6 @@ def test_cli_writes_the_files(tmp_path, capsys):
     assert "wrote" in capsys.readouterr().out
     header = (tmp_path / "tb_wls.h").read_text()
     assert "#define TB_WLS_N_V 6" in header and "#define TB_WLS_N_U 12" in header
-
-
-def _compile(source, tmp_path, symbol):
-    lib_path = tmp_path / f"lib{symbol}.so"
-    subprocess.run([CC, "-O2", "-std=c99", "-Wall", "-Wextra", "-Werror", "-shared", "-fPIC",
-                    "-o", str(lib_path), str(source), "-lm"], check=True, capture_output=True)
-    return getattr(ctypes.CDLL(str(lib_path)), symbol)
 
 
 @pytest.mark.skipif(CC is None, reason="no C compiler")
@@ -122,16 +124,6 @@ def test_c_neural_with_projection_equals_python_on_1000_held_out_demands(vehicle
     assert np.median(np.abs(ratio - 1.0)) < 1e-12
     # rounding may end a line search one halving apart: never a worse answer than 1e-6
     assert ratio.max() < 1.0 + 1e-6 and ratio.min() > 1.0 - 1e-3, (ratio.min(), ratio.max())
-
-
-def test_neural_export_refuses_other_allocators(tmp_path):
-    from tiltbench.allocators.export_c_neural import export_neural_c
-
-    veh = make_vehicle("pvtol")
-    with pytest.raises(ValueError, match="allocator"):
-        export_neural_c(make_allocator("wls", veh), tmp_path)
-    with pytest.raises(ValueError, match="name"):
-        export_neural_c(make_allocator("neural", veh), tmp_path, name="x-y")
 
 
 def test_cli_writes_the_neural_files(tmp_path, capsys):

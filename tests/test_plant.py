@@ -221,3 +221,12 @@ def test_a_plant_record_reads_back_from_json_unchanged():
     plant = draw_plant(make_vehicle("pvtol"), np.random.default_rng(1))
     record = plant.describe()
     assert json.loads(json.dumps(record)) == record
+
+
+def test_a_policy_env_draws_the_plant_the_classical_run_flies():
+    from tiltbench.eval.runs import plant_seed, run_plant
+
+    spec = RunSpec("pvtol", "svd", "pitch_steps", 2, "tiny")
+    env = gym.make("tiltbench/PVTOL-v0", plant=1.0, plant_seed=plant_seed(spec))
+    assert env.unwrapped.core.plant.describe() == run_plant(spec, make_vehicle("pvtol")).describe()
+    assert plant_seed(RunSpec("pvtol", "svd", "pitch_steps", 0, "tiny")) is None

@@ -394,9 +394,9 @@ class Allocator(ABC):
         :mod:`tiltbench.allocators.fastcall`; anything else through the Python builder
         (which raises the ``ValueError`` naming the argument).
         """
-        p = self._fast_problem(v, u0, x, dt, health, ydot0, u_prev)
-        u, it, st, msg, elapsed = self._guarded_solve(p)
         kernels = self.__dict__.get("_fast_kernels") or self._load_fast_kernels()
+        p = self._fast_problem(kernels[0], v, u0, x, dt, health, ydot0, u_prev)
+        u, it, st, msg, elapsed = self._guarded_solve(p)
         us, delivered, saturated, achieved, residual, met = kernels[1](
             u, p.lower, p.upper, p.u0, p.health, self._tol, p.x, p.target, self._v_tol)
         st, msg = self._judge(p, us, delivered, residual, st, msg, met)
@@ -411,9 +411,9 @@ class Allocator(ABC):
                                               finish_kernel(self.model))
         return k
 
-    def _fast_problem(self, v: np.ndarray, u0: Any, x: Any, dt: Any, health: Any,
-                      ydot0: Any, u_prev: Any) -> Problem:
-        """One sample's :class:`Problem`, by the compiled kernel where the inputs allow."""
+    def _fast_problem(self, prepare: Any, v: np.ndarray, u0: Any, x: Any, dt: Any,
+                      health: Any, ydot0: Any, u_prev: Any) -> Problem:
+        """One sample's :class:`Problem`, by the compiled ``prepare`` kernel where it can."""
         veh = self.vehicle
         xb = self._trim[0] if x is None else x
         ub = self._trim[1] if u0 is None else u0
@@ -430,8 +430,7 @@ class Allocator(ABC):
         if ones is None:
             ones = _ONES.setdefault(n_u, np.ones(n_u))
         hb = ones if health is None else health
-        kernels = self.__dict__.get("_fast_kernels") or self._load_fast_kernels()
-        code, ub_c, f0, jac0, target, lo, hi = kernels[0](
+        code, ub_c, f0, jac0, target, lo, hi = prepare(
             v, xb, ub, hb, v if ydot0 is None else ydot0, ub if u_prev is None else u_prev,
             flags, self.lower, self.upper, self._rate, step, self.held)
         if code:  # the Python builder names the argument

@@ -4,8 +4,9 @@
 outside the solver: checking the inputs, clipping ``u0``, evaluating ``f(x, u0)`` and the
 effectiveness, intersecting the position, rate and health bounds, and afterwards clipping the
 answer, evaluating what it achieves and judging the residual. In Python that was about 20 µs
-per call (``benchmarks/bench_allocators.py`` overhead rows) against a few µs of solver for the
-linear allocators. Here each half is one numba kernel bound to the vehicle's compiled model:
+per call (``allocate()`` minus ``solve_time``, ``benchmarks/bench_neural.py``; about 13 µs
+with these kernels) against a few µs of solver for the linear allocators. Here each half is
+one numba kernel bound to the vehicle's compiled model:
 
 - :func:`prepare_kernel` — the checks of :func:`tiltbench.allocators.problem.build_problem`
   (every value finite, health in [0, 1]), the clipped ``u0``, ``f0``, ``B0``, the INDI target,

@@ -13,6 +13,7 @@ from typing import Any
 import numba
 import numpy as np
 
+from tiltbench.allocators.result import frozen_from
 from tiltbench.vehicles.base import Vehicle
 
 
@@ -155,13 +156,8 @@ class Problem:
 
     @classmethod
     def make(cls, **fields: Any) -> Problem:
-        """``Problem(**fields)`` without the frozen dataclass's per-field ``__setattr__``.
-
-        The single-sample path builds one per call; every field must be given.
-        """
-        obj = object.__new__(cls)
-        obj.__dict__.update(fields)
-        return obj
+        """``Problem(**fields)``, built by :func:`~tiltbench.allocators.result.frozen_from`."""
+        return frozen_from(cls, fields)
 
     @property
     def free(self) -> np.ndarray:

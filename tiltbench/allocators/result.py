@@ -22,6 +22,17 @@ STATUSES = (
 """Every status an allocator may report."""
 
 
+def frozen_from(cls: type, fields: dict[str, Any]) -> Any:
+    """An instance of the frozen dataclass ``cls`` with these fields, all of them given.
+
+    Skips the dataclass ``__init__``'s ``object.__setattr__`` per field: the single-sample
+    allocation path builds a problem and a result per call.
+    """
+    obj = object.__new__(cls)
+    obj.__dict__.update(fields)
+    return obj
+
+
 @dataclass(frozen=True)
 class AllocationResult:
     """Outcome of one ``allocate`` call (batched when the demand was batched).
@@ -61,13 +72,8 @@ class AllocationResult:
 
     @classmethod
     def make(cls, **fields: Any) -> AllocationResult:
-        """``AllocationResult(**fields)`` without the frozen dataclass's ``__setattr__``s.
-
-        Every field must be given (the single-sample path builds one per call).
-        """
-        obj = object.__new__(cls)
-        obj.__dict__.update(fields)
-        return obj
+        """``AllocationResult(**fields)``, built by :func:`frozen_from` (every field given)."""
+        return frozen_from(cls, fields)
 
     @property
     def residual_norm(self) -> np.ndarray | float:

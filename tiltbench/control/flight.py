@@ -154,7 +154,8 @@ class Flight:
         self._servos = plant is not None and plant.servos
         self._noise_rng = np.random.default_rng(0 if plant is None else plant.seed)
         delay = 0 if plant is None else plant.sensor_delay
-        self._history = np.zeros((batch, delay + 1, n_x))  # oldest first
+        self._history = np.zeros((batch, delay + 1, n_x))  # a ring over the last periods
+        self._slot = 0  # where the newest state sits
         self._play = np.zeros((batch, n_u))  # backlash outputs
         self.x = np.zeros((batch, n_x))
         self.x_measured = np.zeros((batch, n_x)) if self._senses else self.x
@@ -299,9 +300,11 @@ class Flight:
         self.x = self.stepper.step(self.x, phys, rate, accel, extra, self.dt)
         self.u = new
         self.u_physical = phys
-        if self._senses:
-            self._history = np.concatenate([self._history[:, 1:], self.x[:, None]], axis=1)
-            self.x_measured = self._measure(self._history[:, 0])
+        if self._senses:  # the newest replaces the oldest; the one after it is now oldest
+            n = self._history.shape[1]
+            self._slot = (self._slot + 1) % n
+            self._history[:, self._slot] = self.x
+            self.x_measured = self._measure(self._history[:, (self._slot + 1) % n])
         else:
             self.x_measured = self.x
         self.steps += 1

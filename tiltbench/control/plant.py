@@ -22,14 +22,13 @@ nominal loop exactly (tested).
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from tiltbench.vehicles.base import Vehicle
-from tiltbench.vehicles.profile import get_profile, perturbed
+from tiltbench.vehicles.profile import perturbed, plant_profile
 
 
 @dataclass(frozen=True)
@@ -136,11 +135,7 @@ def draw_plant(vehicle: Vehicle, rng: np.random.Generator, spread: float = 1.0, 
     Raises:
         ValueError: for a negative spread or a vehicle whose profile has no ``plant``.
     """
-    if not (isinstance(spread, (int, float)) and math.isfinite(spread) and spread >= 0):
-        raise ValueError(f"spread: must be a finite number >= 0, got {spread!r}")
-    prof = get_profile(vehicle).plant
-    if prof is None:
-        raise ValueError(f"vehicle: the {vehicle.name} profile describes no plant uncertainty")
+    prof = plant_profile(vehicle, spread)
     dt = vehicle.control_dt if dt is None else float(dt)
     phys = perturbed(vehicle, rng, spread) if parameters else vehicle
     noise = np.zeros(vehicle.n_x)

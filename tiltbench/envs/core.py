@@ -185,7 +185,8 @@ class VehicleEnvCore:
             draw one with :func:`~tiltbench.control.plant.draw_plant` from ``plant_seed``
             (the same plant for every episode and instance). Observations then show the
             measured state (noise, delay), the reward the true one.
-        plant_seed: Seed of that draw.
+        plant_seed: Seed of that draw: an int or a list of ints (``default_rng``'s entropy,
+            e.g. the benchmark's ``[seed, 7]``).
         **overrides: Vehicle parameter overrides (and the profile's trim options).
     """
 
@@ -201,7 +202,7 @@ class VehicleEnvCore:
                  termination_penalty: float | None = None,
                  episode_seconds: float | None = None, hold_fraction: float = 0.0,
                  action_repeat: int = 1, plant: Plant | float | None = None,
-                 plant_seed: int = 0, **overrides: Any) -> None:
+                 plant_seed: int | list[int] = 0, **overrides: Any) -> None:
         if action_mode not in ("pseudo", "actuator"):
             raise ValueError(f"action_mode: expected 'pseudo' or 'actuator', got {action_mode!r}")
         self.profile = get_profile(vehicle)
@@ -239,8 +240,9 @@ class VehicleEnvCore:
         self.disturbance_std = float(disturbance_std)
         if plant is not None and not isinstance(plant, Plant):
             spread = as_number("plant", plant, low=0.0)
-            plant = draw_plant(veh, np.random.default_rng(
-                as_number("plant_seed", plant_seed, integer=True, low=0)), spread, dt=self.dt)
+            seeds = plant_seed if isinstance(plant_seed, (list, tuple)) else [plant_seed]
+            seeds = [as_number("plant_seed", s, integer=True, low=0) for s in seeds]
+            plant = draw_plant(veh, np.random.default_rng(seeds), spread, dt=self.dt)
         self.plant = plant
         self.flight = Flight(veh, batch, self.dt, actuator_dynamics=actuator_dynamics,
                              incremental=spec.incremental, fault=fault,
@@ -302,7 +304,6 @@ class VehicleEnvCore:
         self._ref_v = np.zeros((batch, n_ch, 1))
         self._mask = np.zeros((batch, n_ch), dtype=bool)
         # index arrays for the compiled step kernels
-        self._jitter: tuple[Any, np.ndarray, list[int]] = (None, np.zeros(0), [])
         self._state_idx = np.array(spec.state_index, dtype=np.int64)
         self._rate_idx = np.array(spec.rate_index, dtype=np.int64)
         self._dist_idx = list(spec.disturbance_index)
@@ -345,11 +346,8 @@ class VehicleEnvCore:
             self.scenarios[i] = self.spec.scenarios[chosen]()
         self._store_references(i, self.scenarios[i])
         x = self.x_trim.copy()
-        if self._jitter[0] is not self.spec:  # the spec may be replaced after construction
-            self._jitter = (self.spec, np.asarray(self.spec.start_jitter, dtype=float),
-                            list(self.spec.state_index))
-        _, jitter, idx = self._jitter
-        x[idx] += rng.uniform(-1, 1, len(jitter)) * jitter
+        jitter = np.asarray(self.spec.start_jitter, dtype=float)
+        x[list(self.spec.state_index)] += rng.uniform(-1, 1, len(jitter)) * jitter
         self._ref_now = None
         self._held_obs.pop(i, None)
         scales = None

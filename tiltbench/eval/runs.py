@@ -47,17 +47,28 @@ PLANT_SPREAD = 1.0
 """Spread of the perturbed plants of seeds > 0 (the profile's typical uncertainty)."""
 
 
-def run_plant(spec: RunSpec, vehicle: Vehicle) -> Plant | None:
-    """The aircraft a run flies: None (the model) for seed 0, else a drawn plant.
+def plant_seed(spec: RunSpec) -> list[int] | None:
+    """Seed of the plant a run flies: None (the model) for seed 0, else ``[seed, 7]``.
 
-    Drawn by :func:`~tiltbench.control.plant.draw_plant` from ``default_rng([seed, 7])`` (a
-    stream of its own: the randomised actuators keep ``default_rng(seed)``), so the classical
-    loop and a policy of the same run fly the same aircraft. None as well for a vehicle whose
-    profile describes no uncertainty.
+    A stream of its own (the randomised actuators keep ``default_rng(seed)``). The classical
+    loop (:func:`run_plant`) and a policy's environment (``plant_seed=``) draw from it, so both
+    fly the same aircraft. None as well for a vehicle whose profile describes no uncertainty.
     """
-    if spec.seed == 0 or get_profile(vehicle).plant is None:
+    if spec.seed == 0 or get_profile(spec.vehicle).plant is None:
         return None
-    return draw_plant(vehicle, np.random.default_rng([spec.seed, 7]), PLANT_SPREAD)
+    return [spec.seed, 7]
+
+
+def run_plant(spec: RunSpec, vehicle: Vehicle) -> Plant | None:
+    """The aircraft a run flies (None: the model).
+
+    Drawn by :func:`~tiltbench.control.plant.draw_plant` at :data:`PLANT_SPREAD` from
+    :func:`plant_seed`.
+    """
+    seed = plant_seed(spec)
+    if seed is None:
+        return None
+    return draw_plant(vehicle, np.random.default_rng(seed), PLANT_SPREAD)
 
 
 def _variant(name: str, **options: Any) -> Callable[[Vehicle], Allocator]:
@@ -217,23 +228,16 @@ def fly_policy(spec: RunSpec, policy_dir: str) -> TrajectoryLog:
     """
     model, stats, info = load_agent(policy_dir)
     kw = {**info["env_kwargs"], "scenario": scenario(spec.vehicle, spec.scenario, spec.size),
-          "randomise_actuators": ACTUATOR_SPREAD if spec.seed > 0 else 0.0,
-          "plant": run_plant(spec, make_vehicle(spec.vehicle, **_overrides(info)))}
+          "randomise_actuators": ACTUATOR_SPREAD if spec.seed > 0 else 0.0}
+    seed = plant_seed(spec)
+    if seed is not None:  # the env draws it on the model the policy learnt on
+        kw.update(plant=PLANT_SPREAD, plant_seed=seed)
     env = gym.make(info["env_id"], **kw)
     if env.unwrapped.core.vehicle.name != spec.vehicle:
         raise ValueError(f"policy: {policy_dir} flies the {env.unwrapped.core.vehicle.name}")
     log, _ = rollout(env, sb3_policy(model, stats), seed=spec.seed)
     env.close()
     return log
-
-
-def _overrides(info: dict[str, Any]) -> dict[str, Any]:
-    """The vehicle parameter overrides among a policy's env kwargs (the model it learnt on)."""
-    from dataclasses import fields
-
-    prof = env_profile(info["env_id"])
-    names = {f.name for f in fields(make_vehicle(prof.name).params)}
-    return {k: v for k, v in info["env_kwargs"].items() if k in names}
 
 
 def policy_vehicle(policy_dir: str) -> str:

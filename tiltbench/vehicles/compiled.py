@@ -353,11 +353,7 @@ class FastStepper:
             xs = xs + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
         fn = ca.Function("tb_rk4", [x, u, ud, udd, extra, dt], [xs])
         deriv = ca.Function("tb_dyn", [x, u, ud, udd], [dyn(x, u, ud, udd)])
-        with tempfile.TemporaryDirectory() as tmp:
-            gen = ca.CodeGenerator("tb_rk4.c", {"with_header": False})
-            gen.add(fn)
-            gen.add(deriv)
-            code = Path(gen.generate(tmp + os.sep)).read_text()
+        code = generate_c([fn, deriv], "tb_rk4.c")
         code += _STEP_WRAPPER.format(sz_w=max(fn.sz_w(), 1), sz_iw=max(fn.sz_iw(), 1),
                                      sz_arg=max(fn.sz_arg(), 6), sz_res=max(fn.sz_res(), 1),
                                      nx=nx, nu=nu, parallel_from=PARALLEL_FROM)

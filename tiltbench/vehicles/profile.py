@@ -296,6 +296,21 @@ class RenderProfile:
     rotors: Callable[[Vehicle, np.ndarray], tuple[np.ndarray, np.ndarray]] | None = None
 
 
+def navigation_noise(position: float, velocity: float, attitude_deg: float = 0.2,
+                     heading_deg: float = 0.5, rate_deg_s: float = 1.0) -> dict[int, float]:
+    """Measurement-noise standard deviations of a 12-state rigid body's navigation estimate.
+
+    The states ``x, y, z`` [m], ``vx, vy, vz`` [m/s], ``φ, θ, ψ`` [rad], ``p, q, r`` [rad/s]
+    (indices 0–11, the quad-plane's, tiltrotor's and quadrotor's first twelve): ``position``
+    and ``velocity`` as given, roll and pitch ``attitude_deg``, heading ``heading_deg``, rates
+    ``rate_deg_s`` (degrees, converted). For :attr:`PlantProfile.sensor_noise`.
+    """
+    deg = float(np.radians(1.0))
+    return {0: position, 1: position, 2: position, 3: velocity, 4: velocity, 5: velocity,
+            6: attitude_deg * deg, 7: attitude_deg * deg, 8: heading_deg * deg,
+            9: rate_deg_s * deg, 10: rate_deg_s * deg, 11: rate_deg_s * deg}
+
+
 @dataclass(frozen=True)
 class PlantProfile:
     """How a real aircraft of this type may differ from its design model.
@@ -419,6 +434,22 @@ def env_profile(env_id: str) -> VehicleProfile:
                      f"{sorted(p.env.env_id for p in _PROFILES.values())}")
 
 
+def plant_profile(vehicle: Vehicle, spread: Any) -> PlantProfile:
+    """The vehicle's :class:`PlantProfile`, after checking a spread to draw from it with.
+
+    Raises:
+        ValueError: for a spread that is not a finite number >= 0, or a vehicle whose
+            profile describes no plant uncertainty.
+    """
+    if isinstance(spread, bool) or not isinstance(spread, (int, float)) or \
+            not np.isfinite(spread) or spread < 0:
+        raise ValueError(f"spread: must be a finite number >= 0, got {spread!r}")
+    plant = get_profile(vehicle).plant
+    if plant is None:
+        raise ValueError(f"vehicle: the {vehicle.name} profile describes no plant uncertainty")
+    return plant
+
+
 def perturbed(vehicle: Vehicle, rng: np.random.Generator, spread: float = 1.0) -> Vehicle:
     """A plausible real aircraft of this type: its profile's uncertain parameters drawn.
 
@@ -432,12 +463,7 @@ def perturbed(vehicle: Vehicle, rng: np.random.Generator, spread: float = 1.0) -
         ValueError: for a negative or non-finite spread, or a vehicle whose profile
             describes no plant uncertainty.
     """
-    if isinstance(spread, bool) or not isinstance(spread, (int, float)) or \
-            not np.isfinite(spread) or spread < 0:
-        raise ValueError(f"spread: must be a finite number >= 0, got {spread!r}")
-    plant = get_profile(vehicle).plant
-    if plant is None:
-        raise ValueError(f"vehicle: the {vehicle.name} profile describes no plant uncertainty")
+    plant = plant_profile(vehicle, spread)
     if spread == 0:
         return vehicle
     return vehicle.replace(**plant.draw_params(vehicle, rng, float(spread)))

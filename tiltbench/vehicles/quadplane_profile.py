@@ -22,6 +22,7 @@ from tiltbench.vehicles.profile import (
     RenderProfile,
     SamplingProfile,
     VehicleProfile,
+    navigation_noise,
     register_profile,
 )
 from tiltbench.vehicles.quadplane import QuadPlane, QuadPlaneParams
@@ -150,9 +151,7 @@ PLANT = PlantProfile(
               "K_M": 0.20, "l_1": 0.02, "l_2": 0.02, "l_3": 0.02, "l_4": 0.02,
               "C_L_alpha": 0.10, "C_D0": 0.20, "C_m_alpha": 0.20},
     absolute={"l_z": (-0.01, 0.01)},
-    sensor_noise={0: 0.02, 1: 0.02, 2: 0.02, 3: 0.05, 4: 0.05, 5: 0.05, 6: 0.2 * _DEG,
-                  7: 0.2 * _DEG, 8: 0.5 * _DEG, 9: 1.0 * _DEG, 10: 1.0 * _DEG,
-                  11: 1.0 * _DEG},
+    sensor_noise=navigation_noise(0.02, 0.05),
     sensor_delay=0.004, servo_offset=1.0 * _DEG, backlash=0.5 * _DEG,
     sources=("mass ±5 %, inertia ±15 %, K_T ±10 %, K_M ±20 %, arms ±2 %, CoG ±1 cm "
              "vertical, lift slope ±10 %, C_D0 and C_m_alpha ±20 %: estimates of bench "

@@ -21,6 +21,7 @@ from tiltbench.vehicles.profile import (
     RenderProfile,
     SamplingProfile,
     VehicleProfile,
+    navigation_noise,
     register_profile,
 )
 from tiltbench.vehicles.quadrotor import Quadrotor, QuadrotorParams
@@ -134,9 +135,7 @@ _LOOPS = ({"out": 0, "ref": 0, "state": 2, "rate": 5, "scale": "-mass", "k_p": 4
 PLANT = PlantProfile(
     relative={"mass": 0.05, "I_xx": 0.15, "I_yy": 0.15, "I_zz": 0.15, "arm": 0.02,
               "torque_ratio": 0.20},
-    sensor_noise={0: 0.01, 1: 0.01, 2: 0.01, 3: 0.03, 4: 0.03, 5: 0.03, 6: 0.2 * _DEG,
-                  7: 0.2 * _DEG, 8: 0.5 * _DEG, 9: 1.0 * _DEG, 10: 1.0 * _DEG,
-                  11: 1.0 * _DEG},
+    sensor_noise=navigation_noise(0.01, 0.03),
     sensor_delay=0.002,
     sources=("mass ±5 %, inertia ±15 %, arm ±2 %, torque ratio ±20 %: estimates for a "
              "Crazyflie-class airframe; motion-capture position 1 cm, IMU 0.2°, 1°/s, one "

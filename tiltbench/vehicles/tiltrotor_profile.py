@@ -21,6 +21,7 @@ from tiltbench.vehicles.profile import (
     RenderProfile,
     SamplingProfile,
     VehicleProfile,
+    navigation_noise,
     register_profile,
 )
 from tiltbench.vehicles.scenario import Scenario
@@ -148,9 +149,7 @@ PLANT = PlantProfile(
     relative={"mass": 0.05, "J_x": 0.15, "J_y": 0.15, "J_z": 0.15, "L": 0.02, "l": 0.02,
               "k_main": 0.10, "k_fan": 0.15, "C_L_alpha": 0.10, "C_m_de": 0.20,
               "C_l_da": 0.20, "C_n_da": 0.30},
-    sensor_noise={0: 0.02, 1: 0.02, 2: 0.02, 3: 0.05, 4: 0.05, 5: 0.05, 6: 0.2 * _DEG,
-                  7: 0.2 * _DEG, 8: 0.5 * _DEG, 9: 1.0 * _DEG, 10: 1.0 * _DEG,
-                  11: 1.0 * _DEG},
+    sensor_noise=navigation_noise(0.02, 0.05),
     sensor_delay=0.005, servo_offset=1.0 * _DEG, backlash=0.5 * _DEG,
     sources=("mass ±5 %, inertia ±15 %, arms ±2 %, rotor and fan coefficients ±10–15 %, "
              "control derivatives ±20–30 %: estimates; navigation noise as the quad-plane's, "
