@@ -127,3 +127,28 @@ def test_alive_bonus_counts_the_periods_in_the_envelope():
     plain = gym.make("tiltbench/PVTOL-v0", action_mode="actuator")
     plain.reset(seed=0)
     assert plain.step(a)[4]["reward_alive"] == 0.0  # off by default
+
+
+def test_tracking_log_term_is_log1p_of_the_tracking_cost():
+    kw = dict(action_mode="actuator", episode_seconds=2.0)
+    lin = gym.make("tiltbench/QuadPlane-v0", **kw)
+    log = gym.make("tiltbench/QuadPlane-v0", **kw,
+                   reward_weights={"tracking": 0.0, "tracking_log": 2.0})
+    rep = gym.make("tiltbench/QuadPlane-v0", **kw, action_repeat=5,
+                   reward_weights={"tracking": 0.0, "tracking_log": 2.0})
+    for env in (lin, log, rep):
+        env.reset(seed=4)
+    a = np.zeros(lin.action_space.shape, dtype=np.float32)
+    a[0] = 0.3  # drifts away from the reference
+    costs = []
+    for _ in range(100):
+        _, _, _, _, i1 = lin.step(a)
+        _, _, _, _, i2 = log.step(a)
+        costs.append(-i1["reward_tracking"])
+        assert i2["reward_tracking"] == 0.0 and i1["reward_tracking_log"] == 0.0
+        assert i2["reward_tracking_log"] == pytest.approx(-2.0 * np.log1p(costs[-1]))
+    assert max(costs) > 5  # where log1p(c) is far below c
+    for k in range(20):  # a repeated action sums the periods' log costs
+        _, _, _, _, i3 = rep.step(a)
+        assert i3["reward_tracking_log"] == pytest.approx(
+            -2.0 * np.log1p(costs[5 * k:5 * k + 5]).sum())

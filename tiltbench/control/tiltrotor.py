@@ -16,9 +16,13 @@ by straight lines between the Table 3 corners has no trim on this airframe, e.g.
 
 from __future__ import annotations
 
+import functools
+from typing import Any
+
 import numpy as np
 
 from tiltbench.control.pid import ChannelPID
+from tiltbench.vehicles.compiled import FastStepper
 from tiltbench.vehicles.tiltrotor import Tiltrotor
 
 
@@ -77,6 +81,14 @@ class TransitionOuterLoop:
         self.k_v, self.k_z, self.k_vz, self.tilt_rate = k_v, k_z, k_vz, tilt_rate
         self.reset()
 
+    @functools.cached_property
+    def _derivative(self) -> Any:
+        """``f(x, u)``, the state derivative, by the compiled model.
+
+        The numpy model without a C compiler; 4 against 130 µs per call, every period.
+        """
+        return FastStepper(self.vehicle).derivative
+
     def reset(self) -> None:
         """Forget the previous reference (used for its rate feed-forward) and the hold point."""
         self._prev: np.ndarray | None = None
@@ -98,7 +110,7 @@ class TransitionOuterLoop:
                           self.k_z * (z_ref - x[2]) + self.k_vz * (vz_ff - x[5])])
         u_free = u.copy()
         u_free[0] = 0.0
-        acc0 = veh.dynamics(x, u_free)[[3, 5]]  # gravity, wing, fan: all but the main rotors
+        acc0 = self._derivative(x, u_free)[[3, 5]]  # gravity, wing, fan: not the main rotors
         force = p.mass * (a_des - acc0)  # what the two main rotors must make (north, down)
         beta = np.arctan2(force[0], -force[1])  # thrust direction from the vertical
         tilt_cmd = np.clip(beta + x[7], 0.0, p.tilt_max)

@@ -34,8 +34,12 @@ from tiltbench.vehicles.scenario import Scenario, random_steps
 
 
 @numba.njit(cache=True)
-def _lookup_references(times, values, t, out):  # pragma: no cover
-    """Piecewise-constant lookup: ``out[b, c]`` = value of the last switch at or before t[b]."""
+def _lookup_references(times, values, t, linear, out):  # pragma: no cover
+    """Reference lookup, ``out[b, c]`` at ``t[b]``.
+
+    The value of the last switch at or before ``t[b]``, or where ``linear[b]`` the ramp
+    between it and the next (as ``Scenario.reference``).
+    """
     nb, nc, nk = times.shape
     for b in range(nb):
         for c in range(nc):
@@ -43,10 +47,15 @@ def _lookup_references(times, values, t, out):  # pragma: no cover
             while k + 1 < nk and times[b, c, k + 1] <= t[b] + 1e-12:
                 k += 1
             out[b, c] = values[b, c, k]
+            if linear[b] and k + 1 < nk and np.isfinite(times[b, c, k + 1]):
+                t0, t1 = times[b, c, k], times[b, c, k + 1]
+                w = (t[b] - t0) / (t1 - t0)
+                if w > 0.0:
+                    out[b, c] = values[b, c, k] + w * (values[b, c, k + 1] - values[b, c, k])
 
 
 @numba.njit(cache=True)
-def _post_step(x, cmd, ref_t, ref_v, steps, dt, max_steps, mask, state_idx, rate_idx,
+def _post_step(x, cmd, ref_t, ref_v, linear, steps, dt, max_steps, mask, state_idx, rate_idx,
                err_scale, u_trim, half, env_idx, env_lim, rate_limit, neg_w, ref, signals,
                weighted, reward, terminated, truncated):  # pragma: no cover
     """References, the reward signals, termination and truncation of every instance.
@@ -58,7 +67,7 @@ def _post_step(x, cmd, ref_t, ref_v, steps, dt, max_steps, mask, state_idx, rate
     """
     nb, nc, _ = ref_t.shape
     n_u = cmd.shape[1]
-    _lookup_references(ref_t, ref_v, steps * dt, ref)
+    _lookup_references(ref_t, ref_v, steps * dt, linear, ref)
     for b in range(nb):
         finite = True
         for j in range(x.shape[1]):
@@ -117,6 +126,26 @@ def _observe(x, u, ref, state_idx, rate_idx, mid, half, out):  # pragma: no cove
             out[b, nc + r] = x[b, rate_idx[r]]
         for j in range(u.shape[1]):
             out[b, 2 * nc + nr + j] = (u[b, j] - mid[j]) / half[j]
+
+
+def _store_table(times: np.ndarray, values: np.ndarray, i: int, ts: Any, vs: Any
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """Write instance ``i``'s switching times and values into padded ``(batch, n, k)`` tables.
+
+    Times past the last switch are ``inf``; ``k`` grows when needed. Returns the tables.
+    """
+    k = max((len(t) for t in ts), default=1)
+    if k > times.shape[2]:
+        grow = k - times.shape[2]
+        nb, n = times.shape[:2]
+        times = np.concatenate([times, np.full((nb, n, grow), np.inf)], 2)
+        values = np.concatenate([values, np.zeros((nb, n, grow))], 2)
+    times[i] = np.inf
+    values[i] = 0.0
+    for c, (t, v) in enumerate(zip(ts, vs, strict=True)):
+        times[i, c, :len(t)] = t
+        values[i, c, :len(v)] = v
+    return times, values
 
 
 def check_action(action: Any, n: int, batch: int | None = None) -> np.ndarray:
@@ -222,6 +251,14 @@ class VehicleEnvCore:
             raise ValueError(f"scenario: unknown {scenario!r}; use 'random_steps', "
                              f"{sorted(scenarios)} or a Scenario")
         self.scenario_spec = scenario
+        fixed = scenario if isinstance(scenario, Scenario) else (
+            scenarios[scenario]() if scenario in scenarios else None)
+        self.n_outer = len(spec.outer_channels) if fixed is not None and \
+            len(fixed.channels) > n_ch else 0
+        if self.n_outer and action_mode != "pseudo":
+            raise ValueError(f"scenario: {fixed.name!r} gives references to the outer loop "
+                             f"({', '.join(spec.outer_channels)}), which flies in "
+                             f"action_mode='pseudo' only")
         if not 0.0 <= hold_fraction < 1.0:
             raise ValueError(f"hold_fraction: must lie in [0, 1), got {hold_fraction}")
         self.hold_fraction = float(hold_fraction)
@@ -279,7 +316,8 @@ class VehicleEnvCore:
         self.half = 0.5 * (veh.upper - veh.lower)
         self.mid = 0.5 * (veh.upper + veh.lower)
         self.n_action = veh.n_v if action_mode == "pseudo" else veh.n_u
-        self.n_obs = 2 * n_ch + len(spec.rate_index) + veh.n_u
+        self.n_obs = 2 * n_ch + len(spec.rate_index) + veh.n_u + \
+            (2 * self.n_outer + len(spec.outer_observation) if self.n_outer else 0)
         self.error_scale = np.asarray(spec.error_scale, dtype=float)
         self._inertia = np.array([getattr(veh.params, nm) for nm in spec.inertia])
         allocator = spec.default_allocator if allocator is None else allocator
@@ -290,8 +328,9 @@ class VehicleEnvCore:
             if batch > 1 and isinstance(allocator, Allocator):
                 raise ValueError("allocator: pass a name for a vector env (one allocator each)")
             if spec.outer_loop is not None:
-                self.outer_loops = [make_outer_loop(spec.outer_loop, veh, self.dt,
-                                                    **spec.outer_loop_options)
+                options = {**spec.outer_loop_options,
+                           **(spec.outer_reference_options if self.n_outer else {})}
+                self.outer_loops = [make_outer_loop(spec.outer_loop, veh, self.dt, **options)
                                     for _ in range(batch)]
         else:
             self.allocators = []
@@ -303,6 +342,10 @@ class VehicleEnvCore:
         self._ref_t = np.full((batch, n_ch, 1), np.inf)
         self._ref_v = np.zeros((batch, n_ch, 1))
         self._mask = np.zeros((batch, n_ch), dtype=bool)
+        self._linear = np.zeros(batch, dtype=bool)
+        self._oref_t = np.full((batch, self.n_outer, 1), np.inf)
+        self._oref_v = np.zeros((batch, self.n_outer, 1))
+        self._outer_idx = np.array(list(spec.outer_channels.values()), dtype=np.int64)
         # index arrays for the compiled step kernels
         self._state_idx = np.array(spec.state_index, dtype=np.int64)
         self._rate_idx = np.array(spec.rate_index, dtype=np.int64)
@@ -360,25 +403,38 @@ class VehicleEnvCore:
             self.outer_loops[i].reset()
 
     def _store_references(self, i: int, sc: Scenario) -> None:
-        k = max(len(t) for t in sc.times)
-        if k > self._ref_t.shape[2]:
-            grow = k - self._ref_t.shape[2]
-            n_ch = self._ref_t.shape[1]
-            self._ref_t = np.concatenate([self._ref_t, np.full((self.batch, n_ch, grow), np.inf)],
-                                         2)
-            self._ref_v = np.concatenate([self._ref_v, np.zeros((self.batch, n_ch, grow))], 2)
-        self._ref_t[i] = np.inf
-        self._ref_v[i] = 0.0
-        for c, (ts, vs) in enumerate(zip(sc.times, sc.values, strict=True)):
-            self._ref_t[i, c, :len(ts)] = ts
-            self._ref_v[i, c, :len(vs)] = vs
-        self._mask[i] = sc.commanded_mask
+        n_ch = len(self.spec.channels)
+        self._check_channels(sc)
+        self._ref_t, self._ref_v = _store_table(self._ref_t, self._ref_v, i,
+                                                sc.times[:n_ch], sc.values[:n_ch])
+        if self.n_outer:
+            self._oref_t, self._oref_v = _store_table(self._oref_t, self._oref_v, i,
+                                                      sc.times[n_ch:], sc.values[n_ch:])
+        self._mask[i] = sc.commanded_mask[:n_ch]
+        self._linear[i] = sc.interpolation == "linear"
+
+    def _check_channels(self, sc: Scenario) -> None:
+        """A scenario flies the env's channels, then (all or none of) its outer channels."""
+        spec = self.spec
+        expected = tuple(spec.channels) + (tuple(spec.outer_channels) if self.n_outer else ())
+        if tuple(sc.channels) != expected:
+            outer = tuple(spec.outer_channels)
+            also = f" (or {expected + outer}, the outer loop's too)" if outer and \
+                not self.n_outer else ""
+            raise ValueError(f"scenario: channels {sc.channels} for an environment of "
+                             f"{expected}{also}")
+
+    def outer_references(self) -> np.ndarray:
+        """References of the outer channels now, ``(batch, n_outer)`` (empty without them)."""
+        out = np.empty(self._oref_t.shape[:2])
+        _lookup_references(self._oref_t, self._oref_v, self.steps * self.dt, self._linear, out)
+        return out
 
     # -- stepping -------------------------------------------------------------------------
     def references(self) -> np.ndarray:
         """Current references, shape ``(batch, n_channels)``."""
         out = np.empty(self._ref_t.shape[:2])
-        _lookup_references(self._ref_t, self._ref_v, self.steps * self.dt, out)
+        _lookup_references(self._ref_t, self._ref_v, self.steps * self.dt, self._linear, out)
         return out
 
     def observe(self) -> np.ndarray:
@@ -399,14 +455,23 @@ class VehicleEnvCore:
             out = np.empty((self.batch, self.n_obs), dtype=np.float32)
             _observe(seen, self.u, ref, self._state_idx, self._rate_idx, self.mid, self.half,
                      out)
-            return out
-        meas = seen[:, list(self.spec.state_index)].copy()
-        rate = seen[:, list(self.spec.rate_index)].copy()
-        for i, rng in enumerate(self.rngs):
-            meas[i] += rng.normal(0.0, self.obs_noise[0], meas.shape[1])
-            rate[i] += rng.normal(0.0, self.obs_noise[1], rate.shape[1])
-        act = (self.u - self.mid) / self.half
-        return np.concatenate([ref - meas, rate, ref, act], axis=1).astype(np.float32)
+        else:
+            meas = seen[:, list(self.spec.state_index)].copy()
+            rate = seen[:, list(self.spec.rate_index)].copy()
+            for i, rng in enumerate(self.rngs):
+                meas[i] += rng.normal(0.0, self.obs_noise[0], meas.shape[1])
+                rate[i] += rng.normal(0.0, self.obs_noise[1], rate.shape[1])
+            act = (self.u - self.mid) / self.half
+            out = np.zeros((self.batch, self.n_obs), dtype=np.float32)
+            base = np.concatenate([ref - meas, rate, ref, act], axis=1)
+            out[:, :base.shape[1]] = base
+        if self.n_outer:  # [outer errors, outer references, outer observation]
+            oref = self.outer_references()
+            n = self.n_outer
+            out[:, -(2 * n + len(self.spec.outer_observation)):] = np.concatenate(
+                [oref - seen[:, self._outer_idx], oref,
+                 seen[:, list(self.spec.outer_observation)]], axis=1)
+        return out
 
     def health(self, i: int) -> np.ndarray | None:
         """Actuator health of instance ``i`` now (None before a fault)."""
@@ -477,6 +542,8 @@ class VehicleEnvCore:
             cmd = flight.u.copy()
             ref_before = (self._ref_now if self._ref_now is not None else self.references()) \
                 if self.outer_loops else None
+            if self.n_outer and ref_before is not None:
+                ref_before = np.concatenate([ref_before, self.outer_references()], axis=1)
             for i in np.flatnonzero(act_mask):
                 u0 = (flight.outer(i, self.outer_loops[i], ref_before[i])
                       if self.outer_loops else None)
@@ -501,8 +568,8 @@ class VehicleEnvCore:
         reward = np.empty(self.batch)
         terminated = np.empty(self.batch, dtype=bool)
         truncated = np.empty(self.batch, dtype=bool)
-        _post_step(flight.x, cmd, self._ref_t, self._ref_v, flight.steps, self.dt,
-                   self.max_steps, self._mask, self._state_idx, self._rate_idx,
+        _post_step(flight.x, cmd, self._ref_t, self._ref_v, self._linear, flight.steps,
+                   self.dt, self.max_steps, self._mask, self._state_idx, self._rate_idx,
                    self.error_scale, self.u_trim, self.half, self._env_idx, self._env_lim,
                    self._rate_limit, self._neg_w, ref, sig, weighted, reward, terminated,
                    truncated)
@@ -541,8 +608,9 @@ class VehicleEnvCore:
         stopped = np.array([unit != "rad" and lo > 0 for unit, lo in
                             zip(veh.actuator_units, veh.lower, strict=True)])
         act = np.where(stopped, np.maximum(1.0, np.abs((0.0 - self.mid) / self.half)), 1.0)
+        n_out = 2 * self.n_outer + len(self.spec.outer_observation) if self.n_outer else 0
         high = np.concatenate([np.full(n_ch, 100.0), np.full(n_r, 100.0), np.full(n_ch, 100.0),
-                               act]).astype(np.float32)
+                               act, np.full(n_out, 1e3)]).astype(np.float32)
         return spaces.Box(-high, high, dtype=np.float32)
 
     def action_space(self) -> spaces.Box:

@@ -82,6 +82,17 @@ def alive_cost(s: StepSignals) -> np.ndarray:
     return -(~np.asarray(s.terminated, bool)).astype(float)
 
 
+def tracking_log_cost(s: StepSignals) -> np.ndarray:
+    """``log(1 + tracking)``: the tracking cost for small errors, a few units over the envelope.
+
+    With an ``alive`` bonus above its largest value inside the envelope, staying in the
+    envelope always pays better than leaving it, however far the vehicle has drifted (the
+    quadratic ``tracking`` cost of a quad-plane 10 m off its reference is 100 per period, so
+    agents paid by it learned to end their episodes early).
+    """
+    return np.log1p(np.asarray(s.tracking, dtype=float))
+
+
 REWARD_TERMS: tuple[RewardTerm, ...] = (
     RewardTerm("tracking", 1.0, lambda s: s.tracking,
                "squared error on the commanded channels, in error scales", "tracking"),
@@ -95,6 +106,10 @@ REWARD_TERMS: tuple[RewardTerm, ...] = (
                "least the tracking cost of hovering with every channel at its largest random "
                "step (termination_weight), so that crashing never pays better than flying "
                "badly", "termination"),
+    RewardTerm("tracking_log", 0.0, tracking_log_cost,
+               "log(1 + the tracking cost): the same for small errors, bounded by a few units "
+               "over the envelope (off by default; with an alive bonus above its bound, staying "
+               "in the envelope always pays)"),
     RewardTerm("alive", 0.0, alive_cost,
                "a bonus per period spent in the envelope (the cost −1; off by default): with "
                "termination 0 it replaces the lump paid on leaving by the bonuses lost, the "

@@ -101,16 +101,21 @@ def rollout(env: gym.Env, policy: Policy, seed: int = 0,
     veh = core.vehicle
     obs, _ = env.reset(seed=seed)
     sc = core.scenarios[0]
-    rec = LogRecorder(veh, tuple(core.spec.channels), sc.commanded_mask,
+    spec = core.spec
+    outer = tuple(spec.outer_channels) if core.n_outer else ()  # followed by the outer loop
+    rec = LogRecorder(veh, tuple(spec.channels) + outer, sc.commanded_mask,
                       {"vehicle": veh.name, "allocator": "policy", "scenario": sc.name,
                        "dt": core.dt * core.action_repeat,
-                       "state_index": tuple(core.spec.state_index),
+                       "state_index": tuple(spec.state_index) +
+                       tuple(spec.outer_channels[c] for c in outer),
                        "actuator_dynamics": core.flight.actuator_dynamics,
                        "incremental": core.spec.incremental,
                        "plant": None if core.plant is None else core.plant.describe()})
     total, terminated, k = 0.0, False, 0
     while True:
         t_state, x, ref = core.steps[0] * core.dt, core.x[0].copy(), core.references()[0]
+        if outer:
+            ref = np.concatenate([ref, core.outer_references()[0]])
         t0 = time.perf_counter()
         action = policy(obs, env)
         decide = time.perf_counter() - t0

@@ -53,9 +53,22 @@ TRAIN_KEYS = {"n_envs", "timesteps", "eval_freq", "eval_episodes", "checkpoint_f
 TOP_KEYS = {"algo", "env_kwargs", "train"}
 
 
-def eval_scenarios(env_id: str) -> list[str]:
-    """Scenarios of the final evaluation: the environment's named ones and random steps."""
-    return [*env_profile(env_id).env.scenarios, "random_steps"]
+def eval_scenarios(env_id: str, env_kwargs: dict[str, Any] | None = None) -> list[str]:
+    """Scenarios of the final evaluation: the environment's named ones and random steps.
+
+    Only those with the training episodes' observation: an agent trained on a scenario with
+    outer-loop channels (the tiltrotor's ``"transition"``, a longer observation) is
+    evaluated on it; one trained on random steps on the named scenarios without them.
+    """
+    spec = env_profile(env_id).env
+
+    def outer(name: str) -> bool:
+        return len(spec.scenarios[name]().channels) > len(spec.channels)
+
+    trained = (env_kwargs or {}).get("scenario", "random_steps")
+    if isinstance(trained, str) and trained in spec.scenarios and outer(trained):
+        return [trained]
+    return [*(n for n in spec.scenarios if not outer(n)), "random_steps"]
 
 
 def merge_config(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
@@ -304,7 +317,7 @@ def train(env_id: str, algo: str = "ppo", action_mode: str = "pseudo", *,
     venv.close()
     stats = copy.deepcopy(vecnorm)
     stats.training = False
-    scen = list(cfg["train"].get("eval_scenarios") or eval_scenarios(env_id))
+    scen = list(cfg["train"].get("eval_scenarios") or eval_scenarios(env_id, env_kwargs))
     final_episodes = int(cfg["train"].get("final_episodes", final_episodes))
     results = {
         "agent": _eval_episodes(env_id, env_kwargs, lambda env: sb3_policy(model, stats),

@@ -152,6 +152,14 @@ class EnvProfile:
         pseudo_about_trim: Pseudo-mode actions are increments around the trim's pseudo-control
             (a vehicle whose pseudo-control includes the weight-carrying thrust); otherwise
             they are the pseudo-control itself.
+        outer_channels: Reference channels the outer loop follows rather than the agent
+            (name → state element, e.g. the tiltrotor's altitude and airspeed). A scenario
+            may list them after :attr:`channels`: the outer loop then gets those references
+            (with :attr:`outer_reference_options`), and the observation ends with their
+            errors, their references and the :attr:`outer_observation` states.
+        outer_observation: States observed in such an episode (e.g. the rotor tilt).
+        outer_reference_options: Outer-loop options in such an episode (over
+            :attr:`outer_loop_options`).
     """
 
     env_id: str
@@ -175,13 +183,17 @@ class EnvProfile:
     outer_loop_options: Mapping[str, Any] = field(default_factory=dict)
     trim_options: Mapping[str, Any] = field(default_factory=dict)
     pseudo_about_trim: bool = False
+    outer_channels: Mapping[str, int] = field(default_factory=dict)
+    outer_observation: tuple[int, ...] = ()
+    outer_reference_options: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         n = len(self.channels)
         for nm in ("state_index", "error_scale", "random_limits", "start_jitter"):
             if len(getattr(self, nm)) != n:
                 raise ValueError(f"{nm}: needs one entry per channel ({n})")
-        for nm in ("envelope", "scenarios", "outer_loop_options", "trim_options"):
+        for nm in ("envelope", "scenarios", "outer_loop_options", "trim_options",
+                   "outer_channels", "outer_reference_options"):
             object.__setattr__(self, nm, _frozen(getattr(self, nm)))
 
 

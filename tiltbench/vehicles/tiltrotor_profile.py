@@ -135,6 +135,16 @@ Observation (``float32``, ``(15,)``): attitude errors, body rates, the reference
 positions normalised to ``[-1, 1]``. Reward: the declared terms of :mod:`tiltbench.envs.rewards`
 (error scale 10°). Terminated past 60° of roll or pitch or a body rate of 20 rad/s; truncated
 after 10 s (``"random_steps"``).
+
+``scenario="transition"`` (pseudo mode): the whole seed 002 §V.B profile as one 50 s episode
+from the hover trim — VTOL, transitions I–III, level flight at 34 m/s
+(:func:`tiltbench.vehicles.tiltrotor_profile.transition`). The agent flies the pitch profile
+and holds roll and yaw (their error is the cross-coupling term); the outer loop follows the
+profile's altitude and airspeed with ``T_m`` and turns the rotor tilt (15°/s). The
+observation grows to ``(20,)``: then the altitude and airspeed errors [m, m/s], their
+references, and the rotor tilt [rad]. Any :class:`~tiltbench.vehicles.scenario.Scenario` on
+the channels ``("phi", "theta", "psi", "z", "vx")`` does the same (the benchmark's 16 s
+``tiny`` transition).
 """
 
 SCHEDULE = EffectorSchedule(
@@ -170,7 +180,9 @@ PROFILE = register_profile(VehicleProfile(
         inertia=("J_x", "J_y", "J_z"), envelope={6: 60 * _DEG, 7: 60 * _DEG}, rate_limit=20.0,
         start_jitter=(1 * _DEG,) * 3, episode_seconds=10.0,
         outer_loop="tiltrotor_thrust_vector", outer_loop_options={"hold_tilt": True},
-        trim_options={"phase": "vtol"}),
+        trim_options={"phase": "vtol"}, scenarios={"transition": transition},
+        outer_channels={"z": 2, "vx": 3}, outer_observation=(12,),
+        outer_reference_options={"hold_tilt": False}),
     flight=FlightProfile(
         controller="tiltrotor_attitude_pid", controller_options={"k_p": 16.0, "k_i": 4.0,
                                                                  "k_d": 8.0},
