@@ -175,7 +175,7 @@ def test_kernel_signals_equal_the_declared_costs():
             cross_coupling=np.array([np.sum(err[~mask] ** 2)]),
             effort=np.array([np.mean(((cmd - core.u_trim) / core.half) ** 2)]),
             terminated=np.array([term]), steps_left=core.max_steps - core.steps,
-            x=core.x, command=cmd[None, :])
+            x=core.x, command=cmd[None, :], error=err[None, :], commanded=mask[None, :])
         for t in rewards.REWARD_TERMS:
             want = -core.weights[t.name] * t.cost(sig)[0]
             assert info[f"reward_{t.name}"] == pytest.approx(want, rel=1e-9, abs=1e-12), t.name

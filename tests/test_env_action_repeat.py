@@ -133,7 +133,8 @@ def test_tracking_log_term_is_log1p_of_the_tracking_cost():
     kw = dict(action_mode="actuator", episode_seconds=2.0)
     lin = gym.make("tiltbench/QuadPlane-v0", **kw)
     log = gym.make("tiltbench/QuadPlane-v0", **kw,
-                   reward_weights={"tracking": 0.0, "tracking_log": 2.0})
+                   reward_weights={"tracking": 0.0, "tracking_log": 2.0,
+                                   "tracking_distance": 0.5})
     rep = gym.make("tiltbench/QuadPlane-v0", **kw, action_repeat=5,
                    reward_weights={"tracking": 0.0, "tracking_log": 2.0})
     for env in (lin, log, rep):
@@ -147,8 +148,71 @@ def test_tracking_log_term_is_log1p_of_the_tracking_cost():
         costs.append(-i1["reward_tracking"])
         assert i2["reward_tracking"] == 0.0 and i1["reward_tracking_log"] == 0.0
         assert i2["reward_tracking_log"] == pytest.approx(-2.0 * np.log1p(costs[-1]))
+        core = lin.unwrapped.core
+        err = (core.references()[0] - core.x[0, list(core.spec.state_index)]) / core.error_scale
+        assert i2["reward_tracking_distance"] == pytest.approx(
+            -0.5 * np.sum(np.log1p(np.abs(err[core._mask[0]]))))
+        assert core._mask[0].sum() >= 1
     assert max(costs) > 5  # where log1p(c) is far below c
     for k in range(20):  # a repeated action sums the periods' log costs
         _, _, _, _, i3 = rep.step(a)
         assert i3["reward_tracking_log"] == pytest.approx(
             -2.0 * np.log1p(costs[5 * k:5 * k + 5]).sum())
+
+
+def test_cross_coupling_log_term_is_log1p_of_the_cross_coupling_cost():
+    kw = dict(action_mode="pseudo", episode_seconds=2.0, hold_fraction=0.9)
+    lin = gym.make("tiltbench/PVTOL-v0", **kw)
+    log = gym.make("tiltbench/PVTOL-v0", **kw, reward_weights={
+        "cross_coupling": 0.0, "cross_coupling_log": 3.0, "cross_coupling_distance": 2.0})
+    lin.reset(seed=2)
+    log.reset(seed=2)
+    a = np.ones(lin.action_space.shape, dtype=np.float32)  # turns the held axis too
+    seen = []
+    for _ in range(400):
+        _, _, _, _, i1 = lin.step(a)
+        _, _, _, _, i2 = log.step(a)
+        seen.append(-i1["reward_cross_coupling"])
+        assert i2["reward_cross_coupling_log"] == pytest.approx(-3.0 * np.log1p(seen[-1]))
+        core = lin.unwrapped.core
+        err = (core.references()[0] - core.x[0, list(core.spec.state_index)]) / core.error_scale
+        held = ~core._mask[0]
+        assert i2["reward_cross_coupling_distance"] == pytest.approx(
+            -2.0 * np.sum(np.log1p(np.abs(err[held]))))
+    assert max(seen) > 1.0  # the held axis moved
+
+
+def test_actuator_actions_about_the_trim():
+    env = gym.make("tiltbench/QuadPlane-v0", action_mode="actuator", actuator_about_trim=True)
+    core = env.unwrapped.core
+    env.reset(seed=0)
+    zero = np.zeros(core.vehicle.n_u, dtype=np.float32)
+    np.testing.assert_allclose(core.actuator_command(zero), core.u_trim)
+    full = core.actuator_command(np.ones_like(zero))
+    assert np.all(full <= core.vehicle.upper) and np.any(full == core.vehicle.upper)  # clipped
+    u = core.u_trim + 0.1 * core.half
+    np.testing.assert_allclose(core.actuator_command(core.actuator_action(u)), u, rtol=1e-6)
+    _, _, _, _, info = env.step(zero)
+    np.testing.assert_allclose(info["u_command"], core.u_trim)
+    plain = gym.make("tiltbench/QuadPlane-v0", action_mode="actuator").unwrapped.core
+    np.testing.assert_allclose(plain.actuator_command(zero), plain.mid)  # the default
+    with pytest.raises(ValueError, match="actuator_about_trim"):
+        gym.make("tiltbench/QuadPlane-v0", action_mode="actuator", actuator_about_trim="yes")
+
+
+def test_random_limits_option_widens_the_steps():
+    base = gym.make("tiltbench/QuadPlane-v0", action_mode="actuator").unwrapped.core
+    wide = gym.make("tiltbench/QuadPlane-v0", action_mode="actuator",
+                    random_limits=[2, 2, 2, 0.6, 0.6, 0.6]).unwrapped.core
+    np.testing.assert_allclose(base.random_limits, base.spec.random_limits)
+    peak = np.zeros(6)
+    for seed in range(30):
+        wide.rngs[0] = np.random.default_rng(seed)
+        wide.reset_instance(0)
+        sc = wide.scenarios[0]
+        peak = np.maximum(peak, [max(abs(v) for v in vs) for vs in sc.values])
+    assert np.all(peak <= [2, 2, 2, 0.6, 0.6, 0.6])
+    assert np.all(peak[3:] > base.spec.random_limits[3:])  # past the profile's 20°, 20°, 30°
+    for bad in ([1.0, 2.0], float("nan"), -1.0, "wide"):
+        with pytest.raises(ValueError, match="random_limits"):
+            gym.make("tiltbench/QuadPlane-v0", random_limits=bad)

@@ -173,3 +173,24 @@ def test_only_the_newest_checkpoints_are_kept(tmp_path):
     latest = json.loads((out / "checkpoints" / "latest.json").read_text())
     assert latest["step"] == doc["timesteps"] and (out / "checkpoints" / latest["model"]).exists()
     assert len(list((out / "checkpoints").glob("step_*_vecnormalize.pkl"))) == len(zips)
+
+
+def test_a_scenario_episode_trains_and_evaluates_on_its_own_observation(tmp_path):
+    """The tiltrotor's transition episode (20 observations): periodic and final evaluations
+    fly that episode, never random steps (15 observations)."""
+    cfg = {"algo": {"n_steps": 64, "batch_size": 64, "n_epochs": 1},
+           "env_kwargs": {"scenario": "transition", "max_episode_steps": 60,
+                          "action_repeat": 2},
+           "train": {"timesteps": 256, "eval_freq": 128, "eval_episodes": 1, "n_envs": 2,
+                     "checkpoint_freq": 256, "final_episodes": 1}}
+    path = tmp_path / "transition.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    out = tmp_path / "run"
+    doc = train("tiltbench/Tiltrotor-v0", "ppo", "pseudo", config=str(path), out=out,
+                progress=False)
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["evaluation"]["training_distribution"] == ["transition"]
+    assert metrics["evaluation"]["held_out"] == []  # it trained on the transition
+    assert list(metrics["per_scenario"]["classical"]) == ["transition/1000000"]
+    assert len(json.loads((out / "evaluations.json").read_text())) >= 2
+    assert doc["agent"]["terminated"] in (0, 1)

@@ -209,6 +209,12 @@ class VehicleEnvCore:
         hold_fraction: Probability that a random-step channel is held at 0.
         action_repeat: Control periods per agent step, the action held over them (the agent
             decides at ``1 / (action_repeat · control_dt)``).
+        random_limits: Largest random-step reference per channel (``(n_ch,)`` or a scalar;
+            default the profile's), e.g. wider than the scenarios an agent is tested on.
+        actuator_about_trim: Actuator-mode actions about the trim: ``u = u_trim + a ·
+            half-travel``, clipped to the range, so that the zero action (an untrained
+            policy's mean) hovers; by default ``u`` spans the range, the zero action at its
+            middle (the quad-plane's middle is 65 % of its hover speed and −32° of tilt).
         plant: The aircraft flown when it is not the model the allocator (and the reward's
             trim) are built on: a :class:`~tiltbench.control.plant.Plant`, or a spread to
             draw one with :func:`~tiltbench.control.plant.draw_plant` from ``plant_seed``
@@ -230,7 +236,9 @@ class VehicleEnvCore:
                  pseudo_scale: Any = None, reward_weights: Any = None,
                  termination_penalty: float | None = None,
                  episode_seconds: float | None = None, hold_fraction: float = 0.0,
-                 action_repeat: int = 1, plant: Plant | float | None = None,
+                 action_repeat: int = 1, random_limits: Any = None,
+                 actuator_about_trim: bool = False,
+                 plant: Plant | float | None = None,
                  plant_seed: int | list[int] = 0, **overrides: Any) -> None:
         if action_mode not in ("pseudo", "actuator"):
             raise ValueError(f"action_mode: expected 'pseudo' or 'actuator', got {action_mode!r}")
@@ -288,9 +296,18 @@ class VehicleEnvCore:
         self.pseudo_scale = np.broadcast_to(np.asarray(
             spec.pseudo_scale if pseudo_scale is None else pseudo_scale, dtype=float),
             (self.vehicle.n_v,)).copy()
+        limits = spec.random_limits if random_limits is None else random_limits
+        try:
+            self.random_limits = np.broadcast_to(np.asarray(limits, dtype=float),
+                                                 (n_ch,)).copy()
+        except (ValueError, TypeError):
+            raise ValueError(f"random_limits: expected a number or {n_ch} numbers, got "
+                             f"{limits!r}") from None
+        if not np.all(np.isfinite(self.random_limits) & (self.random_limits >= 0)):
+            raise ValueError("random_limits: must be finite and non-negative")
         self.weights = resolve_weights(
             reward_weights, termination_penalty,
-            {"termination": rewards.termination_weight(spec.random_limits, spec.error_scale)})
+            {"termination": rewards.termination_weight(self.random_limits, spec.error_scale)})
         self._neg_w = np.zeros(len(KERNEL_SIGNALS))
         self._kernel_terms: list[tuple[str, int]] = []
         self._other_terms: list[tuple[str, RewardTerm]] = []
@@ -315,6 +332,11 @@ class VehicleEnvCore:
                          if spec.pseudo_about_trim else None)
         self.half = 0.5 * (veh.upper - veh.lower)
         self.mid = 0.5 * (veh.upper + veh.lower)
+        if not isinstance(actuator_about_trim, (bool, np.bool_)):
+            raise ValueError(f"actuator_about_trim: expected a bool, got {actuator_about_trim!r}")
+        self.about_trim = bool(actuator_about_trim)
+        self.action_centre = np.asarray(self.u_trim, float).copy() if self.about_trim \
+            else self.mid
         self.n_action = veh.n_v if action_mode == "pseudo" else veh.n_u
         self.n_obs = 2 * n_ch + len(spec.rate_index) + veh.n_u + \
             (2 * self.n_outer + len(spec.outer_observation) if self.n_outer else 0)
@@ -382,7 +404,7 @@ class VehicleEnvCore:
             self.scenarios[i] = chosen
         elif chosen == "random_steps":
             self.scenarios[i] = random_steps(rng, self.spec.channels,
-                                             np.asarray(self.spec.random_limits),
+                                             self.random_limits,
                                              self.max_steps * self.dt,
                                              hold_fraction=self.hold_fraction)
         else:
@@ -477,6 +499,17 @@ class VehicleEnvCore:
         """Actuator health of instance ``i`` now (None before a fault)."""
         return self.flight.health(i)
 
+    def actuator_command(self, action: np.ndarray) -> np.ndarray:
+        """Actuator commands of an actuator-mode action ``(..., n_u)`` in ``[-1, 1]``."""
+        cmd = self.action_centre + action * self.half
+        if self.about_trim:
+            cmd = np.clip(cmd, self.vehicle.lower, self.vehicle.upper)
+        return cmd
+
+    def actuator_action(self, u: np.ndarray) -> np.ndarray:
+        """The actuator-mode action that commands ``u`` (clipped to ``[-1, 1]``), float32."""
+        return np.clip((u - self.action_centre) / self.half, -1.0, 1.0).astype(np.float32)
+
     def pseudo_demand(self, action: np.ndarray) -> np.ndarray:
         """Pseudo-control of a pseudo-mode action ``(..., n_v)`` (scaled, about the trim)."""
         v = action * self.pseudo_scale
@@ -551,7 +584,7 @@ class VehicleEnvCore:
                 cmd[i] = res.u
                 status[i] = res.status
         else:
-            cmd = self.mid + a * self.half
+            cmd = self.actuator_command(a)
         extra = None
         if self._disturbed:
             extra = np.zeros_like(self.x)
@@ -577,10 +610,11 @@ class VehicleEnvCore:
         # declared terms on a kernel column come out of the kernel; any other calls its cost
         info = {key: weighted[:, k] for key, k in self._kernel_terms}
         if self._other_terms:
+            err = (ref - flight.x[:, self._state_idx]) / self.error_scale
             signals = StepSignals(tracking=sig[:, 0], cross_coupling=sig[:, 1],
                                   effort=sig[:, 2], terminated=terminated,
                                   steps_left=self.max_steps - flight.steps, x=flight.x,
-                                  command=cmd)
+                                  command=cmd, error=err, commanded=self._mask)
             for key, term in self._other_terms:
                 info[key] = -self.weights[term.name] * np.asarray(term.cost(signals), float)
                 reward = reward + info[key]

@@ -32,6 +32,9 @@ class StepSignals:
         steps_left: Control periods left in the episode, ``(B,)``.
         x: States after the step, ``(B, n_x)``.
         command: Actuator commands of the step, ``(B, n_u)``.
+        error: ``e / scale`` per channel, ``(B, n_ch)`` (the step kernel has zeroed a
+            non-finite state by then: it terminates).
+        commanded: The channels each scenario commands, ``(B, n_ch)`` bool.
     """
 
     tracking: np.ndarray
@@ -41,6 +44,8 @@ class StepSignals:
     steps_left: np.ndarray
     x: np.ndarray
     command: np.ndarray
+    error: np.ndarray | None = None
+    commanded: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -93,6 +98,36 @@ def tracking_log_cost(s: StepSignals) -> np.ndarray:
     return np.log1p(np.asarray(s.tracking, dtype=float))
 
 
+def cross_coupling_log_cost(s: StepSignals) -> np.ndarray:
+    """``log(1 + cross_coupling)``: :func:`tracking_log_cost` for the held channels."""
+    return np.log1p(np.asarray(s.cross_coupling, dtype=float))
+
+
+def _distance(s: StepSignals, commanded: bool) -> np.ndarray:
+    if s.error is None or s.commanded is None:
+        raise ValueError("signals: the distance terms need the per-channel error and mask")
+    mask = s.commanded if commanded else ~s.commanded
+    return np.sum(np.where(mask, np.log1p(np.abs(s.error)), 0.0), axis=1)
+
+
+def tracking_distance_cost(s: StepSignals) -> np.ndarray:
+    """``Σ_commanded log(1 + |e / scale|)``, per channel.
+
+    Linear in each channel's error near the reference, where the quadratic costs (and
+    :func:`tracking_log_cost`) flatten out: measured on the quad-plane, agents paid by
+    ``log(1 + tracking)`` settled 7–8° of roll or pitch off their references. Logarithmic far
+    from it, so bounded like ``tracking_log`` (below 4 per channel over the quad-plane's
+    envelope). Per channel, because a norm's gradient on one channel fades while another
+    channel's error is large (a yaw off by half a turn).
+    """
+    return _distance(s, True)
+
+
+def cross_coupling_distance_cost(s: StepSignals) -> np.ndarray:
+    """``Σ_held log(1 + |e / scale|)``: :func:`tracking_distance_cost` for the held channels."""
+    return _distance(s, False)
+
+
 REWARD_TERMS: tuple[RewardTerm, ...] = (
     RewardTerm("tracking", 1.0, lambda s: s.tracking,
                "squared error on the commanded channels, in error scales", "tracking"),
@@ -110,6 +145,15 @@ REWARD_TERMS: tuple[RewardTerm, ...] = (
                "log(1 + the tracking cost): the same for small errors, bounded by a few units "
                "over the envelope (off by default; with an alive bonus above its bound, staying "
                "in the envelope always pays)"),
+    RewardTerm("cross_coupling_log", 0.0, cross_coupling_log_cost,
+               "log(1 + the cross-coupling cost), as tracking_log for the held channels "
+               "(off by default)"),
+    RewardTerm("tracking_distance", 0.0, tracking_distance_cost,
+               "Σ log(1 + |scaled error|) over the commanded channels: linear near the "
+               "reference, so the last degree still pays, logarithmic far from it (off by "
+               "default)"),
+    RewardTerm("cross_coupling_distance", 0.0, cross_coupling_distance_cost,
+               "the same on the held channels (off by default)"),
     RewardTerm("alive", 0.0, alive_cost,
                "a bonus per period spent in the envelope (the cost −1; off by default): with "
                "termination 0 it replaces the lump paid on leaving by the bonuses lost, the "

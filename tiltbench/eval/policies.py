@@ -70,7 +70,7 @@ def classical_policy(env: Any, allocator: str | None = None) -> Policy:
             offset = 0.0 if c.v_offset is None else c.v_offset
             return np.clip((v - offset) / c.pseudo_scale, -1.0, 1.0).astype(np.float32)
         u = c.flight.allocate(0, alloc, v).u  # the env's own flight step: dt, INDI, faults
-        return np.clip((u - c.mid) / c.half, -1.0, 1.0).astype(np.float32)
+        return c.actuator_action(u)
 
     return policy
 
@@ -124,7 +124,7 @@ def rollout(env: gym.Env, policy: Policy, seed: int = 0,
         a = np.clip(action, -1, 1)
         cmd = np.asarray(info["u_command"], float)
         vd = core.pseudo_demand(a) if core.action_mode == "pseudo" else \
-            rec.model.value(x, core.mid + a * core.half)
+            rec.model.value(x, core.actuator_command(a))
         rec.add(t_state, x, ref, vd, cmd, np.asarray(info["u"], float), decide, 1,
                 str(info.get("allocator_status", "")) or "policy")
         k += 1

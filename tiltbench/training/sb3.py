@@ -144,7 +144,9 @@ replays a training one (for training seeds below this)."""
 
 def _eval_episodes(env_id: str, env_kwargs: dict[str, Any], policy_factory: Any,
                    episodes: int, scenarios: list[str] | None = None) -> dict[str, Any]:
-    return evaluate(env_id, policy_factory, env_kwargs, scenarios or ["random_steps"],
+    # default: the training episodes' scenario (random steps unless the config names one)
+    return evaluate(env_id, policy_factory, env_kwargs,
+                    scenarios or [env_kwargs.get("scenario", "random_steps")],
                     seeds=list(range(EVAL_SEED_BASE, EVAL_SEED_BASE + episodes)))
 
 
@@ -327,17 +329,23 @@ def train(env_id: str, algo: str = "ppo", action_mode: str = "pseudo", *,
         "classical": _eval_episodes(env_id, env_kwargs, lambda env: classical_policy(env),
                                     final_episodes, scen),
     }
+    trained_on = env_kwargs.get("scenario", "random_steps")
     doc = {"env_id": env_id, "algo": algo, "action_mode": action_mode, "seed": seed,
            "timesteps": int(model.num_timesteps), "train_seconds": seconds,
            "scenarios": scen, "episodes_per_scenario": final_episodes,
            "evaluation": {
-               "held_out": [c for c in scen if c != "random_steps"],
-               "training_distribution": [c for c in scen if c == "random_steps"],
+               "held_out": [c for c in scen if c != trained_on],
+               "training_distribution": [c for c in scen if c == trained_on],
                "seeds": list(range(EVAL_SEED_BASE, EVAL_SEED_BASE + final_episodes)),
-               "about": "training episodes are random step sequences from seeds "
-                        f"{seed}..{seed + n - 1} and their generators; 'held_out' are the "
-                        "seeds' named scenarios, never trained on; 'training_distribution' "
-                        "random steps drawn from evaluation seeds never used in training"},
+               "about": (
+                   "training episodes are random step sequences from seeds "
+                   f"{seed}..{seed + n - 1} and their generators; 'held_out' are the "
+                   "seeds' named scenarios, never trained on; 'training_distribution' "
+                   "random steps drawn from evaluation seeds never used in training"
+                   if trained_on == "random_steps" else
+                   f"training episodes are the {trained_on!r} scenario from seeds "
+                   f"{seed}..{seed + n - 1} (their start jitter); 'training_distribution' "
+                   "is that scenario from evaluation seeds never used in training")},
            "units": "MSE in deg² (angles) and m² (positions), mean over channels and episodes",
            **{k: {m: v[m] for m in ("mean_return", "tracking_mse", "cross_coupling_mse",
                                     "terminated")} for k, v in results.items()},

@@ -1,9 +1,16 @@
 # The whole seed 002 transition as the training episode (Tiltrotor-v0, scenario "transition",
 # pseudo mode, nullspace inside): the agent decides at 50 Hz (action_repeat 4) with a 2 s
 # horizon (gamma 0.99); each episode is 50 s (2500 agent steps, 10000 control periods).
+# The reward: the tracking and cross-coupling costs on a log scale (log1p) with an alive bonus
+# of 20 per period above their largest sum inside the envelope, and no termination lump. With
+# the quadratic costs and the default termination weight (6 per period left), an agent that
+# diverges pays less by crashing sooner: episodes fell from 277 to 151 agent steps over the
+# first 100k steps of that run.
 env_kwargs:
   scenario: transition
   action_repeat: 4
+  reward_weights: {tracking: 0.0, cross_coupling: 0.0, tracking_log: 1.0,
+                   cross_coupling_log: 1.0, termination: 0.0, alive: 20.0}
 # log_std_init -1: the default std of 1 (30 N m of roll per unit) ends most 50 s episodes early
 algo:
   gamma: 0.99

@@ -70,14 +70,16 @@ envs:
   tiltbench/QuadPlane-v0:
     pseudo:
       env_kwargs: {allocator: wls, episode_seconds: 10.0, action_repeat: 10,
-                   reward_weights: {tracking: 0.0, tracking_log: 1.0, termination: 0.0,
-                                    alive: 10.0}}
+                   reward_weights: {tracking: 0.0, tracking_distance: 1.0, termination: 0.0,
+                                    alive: 25.0}}
+      train: {timesteps: 2000000, eval_freq: 100000, checkpoint_freq: 250000}
       # log_std_init 0 drifted here (tracking MSE 8.8e5 at 80k steps); -1 gave the README run
       ppo: {algo: {gamma: 0.99, policy_kwargs: {net_arch: [64, 64], log_std_init: -1.0}}}
     actuator:
-      env_kwargs: {episode_seconds: 10.0, action_repeat: 10,
-                   reward_weights: {tracking: 0.0, tracking_log: 1.0, termination: 0.0,
-                                    alive: 10.0}}
+      env_kwargs: {episode_seconds: 10.0, action_repeat: 10, actuator_about_trim: true,
+                   reward_weights: {tracking: 0.0, tracking_distance: 1.0, termination: 0.0,
+                                    alive: 25.0}}
+      train: {timesteps: 5000000, eval_freq: 100000, checkpoint_freq: 250000}
       ppo: {algo: {gamma: 0.99, policy_kwargs: {net_arch: [64, 64], log_std_init: -1.0}}}
   tiltbench/Tiltrotor-v0:
     pseudo:
