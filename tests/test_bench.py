@@ -201,3 +201,22 @@ def test_neural_tracks_within_1_2x_of_sqp_on_every_preset(tmp_path):
                         progress=False, plots=False, jobs=2)
         for scen in scenarios:
             _within(doc, scen)
+
+
+def test_policy_runs_fly_the_scenarios_their_observation_holds(tmp_path):
+    """A tiltrotor agent trained on random steps never flies the transition (whose altitude
+    and airspeed references it does not observe); one trained on the transition does."""
+    import json as _json
+
+    from tiltbench.eval.bench import PRESETS, plan_policy_runs
+
+    plain, trans = tmp_path / "plain", tmp_path / "trans"
+    for folder, kw in ((plain, {"action_mode": "pseudo"}),
+                       (trans, {"action_mode": "pseudo", "scenario": "transition"})):
+        folder.mkdir()
+        (folder / "run.json").write_text(_json.dumps(
+            {"env_id": "tiltbench/Tiltrotor-v0", "algo": "ppo", "env_kwargs": kw}))
+    preset = PRESETS["tiltrotor-paper"]
+    assert plan_policy_runs([str(plain)], preset, None, 1, "tiny") == []
+    runs = plan_policy_runs([str(trans)], preset, None, 2, "tiny")
+    assert [(r.scenario, r.seed) for r, _ in runs] == [("transition", 0), ("transition", 1)]

@@ -7,6 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import tiltbench
@@ -266,3 +267,84 @@ def test_readme_neural_tables_are_their_results_file():
         assert len(table) == 5
         for row in table:
             assert row in results, row
+
+
+def _table(head: str) -> list[list[str]]:
+    text = (ROOT / "README.md").read_text()
+    rows = text[text.index(head):].split("\n\n")[0].splitlines()[2:]
+    return [[c.strip() for c in r.split("|")[1:-1]] for r in rows]
+
+
+def _close(shown: str, value: float) -> bool:
+    return float(shown) == pytest.approx(value, rel=6e-3, abs=6e-4)
+
+
+def test_readme_agent_tables_are_their_results_files():
+    """The quad-plane and tiltrotor agent tables are the committed benchmark runs and
+    training metrics (docs/measurements/)."""
+    import json
+
+    meas = ROOT / "docs" / "measurements"
+    runs: dict = {}
+    for run in json.loads((meas / "bench_quadplane_policy.json").read_text())["runs"]:
+        t = run["metrics"]["tracking_mse"]
+        runs.setdefault(run["allocator"], []).append(
+            (np.mean([t[c] for c in "xyz"]), np.mean([t["phi"], t["theta"]]),
+             run["metrics"]["terminated"]))
+    labels = {"INDI": "sqp", "PPO, actuator": "policy:quadplane-actuator-ppo",
+              "PPO, pseudo": "policy:quadplane-pseudo-ppo"}
+    rows = _table("| quad-plane | budget |")
+    assert len(rows) == 3
+    for row in rows:
+        got = runs[next(v for k, v in labels.items() if row[0].startswith(k))]
+        for col, k in ((2, 0), (3, 1)):
+            for shown, value in zip(row[col].split(" / "), [g[k] for g in got], strict=True):
+                assert _close(shown, value), (row[0], shown, value)
+        assert row[4] == f"{sum(g[2] for g in got)} of {len(got)}"
+    runs = {}
+    for run in json.loads((meas / "bench_tiltrotor_policy.json").read_text())["runs"]:
+        m = run["metrics"]
+        runs.setdefault(run["allocator"], []).append(
+            (m["tracking_mse"]["theta"], m["tracking_mse"]["z"],
+             m["cross_coupling_mse"]["phi"], m["cross_coupling_mse"]["psi"]))
+    rows = _table("| tiltrotor transition | pitch")
+    for row, label in zip(rows, ("nullspace", "policy:tiltrotor-transition-ppo"), strict=True):
+        for col in range(4):
+            for shown, value in zip(row[1 + col].split(" / "), [g[col] for g in runs[label]],
+                                    strict=True):
+                assert _close(shown, value), (label, col, shown, value)
+    rows = _table("| phase | PPO |")
+    assert [r[0] for r in rows] == ["vtol", "transition_1", "transition_2", "transition_3",
+                                    "level"]
+    for row in rows:
+        m = json.loads((meas / "tiltrotor_hold_ppo" / f"{row[0]}_metrics.json").read_text())
+        for col, who in ((1, "agent"), (2, "classical")):
+            track, cross = row[col].split(" / ")
+            assert _close(track, m[who]["tracking_mse"]) and \
+                _close(cross, m[who]["cross_coupling_mse"]), (row[0], who)
+        ratio = m["agent"]["tracking_mse"] / m["classical"]["tracking_mse"]
+        assert abs(float(row[3]) - ratio) < 0.006, (row[0], ratio)
+        assert abs(float(row[4]) - m["train_seconds"]) < 1
+
+
+def test_agents_doc_table_is_its_runs_metrics():
+    """docs/agents.md's table of quad-plane runs is their committed metrics.json."""
+    import json
+
+    text = (ROOT / "docs" / "agents.md").read_text()
+    rows = text[text.index("| run (`docs/measurements/quadplane_agents/`)"):].split("\n\n")[0]
+    rows = [[c.strip() for c in r.split("|")[1:-1]] for r in rows.splitlines()[2:]]
+    assert len(rows) == 6
+    for row in rows:
+        name = row[0].strip("`")
+        m = json.loads((ROOT / "docs" / "measurements" / "quadplane_agents" / name /
+                        "metrics.json").read_text())
+        assert int(row[2].replace(",", "")) == m["timesteps"]
+        assert abs(float(row[3]) - m["train_seconds"]) < 1
+        agent, classical = row[4].split(" / ")
+        assert _close(agent, m["agent"]["tracking_mse"]), name
+        assert _close(classical, m["classical"]["tracking_mse"]), name
+        t = m["per_scenario"]["agent"]["manoeuvre/1000000"]["tracking_mse"]
+        pos, att = row[5].split(" / ")
+        assert _close(pos, np.mean([t[c] for c in "xyz"])), name
+        assert _close(att, np.mean([t["phi"], t["theta"]])), name

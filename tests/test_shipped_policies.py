@@ -15,15 +15,18 @@ pytestmark = pytest.mark.slow
 
 
 def test_there_are_shipped_agents():
-    assert "pvtol-actuator-ppo" in shipped_policies()
+    assert {"pvtol-actuator-ppo", "quadplane-actuator-ppo", "quadplane-pseudo-ppo",
+            "tiltrotor-transition-ppo"} <= set(shipped_policies())
 
 
 @pytest.mark.parametrize("name", shipped_policies())
 def test_shipped_agent_reproduces_its_metrics(name):
-    """The first held-out episode of metrics.json, flown again: same errors, same outcome."""
+    """The first held-out episode of metrics.json (or of the training scenario, for an agent
+    trained on one), flown again: same errors, same outcome."""
     pol = load_policy(name)
     metrics = json.loads((SHIPPED / name / "metrics.json").read_text())
-    scenario = metrics["evaluation"]["held_out"][0]
+    ev = metrics["evaluation"]
+    scenario = (ev["held_out"] or ev["training_distribution"])[0]
     want = metrics["per_scenario"]["agent"][f"{scenario}/{EVAL_SEED_BASE}"]
     got = evaluate(pol.env_id, lambda env: sb3_policy(pol.model, pol.normalisation),
                    pol.env_kwargs, [scenario], seeds=[EVAL_SEED_BASE])

@@ -12,6 +12,7 @@ an interrupted benchmark started again with the same arguments resumes from what
 
 from __future__ import annotations
 
+import json
 import os
 import platform
 import time
@@ -189,11 +190,17 @@ def plan_policy_runs(policies: list[str], preset: Preset, scenarios: list[str] |
         if scenarios:
             scens = tuple(s for s in scenarios if s in scenario_names(v))
         label = "policy:" + Path(folder).name
-        env_channels = get_profile(v).env.channels
+        env = get_profile(v).env
+        # the observation the policy learnt on: with the outer loop's references (trained on
+        # a scenario that has them, e.g. the tiltrotor transition) or without
+        trained = json.loads((Path(folder) / "run.json").read_text())["env_kwargs"].get(
+            "scenario", "random_steps")
+        outer = isinstance(trained, str) and trained in env.scenarios and \
+            len(env.scenarios[trained]().channels) > len(env.channels)
+        channels = tuple(env.channels) + (tuple(env.outer_channels) if outer else ())
         for s in scens:
-            if scenario(v, s).channels != env_channels:
-                continue  # e.g. the tiltrotor transition: a classical-loop scenario, whose
-                # references the environment does not observe
+            if tuple(scenario(v, s).channels) != channels:
+                continue  # references this policy's observation does not hold
             for seed in range(seeds):
                 out.append((RunSpec(v, label, s, seed, size), folder))
     return out

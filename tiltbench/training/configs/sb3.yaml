@@ -56,29 +56,38 @@ envs:
       env_kwargs: {episode_seconds: 30.0, hold_fraction: 0.5,
                    reward_weights: {cross_coupling: 20.0, termination: 4.0}}
       train: {timesteps: 6000000}
-  # Quad-plane: at its 500 Hz control rate gamma 0.98 looked 0.1 s ahead and the termination
-  # weight 4 paid better than hovering (29 per period): both earlier PPO runs crashed in every
-  # evaluation episode. The agent now decides at 50 Hz (action_repeat 10; the allocator and
-  # INDI still run at 500 Hz) with gamma 0.99 (a 2 s horizon). With the termination weight 29
-  # (the env default) PPO pseudo/wls still crashed in every evaluation at 1.24M agent steps
-  # (return plateau -65k; a hand PD at 50 Hz: -6k, no crash), so crashing is priced as the
-  # alive bonuses it loses (alive 30 per period, termination 0) instead of one lump.
-  # Measured with it (seed 0): log_std_init -1, 660k steps: eval return +3.6k, still rolls
-  # past 75 deg within about 1 s in every evaluation; log_std_init -2, 1M steps (704 s):
-  # return 11.8k, terminated in 4 of 4 final evaluations (INDI + wls: 168.8k, none). SAC, 60k
-  # steps: drifts away. The quad-plane agents do not fly yet.
+  # Quad-plane: the agent decides at 50 Hz (action_repeat 10; the allocator and INDI still run
+  # at 500 Hz) with gamma 0.99 (a 2 s horizon). Earlier runs crashed in every evaluation: with
+  # the quadratic tracking cost, drifting far costs more per period than any termination
+  # weight or alive bonus (10 m off: 100 per period; PPO pseudo/wls with alive 30: episodes
+  # fell from 118 to 65 agent steps in 100k steps). Now the tracking cost is paid as
+  # log(1 + cost) (tracking_log, below 9 per period over the envelope) with an alive bonus of
+  # 10 per period and no termination lump, so staying in the envelope always pays (docs/
+  # agents.md). Actuator actions are about the trim (the range's middle is 65 % of hover speed
+  # and -32 deg of elevation: 2M steps, final tracking MSE 296; about the trim, 5M: 17.7,
+  # classical 11.7). Measured, seed 0, final evaluation, the held-out manoeuvre (position m² /
+  # attitude deg², mean of x,y,z / phi,theta; docs/measurements/quadplane_agents/; INDI + sqp
+  # in the benchmark: 0.048 / 3.70):
+  #   actuator, profile random limits (20, 20, 30 deg), 5M steps, 482 s: 0.104 / 38.0
+  #   actuator, random limits 30 deg on every angle (kept, shipped), 5M, 611 s: 0.143 / 24.2
+  #   actuator, tracking_distance (log(1 + |e|/scale) per channel, alive 25), 5M: 1.57 / 66.3
+  #   pseudo/wls, profile limits, 2M steps, 1149 s: 0.367 / 45.0
+  #   pseudo/wls, 30 deg limits (kept, shipped), 2M, 1136 s: 0.256 / 13.3
+  # The manoeuvre holds 20 deg of roll and pitch at once, the corner of the profile's random
+  # steps; the wider steps cover it. log_std_init 0 drifted (tracking MSE 8.8e5 at 80k).
   tiltbench/QuadPlane-v0:
     pseudo:
       env_kwargs: {allocator: wls, episode_seconds: 10.0, action_repeat: 10,
-                   reward_weights: {tracking: 0.0, tracking_distance: 1.0, termination: 0.0,
-                                    alive: 25.0}}
+                   random_limits: [2.0, 2.0, 2.0, 0.5236, 0.5236, 0.5236],
+                   reward_weights: {tracking: 0.0, tracking_log: 1.0, termination: 0.0,
+                                    alive: 10.0}}
       train: {timesteps: 2000000, eval_freq: 100000, checkpoint_freq: 250000}
-      # log_std_init 0 drifted here (tracking MSE 8.8e5 at 80k steps); -1 gave the README run
       ppo: {algo: {gamma: 0.99, policy_kwargs: {net_arch: [64, 64], log_std_init: -1.0}}}
     actuator:
       env_kwargs: {episode_seconds: 10.0, action_repeat: 10, actuator_about_trim: true,
-                   reward_weights: {tracking: 0.0, tracking_distance: 1.0, termination: 0.0,
-                                    alive: 25.0}}
+                   random_limits: [2.0, 2.0, 2.0, 0.5236, 0.5236, 0.5236],
+                   reward_weights: {tracking: 0.0, tracking_log: 1.0, termination: 0.0,
+                                    alive: 10.0}}
       train: {timesteps: 5000000, eval_freq: 100000, checkpoint_freq: 250000}
       ppo: {algo: {gamma: 0.99, policy_kwargs: {net_arch: [64, 64], log_std_init: -1.0}}}
   tiltbench/Tiltrotor-v0:
