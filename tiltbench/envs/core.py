@@ -610,13 +610,20 @@ class VehicleEnvCore:
         # declared terms on a kernel column come out of the kernel; any other calls its cost
         info = {key: weighted[:, k] for key, k in self._kernel_terms}
         if self._other_terms:
-            err = (ref - flight.x[:, self._state_idx]) / self.error_scale
-            signals = StepSignals(tracking=sig[:, 0], cross_coupling=sig[:, 1],
-                                  effort=sig[:, 2], terminated=terminated,
-                                  steps_left=self.max_steps - flight.steps, x=flight.x,
-                                  command=cmd, error=err, commanded=self._mask)
+            signals = None
             for key, term in self._other_terms:
-                info[key] = -self.weights[term.name] * np.asarray(term.cost(signals), float)
+                w = self.weights[term.name]
+                if w == 0.0:  # an unused term costs nothing to compute
+                    info[key] = np.zeros(self.batch)
+                    continue
+                if signals is None:
+                    err = (ref - flight.x[:, self._state_idx]) / self.error_scale
+                    signals = StepSignals(tracking=sig[:, 0], cross_coupling=sig[:, 1],
+                                          effort=sig[:, 2], terminated=terminated,
+                                          steps_left=self.max_steps - flight.steps,
+                                          x=flight.x, command=cmd, error=err,
+                                          commanded=self._mask)
+                info[key] = -w * np.asarray(term.cost(signals), float)
                 reward = reward + info[key]
         info.update({"u_command": cmd, "u": flight.u.copy(), "reference": ref,
                      "time": flight.steps * self.dt, "allocator_status": status})
