@@ -348,3 +348,12 @@ def test_agents_doc_table_is_its_runs_metrics():
         pos, att = row[5].split(" / ")
         assert _close(pos, np.mean([t[c] for c in "xyz"])), name
         assert _close(att, np.mean([t["phi"], t["theta"]])), name
+
+
+def test_readme_quadplane_action_space_table_is_its_summary():
+    """The quad-plane action-space table: rows of its summary in docs/measurements/."""
+    results = (ROOT / "docs" / "measurements" / "action_spaces_quadplane_400k.md").read_text()
+    rows = _table("| arm | tracking MSE, mean (min–max)")
+    assert [r[0] for r in rows] == ["actuator", "pseudo:wls", "pseudo:neural"]
+    for row in rows:
+        assert "| " + " | ".join(row) + " |" in results, row
