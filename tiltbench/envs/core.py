@@ -259,12 +259,10 @@ class VehicleEnvCore:
             raise ValueError(f"scenario: unknown {scenario!r}; use 'random_steps', "
                              f"{sorted(scenarios)} or a Scenario")
         self.scenario_spec = scenario
-        fixed = scenario if isinstance(scenario, Scenario) else (
-            scenarios[scenario]() if scenario in scenarios else None)
-        self.n_outer = len(spec.outer_channels) if fixed is not None and \
-            len(fixed.channels) > n_ch else 0
+        self.n_outer = len(spec.outer_channels) if spec.follows_outer(scenario) else 0
         if self.n_outer and action_mode != "pseudo":
-            raise ValueError(f"scenario: {fixed.name!r} gives references to the outer loop "
+            name = scenario if isinstance(scenario, str) else scenario.name
+            raise ValueError(f"scenario: {name!r} gives references to the outer loop "
                              f"({', '.join(spec.outer_channels)}), which flies in "
                              f"action_mode='pseudo' only")
         if not 0.0 <= hold_fraction < 1.0:
@@ -338,8 +336,8 @@ class VehicleEnvCore:
         self.action_centre = np.asarray(self.u_trim, float).copy() if self.about_trim \
             else self.mid
         self.n_action = veh.n_v if action_mode == "pseudo" else veh.n_u
-        self.n_obs = 2 * n_ch + len(spec.rate_index) + veh.n_u + \
-            (2 * self.n_outer + len(spec.outer_observation) if self.n_outer else 0)
+        self._n_outer_obs = spec.outer_observation_size if self.n_outer else 0
+        self.n_obs = 2 * n_ch + len(spec.rate_index) + veh.n_u + self._n_outer_obs
         self.error_scale = np.asarray(spec.error_scale, dtype=float)
         self._inertia = np.array([getattr(veh.params, nm) for nm in spec.inertia])
         allocator = spec.default_allocator if allocator is None else allocator
@@ -489,8 +487,7 @@ class VehicleEnvCore:
             out[:, :base.shape[1]] = base
         if self.n_outer:  # [outer errors, outer references, outer observation]
             oref = self.outer_references()
-            n = self.n_outer
-            out[:, -(2 * n + len(self.spec.outer_observation)):] = np.concatenate(
+            out[:, -self._n_outer_obs:] = np.concatenate(
                 [oref - seen[:, self._outer_idx], oref,
                  seen[:, list(self.spec.outer_observation)]], axis=1)
         return out
@@ -649,9 +646,8 @@ class VehicleEnvCore:
         stopped = np.array([unit != "rad" and lo > 0 for unit, lo in
                             zip(veh.actuator_units, veh.lower, strict=True)])
         act = np.where(stopped, np.maximum(1.0, np.abs((0.0 - self.mid) / self.half)), 1.0)
-        n_out = 2 * self.n_outer + len(self.spec.outer_observation) if self.n_outer else 0
         high = np.concatenate([np.full(n_ch, 100.0), np.full(n_r, 100.0), np.full(n_ch, 100.0),
-                               act, np.full(n_out, 1e3)]).astype(np.float32)
+                               act, np.full(self._n_outer_obs, 1e3)]).astype(np.float32)
         return spaces.Box(-high, high, dtype=np.float32)
 
     def action_space(self) -> spaces.Box:

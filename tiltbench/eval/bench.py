@@ -195,8 +195,7 @@ def plan_policy_runs(policies: list[str], preset: Preset, scenarios: list[str] |
         # a scenario that has them, e.g. the tiltrotor transition) or without
         trained = json.loads((Path(folder) / "run.json").read_text())["env_kwargs"].get(
             "scenario", "random_steps")
-        outer = isinstance(trained, str) and trained in env.scenarios and \
-            len(env.scenarios[trained]().channels) > len(env.channels)
+        outer = isinstance(trained, str) and env.follows_outer(trained)
         channels = tuple(env.channels) + (tuple(env.outer_channels) if outer else ())
         for s in scens:
             if tuple(scenario(v, s).channels) != channels:

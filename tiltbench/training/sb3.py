@@ -61,14 +61,10 @@ def eval_scenarios(env_id: str, env_kwargs: dict[str, Any] | None = None) -> lis
     evaluated on it; one trained on random steps on the named scenarios without them.
     """
     spec = env_profile(env_id).env
-
-    def outer(name: str) -> bool:
-        return len(spec.scenarios[name]().channels) > len(spec.channels)
-
     trained = (env_kwargs or {}).get("scenario", "random_steps")
-    if isinstance(trained, str) and trained in spec.scenarios and outer(trained):
+    if isinstance(trained, str) and spec.follows_outer(trained):
         return [trained]
-    return [*(n for n in spec.scenarios if not outer(n)), "random_steps"]
+    return [*(n for n in spec.scenarios if not spec.follows_outer(n)), "random_steps"]
 
 
 def merge_config(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:

@@ -196,6 +196,28 @@ class EnvProfile:
                    "outer_channels", "outer_reference_options"):
             object.__setattr__(self, nm, _frozen(getattr(self, nm)))
 
+    def follows_outer(self, scenario: Any) -> bool:
+        """Whether an episode of ``scenario`` gives the outer loop its references.
+
+        ``scenario``: a name of :attr:`scenarios` (``"random_steps"`` and other names never do)
+        or a :class:`~tiltbench.vehicles.scenario.Scenario`, which does when it lists channels
+        after :attr:`channels` (the :attr:`outer_channels`). Such an episode is observed with
+        :attr:`outer_observation_size` more entries.
+        """
+        if isinstance(scenario, str):
+            if scenario not in self.scenarios:
+                return False
+            scenario = self.scenarios[scenario]()
+        return len(scenario.channels) > len(self.channels)
+
+    @property
+    def outer_observation_size(self) -> int:
+        """Observation entries an outer-reference episode adds.
+
+        The outer channels' errors and references, then :attr:`outer_observation`.
+        """
+        return 2 * len(self.outer_channels) + len(self.outer_observation)
+
 
 @dataclass(frozen=True)
 class FlightProfile:
