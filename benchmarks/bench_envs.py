@@ -4,8 +4,10 @@
 
 Single environments step random actions (resetting at episode ends) after 200 warm-up
 steps; the vector envs step ``--vector`` instances at once, every vehicle in actuator mode
-and two in pseudo mode (one allocator per instance), timed after 200 warm-up steps so that
-the autoresets of a steady state are counted. Prints a Markdown table.
+and three in pseudo mode (one allocator per instance, called in turn or solved as one
+compiled batch by :class:`tiltbench.allocators.batch.BatchAllocator`), timed after warm-up
+steps (200 in actuator mode) so that the autoresets of a steady state are counted. Prints a
+Markdown table.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import gymnasium as gym
 import numpy as np
 
 import tiltbench  # noqa: F401  (registers the environments)
+from tiltbench.allocators.batch import BatchAllocator
 
 
 def steps_per_second(env: gym.Env, steps: int) -> float:
@@ -56,22 +59,30 @@ def main() -> None:
         for mode in ("actuator", "pseudo"):
             env = gym.make(env_id, action_mode=mode)
             rows.append((f"{env_id.split('/')[1]} {mode}", steps_per_second(env, args.steps // 3)))
-    for env_id, mode, steps in (("PVTOL-v0", "actuator", 100), ("QuadPlane-v0", "actuator", 100),
-                                ("Tiltrotor-v0", "actuator", 100),
-                                ("Quadrotor-v0", "actuator", 100), ("PVTOL-v0", "pseudo", 5),
-                                ("QuadPlane-v0", "pseudo", 5)):
-        kw = {"allocator": "wls"} if mode == "pseudo" else {}
+    pseudo = [(env_id, "pseudo", alloc, batched, 40 if batched else 5)
+              for env_id, alloc in (("PVTOL-v0", "svd"), ("PVTOL-v0", "wls"),
+                                    ("QuadPlane-v0", "wls"), ("Quadrotor-v0", "wls"))
+              for batched in (False, True)]
+    for env_id, mode, alloc, batched, steps in [
+            (e, "actuator", None, False, 100)
+            for e in ("PVTOL-v0", "QuadPlane-v0", "Tiltrotor-v0", "Quadrotor-v0")] + pseudo:
+        kw = {"allocator": alloc} if alloc else {}
         vec = gym.make_vec(f"tiltbench/{env_id}", num_envs=args.vector,
                            vectorization_mode="vector_entry_point", action_mode=mode, **kw)
+        if mode == "pseudo":
+            core = vec.unwrapped.core
+            core.batch_allocator = BatchAllocator(core.allocators, compiled=batched)
+            assert core.batch_allocator.compiled == batched
         vec.reset(seed=0)
         acts = np.random.default_rng(0).uniform(-1, 1, (20, *vec.action_space.shape))
         # steady state: random actions end episodes, so the timed steps include autoresets
-        for k in range(200 if mode == "actuator" else 3):
+        for k in range(200 if mode == "actuator" else (40 if batched else 3)):
             vec.step(acts[k % 20])
         t0 = time.perf_counter()
         for k in range(steps):
             vec.step(acts[k % 20])
-        label = f"{env_id} vector {mode}" + (" (per-instance wls)" if mode == "pseudo" else "")
+        how = "one compiled batch" if batched else "one call per instance"
+        label = f"{env_id} vector {mode}" + (f" ({alloc}, {how})" if alloc else "")
         rows.append((f"{label}, {args.vector} envs (env-steps/s)",
                      steps * args.vector / (time.perf_counter() - t0)))
         vec.close()

@@ -275,6 +275,19 @@ class Allocator(ABC):
         self.model = fast_model(self.vehicle)
         self._rebuild()
 
+    def row_solver(self) -> tuple[Any, tuple[Any, ...]] | None:
+        """The compiled solve of one row for :class:`~tiltbench.allocators.batch.BatchAllocator`.
+
+        ``(solve, params)``: ``solve(jac0, target, f0, lower, upper, u0, health, x, state,
+        init, params) -> (u, iterations, status_code)`` is a numba function that does what
+        :meth:`_solve` does for one :class:`Problem` (its fields given as arrays; ``state`` an
+        ``int64 (n_u,)`` warm start kept per instance, ``init`` True after a reset; status
+        codes index :data:`~tiltbench.allocators.result.STATUSES`), and ``params`` the
+        allocator's configuration as a tuple. None (the default): the batch calls
+        :meth:`allocate` per row.
+        """
+        return None
+
     def reset(self) -> None:  # noqa: B027 - optional hook
         """Forget warm-start state (active sets, previous solutions)."""
 

@@ -36,6 +36,8 @@ import numpy as np
 from tiltbench.allocators.base import Allocator, available_allocators, make_allocator, register
 from tiltbench.allocators.problem import Problem
 from tiltbench.allocators.projection import projection_kernel
+from tiltbench.allocators.result import STATUSES
+from tiltbench.allocators.wls import WLSAllocator, _wls_row
 from tiltbench.artefacts import sha256
 from tiltbench.vehicles.base import Vehicle
 
@@ -392,6 +394,45 @@ def fused_kernel(model: Any) -> Any:
     return _FUSED[key]
 
 
+_ROWS: dict[Any, Any] = {}
+_OUT_OF_RANGE, _APPROXIMATE, _INFEASIBLE = (STATUSES.index(s) for s in (
+    "out_of_range", "approximate", "infeasible_demand"))
+
+
+def row_kernel(model: Any) -> Any:
+    """:meth:`NeuralAllocator._solve` of one row for ``BatchAllocator``, compiled.
+
+    ``params``: ``(fl, il, W_v, wd, u_d, has_u_d, g, steps, rtol, pull, has_fallback,
+    fallback_params)``; the fallback is ``wls`` (:func:`~tiltbench.allocators.wls._wls_row`,
+    its working set in the row's ``state``).
+    """
+    key = model.function_pointer or id(model)
+    if key not in _ROWS:
+        fused = fused_kernel(model)
+
+        @numba.njit
+        def row(jac, target, f0, lo, hi, u0, health, x, state, init,
+                params):  # pragma: no cover
+            fl, il, wv, wd, ud, has_ud, g, steps, rtol, pull, has_fb, fb = params
+            u = np.empty(u0.shape[0])
+            inside, k, infeasible = fused(target, u0, x, fl, il, lo, hi, f0, wv, wd,
+                                          ud if has_ud else u0, g, health, u, steps, rtol,
+                                          pull)
+            if not inside:
+                if has_fb:
+                    u, _, _ = _wls_row(jac, target, f0, lo, hi, u0, health, x, state, init, fb)
+                    return u, 1, _OUT_OF_RANGE
+                for j in range(u.shape[0]):
+                    u[j] = min(max(u[j], lo[j]), hi[j])
+                return u, 1, _OUT_OF_RANGE
+            if steps == 0:
+                return u, 1, _APPROXIMATE
+            return u, 1 + k, _INFEASIBLE if infeasible else _APPROXIMATE
+
+        _ROWS[key] = row
+    return _ROWS[key]
+
+
 @register
 class NeuralAllocator(Allocator):
     """The distilled allocator (module docstring), with the demand projection.
@@ -475,6 +516,23 @@ class NeuralAllocator(Allocator):
     def _rebuild(self) -> None:
         self._setup()
 
+    def reset(self) -> None:
+        if self._fallback is not None:  # its warm start belongs to the episode too
+            self._fallback.reset()
+
+    def row_solver(self) -> tuple[Any, tuple[Any, ...]] | None:
+        fb = self._fallback
+        if self.options["record"] or type(self) is not NeuralAllocator or (
+                fb is not None and type(fb) is not WLSAllocator):
+            return None
+        rt, w = self.runtime, self._weights
+        fb_params = fb.row_solver()[1] if fb is not None else _wls_params_unused(self.vehicle)
+        ud = np.zeros(self.vehicle.n_u) if w.u_d is None else w.u_d
+        return row_kernel(self.model), (
+            rt._fl, rt._il, w.W_v, w.wus, ud, w.u_d is not None, w.scale,
+            int(self.options["project"]), float(self.options["rtol"]), bool(self._pull),
+            fb is not None, fb_params)
+
     def _solve(self, p: Problem) -> tuple[np.ndarray, int, str, str]:
         if self.options["record"]:
             self.recorded.append((p.x.copy(), p.u0.copy(), p.target.copy()))
@@ -498,6 +556,12 @@ class NeuralAllocator(Allocator):
         else:
             st, msg = "approximate", "near the eq. 9 optimum, not solved to it"
         return u, 1 + int(k), st, f"network + {int(k)} projection step(s): {msg}"
+
+
+def _wls_params_unused(vehicle: Vehicle) -> tuple[Any, ...]:
+    """A ``wls`` row configuration of the right types, for a network without a fallback."""
+    n_u, n_v = vehicle.n_u, vehicle.n_v
+    return (np.ones(n_u), np.zeros(n_u), False, np.ones(n_v), np.ones(n_u), 1.0, 1)
 
 
 @register

@@ -22,11 +22,13 @@ from __future__ import annotations
 
 from typing import Any, ClassVar
 
+import numba
 import numpy as np
 from scipy import optimize
 
 from tiltbench.allocators.base import WeightedAllocator, register
 from tiltbench.allocators.problem import Problem, as_number
+from tiltbench.allocators.result import STATUSES
 from tiltbench.vehicles.base import Vehicle
 from tiltbench.vehicles.profile import get_profile
 
@@ -105,6 +107,30 @@ def _design(vehicle: Vehicle, demand_range: float, grid: int) -> dict[str, Any]:
             "offset": null @ coeff, "cost": float(np.sum(sol.fun**2))}
 
 
+_OPTIMAL, _SATURATED = STATUSES.index("optimal"), STATUSES.index("saturated")
+
+
+@numba.njit(cache=True)
+def _static_row(jac, target, f0, lo, hi, u0, health, x, state, init, params):  # pragma: no cover
+    """The static mixer of one row (``BatchAllocator``): ``(u, 1, code)``.
+
+    ``params``: ``(offset, pinv)``; ``u = offset + P⁺ target`` (eq. 39), fixed actuators at
+    ``u0``, status ``saturated`` when ``u`` leaves the bounds (as ``_unconstrained_result``).
+    """
+    offset, pinv = params
+    n_u, n_v = pinv.shape
+    u = np.empty(n_u)
+    out = False
+    for j in range(n_u):
+        s = 0.0
+        for i in range(n_v):
+            s += pinv[j, i] * target[i]
+        u[j] = offset[j] + s if hi[j] > lo[j] else u0[j]
+        if u[j] < lo[j] - 1e-12 or u[j] > hi[j] + 1e-12:
+            out = True
+    return u, 1, _SATURATED if out else _OPTIMAL
+
+
 @register
 class SVDAllocator(WeightedAllocator):
     """SVD allocation with null-space injection (seed 000 eqs. 28–39).
@@ -136,6 +162,12 @@ class SVDAllocator(WeightedAllocator):
             self.design = pvtol_static_design(
                 self.vehicle, as_number("demand_range", self.options["demand_range"], low=0.0,
                                         strict=True))
+
+    def row_solver(self) -> tuple[Any, tuple[Any, ...]] | None:
+        if self.mode != "static":
+            return None
+        return _static_row, (np.ascontiguousarray(self.design["offset"], dtype=float),
+                             np.ascontiguousarray(self.design["pinv"], dtype=float))
 
     def _solve(self, p: Problem) -> tuple[np.ndarray, int, str, str]:
         if self.mode == "static":

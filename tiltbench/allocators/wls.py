@@ -16,6 +16,7 @@ from tiltbench.allocators.activeset import MAX_ITERATIONS, active_set_lsq
 from tiltbench.allocators.base import WeightedAllocator, register
 from tiltbench.allocators.linalg import householder_lstsq
 from tiltbench.allocators.problem import Problem, as_number
+from tiltbench.allocators.result import STATUSES
 
 
 def _stack(B: np.ndarray, v: np.ndarray, W_v: np.ndarray, W_u: np.ndarray, u_d: np.ndarray,
@@ -262,6 +263,33 @@ def _wls_increment(jac, g, health, target, f0, lo, hi, u0, ud, wv, wu, gamma, ws
     return (u0n + du) * g, it, st, r_b, r_f
 
 
+_OPTIMAL, _INFEASIBLE, _MAX_ITERATIONS = (STATUSES.index(s) for s in (
+    "optimal", "infeasible_demand", "max_iterations"))
+
+
+@numba.njit(cache=True)
+def _wls_row(jac, target, f0, lo, hi, u0, health, x, ws, init, params):  # pragma: no cover
+    """:meth:`WLSAllocator._solve` of one row (``BatchAllocator``): ``(u, iterations, code)``.
+
+    ``params``: ``(scale, u_d, has_u_d, W_v, W_u, gamma, max_iter)``; ``ws`` the row's
+    working set, zeroed when ``init``.
+    """
+    g, ud, has_ud, wv, wu, gamma, max_iter = params
+    if init:
+        ws[:] = 0
+    desired = ud if has_ud else u0
+    u, it, st, r_b, r_f = _wls_increment(jac, g, health, target, f0, lo, hi, u0, desired, wv,
+                                         wu, gamma, ws, init, max_iter)
+    if st == MAX_ITERATIONS:
+        return u, it, _MAX_ITERATIONS
+    s = 0.0
+    for i in range(target.shape[0]):
+        s += (wv[i] * (target[i] - f0[i])) ** 2
+    if r_b > r_f + 1e-6 * (1.0 + np.sqrt(s)):
+        return u, it, _INFEASIBLE
+    return u, it, _OPTIMAL
+
+
 @register
 class WLSAllocator(WeightedAllocator):
     """WLS allocation of seed 001 eq. 8 around the current point (INDI form).
@@ -290,6 +318,13 @@ class WLSAllocator(WeightedAllocator):
 
     def _bounds(self, p: Problem) -> tuple[np.ndarray, np.ndarray]:
         return p.lower, p.upper
+
+    def row_solver(self) -> tuple[Any, tuple[Any, ...]] | None:
+        if type(self)._bounds is not WLSAllocator._bounds:  # wls_local narrows the bounds
+            return None
+        ud = np.zeros(self.vehicle.n_u) if self.u_d is None else self.u_d
+        return _wls_row, (self.scale, ud, self.u_d is not None, self.W_v, self.W_u,
+                          float(self.gamma), int(self.max_iter))
 
     def _solve(self, p: Problem) -> tuple[np.ndarray, int, str, str]:
         jac = self._jacobian(p)

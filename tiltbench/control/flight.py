@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from tiltbench.allocators.base import Allocator
+from tiltbench.allocators.batch import BatchAllocator
 from tiltbench.allocators.result import AllocationResult
 from tiltbench.control.plant import Plant
 from tiltbench.vehicles.actuators import ActuatorModel
@@ -242,6 +243,28 @@ class Flight:
                  if self.incremental else None)
         return allocator.allocate(v, u0=self.u[i] if u0 is None else u0, x=x, dt=self.dt,
                                   health=h, ydot0=ydot0, u_prev=self.cmd[i])
+
+    def allocate_rows(self, rows: np.ndarray, allocators: BatchAllocator, v: np.ndarray,
+                      u0: np.ndarray | None = None) -> AllocationResult:
+        """:meth:`allocate` for the instances ``rows`` at once (a batched result over them).
+
+        ``v`` ``(k, n_v)``; ``u0`` ``(k, n_u)`` (default the rows' actuator positions).
+        Row ``j`` equals ``allocate(rows[j], allocators.allocators[rows[j]], v[j], u0[j])``;
+        with a compiled row solve (``allocators.compiled``) all rows are one call.
+        """
+        n_u = self.vehicle.n_u
+        h = None
+        f = self.fault
+        if self.fault_known and f is not None:
+            on = self.steps[rows] * self.dt >= f.time
+            if on.any():
+                h = np.ones((len(rows), n_u))
+                h[on] = f.health(n_u)
+        ydot0 = (self.stepper.measured_pseudo_controls(
+            self.x[rows], self.u_physical[rows], self.rates[rows], self.accels[rows])
+            if self.incremental else None)
+        return allocators.allocate(rows, v, self.u[rows] if u0 is None else u0,
+                                   self.x_measured[rows], self.dt, h, ydot0, self.cmd[rows])
 
     def advance(self, cmd: np.ndarray, extra: np.ndarray | None = None) -> np.ndarray:
         """Fly one control period with the commands ``cmd`` ``(batch, n_u)``.

@@ -22,6 +22,7 @@ from gymnasium.vector import VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from tiltbench.allocators import Allocator, make_allocator
+from tiltbench.allocators.batch import BatchAllocator
 from tiltbench.allocators.problem import as_number
 from tiltbench.control.flight import Fault, Flight
 from tiltbench.control.plant import Plant, draw_plant
@@ -185,6 +186,9 @@ class VehicleEnvCore:
     of ``N`` evolves exactly as ``N`` single environments seeded alike. The flight itself is
     the package's one flight step (:class:`~tiltbench.control.flight.Flight`); what differs
     between vehicles comes from their profile's :class:`~tiltbench.vehicles.profile.EnvProfile`.
+    In pseudo mode a batch allocates every instance in one compiled call where the allocator
+    has a compiled row solve (``wls``, the static ``svd``, ``neural``:
+    :class:`~tiltbench.allocators.batch.BatchAllocator`, equal to the calls one by one).
 
     Args (the options of ``gym.make``):
         vehicle: Registered vehicle name.
@@ -347,6 +351,9 @@ class VehicleEnvCore:
                                else make_allocator(allocator, veh) for _ in range(batch)]
             if batch > 1 and isinstance(allocator, Allocator):
                 raise ValueError("allocator: pass a name for a vector env (one allocator each)")
+            # a batch solves its rows in one compiled call (built on first use, about 3 s);
+            # a single env keeps the single-call path, which is as fast for one row
+            self.batch_allocator = BatchAllocator(self.allocators, compiled=batch > 1)
             if spec.outer_loop is not None:
                 options = {**spec.outer_loop_options,
                            **(spec.outer_reference_options if self.n_outer else {})}
@@ -418,7 +425,7 @@ class VehicleEnvCore:
             scales = rng.uniform(1 - self.spread, 1 + self.spread, (3, veh.n_u))
         self.flight.reset_instance(i, x, self.u_trim, scales)
         if self.allocators:
-            self.allocators[i].reset()
+            self.batch_allocator.reset(i)
         if self.outer_loops:
             self.outer_loops[i].reset()
 
@@ -574,12 +581,22 @@ class VehicleEnvCore:
                 if self.outer_loops else None
             if self.n_outer and ref_before is not None:
                 ref_before = np.concatenate([ref_before, self.outer_references()], axis=1)
-            for i in np.flatnonzero(act_mask):
-                u0 = (flight.outer(i, self.outer_loops[i], ref_before[i])
-                      if self.outer_loops else None)
-                res = flight.allocate(i, self.allocators[i], self.pseudo_demand(a[i]), u0)
-                cmd[i] = res.u
-                status[i] = res.status
+            rows = np.flatnonzero(act_mask)
+            u0 = None
+            if self.outer_loops:  # the outer loops first: they set the rows' scheduled states
+                u0 = np.array([flight.outer(i, self.outer_loops[i], ref_before[i])
+                               for i in rows]).reshape(len(rows), self.vehicle.n_u)
+            if self.batch_allocator.compiled and len(rows):  # every row in one call
+                res = flight.allocate_rows(rows, self.batch_allocator,
+                                           self.pseudo_demand(a[rows]), u0)
+                cmd[rows] = res.u
+                status[rows] = res.status
+            else:
+                for j, i in enumerate(rows):
+                    res = flight.allocate(i, self.allocators[i], self.pseudo_demand(a[i]),
+                                          None if u0 is None else u0[j])
+                    cmd[i] = res.u
+                    status[i] = res.status
         else:
             cmd = self.actuator_command(a)
         extra = None

@@ -276,6 +276,12 @@ void tb_dyn_eval(const double* x, const double* u, const double* ud, const doubl
   res[0] = out;
   tb_dyn(arg, res, tb_dsiw, tb_dsw, 0);
 }}
+/* n rows of tb_dyn_eval: x (n, nx), u, ud, udd (n, nu), out (n, nx); row-major. */
+void tb_dyn_batch(int n, const double* x, const double* u, const double* ud,
+                  const double* udd, double* out) {{
+  for (int i = 0; i < n; ++i)
+    tb_dyn_eval(x + i * {nx}, u + i * {nu}, ud + i * {nu}, udd + i * {nu}, out + i * {nx});
+}}
 """
 
 
@@ -358,7 +364,8 @@ class FastStepper:
                                      sz_arg=max(fn.sz_arg(), 6), sz_res=max(fn.sz_res(), 1),
                                      nx=nx, nu=nu, parallel_from=PARALLEL_FROM)
         code += _DYN_WRAPPER.format(sz_w=max(deriv.sz_w(), 1), sz_iw=max(deriv.sz_iw(), 1),
-                                    sz_arg=max(deriv.sz_arg(), 4), sz_res=max(deriv.sz_res(), 1))
+                                    sz_arg=max(deriv.sz_arg(), 4), sz_res=max(deriv.sz_res(), 1),
+                                    nx=nx, nu=nu)
         lib = _compile(code)
         self.compiled = lib is not None
         if lib is not None:
@@ -368,6 +375,9 @@ class FastStepper:
             self._dyn = lib.tb_dyn_eval
             self._dyn.argtypes = [ctypes.c_void_p] * 5
             self._dyn.restype = None
+            self._dyn_batch = lib.tb_dyn_batch
+            self._dyn_batch.argtypes = [ctypes.c_int] + [ctypes.c_void_p] * 5
+            self._dyn_batch.restype = None
             self._dbufs = [np.zeros(n) for n in (nx, nu, nu, nu, nx)]
             self._dptrs = tuple(a.ctypes.data for a in self._dbufs)
 
@@ -405,6 +415,35 @@ class FastStepper:
                 np.copyto(b[k], arr)
         self._dyn(*self._dptrs)
         return b[4].copy()
+
+    def derivatives(self, x: np.ndarray, u: np.ndarray, u_dot: np.ndarray | None = None,
+                    u_ddot: np.ndarray | None = None) -> np.ndarray:
+        """:meth:`derivative` of every row of a batch in one C call, ``(B, n_x)``.
+
+        ``x`` ``(B, n_x)``; ``u``, ``u_dot``, ``u_ddot`` ``(B, n_u)`` (None: zeros).
+        """
+        x = np.ascontiguousarray(x, dtype=float)
+        b = x.shape[0]
+        if not self.compiled:
+            zero = np.zeros_like(np.asarray(u, float))
+            return np.array([self.derivative(x[i], u[i], (zero if u_dot is None else u_dot)[i],
+                                             (zero if u_ddot is None else u_ddot)[i])
+                             for i in range(b)]).reshape(b, self.vehicle.n_x)
+        n_u = self.vehicle.n_u
+        ins = [x] + [np.zeros((b, n_u)) if a is None else np.ascontiguousarray(a, dtype=float)
+                     for a in (u, u_dot, u_ddot)]
+        out = np.empty_like(x)
+        self._dyn_batch(b, *(a.ctypes.data for a in ins), out.ctypes.data)
+        return out
+
+    def measured_pseudo_controls(self, x: np.ndarray, u: np.ndarray, u_dot: np.ndarray,
+                                 u_ddot: np.ndarray) -> np.ndarray:
+        """:meth:`measured_pseudo_control` of every row of a batch, ``(B, n_v)``."""
+        idx = getattr(self.vehicle, "MEASURED_STATE", None)
+        if idx is None or not self.compiled:
+            return np.array([self.measured_pseudo_control(x[i], u[i], u_dot[i], u_ddot[i])
+                             for i in range(x.shape[0])]).reshape(x.shape[0], -1)
+        return self.derivatives(x, u, u_dot, u_ddot)[:, list(idx)]
 
     def measured_pseudo_control(self, x: np.ndarray, u: np.ndarray, u_dot: np.ndarray,
                                 u_ddot: np.ndarray) -> np.ndarray:

@@ -1,0 +1,218 @@
+"""BatchAllocator: one compiled call over the rows of a batch equals single calls per instance."""
+
+from __future__ import annotations
+
+import pickle
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import tiltbench  # noqa: F401  (registers the environments)
+from tiltbench.allocators import make_allocator
+from tiltbench.allocators.batch import BatchAllocator
+from tiltbench.vehicles import make_vehicle
+from tiltbench.vehicles.compiled import FastStepper
+
+COMPILED = [("quadplane", "wls"), ("pvtol", "wls"), ("tiltrotor", "wls"), ("quadrotor", "wls"),
+            ("pvtol", "svd"), ("quadplane", "neural"), ("pvtol", "neural"),
+            ("tiltrotor", "neural")]
+FIELDS = ("u", "achieved", "demand", "residual", "saturated", "lower", "upper", "u_request",
+          "iterations")
+
+
+def _demands(alloc, rng, n, spread):
+    """``n`` demands around the trim's pseudo-control, ``spread`` of each channel's authority.
+
+    (No allocate call here: it would move ``alloc``'s warm start.)
+    """
+    veh = alloc.vehicle
+    base = alloc.model.value(*alloc._trim)
+    return base + spread * alloc.authority * rng.uniform(-1, 1, (n, veh.n_v))
+
+
+def _fly_both(name, alg, steps=25, n=5, spread=0.4, seed=0, **batch_kw):
+    """Consecutive calls: singles per instance and the batch on random subsets of the rows."""
+    veh = make_vehicle(name)
+    singles = [make_allocator(alg, veh) for _ in range(n)]
+    batch = BatchAllocator([make_allocator(alg, veh) for _ in range(n)], **batch_kw)
+    x0, u0 = singles[0]._trim
+    rng = np.random.default_rng(seed)
+    X = x0 + 0.01 * rng.normal(size=(n, veh.n_x))
+    U, P = np.tile(u0, (n, 1)), np.tile(u0, (n, 1))
+    seen = set()
+    for step in range(steps):
+        rows = np.flatnonzero(rng.uniform(size=n) < 0.7)
+        if not len(rows):
+            continue
+        V = _demands(singles[0], rng, len(rows), spread)
+        H = np.ones((len(rows), veh.n_u))
+        H[:, step % veh.n_u] = 0.0 if step % 3 == 0 else 0.6
+        Y = V + 0.05 * singles[0].authority * rng.normal(size=V.shape)
+        got = batch.allocate(rows, V, U[rows], X[rows], dt=0.01, health=H, ydot0=Y,
+                             u_prev=P[rows])
+        for j, i in enumerate(rows):
+            want = singles[i].allocate(V[j], u0=U[i], x=X[i], dt=0.01, health=H[j],
+                                       ydot0=Y[j], u_prev=P[i])
+            for f in FIELDS:
+                np.testing.assert_allclose(getattr(got, f)[j], getattr(want, f), rtol=0,
+                                           atol=1e-12, err_msg=f"{f}, step {step}, row {i}")
+            assert got.status[j] == want.status, (step, i, want.message)
+            seen.add(want.status)
+        U[rows], P[rows] = got.u, got.u
+    return batch, seen
+
+
+SEEN: set[str] = set()
+
+
+@pytest.mark.parametrize(("name", "alg"), COMPILED)
+def test_compiled_rows_equal_single_calls_warm_starts_included(name, alg):
+    batch, seen = _fly_both(name, alg)
+    assert batch.compiled
+    SEEN.update(seen)
+
+
+def test_the_comparisons_above_cover_every_judged_status():
+    """The statuses the batch judges itself all occurred (and agreed) in the runs above."""
+    if len(SEEN) == 0:
+        for name, alg in COMPILED:
+            SEEN.update(_fly_both(name, alg, steps=8)[1])
+    assert {"optimal", "approximate", "infeasible_demand"} <= SEEN, SEEN
+
+
+def test_a_network_input_outside_its_ranges_falls_back_to_wls_in_both_paths():
+    veh = make_vehicle("quadplane")
+    singles = [make_allocator("neural", veh) for _ in range(2)]
+    batch = BatchAllocator([make_allocator("neural", veh) for _ in range(2)])
+    assert batch.compiled
+    x0, u0 = singles[0]._trim
+    X = np.tile(x0, (2, 1))
+    X[1, 6:9] += 60.0  # far outside the trained velocities
+    U = np.tile(u0, (2, 1))
+    V = np.tile(singles[0].model.value(x0, u0), (2, 1))
+    for _ in range(3):
+        got = batch.allocate([0, 1], V, U, X, dt=0.01)
+        for i in range(2):
+            want = singles[i].allocate(V[i], u0=U[i], x=X[i], dt=0.01)
+            np.testing.assert_array_equal(got.u[i], want.u)
+            assert got.status[i] == want.status
+    assert got.status[1] == "out_of_range" and got.status[0] != "out_of_range"
+
+
+@pytest.mark.parametrize(("name", "alg"), [("quadplane", "sqp"), ("quadplane", "wls_local"),
+                                           ("pvtol", "piu")])
+def test_allocators_without_a_row_solve_are_called_one_by_one(name, alg):
+    batch, _ = _fly_both(name, alg, steps=6, n=3)
+    assert not batch.compiled
+
+
+def test_compiled_false_is_the_same_batch():
+    batch, _ = _fly_both("quadplane", "wls", steps=10, compiled=False)
+    assert not batch.compiled
+
+
+def test_differently_configured_instances_are_not_compiled_together():
+    veh = make_vehicle("quadplane")
+    batch = BatchAllocator([make_allocator("wls", veh), make_allocator("wls", veh, gamma=10.0)])
+    assert not batch.compiled
+    same = BatchAllocator([make_allocator("wls", veh, gamma=10.0) for _ in range(2)])
+    assert same.compiled
+
+
+def test_reset_forgets_one_instance_warm_start_only():
+    veh = make_vehicle("quadplane")
+    batch = BatchAllocator([make_allocator("wls", veh) for _ in range(2)])
+    a = batch.allocators[0]
+    x0, u0 = a._trim
+    rng = np.random.default_rng(3)
+    V = _demands(a, rng, 2, 1.5)
+    X, U = np.tile(x0, (2, 1)), np.tile(u0, (2, 1))
+    batch.allocate([0, 1], V, U, X, dt=0.01)
+    kept = batch._state.copy()
+    assert np.any(kept != 0)
+    batch.reset(1)
+    assert np.array_equal(batch._state[0], kept[0]) and not np.any(batch._state[1])
+    assert batch._init.tolist() == [False, True]
+    fresh = make_allocator("wls", veh).allocate(V[0], u0=U[1], x=X[1], dt=0.01)
+    again = batch.allocate([1], V[:1], U[1:], X[1:], dt=0.01)
+    np.testing.assert_array_equal(again.u[0], fresh.u)
+
+
+def test_bad_rows_raise_the_single_call_value_error():
+    veh = make_vehicle("quadplane")
+    batch = BatchAllocator([make_allocator("wls", veh) for _ in range(3)])
+    x0, u0 = batch.allocators[0]._trim
+    V = np.zeros((3, veh.n_v))
+    X, U = np.tile(x0, (3, 1)), np.tile(u0, (3, 1))
+    V[2, 1] = np.nan
+    with pytest.raises(ValueError, match="^v:"):
+        batch.allocate([0, 1, 2], V, U, X, dt=0.01)
+    X[1, 0] = np.inf
+    with pytest.raises(ValueError, match="^x:"):
+        batch.allocate([0, 1], np.zeros((2, veh.n_v)), U[:2], X[:2], dt=0.01)
+    with pytest.raises(ValueError, match="^u0:"):
+        batch.allocate([0, 1], np.zeros((2, veh.n_v)), U[:1], X[:2], dt=0.01)
+    health = np.ones((1, veh.n_u))
+    health[0, 3] = 2.0
+    with pytest.raises(ValueError, match="health"):
+        batch.allocate([0], np.zeros((1, veh.n_v)), U[:1], np.tile(x0, (1, 1)), dt=0.01,
+                       health=health)
+    with pytest.raises(ValueError, match="allocators"):
+        BatchAllocator([])
+
+
+def test_pickled_batch_continues_identically():
+    veh = make_vehicle("quadplane")
+    batch = BatchAllocator([make_allocator("wls", veh) for _ in range(2)])
+    x0, u0 = batch.allocators[0]._trim
+    rng = np.random.default_rng(5)
+    X, U = np.tile(x0, (2, 1)), np.tile(u0, (2, 1))
+    batch.allocate([0, 1], _demands(batch.allocators[0], rng, 2, 1.0), U, X, dt=0.01)
+    copy = pickle.loads(pickle.dumps(batch))
+    assert copy.compiled
+    V = _demands(batch.allocators[0], rng, 2, 1.0)
+    a = batch.allocate([0, 1], V, U, X, dt=0.01)
+    b = copy.allocate([0, 1], V, U, X, dt=0.01)
+    np.testing.assert_array_equal(a.u, b.u)
+
+
+@pytest.mark.parametrize(("env_id", "alg"), [("tiltbench/QuadPlane-v0", "wls"),
+                                             ("tiltbench/PVTOL-v0", "svd")])
+def test_vector_env_pseudo_mode_is_the_same_compiled_or_called_per_instance(env_id, alg):
+    runs = []
+    for compiled in (True, False):
+        vec = gym.make_vec(env_id, num_envs=6, vectorization_mode="vector_entry_point",
+                           action_mode="pseudo", allocator=alg)
+        core = vec.unwrapped.core
+        core.batch_allocator = BatchAllocator(core.allocators, compiled=compiled)
+        assert core.batch_allocator.compiled == compiled
+        obs, _ = vec.reset(seed=3)
+        acts = np.random.default_rng(0).uniform(-1, 1, (60, *vec.action_space.shape))
+        trace = [obs]
+        for a in acts:  # random actions end episodes: autoresets are inside the comparison
+            obs, rew, term, trunc, info = vec.step(a)
+            trace += [obs, rew, term, trunc, info["allocator_status"].astype(str)]
+        runs.append(trace)
+        vec.close()
+    for a, b in zip(*runs, strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("name", ["quadplane", "tiltrotor", "quadrotor"])
+def test_batched_derivatives_equal_the_single_call(name):
+    veh = make_vehicle(name)
+    st = FastStepper(veh)
+    rng = np.random.default_rng(1)
+    x0, u0 = veh.trim()
+    X = x0 + 0.1 * rng.normal(size=(4, veh.n_x))
+    U = u0 + 0.01 * rng.normal(size=(4, veh.n_u))
+    UD, UDD = rng.normal(size=(2, 4, veh.n_u))
+    got = st.derivatives(X, U, UD, UDD)
+    want = np.array([st.derivative(X[i], U[i], UD[i], UDD[i]) for i in range(4)])
+    np.testing.assert_array_equal(got, want)
+    np.testing.assert_array_equal(st.derivatives(X, U), np.array(
+        [st.derivative(X[i], U[i]) for i in range(4)]))
+    if name == "quadplane":
+        np.testing.assert_array_equal(st.measured_pseudo_controls(X, U, UD, UDD), np.array(
+            [st.measured_pseudo_control(X[i], U[i], UD[i], UDD[i]) for i in range(4)]))

@@ -1,0 +1,276 @@
+"""Many instances of one allocator solved in one compiled call: batched flight.
+
+A vector environment (or any batch of aircraft) keeps one allocator per instance, because
+some allocators warm-start from their previous call (``wls`` keeps the active set).
+Calling each in turn costs the Python around every solver (about 13 µs per call, see
+:mod:`tiltbench.allocators.fastcall`) once per instance and step; :class:`BatchAllocator`
+instead solves the rows of a batch in one numba loop built from the same compiled pieces as
+a single call:
+
+``prepare`` (checks, ``f(x, u0)``, the effectiveness, the INDI target, the effective bounds)
+→ the allocator's compiled row solve (:meth:`~tiltbench.allocators.base.Allocator.row_solver`)
+→ ``finish`` (clip, delivered, achieved through the nonlinear model, residual) → the same
+status judgement as :meth:`~tiltbench.allocators.base.Allocator._judge`.
+
+Each row keeps its own warm-start state here (an integer per actuator: the ``wls`` working
+set), so row ``i`` of consecutive batched calls equals consecutive single calls of instance
+``i``'s allocator (tested). Allocators without a compiled row solve, or instances configured
+differently, are called one by one, with the same result.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import numba
+import numpy as np
+
+from tiltbench.allocators.base import Allocator, _reducible
+from tiltbench.allocators.fastcall import ERRORS, finish_kernel, prepare_kernel
+from tiltbench.allocators.problem import _control_step, build_problem
+from tiltbench.allocators.result import STATUSES, AllocationResult
+from tiltbench.vehicles.compiled import FastModel, numba_functions
+
+OPTIMAL, INFEASIBLE, APPROXIMATE, FAILED = (STATUSES.index(s) for s in (
+    "optimal", "infeasible_demand", "approximate", "failed"))
+"""The status codes the batch judges (a row solve's codes are indices into :data:`STATUSES`)."""
+
+MESSAGES = {
+    "optimal": "converged", "saturated": "left the bounds; clipped",
+    "infeasible_demand": "the demand lies outside what the bounds allow",
+    "max_iterations": "iteration cap reached",
+    "approximate": "the solver's model is met; the nonlinear residual is above the tolerance",
+    "failed": "the solver returned a non-finite answer; u0 kept",
+}
+"""The message of each status in a compiled batch (a single call's message has more detail)."""
+
+_STATUS = np.array(STATUSES, dtype=object)
+_MESSAGE = np.array([MESSAGES.get(s, s) for s in STATUSES], dtype=object)
+_KERNELS: dict[Any, Any] = {}
+
+
+def rows_kernel(model: FastModel, solve: Any) -> Any:
+    """The compiled loop over the rows of a batch for the row solve ``solve``.
+
+    ``run(rows, v, x, u0, health, ydot0, u_prev, flags, lower, upper, rate, dt, held, tol,
+    v_tol, state, init, params, nonlinear, out_u, out_req, out_ach, out_dem, out_res, out_sat,
+    out_lo, out_hi, out_it, out_st) -> (code, k)``: the data arrays hold one row per entry
+    of ``rows`` (the instance indices of ``state`` and ``init``); ``code`` 0, or the
+    :data:`~tiltbench.allocators.fastcall.ERRORS` index of the argument row ``k`` failed on.
+    """
+    key = (model.function_pointer or id(model), solve)
+    if key not in _KERNELS:
+        prepare, finish = prepare_kernel(model), finish_kernel(model)
+        evaluate = numba_functions(model)[0]
+
+        @numba.njit
+        def run(rows, v, x, u0, health, ydot0, u_prev, flags, lower, upper, rate, dt, held,
+                tol, v_tol, state, init, params, nonlinear, out_u, out_req, out_ach, out_dem,
+                out_res, out_sat, out_lo, out_hi, out_it, out_st):  # pragma: no cover
+            n_v, n_u = v.shape[1], u0.shape[1]
+            fb = np.empty(n_v)
+            jt = np.empty((n_u, n_v))
+            jac = np.empty((n_v, n_u))
+            for k in range(rows.shape[0]):
+                i = rows[k]
+                code, ub, f0, jac0, target, lo, hi = prepare(
+                    v[k], x[k], u0[k], health[k], ydot0[k], u_prev[k], flags, lower, upper,
+                    rate, dt, held)
+                if code != 0:
+                    return code, k
+                u, it, st = solve(jac0, target, f0, lo, hi, ub, health[k], x[k], state[i],
+                                  init[i], params)
+                init[i] = False
+                for j in range(n_u):
+                    if not np.isfinite(u[j]):
+                        u = ub.copy()
+                        st = FAILED
+                        break
+                us, delivered, sat, achieved, residual, met = finish(
+                    u, lo, hi, ub, health[k], tol, x[k], target, v_tol)
+                if st == OPTIMAL and not met:  # Allocator._judge
+                    evaluate(x[k], delivered, fb, jt)
+                    for a in range(n_v):
+                        for b in range(n_u):
+                            jac[a, b] = jt[b, a]
+                    if _reducible(jac, residual, v_tol, us, lo, hi, health[k], tol) == 0:
+                        st = INFEASIBLE
+                    elif not nonlinear:
+                        st = APPROXIMATE
+                out_u[k] = us
+                out_req[k] = u
+                out_ach[k] = achieved
+                out_dem[k] = target
+                out_res[k] = residual
+                out_sat[k] = sat
+                out_lo[k] = lo
+                out_hi[k] = hi
+                out_it[k] = it
+                out_st[k] = st
+            return 0, 0
+
+        _KERNELS[key] = run
+    return _KERNELS[key]
+
+
+def _same_configuration(a: Allocator, b: Allocator) -> bool:
+    """Same class, vehicle and options (arrays compared by value)."""
+    if type(a) is not type(b) or a.vehicle is not b.vehicle or a.options.keys() != b.options.keys():
+        return False
+    for k, va in a.options.items():
+        vb = b.options[k]
+        if isinstance(va, np.ndarray) or isinstance(vb, np.ndarray):
+            if not np.array_equal(np.asarray(va), np.asarray(vb)):
+                return False
+        elif va is not vb and va != vb:
+            return False
+    return True
+
+
+class BatchAllocator:
+    """One allocator per instance of a batch, solved together where they can be.
+
+    Args:
+        allocators: One allocator per instance (instance ``i`` is ``allocators[i]``).
+        compiled: False calls every row's allocator in turn even where a compiled row solve
+            exists (the baseline of ``benchmarks/bench_envs.py``); default: compiled where
+            possible.
+
+    Attributes:
+        compiled: Whether the rows are solved in one compiled call (every instance has the
+            same configuration and its class has a :meth:`Allocator.row_solver`); else each
+            row calls its own allocator.
+    """
+
+    def __init__(self, allocators: Sequence[Allocator], compiled: bool = True) -> None:
+        if not allocators or not all(isinstance(a, Allocator) for a in allocators):
+            raise ValueError("allocators: expected a non-empty sequence of Allocators")
+        self.allocators = list(allocators)
+        first = self.allocators[0]
+        self.vehicle = first.vehicle
+        row = first.row_solver()
+        self.compiled = bool(compiled) and row is not None and all(
+            _same_configuration(first, a) for a in self.allocators[1:])
+        n = len(self.allocators)
+        if self.compiled:
+            self._solve, self._params = row
+            self._kernel = rows_kernel(first.model, self._solve)
+            self._state = np.zeros((n, self.vehicle.n_u), dtype=np.int64)
+            self._init = np.ones(n, dtype=np.bool_)
+
+    def __getstate__(self) -> dict[str, Any]:
+        # the compiled kernel is rebuilt from the allocators; the warm starts travel
+        return {k: v for k, v in self.__dict__.items() if k not in ("_kernel", "_solve",
+                                                                    "_params")}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        if self.compiled:
+            self._solve, self._params = self.allocators[0].row_solver()
+            self._kernel = rows_kernel(self.allocators[0].model, self._solve)
+
+    def __len__(self) -> int:
+        return len(self.allocators)
+
+    def reset(self, i: int) -> None:
+        """Forget instance ``i``'s warm start (a new episode)."""
+        self.allocators[i].reset()
+        if self.compiled:
+            self._state[i] = 0
+            self._init[i] = True
+
+    def allocate(self, rows: Any, v: np.ndarray, u0: np.ndarray, x: np.ndarray,
+                 dt: float | None = None, health: np.ndarray | None = None,
+                 ydot0: np.ndarray | None = None,
+                 u_prev: np.ndarray | None = None) -> AllocationResult:
+        """Allocate for the instances ``rows``, each with its allocator's bounds and state.
+
+        Args:
+            rows: Instance indices, ``(k,)``.
+            v: Demands, ``(k, n_v)``.
+            u0: Current actuators, ``(k, n_u)``.
+            x: States, ``(k, n_x)``.
+            dt: Control step [s] (rate bounds around ``u_prev``), or None.
+            health: Actuator health per row, ``(k, n_u)``, or None (all healthy).
+            ydot0: Measured pseudo-control per row for the INDI form, ``(k, n_v)``, or None.
+            u_prev: Previous commands per row, ``(k, n_u)`` (default ``u0``).
+
+        Returns:
+            A batched :class:`AllocationResult` over ``rows``: row ``j`` is what
+            ``allocators[rows[j]].allocate(v[j], u0[j], x[j], dt, health[j], ydot0=ydot0[j],
+            u_prev=u_prev[j])`` returns (status and residual the same; the compiled path's
+            messages are the short ones of :data:`MESSAGES`, and its ``solve_time`` is the
+            whole call's time shared over the rows).
+
+        Raises:
+            ValueError: naming the argument, as the single call does.
+        """
+        rows = np.asarray(rows, dtype=np.int64).reshape(-1)
+        if not self.compiled:
+            return self._loop(rows, v, u0, x, dt, health, ydot0, u_prev)
+        veh = self.vehicle
+        k, n_u, n_v = rows.shape[0], veh.n_u, veh.n_v
+        first = self.allocators[0]
+        flags = (health is not None) | (ydot0 is not None) << 1 | (u_prev is not None) << 2
+        arrays = [_rows(name, a, k, n) for name, a, n in (
+            ("v", v, n_v), ("x", x, veh.n_x), ("u0", u0, n_u),
+            ("health", np.ones((k, n_u)) if health is None else health, n_u),
+            ("ydot0", v if ydot0 is None else ydot0, n_v),
+            ("u_prev", u0 if u_prev is None else u_prev, n_u))]
+        step = -1.0 if dt is None else _control_step(dt)
+        out = [np.empty((k, n)) for n in (n_u, n_u, n_v, n_v, n_v)]
+        sat = np.empty((k, n_u), dtype=np.bool_)
+        lo, hi = np.empty((k, n_u)), np.empty((k, n_u))
+        it, st = np.empty(k, dtype=np.int64), np.empty(k, dtype=np.int64)
+        t0 = time.perf_counter()
+        code, bad = self._kernel(rows, *arrays, flags, first.lower, first.upper, first._rate,
+                                 step, first.held, first._tol, first._v_tol, self._state,
+                                 self._init, self._params, first.NONLINEAR, *out, sat, lo, hi,
+                                 it, st)
+        elapsed = time.perf_counter() - t0
+        if code:  # the Python builder names the argument
+            j = int(bad)
+            build_problem(veh, arrays[0][j], arrays[2][j], arrays[1][j], dt,
+                          None if health is None else arrays[3][j],
+                          None if ydot0 is None else arrays[4][j], first.lower, first.upper,
+                          first.held, first._trim, first._rate, first.model,
+                          None if u_prev is None else arrays[5][j])
+            raise RuntimeError(f"compiled batch refused {ERRORS[code]!r} in row {j}, the "
+                               f"builder did not")
+        return AllocationResult.make(u=out[0], achieved=out[2], demand=out[3],
+                                     residual=out[4], saturated=sat, iterations=it,
+                                     status=_STATUS[st], message=_MESSAGE[st],
+                                     solve_time=np.full(k, elapsed / max(k, 1)), lower=lo,
+                                     upper=hi, u_request=out[1])
+
+    def _loop(self, rows: np.ndarray, v: np.ndarray, u0: np.ndarray, x: np.ndarray,
+              dt: float | None, health: np.ndarray | None, ydot0: np.ndarray | None,
+              u_prev: np.ndarray | None) -> AllocationResult:
+        """One single call per row (allocators without a compiled row solve)."""
+        res = [self.allocators[i].allocate(
+            v[j], u0=u0[j], x=x[j], dt=dt, health=None if health is None else health[j],
+            ydot0=None if ydot0 is None else ydot0[j],
+            u_prev=None if u_prev is None else u_prev[j]) for j, i in enumerate(rows)]
+        n_u, n_v = self.vehicle.n_u, self.vehicle.n_v
+
+        def stack(name: str, n: int, dtype: Any = float) -> np.ndarray:
+            return np.array([getattr(r, name) for r in res], dtype=dtype).reshape(len(res), n)
+
+        return AllocationResult.make(
+            u=stack("u", n_u), achieved=stack("achieved", n_v), demand=stack("demand", n_v),
+            residual=stack("residual", n_v), saturated=stack("saturated", n_u, bool),
+            iterations=np.array([r.iterations for r in res], dtype=np.int64),
+            status=np.array([r.status for r in res], dtype=object),
+            message=np.array([r.message for r in res], dtype=object),
+            solve_time=np.array([r.solve_time for r in res]), lower=stack("lower", n_u),
+            upper=stack("upper", n_u), u_request=stack("u_request", n_u))
+
+
+def _rows(name: str, a: Any, k: int, n: int) -> np.ndarray:
+    """``a`` as a C-contiguous float64 ``(k, n)`` array (ValueError naming it otherwise)."""
+    arr = np.ascontiguousarray(a, dtype=np.float64)
+    if arr.shape != (k, n):
+        raise ValueError(f"{name}: expected shape ({k}, {n}), got {arr.shape}")
+    return arr
