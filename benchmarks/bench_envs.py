@@ -4,10 +4,11 @@
 
 Single environments step random actions (resetting at episode ends) after 200 warm-up
 steps; the vector envs step ``--vector`` instances at once, every vehicle in actuator mode
-and three in pseudo mode (one allocator per instance, called in turn or solved as one
-compiled batch by :class:`tiltbench.allocators.batch.BatchAllocator`), timed after warm-up
-steps (200 in actuator mode) so that the autoresets of a steady state are counted. Prints a
-Markdown table.
+and three in pseudo mode (the quad-plane with ``wls`` and ``neural``; one allocator per
+instance, called in turn or solved as one compiled batch by
+:class:`tiltbench.allocators.batch.BatchAllocator`), timed after warm-up steps (200 in
+actuator mode) so that the autoresets of a steady state are counted. Prints a Markdown
+table.
 """
 
 from __future__ import annotations
@@ -61,7 +62,8 @@ def main() -> None:
             rows.append((f"{env_id.split('/')[1]} {mode}", steps_per_second(env, args.steps // 3)))
     pseudo = [(env_id, "pseudo", alloc, batched, 40 if batched else 5)
               for env_id, alloc in (("PVTOL-v0", "svd"), ("PVTOL-v0", "wls"),
-                                    ("QuadPlane-v0", "wls"), ("Quadrotor-v0", "wls"))
+                                    ("QuadPlane-v0", "wls"), ("QuadPlane-v0", "neural"),
+                                    ("Quadrotor-v0", "wls"))
               for batched in (False, True)]
     for env_id, mode, alloc, batched, steps in [
             (e, "actuator", None, False, 100)

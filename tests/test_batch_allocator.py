@@ -216,3 +216,91 @@ def test_batched_derivatives_equal_the_single_call(name):
     if name == "quadplane":
         np.testing.assert_array_equal(st.measured_pseudo_controls(X, U, UD, UDD), np.array(
             [st.measured_pseudo_control(X[i], U[i], UD[i], UDD[i]) for i in range(4)]))
+
+
+def _fly_fused_and_python(name, alg, steps=30, spread=0.5, seed=0, **options):
+    """The same call sequence through the fused single call and the Python path."""
+    veh = make_vehicle(name)
+    fused, python = make_allocator(alg, veh, **options), make_allocator(alg, veh, **options)
+    python.__dict__["_fused"] = False  # the Python path: prepare kernel, _solve, finish kernel
+    rng = np.random.default_rng(seed)
+    x0, u0 = fused._trim
+    u, prev = u0.copy(), u0.copy()
+    seen = set()
+    for step in range(steps):
+        v = _demands(fused, rng, 1, spread)[0]
+        x = x0 + 0.01 * rng.normal(size=veh.n_x)
+        kw = {}
+        if step % 2:
+            kw["health"] = np.where(np.arange(veh.n_u) == step % veh.n_u, 0.5 * (step % 3), 1.0)
+        if step % 3:
+            kw["ydot0"] = v + 0.05 * fused.authority * rng.normal(size=veh.n_v)
+        if step % 4:
+            kw["u_prev"], kw["dt"] = prev, 0.01
+        got, want = fused.allocate(v, u, x, **kw), python.allocate(v, u, x, **kw)
+        assert type(got).__name__ == "PackedResult" and type(want).__name__ != "PackedResult"
+        for f in FIELDS:  # wls: bit for bit; svd's P⁺ v sums in another order than numpy,
+            # and the network's compiled code, inlined elsewhere, rounds a few ulp apart
+            np.testing.assert_allclose(getattr(got, f), getattr(want, f),
+                                       rtol=0.0 if alg == "wls" else 1e-12,
+                                       atol=0.0 if alg == "wls" else 1e-12,
+                                       err_msg=f"{f}, step {step}")
+        assert (got.status, got.message) == (want.status, want.message), step
+        assert got.solve_time > 0
+        seen.add(got.status)
+        prev, u = got.u, np.clip(got.u + 0.01 * (veh.upper - veh.lower), veh.lower, veh.upper)
+    return seen
+
+
+@pytest.mark.parametrize(("name", "alg"), COMPILED)
+def test_fused_single_call_equals_the_python_path(name, alg):
+    SEEN.update(_fly_fused_and_python(name, alg))
+
+
+def test_fused_single_call_statuses_and_messages_at_the_edges():
+    seen = set()
+    for name, alg in COMPILED:
+        seen |= _fly_fused_and_python(name, alg, spread=4.0, steps=12, seed=1)
+    seen |= _fly_fused_and_python("quadplane", "wls", steps=12, max_iter=1)
+    seen |= _fly_fused_and_python("quadplane", "neural", steps=6, project=0)
+    assert {"optimal", "approximate", "infeasible_demand", "max_iterations",
+            "saturated"} <= seen, seen
+
+
+def test_fused_single_call_refuses_bad_values_naming_them():
+    veh = make_vehicle("quadplane")
+    alloc = make_allocator("wls", veh)
+    x0, u0 = alloc._trim
+    v = alloc.model.value(x0, u0)
+    alloc.allocate(v, u0, x0)
+    assert alloc.__dict__["_fused"]  # the fused call is in use
+    for kw, name in ((dict(v=np.full(veh.n_v, np.nan)), "v"),
+                     (dict(x=np.full(veh.n_x, np.inf)), "x"),
+                     (dict(health=np.full(veh.n_u, 1.5)), "health"), (dict(dt=-1.0), "dt"),
+                     (dict(u_prev=np.full(veh.n_u, np.nan)), "u_prev")):
+        args = {"v": v, "u0": u0, "x": x0, **kw}
+        with pytest.raises(ValueError, match=f"^{name}"):
+            alloc.allocate(args.pop("v"), **args)
+    # other types take the Python path, with the same answer
+    a = alloc.allocate(list(v), list(u0), x0.astype(np.float32).astype(float))
+    b = make_allocator("wls", veh).allocate(v, u0, x0)
+    np.testing.assert_array_equal(a.u, b.u)
+
+
+def test_a_packed_result_pickles_and_compares_like_the_dataclass():
+    import dataclasses
+
+    veh = make_vehicle("pvtol")
+    alloc = make_allocator("svd", veh)
+    x0, u0 = alloc._trim
+    res = alloc.allocate(alloc.model.value(x0, u0), u0, x0)
+    copy = pickle.loads(pickle.dumps(res))
+    fields = dataclasses.asdict(res)
+    assert set(fields) == {f.name for f in dataclasses.fields(res)}
+    for f in FIELDS:
+        np.testing.assert_array_equal(getattr(copy, f), fields[f])
+    assert "residual_norm" in repr(res)
+    with pytest.raises(AttributeError):
+        res.nonexistent  # noqa: B018
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        res.u = None

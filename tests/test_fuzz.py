@@ -7,6 +7,7 @@ checks by the million and prints the counts by outcome.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 
 import numpy as np
@@ -100,7 +101,7 @@ def test_checks_can_fail():
 
         def allocate(self, **kw):
             res = alloc.allocate(**kw)
-            return type(res)(**{**res.__dict__, "status": "optimal"})
+            return dataclasses.replace(res, status="optimal")
 
     kw = fuzz.random_problem(alloc, np.random.default_rng(0))
     kw["health"] = np.zeros(alloc.vehicle.n_u)

@@ -13,10 +13,17 @@ import time
 from abc import ABC, abstractmethod
 from typing import Any, ClassVar
 
-import numba
 import numpy as np
 
-from tiltbench.allocators.fastcall import ERRORS, finish_kernel, prepare_kernel
+from tiltbench.allocators.fastcall import (
+    ERRORS,
+    FusedCall,
+    _met,
+    _reducible,
+    finish_kernel,
+    one_kernel,
+    prepare_kernel,
+)
 from tiltbench.allocators.problem import (
     _ONES,
     Problem,
@@ -49,47 +56,6 @@ def _plain(a: Any, n: int) -> bool:
 RESIDUAL_TOL = 1e-3
 """A demand counts as met when every ``|residual_i|`` is at most this fraction of channel
 ``i``'s authority (``Σ_j |∂f_i/∂u_j|`` · half-travel_j at the trim)."""
-
-
-@numba.njit(cache=True)
-def _met(residual, tol):  # pragma: no cover
-    """Whether ``|residual_i| <= tol_i`` for every channel (a NaN is not met)."""
-    for i in range(residual.shape[0]):
-        if not abs(residual[i]) <= tol[i]:
-            return False
-    return True
-
-
-@numba.njit(cache=True)
-def _reducible(jac, residual, tol, u, lower, upper, health, utol):  # pragma: no cover
-    """Actuators that could still reduce ``½ Σ (r_i / tol_i)²`` to first order.
-
-    An actuator counts when it is free (``upper > lower``, health > 0), the descent direction
-    ``−h_j ∂/∂u_j`` is not blocked by the bound it sits on, and its gradient is at least 1e-6
-    of the largest possible over its half-travel.
-    """
-    n_v, n_u = jac.shape
-    g = np.zeros(n_u)
-    total = 0.0
-    for i in range(n_v):
-        w = residual[i] / (tol[i] * tol[i])
-        total += (residual[i] / tol[i]) ** 2
-        for j in range(n_u):
-            g[j] += jac[i, j] * w
-    count = 0
-    for j in range(n_u):
-        if not (upper[j] > lower[j]) or health[j] <= 0.0:
-            continue
-        gj = health[j] * g[j]
-        half = 0.5 * (upper[j] - lower[j])
-        if abs(gj) * half <= 1e-6 * total:
-            continue
-        if gj > 0.0 and u[j] <= lower[j] + utol[j]:
-            continue
-        if gj < 0.0 and u[j] >= upper[j] - utol[j]:
-            continue
-        count += 1
-    return count
 
 
 _WARM: set[tuple[Any, ...]] = set()
@@ -169,6 +135,8 @@ class Allocator(ABC):
     the learned allocators' projection): its ``optimal`` is the optimum of its weighted
     problem, where the weights may leave a residual on purpose. :meth:`_judge` then only
     checks that some actuator could still move."""
+    WARM_START: ClassVar[bool] = False
+    """The row solve continues from a warm start (:meth:`_warm_state`)."""
     OPTIONS: ClassVar[dict[str, Any]] = {}
     COMMON: ClassVar[dict[str, Any]] = {"lower": None, "upper": None, "hold": None}
 
@@ -266,7 +234,7 @@ class Allocator(ABC):
 
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
-        for key in (*self.TRANSIENT, "_fast_kernels"):  # compiled kernels: rebuilt on use
+        for key in (*self.TRANSIENT, "_fast_kernels", "_fused"):  # compiled: rebuilt on use
             state.pop(key, None)
         return state
 
@@ -285,8 +253,28 @@ class Allocator(ABC):
         codes index :data:`~tiltbench.allocators.result.STATUSES`), and ``params`` the
         allocator's configuration as a tuple. None (the default): the batch calls
         :meth:`allocate` per row.
+
+        ``solve`` returns ``(u, iterations, status_code, detail)``; ``detail`` is an integer
+        :meth:`row_message` turns into the message :meth:`_solve` would give. A single call
+        with plain float64 inputs runs the same row solve inside one compiled call
+        (:func:`~tiltbench.allocators.fastcall.one_kernel`), its warm start in
+        :meth:`_warm_state`.
         """
         return None
+
+    def row_message(self, status: str, iterations: int, detail: int) -> str:
+        """The message :meth:`_solve` gives with this outcome of :meth:`row_solver`'s solve."""
+        return status
+
+    def _warm_state(self) -> np.ndarray | None:
+        """The ``int64 (n_u,)`` warm start the next single row solve continues from.
+
+        None: a fresh start. Stateless allocators have none.
+        """
+        return None
+
+    def _keep_warm_state(self, state: np.ndarray) -> None:  # noqa: B027 - optional hook
+        """Keep the warm start a single row solve left (updated in place)."""
 
     def reset(self) -> None:  # noqa: B027 - optional hook
         """Forget warm-start state (active sets, previous solutions)."""
@@ -345,6 +333,14 @@ class Allocator(ABC):
             ValueError: naming the argument for NaN, wrong shapes, ``lower > upper``, bad
                 ``dt`` or ``health``.
         """
+        if lower is None and upper is None:
+            fused = self.__dict__.get("_fused")
+            if fused is None:
+                fused = self._load_fused()
+            if fused:  # plain float64 vectors: one compiled call; anything else: None
+                res = fused(v, u0, x, dt, health, ydot0, u_prev)
+                if res is not None:
+                    return res
         veh = self.vehicle
         if lower is None and upper is None and isinstance(v, np.ndarray) and v.ndim == 1 \
                 and v.shape[0] == veh.n_v:
@@ -419,6 +415,14 @@ class Allocator(ABC):
                                      solve_time=elapsed, lower=p.lower, upper=p.upper,
                                      u_request=u)
 
+    def _load_fused(self) -> FusedCall | bool:
+        """The fused single call of this allocator (:class:`FusedCall`), or False."""
+        row = self.row_solver()
+        kernel = None if row is None else one_kernel(self.model, row[0])
+        fused: FusedCall | bool = False if kernel is None else FusedCall(self, kernel, row[1])
+        self.__dict__["_fused"] = fused
+        return fused
+
     def _load_fast_kernels(self) -> tuple[Any, Any]:
         k = self.__dict__["_fast_kernels"] = (prepare_kernel(self.model),
                                               finish_kernel(self.model))
@@ -466,19 +470,29 @@ class Allocator(ABC):
         """
         if status != "optimal" or (_met(residual, self._v_tol) if met is None else met):
             return status, message
-        worst = float(np.max(np.abs(residual) / self._v_tol))
         jac = self.model(p.x, delivered)[1]
         stuck = _reducible(jac, residual, self._v_tol, u, p.lower, p.upper, p.health,
                            self._tol) == 0
         if self.NONLINEAR and not stuck:
             return status, message
-        if stuck:
-            n_fixed = int(np.sum(~(p.upper > p.lower) | (p.health <= 0)))
-            return "infeasible_demand", (
-                f"{message}; the residual is {worst:.3g}x the tolerance and no free actuator "
-                f"can reduce it ({n_fixed} of {len(u)} failed or held, the rest at a bound)")
-        return "approximate", (f"{message} on the solver's model; the nonlinear residual is "
-                               f"{worst:.3g}x the tolerance")
+        judged = "infeasible_demand" if stuck else "approximate"
+        return judged, self._judged_message(judged, message, residual, p.lower, p.upper,
+                                            p.health)
+
+    def _judged_message(self, status: str, message: str, residual: np.ndarray,
+                        lower: np.ndarray, upper: np.ndarray, health: np.ndarray) -> str:
+        """The message of a status :meth:`_judge` changed, after the solver's ``message``.
+
+        ``status`` is ``infeasible_demand`` or ``approximate``.
+        """
+        worst = float(np.max(np.abs(residual) / self._v_tol))
+        if status == "infeasible_demand":
+            n_fixed = int(np.sum(~(upper > lower) | (health <= 0)))
+            return (f"{message}; the residual is {worst:.3g}x the tolerance and no free "
+                    f"actuator can reduce it ({n_fixed} of {len(lower)} failed or held, the "
+                    f"rest at a bound)")
+        return (f"{message} on the solver's model; the nonlinear residual is {worst:.3g}x the "
+                f"tolerance")
 
     def _guarded_solve(self, p: Problem) -> tuple[np.ndarray, int, str, str, float]:
         """``_solve``, timed; a non-finite or failing answer becomes ``failed`` at ``u0``.

@@ -27,8 +27,8 @@ from typing import Any
 import numba
 import numpy as np
 
-from tiltbench.allocators.base import Allocator, _reducible
-from tiltbench.allocators.fastcall import ERRORS, finish_kernel, prepare_kernel
+from tiltbench.allocators.base import Allocator
+from tiltbench.allocators.fastcall import ERRORS, _reducible, finish_kernel, prepare_kernel
 from tiltbench.allocators.problem import _control_step, build_problem
 from tiltbench.allocators.result import STATUSES, AllocationResult
 from tiltbench.vehicles.compiled import FastModel, numba_functions
@@ -80,8 +80,8 @@ def rows_kernel(model: FastModel, solve: Any) -> Any:
                     rate, dt, held)
                 if code != 0:
                     return code, k
-                u, it, st = solve(jac0, target, f0, lo, hi, ub, health[k], x[k], state[i],
-                                  init[i], params)
+                u, it, st, _ = solve(jac0, target, f0, lo, hi, ub, health[k], x[k], state[i],
+                                     init[i], params)
                 init[i] = False
                 for j in range(n_u):
                     if not np.isfinite(u[j]):

@@ -22,15 +22,62 @@ checks and their messages are the same on both.
 
 from __future__ import annotations
 
+import ctypes
+import math
+import os
+import time
 from typing import Any
 
 import numba
 import numpy as np
 
+from tiltbench.allocators.problem import _control_step, build_problem
+from tiltbench.allocators.result import STATUSES, PackedResult, _layout
 from tiltbench.vehicles.compiled import FastModel, numba_functions
 
 ERRORS = ("", "v", "x", "u0", "health", "health", "ydot0", "u_prev")
 """Argument named by each error code of the prepare kernel (0: none)."""
+
+@numba.njit(cache=True)
+def _met(residual, tol):  # pragma: no cover
+    """Whether ``|residual_i| <= tol_i`` for every channel (a NaN is not met)."""
+    for i in range(residual.shape[0]):
+        if not abs(residual[i]) <= tol[i]:
+            return False
+    return True
+
+
+@numba.njit(cache=True)
+def _reducible(jac, residual, tol, u, lower, upper, health, utol):  # pragma: no cover
+    """Actuators that could still reduce ``½ Σ (r_i / tol_i)²`` to first order.
+
+    An actuator counts when it is free (``upper > lower``, health > 0), the descent direction
+    ``−h_j ∂/∂u_j`` is not blocked by the bound it sits on, and its gradient is at least 1e-6
+    of the largest possible over its half-travel.
+    """
+    n_v, n_u = jac.shape
+    g = np.zeros(n_u)
+    total = 0.0
+    for i in range(n_v):
+        w = residual[i] / (tol[i] * tol[i])
+        total += (residual[i] / tol[i]) ** 2
+        for j in range(n_u):
+            g[j] += jac[i, j] * w
+    count = 0
+    for j in range(n_u):
+        if not (upper[j] > lower[j]) or health[j] <= 0.0:
+            continue
+        gj = health[j] * g[j]
+        half = 0.5 * (upper[j] - lower[j])
+        if abs(gj) * half <= 1e-6 * total:
+            continue
+        if gj > 0.0 and u[j] <= lower[j] + utol[j]:
+            continue
+        if gj < 0.0 and u[j] >= upper[j] - utol[j]:
+            continue
+        count += 1
+    return count
+
 
 _PREPARE: dict[Any, Any] = {}
 _FINISH: dict[Any, Any] = {}
@@ -144,3 +191,202 @@ def finish_kernel(model: FastModel) -> Any:
 
         _FINISH[key] = finish
     return _FINISH[key]
+
+
+def _monotonic_clock() -> Any:
+    """``(clock_gettime, CLOCK_MONOTONIC)`` of libc for compiled code, or ``(None, 0)``.
+
+    The clock of ``time.perf_counter`` on Linux; where there is none, the fused single call
+    is not used.
+    """
+    clock_id = getattr(time, "CLOCK_MONOTONIC", None)
+    if clock_id is None or os.name == "nt":
+        return None, 0
+    try:
+        fn = ctypes.CDLL(None).clock_gettime
+    except (OSError, AttributeError):
+        return None, 0
+    fn.argtypes = [ctypes.c_int, ctypes.c_void_p]
+    fn.restype = ctypes.c_int
+    return fn, int(clock_id)
+
+
+_CLOCK = _monotonic_clock()
+_ONE: dict[Any, Any] = {}
+_OPTIMAL, _INFEASIBLE, _APPROXIMATE, _FAILED = (STATUSES.index(s) for s in (
+    "optimal", "infeasible_demand", "approximate", "failed"))
+
+
+def one_kernel(model: FastModel, solve: Any) -> Any:
+    """Prepare, the allocator's row solve (timed), finish and judge: one call per sample.
+
+    ``one(v, x, u0, health, ydot0, u_prev, flags, dt, cb, v_tol, ws, ic, params, nonlinear,
+    out, sat) -> (code, iterations, solver_status, status, detail, seconds)``: ``cb``
+    ``(5, n_u)`` holds the allocator's lower, upper, rate limits, saturation tolerance and
+    held mask (1.0 where held); ``ic`` ``int64 (5,)`` is the clock's scratch and, in
+    ``ic[4]``, whether ``ws`` (the warm start, updated in place) starts afresh; ``out``
+    ``(5 n_u + 3 n_v,)`` receives ``[u, u_request, achieved, demand, residual, lower,
+    upper]`` and ``sat`` ``(n_u,)`` the saturation flags. ``seconds`` is the solve's own
+    time (the clock read around ``solve`` alone), ``status`` what
+    :meth:`~tiltbench.allocators.base.Allocator._judge` makes of ``solver_status``. None
+    where compiled code cannot read the clock.
+    """
+    clock, clock_id = _CLOCK
+    if clock is None:
+        return None
+    key = (_key(model), solve)
+    if key not in _ONE:
+        prepare, finish = prepare_kernel(model), finish_kernel(model)
+        evaluate = numba_functions(model)[0]
+
+        @numba.njit
+        def one(v, x, u0, health, ydot0, u_prev, flags, dt, cb, v_tol, ws, ic, params,
+                nonlinear, out, sat):  # pragma: no cover
+            n_v, n_u = v.shape[0], u0.shape[0]
+            tol = cb[3]
+            code, ub, f0, jac0, target, lo, hi = prepare(v, x, u0, health, ydot0, u_prev,
+                                                          flags, cb[0], cb[1], cb[2], dt,
+                                                          cb[4] != 0.0)
+            if code != 0:
+                return code, 0, 0, 0, 0, 0.0
+            clock(clock_id, ic.ctypes.data)
+            u, it, st, detail = solve(jac0, target, f0, lo, hi, ub, health, x, ws, ic[4] != 0,
+                                      params)
+            clock(clock_id, ic[2:].ctypes.data)
+            seconds = (ic[2] - ic[0]) + 1e-9 * (ic[3] - ic[1])
+            ic[4] = 0
+            for j in range(n_u):
+                if not np.isfinite(u[j]):
+                    u = ub.copy()
+                    st = _FAILED
+                    break
+            us, delivered, s, achieved, residual, met = finish(u, lo, hi, ub, health, tol, x,
+                                                               target, v_tol)
+            final = st
+            if st == _OPTIMAL and not met:
+                fb = np.empty(n_v)
+                jt = np.empty((n_u, n_v))
+                evaluate(x, delivered, fb, jt)
+                if _reducible(jt.T.copy(), residual, v_tol, us, lo, hi, health, tol) == 0:
+                    final = _INFEASIBLE
+                elif not nonlinear:
+                    final = _APPROXIMATE
+            for j in range(n_u):
+                out[j] = us[j]
+                out[n_u + j] = u[j]
+                out[2 * n_u + 3 * n_v + j] = lo[j]
+                out[3 * n_u + 3 * n_v + j] = hi[j]
+                sat[j] = s[j]
+            for i in range(n_v):
+                out[2 * n_u + i] = achieved[i]
+                out[2 * n_u + n_v + i] = target[i]
+                out[2 * n_u + 2 * n_v + i] = residual[i]
+            return 0, it, st, final, detail, seconds
+
+        _ONE[key] = one
+    return _ONE[key]
+
+
+_F64 = np.dtype(np.float64)
+_new = object.__new__
+
+
+class FusedCall:
+    """A single-sample ``allocate()`` in one compiled call (:func:`one_kernel`).
+
+    Calling it with ``(v, u0, x, dt, health, ydot0, u_prev)`` returns the
+    :class:`~tiltbench.allocators.result.AllocationResult` the allocator's Python path gives
+    (the same numbers, status and message; tested), or None when an input is not a float64
+    ndarray of its exact shape (the Python path then converts and checks it). Invalid
+    values (NaN, health outside [0, 1], a bad ``dt``) raise the Python path's
+    ``ValueError`` naming the argument. The result's arrays are views of one buffer, sliced
+    when first read (:class:`~tiltbench.allocators.result.PackedResult`).
+    """
+
+    __slots__ = ("alloc", "kernel", "params", "ic", "ws", "ones", "stateful", "n_x",
+                 "n_u", "n_v", "sx", "su", "sv", "x_trim", "u_trim", "cb", "v_tol",
+                 "nonlinear", "size", "dt", "layout")
+
+    def __init__(self, alloc: Any, kernel: Any, params: tuple[Any, ...]) -> None:
+        veh = alloc.vehicle
+        self.alloc, self.kernel, self.params = alloc, kernel, params
+        self.ic = np.zeros(5, dtype=np.int64)
+        self.ws = np.zeros(veh.n_u, dtype=np.int64)  # a stateless allocator's scratch
+        self.ones = np.ones(veh.n_u)
+        self.stateful = bool(alloc.WARM_START)
+        self.n_x, self.n_u, self.n_v = veh.n_x, veh.n_u, veh.n_v
+        self.sx, self.su, self.sv = (veh.n_x,), (veh.n_u,), (veh.n_v,)
+        self.x_trim, self.u_trim = alloc._trim
+        self.cb = np.array([alloc.lower, alloc.upper, alloc._rate, alloc._tol,
+                            np.asarray(alloc.held, float)], dtype=np.float64)
+        self.v_tol = np.ascontiguousarray(alloc._v_tol, dtype=np.float64)
+        self.nonlinear = bool(alloc.NONLINEAR)
+        self.size = 5 * veh.n_u + 3 * veh.n_v
+        self.dt = math.nan  # the last control step that passed _control_step (none yet)
+        self.layout = _layout(veh.n_u, veh.n_v)
+
+    def __call__(self, v: Any, u0: Any, x: Any, dt: Any, health: Any, ydot0: Any,
+                 u_prev: Any) -> Any:
+        su = self.su
+        xb = self.x_trim if x is None else x
+        ub = self.u_trim if u0 is None else u0
+        if not (type(v) is np.ndarray and v.dtype is _F64 and v.shape == self.sv
+                and type(xb) is np.ndarray and xb.dtype is _F64 and xb.shape == self.sx
+                and type(ub) is np.ndarray and ub.dtype is _F64 and ub.shape == su):
+            return None
+        flags = 0
+        hb, yb, pb = self.ones, v, ub
+        if health is not None:
+            if not (type(health) is np.ndarray and health.dtype is _F64
+                    and health.shape == su):
+                return None
+            hb, flags = health, 1
+        if ydot0 is not None:
+            if not (type(ydot0) is np.ndarray and ydot0.dtype is _F64
+                    and ydot0.shape == self.sv):
+                return None
+            yb, flags = ydot0, flags | 2
+        if u_prev is not None:
+            if not (type(u_prev) is np.ndarray and u_prev.dtype is _F64
+                    and u_prev.shape == su):
+                return None
+            pb, flags = u_prev, flags | 4
+        if dt is None:
+            step = -1.0
+        elif type(dt) is float and dt == self.dt:  # the loop's period, checked before
+            step = dt
+        else:
+            step = self.dt = _control_step(dt)
+        alloc, ic = self.alloc, self.ic
+        if self.stateful:
+            ws = alloc._warm_state()
+            if ws is None:
+                ws = np.zeros(self.n_u, dtype=np.int64)
+                ic[4] = 1
+            else:
+                ic[4] = 0
+        else:
+            ws = self.ws
+        out = np.empty(self.size)
+        sat = np.empty(self.n_u, dtype=np.bool_)
+        code, it, st, final, detail, seconds = self.kernel(
+            v, xb, ub, hb, yb, pb, flags, step, self.cb, self.v_tol, ws, ic, self.params,
+            self.nonlinear, out, sat)
+        if code:  # the Python builder names the argument
+            build_problem(alloc.vehicle, v, u0, x, dt, health, ydot0, alloc.lower,
+                          alloc.upper, alloc.held, alloc._trim, alloc._rate, alloc.model,
+                          u_prev)
+            raise RuntimeError(f"fast path refused {ERRORS[code]!r}, the builder did not")
+        if self.stateful:
+            alloc._keep_warm_state(ws)
+        status = STATUSES[st]
+        msg = ("solver returned a non-finite solution" if st == _FAILED
+               else alloc.row_message(status, it, detail))
+        res = _new(PackedResult)
+        res.__dict__.update(saturated=sat, iterations=it, status=status, message=msg,
+                            solve_time=seconds, _buf=out, _layout=self.layout)
+        if final != st:
+            res.__dict__["status"] = status = STATUSES[final]
+            res.__dict__["message"] = alloc._judged_message(status, msg, res.residual,
+                                                            res.lower, res.upper, hb)
+        return res

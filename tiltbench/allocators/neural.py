@@ -418,16 +418,17 @@ def row_kernel(model: Any) -> Any:
             inside, k, infeasible = fused(target, u0, x, fl, il, lo, hi, f0, wv, wd,
                                           ud if has_ud else u0, g, health, u, steps, rtol,
                                           pull)
-            if not inside:
+            if not inside:  # detail: the fallback's status code, -1 without one
                 if has_fb:
-                    u, _, _ = _wls_row(jac, target, f0, lo, hi, u0, health, x, state, init, fb)
-                    return u, 1, _OUT_OF_RANGE
+                    u, _, st, _ = _wls_row(jac, target, f0, lo, hi, u0, health, x, state,
+                                           init, fb)
+                    return u, 1, _OUT_OF_RANGE, st
                 for j in range(u.shape[0]):
                     u[j] = min(max(u[j], lo[j]), hi[j])
-                return u, 1, _OUT_OF_RANGE
+                return u, 1, _OUT_OF_RANGE, -1
             if steps == 0:
-                return u, 1, _APPROXIMATE
-            return u, 1 + k, _INFEASIBLE if infeasible else _APPROXIMATE
+                return u, 1, _APPROXIMATE, 0
+            return u, 1 + k, _INFEASIBLE if infeasible else _APPROXIMATE, k
 
         _ROWS[key] = row
     return _ROWS[key]
@@ -464,6 +465,7 @@ class NeuralAllocator(Allocator):
     """
 
     name: ClassVar[str] = "neural"
+    WARM_START: ClassVar[bool] = True
     NONLINEAR: ClassVar[bool] = True
     HINT: ClassVar[str] = ": no shipped model; pass model= or run `tiltbench distill`"
     OPTIONS: ClassVar[dict[str, Any]] = {"model": None, "project": 6, "rtol": 0.01, "pull": None,
@@ -532,6 +534,25 @@ class NeuralAllocator(Allocator):
             rt._fl, rt._il, w.W_v, w.wus, ud, w.u_d is not None, w.scale,
             int(self.options["project"]), float(self.options["rtol"]), bool(self._pull),
             fb is not None, fb_params)
+
+    def row_message(self, status: str, iterations: int, detail: int) -> str:
+        if status == "out_of_range":
+            if detail < 0:
+                return "input outside the training ranges"
+            return (f"input outside the training ranges; {self._fallback.name}: "
+                    f"{STATUSES[detail]}")
+        if not self.options["project"]:
+            return "network answer (the result's residual says how close)"
+        msg = ("bounds prevent meeting the demand" if status == "infeasible_demand"
+               else "near the eq. 9 optimum, not solved to it")
+        return f"network + {detail} projection step(s): {msg}"
+
+    def _warm_state(self) -> np.ndarray | None:
+        return None if self._fallback is None else self._fallback._warm_state()
+
+    def _keep_warm_state(self, state: np.ndarray) -> None:
+        if self._fallback is not None:
+            self._fallback._keep_warm_state(state)
 
     def _solve(self, p: Problem) -> tuple[np.ndarray, int, str, str]:
         if self.options["record"]:

@@ -7,6 +7,7 @@ and the INDI target ``v_n = v − ẏ0 + f(x0, u0)`` (seed 001 eqs. 6–9). Allo
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -206,9 +207,10 @@ def _control_step(dt: Any) -> float:
     if isinstance(dt, (bool, np.bool_)) or not isinstance(dt, (int, float, np.integer,
                                                              np.floating)):
         raise ValueError(f"dt: must be a positive finite control step in seconds, got {dt!r}")
-    if not (np.isfinite(dt) and dt > 0):
+    step = float(dt)
+    if not (math.isfinite(step) and step > 0):
         raise ValueError(f"dt: must be a positive finite control step in seconds, got {dt!r}")
-    return float(dt)
+    return step
 
 
 def _one(name: str, value: Any, n: int, default: np.ndarray) -> np.ndarray:

@@ -83,3 +83,47 @@ class AllocationResult:
     def __repr__(self) -> str:
         return (f"AllocationResult(status={self.status!r}, iterations={self.iterations!r}, "
                 f"residual_norm={np.round(self.residual_norm, 6)!r})")
+
+
+_LAYOUT: dict[tuple[int, int], dict[str, tuple[int, int]]] = {}
+
+
+def _layout(n_u: int, n_v: int) -> dict[str, tuple[int, int]]:
+    """Where each array field sits in a :class:`PackedResult`'s buffer."""
+    key = (n_u, n_v)
+    if key not in _LAYOUT:
+        a, b = 2 * n_u, 2 * n_u + 3 * n_v
+        _LAYOUT[key] = {"u": (0, n_u), "u_request": (n_u, a), "achieved": (a, a + n_v),
+                        "demand": (a + n_v, a + 2 * n_v), "residual": (a + 2 * n_v, b),
+                        "lower": (b, b + n_u), "upper": (b + n_u, b + 2 * n_u)}
+    return _LAYOUT[key]
+
+
+class PackedResult(AllocationResult):
+    """An unbatched :class:`AllocationResult` whose arrays are views of one buffer.
+
+    The compiled single call writes ``[u, u_request, achieved, demand, residual, lower,
+    upper]`` into one float64 buffer; each field is sliced from it the first time it is
+    read (and kept), so a loop that reads ``u`` and ``status`` pays for two views, not
+    seven. Everything else is the dataclass's; only its instance ``__dict__`` holds just the
+    fields read so far, so copy one with :func:`dataclasses.replace` or
+    :func:`dataclasses.asdict`, not ``vars()``.
+    """
+
+    @classmethod
+    def of(cls, buf: np.ndarray, saturated: np.ndarray, n_u: int, n_v: int, iterations: int,
+           status: str, message: str, solve_time: float) -> PackedResult:
+        """A result over ``buf`` ``(5 n_u + 3 n_v,)``."""
+        obj = object.__new__(cls)
+        obj.__dict__.update(saturated=saturated, iterations=iterations, status=status,
+                            message=message, solve_time=solve_time, _buf=buf,
+                            _layout=_layout(n_u, n_v))
+        return obj
+
+    def __getattr__(self, name: str) -> Any:
+        d = self.__dict__
+        span = d.get("_layout", {}).get(name) if name != "_layout" else None
+        if span is None:
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+        view = d[name] = d["_buf"][span[0]:span[1]]
+        return view

@@ -112,7 +112,7 @@ _OPTIMAL, _SATURATED = STATUSES.index("optimal"), STATUSES.index("saturated")
 
 @numba.njit(cache=True)
 def _static_row(jac, target, f0, lo, hi, u0, health, x, state, init, params):  # pragma: no cover
-    """The static mixer of one row (``BatchAllocator``): ``(u, 1, code)``.
+    """The static mixer of one row: ``(u, 1, code, actuators out of bounds)``.
 
     ``params``: ``(offset, pinv)``; ``u = offset + P⁺ target`` (eq. 39), fixed actuators at
     ``u0``, status ``saturated`` when ``u`` leaves the bounds (as ``_unconstrained_result``).
@@ -120,15 +120,15 @@ def _static_row(jac, target, f0, lo, hi, u0, health, x, state, init, params):  #
     offset, pinv = params
     n_u, n_v = pinv.shape
     u = np.empty(n_u)
-    out = False
+    out = 0
     for j in range(n_u):
         s = 0.0
         for i in range(n_v):
             s += pinv[j, i] * target[i]
         u[j] = offset[j] + s if hi[j] > lo[j] else u0[j]
         if u[j] < lo[j] - 1e-12 or u[j] > hi[j] + 1e-12:
-            out = True
-    return u, 1, _SATURATED if out else _OPTIMAL
+            out += 1
+    return u, 1, _SATURATED if out else _OPTIMAL, out
 
 
 @register
@@ -164,10 +164,15 @@ class SVDAllocator(WeightedAllocator):
                                         strict=True))
 
     def row_solver(self) -> tuple[Any, tuple[Any, ...]] | None:
-        if self.mode != "static":
+        if self.mode != "static" or type(self) is not SVDAllocator:
             return None
         return _static_row, (np.ascontiguousarray(self.design["offset"], dtype=float),
                              np.ascontiguousarray(self.design["pinv"], dtype=float))
+
+    def row_message(self, status: str, iterations: int, detail: int) -> str:
+        if status == "saturated":  # the words of _unconstrained_result
+            return f"{detail} actuator(s) left the bounds; clipped"
+        return "inside the bounds"
 
     def _solve(self, p: Problem) -> tuple[np.ndarray, int, str, str]:
         if self.mode == "static":

@@ -265,11 +265,13 @@ def _wls_increment(jac, g, health, target, f0, lo, hi, u0, ud, wv, wu, gamma, ws
 
 _OPTIMAL, _INFEASIBLE, _MAX_ITERATIONS = (STATUSES.index(s) for s in (
     "optimal", "infeasible_demand", "max_iterations"))
+_MESSAGES = {"max_iterations": "active set not converged in {} iterations",
+             "infeasible_demand": "bounds prevent meeting the demand", "optimal": "converged"}
 
 
 @numba.njit(cache=True)
 def _wls_row(jac, target, f0, lo, hi, u0, health, x, ws, init, params):  # pragma: no cover
-    """:meth:`WLSAllocator._solve` of one row (``BatchAllocator``): ``(u, iterations, code)``.
+    """:meth:`WLSAllocator._solve` of one row: ``(u, iterations, code, 0)``.
 
     ``params``: ``(scale, u_d, has_u_d, W_v, W_u, gamma, max_iter)``; ``ws`` the row's
     working set, zeroed when ``init``.
@@ -281,13 +283,13 @@ def _wls_row(jac, target, f0, lo, hi, u0, health, x, ws, init, params):  # pragm
     u, it, st, r_b, r_f = _wls_increment(jac, g, health, target, f0, lo, hi, u0, desired, wv,
                                          wu, gamma, ws, init, max_iter)
     if st == MAX_ITERATIONS:
-        return u, it, _MAX_ITERATIONS
+        return u, it, _MAX_ITERATIONS, 0
     s = 0.0
     for i in range(target.shape[0]):
         s += (wv[i] * (target[i] - f0[i])) ** 2
     if r_b > r_f + 1e-6 * (1.0 + np.sqrt(s)):
-        return u, it, _INFEASIBLE
-    return u, it, _OPTIMAL
+        return u, it, _INFEASIBLE, 0
+    return u, it, _OPTIMAL, 0
 
 
 @register
@@ -304,6 +306,7 @@ class WLSAllocator(WeightedAllocator):
     """
 
     name: ClassVar[str] = "wls"
+    WARM_START: ClassVar[bool] = True
     OPTIONS: ClassVar[dict[str, Any]] = {"gamma": None, "max_iter": 100}
 
     def _setup(self) -> None:
@@ -320,11 +323,21 @@ class WLSAllocator(WeightedAllocator):
         return p.lower, p.upper
 
     def row_solver(self) -> tuple[Any, tuple[Any, ...]] | None:
-        if type(self)._bounds is not WLSAllocator._bounds:  # wls_local narrows the bounds
+        if type(self) is not WLSAllocator:  # wls_local's bounds, qp's solver are their own
             return None
         ud = np.zeros(self.vehicle.n_u) if self.u_d is None else self.u_d
         return _wls_row, (self.scale, ud, self.u_d is not None, self.W_v, self.W_u,
                           float(self.gamma), int(self.max_iter))
+
+    def row_message(self, status: str, iterations: int, detail: int) -> str:
+        return _MESSAGES[status].format(iterations)
+
+    def _warm_state(self) -> np.ndarray | None:
+        ws = self._ws
+        return None if ws is None or ws.shape != (self.vehicle.n_u,) else ws
+
+    def _keep_warm_state(self, state: np.ndarray) -> None:
+        self._ws = state
 
     def _solve(self, p: Problem) -> tuple[np.ndarray, int, str, str]:
         jac = self._jacobian(p)
@@ -339,10 +352,12 @@ class WLSAllocator(WeightedAllocator):
         self._ws = ws
         dv = p.target - p.f0
         if st == MAX_ITERATIONS:
-            return u, int(it), "max_iterations", f"active set not converged in {it} iterations"
-        if r_b > r_f + 1e-6 * (1.0 + float(np.linalg.norm(self.W_v * dv))):
-            return u, int(it), "infeasible_demand", "bounds prevent meeting the demand"
-        return u, int(it), "optimal", "converged"
+            status = "max_iterations"
+        elif r_b > r_f + 1e-6 * (1.0 + float(np.linalg.norm(self.W_v * dv))):
+            status = "infeasible_demand"
+        else:
+            status = "optimal"
+        return u, int(it), status, self.row_message(status, int(it), 0)
 
 
 @register
