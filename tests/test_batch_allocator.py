@@ -101,7 +101,7 @@ def test_a_network_input_outside_its_ranges_falls_back_to_wls_in_both_paths():
 
 
 @pytest.mark.parametrize(("name", "alg"), [("quadplane", "sqp"), ("quadplane", "wls_local"),
-                                           ("pvtol", "piu")])
+                                           ("quadplane", "qp"), ("tiltrotor", "mixer")])
 def test_allocators_without_a_row_solve_are_called_one_by_one(name, alg):
     batch, _ = _fly_both(name, alg, steps=6, n=3)
     assert not batch.compiled

@@ -8,6 +8,7 @@ import numpy as np
 
 from tiltbench.allocators.base import Allocator, register
 from tiltbench.allocators.problem import Problem
+from tiltbench.allocators.rows import affine_row
 from tiltbench.vehicles.base import Vehicle
 from tiltbench.vehicles.profile import get_profile
 
@@ -38,6 +39,17 @@ class MixerAllocator(Allocator):
         self.K: np.ndarray | None = None
         if alloc.linear_mixer is not None:
             self.K, self.offset = alloc.linear_mixer(self.vehicle)
+
+    def row_solver(self) -> tuple[Any, tuple[Any, ...]] | None:
+        if self.K is None or type(self) is not MixerAllocator:  # scheduled pairs: Python
+            return None
+        return affine_row, (np.ascontiguousarray(self.offset, dtype=float),
+                            np.ascontiguousarray(self.K, dtype=float))
+
+    def row_message(self, status: str, iterations: int, detail: int) -> str:
+        if status == "saturated":  # the words of _unconstrained_result
+            return f"{detail} actuator(s) left the bounds; clipped"
+        return "mixed"
 
     def _solve(self, p: Problem) -> tuple[np.ndarray, int, str, str]:
         if self.K is not None:

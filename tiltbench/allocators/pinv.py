@@ -15,6 +15,7 @@ import numpy as np
 from tiltbench.allocators.base import WeightedAllocator, register
 from tiltbench.allocators.linalg import cholesky_solve, modified_cholesky
 from tiltbench.allocators.problem import Problem
+from tiltbench.allocators.rows import OPTIMAL, SATURATED, _outside
 
 
 @numba.njit(cache=True)
@@ -64,6 +65,40 @@ def min_norm_core(B: np.ndarray, dv: np.ndarray, w: np.ndarray, du_d: np.ndarray
         out[j] = du_d[j] + s / w[j]
 
 
+@numba.njit(cache=True)
+def min_norm_row(jac, target, f0, lo, hi, u0, health, x, state, init,
+                 params):  # pragma: no cover
+    """The weighted minimum-norm change meeting the linearised demand (``piu``, ``wpi``).
+
+    ``params``: ``(scale, weights, u_d, has_u_d)``. In the normalised increments of seed 001
+    eq. 25 around ``u0``, failed and fixed actuators removed, then denormalised; bounds
+    only judged (``saturated``), as ``_LinearisedAllocator._min_norm``. Returns ``(u, 1,
+    code, actuators out of bounds)``.
+    """
+    g, w, ud, has_ud = params
+    n_v, n_u = jac.shape
+    bn = np.empty((n_v, n_u))
+    dud = np.empty(n_u)
+    u0n = np.empty(n_u)
+    for j in range(n_u):
+        free = hi[j] > lo[j]
+        hg = health[j] * g[j]
+        for i in range(n_v):
+            bn[i, j] = jac[i, j] * hg if free else 0.0
+        u0n[j] = u0[j] / g[j]
+        dud[j] = ((ud[j] if has_ud else u0[j]) / g[j] - u0n[j]) if free else 0.0
+    dv = np.empty(n_v)
+    for i in range(n_v):
+        dv[i] = target[i] - f0[i]
+    du = np.empty(n_u)
+    min_norm_core(bn, dv, w, dud, du)
+    u = np.empty(n_u)
+    for j in range(n_u):
+        u[j] = (u0n[j] + (du[j] if hi[j] > lo[j] else 0.0)) * g[j]
+    out = _outside(u, lo, hi)
+    return u, 1, SATURATED if out else OPTIMAL, out
+
+
 def solve_piu(B: np.ndarray, dv: np.ndarray, du_d: np.ndarray) -> np.ndarray:
     """Seed 001 eq. 7 for an increment: ``du = du_d + B⁺ (dv − B du_d)``.
 
@@ -101,6 +136,17 @@ class _LinearisedAllocator(WeightedAllocator):
                 p.upper / g - u0n)
 
 
+    def row_message(self, status: str, iterations: int, detail: int) -> str:
+        if status == "saturated":  # the words of _unconstrained_result
+            return f"{detail} actuator(s) left the bounds; clipped"
+        return "exact solution inside the bounds"
+
+    def _row_params(self, w: np.ndarray) -> tuple:
+        ud = np.zeros(self.vehicle.n_u) if self.u_d is None else self.u_d
+        return min_norm_row, (np.ascontiguousarray(self.scale, dtype=float),
+                              np.ascontiguousarray(w, dtype=float), ud, self.u_d is not None)
+
+
 @register
 class PIUAllocator(_LinearisedAllocator):
     """Pseudo-inverse unconstrained (PIU), seed 001 eq. 7.
@@ -111,6 +157,10 @@ class PIUAllocator(_LinearisedAllocator):
     """
 
     name: ClassVar[str] = "piu"
+
+    def row_solver(self) -> tuple | None:
+        return self._row_params(np.ones(self.vehicle.n_u)) if type(self) is PIUAllocator \
+            else None
 
     def _solve(self, p: Problem) -> tuple[np.ndarray, int, str, str]:
         return self._min_norm(p, np.ones(self.vehicle.n_u))
@@ -136,6 +186,9 @@ class WPIAllocator(_LinearisedAllocator):
     """Weighted pseudo-inverse with the actuator weights ``W_u``; bounds applied by clipping."""
 
     name: ClassVar[str] = "wpi"
+
+    def row_solver(self) -> tuple | None:
+        return self._row_params(self.W_u_floored) if type(self) is WPIAllocator else None
 
     def _solve(self, p: Problem) -> tuple[np.ndarray, int, str, str]:
         return self._min_norm(p, self.W_u_floored)

@@ -22,13 +22,12 @@ from __future__ import annotations
 
 from typing import Any, ClassVar
 
-import numba
 import numpy as np
 from scipy import optimize
 
 from tiltbench.allocators.base import WeightedAllocator, register
 from tiltbench.allocators.problem import Problem, as_number
-from tiltbench.allocators.result import STATUSES
+from tiltbench.allocators.rows import affine_row
 from tiltbench.vehicles.base import Vehicle
 from tiltbench.vehicles.profile import get_profile
 
@@ -107,30 +106,6 @@ def _design(vehicle: Vehicle, demand_range: float, grid: int) -> dict[str, Any]:
             "offset": null @ coeff, "cost": float(np.sum(sol.fun**2))}
 
 
-_OPTIMAL, _SATURATED = STATUSES.index("optimal"), STATUSES.index("saturated")
-
-
-@numba.njit(cache=True)
-def _static_row(jac, target, f0, lo, hi, u0, health, x, state, init, params):  # pragma: no cover
-    """The static mixer of one row: ``(u, 1, code, actuators out of bounds)``.
-
-    ``params``: ``(offset, pinv)``; ``u = offset + P⁺ target`` (eq. 39), fixed actuators at
-    ``u0``, status ``saturated`` when ``u`` leaves the bounds (as ``_unconstrained_result``).
-    """
-    offset, pinv = params
-    n_u, n_v = pinv.shape
-    u = np.empty(n_u)
-    out = 0
-    for j in range(n_u):
-        s = 0.0
-        for i in range(n_v):
-            s += pinv[j, i] * target[i]
-        u[j] = offset[j] + s if hi[j] > lo[j] else u0[j]
-        if u[j] < lo[j] - 1e-12 or u[j] > hi[j] + 1e-12:
-            out += 1
-    return u, 1, _SATURATED if out else _OPTIMAL, out
-
-
 @register
 class SVDAllocator(WeightedAllocator):
     """SVD allocation with null-space injection (seed 000 eqs. 28–39).
@@ -166,7 +141,7 @@ class SVDAllocator(WeightedAllocator):
     def row_solver(self) -> tuple[Any, tuple[Any, ...]] | None:
         if self.mode != "static" or type(self) is not SVDAllocator:
             return None
-        return _static_row, (np.ascontiguousarray(self.design["offset"], dtype=float),
+        return affine_row, (np.ascontiguousarray(self.design["offset"], dtype=float),
                              np.ascontiguousarray(self.design["pinv"], dtype=float))
 
     def row_message(self, status: str, iterations: int, detail: int) -> str:
