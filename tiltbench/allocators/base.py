@@ -36,7 +36,7 @@ from tiltbench.allocators.problem import (
     build_problems,
     check_bounds,
 )
-from tiltbench.allocators.result import STATUSES, AllocationResult
+from tiltbench.allocators.result import STATUSES, AllocationResult, judged_message
 from tiltbench.vehicles.base import Vehicle
 from tiltbench.vehicles.compiled import FastModel, fast_model
 from tiltbench.vehicles.profile import get_profile
@@ -486,13 +486,8 @@ class Allocator(ABC):
         ``status`` is ``infeasible_demand`` or ``approximate``.
         """
         worst = float(np.max(np.abs(residual) / self._v_tol))
-        if status == "infeasible_demand":
-            n_fixed = int(np.sum(~(upper > lower) | (health <= 0)))
-            return (f"{message}; the residual is {worst:.3g}x the tolerance and no free "
-                    f"actuator can reduce it ({n_fixed} of {len(lower)} failed or held, the "
-                    f"rest at a bound)")
-        return (f"{message} on the solver's model; the nonlinear residual is {worst:.3g}x the "
-                f"tolerance")
+        n_fixed = int(np.sum(~(upper > lower) | (health <= 0)))
+        return judged_message(status, message, worst, n_fixed, len(lower))
 
     def _guarded_solve(self, p: Problem) -> tuple[np.ndarray, int, str, str, float]:
         """``_solve``, timed; a non-finite or failing answer becomes ``failed`` at ``u0``.

@@ -221,15 +221,18 @@ def one_kernel(model: FastModel, solve: Any) -> Any:
     """Prepare, the allocator's row solve (timed), finish and judge: one call per sample.
 
     ``one(v, x, u0, health, ydot0, u_prev, flags, dt, cb, v_tol, ws, ic, params, nonlinear,
-    out, sat) -> (code, iterations, solver_status, status, detail, seconds)``: ``cb``
+    out, sat) -> (code, iterations, solver_status, status, detail, seconds, worst,
+    n_fixed)``: ``cb``
     ``(5, n_u)`` holds the allocator's lower, upper, rate limits, saturation tolerance and
     held mask (1.0 where held); ``ic`` ``int64 (5,)`` is the clock's scratch and, in
     ``ic[4]``, whether ``ws`` (the warm start, updated in place) starts afresh; ``out``
     ``(5 n_u + 3 n_v,)`` receives ``[u, u_request, achieved, demand, residual, lower,
     upper]`` and ``sat`` ``(n_u,)`` the saturation flags. ``seconds`` is the solve's own
     time (the clock read around ``solve`` alone), ``status`` what
-    :meth:`~tiltbench.allocators.base.Allocator._judge` makes of ``solver_status``. None
-    where compiled code cannot read the clock.
+    :meth:`~tiltbench.allocators.base.Allocator._judge` makes of ``solver_status``, and
+    where the two differ ``worst`` (the largest ``|residual_i| / tol_i``) and ``n_fixed``
+    (failed or held actuators) are what its message states. None where compiled code cannot
+    read the clock.
     """
     clock, clock_id = _CLOCK
     if clock is None:
@@ -248,7 +251,7 @@ def one_kernel(model: FastModel, solve: Any) -> Any:
                                                           flags, cb[0], cb[1], cb[2], dt,
                                                           cb[4] != 0.0)
             if code != 0:
-                return code, 0, 0, 0, 0, 0.0
+                return code, 0, 0, 0, 0, 0.0, 0.0, 0
             clock(clock_id, ic.ctypes.data)
             u, it, st, detail = solve(jac0, target, f0, lo, hi, ub, health, x, ws, ic[4] != 0,
                                       params)
@@ -271,6 +274,13 @@ def one_kernel(model: FastModel, solve: Any) -> Any:
                     final = _INFEASIBLE
                 elif not nonlinear:
                     final = _APPROXIMATE
+            worst, n_fixed = 0.0, 0
+            if final != st:  # what the judged message says
+                for i in range(n_v):
+                    worst = max(worst, abs(residual[i]) / v_tol[i])
+                for j in range(n_u):
+                    if not hi[j] > lo[j] or health[j] <= 0.0:
+                        n_fixed += 1
             for j in range(n_u):
                 out[j] = us[j]
                 out[n_u + j] = u[j]
@@ -281,7 +291,7 @@ def one_kernel(model: FastModel, solve: Any) -> Any:
                 out[2 * n_u + i] = achieved[i]
                 out[2 * n_u + n_v + i] = target[i]
                 out[2 * n_u + 2 * n_v + i] = residual[i]
-            return 0, it, st, final, detail, seconds
+            return 0, it, st, final, detail, seconds, worst, n_fixed
 
         _ONE[key] = one
     return _ONE[key]
@@ -369,7 +379,7 @@ class FusedCall:
             ws = self.ws
         out = np.empty(self.size)
         sat = np.empty(self.n_u, dtype=np.bool_)
-        code, it, st, final, detail, seconds = self.kernel(
+        code, it, st, final, detail, seconds, worst, n_fixed = self.kernel(
             v, xb, ub, hb, yb, pb, flags, step, self.cb, self.v_tol, ws, ic, self.params,
             self.nonlinear, out, sat)
         if code:  # the Python builder names the argument
@@ -379,14 +389,8 @@ class FusedCall:
             raise RuntimeError(f"fast path refused {ERRORS[code]!r}, the builder did not")
         if self.stateful:
             alloc._keep_warm_state(ws)
-        status = STATUSES[st]
-        msg = ("solver returned a non-finite solution" if st == _FAILED
-               else alloc.row_message(status, it, detail))
-        res = _new(PackedResult)
-        res.__dict__.update(saturated=sat, iterations=it, status=status, message=msg,
-                            solve_time=seconds, _buf=out, _layout=self.layout)
-        if final != st:
-            res.__dict__["status"] = status = STATUSES[final]
-            res.__dict__["message"] = alloc._judged_message(status, msg, res.residual,
-                                                            res.lower, res.upper, hb)
+        res = _new(PackedResult)  # the message is worded when read (PackedResult)
+        res.__dict__.update(saturated=sat, iterations=it, status=STATUSES[final],
+                            solve_time=seconds, _buf=out, _layout=self.layout,
+                            _words=(alloc, st, it, detail, final, worst, n_fixed))
         return res

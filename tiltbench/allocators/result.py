@@ -85,6 +85,22 @@ class AllocationResult:
                 f"residual_norm={np.round(self.residual_norm, 6)!r})")
 
 
+def judged_message(status: str, message: str, worst: float, n_fixed: int, n_u: int) -> str:
+    """The message of a status the nonlinear residual changed, after the solver's ``message``.
+
+    ``status``: ``infeasible_demand`` (no free actuator can reduce the residual: ``n_fixed``
+    of ``n_u`` failed or held, the rest at a bound) or ``approximate``; ``worst``: the
+    largest ``|residual_i| / tol_i``.
+    """
+    if status == "infeasible_demand":
+        return (f"{message}; the residual is {worst:.3g}x the tolerance and no free actuator "
+                f"can reduce it ({n_fixed} of {n_u} failed or held, the rest at a bound)")
+    return (f"{message} on the solver's model; the nonlinear residual is {worst:.3g}x the "
+            f"tolerance")
+
+
+_FIELDS = ("u", "achieved", "demand", "residual", "saturated", "iterations", "status",
+           "message", "solve_time", "lower", "upper", "u_request")
 _LAYOUT: dict[tuple[int, int], dict[str, tuple[int, int]]] = {}
 
 
@@ -105,7 +121,8 @@ class PackedResult(AllocationResult):
     The compiled single call writes ``[u, u_request, achieved, demand, residual, lower,
     upper]`` into one float64 buffer; each field is sliced from it the first time it is
     read (and kept), so a loop that reads ``u`` and ``status`` pays for two views, not
-    seven. Everything else is the dataclass's; only its instance ``__dict__`` holds just the
+    seven; the message is worded when read. Everything else is the dataclass's; only its
+    instance ``__dict__`` holds just the
     fields read so far, so copy one with :func:`dataclasses.replace` or
     :func:`dataclasses.asdict`, not ``vars()``.
     """
@@ -122,8 +139,21 @@ class PackedResult(AllocationResult):
 
     def __getattr__(self, name: str) -> Any:
         d = self.__dict__
+        if name == "message" and "_words" in d:
+            alloc, st, it, detail, final, worst, n_fixed = d["_words"]
+            status = STATUSES[st]
+            msg = ("solver returned a non-finite solution" if status == "failed"
+                   else alloc.row_message(status, it, detail))
+            if final != st:
+                msg = judged_message(STATUSES[final], msg, worst, n_fixed, len(d["saturated"]))
+            d["message"] = msg
+            return msg
         span = d.get("_layout", {}).get(name) if name != "_layout" else None
         if span is None:
             raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
         view = d[name] = d["_buf"][span[0]:span[1]]
         return view
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Every field, read (a pickle holds neither the buffer nor the allocator)."""
+        return {f: getattr(self, f) for f in _FIELDS}
