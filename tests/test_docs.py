@@ -357,3 +357,29 @@ def test_readme_quadplane_action_space_table_is_its_summary():
     assert [r[0] for r in rows] == ["actuator", "pseudo:wls", "pseudo:neural"]
     for row in rows:
         assert "| " + " | ".join(row) + " |" in results, row
+
+
+def test_readme_overhead_table_is_its_results_file():
+    """The allocate()-overhead table is docs/measurements/overhead.json, row by row."""
+    import json
+
+    doc = json.loads((ROOT / "docs" / "measurements" / "overhead.json").read_text())
+    fused = [r for r in doc["rows"] if r["fused"]]
+    table = _table("| vehicle | allocator | `allocate()` [µs] | solve [µs] | overhead [µs]")
+    assert len(table) == len(fused) > 0
+    for cells, r in zip(table, fused, strict=True):
+        assert cells[:2] == [r["vehicle"], f"`{r['allocator']}`"]
+        want = (r["allocate_us"], r["solve_us"], r["overhead_us"],
+                r["python_path"]["overhead_us"])
+        assert [float(c) for c in cells[2:]] == [round(w, 1) for w in want], cells
+    others = [r["overhead_us"] for r in doc["rows"] if not r["fused"]]
+    text = (ROOT / "README.md").read_text()
+    assert f"{min(others):.1f}–{max(others):.1f} µs of overhead" in text
+
+    def span(rows: list[dict]) -> str:
+        values = [r["overhead_us"] for r in rows]
+        return f"{min(values):.1f}–{max(values):.1f} µs"
+
+    assert f"costs {span(fused)} around the solver" in text
+    for name in ("wls", "neural"):
+        assert f"{span([r for r in fused if r['allocator'] == name])} for `{name}`" in text
