@@ -147,3 +147,29 @@ def test_local_minimum_study_at_the_seeds_criterion():
     tests with 300 starts)."""
     study = local_minimum_study(n_tests=300, n_starts=30, seed=7)
     assert study.fraction_within(0.10) >= 0.99
+
+
+def test_symmetric_eig_matches_lapack_and_reconstructs():
+    """The SQP's own eigen-decomposition against numpy's LAPACK one, indefinite and degenerate
+    matrices included."""
+    from tiltbench.allocators.linalg import symmetric_eig
+
+    rng = np.random.default_rng(0)
+    for n in (1, 2, 3, 6, 12, 20):
+        w, q, e = np.empty(n), np.empty((n, n)), np.empty(n)
+        for kind in range(4):
+            a = rng.normal(size=(n, n))
+            a = a + a.T
+            if kind == 1:  # repeated eigenvalues
+                basis, _ = np.linalg.qr(rng.normal(size=(n, n)))
+                a = basis @ np.diag(np.round(rng.normal(size=n), 1)) @ basis.T
+            elif kind == 2:  # widely spread scales
+                a = np.diag(rng.normal(size=n)) * 1e6 + 1e-3 * a
+            elif kind == 3:
+                a *= 1e-8
+            assert symmetric_eig(a, w, q, e)
+            scale = np.abs(np.linalg.eigvalsh(a)).max()
+            np.testing.assert_allclose(np.sort(w), np.linalg.eigvalsh(a), rtol=0,
+                                       atol=1e-13 * scale)
+            np.testing.assert_allclose(q @ np.diag(w) @ q.T, a, rtol=0, atol=1e-13 * scale)
+            np.testing.assert_allclose(q.T @ q, np.eye(n), rtol=0, atol=1e-13)

@@ -36,7 +36,7 @@ import numpy as np
 
 from tiltbench.allocators.activeset import active_set_lsq, initial_working_set
 from tiltbench.allocators.base import WeightedAllocator, register
-from tiltbench.allocators.linalg import modified_cholesky
+from tiltbench.allocators.linalg import modified_cholesky, symmetric_eig
 from tiltbench.allocators.problem import Problem, as_number, build_problems
 from tiltbench.allocators.projection import actuator_term, make_residual_merit
 from tiltbench.vehicles.compiled import FastModel, numba_functions
@@ -74,6 +74,9 @@ def _make_kernel(evaluate: Any, hessian: Any) -> Any:
         hi_d = np.empty(n_u)
         step = np.zeros(n_u)
         trial = np.empty(n_u)
+        evals = np.empty(n_u)
+        evecs = np.empty((n_u, n_u))
+        escratch = np.empty(n_u)
         cost = cost_at(x, un, u0, g, h, target, wv, wus, udn, v, jt, ubuf)
         if not np.isfinite(cost):
             return 0, FAILED, cost
@@ -110,7 +113,10 @@ def _make_kernel(evaluate: Any, hessian: Any) -> Any:
                     # manifold and crawl; replacing each eigenvalue by its magnitude keeps every
                     # direction's scale (measured: matches IPOPT's local minimum in as many
                     # iterations; pivot-wise modification stalled at the iteration cap).
-                    evals, evecs = np.linalg.eigh(hes)
+                    if not symmetric_eig(hes, evals, evecs, escratch):
+                        ev, vv = np.linalg.eigh(hes)  # LAPACK, should QL not converge
+                        evals[:] = ev
+                        evecs[:, :] = vv
                     for k in range(n_u):
                         evals[k] = max(abs(evals[k]), floor)
                     for j in range(n_u):
