@@ -383,3 +383,13 @@ def test_readme_overhead_table_is_its_results_file():
     assert f"costs {span(fused)} around the solver" in text
     for name in ("wls", "neural"):
         assert f"{span([r for r in fused if r['allocator'] == name])} for `{name}`" in text
+
+
+def test_readme_solver_table_is_its_results_file():
+    """The Allocator-speed table is the newest run in docs/measurements/bench_allocators.md."""
+    results = (ROOT / "docs" / "measurements" / "bench_allocators.md").read_text()
+    newest = results.split("\n## ")[1]
+    rows = _table("| solver | median [µs] | p99 [µs] |")
+    assert len(rows) >= 8
+    for cells in rows:
+        assert "| " + " | ".join(cells) + " |" in newest, cells
