@@ -442,7 +442,7 @@ class NeuralAllocator(Allocator):
     :mod:`tiltbench.allocators.projection`, in the teacher's weights, that remove the demand it
     misses. eq. 9 cost over the teacher's, median / p95 (``benchmarks/bench_neural.py``, 5000
     held-out draws): quad-plane network alone 164 / 1580, with the default projection
-    1.04 / 1.73; PVTOL 1.00 / 1.01; tiltrotor 1.00 / 1.03. On 1000 quad-plane draws a cap of 2
+    1.04 / 1.72; PVTOL 1.00 / 1.01; tiltrotor 1.00 / 1.03. On 1000 quad-plane draws a cap of 2
     steps gave 1.07 / 34, 4 steps 1.04 / 3.9, 6 steps 1.04 / 1.5, 10 steps 1.04 / 1.2 (most
     stop earlier: 3.6 steps on average at the cap of 6).
 
