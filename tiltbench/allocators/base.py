@@ -16,13 +16,13 @@ from typing import Any, ClassVar
 import numpy as np
 
 from tiltbench.allocators.fastcall import (
-    ERRORS,
     FusedCall,
     _met,
     _reducible,
     finish_kernel,
     one_kernel,
     prepare_kernel,
+    refused,
 )
 from tiltbench.allocators.problem import (
     _ONES,
@@ -56,6 +56,15 @@ def _plain(a: Any, n: int) -> bool:
 RESIDUAL_TOL = 1e-3
 """A demand counts as met when every ``|residual_i|`` is at most this fraction of channel
 ``i``'s authority (``Σ_j |∂f_i/∂u_j|`` · half-travel_j at the trim)."""
+
+
+def unconstrained_message(status: str, n_out: int, inside: str) -> str:
+    """The message of a method that ignores the bounds while solving.
+
+    ``saturated``: ``n_out`` actuators left the bounds and were clipped; else ``inside``,
+    the method's own words for an answer inside them.
+    """
+    return f"{n_out} actuator(s) left the bounds; clipped" if status == "saturated" else inside
 
 
 _WARM: set[tuple[Any, ...]] = set()
@@ -247,15 +256,13 @@ class Allocator(ABC):
         """The compiled solve of one row for :class:`~tiltbench.allocators.batch.BatchAllocator`.
 
         ``(solve, params)``: ``solve(jac0, target, f0, lower, upper, u0, health, x, state,
-        init, params) -> (u, iterations, status_code)`` is a numba function that does what
-        :meth:`_solve` does for one :class:`Problem` (its fields given as arrays; ``state`` an
-        ``int64 (n_u,)`` warm start kept per instance, ``init`` True after a reset; status
-        codes index :data:`~tiltbench.allocators.result.STATUSES`), and ``params`` the
-        allocator's configuration as a tuple. None (the default): the batch calls
-        :meth:`allocate` per row.
-
-        ``solve`` returns ``(u, iterations, status_code, detail)``; ``detail`` is an integer
-        :meth:`row_message` turns into the message :meth:`_solve` would give. A single call
+        init, params) -> (u, iterations, status_code, detail)`` is a numba function that does
+        what :meth:`_solve` does for one :class:`Problem` (its fields given as arrays;
+        ``state`` an ``int64 (n_u,)`` warm start kept per instance, ``init`` True after a
+        reset; status codes index :data:`~tiltbench.allocators.result.STATUSES`; ``detail``
+        an integer :meth:`row_message` turns into the message :meth:`_solve` would give), and
+        ``params`` the allocator's configuration as a tuple. None (the default): the batch
+        calls :meth:`allocate` per row. A single call
         with plain float64 inputs runs the same row solve inside one compiled call
         (:func:`~tiltbench.allocators.fastcall.one_kernel`), its warm start in
         :meth:`_warm_state`.
@@ -296,11 +303,9 @@ class Allocator(ABC):
         ``saturated`` when ``u`` leaves the bounds (:meth:`allocate` then clips it and flags
         the clipped actuators), else ``optimal``.
         """
-        out = (u < p.lower - 1e-12) | (u > p.upper + 1e-12)
-        if np.any(out):
-            return u, iterations, "saturated", f"{int(out.sum())} actuator(s) left the bounds; " \
-                                               f"clipped"
-        return u, iterations, "optimal", inside
+        out = int(np.sum((u < p.lower - 1e-12) | (u > p.upper + 1e-12)))
+        status = "saturated" if out else "optimal"
+        return u, iterations, status, unconstrained_message(status, out, inside)
 
     def allocate(self, v: Any, u0: Any = None, x: Any = None, dt: float | None = None,
                  health: Any = None, *, ydot0: Any = None, lower: Any = None,
@@ -450,10 +455,8 @@ class Allocator(ABC):
         code, ub_c, f0, jac0, target, lo, hi = prepare(
             v, xb, ub, hb, v if ydot0 is None else ydot0, ub if u_prev is None else u_prev,
             flags, self.lower, self.upper, self._rate, step, self.held)
-        if code:  # the Python builder names the argument
-            build_problem(veh, v, u0, x, dt, health, ydot0, self.lower, self.upper,
-                          self.held, self._trim, self._rate, self.model, u_prev)
-            raise RuntimeError(f"fast path refused {ERRORS[code]!r}, the builder did not")
+        if code:
+            refused(self, code, v, u0, x, dt, health, ydot0, u_prev)
         return Problem.make(v=v, target=target, x=xb, u0=ub_c, f0=f0, lower=lo, upper=hi,
                             health=hb, dt=None if dt is None else step, jac0=jac0)
 

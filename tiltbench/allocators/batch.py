@@ -2,8 +2,9 @@
 
 A vector environment (or any batch of aircraft) keeps one allocator per instance, because
 some allocators warm-start from their previous call (``wls`` keeps the active set).
-Calling each in turn costs the Python around every solver (about 13 µs per call, see
-:mod:`tiltbench.allocators.fastcall`) once per instance and step; :class:`BatchAllocator`
+Calling each in turn costs the Python around every solver once per instance and step
+(4–7 µs per call through the fused single call, about 13 µs on the Python path;
+``benchmarks/bench_overhead.py``); :class:`BatchAllocator`
 instead solves the rows of a batch in one numba loop built from the same compiled pieces as
 a single call:
 
@@ -28,14 +29,10 @@ import numba
 import numpy as np
 
 from tiltbench.allocators.base import Allocator
-from tiltbench.allocators.fastcall import ERRORS, _reducible, finish_kernel, prepare_kernel
-from tiltbench.allocators.problem import _control_step, build_problem
+from tiltbench.allocators.fastcall import prepare_kernel, refused, settle_kernel
+from tiltbench.allocators.problem import _control_step
 from tiltbench.allocators.result import STATUSES, AllocationResult
-from tiltbench.vehicles.compiled import FastModel, numba_functions
-
-OPTIMAL, INFEASIBLE, APPROXIMATE, FAILED = (STATUSES.index(s) for s in (
-    "optimal", "infeasible_demand", "approximate", "failed"))
-"""The status codes the batch judges (a row solve's codes are indices into :data:`STATUSES`)."""
+from tiltbench.vehicles.compiled import FastModel
 
 MESSAGES = {
     "optimal": "converged", "saturated": "left the bounds; clipped",
@@ -62,17 +59,12 @@ def rows_kernel(model: FastModel, solve: Any) -> Any:
     """
     key = (model.function_pointer or id(model), solve)
     if key not in _KERNELS:
-        prepare, finish = prepare_kernel(model), finish_kernel(model)
-        evaluate = numba_functions(model)[0]
+        prepare, settle = prepare_kernel(model), settle_kernel(model)
 
         @numba.njit
         def run(rows, v, x, u0, health, ydot0, u_prev, flags, lower, upper, rate, dt, held,
                 tol, v_tol, state, init, params, nonlinear, out_u, out_req, out_ach, out_dem,
                 out_res, out_sat, out_lo, out_hi, out_it, out_st):  # pragma: no cover
-            n_v, n_u = v.shape[1], u0.shape[1]
-            fb = np.empty(n_v)
-            jt = np.empty((n_u, n_v))
-            jac = np.empty((n_v, n_u))
             for k in range(rows.shape[0]):
                 i = rows[k]
                 code, ub, f0, jac0, target, lo, hi = prepare(
@@ -83,22 +75,9 @@ def rows_kernel(model: FastModel, solve: Any) -> Any:
                 u, it, st, _ = solve(jac0, target, f0, lo, hi, ub, health[k], x[k], state[i],
                                      init[i], params)
                 init[i] = False
-                for j in range(n_u):
-                    if not np.isfinite(u[j]):
-                        u = ub.copy()
-                        st = FAILED
-                        break
-                us, delivered, sat, achieved, residual, met = finish(
-                    u, lo, hi, ub, health[k], tol, x[k], target, v_tol)
-                if st == OPTIMAL and not met:  # Allocator._judge
-                    evaluate(x[k], delivered, fb, jt)
-                    for a in range(n_v):
-                        for b in range(n_u):
-                            jac[a, b] = jt[b, a]
-                    if _reducible(jac, residual, v_tol, us, lo, hi, health[k], tol) == 0:
-                        st = INFEASIBLE
-                    elif not nonlinear:
-                        st = APPROXIMATE
+                u, _, us, sat, achieved, residual, st = settle(u, st, ub, lo, hi, health[k],
+                                                               tol, x[k], target, v_tol,
+                                                               nonlinear)
                 out_u[k] = us
                 out_req[k] = u
                 out_ach[k] = achieved
@@ -232,13 +211,10 @@ class BatchAllocator:
         elapsed = time.perf_counter() - t0
         if code:  # the Python builder names the argument
             j = int(bad)
-            build_problem(veh, arrays[0][j], arrays[2][j], arrays[1][j], dt,
-                          None if health is None else arrays[3][j],
-                          None if ydot0 is None else arrays[4][j], first.lower, first.upper,
-                          first.held, first._trim, first._rate, first.model,
-                          None if u_prev is None else arrays[5][j])
-            raise RuntimeError(f"compiled batch refused {ERRORS[code]!r} in row {j}, the "
-                               f"builder did not")
+            refused(first, code, arrays[0][j], arrays[2][j], arrays[1][j], dt,
+                    None if health is None else arrays[3][j],
+                    None if ydot0 is None else arrays[4][j],
+                    None if u_prev is None else arrays[5][j])
         return AllocationResult.make(u=out[0], achieved=out[2], demand=out[3],
                                      residual=out[4], saturated=sat, iterations=it,
                                      status=_STATUS[st], message=_MESSAGE[st],

@@ -38,6 +38,7 @@ from tiltbench.vehicles.compiled import FastModel, numba_functions
 ERRORS = ("", "v", "x", "u0", "health", "health", "ydot0", "u_prev")
 """Argument named by each error code of the prepare kernel (0: none)."""
 
+
 @numba.njit(cache=True)
 def _met(residual, tol):  # pragma: no cover
     """Whether ``|residual_i| <= tol_i`` for every channel (a NaN is not met)."""
@@ -217,6 +218,60 @@ _OPTIMAL, _INFEASIBLE, _APPROXIMATE, _FAILED = (STATUSES.index(s) for s in (
     "optimal", "infeasible_demand", "approximate", "failed"))
 
 
+_SETTLE: dict[Any, Any] = {}
+
+
+def settle_kernel(model: FastModel) -> Any:
+    """What follows a row solve, shared by the fused single call and the compiled batch.
+
+    ``settle(u, st, ub, lo, hi, health, tol, x, target, v_tol, nonlinear) -> (u, st, us,
+    sat, achieved, residual, final)``: a non-finite answer becomes ``failed`` at ``ub``
+    (``Allocator._guarded_solve``), then :func:`finish_kernel`, then the status the
+    nonlinear residual supports (``Allocator._judge``): ``final``.
+    """
+    key = _key(model)
+    if key not in _SETTLE:
+        finish = finish_kernel(model)
+        evaluate = numba_functions(model)[0]
+
+        @numba.njit
+        def settle(u, st, ub, lo, hi, health, tol, x, target, v_tol,
+                   nonlinear):  # pragma: no cover
+            n_v, n_u = target.shape[0], ub.shape[0]
+            for j in range(n_u):
+                if not np.isfinite(u[j]):
+                    u = ub.copy()
+                    st = _FAILED
+                    break
+            us, delivered, sat, achieved, residual, met = finish(u, lo, hi, ub, health, tol, x,
+                                                                 target, v_tol)
+            final = st
+            if st == _OPTIMAL and not met:
+                fb = np.empty(n_v)
+                jt = np.empty((n_u, n_v))
+                evaluate(x, delivered, fb, jt)
+                if _reducible(jt.T.copy(), residual, v_tol, us, lo, hi, health, tol) == 0:
+                    final = _INFEASIBLE
+                elif not nonlinear:
+                    final = _APPROXIMATE
+            return u, st, us, sat, achieved, residual, final
+
+        _SETTLE[key] = settle
+    return _SETTLE[key]
+
+
+def refused(alloc: Any, code: int, v: Any, u0: Any, x: Any, dt: Any, health: Any,
+            ydot0: Any, u_prev: Any) -> None:
+    """A compiled path refused an input (error ``code``): raise the Python builder's error.
+
+    :func:`~tiltbench.allocators.problem.build_problem` raises the ``ValueError`` naming the
+    argument; should it accept what the kernel refused, that is a bug (RuntimeError).
+    """
+    build_problem(alloc.vehicle, v, u0, x, dt, health, ydot0, alloc.lower, alloc.upper,
+                  alloc.held, alloc._trim, alloc._rate, alloc.model, u_prev)
+    raise RuntimeError(f"fast path refused {ERRORS[code]!r}, the builder did not")
+
+
 def one_kernel(model: FastModel, solve: Any) -> Any:
     """Prepare, the allocator's row solve (timed), finish and judge: one call per sample.
 
@@ -239,8 +294,7 @@ def one_kernel(model: FastModel, solve: Any) -> Any:
         return None
     key = (_key(model), solve)
     if key not in _ONE:
-        prepare, finish = prepare_kernel(model), finish_kernel(model)
-        evaluate = numba_functions(model)[0]
+        prepare, settle = prepare_kernel(model), settle_kernel(model)
 
         @numba.njit
         def one(v, x, u0, health, ydot0, u_prev, flags, dt, cb, v_tol, ws, ic, params,
@@ -258,22 +312,8 @@ def one_kernel(model: FastModel, solve: Any) -> Any:
             clock(clock_id, ic[2:].ctypes.data)
             seconds = (ic[2] - ic[0]) + 1e-9 * (ic[3] - ic[1])
             ic[4] = 0
-            for j in range(n_u):
-                if not np.isfinite(u[j]):
-                    u = ub.copy()
-                    st = _FAILED
-                    break
-            us, delivered, s, achieved, residual, met = finish(u, lo, hi, ub, health, tol, x,
-                                                               target, v_tol)
-            final = st
-            if st == _OPTIMAL and not met:
-                fb = np.empty(n_v)
-                jt = np.empty((n_u, n_v))
-                evaluate(x, delivered, fb, jt)
-                if _reducible(jt.T.copy(), residual, v_tol, us, lo, hi, health, tol) == 0:
-                    final = _INFEASIBLE
-                elif not nonlinear:
-                    final = _APPROXIMATE
+            u, st, us, s, achieved, residual, final = settle(u, st, ub, lo, hi, health, tol,
+                                                              x, target, v_tol, nonlinear)
             worst, n_fixed = 0.0, 0
             if final != st:  # what the judged message says
                 for i in range(n_v):
@@ -382,11 +422,8 @@ class FusedCall:
         code, it, st, final, detail, seconds, worst, n_fixed = self.kernel(
             v, xb, ub, hb, yb, pb, flags, step, self.cb, self.v_tol, ws, ic, self.params,
             self.nonlinear, out, sat)
-        if code:  # the Python builder names the argument
-            build_problem(alloc.vehicle, v, u0, x, dt, health, ydot0, alloc.lower,
-                          alloc.upper, alloc.held, alloc._trim, alloc._rate, alloc.model,
-                          u_prev)
-            raise RuntimeError(f"fast path refused {ERRORS[code]!r}, the builder did not")
+        if code:
+            refused(alloc, code, v, u0, x, dt, health, ydot0, u_prev)
         if self.stateful:
             alloc._keep_warm_state(ws)
         res = _new(PackedResult)  # the message is worded when read (PackedResult)

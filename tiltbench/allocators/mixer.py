@@ -6,11 +6,14 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from tiltbench.allocators.base import Allocator, register
+from tiltbench.allocators.base import Allocator, register, unconstrained_message
 from tiltbench.allocators.problem import Problem
 from tiltbench.allocators.rows import affine_row
 from tiltbench.vehicles.base import Vehicle
 from tiltbench.vehicles.profile import get_profile
+
+_INSIDE = "mixed"
+"""The message of an answer inside the bounds (``_solve`` and the row solve alike)."""
 
 
 @register
@@ -47,9 +50,7 @@ class MixerAllocator(Allocator):
                             np.ascontiguousarray(self.K, dtype=float))
 
     def row_message(self, status: str, iterations: int, detail: int) -> str:
-        if status == "saturated":  # the words of _unconstrained_result
-            return f"{detail} actuator(s) left the bounds; clipped"
-        return "mixed"
+        return unconstrained_message(status, detail, _INSIDE)
 
     def _solve(self, p: Problem) -> tuple[np.ndarray, int, str, str]:
         if self.K is not None:
@@ -57,7 +58,7 @@ class MixerAllocator(Allocator):
             u = np.where(p.free, u, p.u0)
         else:
             u = self._paired(p)
-        return self._unconstrained_result(p, u, inside="mixed")
+        return self._unconstrained_result(p, u, inside=_INSIDE)
 
     def _paired(self, p: Problem) -> np.ndarray:
         veh, sched = self.vehicle, self.schedule

@@ -12,10 +12,13 @@ from typing import ClassVar
 import numba
 import numpy as np
 
-from tiltbench.allocators.base import WeightedAllocator, register
+from tiltbench.allocators.base import WeightedAllocator, register, unconstrained_message
 from tiltbench.allocators.linalg import cholesky_solve, modified_cholesky
 from tiltbench.allocators.problem import Problem
 from tiltbench.allocators.rows import OPTIMAL, SATURATED, _outside
+
+_INSIDE = "exact solution inside the bounds"
+"""The message of an answer inside the bounds (``_solve`` and the row solve alike)."""
 
 
 @numba.njit(cache=True)
@@ -122,7 +125,7 @@ class _LinearisedAllocator(WeightedAllocator):
         du = solve_wpi(bn, dv, w, np.where(p.free, dud, 0.0))
         du[~p.free] = 0.0
         u = (p.u0 / self.scale + du) * self.scale
-        return self._unconstrained_result(p, u, inside="exact solution inside the bounds")
+        return self._unconstrained_result(p, u, inside=_INSIDE)
 
     def _linearise(self, p: Problem) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
                                                np.ndarray]:
@@ -137,9 +140,7 @@ class _LinearisedAllocator(WeightedAllocator):
 
 
     def row_message(self, status: str, iterations: int, detail: int) -> str:
-        if status == "saturated":  # the words of _unconstrained_result
-            return f"{detail} actuator(s) left the bounds; clipped"
-        return "exact solution inside the bounds"
+        return unconstrained_message(status, detail, _INSIDE)
 
     def _row_params(self, w: np.ndarray) -> tuple:
         ud = np.zeros(self.vehicle.n_u) if self.u_d is None else self.u_d

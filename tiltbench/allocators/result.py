@@ -121,21 +121,11 @@ class PackedResult(AllocationResult):
     The compiled single call writes ``[u, u_request, achieved, demand, residual, lower,
     upper]`` into one float64 buffer; each field is sliced from it the first time it is
     read (and kept), so a loop that reads ``u`` and ``status`` pays for two views, not
-    seven; the message is worded when read. Everything else is the dataclass's; only its
-    instance ``__dict__`` holds just the
-    fields read so far, so copy one with :func:`dataclasses.replace` or
-    :func:`dataclasses.asdict`, not ``vars()``.
+    seven; the message is worded when read. Everything else is the dataclass's, except that
+    the instance ``__dict__`` holds only the fields read so far: copy one with
+    :func:`dataclasses.replace` or :func:`dataclasses.asdict`, not ``vars()``. Built by
+    :class:`~tiltbench.allocators.fastcall.FusedCall`.
     """
-
-    @classmethod
-    def of(cls, buf: np.ndarray, saturated: np.ndarray, n_u: int, n_v: int, iterations: int,
-           status: str, message: str, solve_time: float) -> PackedResult:
-        """A result over ``buf`` ``(5 n_u + 3 n_v,)``."""
-        obj = object.__new__(cls)
-        obj.__dict__.update(saturated=saturated, iterations=iterations, status=status,
-                            message=message, solve_time=solve_time, _buf=buf,
-                            _layout=_layout(n_u, n_v))
-        return obj
 
     def __getattr__(self, name: str) -> Any:
         d = self.__dict__

@@ -25,11 +25,14 @@ from typing import Any, ClassVar
 import numpy as np
 from scipy import optimize
 
-from tiltbench.allocators.base import WeightedAllocator, register
+from tiltbench.allocators.base import WeightedAllocator, register, unconstrained_message
 from tiltbench.allocators.problem import Problem, as_number
 from tiltbench.allocators.rows import affine_row
 from tiltbench.vehicles.base import Vehicle
 from tiltbench.vehicles.profile import get_profile
+
+_INSIDE = "inside the bounds"
+"""The message of an answer inside the bounds (``_solve`` and the row solve alike)."""
 
 
 def svd_decomposition(P: np.ndarray, rcond: float = 1e-10) -> tuple[np.ndarray, np.ndarray, int]:
@@ -145,9 +148,7 @@ class SVDAllocator(WeightedAllocator):
                              np.ascontiguousarray(self.design["pinv"], dtype=float))
 
     def row_message(self, status: str, iterations: int, detail: int) -> str:
-        if status == "saturated":  # the words of _unconstrained_result
-            return f"{detail} actuator(s) left the bounds; clipped"
-        return "inside the bounds"
+        return unconstrained_message(status, detail, _INSIDE)
 
     def _solve(self, p: Problem) -> tuple[np.ndarray, int, str, str]:
         if self.mode == "static":
@@ -156,7 +157,7 @@ class SVDAllocator(WeightedAllocator):
             it = 1
         else:
             u, it = self._adaptive(p)
-        return self._unconstrained_result(p, u, it)
+        return self._unconstrained_result(p, u, it, inside=_INSIDE)
 
     def _adaptive(self, p: Problem) -> tuple[np.ndarray, int]:
         g = self.scale

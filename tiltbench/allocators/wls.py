@@ -315,6 +315,9 @@ class WLSAllocator(WeightedAllocator):
         self.gamma = as_number("gamma", g, low=0.0, strict=True)
         self.max_iter = as_number("max_iter", self.options["max_iter"], integer=True, low=1)
         self._ws: np.ndarray | None = None
+        ud = np.zeros(self.vehicle.n_u) if self.u_d is None else self.u_d
+        self._params = (self.scale, ud, self.u_d is not None, self.W_v, self.W_u,
+                        float(self.gamma), int(self.max_iter))  # _wls_row's configuration
 
     def reset(self) -> None:
         self._ws = None
@@ -325,9 +328,7 @@ class WLSAllocator(WeightedAllocator):
     def row_solver(self) -> tuple[Any, tuple[Any, ...]] | None:
         if type(self) is not WLSAllocator:  # wls_local's bounds, qp's solver are their own
             return None
-        ud = np.zeros(self.vehicle.n_u) if self.u_d is None else self.u_d
-        return _wls_row, (self.scale, ud, self.u_d is not None, self.W_v, self.W_u,
-                          float(self.gamma), int(self.max_iter))
+        return _wls_row, self._params
 
     def row_message(self, status: str, iterations: int, detail: int) -> str:
         return _MESSAGES[status].format(iterations)
@@ -340,23 +341,15 @@ class WLSAllocator(WeightedAllocator):
         self._ws = state
 
     def _solve(self, p: Problem) -> tuple[np.ndarray, int, str, str]:
-        jac = self._jacobian(p)
         lo, hi = self._bounds(p)
         ws = self._ws
         init = ws is None or ws.shape != p.u0.shape
         ws = np.zeros(p.u0.shape, dtype=np.int64) if init else ws.copy()
-        # B diag(h) G, normalised and health-weighted; solved for the increment du_n
-        u, it, st, r_b, r_f = _wls_increment(jac, self.scale, p.health, p.target, p.f0, lo, hi,
-                                             p.u0, self.desired(p), self.W_v, self.W_u,
-                                             self.gamma, ws, init, self.max_iter)
+        # the row solve: B diag(h) G normalised and health-weighted, solved for the increment
+        u, it, code, _ = _wls_row(self._jacobian(p), p.target, p.f0, lo, hi, p.u0, p.health,
+                                  p.x, ws, init, self._params)
         self._ws = ws
-        dv = p.target - p.f0
-        if st == MAX_ITERATIONS:
-            status = "max_iterations"
-        elif r_b > r_f + 1e-6 * (1.0 + float(np.linalg.norm(self.W_v * dv))):
-            status = "infeasible_demand"
-        else:
-            status = "optimal"
+        status = STATUSES[code]
         return u, int(it), status, self.row_message(status, int(it), 0)
 
 
