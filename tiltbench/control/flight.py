@@ -25,20 +25,56 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+import numba
 import numpy as np
 
 from tiltbench.allocators.base import Allocator
 from tiltbench.allocators.batch import BatchAllocator
 from tiltbench.allocators.result import AllocationResult
 from tiltbench.control.plant import Plant
-from tiltbench.vehicles.actuators import ActuatorModel
+from tiltbench.vehicles.actuators import ActuatorModel, _step_kernel
 from tiltbench.vehicles.base import Vehicle
-from tiltbench.vehicles.compiled import FastStepper
+from tiltbench.vehicles.compiled import FastStepper, call_step_batch
 
 FAULT_KINDS = ("failed", "stuck", "stuck_lower", "stuck_upper", "loss")
 """``failed``: a motor stops (no thrust) or a servo freezes where it is; ``stuck``: the
 actuator freezes where it is; ``stuck_lower`` / ``stuck_upper``: it jams at that position
 limit; ``loss``: only ``value`` of every commanded change is delivered."""
+
+
+@numba.njit(cache=True)
+def advance_plain(cmd, lower, upper, has_act, hist, idx, num, den, y1, y2, rate_limits,
+                  act_dt, rk4, dt, x, zeros_u, zeros_x, kept, new, rate, accel, rates, accels,
+                  steps):  # pragma: no cover
+    """:meth:`Flight.advance` of a flight without faults, servos or sensors, compiled.
+
+    ``kept`` receives a copy of the commands ``cmd`` ``(B, n_u)``; the actuator model
+    (:func:`~tiltbench.vehicles.actuators._step_kernel`, its state in place) or, without
+    one, the clip to ``[lower, upper]`` gives the positions ``new`` (and ``rate``,
+    ``accel``, copied into ``rates``, ``accels``); the compiled RK4 at address ``rk4``
+    advances ``x`` in place; ``steps`` counts the period.
+    """
+    nb, nu = cmd.shape
+    for b in range(nb):
+        for j in range(nu):
+            kept[b, j] = cmd[b, j]
+    if has_act:
+        _step_kernel(cmd, lower, upper, hist, idx, num, den, y1, y2, rate_limits, act_dt, new,
+                     rate, accel)
+        for b in range(nb):
+            for j in range(nu):
+                rates[b, j] = rate[b, j]
+                accels[b, j] = accel[b, j]
+        ud, udd = rate, accel
+    else:
+        for b in range(nb):
+            for j in range(nu):
+                new[b, j] = min(max(cmd[b, j], lower[j]), upper[j])
+        ud, udd = zeros_u, zeros_u
+    call_step_batch(rk4, nb, x.ctypes.data, new.ctypes.data, ud.ctypes.data, udd.ctypes.data,
+                    zeros_x.ctypes.data, dt)
+    for b in range(nb):
+        steps[b] += 1
 
 
 @dataclass(frozen=True)
@@ -173,6 +209,11 @@ class Flight:
         if self.act is None and self.actuator_dynamics:
             self.act = ActuatorModel(vehicle.actuator_channels(), vehicle.lower, vehicle.upper,
                                      self.dt, batch=batch)
+        # no fault, servo or sensor model: a period is one compiled call (advance_plain)
+        self.plain = (self.fault is None and not self._servos and not self._senses
+                      and self.stepper.compiled)
+        self._zeros_u = np.zeros((batch, n_u))
+        self._zeros_x = np.zeros((batch, n_x))
 
     def reset_instance(self, i: int, x0: np.ndarray, u0: np.ndarray,
                        scales: np.ndarray | None = None) -> None:
@@ -275,6 +316,11 @@ class Flight:
         Returns:
             The actuator positions applied over the period, ``(batch, n_u)``.
         """
+        if self.plain and extra is None and np.shape(cmd) == self.u.shape:
+            cmd = np.asarray(cmd, dtype=float)
+            args, outputs = self.plain_arguments()
+            advance_plain(np.ascontiguousarray(cmd), *args)
+            return self.plain_commit(outputs)
         veh = self.vehicle
         cmd = np.array(cmd, dtype=float)  # a copy: resets write into self.cmd in place
         self.cmd = cmd
@@ -331,4 +377,35 @@ class Flight:
         else:
             self.x_measured = self.x
         self.steps += 1
+        return new
+
+    def plain_arguments(self) -> tuple[tuple[Any, ...], tuple[np.ndarray, ...]]:
+        """:func:`advance_plain`'s arguments after the commands, with fresh output arrays.
+
+        Returns ``(arguments, outputs)``; ``outputs`` are the arrays among the arguments the
+        kernel writes, ``(x, kept, new, rate, accel)``: after the kernel has run,
+        :meth:`plain_commit` makes them the flight's.
+        """
+        veh, act, shape = self.vehicle, self.act, self.u.shape
+        x = self.x.copy()  # advanced in place by the kernel
+        kept, new, rate, accel = (np.empty(shape) for _ in range(4))
+        if act is None:
+            state = (veh.lower, veh.upper, False, np.zeros((1, 1, 1)),
+                     np.zeros((1, 1, 2), dtype=np.int64), np.zeros((1, 1, 3)),
+                     np.zeros((1, 1, 3)), self._zeros_u, self._zeros_u, self._zeros_u, self.dt)
+        else:
+            state = (act.lower, act.upper, True, act.hist, act._idx, act.num, act.den, act.y1,
+                     act.y2, act.rate_limits, act.dt)
+        args = (*state, self.stepper.step_address, self.dt, x, self._zeros_u, self._zeros_x,
+                kept, new, rate, accel, self.rates, self.accels, self.steps)
+        return args, (x, kept, new, rate, accel)
+
+    def plain_commit(self, outputs: tuple[np.ndarray, ...]) -> np.ndarray:
+        """Make :func:`advance_plain`'s ``outputs`` the flight's state; returns ``u``."""
+        x, kept, new, rate, accel = outputs
+        self.cmd = kept
+        if self.act is not None:  # fresh arrays each period, as ActuatorModel.step's
+            self.act.rate, self.act.accel = rate, accel
+        self.x = self.x_measured = x
+        self.u = self.u_physical = new
         return new

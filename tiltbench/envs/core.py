@@ -24,7 +24,7 @@ from gymnasium.vector.utils import batch_space
 from tiltbench.allocators import Allocator, make_allocator
 from tiltbench.allocators.batch import BatchAllocator
 from tiltbench.allocators.problem import as_number
-from tiltbench.control.flight import Fault, Flight
+from tiltbench.control.flight import Fault, Flight, advance_plain
 from tiltbench.control.plant import Plant, draw_plant
 from tiltbench.control.registry import make_outer_loop
 from tiltbench.envs import rewards
@@ -127,6 +127,37 @@ def _observe(x, u, ref, state_idx, rate_idx, mid, half, out):  # pragma: no cove
             out[b, nc + r] = x[b, rate_idx[r]]
         for j in range(u.shape[1]):
             out[b, 2 * nc + nr + j] = (u[b, j] - mid[j]) / half[j]
+
+
+@numba.njit(cache=True)
+def _fly_period(action, actuator_mode, centre, half, about_trim, lower, upper, cmd, flight,
+                post, observed, mid, obs):  # pragma: no cover
+    """One control period of a plain flight (:attr:`Flight.plain`) in one compiled call.
+
+    In actuator mode ``cmd`` first receives the commands of ``action`` (as
+    :meth:`VehicleEnvCore.actuator_command`); then :func:`~tiltbench.control.flight.\
+advance_plain` with ``flight`` (:meth:`~tiltbench.control.flight.Flight.plain_arguments`),
+    :func:`_post_step` with ``post`` (the flown state, the commands and its other arguments)
+    and, where ``observed``, :func:`_observe` into ``obs``.
+    """
+    if actuator_mode:
+        for b in range(cmd.shape[0]):
+            for j in range(cmd.shape[1]):
+                c = centre[j] + action[b, j] * half[j]
+                if about_trim:
+                    c = min(max(c, lower[j]), upper[j])
+                cmd[b, j] = c
+    (lo, hi, has_act, hist, idx, num, den, y1, y2, rate_limits, act_dt, rk4, dt, x, zeros_u,
+     zeros_x, kept, new, rate, accel, rates, accels, steps) = flight
+    advance_plain(cmd, lo, hi, has_act, hist, idx, num, den, y1, y2, rate_limits, act_dt, rk4,
+                  dt, x, zeros_u, zeros_x, kept, new, rate, accel, rates, accels, steps)
+    (ref_t, ref_v, linear, max_steps, mask, state_idx, rate_idx, err_scale, u_trim, env_idx,
+     env_lim, rate_limit, neg_w, ref, signals, weighted, reward, terminated, truncated) = post
+    _post_step(x, cmd, ref_t, ref_v, linear, steps, dt, max_steps, mask, state_idx, rate_idx,
+               err_scale, u_trim, half, env_idx, env_lim, rate_limit, neg_w, ref, signals,
+               weighted, reward, terminated, truncated)
+    if observed:
+        _observe(x, new, ref, state_idx, rate_idx, mid, half, obs)
 
 
 def _store_table(times: np.ndarray, values: np.ndarray, i: int, ts: Any, vs: Any
@@ -312,14 +343,15 @@ class VehicleEnvCore:
             {"termination": rewards.termination_weight(self.random_limits, spec.error_scale)})
         self._neg_w = np.zeros(len(KERNEL_SIGNALS))
         self._kernel_terms: list[tuple[str, int]] = []
-        self._other_terms: list[tuple[str, RewardTerm]] = []
+        self._other_terms: list[tuple[str, RewardTerm, float]] = []
         for term in rewards.REWARD_TERMS:  # the declaration order is the info order
             if term.signal is not None:
                 k = KERNEL_SIGNALS.index(term.signal)
                 self._neg_w[k] = -self.weights[term.name]
                 self._kernel_terms.append((f"reward_{term.name}", k))
             else:
-                self._other_terms.append((f"reward_{term.name}", term))
+                self._other_terms.append((f"reward_{term.name}", term,
+                                          float(self.weights[term.name])))
         seconds = spec.episode_seconds if episode_seconds is None else float(episode_seconds)
         if isinstance(scenario, Scenario):
             self.max_steps = int(round(scenario.duration / self.dt))
@@ -383,6 +415,13 @@ class VehicleEnvCore:
         self._noisy = bool(np.any(self.obs_noise > 0))
         self._rate_limit = float(spec.rate_limit)
         self._disturbed = bool(self.disturbance_std > 0 or np.any(self.disturbance != 0))
+        self._fresh_obs: np.ndarray | None = None  # the last period's, until a reset
+        self._float_keys = frozenset(["time"] + [k for k, _ in self._kernel_terms]
+                                     + [k for k, *_ in self._other_terms])
+        self._lower, self._upper = veh.lower, veh.upper
+        self._zero_term = np.zeros(batch)
+        self._zero_term.flags.writeable = False
+        self._no_obs = np.empty((1, 1), np.float32)
 
     # -- the flight's state, for readers of the core -----------------------------------------
     @property
@@ -419,6 +458,7 @@ class VehicleEnvCore:
         jitter = np.asarray(self.spec.start_jitter, dtype=float)
         x[list(self.spec.state_index)] += rng.uniform(-1, 1, len(jitter)) * jitter
         self._ref_now = None
+        self._fresh_obs = None
         self._held_obs.pop(i, None)
         scales = None
         if self.spread > 0:
@@ -476,6 +516,9 @@ class VehicleEnvCore:
         return out
 
     def _observe_now(self) -> np.ndarray:
+        if self._fresh_obs is not None:  # computed by the last period's compiled call
+            out, self._fresh_obs = self._fresh_obs, None
+            return out
         ref = self._ref_now if self._ref_now is not None else self.references()
         seen = self.flight.x_measured  # the true state without a plant's sensors
         if not self._noisy:
@@ -533,7 +576,7 @@ class VehicleEnvCore:
         """
         self._held_obs.clear()
         if self.action_repeat == 1:
-            return self._step_period(action, active)
+            return self._step_period(action, active, observe=True)
         live = np.ones(self.batch, bool) if active is None else np.asarray(active, bool).copy()
         reward = np.zeros(self.batch)
         terminated = np.zeros(self.batch, bool)
@@ -565,9 +608,14 @@ class VehicleEnvCore:
                 break
         return reward, terminated, truncated, out
 
-    def _step_period(self, action: np.ndarray, active: np.ndarray | None
+    def _step_period(self, action: np.ndarray, active: np.ndarray | None,
+                     observe: bool = False
                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, np.ndarray]]:
-        """One control period (:meth:`step` with ``action_repeat`` 1)."""
+        """One control period (:meth:`step` with ``action_repeat`` 1).
+
+        ``observe``: also compute the observations after the period where the compiled
+        period can (:meth:`observe` then returns them, until a reset).
+        """
         a = action
         act_mask = active
         if act_mask is None and (self.action_mode == "pseudo" or self.disturbance_std > 0):
@@ -598,16 +646,7 @@ class VehicleEnvCore:
                     cmd[i] = res.u
                     status[i] = res.status
         else:
-            cmd = self.actuator_command(a)
-        extra = None
-        if self._disturbed:
-            extra = np.zeros_like(self.x)
-            moment = np.tile(self.disturbance, (self.batch, 1))
-            if self.disturbance_std > 0:
-                for i in np.flatnonzero(act_mask):
-                    moment[i] += self.rngs[i].normal(0.0, self.disturbance_std, moment.shape[1])
-            extra[:, self._dist_idx] = moment / self._inertia
-        flight.advance(cmd, extra)
+            cmd = None
         ref = np.empty(self._ref_t.shape[:2])
         nk = len(KERNEL_SIGNALS)
         sig = np.empty((nk, self.batch)).T  # columns contiguous: each a plain vector
@@ -615,20 +654,48 @@ class VehicleEnvCore:
         reward = np.empty(self.batch)
         terminated = np.empty(self.batch, dtype=bool)
         truncated = np.empty(self.batch, dtype=bool)
-        _post_step(flight.x, cmd, self._ref_t, self._ref_v, self._linear, flight.steps,
-                   self.dt, self.max_steps, self._mask, self._state_idx, self._rate_idx,
-                   self.error_scale, self.u_trim, self.half, self._env_idx, self._env_lim,
-                   self._rate_limit, self._neg_w, ref, sig, weighted, reward, terminated,
-                   truncated)
+        post = (self._ref_t, self._ref_v, self._linear, self.max_steps, self._mask,
+                self._state_idx, self._rate_idx, self.error_scale, self.u_trim, self._env_idx,
+                self._env_lim, self._rate_limit, self._neg_w, ref, sig, weighted, reward,
+                terminated, truncated)
+        if flight.plain and not self._disturbed:  # the whole period in one compiled call
+            to_command = cmd is None
+            if to_command:
+                cmd = np.empty(flight.u.shape)
+            observed = observe and not self._noisy and not self.n_outer
+            obs = np.empty((self.batch, self.n_obs), np.float32) if observed else self._no_obs
+            args, outputs = flight.plain_arguments()
+            _fly_period(a, to_command, self.action_centre, self.half, self.about_trim,
+                        self._lower, self._upper, cmd, args, post, observed, self.mid, obs)
+            flight.plain_commit(outputs)
+            self._fresh_obs = obs if observed else None
+        else:
+            if cmd is None:
+                cmd = self.actuator_command(a)
+            extra = None
+            if self._disturbed:
+                extra = np.zeros_like(self.x)
+                moment = np.tile(self.disturbance, (self.batch, 1))
+                if self.disturbance_std > 0:
+                    for i in np.flatnonzero(act_mask):
+                        moment[i] += self.rngs[i].normal(0.0, self.disturbance_std,
+                                                         moment.shape[1])
+                extra[:, self._dist_idx] = moment / self._inertia
+            flight.advance(cmd, extra)
+            _post_step(flight.x, cmd, self._ref_t, self._ref_v, self._linear, flight.steps,
+                       self.dt, self.max_steps, self._mask, self._state_idx, self._rate_idx,
+                       self.error_scale, self.u_trim, self.half, self._env_idx, self._env_lim,
+                       self._rate_limit, self._neg_w, ref, sig, weighted, reward, terminated,
+                       truncated)
+            self._fresh_obs = None
         self._ref_now = ref
         # declared terms on a kernel column come out of the kernel; any other calls its cost
         info = {key: weighted[:, k] for key, k in self._kernel_terms}
         if self._other_terms:
             signals = None
-            for key, term in self._other_terms:
-                w = self.weights[term.name]
-                if w == 0.0:  # an unused term costs nothing to compute
-                    info[key] = np.zeros(self.batch)
+            for key, term, w in self._other_terms:
+                if w == 0.0:  # an unused term costs nothing to compute (read-only zeros)
+                    info[key] = self._zero_term
                     continue
                 if signals is None:
                     err = (ref - flight.x[:, self._state_idx]) / self.error_scale
@@ -648,8 +715,15 @@ class VehicleEnvCore:
 
         Reward terms and the time as floats, the rest as that instance's entry.
         """
-        return {k: float(v[i]) if k == "time" or k.startswith("reward_") else v[i]
-                for k, v in info.items()}
+        floats = self._float_keys
+        return {k: float(v[i]) if k in floats else v[i] for k, v in info.items()}
+
+    def instance_infos(self, info: dict[str, np.ndarray]) -> list[dict[str, Any]]:
+        """:meth:`instance_info` of every instance (each float column converted once)."""
+        floats = self._float_keys
+        keys = list(info)
+        cols = [v.tolist() if k in floats else v for k, v in info.items()]
+        return [dict(zip(keys, [c[i] for c in cols], strict=True)) for i in range(self.batch)]
 
     def observation_space(self) -> spaces.Box:
         """The single-instance observation space.
@@ -710,7 +784,7 @@ class TiltbenchEnv(gym.Env):
         a = check_action(action, self.core.n_action)[None, :]
         rew, term, trunc, info = self.core.step(a)
         obs = self.core.observe()
-        out = self.core.instance_info(info, 0)
+        out = self.core.instance_infos(info)[0]
         self._last_info = out
         if self.render_mode == "human":
             self.render()

@@ -124,11 +124,9 @@ class BatchedVecEnv(VecEnv):
         reward, terminated, truncated, info = core.step(a)
         obs = core.observe()
         done = terminated | truncated
-        infos = []
-        for i in range(self.num_envs):
-            d = core.instance_info(info, i)
-            d["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
-            infos.append(d)
+        infos = core.instance_infos(info)
+        for d, trunc in zip(infos, (truncated & ~terminated).tolist(), strict=True):
+            d["TimeLimit.truncated"] = trunc
         if done.any():
             for i in np.flatnonzero(done):
                 infos[i]["terminal_observation"] = obs[i].copy()

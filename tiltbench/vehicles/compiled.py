@@ -25,6 +25,9 @@ from typing import Any
 
 import numba
 import numpy as np
+from llvmlite import ir
+from numba import types
+from numba.extending import intrinsic
 
 from tiltbench.artefacts import atomic_write
 from tiltbench.vehicles.base import Vehicle
@@ -285,6 +288,36 @@ void tb_dyn_batch(int n, const double* x, const double* u, const double* ud,
 """
 
 
+@intrinsic
+def call_step_batch(typingctx: Any, address: Any, n: Any, x: Any, u: Any, u_dot: Any,
+                    u_ddot: Any, extra: Any, dt: Any) -> Any:
+    """Call the compiled ``tb_step_batch`` at ``address`` from numba code.
+
+    ``void tb_step_batch(int n, double* x, const double* u, const double* ud, const double*
+    udd, const double* extra, double dt)``: the address and the buffers' ``.ctypes.data``
+    are integers, ``dt`` a float. A kernel that takes the address as an argument is one
+    compiled function for every vehicle (a ctypes function object costs about a microsecond
+    to pass, an integer nothing), and numba can cache it.
+    """
+    ints = (address, n, x, u, u_dot, u_ddot, extra)
+    if not all(isinstance(t, types.Integer) for t in ints) or \
+            not isinstance(dt, types.Float):
+        return None
+    sig = types.void(*ints, dt)
+
+    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+        ptr = ir.IntType(8).as_pointer()
+        fnty = ir.FunctionType(ir.VoidType(), [ir.IntType(32)] + [ptr] * 5
+                               + [ir.DoubleType()])
+        fn = builder.inttoptr(args[0], fnty.as_pointer())
+        dt_value = context.cast(builder, args[7], signature.args[7], types.float64)
+        builder.call(fn, [builder.trunc(args[1], ir.IntType(32))]
+                     + [builder.inttoptr(a, ptr) for a in args[2:7]] + [dt_value])
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
 PARALLEL_FROM = 512
 """Batch size from which the compiled RK4 step runs on every CPU (smaller: one thread)."""
 
@@ -368,10 +401,12 @@ class FastStepper:
                                     nx=nx, nu=nu)
         lib = _compile(code)
         self.compiled = lib is not None
+        self._address = 0
         if lib is not None:
             self._fn = lib.tb_step_batch
             self._fn.argtypes = [ctypes.c_int] + [ctypes.c_void_p] * 5 + [ctypes.c_double]
             self._fn.restype = None
+            self._address = ctypes.cast(self._fn, ctypes.c_void_p).value or 0
             self._dyn = lib.tb_dyn_eval
             self._dyn.argtypes = [ctypes.c_void_p] * 5
             self._dyn.restype = None
@@ -380,6 +415,11 @@ class FastStepper:
             self._dyn_batch.restype = None
             self._dbufs = [np.zeros(n) for n in (nx, nu, nu, nu, nx)]
             self._dptrs = tuple(a.ctypes.data for a in self._dbufs)
+
+    @property
+    def step_address(self) -> int:
+        """Address of the compiled ``tb_step_batch`` for :func:`call_step_batch` (or 0)."""
+        return self._address
 
     def step(self, x: np.ndarray, u: np.ndarray, u_dot: np.ndarray | None,
              u_ddot: np.ndarray | None, extra: np.ndarray | None, dt: float) -> np.ndarray:
