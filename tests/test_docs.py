@@ -393,3 +393,17 @@ def test_readme_solver_table_is_its_results_file():
     assert len(rows) >= 8
     for cells in rows:
         assert "| " + " | ".join(cells) + " |" in newest, cells
+
+
+def test_plants_doc_wind_table_is_its_results_file():
+    """docs/plants.md's wind table is benchmarks/wind.py's table of docs/measurements/wind.json."""
+    import importlib.util
+    import json
+
+    spec = importlib.util.spec_from_file_location("wind_bench", ROOT / "benchmarks" / "wind.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    doc = json.loads((ROOT / "docs" / "measurements" / "wind.json").read_text())
+    assert doc["command"].startswith("python benchmarks/wind.py")
+    assert {r["wind"] for r in doc["runs"]} == {"calm", "light", "moderate", "severe"}
+    assert mod.table(doc).strip() in (ROOT / "docs" / "plants.md").read_text()

@@ -52,7 +52,8 @@ def _cmd_bench(args: argparse.Namespace) -> int:
                     jobs=args.jobs, progress=not args.quiet, plots=not args.no_plots,
                     command="tiltbench " + shlex.join(sys.argv[1:]) if args.argv is None
                     else "tiltbench " + shlex.join(args.argv), policies=args.policy,
-                    backend=args.backend, address=args.address, fresh=args.fresh)
+                    backend=args.backend, address=args.address, fresh=args.fresh,
+                    wind=args.wind)
     runs = doc["runs"]
     ok = sum(bool(r["metrics"].get("success")) for r in runs)
     print(f"{len(runs)} runs ({ok} succeeded) in {doc['wall_s']:.0f} s; "
@@ -170,6 +171,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("envs", help="list the registered Gymnasium environments and their spaces")
     p.set_defaults(func=_cmd_envs)
     from tiltbench.eval.bench import PRESETS
+    from tiltbench.eval.runs import WINDS
 
     p = sub.add_parser("bench", help="run the benchmark: allocators x vehicles x scenarios, "
                        "written as results.json, report.md and PNG plots",
@@ -187,6 +189,10 @@ def build_parser() -> argparse.ArgumentParser:
                    "actuators)")
     p.add_argument("--size", default="full", choices=["full", "tiny"],
                    help="tiny: a few seconds of each scenario (a quick check)")
+    p.add_argument("--wind", default="calm", choices=list(WINDS),
+                   help="fly every run in this wind: a mean wind and Dryden turbulence of "
+                   "MIL-HDBK-1797's level (W20 7.7, 15.4, 23.2 m/s; the aircraft that fly in "
+                   "the air: quad-plane, tiltrotor, quadrotor) (default: %(default)s)")
     p.add_argument("--out", default="bench-results", help="output folder")
     _executor_args(p)
     p.add_argument("--fresh", action="store_true", help="discard the finished runs an "

@@ -32,6 +32,7 @@ from tiltbench.allocators.base import Allocator
 from tiltbench.allocators.batch import BatchAllocator
 from tiltbench.allocators.result import AllocationResult
 from tiltbench.control.plant import Plant
+from tiltbench.control.wind import WindField
 from tiltbench.vehicles.actuators import ActuatorModel, _step_kernel
 from tiltbench.vehicles.base import Vehicle
 from tiltbench.vehicles.compiled import FastStepper, call_step_batch
@@ -44,8 +45,8 @@ limit; ``loss``: only ``value`` of every commanded change is delivered."""
 
 @numba.njit(cache=True)
 def advance_plain(cmd, lower, upper, has_act, hist, idx, num, den, y1, y2, rate_limits,
-                  act_dt, rk4, dt, x, zeros_u, zeros_x, kept, new, rate, accel, rates, accels,
-                  steps):  # pragma: no cover
+                  act_dt, rk4, dt, x, zeros_u, zeros_x, zeros_w, kept, new, rate, accel, rates,
+                  accels, steps):  # pragma: no cover
     """:meth:`Flight.advance` of a flight without faults, servos or sensors, compiled.
 
     ``kept`` receives a copy of the commands ``cmd`` ``(B, n_u)``; the actuator model
@@ -72,7 +73,7 @@ def advance_plain(cmd, lower, upper, has_act, hist, idx, num, den, y1, y2, rate_
                 new[b, j] = min(max(cmd[b, j], lower[j]), upper[j])
         ud, udd = zeros_u, zeros_u
     call_step_batch(rk4, nb, x.ctypes.data, new.ctypes.data, ud.ctypes.data, udd.ctypes.data,
-                    zeros_x.ctypes.data, dt)
+                    zeros_x.ctypes.data, dt, zeros_w.ctypes.data)
     for b in range(nb):
         steps[b] += 1
 
@@ -166,6 +167,8 @@ class Flight:
         u: Actuator positions, ``(batch, n_u)``.
         cmd: The last commands, ``(batch, n_u)`` (the centre of the next rate box).
         steps: Periods flown since each instance's reset, ``(batch,)``.
+        wind: The air each instance meets (:class:`~tiltbench.control.wind.WindField`), when
+            the plant flies in a wind; None otherwise.
     """
 
     def __init__(self, vehicle: Vehicle, batch: int = 1, dt: float | None = None, *,
@@ -189,6 +192,8 @@ class Flight:
         n_x, n_u = vehicle.n_x, vehicle.n_u
         self._senses = plant is not None and plant.senses
         self._servos = plant is not None and plant.servos
+        self.wind = (WindField(plant.wind, self.dt, self.batch)
+                     if plant is not None and plant.wind is not None else None)
         self._noise_rng = np.random.default_rng(0 if plant is None else plant.seed)
         delay = 0 if plant is None else plant.sensor_delay
         self._history = np.zeros((batch, delay + 1, n_x))  # a ring over the last periods
@@ -211,9 +216,10 @@ class Flight:
                                      self.dt, batch=batch)
         # no fault, servo or sensor model: a period is one compiled call (advance_plain)
         self.plain = (self.fault is None and not self._servos and not self._senses
-                      and self.stepper.compiled)
+                      and self.wind is None and self.stepper.compiled)
         self._zeros_u = np.zeros((batch, n_u))
         self._zeros_x = np.zeros((batch, n_x))
+        self._zeros_w = np.zeros((batch, 3))
 
     def reset_instance(self, i: int, x0: np.ndarray, u0: np.ndarray,
                        scales: np.ndarray | None = None) -> None:
@@ -233,6 +239,8 @@ class Flight:
         self.stuck[i] = np.nan
         if self.act is not None:
             self.act.reset_instance(i, u0, scales)
+        if self.wind is not None:
+            self.wind.reset_instance(i)
 
     def _measure(self, x: np.ndarray) -> np.ndarray:
         """A measurement of true states ``x`` (noise only; the delay is the history's)."""
@@ -279,9 +287,10 @@ class Flight:
         x = self.x_measured[i]
         h = self.health(i) if self.fault_known else None
         # the INDI measurement is the airframe's (an IMU's): true state, physical positions
-        ydot0 = (self.stepper.measured_pseudo_control(self.x[i], self.u_physical[i],
-                                                      self.rates[i], self.accels[i])
-                 if self.incremental else None)
+        ydot0 = (self.stepper.measured_pseudo_control(
+            self.x[i], self.u_physical[i], self.rates[i], self.accels[i],
+            None if self.wind is None else self.wind.velocity[i])
+            if self.incremental else None)
         return allocator.allocate(v, u0=self.u[i] if u0 is None else u0, x=x, dt=self.dt,
                                   health=h, ydot0=ydot0, u_prev=self.cmd[i])
 
@@ -302,7 +311,8 @@ class Flight:
                 h = np.ones((len(rows), n_u))
                 h[on] = f.health(n_u)
         ydot0 = (self.stepper.measured_pseudo_controls(
-            self.x[rows], self.u_physical[rows], self.rates[rows], self.accels[rows])
+            self.x[rows], self.u_physical[rows], self.rates[rows], self.accels[rows],
+            None if self.wind is None else self.wind.velocity[rows])
             if self.incremental else None)
         return allocators.allocate(rows, v, self.u[rows] if u0 is None else u0,
                                    self.x_measured[rows], self.dt, h, ydot0, self.cmd[rows])
@@ -366,7 +376,8 @@ class Flight:
             half = 0.5 * self.plant.backlash
             self._play = np.clip(self._play, new - half, new + half)
             phys = self._play + self.plant.servo_offset
-        self.x = self.stepper.step(self.x, phys, rate, accel, extra, self.dt)
+        wind = None if self.wind is None else self.wind.advance()  # this period's air
+        self.x = self.stepper.step(self.x, phys, rate, accel, extra, self.dt, wind)
         self.u = new
         self.u_physical = phys
         if self._senses:  # the newest replaces the oldest; the one after it is now oldest
@@ -397,7 +408,7 @@ class Flight:
             state = (act.lower, act.upper, True, act.hist, act._idx, act.num, act.den, act.y1,
                      act.y2, act.rate_limits, act.dt)
         args = (*state, self.stepper.step_address, self.dt, x, self._zeros_u, self._zeros_x,
-                kept, new, rate, accel, self.rates, self.accels, self.steps)
+                self._zeros_w, kept, new, rate, accel, self.rates, self.accels, self.steps)
         return args, (x, kept, new, rate, accel)
 
     def plain_commit(self, outputs: tuple[np.ndarray, ...]) -> np.ndarray:

@@ -11,7 +11,11 @@ plus what no model parameter describes:
   state; the metrics the true one);
 - **servos**: a constant zero offset and a backlash dead band on every angle actuator
   (the loop believes the servo sits where its model says; the airframe gets the offset,
-  lagging position).
+  lagging position);
+- **wind**: a steady wind plus Dryden turbulence (:mod:`tiltbench.control.wind`) for a
+  vehicle that flies in the air (``Vehicle.WIND_STATE``); the loop's model knows nothing of
+  it. :func:`draw_plant` draws none: a wind is asked for (``with_wind``, or ``wind=`` of the
+  environments).
 
 The INDI measurement (seed 001 eq. 6) is taken on the plant, at the true state and the
 physical actuator positions: it is what an IMU would measure. :func:`draw_plant` draws all of
@@ -27,6 +31,7 @@ from typing import Any
 
 import numpy as np
 
+from tiltbench.control.wind import Wind
 from tiltbench.vehicles.base import Vehicle
 from tiltbench.vehicles.profile import perturbed, plant_profile
 
@@ -44,6 +49,8 @@ class Plant:
         seed: Seed of the measurement-noise generator.
         spread: The spread it was drawn with (None: built by hand).
         changes: ``parameter → (model value, plant value)`` for every parameter that differs.
+        wind: The air the aircraft flies in (:class:`~tiltbench.control.wind.Wind`, or its
+            dict; None: still air).
     """
 
     vehicle: Vehicle
@@ -54,9 +61,14 @@ class Plant:
     seed: int = 0
     spread: float | None = None
     changes: dict[str, tuple[Any, Any]] = field(default_factory=dict)
+    wind: Wind | None = None
 
     def __post_init__(self) -> None:
         veh = self.vehicle
+        wind = Wind.parse(self.wind)
+        if wind is not None and veh.WIND_STATE is None:
+            raise ValueError(f"wind: the {veh.name} does not fly in the air (no WIND_STATE)")
+        object.__setattr__(self, "wind", wind)
         for name, n in (("sensor_noise", veh.n_x), ("servo_offset", veh.n_u),
                         ("backlash", veh.n_u)):
             arr = np.asarray(getattr(self, name), dtype=float)
@@ -96,7 +108,12 @@ class Plant:
                                  for j, o in enumerate(self.servo_offset) if o != 0},
             "backlash_rad": {veh.actuator_names[j]: float(b)
                              for j, b in enumerate(self.backlash) if b > 0},
+            **({} if self.wind is None else {"wind": self.wind.describe()}),
         }
+
+    def with_wind(self, wind: Any) -> Plant:
+        """This plant in a wind (a :class:`~tiltbench.control.wind.Wind` or its dict)."""
+        return dataclasses.replace(self, wind=Wind.parse(wind))
 
 
 def _json(value: Any) -> Any:

@@ -25,7 +25,7 @@ from tiltbench.allocators import Allocator, make_allocator
 from tiltbench.allocators.batch import BatchAllocator
 from tiltbench.allocators.problem import as_number
 from tiltbench.control.flight import Fault, Flight, advance_plain
-from tiltbench.control.plant import Plant, draw_plant
+from tiltbench.control.plant import Plant, draw_plant, nominal_plant
 from tiltbench.control.registry import make_outer_loop
 from tiltbench.envs import rewards
 from tiltbench.envs.render import close_figure, render_vehicle
@@ -148,9 +148,9 @@ advance_plain` with ``flight`` (:meth:`~tiltbench.control.flight.Flight.plain_ar
                     c = min(max(c, lower[j]), upper[j])
                 cmd[b, j] = c
     (lo, hi, has_act, hist, idx, num, den, y1, y2, rate_limits, act_dt, rk4, dt, x, zeros_u,
-     zeros_x, kept, new, rate, accel, rates, accels, steps) = flight
+     zeros_x, zeros_w, kept, new, rate, accel, rates, accels, steps) = flight
     advance_plain(cmd, lo, hi, has_act, hist, idx, num, den, y1, y2, rate_limits, act_dt, rk4,
-                  dt, x, zeros_u, zeros_x, kept, new, rate, accel, rates, accels, steps)
+                  dt, x, zeros_u, zeros_x, zeros_w, kept, new, rate, accel, rates, accels, steps)
     (ref_t, ref_v, linear, max_steps, mask, state_idx, rate_idx, err_scale, u_trim, env_idx,
      env_lim, rate_limit, neg_w, ref, signals, weighted, reward, terminated, truncated) = post
     _post_step(x, cmd, ref_t, ref_v, linear, steps, dt, max_steps, mask, state_idx, rate_idx,
@@ -257,6 +257,10 @@ class VehicleEnvCore:
             measured state (noise, delay), the reward the true one.
         plant_seed: Seed of that draw: an int or a list of ints (``default_rng``'s entropy,
             e.g. the benchmark's ``[seed, 7]``).
+        wind: The air the aircraft flies in: a :class:`~tiltbench.control.wind.Wind` or its
+            dict (``{"mean": [n, e, d], "turbulence": "moderate", "seed": 0}``): a steady
+            wind plus Dryden turbulence, each instance its own gusts; the allocator and the
+            outer loop do not know it. With ``plant`` it is that plant's wind.
         **overrides: Vehicle parameter overrides (and the profile's trim options).
     """
 
@@ -274,7 +278,8 @@ class VehicleEnvCore:
                  action_repeat: int = 1, random_limits: Any = None,
                  actuator_about_trim: bool = False,
                  plant: Plant | float | None = None,
-                 plant_seed: int | list[int] = 0, **overrides: Any) -> None:
+                 plant_seed: int | list[int] = 0, wind: Any = None,
+                 **overrides: Any) -> None:
         if action_mode not in ("pseudo", "actuator"):
             raise ValueError(f"action_mode: expected 'pseudo' or 'actuator', got {action_mode!r}")
         self.profile = get_profile(vehicle)
@@ -321,6 +326,8 @@ class VehicleEnvCore:
             seeds = plant_seed if isinstance(plant_seed, (list, tuple)) else [plant_seed]
             seeds = [as_number("plant_seed", s, integer=True, low=0) for s in seeds]
             plant = draw_plant(veh, np.random.default_rng(seeds), spread, dt=self.dt)
+        if wind is not None:
+            plant = (nominal_plant(veh) if plant is None else plant).with_wind(wind)
         self.plant = plant
         self.flight = Flight(veh, batch, self.dt, actuator_dynamics=actuator_dynamics,
                              incremental=spec.incremental, fault=fault,

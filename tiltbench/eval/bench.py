@@ -31,6 +31,7 @@ from tiltbench.eval.local_minima import LOCAL_MINIMA_VEHICLE, local_minimum_stud
 from tiltbench.eval.report import write_report
 from tiltbench.eval.runs import (
     SIZES,
+    WINDS,
     RunSpec,
     build_allocator,
     execute_run,
@@ -120,7 +121,8 @@ def _with_neural(preset: Preset) -> Preset:
 
 def plan_runs(preset: str = "all", vehicles: list[str] | None = None,
               allocators: list[str] | None = None, scenarios: list[str] | None = None,
-              seeds: int = 1, size: str = "full") -> tuple[Preset, list[RunSpec]]:
+              seeds: int = 1, size: str = "full", wind: str = "calm"
+              ) -> tuple[Preset, list[RunSpec]]:
     """The runs of a preset, narrowed or overridden by the command line.
 
     Args:
@@ -131,6 +133,7 @@ def plan_runs(preset: str = "all", vehicles: list[str] | None = None,
         seeds: Number of seeds, ``0 … seeds−1`` (seed 0 the design model, others a drawn
             plant with randomised actuators).
         size: ``"full"`` or ``"tiny"``.
+        wind: Wind level of every run (:data:`~tiltbench.eval.runs.WINDS`).
 
     Raises:
         ValueError: naming the argument for an unknown preset, vehicle, allocator or scenario.
@@ -168,12 +171,13 @@ def plan_runs(preset: str = "all", vehicles: list[str] | None = None,
                 raise ValueError(f"allocators: {a!r} does not run on the {v}: {exc}") from exc
             for s in scens:
                 for seed in range(seeds):
-                    runs.append(RunSpec(v, a, s, seed, size))
+                    runs.append(RunSpec(v, a, s, seed, size, wind))
     return p, runs
 
 
 def plan_policy_runs(policies: list[str], preset: Preset, scenarios: list[str] | None,
-                     seeds: int, size: str) -> list[tuple[RunSpec, str]]:
+                     seeds: int, size: str, wind: str = "calm"
+                     ) -> list[tuple[RunSpec, str]]:
     """Runs of trained policies: each on its vehicle's scenarios in the preset.
 
     Raises:
@@ -201,7 +205,7 @@ def plan_policy_runs(policies: list[str], preset: Preset, scenarios: list[str] |
             if tuple(scenario(v, s).channels) != channels:
                 continue  # references this policy's observation does not hold
             for seed in range(seeds):
-                out.append((RunSpec(v, label, s, seed, size), folder))
+                out.append((RunSpec(v, label, s, seed, size, wind), folder))
     return out
 
 
@@ -260,7 +264,8 @@ def run_bench(preset: str = "all", *, vehicles: list[str] | None = None,
               jobs: int = 1, progress: bool = True, plots: bool = True,
               command: str = "", policies: list[str] | None = None,
               backend: str = "local", address: str | None = None,
-              executor: Executor | None = None, fresh: bool = False) -> dict[str, Any]:
+              executor: Executor | None = None, fresh: bool = False,
+              wind: str = "calm") -> dict[str, Any]:
     """Run a preset and write its results.
 
     Args:
@@ -283,14 +288,18 @@ def run_bench(preset: str = "all", *, vehicles: list[str] | None = None,
         address: A Ray cluster to join (default ``RAY_ADDRESS``; neither: a private instance).
         executor: Run the tasks here instead of making one from ``backend``/``jobs``.
         fresh: Discard the finished tasks of an interrupted earlier run in ``out``.
+        wind: Fly every run in this wind level (:data:`~tiltbench.eval.runs.WINDS`: still
+            air, or light, moderate, severe turbulence with a mean wind of that level).
 
     Returns:
         The ``results.json`` content.
     """
     if not isinstance(jobs, int) or jobs < 1:
         raise ValueError("jobs: need at least 1")
-    p, runs = plan_runs(preset, vehicles, allocators, scenarios, seeds, size)
-    policy_runs = plan_policy_runs(policies or [], p, scenarios, seeds, size)
+    if wind not in WINDS:
+        raise ValueError(f"wind: expected one of {WINDS}, got {wind!r}")
+    p, runs = plan_runs(preset, vehicles, allocators, scenarios, seeds, size, wind)
+    policy_runs = plan_policy_runs(policies or [], p, scenarios, seeds, size, wind)
     store = None
     if out is not None:
         store = TaskStore(Path(out) / ".partial")
@@ -309,6 +318,8 @@ def run_bench(preset: str = "all", *, vehicles: list[str] | None = None,
                         "cpus": os.cpu_count(), "jobs": jobs, "executor": ex.describe()},
             "runs": results,
         }
+        if wind != "calm":
+            doc["wind"] = wind
         if p.coupling and runs:
             doc["coupling"] = _coupling_study(p, runs)
         if p.local_minima and (not vehicles or LOCAL_MINIMA_VEHICLE in vehicles):

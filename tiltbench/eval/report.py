@@ -316,7 +316,9 @@ def write_report(doc: dict[str, Any], series: list[dict[str, Any] | None], folde
              f"{doc['machine']['cpus']} CPUs, {doc['machine']['jobs']} jobs; "
              f"{len(runs)} runs in {doc['wall_s']:.0f} s (size {doc['size']}, "
              f"{doc['seeds']} seed(s): seed 0 the design model, others a drawn plant with "
-             "randomised actuators).", "",
+             "randomised actuators" + (f"; every run in {doc['wind']} turbulence and a mean "
+                                       "wind of that level, tiltbench.control.wind"
+                                       if doc.get("wind") else "") + ").", "",
              f"Command: `{doc['command'] or 'tiltbench bench'}`", "", UNITS, ""]
     for v in dict.fromkeys(r["vehicle"] for r in runs):
         for kind in get_profile(v).flight.report:

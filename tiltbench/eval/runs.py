@@ -28,8 +28,9 @@ import numpy as np
 from tiltbench.allocators import make_allocator
 from tiltbench.allocators.base import Allocator
 from tiltbench.control.closed_loop import TrajectoryLog, run_closed_loop
-from tiltbench.control.plant import Plant, draw_plant
+from tiltbench.control.plant import Plant, draw_plant, nominal_plant
 from tiltbench.control.registry import classical_controller, classical_outer_loop
+from tiltbench.control.wind import INTENSITY, Wind
 from tiltbench.eval import metrics
 from tiltbench.eval.policies import load_agent, rollout, sb3_policy
 from tiltbench.vehicles import available_vehicles, get_profile, make_vehicle
@@ -45,6 +46,26 @@ ACTUATOR_SPREAD = 0.2
 
 PLANT_SPREAD = 1.0
 """Spread of the perturbed plants of seeds > 0 (the profile's typical uncertainty)."""
+
+WINDS = ("calm", *INTENSITY)
+"""Wind levels of a run: still air, or MIL-HDBK-1797's light, moderate and severe
+turbulence (:func:`run_wind`)."""
+
+
+def run_wind(spec: RunSpec) -> Wind | None:
+    """The wind a run flies in (None: still air, and for a vehicle that feels none).
+
+    At a level other than ``calm``: a headwind of that level's ``W_20`` (7.7, 15.4,
+    23.2 m/s; the air moves south, against the aircraft that take off and transition
+    northwards, as VTOL aircraft are flown into the wind) with the level's Dryden turbulence
+    seeded by the run's seed (:mod:`tiltbench.control.wind`). Not a tail or cross wind: the
+    models' linear lift polar holds at any angle of attack, so the air from behind (α near
+    180°) would give the quad-plane hovering in a 7.7 m/s tailwind 474 m/s² of lift
+    (measured) — a wing that stalls is still to be modelled.
+    """
+    if spec.wind == "calm" or make_vehicle(spec.vehicle).WIND_STATE is None:
+        return None
+    return Wind(mean=[-INTENSITY[spec.wind], 0.0, 0.0], turbulence=spec.wind, seed=spec.seed)
 
 
 def plant_seed(spec: RunSpec) -> list[int] | None:
@@ -66,9 +87,12 @@ def run_plant(spec: RunSpec, vehicle: Vehicle) -> Plant | None:
     :func:`plant_seed`.
     """
     seed = plant_seed(spec)
-    if seed is None:
-        return None
-    return draw_plant(vehicle, np.random.default_rng(seed), PLANT_SPREAD)
+    wind = run_wind(spec)
+    plant = None if seed is None else draw_plant(vehicle, np.random.default_rng(seed),
+                                                  PLANT_SPREAD)
+    if wind is not None:
+        plant = (nominal_plant(vehicle) if plant is None else plant).with_wind(wind)
+    return plant
 
 
 def _variant(name: str, **options: Any) -> Callable[[Vehicle], Allocator]:
@@ -104,6 +128,7 @@ class RunSpec:
         seed: 0 = the design model; ``s > 0`` = a perturbed plant (:func:`run_plant`) with
             randomised actuators from ``default_rng(s)``.
         size: ``"full"`` or ``"tiny"``.
+        wind: A level of :data:`WINDS` (:func:`run_wind`); a calm run's record leaves it out.
     """
 
     vehicle: str
@@ -111,6 +136,7 @@ class RunSpec:
     scenario: str
     seed: int = 0
     size: str = "full"
+    wind: str = "calm"
 
     def __post_init__(self) -> None:
         if self.vehicle not in available_vehicles():
@@ -124,6 +150,8 @@ class RunSpec:
             raise ValueError(f"size: expected one of {SIZES}, got {self.size!r}")
         if self.seed < 0:
             raise ValueError("seed: must be non-negative")
+        if self.wind not in WINDS:
+            raise ValueError(f"wind: expected one of {WINDS}, got {self.wind!r}")
 
 
 def scenario_names(vehicle: str) -> list[str]:
@@ -232,6 +260,9 @@ def fly_policy(spec: RunSpec, policy_dir: str) -> TrajectoryLog:
     seed = plant_seed(spec)
     if seed is not None:  # the env draws it on the model the policy learnt on
         kw.update(plant=PLANT_SPREAD, plant_seed=seed)
+    wind = run_wind(spec)
+    if wind is not None:
+        kw.update(wind=wind)
     env = gym.make(info["env_id"], **kw)
     if env.unwrapped.core.vehicle.name != spec.vehicle:
         raise ValueError(f"policy: {policy_dir} flies the {env.unwrapped.core.vehicle.name}")
@@ -264,6 +295,8 @@ def execute_run(spec: RunSpec, allocator: Allocator | None = None,
     """
     t0 = time.perf_counter()
     out: dict[str, Any] = {**asdict(spec), "error": None, "series": None}
+    if spec.wind == "calm":  # the records of still air read as before winds existed
+        del out["wind"]
     if policy is not None:
         out["policy"] = str(policy)
     try:

@@ -53,6 +53,11 @@ class Vehicle(ABC):
 
     name: ClassVar[str]
     params: Any
+    WIND_STATE: ClassVar[tuple[tuple[int, int, int], tuple[int, int, int]] | None] = None
+    """``(position, velocity)``: the state elements of the earth-frame (NED) position and
+    velocity, where every other use of the velocity is aerodynamic (air-relative), so that
+    :meth:`dynamics_in_wind` can fly the vehicle in moving air; None: the vehicle does not
+    feel a wind (the PVTOL bench)."""
 
     def __init__(self, params: Any) -> None:
         self.params = params
@@ -246,31 +251,72 @@ class Vehicle(ABC):
         Returns:
             ``dx/dt``, shape ``(..., n_x)``.
         """
-        kind = backend_of(x, u, u_dot, u_ddot)
+        return self._full_dynamics(x, u, u_dot, u_ddot, None)
+
+    def dynamics_in_wind(self, x: Any, u: Any, u_dot: Any, u_ddot: Any, wind: Any) -> Any:
+        """:meth:`dynamics` in air that moves with the earth-frame velocity ``wind``.
+
+        The equations are evaluated at the air-relative velocity ``v − wind`` (the velocity
+        elements of :attr:`WIND_STATE`), and the position still moves with the ground
+        velocity ``v`` (:mod:`tiltbench.control.wind`). The same equations on every backend.
+
+        Args:
+            x: State, shape ``(..., n_x)``.
+            u: Actuator positions, shape ``(..., n_u)``.
+            u_dot: Actuator rates, shape ``(..., n_u)``, or None (zero).
+            u_ddot: Actuator accelerations, shape ``(..., n_u)``, or None (zero).
+            wind: NED air velocity [m/s], shape ``(..., 3)`` (``(3, 1)`` for CasADi).
+
+        Raises:
+            ValueError: for a vehicle without :attr:`WIND_STATE`, or a bad ``wind``.
+        """
+        if self.WIND_STATE is None:
+            raise ValueError(f"wind: the {self.name} does not feel a wind (no WIND_STATE)")
+        return self._full_dynamics(x, u, u_dot, u_ddot, wind)
+
+    def _dynamics_in_wind(self, ops: Any, xs: list, us: list, uds: list, udds: list,
+                          ws: list | None) -> list:
+        """:meth:`_dynamics` at the air-relative velocity, position moving with the ground."""
+        if ws is None or self.WIND_STATE is None:
+            return self._dynamics(ops, xs, us, uds, udds)
+        pos, vel = self.WIND_STATE
+        air = list(xs)
+        for k, i in enumerate(vel):
+            air[i] = xs[i] - ws[k]
+        out = list(self._dynamics(ops, air, us, uds, udds))
+        for k, i in enumerate(pos):
+            out[i] = out[i] + ws[k]
+        return out
+
+    def _full_dynamics(self, x: Any, u: Any, u_dot: Any, u_ddot: Any, wind: Any) -> Any:
+        kind = backend_of(x, u, u_dot, u_ddot, wind)
         if kind == "casadi":
             import casadi as ca
 
             z = ca.DM.zeros(self.n_u, 1)
-            return self.casadi_function("dynamics")(
-                x, u, z if u_dot is None else u_dot, z if u_ddot is None else u_ddot
-            )
+            args = (x, u, z if u_dot is None else u_dot, z if u_ddot is None else u_ddot)
+            if wind is None:
+                return self.casadi_function("dynamics")(*args)
+            return self.casadi_function("dynamics_in_wind")(*args, wind)
         if kind == "torch":
             import torch
 
             ops = get_ops("torch")
             ud = torch.zeros_like(u) if u_dot is None else u_dot
             udd = torch.zeros_like(u) if u_ddot is None else u_ddot
-            return ops.stack(
-                self._dynamics(ops, ops.split(x), ops.split(u), ops.split(ud), ops.split(udd))
-            )
+            return ops.stack(self._dynamics_in_wind(
+                ops, ops.split(x), ops.split(u), ops.split(ud), ops.split(udd),
+                None if wind is None else ops.split(wind)))
         xa, ua = self._check_xu(x, u)
         uda = None if u_dot is None else check_array("u_dot", u_dot, self.n_u)
         udda = None if u_ddot is None else check_array("u_ddot", u_ddot, self.n_u)
-        return self.dynamics_unchecked(xa, ua, uda, udda)
+        wa = None if wind is None else check_array("wind", wind, 3)
+        return self.dynamics_unchecked(xa, ua, uda, udda, wa)
 
     def dynamics_unchecked(self, x: np.ndarray, u: np.ndarray, u_dot: np.ndarray | None,
-                           u_ddot: np.ndarray | None) -> np.ndarray:
-        """:meth:`dynamics` without input checks, for arrays the caller has validated.
+                           u_ddot: np.ndarray | None, wind: np.ndarray | None = None
+                           ) -> np.ndarray:
+        """:meth:`dynamics` (or, with ``wind``, :meth:`dynamics_in_wind`) without checks.
 
         The simulator's hot path: float64 numpy arrays, no checks, no copies; ``None`` rates
         mean zero.
@@ -278,7 +324,8 @@ class Vehicle(ABC):
         zeros = [0.0] * self.n_u
         ud = zeros if u_dot is None else NUMPY.split(u_dot)
         udd = zeros if u_ddot is None else NUMPY.split(u_ddot)
-        comps = self._dynamics(NUMPY, NUMPY.split(x), NUMPY.split(u), ud, udd)
+        ws = None if wind is None else NUMPY.split(wind)
+        comps = self._dynamics_in_wind(NUMPY, NUMPY.split(x), NUMPY.split(u), ud, udd, ws)
         return NUMPY.stack(comps)
 
     def casadi_function(self, name: str) -> Any:
@@ -286,8 +333,9 @@ class Vehicle(ABC):
 
         Args:
             name: ``pseudo_control`` (x, u → v), ``effectiveness`` (x, u → B),
-                ``pseudo_control_and_effectiveness`` (x, u → v, B) or ``dynamics``
-                (x, u, u_dot, u_ddot → ẋ).
+                ``pseudo_control_and_effectiveness`` (x, u → v, B), ``dynamics``
+                (x, u, u_dot, u_ddot → ẋ) or ``dynamics_in_wind`` (x, u, u_dot, u_ddot,
+                wind → ẋ; the wind ignored by a vehicle without :attr:`WIND_STATE`).
         """
         if name not in self._ca_funcs:
             import casadi as ca
@@ -308,6 +356,11 @@ class Vehicle(ABC):
                 self._dynamics(ops, ops.split(x), ops.split(u), ops.split(ud), ops.split(udd))
             )
             self._ca_funcs["dynamics"] = ca.Function("dynamics", [x, u, ud, udd], [xdot])
+            w = ca.SX.sym("wind", 3)
+            xdot_w = ops.stack(self._dynamics_in_wind(
+                ops, ops.split(x), ops.split(u), ops.split(ud), ops.split(udd), ops.split(w)))
+            self._ca_funcs["dynamics_in_wind"] = ca.Function("dynamics_in_wind",
+                                                             [x, u, ud, udd, w], [xdot_w])
         if name not in self._ca_funcs:
             raise ValueError(f"name: unknown CasADi function {name!r}")
         return self._ca_funcs[name]

@@ -211,24 +211,26 @@ _STEP_WRAPPER = """
  * result does not depend on the thread count. */
 #include <stdlib.h>
 static void tb_step_row(int i, double* x, const double* u, const double* ud,
-                        const double* udd, const double* extra, double dt) {{
+                        const double* udd, const double* extra, double dt,
+                        const double* wind) {{
   const casadi_real* arg[{sz_arg}] = {{0}};
   casadi_real* res[{sz_res}] = {{0}};
   casadi_real w[{sz_w}];
   casadi_int iw[{sz_iw}];
   double out[{nx}];
   arg[0] = x + i * {nx}; arg[1] = u + i * {nu}; arg[2] = ud + i * {nu};
-  arg[3] = udd + i * {nu}; arg[4] = extra + i * {nx}; arg[5] = &dt;
+  arg[3] = udd + i * {nu}; arg[4] = extra + i * {nx}; arg[5] = &dt; arg[6] = wind + i * 3;
   res[0] = out;
   tb_rk4(arg, res, iw, w, 0);
   for (int k = 0; k < {nx}; ++k) x[i * {nx} + k] = out[k];
 }}
 typedef struct {{
-  int lo, hi; double* x; const double *u, *ud, *udd, *extra; double dt;
+  int lo, hi; double* x; const double *u, *ud, *udd, *extra, *wind; double dt;
 }} tb_rows;
 static void* tb_run_rows(void* p) {{
   tb_rows* r = (tb_rows*) p;
-  for (int i = r->lo; i < r->hi; ++i) tb_step_row(i, r->x, r->u, r->ud, r->udd, r->extra, r->dt);
+  for (int i = r->lo; i < r->hi; ++i)
+    tb_step_row(i, r->x, r->u, r->ud, r->udd, r->extra, r->dt, r->wind);
   return 0;
 }}
 #if defined(_WIN32)
@@ -244,13 +246,13 @@ static int tb_threads(void) {{
 }}
 #endif
 void tb_step_batch(int n, double* x, const double* u, const double* ud, const double* udd,
-                   const double* extra, double dt) {{
+                   const double* extra, double dt, const double* wind) {{
   int t = n >= {parallel_from} ? tb_threads() : 1;
   tb_rows rows[64];
   for (int k = 0; k < t; ++k) {{
     rows[k].lo = (int) ((long long) n * k / t); rows[k].hi = (int) ((long long) n * (k + 1) / t);
     rows[k].x = x; rows[k].u = u; rows[k].ud = ud; rows[k].udd = udd; rows[k].extra = extra;
-    rows[k].dt = dt;
+    rows[k].dt = dt; rows[k].wind = wind;
   }}
 #if !defined(_WIN32)
   pthread_t th[64];
@@ -272,47 +274,49 @@ _DYN_WRAPPER = """
 static casadi_real tb_dsw[{sz_w}];
 static casadi_int tb_dsiw[{sz_iw}];
 void tb_dyn_eval(const double* x, const double* u, const double* ud, const double* udd,
-                 double* out) {{
+                 const double* wind, double* out) {{
   const casadi_real* arg[{sz_arg}] = {{0}};
   casadi_real* res[{sz_res}] = {{0}};
-  arg[0] = x; arg[1] = u; arg[2] = ud; arg[3] = udd;
+  arg[0] = x; arg[1] = u; arg[2] = ud; arg[3] = udd; arg[4] = wind;
   res[0] = out;
   tb_dyn(arg, res, tb_dsiw, tb_dsw, 0);
 }}
-/* n rows of tb_dyn_eval: x (n, nx), u, ud, udd (n, nu), out (n, nx); row-major. */
+/* n rows of tb_dyn_eval: x (n, nx), u, ud, udd (n, nu), wind (n, 3), out (n, nx). */
 void tb_dyn_batch(int n, const double* x, const double* u, const double* ud,
-                  const double* udd, double* out) {{
+                  const double* udd, const double* wind, double* out) {{
   for (int i = 0; i < n; ++i)
-    tb_dyn_eval(x + i * {nx}, u + i * {nu}, ud + i * {nu}, udd + i * {nu}, out + i * {nx});
+    tb_dyn_eval(x + i * {nx}, u + i * {nu}, ud + i * {nu}, udd + i * {nu}, wind + i * 3,
+                out + i * {nx});
 }}
 """
 
 
 @intrinsic
 def call_step_batch(typingctx: Any, address: Any, n: Any, x: Any, u: Any, u_dot: Any,
-                    u_ddot: Any, extra: Any, dt: Any) -> Any:
+                    u_ddot: Any, extra: Any, dt: Any, wind: Any) -> Any:
     """Call the compiled ``tb_step_batch`` at ``address`` from numba code.
 
     ``void tb_step_batch(int n, double* x, const double* u, const double* ud, const double*
-    udd, const double* extra, double dt)``: the address and the buffers' ``.ctypes.data``
-    are integers, ``dt`` a float. A kernel that takes the address as an argument is one
-    compiled function for every vehicle (a ctypes function object costs about a microsecond
-    to pass, an integer nothing), and numba can cache it.
+    udd, const double* extra, double dt, const double* wind)``: the address and the
+    buffers' ``.ctypes.data`` are integers, ``dt`` a float. A kernel that takes the address
+    as an argument is one compiled function for every vehicle (a ctypes function object
+    costs about a microsecond to pass, an integer nothing), and numba can cache it.
     """
     ints = (address, n, x, u, u_dot, u_ddot, extra)
-    if not all(isinstance(t, types.Integer) for t in ints) or \
+    if not all(isinstance(t, types.Integer) for t in (*ints, wind)) or \
             not isinstance(dt, types.Float):
         return None
-    sig = types.void(*ints, dt)
+    sig = types.void(*ints, dt, wind)
 
     def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
         ptr = ir.IntType(8).as_pointer()
         fnty = ir.FunctionType(ir.VoidType(), [ir.IntType(32)] + [ptr] * 5
-                               + [ir.DoubleType()])
+                               + [ir.DoubleType(), ptr])
         fn = builder.inttoptr(args[0], fnty.as_pointer())
         dt_value = context.cast(builder, args[7], signature.args[7], types.float64)
         builder.call(fn, [builder.trunc(args[1], ir.IntType(32))]
-                     + [builder.inttoptr(a, ptr) for a in args[2:7]] + [dt_value])
+                     + [builder.inttoptr(a, ptr) for a in args[2:7]]
+                     + [dt_value, builder.inttoptr(args[8], ptr)])
         return context.get_dummy_value()
 
     return sig, codegen
@@ -381,7 +385,12 @@ class FastStepper:
         udd = ca.SX.sym("udd", nu)
         extra = ca.SX.sym("extra", nx)
         dt = ca.SX.sym("dt")
-        dyn = vehicle.casadi_function("dynamics")
+        w = ca.SX.sym("wind", 3)  # the air's NED velocity (ignored without WIND_STATE)
+        dyn_w = vehicle.casadi_function("dynamics_in_wind")
+
+        def dyn(x_: Any, u_: Any, ud_: Any, udd_: Any) -> Any:
+            return dyn_w(x_, u_, ud_, udd_, w)
+
         h = dt / self.substeps
         xs = x
         for _ in range(self.substeps):
@@ -390,30 +399,31 @@ class FastStepper:
             k3 = dyn(xs + 0.5 * h * k2, u, ud, udd) + extra
             k4 = dyn(xs + h * k3, u, ud, udd) + extra
             xs = xs + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
-        fn = ca.Function("tb_rk4", [x, u, ud, udd, extra, dt], [xs])
-        deriv = ca.Function("tb_dyn", [x, u, ud, udd], [dyn(x, u, ud, udd)])
+        fn = ca.Function("tb_rk4", [x, u, ud, udd, extra, dt, w], [xs])
+        deriv = ca.Function("tb_dyn", [x, u, ud, udd, w], [dyn(x, u, ud, udd)])
         code = generate_c([fn, deriv], "tb_rk4.c")
         code += _STEP_WRAPPER.format(sz_w=max(fn.sz_w(), 1), sz_iw=max(fn.sz_iw(), 1),
-                                     sz_arg=max(fn.sz_arg(), 6), sz_res=max(fn.sz_res(), 1),
+                                     sz_arg=max(fn.sz_arg(), 7), sz_res=max(fn.sz_res(), 1),
                                      nx=nx, nu=nu, parallel_from=PARALLEL_FROM)
         code += _DYN_WRAPPER.format(sz_w=max(deriv.sz_w(), 1), sz_iw=max(deriv.sz_iw(), 1),
-                                    sz_arg=max(deriv.sz_arg(), 4), sz_res=max(deriv.sz_res(), 1),
+                                    sz_arg=max(deriv.sz_arg(), 5), sz_res=max(deriv.sz_res(), 1),
                                     nx=nx, nu=nu)
         lib = _compile(code)
         self.compiled = lib is not None
         self._address = 0
         if lib is not None:
             self._fn = lib.tb_step_batch
-            self._fn.argtypes = [ctypes.c_int] + [ctypes.c_void_p] * 5 + [ctypes.c_double]
+            self._fn.argtypes = [ctypes.c_int] + [ctypes.c_void_p] * 5 + [ctypes.c_double,
+                                                                         ctypes.c_void_p]
             self._fn.restype = None
             self._address = ctypes.cast(self._fn, ctypes.c_void_p).value or 0
             self._dyn = lib.tb_dyn_eval
-            self._dyn.argtypes = [ctypes.c_void_p] * 5
+            self._dyn.argtypes = [ctypes.c_void_p] * 6
             self._dyn.restype = None
             self._dyn_batch = lib.tb_dyn_batch
-            self._dyn_batch.argtypes = [ctypes.c_int] + [ctypes.c_void_p] * 5
+            self._dyn_batch.argtypes = [ctypes.c_int] + [ctypes.c_void_p] * 6
             self._dyn_batch.restype = None
-            self._dbufs = [np.zeros(n) for n in (nx, nu, nu, nu, nx)]
+            self._dbufs = [np.zeros(n) for n in (nx, nu, nu, nu, 3, nx)]
             self._dptrs = tuple(a.ctypes.data for a in self._dbufs)
 
     @property
@@ -422,14 +432,18 @@ class FastStepper:
         return self._address
 
     def step(self, x: np.ndarray, u: np.ndarray, u_dot: np.ndarray | None,
-             u_ddot: np.ndarray | None, extra: np.ndarray | None, dt: float) -> np.ndarray:
-        """The state after ``dt`` for a batch (``x`` ``(B, n_x)``, the rest ``(B, n_u)``)."""
+             u_ddot: np.ndarray | None, extra: np.ndarray | None, dt: float,
+             wind: np.ndarray | None = None) -> np.ndarray:
+        """The state after ``dt`` for a batch (``x`` ``(B, n_x)``, the rest ``(B, n_u)``).
+
+        ``wind``: the air's NED velocity over the period, ``(B, 3)`` (None: still air).
+        """
         if not self.compiled:
-            return rk4_step(self.vehicle, x, u, dt, u_dot, u_ddot, self.substeps, extra)
+            return rk4_step(self.vehicle, x, u, dt, u_dot, u_ddot, self.substeps, extra, wind)
         b = x.shape[0]
         bufs, ptrs = self._buffers(b)  # persistent, so their addresses are taken once
         np.copyto(bufs[0], x)  # the C loop writes the state in place
-        for k, arr in enumerate((u, u_dot, u_ddot, extra), start=1):
+        for k, arr in enumerate((u, u_dot, u_ddot, extra, wind), start=1):
             if arr is None:
                 if self._dirty[k]:
                     bufs[k].fill(0.0)
@@ -437,72 +451,86 @@ class FastStepper:
             else:
                 np.copyto(bufs[k], arr)
                 self._dirty[k] = True
-        self._fn(b, *ptrs, float(dt))
+        self._fn(b, *ptrs[:5], float(dt), ptrs[5])
         return bufs[0].copy()
 
     def derivative(self, x: np.ndarray, u: np.ndarray, u_dot: np.ndarray | None = None,
-                   u_ddot: np.ndarray | None = None) -> np.ndarray:
-        """The full state derivative ``ẋ = f(x, u, u̇, ü)`` at one point (``(n_x,)``)."""
+                   u_ddot: np.ndarray | None = None, wind: np.ndarray | None = None
+                   ) -> np.ndarray:
+        """The full state derivative ``ẋ = f(x, u, u̇, ü)`` at one point (``(n_x,)``).
+
+        ``wind``: the air's NED velocity ``(3,)`` (None: still air).
+        """
         if not self.compiled:
+            if wind is not None and self.vehicle.WIND_STATE is not None:
+                return np.asarray(self.vehicle.dynamics_in_wind(x, u, u_dot, u_ddot, wind),
+                                  dtype=float)
             return np.asarray(self.vehicle.dynamics(x, u, u_dot, u_ddot), dtype=float)
         b = self._dbufs
         np.copyto(b[0], x)
         np.copyto(b[1], u)
-        for k, arr in ((2, u_dot), (3, u_ddot)):
+        for k, arr in ((2, u_dot), (3, u_ddot), (4, wind)):
             if arr is None:
                 b[k].fill(0.0)
             else:
                 np.copyto(b[k], arr)
         self._dyn(*self._dptrs)
-        return b[4].copy()
+        return b[5].copy()
 
     def derivatives(self, x: np.ndarray, u: np.ndarray, u_dot: np.ndarray | None = None,
-                    u_ddot: np.ndarray | None = None) -> np.ndarray:
+                    u_ddot: np.ndarray | None = None, wind: np.ndarray | None = None
+                    ) -> np.ndarray:
         """:meth:`derivative` of every row of a batch in one C call, ``(B, n_x)``.
 
-        ``x`` ``(B, n_x)``; ``u``, ``u_dot``, ``u_ddot`` ``(B, n_u)`` (None: zeros).
+        ``x`` ``(B, n_x)``; ``u``, ``u_dot``, ``u_ddot`` ``(B, n_u)`` (None: zeros); ``wind``
+        ``(B, 3)`` (None: still air).
         """
         x = np.ascontiguousarray(x, dtype=float)
         b = x.shape[0]
         if not self.compiled:
             zero = np.zeros_like(np.asarray(u, float))
             return np.array([self.derivative(x[i], u[i], (zero if u_dot is None else u_dot)[i],
-                                             (zero if u_ddot is None else u_ddot)[i])
+                                             (zero if u_ddot is None else u_ddot)[i],
+                                             None if wind is None else wind[i])
                              for i in range(b)]).reshape(b, self.vehicle.n_x)
         n_u = self.vehicle.n_u
-        ins = [x] + [np.zeros((b, n_u)) if a is None else np.ascontiguousarray(a, dtype=float)
-                     for a in (u, u_dot, u_ddot)]
+        ins = [x] + [np.zeros((b, n)) if a is None else np.ascontiguousarray(a, dtype=float)
+                     for a, n in ((u, n_u), (u_dot, n_u), (u_ddot, n_u), (wind, 3))]
         out = np.empty_like(x)
         self._dyn_batch(b, *(a.ctypes.data for a in ins), out.ctypes.data)
         return out
 
     def measured_pseudo_controls(self, x: np.ndarray, u: np.ndarray, u_dot: np.ndarray,
-                                 u_ddot: np.ndarray) -> np.ndarray:
+                                 u_ddot: np.ndarray, wind: np.ndarray | None = None
+                                 ) -> np.ndarray:
         """:meth:`measured_pseudo_control` of every row of a batch, ``(B, n_v)``."""
         idx = getattr(self.vehicle, "MEASURED_STATE", None)
         if idx is None or not self.compiled:
-            return np.array([self.measured_pseudo_control(x[i], u[i], u_dot[i], u_ddot[i])
-                             for i in range(x.shape[0])]).reshape(x.shape[0], -1)
-        return self.derivatives(x, u, u_dot, u_ddot)[:, list(idx)]
+            return np.array([self.measured_pseudo_control(
+                x[i], u[i], u_dot[i], u_ddot[i], None if wind is None else wind[i])
+                for i in range(x.shape[0])]).reshape(x.shape[0], -1)
+        return self.derivatives(x, u, u_dot, u_ddot, wind)[:, list(idx)]
 
     def measured_pseudo_control(self, x: np.ndarray, u: np.ndarray, u_dot: np.ndarray,
-                                u_ddot: np.ndarray) -> np.ndarray:
+                                u_ddot: np.ndarray, wind: np.ndarray | None = None
+                                ) -> np.ndarray:
         """The vehicle's ``measured_pseudo_control`` (INDI's ``ẏ0``), compiled.
 
         The state-derivative elements the vehicle names in ``MEASURED_STATE``, from the
-        compiled derivative (the vehicle's own method where it names none).
+        compiled derivative (the vehicle's own method where it names none). In a ``wind``
+        ``(3,)`` it is what an IMU measures there: the true acceleration in the moving air.
         """
         idx = getattr(self.vehicle, "MEASURED_STATE", None)
-        if idx is None or not self.compiled:
-            return self.vehicle.measured_pseudo_control(x, u, u_dot, u_ddot)
-        return self.derivative(x, u, u_dot, u_ddot)[list(idx)]
+        if idx is not None and (self.compiled or wind is not None):
+            return self.derivative(x, u, u_dot, u_ddot, wind)[list(idx)]
+        return self.vehicle.measured_pseudo_control(x, u, u_dot, u_ddot)
 
     def _buffers(self, b: int) -> tuple[list[np.ndarray], tuple[int, ...]]:
         if getattr(self, "_bufs", None) is None or self._bufs[0].shape[0] != b:
             nx, nu = self.vehicle.n_x, self.vehicle.n_u
-            self._bufs = [np.zeros((b, n)) for n in (nx, nu, nu, nu, nx)]
+            self._bufs = [np.zeros((b, n)) for n in (nx, nu, nu, nu, nx, 3)]
             self._ptrs = tuple(a.ctypes.data for a in self._bufs)
-            self._dirty = [True] * 5
+            self._dirty = [True] * 6
         return self._bufs, self._ptrs
 
     def __getstate__(self) -> dict:
@@ -582,7 +610,8 @@ def _python_functions(model: FastModel) -> tuple[Any, Any]:
 
 def rk4_step(vehicle: Vehicle, x: np.ndarray, u: np.ndarray, dt: float,
              u_dot: np.ndarray | None = None, u_ddot: np.ndarray | None = None,
-             substeps: int = 1, extra: np.ndarray | None = None) -> np.ndarray:
+             substeps: int = 1, extra: np.ndarray | None = None,
+             wind: np.ndarray | None = None) -> np.ndarray:
     """Advance ``x`` by ``dt`` with classical Runge–Kutta, actuators held over the period.
 
     Args:
@@ -595,6 +624,8 @@ def rk4_step(vehicle: Vehicle, x: np.ndarray, u: np.ndarray, dt: float,
         substeps: RK4 steps per period.
         extra: Constant term added to the state derivative over the period (external
             disturbances, e.g. a moment divided by the inertia), shape ``(..., n_x)``.
+        wind: The air's NED velocity over the period [m/s], shape ``(..., 3)``
+            (:meth:`~tiltbench.vehicles.base.Vehicle.dynamics_in_wind`; None: still air).
 
     Returns:
         The state after ``dt``, same shape as ``x``.
@@ -607,7 +638,7 @@ def rk4_step(vehicle: Vehicle, x: np.ndarray, u: np.ndarray, dt: float,
         raise ValueError("u: expected finite actuator positions of shape (..., n_u)")
 
     def f(xx: np.ndarray) -> np.ndarray:
-        return vehicle.dynamics_unchecked(xx, u, u_dot, u_ddot) + add
+        return vehicle.dynamics_unchecked(xx, u, u_dot, u_ddot, wind) + add
 
     for _ in range(substeps):
         k1 = f(x)

@@ -155,6 +155,7 @@ class QuadPlane(Vehicle):
     """Dual-axis tilting-rotor quad-plane (seed 001)."""
 
     name = "quadplane"
+    WIND_STATE = ((0, 1, 2), (3, 4, 5))  # NED position and velocity: aerodynamics in the air
 
     def __init__(self, params: QuadPlaneParams | None = None) -> None:
         super().__init__(params or QuadPlaneParams())

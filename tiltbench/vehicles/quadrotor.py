@@ -90,6 +90,7 @@ class Quadrotor(Vehicle):
     """Plain X quadrotor with four fixed rotors."""
 
     name = "quadrotor"
+    WIND_STATE = ((0, 1, 2), (3, 4, 5))  # NED position and velocity: aerodynamics in the air
 
     def __init__(self, params: QuadrotorParams | None = None) -> None:
         super().__init__(params or QuadrotorParams())

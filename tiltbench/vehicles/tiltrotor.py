@@ -221,6 +221,7 @@ class Tiltrotor(Vehicle):
     """Tiltrotor with tilting main rotors, swinging ducted tail fan and elevons (seed 002)."""
 
     name = "tiltrotor"
+    WIND_STATE = ((0, 1, 2), (3, 4, 5))  # NED position and velocity: aerodynamics in the air
 
     def __init__(self, params: TiltrotorParams | None = None) -> None:
         super().__init__(params or TiltrotorParams())
