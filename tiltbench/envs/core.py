@@ -583,7 +583,8 @@ class VehicleEnvCore:
         """
         self._held_obs.clear()
         if self.action_repeat == 1:
-            return self._step_period(action, active, observe=True)
+            # a single env observes in the same call; a batch resets instances before it does
+            return self._step_period(action, active, observe=self.batch == 1)
         live = np.ones(self.batch, bool) if active is None else np.asarray(active, bool).copy()
         reward = np.zeros(self.batch)
         terminated = np.zeros(self.batch, bool)
