@@ -16,7 +16,9 @@ from tiltbench.vehicles.compiled import FastStepper
 
 COMPILED = [("quadplane", "wls"), ("pvtol", "wls"), ("tiltrotor", "wls"), ("quadrotor", "wls"),
             ("pvtol", "svd"), ("quadplane", "neural"), ("pvtol", "neural"),
-            ("tiltrotor", "neural")]
+            ("tiltrotor", "neural"), ("quadplane", "sqp"), ("pvtol", "sqp"),
+            ("tiltrotor", "sqp"), ("quadplane", "wls_local"), ("tiltrotor", "wls_local"),
+            ("quadplane", "rpi"), ("pvtol", "rpi"), ("tiltrotor", "rpi")]
 FIELDS = ("u", "achieved", "demand", "residual", "saturated", "lower", "upper", "u_request",
           "iterations")
 
@@ -31,11 +33,12 @@ def _demands(alloc, rng, n, spread):
     return base + spread * alloc.authority * rng.uniform(-1, 1, (n, veh.n_v))
 
 
-def _fly_both(name, alg, steps=25, n=5, spread=0.4, seed=0, **batch_kw):
+def _fly_both(name, alg, steps=25, n=5, spread=0.4, seed=0, options=None, **batch_kw):
     """Consecutive calls: singles per instance and the batch on random subsets of the rows."""
     veh = make_vehicle(name)
-    singles = [make_allocator(alg, veh) for _ in range(n)]
-    batch = BatchAllocator([make_allocator(alg, veh) for _ in range(n)], **batch_kw)
+    options = options or {}
+    singles = [make_allocator(alg, veh, **options) for _ in range(n)]
+    batch = BatchAllocator([make_allocator(alg, veh, **options) for _ in range(n)], **batch_kw)
     x0, u0 = singles[0]._trim
     rng = np.random.default_rng(seed)
     X = x0 + 0.01 * rng.normal(size=(n, veh.n_x))
@@ -100,10 +103,11 @@ def test_a_network_input_outside_its_ranges_falls_back_to_wls_in_both_paths():
     assert got.status[1] == "out_of_range" and got.status[0] != "out_of_range"
 
 
-@pytest.mark.parametrize(("name", "alg"), [("quadplane", "sqp"), ("quadplane", "wls_local"),
-                                           ("quadplane", "qp"), ("tiltrotor", "mixer")])
-def test_allocators_without_a_row_solve_are_called_one_by_one(name, alg):
-    batch, _ = _fly_both(name, alg, steps=6, n=3)
+@pytest.mark.parametrize(("name", "alg", "options"), [
+    ("quadplane", "sqp", {"warm_start": "previous"}), ("quadplane", "sqp", {"time_budget": 1.0}),
+    ("quadplane", "qp", {}), ("tiltrotor", "mixer", {})])
+def test_allocators_without_a_row_solve_are_called_one_by_one(name, alg, options):
+    batch, _ = _fly_both(name, alg, steps=6, n=3, options=options)
     assert not batch.compiled
 
 
@@ -263,6 +267,8 @@ def test_fused_single_call_statuses_and_messages_at_the_edges():
         seen |= _fly_fused_and_python(name, alg, spread=4.0, steps=12, seed=1)
     seen |= _fly_fused_and_python("quadplane", "wls", steps=12, max_iter=1)
     seen |= _fly_fused_and_python("quadplane", "neural", steps=6, project=0)
+    seen |= _fly_fused_and_python("quadplane", "sqp", steps=6, max_iter=1)
+    seen |= _fly_fused_and_python("quadplane", "sqp", steps=6, method="gauss_newton")
     assert {"optimal", "approximate", "infeasible_demand", "max_iterations",
             "saturated"} <= seen, seen
 

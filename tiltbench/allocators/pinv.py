@@ -15,8 +15,10 @@ import numpy as np
 from tiltbench.allocators.base import WeightedAllocator, register, unconstrained_message
 from tiltbench.allocators.linalg import cholesky_solve, modified_cholesky
 from tiltbench.allocators.problem import Problem
+from tiltbench.allocators.result import STATUSES
 from tiltbench.allocators.rows import OPTIMAL, SATURATED, _outside
 
+INFEASIBLE = STATUSES.index("infeasible_demand")
 _INSIDE = "exact solution inside the bounds"
 """The message of an answer inside the bounds (``_solve`` and the row solve alike)."""
 
@@ -195,13 +197,63 @@ class WPIAllocator(_LinearisedAllocator):
         return self._min_norm(p, self.W_u_floored)
 
 
+@numba.njit(cache=True)
+def rpi_core(B: np.ndarray, dv: np.ndarray, w: np.ndarray, du_d: np.ndarray, lo: np.ndarray,
+             hi: np.ndarray, du: np.ndarray) -> tuple[int, bool]:  # pragma: no cover
+    """:func:`solve_rpi` compiled: ``du`` receives the increment; returns ``(it, met)``."""
+    n_v, n_u = B.shape
+    free = np.empty(n_u, dtype=np.bool_)
+    dud = np.empty(n_u)
+    for j in range(n_u):
+        free[j] = hi[j] > lo[j]
+        du[j] = 0.0 if free[j] else lo[j]
+        dud[j] = min(max(du_d[j], lo[j]), hi[j])
+    it = 0
+    for k in range(1, n_u + 2):
+        it = k
+        idx = np.flatnonzero(free)
+        nf = idx.shape[0]
+        if nf == 0:
+            break
+        bf = np.empty((n_v, nf))
+        rest = dv.copy()
+        for i in range(n_v):
+            for c in range(nf):
+                bf[i, c] = B[i, idx[c]]
+            for j in range(n_u):
+                if not free[j]:
+                    rest[i] -= B[i, j] * du[j]
+        trial = np.empty(nf)
+        min_norm_core(bf, rest, w[idx], dud[idx], trial)
+        violated = False
+        for c in range(nf):
+            j = idx[c]
+            t = trial[c]
+            if t < lo[j] - 1e-12 or t > hi[j] + 1e-12:
+                violated = True
+                free[j] = False  # fixed at its bound from the next pass on
+            du[j] = min(max(t, lo[j]), hi[j])
+        if not violated:
+            break
+    miss = 0.0
+    size = 0.0
+    for i in range(n_v):
+        s = -dv[i]
+        for j in range(n_u):
+            s += B[i, j] * du[j]
+        miss += s * s
+        size += dv[i] * dv[i]
+    return it, np.sqrt(miss) <= 1e-8 * (1.0 + np.sqrt(size))
+
+
 def solve_rpi(B: np.ndarray, dv: np.ndarray, w: np.ndarray, du_d: np.ndarray, lo: np.ndarray,
               hi: np.ndarray) -> tuple[np.ndarray, int, bool]:
     """Redistributed pseudo-inverse (cascaded generalised inverse).
 
     Solve the weighted pseudo-inverse on the free actuators; those that violate a bound are
     fixed at it, their effect is removed from the demand, and the rest is redistributed over
-    the remaining actuators, until nothing violates or no actuator is left.
+    the remaining actuators, until nothing violates or no actuator is left (compiled:
+    :func:`rpi_core`).
 
     Args:
         B: Effectiveness, shape ``(n_v, n_u)``.
@@ -214,28 +266,37 @@ def solve_rpi(B: np.ndarray, dv: np.ndarray, w: np.ndarray, du_d: np.ndarray, lo
     Returns:
         ``(du, iterations, met)`` with ``met`` False when the demand could not be met.
     """
-    n_u = B.shape[1]
-    free = hi > lo
-    du = np.where(free, 0.0, lo)
-    du_d = np.clip(du_d, lo, hi)
-    it = 0
-    for it in range(1, n_u + 2):  # noqa: B007 - reported
-        if not np.any(free):
-            break
-        bf = B[:, free]
-        rest = dv - B[:, ~free] @ du[~free]
-        trial = solve_wpi(bf, rest, w[free], du_d[free])
-        lo_f, hi_f = lo[free], hi[free]
-        viol = (trial < lo_f - 1e-12) | (trial > hi_f + 1e-12)
-        full = np.zeros(n_u)
-        full[free] = np.clip(trial, lo_f, hi_f)
-        du[free] = full[free]
-        if not np.any(viol):
-            break
-        idx = np.flatnonzero(free)[viol]
-        free[idx] = False
-    met = bool(np.linalg.norm(B @ du - dv) <= 1e-8 * (1.0 + np.linalg.norm(dv)))
-    return du, it, met
+    du = np.empty(np.shape(B)[1])
+    f64 = np.float64
+    it, met = rpi_core(np.ascontiguousarray(B, dtype=f64), np.ascontiguousarray(dv, f64),
+                       np.ascontiguousarray(w, f64), np.ascontiguousarray(du_d, f64),
+                       np.ascontiguousarray(lo, f64), np.ascontiguousarray(hi, f64), du)
+    return du, int(it), bool(met)
+
+
+@numba.njit(cache=True)
+def rpi_row(jac, target, f0, lo, hi, u0, health, x, state, init, params):  # pragma: no cover
+    """:meth:`RPIAllocator._solve` of one row (``params`` as :func:`min_norm_row`'s)."""
+    g, w, ud, has_ud = params
+    n_v, n_u = jac.shape
+    bn = np.empty((n_v, n_u))
+    dud = np.empty(n_u)
+    lo_n = np.empty(n_u)
+    hi_n = np.empty(n_u)
+    for j in range(n_u):  # _LinearisedAllocator._linearise
+        free = hi[j] > lo[j]
+        hg = health[j] * g[j]
+        for i in range(n_v):
+            bn[i, j] = jac[i, j] * hg if free else 0.0
+        u0n = u0[j] / g[j]
+        dud[j] = (ud[j] if has_ud else u0[j]) / g[j] - u0n
+        lo_n[j] = lo[j] / g[j] - u0n
+        hi_n[j] = hi[j] / g[j] - u0n
+    dv = target - f0
+    du = np.empty(n_u)
+    it, met = rpi_core(bn, dv, w, dud, lo_n, hi_n, du)
+    u = (u0 / g + du) * g
+    return u, it, OPTIMAL if met else INFEASIBLE, 0
 
 
 @register
@@ -243,6 +304,16 @@ class RPIAllocator(_LinearisedAllocator):
     """Redistributed pseudo-inverse / cascaded generalised inverse (seed 001 ref. [6])."""
 
     name: ClassVar[str] = "rpi"
+
+    def row_solver(self) -> tuple | None:
+        if type(self) is not RPIAllocator:
+            return None
+        return rpi_row, self._row_params(self.W_u_floored)[1]
+
+    def row_message(self, status: str, iterations: int, detail: int) -> str:
+        if status == "infeasible_demand":
+            return "demand left after redistributing to all actuators"
+        return "demand met inside the bounds"
 
     def _solve(self, p: Problem) -> tuple[np.ndarray, int, str, str]:
         bn, dv, dud, lo, hi = self._linearise(p)

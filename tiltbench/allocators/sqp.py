@@ -39,6 +39,7 @@ from tiltbench.allocators.base import WeightedAllocator, register
 from tiltbench.allocators.linalg import modified_cholesky, symmetric_eig
 from tiltbench.allocators.problem import Problem, as_number, build_problems
 from tiltbench.allocators.projection import actuator_term, make_residual_merit
+from tiltbench.allocators.result import STATUSES
 from tiltbench.vehicles.compiled import FastModel, numba_functions
 
 OPTIMAL, MAX_ITER, FAILED = 0, 1, 2
@@ -196,6 +197,61 @@ def sqp_kernel(model: FastModel) -> Any:
     return _KERNELS[key]
 
 
+_ROWS: dict[Any, Any] = {}
+_OPTIMAL, _INFEASIBLE, _MAX_ITERATIONS, _FAILED = (STATUSES.index(s) for s in (
+    "optimal", "infeasible_demand", "max_iterations", "failed"))
+
+
+def sqp_row_kernel(model: FastModel) -> Any:
+    """:meth:`SQPAllocator._solve` of one row, compiled (:meth:`SQPAllocator.row_solver`).
+
+    ``params``: ``(W_v, √γ_u W_u, u_d, has_u_d, scale, max_iter, xtol, ftol, exact)``; the
+    row's ``state`` is the SQP's active set, set from the start point when ``init``.
+    """
+    key = model.function_pointer or id(model)
+    if key not in _ROWS:
+        kernel = sqp_kernel(model)
+        evaluate = numba_functions(model)[0]
+
+        @numba.njit
+        def row(jac, target, f0, lo, hi, u0, health, x, state, init,
+                params):  # pragma: no cover
+            wv, wus, ud, has_ud, g, max_iter, xtol, ftol, exact = params
+            n_u, n_v = u0.shape[0], target.shape[0]
+            lo_n, hi_n = lo / g, hi / g
+            un = np.empty(n_u)
+            udn = np.empty(n_u)
+            for j in range(n_u):
+                un[j] = min(max(u0[j] / g[j], lo_n[j]), hi_n[j])
+                udn[j] = (ud[j] if has_ud else u0[j]) / g[j]
+            if init:  # initial_working_set of the start point
+                for j in range(n_u):
+                    state[j] = 1 if un[j] >= hi_n[j] else (-1 if un[j] <= lo_n[j] else 0)
+            it, st, _ = kernel(x, u0, lo_n, hi_n, target, wv, wus, udn, g, health, un, state,
+                               max_iter, xtol, ftol, exact)
+            u = un * g
+            if st == FAILED:
+                return u0.copy(), it, _FAILED, 0
+            if st == MAX_ITER:
+                return u, it, _MAX_ITERATIONS, 0
+            delivered = u0 + health * (u - u0)  # SQPAllocator._classify
+            fv = np.empty(n_v)
+            jt = np.empty((n_u, n_v))
+            evaluate(x, delivered, fv, jt)
+            r = wv * (fv - target)
+            ref = wv * (target - f0)
+            at_bound = False
+            for j in range(n_u):
+                if (u[j] <= lo[j] + 1e-9 or u[j] >= hi[j] - 1e-9) and hi[j] > lo[j]:
+                    at_bound = True
+            if at_bound and np.dot(r, r) > 1e-6 * (1.0 + np.dot(ref, ref)):
+                return u, it, _INFEASIBLE, 0
+            return u, it, _OPTIMAL, 0
+
+        _ROWS[key] = row
+    return _ROWS[key]
+
+
 @register
 class SQPAllocator(WeightedAllocator):
     """Nonlinear allocation, seed 001 eq. 9 (see the module docstring).
@@ -214,6 +270,7 @@ class SQPAllocator(WeightedAllocator):
 
     name: ClassVar[str] = "sqp"
     NONLINEAR: ClassVar[bool] = True
+    WARM_START: ClassVar[bool] = True
     OPTIONS: ClassVar[dict[str, Any]] = {"gamma_u": None, "max_iter": None, "time_budget": None,
                                          "xtol": 1e-9, "ftol": 1e-12, "method": "newton",
                                          "warm_start": "u0"}
@@ -256,6 +313,32 @@ class SQPAllocator(WeightedAllocator):
     def reset(self) -> None:
         self._ws = None
         self._prev = None
+
+    def row_solver(self) -> tuple[Any, tuple[Any, ...]] | None:
+        """The compiled row solve (:func:`sqp_row_kernel`).
+
+        None for the ``"previous"`` start, a time budget or IPOPT (the Python path).
+        """
+        if type(self) is not SQPAllocator or self.method == "ipopt" or \
+                self.time_budget is not None or self.options["warm_start"] != "u0":
+            return None
+        ud = np.zeros(self.vehicle.n_u) if self.u_d is None else self.u_d
+        return sqp_row_kernel(self.model), (
+            self.W_v, self.wus, ud, self.u_d is not None, self.scale, int(self.max_iter),
+            float(self.xtol), float(self.ftol), bool(self.exact))
+
+    def row_message(self, status: str, iterations: int, detail: int) -> str:
+        return {"failed": "model evaluation not finite at the start",
+                "max_iterations": f"iteration cap {self.max_iter} reached",
+                "infeasible_demand": "converged; bounds prevent meeting the demand"}.get(
+                    status, "converged")
+
+    def _warm_state(self) -> np.ndarray | None:
+        ws = self._ws
+        return None if ws is None or ws.shape != (self.vehicle.n_u,) else ws
+
+    def _keep_warm_state(self, state: np.ndarray) -> None:
+        self._ws = state
 
     def cost(self, p: Problem, u: np.ndarray) -> float:
         """The eq. 9 cost of ``u`` for a sample (normalised units, health applied)."""

@@ -292,6 +292,23 @@ def _wls_row(jac, target, f0, lo, hi, u0, health, x, ws, init, params):  # pragm
     return u, it, _OPTIMAL, 0
 
 
+@numba.njit(cache=True)
+def _wls_local_row(jac, target, f0, lo, hi, u0, health, x, ws, init,
+                   params):  # pragma: no cover
+    """:meth:`WLSLocalAllocator._solve` of one row: :func:`_wls_row` in the local bounds.
+
+    ``params``: ``(wls_params, angular, delta_c)``; an angular actuator's bounds are
+    narrowed to ``u0 ± delta_c`` (seed 001 eq. 21, :meth:`WLSLocalAllocator._bounds`).
+    """
+    wls_params, angular, delta_c = params
+    lo_l, hi_l = lo.copy(), hi.copy()
+    for j in range(lo.shape[0]):
+        if angular[j]:
+            lo_l[j] = max(lo[j], min(u0[j] - delta_c, hi[j]))
+            hi_l[j] = min(hi[j], max(u0[j] + delta_c, lo[j]))
+    return _wls_row(jac, target, f0, lo_l, hi_l, u0, health, x, ws, init, wls_params)
+
+
 @register
 class WLSAllocator(WeightedAllocator):
     """WLS allocation of seed 001 eq. 8 around the current point (INDI form).
@@ -371,6 +388,11 @@ class WLSLocalAllocator(WLSAllocator):
         super()._setup()
         self.delta_c = as_number("delta_c", self.options["delta_c"], low=0.0, strict=True)
         self._angular = np.array([unit == "rad" for unit in self.vehicle.actuator_units])
+
+    def row_solver(self) -> tuple[Any, tuple[Any, ...]] | None:
+        if type(self) is not WLSLocalAllocator:
+            return None
+        return _wls_local_row, (self._params, self._angular, float(self.delta_c))
 
     def _bounds(self, p: Problem) -> tuple[np.ndarray, np.ndarray]:
         lo = np.where(self._angular, np.maximum(p.lower, np.minimum(p.u0 - self.delta_c, p.upper)),
