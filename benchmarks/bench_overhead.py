@@ -5,8 +5,9 @@ trim's pseudo-control (steps of ``--spread`` of each channel's authority), each 
 control period ``dt``, the previous answer as ``u0`` and ``u_prev``. Every registered
 allocator of the vehicle flies the same sequence; per call the wall time of ``allocate()``
 and the ``solve_time`` it reports, so the *overhead* is ``allocate() − solve``: the checks,
-the problem and the result. Allocators with a compiled row solve (``wls``, static ``svd``,
-``neural``) take the fused single call (:class:`tiltbench.allocators.fastcall.FusedCall`);
+the problem and the result. Allocators with a compiled row solve
+(``Allocator.row_solver``: ``wls``, ``wls_local``, ``sqp``, ``rpi``, ``piu``, ``wpi``, ``svd``,
+the linear ``mixer``, ``neural``) take the fused single call (:class:`tiltbench.allocators.fastcall.FusedCall`);
 the same allocator forced onto the Python path (prepare kernel, ``_solve``, finish kernel)
 flies the sequence beside it, in alternating blocks of 50 calls, as the baseline. Medians
 in µs.

@@ -18,7 +18,8 @@ COMPILED = [("quadplane", "wls"), ("pvtol", "wls"), ("tiltrotor", "wls"), ("quad
             ("pvtol", "svd"), ("quadplane", "neural"), ("pvtol", "neural"),
             ("tiltrotor", "neural"), ("quadplane", "sqp"), ("pvtol", "sqp"),
             ("tiltrotor", "sqp"), ("quadplane", "wls_local"), ("tiltrotor", "wls_local"),
-            ("quadplane", "rpi"), ("pvtol", "rpi"), ("tiltrotor", "rpi")]
+            ("quadplane", "rpi"), ("pvtol", "rpi"), ("tiltrotor", "rpi"),
+            ("quadplane", "svd"), ("tiltrotor", "svd"), ("quadrotor", "svd")]
 FIELDS = ("u", "achieved", "demand", "residual", "saturated", "lower", "upper", "u_request",
           "iterations")
 

@@ -6,8 +6,12 @@ iterations, status_code, detail)`` (see
 :meth:`tiltbench.allocators.base.Allocator.row_solver`): the fused single call and
 :class:`~tiltbench.allocators.batch.BatchAllocator` run it inside their compiled loops.
 Status codes index :data:`~tiltbench.allocators.result.STATUSES`. The others live beside
-their allocators: ``wls`` (:func:`tiltbench.allocators.wls._wls_row`), the minimum-norm
-``piu``/``wpi`` (:func:`tiltbench.allocators.pinv.min_norm_row`) and the network
+their allocators: ``wls`` and ``wls_local`` (:func:`tiltbench.allocators.wls._wls_row`,
+:func:`~tiltbench.allocators.wls._wls_local_row`), the minimum-norm ``piu``/``wpi`` and the
+redistributing ``rpi`` (:func:`tiltbench.allocators.pinv.min_norm_row`,
+:func:`~tiltbench.allocators.pinv.rpi_row`), the SQP
+(:func:`tiltbench.allocators.sqp.sqp_row_kernel`), the adaptive ``svd``
+(:func:`tiltbench.allocators.svd.adaptive_row_kernel`) and the network
 (:func:`tiltbench.allocators.neural.row_kernel`).
 """
 

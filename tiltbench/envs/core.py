@@ -218,7 +218,7 @@ class VehicleEnvCore:
     the package's one flight step (:class:`~tiltbench.control.flight.Flight`); what differs
     between vehicles comes from their profile's :class:`~tiltbench.vehicles.profile.EnvProfile`.
     In pseudo mode a batch allocates every instance in one compiled call where the allocator
-    has a compiled row solve (``wls``, the static ``svd``, ``neural``:
+    has a compiled row solve (``wls``, ``sqp``, ``svd``, ``neural``, …:
     :class:`~tiltbench.allocators.batch.BatchAllocator`, equal to the calls one by one).
 
     Args (the options of ``gym.make``):
