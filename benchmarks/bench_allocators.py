@@ -13,7 +13,9 @@ then solves, each warm-started where it supports it:
 ``piu`` is timed as ``solve_piu`` on the same problems. The nonlinear ``sqp`` allocator and its
 IPOPT reference run the same demand sequence through ``allocate`` (model evaluations included),
 each warm-started from its previous solution (``u0`` = the last answer, as in a closed loop with
-fast actuators). Run:
+fast actuators); ``sqp``'s own solve is the ``solve_time`` its fused ``allocate()`` reports,
+and its ``_solve`` called from Python (the kernel and the Python around it) is timed as well.
+Run:
 
     python benchmarks/bench_allocators.py [--steps 1000] [--repeat 3]
 
@@ -186,13 +188,14 @@ def main() -> None:
 
     bare_sequence()
     t_bare, it_bare = bare_sequence()
-    rows.append((f"sqp solve only (ours, Newton, warm), median {np.median(it_bare):.0f} it",
-                 t_bare, "n/a"))
+    rows.append((f"sqp `_solve` called from Python (ours, Newton, warm), median "
+                 f"{np.median(it_bare):.0f} it", t_bare, "n/a"))
     for label, name, opts in (("sqp allocate (ours, Newton, warm)", "sqp", {}),
                               ("sqp allocate, CasADi IPOPT (warm)", "sqp", {"method": "ipopt"})):
         alloc = make_allocator(name, veh, **opts)
         alloc.allocate(demands[0], u0=u0, x=x0)  # compile / set up outside the timing
         best = np.full(len(demands), np.inf)
+        solve = np.full(len(demands), np.inf)
         iters = np.zeros(len(demands))
         for _ in range(min(args.repeat, 2)):
             u = u0.copy()
@@ -200,8 +203,12 @@ def main() -> None:
                 t0 = time.perf_counter()
                 res = alloc.allocate(v, u0=u, x=x0)
                 best[i] = min(best[i], time.perf_counter() - t0)
+                solve[i] = min(solve[i], res.solve_time)
                 iters[i] = res.iterations
                 u = res.u
+        if not opts:  # the solve's own time, as allocate() reports it (the fused call's clock)
+            rows.append((f"sqp solve (ours, Newton, warm; allocate()'s solve_time), median "
+                         f"{np.median(iters):.0f} it", solve, "n/a"))
         rows.append((f"{label}, median {np.median(iters):.0f} it", best, "n/a"))
 
     print(f"quad-plane 6×12, {args.steps} correlated demands, {100 * sat:.0f} % of WLS answers "

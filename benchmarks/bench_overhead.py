@@ -7,7 +7,8 @@ allocator of the vehicle flies the same sequence; per call the wall time of ``al
 and the ``solve_time`` it reports, so the *overhead* is ``allocate() − solve``: the checks,
 the problem and the result. Allocators with a compiled row solve
 (``Allocator.row_solver``: ``wls``, ``wls_local``, ``sqp``, ``rpi``, ``piu``, ``wpi``, ``svd``,
-the linear ``mixer``, ``neural``) take the fused single call (:class:`tiltbench.allocators.fastcall.FusedCall`);
+the linear ``mixer``, ``neural``) take the fused single call
+(:class:`tiltbench.allocators.fastcall.FusedCall`);
 the same allocator forced onto the Python path (prepare kernel, ``_solve``, finish kernel)
 flies the sequence beside it, in alternating blocks of 50 calls, as the baseline. Medians
 in µs.
