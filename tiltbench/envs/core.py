@@ -199,6 +199,9 @@ def check_action(action: Any, n: int, batch: int | None = None) -> np.ndarray:
     return out
 
 
+_FLOATS = (np.dtype(np.float32), np.dtype(np.float64))
+
+
 @numba.njit(cache=True)
 def _clip_unit(a, out):  # pragma: no cover
     """``out = clip(a, −1, 1)``; False when ``a`` holds a NaN or an infinity."""
@@ -789,10 +792,16 @@ class TiltbenchEnv(gym.Env):
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self.core.scenarios[0] is None:
             raise RuntimeError("reset: call reset() before step()")
-        a = check_action(action, self.core.n_action)[None, :]
+        n = self.core.n_action
+        if type(action) is np.ndarray and action.shape == (n,) and action.dtype in _FLOATS:
+            a = np.empty((1, n))  # check_action's answer, without its conversions
+            if not _clip_unit(action, a[0]):
+                raise ValueError("action: contains NaN or infinite values")
+        else:
+            a = check_action(action, n)[None, :]
         rew, term, trunc, info = self.core.step(a)
         obs = self.core.observe()
-        out = self.core.instance_infos(info)[0]
+        out = self.core.instance_info(info, 0)
         self._last_info = out
         if self.render_mode == "human":
             self.render()
