@@ -134,9 +134,13 @@ def active_set_lsq(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray,
     return max_iter, MAX_ITERATIONS
 
 
+@numba.njit(cache=True)
 def initial_working_set(u: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """Working set of a start point: actuators at a bound are active there."""
+    """Working set of a start point: actuators at a bound are active there (upper first)."""
     ws = np.zeros(u.shape[0], dtype=np.int64)
-    ws[u <= lo] = -1
-    ws[u >= hi] = 1
+    for j in range(u.shape[0]):
+        if u[j] >= hi[j]:
+            ws[j] = 1
+        elif u[j] <= lo[j]:
+            ws[j] = -1
     return ws

@@ -224,9 +224,8 @@ def sqp_row_kernel(model: FastModel) -> Any:
             for j in range(n_u):
                 un[j] = min(max(u0[j] / g[j], lo_n[j]), hi_n[j])
                 udn[j] = (ud[j] if has_ud else u0[j]) / g[j]
-            if init:  # initial_working_set of the start point
-                for j in range(n_u):
-                    state[j] = 1 if un[j] >= hi_n[j] else (-1 if un[j] <= lo_n[j] else 0)
+            if init:  # the start point's, as _solve's
+                state[:] = initial_working_set(np.zeros(n_u), lo_n - un, hi_n - un)
             it, st, _ = kernel(x, u0, lo_n, hi_n, target, wv, wus, udn, g, health, un, state,
                                max_iter, xtol, ftol, exact)
             u = un * g

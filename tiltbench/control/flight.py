@@ -220,6 +220,11 @@ class Flight:
         self._zeros_u = np.zeros((batch, n_u))
         self._zeros_x = np.zeros((batch, n_x))
         self._zeros_w = np.zeros((batch, 3))
+        # advance_plain's actuator-model arguments when there is none (of the right types)
+        self._no_actuators = (vehicle.lower, vehicle.upper, False, np.zeros((1, 1, 1)),
+                              np.zeros((1, 1, 2), dtype=np.int64), np.zeros((1, 1, 3)),
+                              np.zeros((1, 1, 3)), self._zeros_u, self._zeros_u, self._zeros_u,
+                              self.dt)
 
     def reset_instance(self, i: int, x0: np.ndarray, u0: np.ndarray,
                        scales: np.ndarray | None = None) -> None:
@@ -397,13 +402,11 @@ class Flight:
         kernel writes, ``(x, kept, new, rate, accel)``: after the kernel has run,
         :meth:`plain_commit` makes them the flight's.
         """
-        veh, act, shape = self.vehicle, self.act, self.u.shape
+        act, shape = self.act, self.u.shape
         x = self.x.copy()  # advanced in place by the kernel
         kept, new, rate, accel = (np.empty(shape) for _ in range(4))
         if act is None:
-            state = (veh.lower, veh.upper, False, np.zeros((1, 1, 1)),
-                     np.zeros((1, 1, 2), dtype=np.int64), np.zeros((1, 1, 3)),
-                     np.zeros((1, 1, 3)), self._zeros_u, self._zeros_u, self._zeros_u, self.dt)
+            state = self._no_actuators
         else:
             state = (act.lower, act.upper, True, act.hist, act._idx, act.num, act.den, act.y1,
                      act.y2, act.rate_limits, act.dt)

@@ -219,12 +219,9 @@ class WindField:
     def gusts(self, steps: int, instance: int = 0) -> np.ndarray:
         """The next ``steps`` gust samples of one instance in (u, v, w) axes, ``(steps, 3)``.
 
-        Advances that instance only (a statistics helper: tests, documentation).
+        Moves every instance on (:meth:`advance`); a statistics helper (tests, documentation).
         """
         out = np.empty((steps, 3))
-        s = self._state[instance].copy()
         for k in range(steps):
-            s = self._ad @ s + self._q_chol @ self._rng.standard_normal(s.shape[0])
-            out[k] = self._c @ s
-        self._state[instance] = s
+            out[k] = (self.advance()[instance] - self.wind.mean) @ self._axes.T
         return out

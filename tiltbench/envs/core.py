@@ -130,15 +130,16 @@ def _observe(x, u, ref, state_idx, rate_idx, mid, half, out):  # pragma: no cove
 
 
 @numba.njit(cache=True)
-def _fly_period(action, actuator_mode, centre, half, about_trim, lower, upper, cmd, flight,
-                post, observed, mid, obs):  # pragma: no cover
+def _fly_period(action, actuator_mode, centre, half, about_trim, lower, upper, cmd, flight, x,
+                new, post, observed, ref, state_idx, rate_idx, mid, obs):  # pragma: no cover
     """One control period of a plain flight (:attr:`Flight.plain`) in one compiled call.
 
     In actuator mode ``cmd`` first receives the commands of ``action`` (as
     :meth:`VehicleEnvCore.actuator_command`); then :func:`~tiltbench.control.flight.\
-advance_plain` with ``flight`` (:meth:`~tiltbench.control.flight.Flight.plain_arguments`),
-    :func:`_post_step` with ``post`` (the flown state, the commands and its other arguments)
-    and, where ``observed``, :func:`_observe` into ``obs``.
+advance_plain` with ``flight`` (:meth:`~tiltbench.control.flight.Flight.plain_arguments`,
+    whose flown state and positions are ``x`` and ``new``), :func:`_post_step` with ``post``
+    (its arguments after the state and the commands) and, where ``observed``,
+    :func:`_observe` into ``obs``.
     """
     if actuator_mode:
         for b in range(cmd.shape[0]):
@@ -147,15 +148,8 @@ advance_plain` with ``flight`` (:meth:`~tiltbench.control.flight.Flight.plain_ar
                 if about_trim:
                     c = min(max(c, lower[j]), upper[j])
                 cmd[b, j] = c
-    (lo, hi, has_act, hist, idx, num, den, y1, y2, rate_limits, act_dt, rk4, dt, x, zeros_u,
-     zeros_x, zeros_w, kept, new, rate, accel, rates, accels, steps) = flight
-    advance_plain(cmd, lo, hi, has_act, hist, idx, num, den, y1, y2, rate_limits, act_dt, rk4,
-                  dt, x, zeros_u, zeros_x, zeros_w, kept, new, rate, accel, rates, accels, steps)
-    (ref_t, ref_v, linear, max_steps, mask, state_idx, rate_idx, err_scale, u_trim, env_idx,
-     env_lim, rate_limit, neg_w, ref, signals, weighted, reward, terminated, truncated) = post
-    _post_step(x, cmd, ref_t, ref_v, linear, steps, dt, max_steps, mask, state_idx, rate_idx,
-               err_scale, u_trim, half, env_idx, env_lim, rate_limit, neg_w, ref, signals,
-               weighted, reward, terminated, truncated)
+    advance_plain(cmd, *flight)
+    _post_step(x, cmd, *post)
     if observed:
         _observe(x, new, ref, state_idx, rate_idx, mid, half, obs)
 
@@ -665,10 +659,10 @@ class VehicleEnvCore:
         reward = np.empty(self.batch)
         terminated = np.empty(self.batch, dtype=bool)
         truncated = np.empty(self.batch, dtype=bool)
-        post = (self._ref_t, self._ref_v, self._linear, self.max_steps, self._mask,
-                self._state_idx, self._rate_idx, self.error_scale, self.u_trim, self._env_idx,
-                self._env_lim, self._rate_limit, self._neg_w, ref, sig, weighted, reward,
-                terminated, truncated)
+        post = (self._ref_t, self._ref_v, self._linear, flight.steps, self.dt, self.max_steps,
+                self._mask, self._state_idx, self._rate_idx, self.error_scale, self.u_trim,
+                self.half, self._env_idx, self._env_lim, self._rate_limit, self._neg_w, ref,
+                sig, weighted, reward, terminated, truncated)  # _post_step's, after x and cmd
         if flight.plain and not self._disturbed:  # the whole period in one compiled call
             to_command = cmd is None
             if to_command:
@@ -677,7 +671,8 @@ class VehicleEnvCore:
             obs = np.empty((self.batch, self.n_obs), np.float32) if observed else self._no_obs
             args, outputs = flight.plain_arguments()
             _fly_period(a, to_command, self.action_centre, self.half, self.about_trim,
-                        self._lower, self._upper, cmd, args, post, observed, self.mid, obs)
+                        self._lower, self._upper, cmd, args, outputs[0], outputs[2], post,
+                        observed, ref, self._state_idx, self._rate_idx, self.mid, obs)
             flight.plain_commit(outputs)
             self._fresh_obs = obs if observed else None
         else:
@@ -693,11 +688,7 @@ class VehicleEnvCore:
                                                          moment.shape[1])
                 extra[:, self._dist_idx] = moment / self._inertia
             flight.advance(cmd, extra)
-            _post_step(flight.x, cmd, self._ref_t, self._ref_v, self._linear, flight.steps,
-                       self.dt, self.max_steps, self._mask, self._state_idx, self._rate_idx,
-                       self.error_scale, self.u_trim, self.half, self._env_idx, self._env_lim,
-                       self._rate_limit, self._neg_w, ref, sig, weighted, reward, terminated,
-                       truncated)
+            _post_step(flight.x, cmd, *post)
             self._fresh_obs = None
         self._ref_now = ref
         # declared terms on a kernel column come out of the kernel; any other calls its cost
