@@ -19,7 +19,8 @@ COMPILED = [("quadplane", "wls"), ("pvtol", "wls"), ("tiltrotor", "wls"), ("quad
             ("tiltrotor", "neural"), ("quadplane", "sqp"), ("pvtol", "sqp"),
             ("tiltrotor", "sqp"), ("quadplane", "wls_local"), ("tiltrotor", "wls_local"),
             ("quadplane", "rpi"), ("pvtol", "rpi"), ("tiltrotor", "rpi"),
-            ("quadplane", "svd"), ("tiltrotor", "svd"), ("quadrotor", "svd")]
+            ("quadplane", "svd"), ("tiltrotor", "svd"), ("quadrotor", "svd"),
+            ("tiltrotor", "nullspace"), ("tiltrotor", "mixer")]
 FIELDS = ("u", "achieved", "demand", "residual", "saturated", "lower", "upper", "u_request",
           "iterations")
 
@@ -106,7 +107,7 @@ def test_a_network_input_outside_its_ranges_falls_back_to_wls_in_both_paths():
 
 @pytest.mark.parametrize(("name", "alg", "options"), [
     ("quadplane", "sqp", {"warm_start": "previous"}), ("quadplane", "sqp", {"time_budget": 1.0}),
-    ("quadplane", "qp", {}), ("tiltrotor", "mixer", {})])
+    ("quadplane", "qp", {}), ("tiltrotor", "edms", {})])
 def test_allocators_without_a_row_solve_are_called_one_by_one(name, alg, options):
     batch, _ = _fly_both(name, alg, steps=6, n=3, options=options)
     assert not batch.compiled

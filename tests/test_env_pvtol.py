@@ -192,7 +192,9 @@ def test_render_rgb_array():
 @pytest.mark.parametrize("kwargs, name", [({"action_mode": "raw"}, "action_mode"),
                                           ({"scenario": "loop"}, "scenario"),
                                           ({"fault": {"actuator": 9, "kind": "stuck"}}, "fault"),
-                                          ({"randomise_actuators": 1.5}, "randomise")])
+                                          ({"randomise_actuators": 1.5}, "randomise"),
+                                          ({"error_scale": [0.1, 0.2, 0.3]}, "error_scale"),
+                                          ({"error_scale": 0.0}, "error_scale")])
 def test_bad_options_raise(kwargs, name):
     with pytest.raises(ValueError, match=name):
         PVTOLEnv(**kwargs)
@@ -234,3 +236,17 @@ def test_vector_reset_seed_lists_must_name_every_instance():
         vec.reset(seed=[1, 2, 3, 4])
     obs, _ = vec.reset(seed=[4, 5, 6])
     np.testing.assert_array_equal(obs, vec.reset(seed=4)[0])
+
+
+def test_error_scale_sets_what_an_error_costs():
+    """Half the error scale: four times the quadratic tracking cost on the same flight."""
+    costs = []
+    for scale in (None, np.radians(5.0)):
+        env = PVTOLEnv(action_mode="actuator", error_scale=scale)
+        env.reset(seed=2)
+        _, _, _, _, info = env.step(np.zeros(env.action_space.shape, np.float32))
+        for _ in range(20):
+            _, _, _, _, info = env.step(np.zeros(env.action_space.shape, np.float32))
+        costs.append(info["reward_tracking"])
+    assert costs[0] < 0
+    assert costs[1] == pytest.approx(4.0 * costs[0], rel=1e-9)

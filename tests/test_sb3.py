@@ -194,3 +194,23 @@ def test_a_scenario_episode_trains_and_evaluates_on_its_own_observation(tmp_path
     assert list(metrics["per_scenario"]["classical"]) == ["transition/1000000"]
     assert len(json.loads((out / "evaluations.json").read_text())) >= 2
     assert doc["agent"]["terminated"] in (0, 1)
+
+
+def test_linear_schedules_decay_and_malformed_ones_are_named(tmp_path):
+    cfg = yaml.safe_load(open(_config(tmp_path, "ppo")).read())
+    cfg["algo"].update(learning_rate="lin_1e-3", clip_range="lin_0.2")
+    path = tmp_path / "lin.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    out = tmp_path / "run"
+    train("tiltbench/PVTOL-v0", "ppo", "pseudo", config=str(path), out=out, progress=False)
+    model, _, _ = load_agent(out)  # the schedule pickles with the model
+    assert model.learning_rate(1.0) == pytest.approx(1e-3)
+    assert model.learning_rate(0.25) == pytest.approx(2.5e-4)
+    lr = model.policy.optimizer.param_groups[0]["lr"]
+    assert lr < 1e-3 * 0.8  # the last update ran at the decayed rate (constant: 1e-3)
+    for bad, name in (({"learning_rate": "lin_fast"}, "learning_rate"),
+                      ({"learning_rate": "lin_-1"}, "learning_rate"),
+                      ({"n_epochs": "lin_4"}, "n_epochs")):
+        path.write_text(yaml.safe_dump({"algo": bad}))
+        with pytest.raises(ValueError, match=name):
+            load_config("tiltbench/PVTOL-v0", "ppo", "pseudo", path)

@@ -132,3 +132,29 @@ def test_edms_validates_its_options(veh):
         make_allocator("edms", veh, margin=1.5)
     with pytest.raises(ValueError, match="demand"):
         make_allocator("edms", veh, demand=(1.0, 2.0))
+
+
+@pytest.mark.parametrize("options", [{"decouple": False}, {"minimise_energy": False},
+                                     {"schedule": False},
+                                     {"decouple": False, "minimise_energy": False}])
+def test_nullspace_options_equal_through_the_batch_and_the_single_call(options):
+    """Every option set of the compiled solve: the batch rows equal single calls, in every
+    flight phase (states drawn across the transition)."""
+    from tiltbench.allocators.batch import BatchAllocator
+    from tiltbench.vehicles.profile import get_profile
+
+    veh = make_vehicle("tiltrotor")
+    prof = get_profile(veh)
+    rng = np.random.default_rng(2)
+    x, u0, dem = prof.sampling.sampler(veh, rng, 40, prof.sampling.ranges)
+    batch = BatchAllocator([make_allocator("nullspace", veh, **options) for _ in range(40)])
+    assert batch.compiled
+    single = make_allocator("nullspace", veh, **options)
+    got = batch.allocate(np.arange(40), dem, u0, x)
+    phases = set()
+    for i in range(40):
+        want = single.allocate(dem[i], u0=u0[i], x=x[i])
+        np.testing.assert_allclose(got.u[i], want.u, rtol=0, atol=1e-12)
+        assert got.status[i] == want.status
+        phases.add(want.message.split()[1].rstrip(':;'))
+    assert len(phases) >= 3, phases

@@ -91,3 +91,30 @@ def test_lateral_channels_reject_an_offset(veh, allocator):
     assert lateral[settled].max() < 0.5
     moved = np.abs(np.diff(log.u[:, [1, 3]], axis=0)).max()
     assert moved > 0  # the roll/yaw effectors were used
+
+
+def test_outer_loop_rows_equal_one_call_per_loop(veh):
+    """The batched outer loop gives each row what its own loop gives, memories included."""
+    rng = np.random.default_rng(4)
+    x0, u0 = veh.trim("transition_2")
+    n = 6
+    singles = [TransitionOuterLoop(veh) for _ in range(n)]
+    batched = [TransitionOuterLoop(veh) for _ in range(n)]
+    for step in range(5):
+        x = x0 + 0.05 * rng.normal(size=(n, veh.n_x))
+        u = u0 + 0.02 * rng.normal(size=(n, veh.n_u)) * (veh.upper - veh.lower)
+        ref = np.zeros((n, 5 if step % 2 else 3))  # with and without z / vx references
+        ref[:, 3:] = rng.normal(size=(n, ref.shape[1] - 3))
+        want = [lp(0.0, x[k], u[k], ref[k]) for k, lp in enumerate(singles)]
+        got_x, got_u = TransitionOuterLoop.rows(batched, np.zeros(n), x, u, ref)
+        np.testing.assert_array_equal(got_x, [w[0] for w in want])
+        np.testing.assert_array_equal(got_u, [w[1] for w in want])
+    # differently tuned loops still get their own law
+    mixed = [TransitionOuterLoop(veh), TransitionOuterLoop(veh, k_v=2.0)]
+    one = [TransitionOuterLoop(veh), TransitionOuterLoop(veh, k_v=2.0)]
+    got_x, got_u = TransitionOuterLoop.rows(mixed, np.zeros(2), x[:2], u[:2], ref[:2])
+    for k in range(2):
+        wx, wu = one[k](0.0, x[k], u[k], ref[k])
+        np.testing.assert_array_equal(got_u[k], wu)
+        np.testing.assert_array_equal(got_x[k], wx)
+    assert got_u[0, 0] != got_u[1, 0]

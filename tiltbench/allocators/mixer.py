@@ -4,16 +4,75 @@ from __future__ import annotations
 
 from typing import Any, ClassVar
 
+import numba
 import numpy as np
 
 from tiltbench.allocators.base import Allocator, register, unconstrained_message
 from tiltbench.allocators.problem import Problem
-from tiltbench.allocators.rows import affine_row
+from tiltbench.allocators.rows import OPTIMAL, SATURATED, _outside, affine_row
 from tiltbench.vehicles.base import Vehicle
 from tiltbench.vehicles.profile import get_profile
 
 _INSIDE = "mixed"
 """The message of an answer inside the bounds (``_solve`` and the row solve alike)."""
+
+
+@numba.njit(cache=True)
+def paired_core(jac: np.ndarray, target: np.ndarray, f0: np.ndarray, u0: np.ndarray,
+                health: np.ndarray, mask: np.ndarray) -> np.ndarray:  # pragma: no cover
+    """The phase's channel pairing (:class:`MixerAllocator`), one problem.
+
+    Args:
+        jac: Effectiveness at ``(x, u0)``, ``(n_v, n_u)``.
+        target: Demand, ``(n_v,)``.
+        f0: ``f(x, u0)``, ``(n_v,)``.
+        u0: Current actuators, ``(n_u,)``; the fixed ones (``free`` False) stay.
+        health: Effectiveness factors, ``(n_u,)`` (0: failed, not used).
+        mask: ``(n_v, n_u)`` boolean of the phase (effector ``j`` serves channel ``c``)
+            and'ed with the free actuators.
+
+    Returns:
+        ``u``, ``(n_u,)``: each channel's change shared equally by its usable effectors,
+        each through its own on-channel effectiveness.
+    """
+    n_v, n_u = jac.shape
+    du = np.zeros(n_u)
+    for c in range(n_v):
+        amax = 0.0
+        for j in range(n_u):
+            amax = max(amax, abs(jac[c, j] * health[j]))
+        tol = 1e-9 * (1 + amax)
+        count = 0
+        for j in range(n_u):
+            if mask[c, j] and abs(jac[c, j] * health[j]) > tol:
+                count += 1
+        for j in range(n_u):
+            b = jac[c, j] * health[j]
+            if mask[c, j] and abs(b) > tol:
+                du[j] += (target[c] - f0[c]) / (count * b)
+    return u0 + du
+
+
+_PAIRED_ROWS: dict[Any, Any] = {}
+
+
+def paired_row_kernel(phase_index: Any) -> Any:
+    """:func:`paired_core` as a row solve with a vehicle's compiled phase.
+
+    ``params``: ``(masks,)``, the schedule's ``(n_phases, n_v, n_u)`` masks.
+    """
+    if phase_index not in _PAIRED_ROWS:
+
+        @numba.njit
+        def row(jac, target, f0, lo, hi, u0, health, x, state, init,
+                params):  # pragma: no cover - compiled
+            mask = params[0][phase_index(x)] & (hi > lo)
+            u = paired_core(jac, target, f0, u0, health, mask)
+            out = _outside(u, lo, hi)
+            return u, 1, SATURATED if out else OPTIMAL, out
+
+        _PAIRED_ROWS[phase_index] = row
+    return _PAIRED_ROWS[phase_index]
 
 
 @register
@@ -44,8 +103,13 @@ class MixerAllocator(Allocator):
             self.K, self.offset = alloc.linear_mixer(self.vehicle)
 
     def row_solver(self) -> tuple[Any, tuple[Any, ...]] | None:
-        if self.K is None or type(self) is not MixerAllocator:  # scheduled pairs: Python
+        if type(self) is not MixerAllocator:
             return None
+        if self.K is None:
+            if self.schedule.phase_index is None:
+                return None
+            return (paired_row_kernel(self.schedule.phase_index),
+                    (self.schedule.masks(self.vehicle.actuator_names),))
         return affine_row, (np.ascontiguousarray(self.offset, dtype=float),
                             np.ascontiguousarray(self.K, dtype=float))
 
@@ -61,17 +125,9 @@ class MixerAllocator(Allocator):
         return self._unconstrained_result(p, u, inside=_INSIDE)
 
     def _paired(self, p: Problem) -> np.ndarray:
-        veh, sched = self.vehicle, self.schedule
-        jac = self._jacobian(p)
-        jac = jac * p.health[None, :]
-        phase = sched.phase_of(p.x)
-        dv = p.target - p.f0
-        du = np.zeros(veh.n_u)
-        names = veh.actuator_names
-        for c, channel in enumerate(sched.channels):
-            effectors = [names.index(e) for e in sched.sets[phase][channel]]
-            usable = [j for j in effectors
-                      if p.free[j] and abs(jac[c, j]) > 1e-9 * (1 + np.abs(jac[c]).max())]
-            for j in usable:
-                du[j] += dv[c] / (len(usable) * jac[c, j])
-        return p.u0 + du
+        sched = self.schedule
+        mask = sched.mask(self.vehicle.actuator_names, sched.phase_of(p.x)) & p.free[None, :]
+        f = np.ascontiguousarray
+        return paired_core(f(self._jacobian(p), dtype=float), f(p.target, dtype=float),
+                           f(p.f0, dtype=float), f(p.u0, dtype=float), f(p.health, dtype=float),
+                           mask)

@@ -28,15 +28,23 @@ from __future__ import annotations
 
 from typing import Any, ClassVar
 
+import numba
 import numpy as np
 
 from tiltbench.allocators.base import Allocator, register
 from tiltbench.allocators.problem import Problem
-from tiltbench.allocators.svd import svd_decomposition
+from tiltbench.allocators.result import STATUSES
+from tiltbench.allocators.rows import OPTIMAL, SATURATED
 from tiltbench.vehicles.profile import get_profile
 
+_CLIPPED, _SHORTENED, _ALPHA_SHIFT = 8, 16, 5
+"""``detail`` of the row solve: the phase index in the low 3 bits, then these flags, then the
+shortened energy move's step in thousandths."""
 
-def min_energy_nullspace(u1: np.ndarray, null: np.ndarray, energy: np.ndarray) -> np.ndarray:
+
+@numba.njit(cache=True)
+def min_energy_nullspace(u1: np.ndarray, null: np.ndarray,
+                         energy: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
     """Seed 002 eq. 41: ``λ`` minimising ``½ ||E (u_1 + S λ)||²``.
 
     Args:
@@ -48,8 +56,145 @@ def min_energy_nullspace(u1: np.ndarray, null: np.ndarray, energy: np.ndarray) -
         ``λ``, shape ``(m,)``.
     """
     e2 = energy**2
-    a = null.T @ (e2[:, None] * null)  # eq. 39, positive definite for η_i > 0
-    return -np.linalg.solve(a, null.T @ (e2 * u1))
+    weighted = np.empty_like(null)
+    for j in range(null.shape[0]):
+        weighted[j, :] = e2[j] * null[j, :]
+    nt = np.ascontiguousarray(null.T)
+    a = nt @ weighted  # eq. 39, positive definite for η_i > 0
+    return -np.linalg.solve(a, nt @ (e2 * u1))
+
+
+@numba.njit(cache=True)
+def max_step(u: np.ndarray, d: np.ndarray, lo: np.ndarray,
+             hi: np.ndarray) -> float:  # pragma: no cover - compiled
+    """Largest ``α ∈ [0, 1]`` with ``lo ≤ u + α d ≤ hi`` (``u`` inside the box)."""
+    alpha = 1.0
+    for j in range(u.shape[0]):
+        if d[j] > 0:
+            alpha = min(alpha, (hi[j] - u[j]) / d[j])
+        elif d[j] < 0:
+            alpha = min(alpha, (lo[j] - u[j]) / d[j])
+    return max(alpha, 0.0)
+
+
+@numba.njit(cache=True)
+def nullspace_core(jac: np.ndarray, target: np.ndarray, f0: np.ndarray, lo: np.ndarray,
+                   hi: np.ndarray, u0: np.ndarray, health: np.ndarray, phase: int,
+                   masks: np.ndarray, schedule: bool, decouple: bool, minimise: bool,
+                   energy_fn: Any, x: np.ndarray, energy_args: tuple
+                   ) -> tuple[np.ndarray, int, int]:  # pragma: no cover - compiled
+    """:class:`NullspaceAllocator`'s solve of one problem (module docstring, eqs. 22–42).
+
+    Args:
+        jac: Effectiveness at ``(x, u0)``, ``(n_v, n_u)``.
+        target: Demand, ``(n_v,)``.
+        f0: ``f(x, u0)``, ``(n_v,)``.
+        lo: This call's lower bounds, ``(n_u,)`` (``lo == hi``: held or failed).
+        hi: This call's upper bounds, ``(n_u,)``.
+        u0: Current actuators, ``(n_u,)``.
+        health: Effectiveness factors, ``(n_u,)``.
+        phase: Index of the flight phase in ``masks``.
+        masks: ``(n_phases, n_v, n_u)`` boolean, effector ``j`` serves channel ``c``.
+        schedule: The ``schedule`` option.
+        decouple: The ``decouple`` option.
+        minimise: The ``minimise_energy`` option.
+        energy_fn: ``energy_fn(x, u, *energy_args) -> (n_u,)``, the energy coefficients.
+        x: State, ``(n_x,)``.
+        energy_args: The vehicle's arguments of ``energy_fn``.
+
+    Returns:
+        ``(u, status code, detail)`` (``detail``: see :data:`_CLIPPED`).
+    """
+    n_v, n_u = jac.shape
+    mask = masks[phase]
+    used = np.zeros(n_u, np.bool_)
+    u = u0.copy()
+    b_all = np.empty((n_v, n_u))
+    for j in range(n_u):
+        served = False
+        for c in range(n_v):
+            served = served or mask[c, j]
+            b_all[c, j] = jac[c, j] * health[j]
+        free = hi[j] > lo[j]
+        used[j] = free and (served or not schedule)
+        if schedule and free and not served:  # retired: driven to zero within the bounds
+            u[j] = min(max(0.0, lo[j]), hi[j])
+    idx = np.nonzero(used)[0]
+    k = idx.shape[0]
+    dv = target - f0 - b_all @ (u - u0)
+    code, detail = OPTIMAL, phase
+    if k == 0:
+        return u, code, detail
+    b_real = np.empty((n_v, k))
+    b_local = np.empty((n_v, k))
+    for c in range(n_v):
+        for m in range(k):
+            b_real[c, m] = b_all[c, idx[m]]
+            b_local[c, m] = b_real[c, m] if (mask[c, idx[m]] or not decouple) else 0.0
+    du = np.linalg.pinv(b_local, 1e-10) @ dv  # eqs. 25-27
+    if decouple:  # eqs. 28, 32
+        du = du - np.linalg.pinv(b_real, 1e-10) @ ((b_real - b_local) @ du)
+    u1 = np.empty(k)
+    lo_k = np.empty(k)
+    hi_k = np.empty(k)
+    clipped = False
+    for m in range(k):
+        u[idx[m]] += du[m]
+        lo_k[m], hi_k[m] = lo[idx[m]], hi[idx[m]]
+        u1[m] = u[idx[m]]
+        clipped = clipped or u1[m] < lo_k[m] - 1e-12 or u1[m] > hi_k[m] + 1e-12
+    if clipped:
+        for m in range(k):
+            u1[m] = min(max(u1[m], lo_k[m]), hi_k[m])
+        code, detail = SATURATED, detail | _CLIPPED
+    if minimise:
+        _, sv, vt = np.linalg.svd(b_real)  # svd_decomposition's null space (eq. 34)
+        smax = sv.max() if sv.shape[0] else 0.0
+        rank = 0
+        for i in range(sv.shape[0]):
+            if sv[i] > 1e-10 * smax:
+                rank += 1
+        if rank < k:
+            null = np.ascontiguousarray(vt[rank:, :].T)
+            coeff = energy_fn(x, u, *energy_args)  # at the unclipped decoupled point
+            move = null @ min_energy_nullspace(u1, null, coeff[idx])  # eqs. 41-42
+            alpha = max_step(u1, move, lo_k, hi_k)
+            u1 = u1 + alpha * move
+            if alpha < 1.0:
+                detail |= _SHORTENED | (int(round(alpha * 1000.0)) << _ALPHA_SHIFT)
+    for m in range(k):
+        u[idx[m]] = u1[m]
+    return u, code, detail
+
+
+@numba.njit(cache=True)
+def _no_energy(x, u, unused):  # pragma: no cover - compiled
+    """Placeholder energy model of a vehicle without one (``minimise_energy=False``)."""
+    return np.ones(u.shape[0])
+
+
+_ROWS: dict[Any, Any] = {}
+
+
+def nullspace_row_kernel(phase_index: Any, energy_fn: Any) -> Any:
+    """:func:`nullspace_core` as a row solve, bound to a vehicle's compiled phase and energy.
+
+    ``params``: ``(masks, schedule, decouple, minimise, energy_args)``.
+    """
+    key = (phase_index, energy_fn)
+    if key not in _ROWS:
+
+        @numba.njit
+        def row(jac, target, f0, lo, hi, u0, health, x, state, init,
+                params):  # pragma: no cover - compiled
+            masks, schedule, decouple, minimise, energy_args = params
+            u, code, detail = nullspace_core(jac, target, f0, lo, hi, u0, health,
+                                             phase_index(x), masks, schedule, decouple,
+                                             minimise, energy_fn, x, energy_args)
+            return u, 1, code, detail
+
+        _ROWS[key] = row
+    return _ROWS[key]
 
 
 @register
@@ -60,72 +205,63 @@ class NullspaceAllocator(Allocator):
         decouple: Apply the control-decoupling correction (eqs. 28–32).
         minimise_energy: Apply the null-space minimum-energy injection (eqs. 33–42).
         schedule: Restrict to the Table 3 effectors of the current phase (else all but ``T_m``).
+
+    The solve is compiled (:func:`nullspace_core`) and runs as a row solve, in the fused
+    single call and in :class:`~tiltbench.allocators.batch.BatchAllocator`.
     """
 
     name: ClassVar[str] = "nullspace"
     requires: ClassVar[tuple[str, ...]] = ("schedule",)
     OPTIONS: ClassVar[dict[str, Any]] = {"decouple": True, "minimise_energy": True,
                                          "schedule": True}
+    TRANSIENT: ClassVar[tuple[str, ...]] = ("model", "_row", "_params")
 
     def _setup(self) -> None:
         for k in ("decouple", "minimise_energy", "schedule"):
             if not isinstance(self.options[k], bool):
                 raise ValueError(f"{k}: expected a bool, got {self.options[k]!r}")
-        if self.options["minimise_energy"] and not hasattr(self.vehicle, "energy_coefficients"):
+        if self.options["minimise_energy"] and not hasattr(self.vehicle, "energy_kernel"):
             raise ValueError(f"minimise_energy: the {self.vehicle.name} has no energy model "
-                             f"(energy_coefficients)")
+                             f"(energy_kernel)")
         self.schedule = get_profile(self.vehicle).allocation.schedule
+        if self.schedule.phase_index is None:
+            raise ValueError(f"schedule: the {self.vehicle.name}'s effector schedule has no "
+                             "compiled phase_index")
         self.names = self.vehicle.actuator_names
-        self.last_phase = ""
+        self._rebuild()
+
+    def _rebuild(self) -> None:
+        opt = self.options
+        if opt["minimise_energy"]:
+            energy_fn, energy_args = self.vehicle.energy_kernel()
+        else:
+            energy_fn, energy_args = _no_energy, (np.zeros(1),)
+        self._row = nullspace_row_kernel(self.schedule.phase_index, energy_fn)
+        self._params = (self.schedule.masks(self.names), opt["schedule"], opt["decouple"],
+                        opt["minimise_energy"], energy_args)
+        self._state = np.zeros(self.vehicle.n_u, dtype=np.int64)
+
+    def row_solver(self) -> tuple[Any, tuple[Any, ...]] | None:
+        return self._row, self._params
+
+    def row_message(self, status: str, iterations: int, detail: int) -> str:
+        msg = f"phase {self.schedule.phases[detail & 7]}"
+        if detail & _CLIPPED:
+            msg += ": decoupled solution clipped"
+        if detail & _SHORTENED:
+            msg += (f"; energy move shortened to {(detail >> _ALPHA_SHIFT) / 1000.0:.3f} "
+                    "by the bounds")
+        return msg
 
     def phase_of(self, x: np.ndarray) -> str:
         """Flight phase of a state (the profile's schedule)."""
         return self.schedule.phase_of(x)
 
     def _solve(self, p: Problem) -> tuple[np.ndarray, int, str, str]:
-        phase = self.phase_of(p.x)
-        self.last_phase = phase
-        mask = self.schedule.mask(self.names, phase)
-        used = mask.any(axis=0) if self.options["schedule"] else np.ones(len(self.names), bool)
-        retired = ~used & p.free if self.options["schedule"] else np.zeros_like(used)
-        used &= p.free  # held (T_m by default) and failed effectors stay put
-        jac = self._jacobian(p)
-        b_all = jac * p.health[None, :]
-        b_real = b_all[:, used]
-        b_local = np.where(mask[:, used], b_real, 0.0) if self.options["decouple"] else b_real
-        u = p.u0.copy()
-        u[retired] = np.clip(0.0, p.lower[retired], p.upper[retired])
-        dv = p.target - p.f0 - b_all @ (u - p.u0)
-        du0 = np.linalg.pinv(b_local, rcond=1e-10) @ dv  # eqs. 25-27
-        du1 = du0
-        if self.options["decouple"]:
-            b_err = b_real - b_local  # eq. 28
-            du1 = du0 - np.linalg.pinv(b_real, rcond=1e-10) @ (b_err @ du0)  # eq. 32
-        u[used] += du1
-        lo, hi = p.lower[used], p.upper[used]
-        u1 = u[used]
-        status, msg = "optimal", f"phase {phase}"
-        if np.any(u1 < lo - 1e-12) or np.any(u1 > hi + 1e-12):
-            u1 = np.clip(u1, lo, hi)
-            status, msg = "saturated", f"phase {phase}: decoupled solution clipped"
-        if self.options["minimise_energy"] and u1.size:
-            _, null, _ = svd_decomposition(b_real)
-            if null.shape[1]:
-                coeff = self.vehicle.energy_coefficients(p.x, u)[used]
-                move = null @ min_energy_nullspace(u1, null, coeff)  # eqs. 41-42
-                alpha = _max_step(u1, move, lo, hi)
-                u1 = u1 + alpha * move
-                if alpha < 1.0:
-                    msg += f"; energy move shortened to {alpha:.3f} by the bounds"
-        u[used] = u1
-        return u, 1, status, msg
-
-
-def _max_step(u: np.ndarray, d: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
-    """Largest ``α ∈ [0, 1]`` with ``lo ≤ u + α d ≤ hi`` (``u`` inside the box)."""
-    alpha = 1.0
-    with np.errstate(divide="ignore", invalid="ignore"):
-        up = np.where(d > 0, (hi - u) / d, np.inf)
-        down = np.where(d < 0, (lo - u) / d, np.inf)
-    alpha = min(alpha, float(np.min(up, initial=np.inf)), float(np.min(down, initial=np.inf)))
-    return max(alpha, 0.0)
+        f = np.ascontiguousarray
+        u, it, code, detail = self._row(
+            f(self._jacobian(p), dtype=float), f(p.target, dtype=float), f(p.f0, dtype=float),
+            f(p.lower, dtype=float), f(p.upper, dtype=float), f(p.u0, dtype=float),
+            f(p.health, dtype=float), f(p.x, dtype=float), self._state, True, self._params)
+        status = STATUSES[code]
+        return u, it, status, self.row_message(status, it, detail)

@@ -280,6 +280,29 @@ class Flight:
         changed = np.asarray(u0) != self.u[i]
         return np.where(changed, np.clip(u0, self.cmd[i] - step, self.cmd[i] + step), u0)
 
+    def outer_rows(self, rows: np.ndarray, loops: list[Any],
+                   reference: np.ndarray) -> np.ndarray:
+        """:meth:`outer` of every row of ``rows`` (its loop ``loops[k]``), ``(k, n_u)``.
+
+        Loops whose class has ``rows(loops, t, x, u, reference)`` (a batched form, e.g.
+        :meth:`~tiltbench.control.tiltrotor.TransitionOuterLoop.rows`) run in one call; others
+        one by one. Equal to :meth:`outer` row by row.
+        """
+        kind = type(loops[0]) if len(loops) else None
+        batched = getattr(kind, "rows", None)
+        if batched is None or any(type(lp) is not kind for lp in loops):
+            return np.array([self.outer(i, lp, r)
+                             for i, lp, r in zip(rows, loops, reference, strict=True)]
+                            ).reshape(len(rows), self.vehicle.n_u)
+        x_in, u_in = self.x[rows], self.u[rows]
+        x, u0 = batched(loops, self.steps[rows] * self.dt, x_in, u_in, reference)
+        if self._senses:  # a scheduled state is known exactly: the loop sets it
+            self.x_measured[rows] = np.where(x != x_in, x, self.x_measured[rows])
+        self.x[rows] = x
+        step = self._rate * self.dt
+        cmd = self.cmd[rows]
+        return np.where(u0 != u_in, np.clip(u0, cmd - step, cmd + step), u0)
+
     def allocate(self, i: int, allocator: Allocator, v: np.ndarray,
                  u0: np.ndarray | None = None) -> AllocationResult:
         """Allocation of instance ``i`` for the demand ``v`` ``(n_v,)``.

@@ -82,21 +82,20 @@ class TransitionOuterLoop:
         self.reset()
 
     @functools.cached_property
-    def _derivative(self) -> Any:
-        """``f(x, u)``, the state derivative, by the compiled model.
+    def _derivatives(self) -> Any:
+        """``f(x, u)`` of every row of a batch, by the compiled model.
 
-        The numpy model without a C compiler; 4 against 130 µs per call, every period.
+        The numpy model without a C compiler; 4 against 130 µs per row, every period.
         """
-        return FastStepper(self.vehicle).derivative
+        return FastStepper(self.vehicle).derivatives
 
     def reset(self) -> None:
         """Forget the previous reference (used for its rate feed-forward) and the hold point."""
         self._prev: np.ndarray | None = None
         self._hold: tuple[float, float] | None = None
 
-    def __call__(self, t: float, x: np.ndarray, u: np.ndarray,
-                 reference: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        veh, p = self.vehicle, self.vehicle.params
+    def _references(self, x: np.ndarray, reference: np.ndarray) -> tuple[float, ...]:
+        """``(z_ref, vx_ref, vz_ff, ax_ff)`` of this period; moves the feed-forward's memory."""
         if len(reference) >= 5:
             z_ref, vx_ref = float(reference[3]), float(reference[4])
         else:
@@ -106,18 +105,67 @@ class TransitionOuterLoop:
         prev = self._prev if self._prev is not None else np.array([z_ref, vx_ref])
         vz_ff, ax_ff = (np.array([z_ref, vx_ref]) - prev) / self.dt
         self._prev = np.array([z_ref, vx_ref])
-        a_des = np.array([self.k_v * (vx_ref - x[3]) + ax_ff,
-                          self.k_z * (z_ref - x[2]) + self.k_vz * (vz_ff - x[5])])
+        return z_ref, vx_ref, float(vz_ff), float(ax_ff)
+
+    def _thrust_vector(self, x: np.ndarray, u: np.ndarray,
+                       refs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The loop's law on rows, the rows' ``(x, u)`` with the tilt and ``T_m`` set.
+
+        ``x (B, 13)``, ``u (B, 6)``, ``refs (B, 4)`` of :meth:`_references`.
+        """
+        veh, p = self.vehicle, self.vehicle.params
+        z_ref, vx_ref, vz_ff, ax_ff = refs.T
+        a_des = np.stack([self.k_v * (vx_ref - x[:, 3]) + ax_ff,
+                          self.k_z * (z_ref - x[:, 2]) + self.k_vz * (vz_ff - x[:, 5])], axis=1)
         u_free = u.copy()
-        u_free[0] = 0.0
-        acc0 = self._derivative(x, u_free)[[3, 5]]  # gravity, wing, fan: not the main rotors
+        u_free[:, 0] = 0.0
+        acc0 = self._derivatives(x, u_free)[:, [3, 5]]  # gravity, wing, fan: not the rotors
         force = p.mass * (a_des - acc0)  # what the two main rotors must make (north, down)
-        beta = np.arctan2(force[0], -force[1])  # thrust direction from the vertical
-        tilt_cmd = np.clip(beta + x[7], 0.0, p.tilt_max)
+        beta = np.arctan2(force[:, 0], -force[:, 1])  # thrust direction from the vertical
+        tilt_cmd = np.clip(beta + x[:, 7], 0.0, p.tilt_max)
         step = 0.0 if self.hold_tilt else self.tilt_rate * self.dt
-        tilt = float(np.clip(tilt_cmd, x[12] - step, x[12] + step))
-        along = np.array([np.sin(tilt - x[7]), -np.cos(tilt - x[7])])
+        tilt = np.clip(tilt_cmd, x[:, 12] - step, x[:, 12] + step)
+        along_n, along_d = np.sin(tilt - x[:, 7]), -np.cos(tilt - x[:, 7])
         x_out, u_out = x.copy(), u.copy()
-        x_out[12] = tilt
-        u_out[0] = np.clip(0.5 * float(force @ along), veh.lower[0], veh.upper[0])
+        x_out[:, 12] = tilt
+        u_out[:, 0] = np.clip(0.5 * (force[:, 0] * along_n + force[:, 1] * along_d),
+                              veh.lower[0], veh.upper[0])
         return x_out, u_out
+
+    def _law(self) -> tuple[Any, ...]:
+        """What the law depends on besides its memory (loops that agree can share a call)."""
+        return (id(self.vehicle), self.dt, self.k_v, self.k_z, self.k_vz, self.tilt_rate,
+                self.hold_tilt)
+
+    def __call__(self, t: float, x: np.ndarray, u: np.ndarray,
+                 reference: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        refs = np.array([self._references(x, reference)])
+        x_out, u_out = self._thrust_vector(np.asarray(x, float)[None], np.asarray(u, float)[None],
+                                           refs)
+        return x_out[0], u_out[0]
+
+    @staticmethod
+    def rows(loops: list[TransitionOuterLoop], t: np.ndarray, x: np.ndarray, u: np.ndarray,
+             reference: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Each loop on its row in one call: ``loops[k](t[k], x[k], u[k], reference[k])``.
+
+        Args:
+            loops: One loop per row, each with its own memory.
+            t: Times [s], ``(B,)``.
+            x: States, ``(B, 13)``.
+            u: Actuators, ``(B, 6)``.
+            reference: References, ``(B, n_ref)``.
+
+        Returns:
+            ``(x, u)``, ``(B, 13)`` and ``(B, 6)``: what the loops return one by one.
+        """
+        x = np.asarray(x, dtype=float)
+        u = np.asarray(u, dtype=float)
+        law = loops[0]._law()
+        if any(lp._law() != law for lp in loops):  # differently tuned loops: one by one
+            out = [lp(tk, xk, uk, rk)
+                   for lp, tk, xk, uk, rk in zip(loops, t, x, u, reference, strict=True)]
+            return np.array([o[0] for o in out]), np.array([o[1] for o in out])
+        refs = np.array([lp._references(xk, rk)
+                         for lp, xk, rk in zip(loops, x, reference, strict=True)])
+        return loops[0]._thrust_vector(x, u, refs.reshape(len(loops), 4))

@@ -247,6 +247,10 @@ class VehicleEnvCore:
             half-travel``, clipped to the range, so that the zero action (an untrained
             policy's mean) hovers; by default ``u`` spans the range, the zero action at its
             middle (the quad-plane's middle is 65 % of its hover speed and −32° of tilt).
+        error_scale: Error per channel that costs 1 in the reward, ``(n_ch,)`` or a scalar
+            (SI units: m, rad; default the profile's, e.g. 1 m and 10°): a smaller scale
+            makes small steady errors cost more (with ``tracking_log`` the bounded cost then
+            saturates sooner far from the reference).
         plant: The aircraft flown when it is not the model the allocator (and the reward's
             trim) are built on: a :class:`~tiltbench.control.plant.Plant`, or a spread to
             draw one with :func:`~tiltbench.control.plant.draw_plant` from ``plant_seed``
@@ -273,7 +277,7 @@ class VehicleEnvCore:
                  termination_penalty: float | None = None,
                  episode_seconds: float | None = None, hold_fraction: float = 0.0,
                  action_repeat: int = 1, random_limits: Any = None,
-                 actuator_about_trim: bool = False,
+                 actuator_about_trim: bool = False, error_scale: Any = None,
                  plant: Plant | float | None = None,
                  plant_seed: int | list[int] = 0, wind: Any = None,
                  **overrides: Any) -> None:
@@ -342,9 +346,17 @@ class VehicleEnvCore:
                              f"{limits!r}") from None
         if not np.all(np.isfinite(self.random_limits) & (self.random_limits >= 0)):
             raise ValueError("random_limits: must be finite and non-negative")
+        scale = spec.error_scale if error_scale is None else error_scale
+        try:
+            self.error_scale = np.broadcast_to(np.asarray(scale, dtype=float), (n_ch,)).copy()
+        except (ValueError, TypeError):
+            raise ValueError(f"error_scale: expected a number or {n_ch} numbers, got "
+                             f"{error_scale!r}") from None
+        if not np.all(np.isfinite(self.error_scale) & (self.error_scale > 0)):
+            raise ValueError(f"error_scale: must be finite and positive, got {error_scale!r}")
         self.weights = resolve_weights(
             reward_weights, termination_penalty,
-            {"termination": rewards.termination_weight(self.random_limits, spec.error_scale)})
+            {"termination": rewards.termination_weight(self.random_limits, self.error_scale)})
         self._neg_w = np.zeros(len(KERNEL_SIGNALS))
         self._kernel_terms: list[tuple[str, int]] = []
         self._other_terms: list[tuple[str, RewardTerm, float]] = []
@@ -378,7 +390,6 @@ class VehicleEnvCore:
         self.n_action = veh.n_v if action_mode == "pseudo" else veh.n_u
         self._n_outer_obs = spec.outer_observation_size if self.n_outer else 0
         self.n_obs = 2 * n_ch + len(spec.rate_index) + veh.n_u + self._n_outer_obs
-        self.error_scale = np.asarray(spec.error_scale, dtype=float)
         self._inertia = np.array([getattr(veh.params, nm) for nm in spec.inertia])
         allocator = spec.default_allocator if allocator is None else allocator
         self.outer_loops: list[Any] = []
@@ -637,8 +648,8 @@ class VehicleEnvCore:
             rows = np.flatnonzero(act_mask)
             u0 = None
             if self.outer_loops:  # the outer loops first: they set the rows' scheduled states
-                u0 = np.array([flight.outer(i, self.outer_loops[i], ref_before[i])
-                               for i in rows]).reshape(len(rows), self.vehicle.n_u)
+                u0 = flight.outer_rows(rows, [self.outer_loops[i] for i in rows],
+                                       ref_before[rows])
             if self.batch_allocator.compiled and len(rows):  # every row in one call
                 res = flight.allocate_rows(rows, self.batch_allocator,
                                            self.pseudo_demand(a[rows]), u0)

@@ -102,6 +102,7 @@ def validate_config(cfg: dict[str, Any], algo: str) -> None:
     unknown = set(cfg.get("algo", {})) - params
     if unknown:
         raise ValueError(f"config: unknown {algo} hyperparameter(s) {sorted(unknown)}")
+    algo_kwargs(cfg.get("algo", {}))  # a malformed schedule raises here, before training
 
 
 def load_config(env_id: str, algo: str, action_mode: str,
@@ -116,6 +117,49 @@ def load_config(env_id: str, algo: str, action_mode: str,
         cfg = merge_config(cfg, user)
     validate_config(cfg, algo)
     return cfg
+
+
+SCHEDULED = ("learning_rate", "clip_range")
+"""Hyperparameters that may be given as a linear schedule, ``"lin_<start>"``."""
+
+
+class LinearSchedule:
+    """``start · progress_remaining``: SB3's schedule from ``start`` at the first step to 0.
+
+    Written ``"lin_3e-4"`` in a config (RL Zoo's notation); picklable, so saved models load.
+    """
+
+    def __init__(self, start: float) -> None:
+        self.start = float(start)
+
+    def __call__(self, progress_remaining: float) -> float:
+        return self.start * float(progress_remaining)
+
+    def __repr__(self) -> str:
+        return f"lin_{self.start:g}"
+
+
+def algo_kwargs(algo_cfg: dict[str, Any]) -> dict[str, Any]:
+    """The algorithm's keyword arguments with ``"lin_<start>"`` turned into schedules.
+
+    Raises:
+        ValueError: naming the key of a malformed schedule, or a schedule on a key that
+            takes none.
+    """
+    out = dict(algo_cfg)
+    for key, value in algo_cfg.items():
+        if not (isinstance(value, str) and value.startswith("lin_")):
+            continue
+        if key not in SCHEDULED:
+            raise ValueError(f"{key}: only {list(SCHEDULED)} take a 'lin_<start>' schedule")
+        try:
+            start = float(value[4:])
+        except ValueError:
+            raise ValueError(f"{key}: expected 'lin_<number>', got {value!r}") from None
+        if not np.isfinite(start) or start <= 0:
+            raise ValueError(f"{key}: the schedule's start must be positive, got {value!r}")
+        out[key] = LinearSchedule(start)
+    return out
 
 
 def _env_kwargs(cfg: dict[str, Any], action_mode: str, allocator: str | None) -> dict[str, Any]:
@@ -295,7 +339,7 @@ def train(env_id: str, algo: str = "ppo", action_mode: str = "pseudo", *,
                                norm_reward=bool(cfg["train"]["normalize_reward"]),
                                gamma=float(cfg["algo"].get("gamma", 0.99)))
         model = cls("MlpPolicy", vecnorm, seed=seed, verbose=0, tensorboard_log=str(out / "tb"),
-                    device="cpu", **cfg["algo"])
+                    device="cpu", **algo_kwargs(cfg["algo"]))
     atomic_write_json(out / "run.json", {"env_id": env_id, "algo": algo,
                                          "action_mode": action_mode, "seed": seed,
                                          "env_kwargs": env_kwargs})

@@ -128,6 +128,7 @@ class Vehicle(ABC):
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
         state["_ca_funcs"] = {}  # CasADi functions are rebuilt on demand
+        state.pop("_energy_kernel", None)  # compiled: rebuilt on use
         return state
 
     def params_hash(self) -> str:

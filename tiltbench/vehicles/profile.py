@@ -49,6 +49,10 @@ class EffectorSchedule:
         demand_inertia: Parameter names of the inertia per channel (the RCAI demand, eq. 16).
         zero_share: Effectors whose present moment is not counted when their attainable
             moment is measured (the RCAI interval starts from zero for them).
+        phases: The phase names in the order :attr:`phase_index` counts them.
+        phase_index: ``phase_index(x) -> int``, :attr:`phase_of` as an index into
+            :attr:`phases`, compiled with numba (callable from the allocators' row solves);
+            None: the scheduled allocators run in Python.
     """
 
     channels: tuple[str, ...]
@@ -58,6 +62,12 @@ class EffectorSchedule:
     surface: Mapping[str, str] = field(default_factory=dict)
     demand_inertia: tuple[str, ...] = ()
     zero_share: tuple[str, ...] = ()
+    phases: tuple[str, ...] = ()
+    phase_index: Callable[[np.ndarray], int] | None = None
+
+    def masks(self, names: tuple[str, ...]) -> np.ndarray:
+        """``(n_phases, n_channels, n_u)`` boolean: :meth:`mask` of every phase, in order."""
+        return np.array([self.mask(names, ph) for ph in self.phases], dtype=np.bool_)
 
     def mask(self, names: tuple[str, ...], phase: str) -> np.ndarray:
         """``(n_channels, n_u)`` boolean: effector ``j`` serves channel ``c`` in ``phase``."""

@@ -26,6 +26,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+import numba
 import numpy as np
 from scipy import optimize
 
@@ -58,26 +59,80 @@ CHANNELS = ("roll", "pitch", "yaw")
 """Control channels in pseudo-control order ``[M_x, M_y, M_z]``."""
 
 
+PHASE_NAMES: tuple[str, ...] = tuple(PHASES)
+"""The phases in flight order: :func:`phase_index` indexes this tuple."""
+
+
+@numba.njit(cache=True)
+def phase_index(tilt_deg: float, airspeed: float) -> int:  # pragma: no cover - compiled
+    """Index in :data:`PHASE_NAMES` of :func:`flight_phase` (compiled, callable from numba)."""
+    if tilt_deg < 5.0 and airspeed < 5.0:
+        return 0
+    if tilt_deg < 10.0 and airspeed < 10.0:
+        return 1
+    if tilt_deg < 45.0 and airspeed < 23.0:
+        return 2
+    if tilt_deg < 90.0 - 1e-9 or airspeed < 33.0:
+        return 3
+    return 4
+
+
+@numba.njit(cache=True)
+def state_phase_index(x: np.ndarray) -> int:  # pragma: no cover - compiled
+    """:func:`phase_index` of a state ``(13,)``: tilt ``x[12]`` [rad], airspeed ``|x[3:6]|``."""
+    speed = np.sqrt(x[3] * x[3] + x[4] * x[4] + x[5] * x[5])
+    return phase_index(x[12] * (180.0 / np.pi), speed)
+
+
 def flight_phase(tilt_deg: float, airspeed: float) -> str:
     """Flight phase of seed 002 Table 3 for a main-rotor tilt [deg] and airspeed [m/s].
 
     The table's ranges overlap at their edges and do not cover every (tilt, speed) pair; the
-    phase is the first whose tilt *or* speed bound is not yet passed, in flight order.
+    phase is the first whose tilt *or* speed bound is not yet passed, in flight order
+    (:func:`phase_index`).
     """
-    if tilt_deg < 5.0 and airspeed < 5.0:
-        return "vtol"
-    if tilt_deg < 10.0 and airspeed < 10.0:
-        return "transition_1"
-    if tilt_deg < 45.0 and airspeed < 23.0:
-        return "transition_2"
-    if tilt_deg < 90.0 - 1e-9 or airspeed < 33.0:
-        return "transition_3"
-    return "level"
+    return PHASE_NAMES[phase_index(float(tilt_deg), float(airspeed))]
 
 
 def state_phase(x: Any) -> str:
     """:func:`flight_phase` of a state: tilt from ``x[12]`` [rad], airspeed ``|x[3:6]|``."""
-    return flight_phase(float(np.degrees(x[12])), float(np.linalg.norm(x[3:6])))
+    return PHASE_NAMES[state_phase_index(np.ascontiguousarray(x, dtype=float))]
+
+
+@numba.njit(cache=True)
+def energy_coefficients_row(x: np.ndarray, u: np.ndarray, consts: np.ndarray,
+                            grid: np.ndarray, tables: np.ndarray) -> np.ndarray:  # pragma: no cover
+    """:meth:`Tiltrotor.energy_coefficients`, compiled (its one implementation).
+
+    Args:
+        x: State, ``(13,)``.
+        u: Actuators, ``(6,)``.
+        consts: ``[k_main, k_fan, rho, hinge_coeff, elevon_area, elevon_chord,
+            servo_power_per_torque, servo_idle_power]``.
+        grid: Table 4's throttle points, ``(10,)``.
+        tables: Table 4's efficiencies [g/W], rows right rotor, left rotor, fan, ``(3, 10)``.
+
+    Returns:
+        ``1/η_i`` per actuator, ``(6,)``.
+    """
+    k_main, k_fan, rho = consts[0], consts[1], consts[2]
+    sig_r = np.sqrt(max(u[0] + u[1], 0.0) / k_main)
+    sig_l = np.sqrt(max(u[0] - u[1], 0.0) / k_main)
+    sig_b = np.sqrt(max(u[2], 0.0) / k_fan)
+    per_n = 1000.0 / energy.G0
+    lo, hi = grid[0], grid[-1]
+    c_r = per_n / np.interp(min(max(sig_r, lo), hi), grid, tables[0])
+    c_l = per_n / np.interp(min(max(sig_l, lo), hi), grid, tables[1])
+    c_b = per_n / np.interp(min(max(sig_b, lo), hi), grid, tables[2])
+    qbar = 0.5 * rho * (x[3] * x[3] + x[4] * x[4] + x[5] * x[5])
+    hinge = consts[3] * qbar * consts[4] * consts[5]  # N m per rad
+    c_servo = max(consts[6] * hinge, consts[7])
+    out = np.empty(6)
+    out[0] = out[1] = 0.5 * (c_r + c_l)
+    out[2] = c_b
+    out[3] = consts[7]
+    out[4] = out[5] = 2.0 * c_servo  # A_t, A_d move both elevons
+    return out
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -365,6 +420,7 @@ class Tiltrotor(Vehicle):
         uses the mean of the two main rotors). Surfaces and fan swing: the servo power per
         radian of deflection through the hinge moment of eq. 21 [W/rad], floored at
         ``servo_idle_power`` per rad so that an unloaded servo still costs something.
+        Evaluated by :func:`energy_coefficients_row` (:meth:`energy_kernel`).
 
         Args:
             x: State, shape ``(n_x,)``.
@@ -373,21 +429,26 @@ class Tiltrotor(Vehicle):
         Returns:
             Coefficients, shape ``(n_u,)``, all positive.
         """
-        p = self.params
-        t_m, t_n, t_b = u[0], u[1], u[2]
-        sig_r = np.sqrt(max(t_m + t_n, 0.0) / p.k_main)
-        sig_l = np.sqrt(max(t_m - t_n, 0.0) / p.k_main)
-        sig_b = np.sqrt(max(t_b, 0.0) / p.k_fan)
-        per_n = 1000.0 / energy.G0
-        c_r = per_n / energy.table_efficiency(sig_r, energy.EFFICIENCY_RIGHT)
-        c_l = per_n / energy.table_efficiency(sig_l, energy.EFFICIENCY_LEFT)
-        c_b = per_n / energy.table_efficiency(sig_b, energy.EFFICIENCY_FAN)
-        vel = np.asarray(x[3:6], dtype=float)
-        qbar = 0.5 * p.rho * float(vel @ vel)
-        hinge = p.hinge_coeff * qbar * p.elevon_area * p.elevon_chord  # N m per rad
-        c_servo = max(p.servo_power_per_torque * hinge, p.servo_idle_power)
-        return np.array([0.5 * (c_r + c_l), 0.5 * (c_r + c_l), c_b, p.servo_idle_power,
-                         2.0 * c_servo, 2.0 * c_servo])  # A_t, A_d move both elevons
+        fn, args = self.energy_kernel()
+        return fn(np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(u, dtype=float),
+                  *args)
+
+    def energy_kernel(self) -> tuple[Any, tuple[np.ndarray, ...]]:
+        """``(fn, args)``: ``fn(x, u, *args)`` gives :meth:`energy_coefficients`, from numba too.
+
+        The row solve of ``nullspace`` calls it inside its compiled loop.
+        """
+        cached = self.__dict__.get("_energy_kernel")
+        if cached is None:
+            p = self.params
+            consts = np.array([p.k_main, p.k_fan, p.rho, p.hinge_coeff, p.elevon_area,
+                               p.elevon_chord, p.servo_power_per_torque, p.servo_idle_power])
+            tables = np.array([energy.EFFICIENCY_RIGHT, energy.EFFICIENCY_LEFT,
+                               energy.EFFICIENCY_FAN])
+            cached = (energy_coefficients_row,
+                      (consts, np.array(energy.THROTTLE_GRID), tables))
+            self.__dict__["_energy_kernel"] = cached
+        return cached
 
     # -- trim -----------------------------------------------------------------------------
     def trim(self, phase: str | None = None, *, tilt_deg: float | None = None,

@@ -28,10 +28,12 @@ from tiltbench.vehicles.scenario import Scenario
 from tiltbench.vehicles.tiltrotor import (
     CHANNELS,
     EFFECTOR_SETS,
+    PHASE_NAMES,
     PHASES,
     Tiltrotor,
     TiltrotorParams,
     state_phase,
+    state_phase_index,
 )
 
 _DEG = float(np.radians(1.0))
@@ -149,6 +151,7 @@ the channels ``("phi", "theta", "psi", "z", "vx")`` does the same (the benchmark
 
 SCHEDULE = EffectorSchedule(
     channels=CHANNELS, phase_of=state_phase, sets=EFFECTOR_SETS,
+    phases=PHASE_NAMES, phase_index=state_phase_index,
     thrust_vectoring={"roll": "T_n", "pitch": "T_b", "yaw": "A_b"},
     surface={"roll": "A_d", "pitch": "A_t", "yaw": "T_n"},
     demand_inertia=("J_x", "J_y", "J_z"), zero_share=("T_n",))
