@@ -334,7 +334,9 @@ def test_agents_doc_table_is_its_runs_metrics():
     text = (ROOT / "docs" / "agents.md").read_text()
     rows = text[text.index("| run (`docs/measurements/quadplane_agents/`)"):].split("\n\n")[0]
     rows = [[c.strip() for c in r.split("|")[1:-1]] for r in rows.splitlines()[2:]]
-    assert len(rows) == 6
+    folders = {p.name for p in (ROOT / "docs" / "measurements" / "quadplane_agents").iterdir()
+               if (p / "metrics.json").exists()}
+    assert {r[0].strip("`") for r in rows} == folders and len(rows) == len(folders)
     for row in rows:
         name = row[0].strip("`")
         m = json.loads((ROOT / "docs" / "measurements" / "quadplane_agents" / name /
@@ -348,6 +350,15 @@ def test_agents_doc_table_is_its_runs_metrics():
         pos, att = row[5].split(" / ")
         assert _close(pos, np.mean([t[c] for c in "xyz"])), name
         assert _close(att, np.mean([t["phi"], t["theta"]])), name
+
+
+def test_readme_tiltrotor_action_space_table_is_its_summary():
+    """The tiltrotor action-space table: rows of its summary in docs/measurements/."""
+    results = (ROOT / "docs" / "measurements" / "action_spaces_tiltrotor_500k.md").read_text()
+    rows = _table("| tiltrotor arm | tracking MSE, mean (min–max)")
+    assert [r[0] for r in rows] == ["actuator", "pseudo:nullspace", "pseudo:wls", "pseudo:sqp"]
+    for row in rows:
+        assert "| " + " | ".join(row) + " |" in results, row
 
 
 def test_readme_quadplane_action_space_table_is_its_summary():

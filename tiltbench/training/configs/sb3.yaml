@@ -1,6 +1,7 @@
 # Default Stable-Baselines3 settings for `tiltbench train`, per algorithm, then per environment
 # and action mode (deeper keys override). Keys:
-#   algo:       keyword arguments of the SB3 algorithm class (PPO, SAC, TD3)
+#   algo:       keyword arguments of the SB3 algorithm class (PPO, SAC, TD3); learning_rate and
+#               clip_range also take "lin_<start>", a linear decay from <start> to 0
 #   env_kwargs: keyword arguments of the environment (gym.make)
 #   train:      n_envs, timesteps, eval_freq, eval_episodes, checkpoint_freq, normalize_reward,
 #               eval_scenarios (final evaluation; default the seeds' scenarios of the env),
