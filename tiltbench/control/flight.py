@@ -271,14 +271,20 @@ class Flight:
         commands in the held actuators — are limited to the rate box around the previous
         command. Pass them to :meth:`allocate` as ``u0``.
         """
+        rows = np.array([i])
         x, u0 = outer(self.time(i), self.x[i], self.u[i], reference)
+        return self._outer_commit(rows, self.x[rows], self.u[rows], np.asarray(x)[None],
+                                  np.asarray(u0)[None])[0]
+
+    def _outer_commit(self, rows: np.ndarray, x_in: np.ndarray, u_in: np.ndarray,
+                      x: np.ndarray, u0: np.ndarray) -> np.ndarray:
+        """Write the outer loops' states into ``rows``; their actuators, rate-limited."""
         if self._senses:  # a scheduled state is known exactly: the loop sets it
-            changed = np.asarray(x) != self.x[i]
-            self.x_measured[i, changed] = np.asarray(x)[changed]
-        self.x[i] = x
+            self.x_measured[rows] = np.where(x != x_in, x, self.x_measured[rows])
+        self.x[rows] = x
         step = self._rate * self.dt
-        changed = np.asarray(u0) != self.u[i]
-        return np.where(changed, np.clip(u0, self.cmd[i] - step, self.cmd[i] + step), u0)
+        cmd = self.cmd[rows]
+        return np.where(u0 != u_in, np.clip(u0, cmd - step, cmd + step), u0)
 
     def outer_rows(self, rows: np.ndarray, loops: list[Any],
                    reference: np.ndarray) -> np.ndarray:
@@ -296,12 +302,7 @@ class Flight:
                             ).reshape(len(rows), self.vehicle.n_u)
         x_in, u_in = self.x[rows], self.u[rows]
         x, u0 = batched(loops, self.steps[rows] * self.dt, x_in, u_in, reference)
-        if self._senses:  # a scheduled state is known exactly: the loop sets it
-            self.x_measured[rows] = np.where(x != x_in, x, self.x_measured[rows])
-        self.x[rows] = x
-        step = self._rate * self.dt
-        cmd = self.cmd[rows]
-        return np.where(u0 != u_in, np.clip(u0, cmd - step, cmd + step), u0)
+        return self._outer_commit(rows, x_in, u_in, x, u0)
 
     def allocate(self, i: int, allocator: Allocator, v: np.ndarray,
                  u0: np.ndarray | None = None) -> AllocationResult:
