@@ -13,6 +13,7 @@ nav:
   - Home: index.md
   - Architecture: architecture.md
   - Plant and model: plants.md
+  - Physics beyond the seeds: physics.md
   - Agents that fly: agents.md
   - Cluster backend: cluster.md
   - Vehicle parameters: parameters.md

@@ -154,8 +154,9 @@ def test_shipped_models_load_and_meet_the_bounds(name):
     veh = make_vehicle(name)
     path = shipped_model_path(name)
     meta = json.loads(path.read_text())
-    for suffix in (".json", ".npz", ".pt"):
-        assert path.with_suffix(suffix).stat().st_size < 2_000_000
+    assert path.stat().st_size < 2_000_000
+    for key in ("npz", "pt"):
+        assert model_files(path, meta)[key][0].stat().st_size < 2_000_000
     rt = load_model(path, veh)
     x, u0, v = sample(veh, np.random.default_rng(11), 500)
     u = rt(v, u0, x)

@@ -15,7 +15,7 @@ import pytest
 
 import tiltbench  # noqa: F401
 from tiltbench.allocators import available_allocators, make_allocator
-from tiltbench.allocators.neural import load_model, shipped_model_path
+from tiltbench.allocators.neural import load_model, model_files, shipped_model_path
 from tiltbench.artefacts import atomic_write, atomic_write_with, sha256, write_file_set
 from tiltbench.eval import fuzz
 from tiltbench.vehicles import make_vehicle
@@ -186,9 +186,12 @@ def test_complex_actions_refused():
 
 # -- model files -----------------------------------------------------------------------------
 def _copy_model(tmp_path: Path, vehicle: str = "quadplane") -> Path:
+    """The shipped model's manifest as ``m.json`` and the files it names, in ``tmp_path``."""
     src = shipped_model_path(vehicle)
-    for suffix in (".json", ".npz", ".pt", ".onnx", ".onnx.data"):
-        shutil.copy(src.with_name(src.stem + suffix), tmp_path / f"m{suffix}")
+    meta = json.loads(src.read_text())
+    for p, _ in model_files(src, meta).values():
+        shutil.copy(p, tmp_path / p.name)
+    shutil.copy(src, tmp_path / "m.json")
     return tmp_path / "m.json"
 
 
@@ -231,7 +234,7 @@ def test_invalid_model_fields_raise(tmp_path, changes, message):
 @pytest.mark.parametrize("suffix", [".pt", ".onnx", ".onnx.data", ".npz"])
 def test_corrupt_companion_files_raise(tmp_path, suffix):
     path = _copy_model(tmp_path)
-    f = tmp_path / f"m{suffix}"
+    f = model_files(path, json.loads(path.read_text()))[suffix[1:]][0]
     f.write_bytes(f.read_bytes()[:-10] + b"0123456789")
     with pytest.raises(ValueError, match="corrupted or truncated"):
         load_model(path, make_vehicle("quadplane"))

@@ -58,10 +58,10 @@ def run_wind(spec: RunSpec) -> Wind | None:
     At a level other than ``calm``: a headwind of that level's ``W_20`` (7.7, 15.4,
     23.2 m/s; the air moves south, against the aircraft that take off and transition
     northwards, as VTOL aircraft are flown into the wind) with the level's Dryden turbulence
-    seeded by the run's seed (:mod:`tiltbench.control.wind`). Not a tail or cross wind: the
-    models' linear lift polar holds at any angle of attack, so the air from behind (α near
-    180°) would give the quad-plane hovering in a 7.7 m/s tailwind 474 m/s² of lift
-    (measured) — a wing that stalls is still to be modelled.
+    seeded by the run's seed (:mod:`tiltbench.control.wind`). Headwinds, as the seeds'
+    manoeuvres are flown; since the wings stall (``docs/physics.md``) a tail or cross wind is
+    physical too (the hovering quad-plane in 7.7 m/s from behind feels the headwind's
+    3.38 m/s² of drag, where the linear polar gave 474 m/s² of lift), but no preset flies one.
     """
     if spec.wind == "calm" or make_vehicle(spec.vehicle).WIND_STATE is None:
         return None

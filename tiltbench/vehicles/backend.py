@@ -33,6 +33,8 @@ class Ops:
     tan: Callable[[Any], Any]
     sqrt: Callable[[Any], Any]
     exp: Callable[[Any], Any]
+    log: Callable[[Any], Any]
+    tanh: Callable[[Any], Any]
     fabs: Callable[[Any], Any]
     atan2: Callable[[Any, Any], Any]
     fmax: Callable[[Any, Any], Any]
@@ -56,6 +58,8 @@ NUMPY = Ops(
     tan=np.tan,
     sqrt=np.sqrt,
     exp=np.exp,
+    log=np.log,
+    tanh=np.tanh,
     fabs=np.abs,
     atan2=np.arctan2,
     fmax=np.maximum,
@@ -79,6 +83,8 @@ DUAL = Ops(
     tan=dual.tan,
     sqrt=dual.sqrt,
     exp=dual.exp,
+    log=dual.log,
+    tanh=dual.tanh,
     fabs=dual.fabs,
     atan2=dual.atan2,
     fmax=dual.fmax,
@@ -104,6 +110,8 @@ def _casadi_ops() -> Ops:
         tan=ca.tan,
         sqrt=ca.sqrt,
         exp=ca.exp,
+        log=ca.log,
+        tanh=ca.tanh,
         fabs=ca.fabs,
         atan2=ca.atan2,
         fmax=ca.fmax,
@@ -156,6 +164,8 @@ def _torch_ops() -> Ops:
         tan=_unary(torch.tan, math.tan),
         sqrt=_unary(torch.sqrt, math.sqrt),
         exp=_unary(torch.exp, math.exp),
+        log=_unary(torch.log, math.log),
+        tanh=_unary(torch.tanh, math.tanh),
         fabs=_unary(torch.abs, abs),
         atan2=atan2,
         fmax=fmax,

@@ -131,6 +131,8 @@ cos = _unary(np.cos, lambda v: -np.sin(v))
 tan = _unary(np.tan, lambda v: 1.0 / np.cos(v) ** 2)
 sqrt = _unary(np.sqrt, lambda v: 0.5 / np.sqrt(v))
 exp = _unary(np.exp, np.exp)
+log = _unary(np.log, lambda v: 1.0 / v)
+tanh = _unary(np.tanh, lambda v: 1.0 - np.tanh(v) ** 2)
 fabs = _unary(np.abs, np.sign)
 
 

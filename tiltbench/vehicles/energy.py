@@ -17,7 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from tiltbench.vehicles.backend import Ops
+from tiltbench.vehicles.backend import NUMPY, Ops
+from tiltbench.vehicles.wing import ground_effect_gain
 
 G0 = 9.80665
 """Standard gravity [m/s²], converting N to grams-force."""
@@ -106,8 +107,7 @@ def ground_effect_ratio(height: float | np.ndarray, diameter: float) -> float | 
     h = np.asarray(height, dtype=float)
     if np.any(h < 0):
         raise ValueError("height: must be non-negative")
-    x = np.maximum(4.0 - (10.0 / 3.0) * h / diameter, 0.0)
-    out = 1.0 + 0.01 * x ** (1.0 + 0.5 * x)
+    out = np.asarray(ground_effect_gain(NUMPY, h, diameter))
     return float(out) if out.ndim == 0 else out
 
 

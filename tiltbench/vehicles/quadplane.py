@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from tiltbench.vehicles import frames as fr
+from tiltbench.vehicles import wing
 from tiltbench.vehicles.actuators import ChannelSpec
 from tiltbench.vehicles.base import Vehicle
 
@@ -63,6 +64,16 @@ class QuadPlaneParams:
         k_CD: Induced drag factor, ``C_D = C_D0 + k_CD C_L²`` [-]. found.
         C_L_alpha: Lift slope [1/rad]. found.
         C_L0: Zero-α lift [-]. found (absent in the allocator model, 0).
+        C_D90: Flat-plate normal-force coefficient past the stall [-]. estimate (Hoerner,
+            plates of aspect ratio 5, as this wing's ``span / c``).
+        alpha_stall: Stall angle of attack [rad]. estimate (15°; with the blending the lift peaks
+            at 12.7°, ``C_L`` 1.04).
+        stall_sharpness: Blending rate ``M`` of the stall sigmoid [1/rad]. Beard & McLain
+            (2012) eq. 4.10 (50).
+        prop_diameter: Propeller diameter [m], for the ground effect. derived (0.23: this
+            ``K_T`` with a static thrust coefficient ``C_T = K_T (2π)² / (ρ D⁴) ≈ 0.1``).
+        ground_height: Height of the rotors above the ground at ``z_D = 0`` [m]. estimate
+            (10: the scenarios fly at altitude; a take-off from the ground sets a few cm).
         C_m0: Zero-α pitching moment [-]. found.
         C_m_alpha: Pitch stiffness [1/rad]. found.
         C_Y_beta: Side-force derivative [1/rad], simulator only. estimate (Skywalker X8).
@@ -101,6 +112,11 @@ class QuadPlaneParams:
     k_CD: float = 0.2
     C_L_alpha: float = 5.18
     C_L0: float = 0.0
+    C_D90: float = 1.2
+    alpha_stall: float = field(default=math.radians(15.0))
+    stall_sharpness: float = 50.0
+    prop_diameter: float = 0.23
+    ground_height: float = 10.0
     C_m0: float = 0.01
     C_m_alpha: float = -0.1
     C_Y_beta: float = -0.22
@@ -113,7 +129,8 @@ class QuadPlaneParams:
     control_dt: float = 0.002
 
     def __post_init__(self) -> None:
-        for nm in ("mass", "I_xx", "I_yy", "I_zz", "K_T", "S", "c", "control_dt"):
+        for nm in ("mass", "I_xx", "I_yy", "I_zz", "K_T", "S", "c", "control_dt", "C_D90",
+                   "alpha_stall", "stall_sharpness", "prop_diameter"):
             if not getattr(self, nm) > 0:
                 raise ValueError(f"{nm}: must be positive, got {getattr(self, nm)}")
         for lo, hi in (("omega_min", "omega_max"), ("b_min", "b_max"), ("g_min", "g_max")):
@@ -191,9 +208,15 @@ class QuadPlane(Vehicle):
         return np.array([p.omega_max] * 4 + [p.b_max] * 4 + [p.g_max] * 4)
 
     # -- shared pieces -------------------------------------------------------------------
-    def _rotor_forces_moments(self, ops: Any, us: list) -> tuple[list, list, list]:
-        """Body thrust force, thrust moment (eq. 35, r × F) and drag torque (eq. 36)."""
+    def _rotor_forces_moments(self, ops: Any, xs: list, us: list) -> tuple[list, list, list]:
+        """Body thrust force, thrust moment (eq. 35, r × F) and drag torque (eq. 36).
+
+        The thrust carries the ground-effect gain of seed 002 eq. 19 at the height
+        ``ground_height − z_D`` (:func:`tiltbench.vehicles.wing.ground_effect_gain`; 1 above
+        1.2 propeller diameters).
+        """
         p = self.params
+        gain = wing.ground_effect_gain(ops, p.ground_height - xs[2], p.prop_diameter)
         force, m_thrust, m_drag = [0.0] * 3, [0.0] * 3, [0.0] * 3
         rbps = []
         for i in range(4):
@@ -202,11 +225,18 @@ class QuadPlane(Vehicle):
             rbps.append(rbp)
             w2 = omega * omega
             axis = [rbp[0][2], rbp[1][2], rbp[2][2]]  # R_bp e_z
-            f_i = fr.scale(-p.K_T * w2, axis)  # eq. 31 in body axes
+            f_i = fr.scale(-p.K_T * w2 * gain, axis)  # eq. 31 in body axes
             force = fr.add(force, f_i)
             m_thrust = fr.add(m_thrust, fr.cross(list(p.rotor_positions[i]), f_i))
             m_drag = fr.add(m_drag, fr.scale(SPIN[i] * p.K_M * w2, axis))
         return force, fr.add(m_thrust, m_drag), rbps
+
+    def _wing(self, ops: Any, alpha: Any) -> tuple[Any, Any]:
+        """Lift and drag coefficients at ``alpha`` [rad], attached flow to flat plate."""
+        p = self.params
+        return wing.lift_drag_coefficients(
+            ops, alpha, p.C_L0 + p.C_L_alpha * alpha, C_D0=p.C_D0, k_CD=p.k_CD, C_D90=p.C_D90,
+            alpha_stall=p.alpha_stall, sharpness=p.stall_sharpness)
 
     def _angular(self, w: list, moment: list) -> list:
         p = self.params
@@ -217,19 +247,20 @@ class QuadPlane(Vehicle):
         """Seed 001 eq. 18: thrust, drag torque and the wing's lift, drag and pitching moment.
 
         Aerodynamics of the allocator model (see ``docs/parameters.md``): ``α = θ − γ``, γ
-        the flight path angle, no sideslip, ``L = Q (C_L0 + C_Lα α)``, ``D = Q (C_D0 + k_CD C_L²)``,
-        ``M = Q c (C_m0 + C_mα α)``, ``Q = ½ ρ V² S``.
+        the flight path angle, no sideslip, ``L = Q C_L``, ``D = Q C_D`` with the seed's
+        attached-flow polar ``C_L0 + C_Lα α``, ``C_D0 + k_CD C_L²`` blended into a flat plate
+        past the stall (:func:`_wing`), ``M = Q c (C_m0 + C_mα α)``, ``Q = ½ ρ V² S``.
         """
         p = self.params
         vn, ve, vd, phi, theta, psi, pr, qr, rr = xs[3], xs[4], xs[5], *xs[6:12]
         reb = fr.r_eb(ops, phi, theta, psi)
-        force_b, moment_b, _ = self._rotor_forces_moments(ops, us)
+        force_b, moment_b, _ = self._rotor_forces_moments(ops, xs, us)
         v2 = vn * vn + ve * ve + vd * vd
         gamma = ops.atan2(-vd, ops.sqrt(vn * vn + ve * ve))
         alpha = theta - gamma
         qbar = 0.5 * p.rho * v2 * p.S
-        cl = p.C_L0 + p.C_L_alpha * alpha
-        lift, drag = qbar * cl, qbar * (p.C_D0 + p.k_CD * cl * cl)
+        cl, cd = self._wing(ops, alpha)
+        lift, drag = qbar * cl, qbar * cd
         f_aero_b = fr.matvec(fr.r_bw(ops, alpha, 0.0), [-drag, 0.0, -lift])
         f_e = fr.matvec(reb, fr.add(force_b, f_aero_b))
         acc = [f_e[0] / p.mass, f_e[1] / p.mass, f_e[2] / p.mass + p.gravity]
@@ -245,6 +276,11 @@ class QuadPlane(Vehicle):
         moments of eq. 34 (derivatives in ``docs/parameters.md``), propeller inertia ``M^i``
         (eq. 37), precession ``M^p`` (eq. 38), tilt inertia ``M^tilt`` (eq. 39) and the rotor
         inertial term ``M^r`` (eq. 40). ``uds``/``udds`` are the actuator rates and accelerations.
+
+        Departure from eq. 39: the seed multiplies the tilt-inertia reaction by the spin factor
+        ``(−1)^i``, but the torque a servo's acceleration of the rotor pod puts back into the
+        airframe does not depend on which way the propeller spins. Every rotor here gets the
+        reaction ``−R_bp [g̈ I_tilt, b̈ I_tilt, 0]`` (the seed's sign for rotors 1 and 3).
         """
         p = self.params
         vel = xs[3:6]
@@ -257,11 +293,11 @@ class QuadPlane(Vehicle):
         alpha = ops.atan2(vb[2], vb[0])
         beta = ops.atan2(vb[1], ops.sqrt(vb[0] * vb[0] + vb[2] * vb[2]))
         qbar = 0.5 * p.rho * v2 * p.S
-        cl = p.C_L0 + p.C_L_alpha * alpha
-        lift, drag = qbar * cl, qbar * (p.C_D0 + p.k_CD * cl * cl)
-        side = qbar * p.C_Y_beta * beta
+        cl, cd = self._wing(ops, alpha)
+        lift, drag = qbar * cl, qbar * cd
+        side = qbar * p.C_Y_beta * wing.sideslip_angle_term(ops, beta)
         f_aero_b = fr.matvec(fr.r_bw(ops, alpha, beta), [-drag, side, -lift])  # eqs. 32–33
-        force_b, moment_b, rbps = self._rotor_forces_moments(ops, us)
+        force_b, moment_b, rbps = self._rotor_forces_moments(ops, xs, us)
         f_e = fr.matvec(reb, fr.add(force_b, f_aero_b))
         acc = [f_e[0] / p.mass, f_e[1] / p.mass, f_e[2] / p.mass + p.gravity]
         # eq. 34; Q b (b / 2V)(C p + C r) written as ¼ ρ V S b² (…) to stay finite at V = 0.
@@ -280,8 +316,8 @@ class QuadPlane(Vehicle):
             h_i = fr.scale(sgn * p.J_p * us[i], axis)  # propeller angular momentum
             m_i = fr.scale(-sgn * p.J_p * uds[i], axis)  # eq. 37
             m_p = fr.cross(h_i, [uds[8 + i], uds[4 + i], 0.0])  # eq. 38
-            m_tilt = fr.scale(sgn, fr.matvec(rbp, [udds[8 + i] * p.I_tilt,
-                                                   udds[4 + i] * p.I_tilt, 0.0]))  # eq. 39
+            m_tilt = fr.scale(-1.0, fr.matvec(rbp, [udds[8 + i] * p.I_tilt,
+                                                    udds[4 + i] * p.I_tilt, 0.0]))  # eq. 39
             m_r = fr.scale(-1.0, fr.cross(list(w), h_i))  # eq. 40
             extra = fr.add(extra, m_i, m_p, m_tilt, m_r)
         wdot = self._angular(list(w), fr.add(moment_b, m_aero, extra))

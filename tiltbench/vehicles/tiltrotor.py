@@ -30,7 +30,7 @@ import numba
 import numpy as np
 from scipy import optimize
 
-from tiltbench.vehicles import energy
+from tiltbench.vehicles import energy, wing
 from tiltbench.vehicles import frames as fr
 from tiltbench.vehicles.actuators import ChannelSpec, first_order, second_order
 from tiltbench.vehicles.base import Vehicle
@@ -169,6 +169,15 @@ class TiltrotorParams:
         C_L_de: Lift per elevator [1/rad]. estimate (flying-wing comparables).
         C_D0: Zero-lift drag [-]. estimate (≈3 kg of thrust in level flight, seed 002 §V.B).
         k_CD: Induced drag factor [-]. estimate.
+        C_D90: Flat-plate normal-force coefficient past the stall [-]. estimate (Hoerner,
+            plates of aspect ratio 5–7, as this wing's ``span² / S``).
+        alpha_stall: Stall angle of attack [rad]. estimate (15°; the lift peaks at 12.5°,
+            ``C_L`` 1.05 without elevator).
+        stall_sharpness: Blending rate ``M`` of the stall sigmoid [1/rad]. Beard & McLain
+            (2012) eq. 4.10 (50).
+        ground_height: Height of the main rotors above the ground at ``z_D = 0`` [m]. estimate
+            (20: the transition is flown at altitude; on its gear the rotors stand 0.8 m up,
+            seed 002 §IV.A).
         C_Y_beta: Side force [1/rad]. estimate.
         C_m0: Zero-α pitching moment [-]. estimate.
         C_m_alpha: Pitch stiffness [1/rad]. estimate.
@@ -225,6 +234,10 @@ class TiltrotorParams:
     C_L_de: float = 0.27
     C_D0: float = 0.03
     k_CD: float = 0.06
+    C_D90: float = 1.2
+    alpha_stall: float = field(default=math.radians(15.0))
+    stall_sharpness: float = 50.0
+    ground_height: float = 20.0
     C_Y_beta: float = -0.3
     C_m0: float = 0.0
     C_m_alpha: float = -0.3
@@ -255,7 +268,8 @@ class TiltrotorParams:
 
     def __post_init__(self) -> None:
         for nm in ("mass", "J_x", "J_y", "J_z", "L", "l", "k_main", "k_fan", "sigma_max",
-                   "S", "span", "chord", "control_dt"):
+                   "S", "span", "chord", "control_dt", "prop_diameter", "C_D90", "alpha_stall",
+                   "stall_sharpness"):
             if not getattr(self, nm) > 0:
                 raise ValueError(f"{nm}: must be positive, got {getattr(self, nm)}")
         if self.tilt_min > self.tilt_max:
@@ -323,12 +337,18 @@ class Tiltrotor(Vehicle):
         return v2, ops.sqrt(v2), alpha, beta, reb
 
     def _forces_moments(self, ops: Any, xs: list, us: list) -> tuple[list, list, list]:
-        """Body force [N], body moment [N m] and R_eb."""
+        """Body force [N], body moment [N m] and R_eb.
+
+        The main rotors' thrust carries the ground-effect gain of seed 002 eq. 19 at the height
+        ``ground_height − z_D`` (1 above 1.2 diameters; the ducted fan has none). The wing's
+        polar is blended into a flat plate past the stall (:mod:`tiltbench.vehicles.wing`).
+        """
         p = self.params
         t_m, t_n, t_b, a_b, a_t, a_d = us
         tilt = xs[12]
         pr, qr, rr = xs[9], xs[10], xs[11]
-        t_r, t_l = t_m + t_n, t_m - t_n  # eq. 8
+        gain = wing.ground_effect_gain(ops, p.ground_height - xs[2], p.prop_diameter)
+        t_r, t_l = (t_m + t_n) * gain, (t_m - t_n) * gain  # eq. 8
         ca_, sa = ops.cos(tilt), ops.sin(tilt)
         f_r = [t_r * sa, 0.0, -t_r * ca_]
         f_l = [t_l * sa, 0.0, -t_l * ca_]
@@ -349,9 +369,11 @@ class Tiltrotor(Vehicle):
             qs * p.chord * (p.C_m0 + p.C_m_alpha * alpha + p.C_m_de * a_t) + dc * p.C_m_q * qr,
             qs * p.span * (p.C_n_beta * beta + p.C_n_da * a_d) + db * (p.C_n_p * pr + p.C_n_r * rr),
         ]
-        cl = p.C_L0 + p.C_L_alpha * alpha + p.C_L_de * a_t
-        lift, drag = qs * cl, qs * (p.C_D0 + p.k_CD * cl * cl)
-        side = qs * p.C_Y_beta * beta
+        cl, cd = wing.lift_drag_coefficients(
+            ops, alpha, p.C_L0 + p.C_L_alpha * alpha + p.C_L_de * a_t, C_D0=p.C_D0, k_CD=p.k_CD,
+            C_D90=p.C_D90, alpha_stall=p.alpha_stall, sharpness=p.stall_sharpness)
+        lift, drag = qs * cl, qs * cd
+        side = qs * p.C_Y_beta * wing.sideslip_angle_term(ops, beta)
         f_aero = fr.matvec(fr.r_bw(ops, alpha, beta), [-drag, side, -lift])
         return fr.add(f_r, f_l, f_b, f_aero), fr.add(m_thrust, m_aero), reb
 

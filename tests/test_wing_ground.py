@@ -1,0 +1,143 @@
+"""The wing past the stall, the ground effect and the tilt-inertia reaction (docs/physics.md)."""
+
+from __future__ import annotations
+
+import math
+
+import casadi as ca
+import numpy as np
+import pytest
+import torch
+
+from tiltbench.vehicles import make_vehicle, wing
+from tiltbench.vehicles.backend import DUAL, NUMPY, get_ops
+from tiltbench.vehicles.dual import seed
+
+STALL = dict(C_D0=0.38, k_CD=0.2, C_D90=1.2, alpha_stall=math.radians(15.0), sharpness=50.0)
+
+
+def _coefficients(ops, alpha):
+    return wing.lift_drag_coefficients(ops, alpha, 5.18 * alpha, **STALL)
+
+
+def test_attached_flow_is_the_linear_polar_and_past_the_stall_a_flat_plate():
+    alpha = np.radians(np.array([0.0, 3.0, 8.0]))
+    cl, cd = _coefficients(NUMPY, alpha)
+    # The sigmoid bends the curve ahead of the stall: 4e-6 at 0°, 0.17 % at 8° (M = 50).
+    np.testing.assert_allclose(cl, 5.18 * alpha, rtol=2e-3, atol=1e-12)
+    np.testing.assert_allclose(cd, 0.38 + 0.2 * (5.18 * alpha) ** 2, rtol=2e-3)
+    cl90, cd90 = _coefficients(NUMPY, np.radians(90.0))
+    assert abs(cl90) < 1e-9 and cd90 == pytest.approx(0.38 + 1.2, rel=1e-9)
+    # Odd lift, even drag; the lift peaks near the stall angle and falls past it.
+    grid = np.radians(np.linspace(-180.0, 180.0, 3601))
+    cl, cd = _coefficients(NUMPY, grid)
+    np.testing.assert_allclose(cl, -cl[::-1], atol=1e-12)
+    np.testing.assert_allclose(cd, cd[::-1], atol=1e-12)
+    peak = np.degrees(grid[np.argmax(cl)])
+    assert 12.0 < peak < 15.0 and 1.0 < cl.max() < 1.1  # 12.7°, 1.04
+    assert np.all(np.abs(cl) <= 1.4) and np.all(cd >= 0.38 - 1e-12) and np.all(cd <= 1.6)
+
+
+def test_every_backend_gives_the_same_coefficients_and_float32_stays_finite():
+    alpha = np.linspace(-math.pi, math.pi, 721)
+    ref = np.array(_coefficients(NUMPY, alpha))
+    sym = ca.SX.sym("a")
+    fn = ca.Function("c", [sym], list(_coefficients(get_ops("casadi"), sym)))
+    got = np.array([[float(v) for v in fn(a)] for a in alpha]).T
+    np.testing.assert_allclose(got, ref, atol=1e-12)
+    t = torch.tensor(alpha, dtype=torch.float32, requires_grad=True)
+    cl, cd = _coefficients(get_ops("torch"), t)
+    (cl.sum() + cd.sum()).backward()
+    assert torch.isfinite(t.grad).all()
+    np.testing.assert_allclose(cl.detach().numpy(), ref[0], atol=1e-5)
+    # The dual numbers' derivative is the finite difference of the numpy values.
+    (a,) = seed(alpha[:, None])
+    cl_d, cd_d = _coefficients(DUAL, a)
+    h = 1e-6
+    fd = (np.array(_coefficients(NUMPY, alpha + h)) - np.array(_coefficients(NUMPY, alpha - h)))
+    np.testing.assert_allclose(cl_d.d[:, 0], fd[0] / (2 * h), atol=1e-5)
+    np.testing.assert_allclose(cd_d.d[:, 0], fd[1] / (2 * h), atol=1e-5)
+
+
+def _wing_acceleration(veh, vel):
+    x, u = veh.trim()
+    xs = x.copy()
+    xs[3:6] = vel
+    return veh.dynamics(xs, u)[3:6] - veh.dynamics(x, u)[3:6]
+
+
+def test_quadplane_hovering_in_a_vertical_climb_feels_drag_not_lift():
+    """Seed 001's polar at any angle of attack gave 2.04 m/s² along the climb and 1.22 m/s²
+    forward at 1 m/s (8.2 and 4.9 at 2 m/s): a vertical climb is α = −90°, far past the stall."""
+    veh = make_vehicle("quadplane")
+    p = veh.params
+    for climb in (1.0, 2.0):
+        acc = _wing_acceleration(veh, [0.0, 0.0, -climb])
+        drag = 0.5 * p.rho * climb**2 * p.S * (p.C_D0 + p.C_D90) / p.mass
+        assert abs(acc[0]) < 1e-9 and abs(acc[1]) < 1e-9
+        assert acc[2] == pytest.approx(drag, rel=1e-6)  # down: against the climb
+    # Level cruise (α = 0, attached flow) is the seed's polar.
+    acc = _wing_acceleration(veh, [10.0, 0.0, 0.0])
+    assert acc[0] == pytest.approx(-0.5 * p.rho * 100.0 * p.S * p.C_D0 / p.mass, rel=1e-4)
+
+
+def test_tiltrotor_polar_is_unchanged_in_cruise_and_bounded_past_the_stall():
+    veh = make_vehicle("tiltrotor")
+    lin = veh.replace(alpha_stall=math.radians(89.0), stall_sharpness=200.0)
+    x, u = veh.trim("level")
+    np.testing.assert_allclose(veh.dynamics(x, u), lin.dynamics(x, u), atol=1e-3)  # α ≈ 2°
+    xs = x.copy()
+    xs[5] = 15.0  # falling at 15 m/s with the nose level: α ≈ 30°, stalled
+    stalled, linear = veh.dynamics(xs, u), lin.dynamics(xs, u)
+    assert stalled[5] > linear[5] + 2.0  # far less lift: more downward acceleration
+
+
+@pytest.mark.parametrize("name", ["quadplane", "tiltrotor"])
+def test_ground_effect_lifts_near_the_ground_and_vanishes_above_it(name):
+    """Near the ground the rotors act as if their thrust were ``T_g/T`` times the command: the
+    quad-plane's rotor speeds by its square root, the tiltrotor's ``T_m`` and ``T_n``."""
+    veh = make_vehicle(name)
+    x, u = veh.trim() if name == "quadplane" else veh.trim("vtol")
+    d = veh.params.prop_diameter
+    rows = slice(3, 6) if name == "quadplane" else slice(0, veh.n_x)  # yaw drag torque: Ω²
+    for height, gain in ((0.0, 1.64), (0.5 * d, 1.0627022), (1.2 * d, 1.0),
+                         (-1.0, 1.64)):  # below the ground: the ground value
+        assert float(wing.ground_effect_gain(NUMPY, height, d)) == pytest.approx(gain, rel=1e-7)
+        gain = float(wing.ground_effect_gain(NUMPY, height, d))
+        x_near = x.copy()
+        x_near[2] = veh.params.ground_height - height
+        x_far = x_near.copy()
+        x_far[2] = 0.0
+        u_eq = u.copy()
+        if name == "quadplane":
+            u_eq[:4] *= math.sqrt(gain)
+        else:
+            u_eq[:2] *= gain
+        np.testing.assert_allclose(veh.dynamics(x_near, u)[rows], veh.dynamics(x_far, u_eq)[rows],
+                                   rtol=1e-6, atol=1e-9, err_msg=str(height))
+    assert veh.dynamics(x, u)[5] == pytest.approx(0.0, abs=1e-9)  # trim at altitude: no gain
+    np.testing.assert_allclose(float(wing.ground_effect_gain(NUMPY, 0.8, 0.91)), 1.0110878,
+                               rtol=1e-6)  # seed 002 §IV.A's figure
+
+
+def test_hover_near_the_ground_needs_less_rotor_speed():
+    high = make_vehicle("quadplane")
+    low = high.replace(ground_height=0.1)
+    gain = float(wing.ground_effect_gain(NUMPY, 0.1, low.params.prop_diameter))
+    np.testing.assert_allclose(low.trim()[1][:4], high.trim()[1][:4] / math.sqrt(gain),
+                               rtol=1e-9)
+
+
+def test_tilt_inertia_reaction_does_not_depend_on_spin_direction():
+    """Rotors 1 (CCW) and 2 (CW) sit mirror-imaged at the front: the same elevation-tilt
+    acceleration gives each the same pitch reaction (seed eq. 39's (−1)^i made them cancel)."""
+    veh = make_vehicle("quadplane")
+    x, u = veh.trim()
+    base = veh.dynamics(x, u)[10]
+    react = []
+    for i in (4, 5, 6, 7):
+        udd = np.zeros(12)
+        udd[i] = 100.0
+        react.append(veh.dynamics(x, u, u_ddot=udd)[10] - base)
+    np.testing.assert_allclose(react, react[0], rtol=1e-12)
+    assert react[0] == pytest.approx(-100.0 * veh.params.I_tilt / veh.params.I_yy, rel=1e-9)
