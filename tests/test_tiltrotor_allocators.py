@@ -28,6 +28,43 @@ def test_rcai_worked_examples_eq15_to_17():
                           0.0) == pytest.approx(3.0)
 
 
+def test_the_model_has_the_seeds_effector_authorities(veh):
+    """Seed 002 §III.B, the model calibrated to its printed figures: the ducted fan's largest
+    pitch moment 29.5 N m at 10° / 10 m/s (eq. 17, ρ ≈ 50 %), the elevator's 33 N m at 45° /
+    23 m/s (ρ = 54 %), and eq. 16's 10 N m for 10° of α in 0.7 s with the model's ``J_y``."""
+    j_fan, j_elev = NAMES.index("T_b"), NAMES.index("A_t")
+    x, u = veh.trim(tilt_deg=10.0, airspeed=10.0)
+    b = veh.effectiveness(x, u)
+    fan = abs(b[1, j_fan]) * veh.upper[j_fan]
+    assert fan == pytest.approx(29.5, abs=0.05)
+    assert rcai(15.0, fan) == pytest.approx(0.49, abs=0.005)
+    x, u = veh.trim(tilt_deg=45.0, airspeed=23.0)
+    b = veh.effectiveness(x, u)
+    elev = abs(b[1, j_elev]) * veh.upper[j_elev]
+    assert elev == pytest.approx(33.0, rel=0.01)
+    assert rcai(15.0, elev) == pytest.approx(0.545, abs=0.005)
+    alpha, t = np.radians(10.0), 0.7
+    assert veh.params.J_y * 2 * alpha / t**2 == pytest.approx(10.0, abs=0.05)
+
+
+def test_where_this_models_rcai_puts_the_elevator_switch(veh):
+    """docs/physics.md: the elevator's ρ reaches 50 % for 15 N m at 21.9 m/s (Table 3 prints
+    23 m/s); the fan's ρ about zero does not depend on the airspeed (49.1 % everywhere)."""
+    j_fan, j_elev = NAMES.index("T_b"), NAMES.index("A_t")
+    x, u = veh.trim("level")
+    speeds = np.linspace(15.0, 30.0, 1501)
+    rho_elev, rho_fan = [], []
+    for v in speeds:
+        xs = x.copy()
+        xs[3:6] = x[3:6] * v / np.linalg.norm(x[3:6])
+        b = veh.effectiveness(xs, u)
+        rho_elev.append(rcai(15.0, abs(b[1, j_elev]) * veh.upper[j_elev]))
+        rho_fan.append(rcai(15.0, abs(b[1, j_fan]) * veh.upper[j_fan]))
+    switch = speeds[np.argmax(np.array(rho_elev) >= 0.5)]
+    assert switch == pytest.approx(21.9, abs=0.05)
+    np.testing.assert_allclose(rho_fan, 0.491, atol=0.001)
+
+
 def test_channel_masks_follow_table3():
     m = SCHEDULE.mask(NAMES, "vtol")
     assert [NAMES[j] for j in np.flatnonzero(m[0])] == ["T_n"]
@@ -70,6 +107,50 @@ def test_decoupling_removes_the_cross_coupling_error(veh):
     b_local = np.where(mask[:, used], b[:, used], 0.0)
     du0 = np.linalg.pinv(b_local) @ dv
     assert np.linalg.norm(b[:, used] @ du0 - dv) > 1e-3
+
+
+def test_eq14_normalisation_is_the_pseudo_inverse_in_units_of_travel(veh):
+    """Seed 002 eq. 14: ``B̃ = B W⁻¹``, ``W = diag(1/(u_max − u_min))``; the generalised inverse
+    is ``Δu = W⁻¹ B̃⁺ Δv``. Without it, a thrust in newtons and a deflection in radians enter
+    the minimum norm as equals. The null-space minimum energy does not depend on it (the
+    minimum of ``J`` over ``{u : B u = v}`` is one point), unless a bound cuts the move."""
+    x, u0 = veh.trim("transition_2")
+    mask = SCHEDULE.mask(NAMES, "transition_2")
+    used = mask.any(axis=0)
+    used[0] = False
+    u0[used] = 0.5 * (veh.lower + veh.upper)[used]  # away from the bounds (the fan idles at 0)
+    b = veh.effectiveness(x, u0)
+    w_inv = (veh.upper - veh.lower)[used]
+    rng = np.random.default_rng(4)
+    kw = dict(decouple=False, minimise_energy=False)
+    seed_gi = make_allocator("nullspace", veh, **kw)
+    raw_gi = make_allocator("nullspace", veh, normalise=False, **kw)
+    ns, ns_raw = make_allocator("nullspace", veh), make_allocator("nullspace", veh,
+                                                                      normalise=False)
+    for _ in range(10):
+        dv = rng.normal(size=3) * 0.5
+        v = veh.pseudo_control(x, u0) + dv
+        got, raw = seed_gi.allocate(v, u0=u0, x=x), raw_gi.allocate(v, u0=u0, x=x)
+        assert {got.status, raw.status} <= {"optimal", "approximate"}  # nothing clipped
+        want = w_inv * (np.linalg.pinv(b[:, used] * w_inv) @ dv)
+        np.testing.assert_allclose(got.u[used] - u0[used], want, atol=1e-10)
+        np.testing.assert_allclose(raw.u[used] - u0[used], np.linalg.pinv(b[:, used]) @ dv,
+                                   atol=1e-10)
+        assert np.max(np.abs(got.u - raw.u)) > 1e-4  # the weighting moves the answer
+        a, c = ns.allocate(v, u0=u0, x=x), ns_raw.allocate(v, u0=u0, x=x)
+        if "shortened" not in a.message and "shortened" not in c.message:
+            # equal up to the energy coefficients, read at the decoupled point (which moves)
+            np.testing.assert_allclose(a.u, c.u, atol=1e-6)
+
+
+def test_energy_index_is_eq35_over_the_moment_effectors(veh):
+    x, u = veh.trim("transition_2")
+    coeff = veh.energy_coefficients(x, u)
+    assert veh.allocation_energy_index(x, u) == pytest.approx(0.5 * np.sum((coeff * u)[1:] ** 2))
+    xs, us = np.stack([x, x]), np.stack([u, u * 0.5])
+    got = veh.allocation_energy_index(xs, us)
+    assert got.shape == (2,) and got[1] == pytest.approx(
+        0.5 * np.sum((veh.energy_coefficients(x, us[1]) * us[1])[1:] ** 2))
 
 
 def test_minimum_energy_uses_less_energy_for_the_same_moment(veh):
@@ -135,7 +216,7 @@ def test_edms_validates_its_options(veh):
 
 
 @pytest.mark.parametrize("options", [{"decouple": False}, {"minimise_energy": False},
-                                     {"schedule": False},
+                                     {"schedule": False}, {"normalise": False},
                                      {"decouple": False, "minimise_energy": False}])
 def test_nullspace_options_equal_through_the_batch_and_the_single_call(options):
     """Every option set of the compiled solve: the batch rows equal single calls, in every

@@ -62,7 +62,7 @@ class EDMSAllocator(Allocator):
         demand: Manoeuvring moment demand per channel ``(roll, pitch, yaw)`` [N m]. Default:
             seed 002 eq. 16 with this vehicle's inertias, ``1.5 · J · 2α / t²`` for a 10°
             change in 0.7 s with the seed's 1.5 margin (the seed's 15 N m for pitch implies
-            ``J_y ≈ 14 kg m²``; with the estimated ``J_y = 3.5 kg m²`` it is 3.7 N m).
+            ``J_y ≈ 14 kg m²``, the model's value since its calibration to the seed).
         margin: RCAI threshold (default 0.5, seed 002 §III.B).
     """
 

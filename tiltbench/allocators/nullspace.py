@@ -5,7 +5,9 @@ the control channels (Table 3; ``T_m``, the synchronous thrust of the outer loop
 
 1. **Pseudo-inverse** (eqs. 22–27): ``Δu_0 = B_local⁺ Δv``, the minimum-norm change from the
    previous cycle, with ``B_local`` the effectiveness restricted to each effector's own channels
-   (Table 3) — the cross-coupling elements are left out, as the seed's ``B_local`` does.
+   (Table 3) — the cross-coupling elements are left out, as the seed's ``B_local`` does. Each
+   effector is first mapped to its operational range (eq. 14, option ``normalise``), so the
+   minimum norm is taken in units of travel, not in newtons against radians.
 2. **Control decoupling** (eqs. 28–32): with ``B_real = B_local + B_err`` the full local
    effectiveness, ``Δu_1 = (I − B_real⁺ B_err) Δu_0`` cancels the coupling error ``B_err Δu_0``.
 3. **Null-space minimum energy** (eqs. 33–42): ``u = u_1 + S λ``, ``S`` an orthonormal basis of
@@ -81,7 +83,7 @@ def max_step(u: np.ndarray, d: np.ndarray, lo: np.ndarray,
 def nullspace_core(jac: np.ndarray, target: np.ndarray, f0: np.ndarray, lo: np.ndarray,
                    hi: np.ndarray, u0: np.ndarray, health: np.ndarray, phase: int,
                    masks: np.ndarray, schedule: bool, decouple: bool, minimise: bool,
-                   energy_fn: Any, x: np.ndarray, energy_args: tuple
+                   energy_fn: Any, x: np.ndarray, energy_args: tuple, scale: np.ndarray
                    ) -> tuple[np.ndarray, int, int]:  # pragma: no cover - compiled
     """:class:`NullspaceAllocator`'s solve of one problem (module docstring, eqs. 22–42).
 
@@ -101,6 +103,9 @@ def nullspace_core(jac: np.ndarray, target: np.ndarray, f0: np.ndarray, lo: np.n
         energy_fn: ``energy_fn(x, u, *energy_args) -> (n_u,)``, the energy coefficients.
         x: State, ``(n_x,)``.
         energy_args: The vehicle's arguments of ``energy_fn``.
+        scale: ``W⁻¹`` of seed 002 eq. 14, each effector's operational range
+            ``u_max − u_min`` (ones: no normalisation), ``(n_u,)``. The pseudo-inverses act
+            on ``B W⁻¹``, so ``Δu = W⁻¹ (B W⁻¹)⁺ Δv``: a minimum-norm step in range units.
 
     Returns:
         ``(u, status code, detail)`` (``detail``: see :data:`_CLIPPED`).
@@ -131,9 +136,12 @@ def nullspace_core(jac: np.ndarray, target: np.ndarray, f0: np.ndarray, lo: np.n
         for m in range(k):
             b_real[c, m] = b_all[c, idx[m]]
             b_local[c, m] = b_real[c, m] if (mask[c, idx[m]] or not decouple) else 0.0
-    du = np.linalg.pinv(b_local, 1e-10) @ dv  # eqs. 25-27
-    if decouple:  # eqs. 28, 32
-        du = du - np.linalg.pinv(b_real, 1e-10) @ ((b_real - b_local) @ du)
+    sc = np.empty(k)
+    for m in range(k):
+        sc[m] = scale[idx[m]]
+    du = sc * (np.linalg.pinv(b_local * sc, 1e-10) @ dv)  # eqs. 14, 25-27
+    if decouple:  # eqs. 28, 32 on the normalised effectiveness
+        du = du - sc * (np.linalg.pinv(b_real * sc, 1e-10) @ ((b_real - b_local) @ du))
     u1 = np.empty(k)
     lo_k = np.empty(k)
     hi_k = np.empty(k)
@@ -179,7 +187,7 @@ _ROWS: dict[Any, Any] = {}
 def nullspace_row_kernel(phase_index: Any, energy_fn: Any) -> Any:
     """:func:`nullspace_core` as a row solve, bound to a vehicle's compiled phase and energy.
 
-    ``params``: ``(masks, schedule, decouple, minimise, energy_args)``.
+    ``params``: ``(masks, schedule, decouple, minimise, energy_args, scale)``.
     """
     key = (phase_index, energy_fn)
     if key not in _ROWS:
@@ -187,10 +195,10 @@ def nullspace_row_kernel(phase_index: Any, energy_fn: Any) -> Any:
         @numba.njit
         def row(jac, target, f0, lo, hi, u0, health, x, state, init,
                 params):  # pragma: no cover - compiled
-            masks, schedule, decouple, minimise, energy_args = params
+            masks, schedule, decouple, minimise, energy_args, scale = params
             u, code, detail = nullspace_core(jac, target, f0, lo, hi, u0, health,
                                              phase_index(x), masks, schedule, decouple,
-                                             minimise, energy_fn, x, energy_args)
+                                             minimise, energy_fn, x, energy_args, scale)
             return u, 1, code, detail
 
         _ROWS[key] = row
@@ -205,6 +213,10 @@ class NullspaceAllocator(Allocator):
         decouple: Apply the control-decoupling correction (eqs. 28–32).
         minimise_energy: Apply the null-space minimum-energy injection (eqs. 33–42).
         schedule: Restrict to the Table 3 effectors of the current phase (else all but ``T_m``).
+        normalise: Map each effector to its operational range before the pseudo-inverses
+            (seed 002 eq. 14, ``B̃ = B W⁻¹``, ``W = diag(1/(u_max − u_min))``), so that a
+            thrust in newtons and a deflection in radians are compared per unit of their
+            travel. ``False``: the pseudo-inverses of the raw ``B``.
 
     The solve is compiled (:func:`nullspace_core`) and runs as a row solve, in the fused
     single call and in :class:`~tiltbench.allocators.batch.BatchAllocator`.
@@ -213,11 +225,11 @@ class NullspaceAllocator(Allocator):
     name: ClassVar[str] = "nullspace"
     requires: ClassVar[tuple[str, ...]] = ("schedule",)
     OPTIONS: ClassVar[dict[str, Any]] = {"decouple": True, "minimise_energy": True,
-                                         "schedule": True}
+                                         "schedule": True, "normalise": True}
     TRANSIENT: ClassVar[tuple[str, ...]] = ("model", "_row", "_params")
 
     def _setup(self) -> None:
-        for k in ("decouple", "minimise_energy", "schedule"):
+        for k in ("decouple", "minimise_energy", "schedule", "normalise"):
             if not isinstance(self.options[k], bool):
                 raise ValueError(f"{k}: expected a bool, got {self.options[k]!r}")
         if self.options["minimise_energy"] and not hasattr(self.vehicle, "energy_kernel"):
@@ -237,8 +249,11 @@ class NullspaceAllocator(Allocator):
         else:
             energy_fn, energy_args = _no_energy, (np.zeros(1),)
         self._row = nullspace_row_kernel(self.schedule.phase_index, energy_fn)
+        span = np.asarray(self.vehicle.upper, dtype=float) - np.asarray(self.vehicle.lower,
+                                                                          dtype=float)
+        scale = np.where(span > 0, span, 1.0) if opt["normalise"] else np.ones(span.shape)
         self._params = (self.schedule.masks(self.names), opt["schedule"], opt["decouple"],
-                        opt["minimise_energy"], energy_args)
+                        opt["minimise_energy"], energy_args, np.ascontiguousarray(scale))
         self._state = np.zeros(self.vehicle.n_u, dtype=np.int64)
 
     def row_solver(self) -> tuple[Any, tuple[Any, ...]] | None:

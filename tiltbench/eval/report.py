@@ -214,6 +214,12 @@ def _energy_section(runs: list[dict[str, Any]], vehicle: str) -> list[str]:
             out.append(f"In transition II nullspace uses {100 * (1 - b / a):.1f} % less "
                        f"allocation energy than the generalised inverse ({100 * (1 - tb / ta):.1f}"
                        " % of the total), against the seed's 63.5 %.")
+        ia = nom["gi"].get("energy_index_by_phase_w2s", {}).get("transition_2")
+        ib = nom["nullspace"].get("energy_index_by_phase_w2s", {}).get("transition_2")
+        if ia and ib:
+            out.append(f"By seed eq. 35's index (½ Σ (u_i/η_i)² of the moment effectors, "
+                       f"integrated over the phase) nullspace's saving is {100 * (1 - ib / ia):.1f}"
+                       " %.")
     return [*out, ""]
 
 

@@ -231,6 +231,9 @@ def log_metrics(spec: RunSpec, log: TrajectoryLog, vehicle: Vehicle) -> dict[str
         out["energy_by_phase_j"] = {k: v for k, v in total.items() if k != "total"}
         out["allocation_energy_j"] = alloc["total"]
         out["allocation_energy_by_phase_j"] = {k: v for k, v in alloc.items() if k != "total"}
+        if hasattr(vehicle, "allocation_energy_index"):  # seed 002 eq. 35, integrated
+            index = metrics.energy(log, vehicle.allocation_energy_index, fp.phase_of)
+            out["energy_index_by_phase_w2s"] = {k: v for k, v in index.items() if k != "total"}
     return out
 
 

@@ -143,11 +143,15 @@ class TiltrotorParams:
         mass: Mass [kg]. estimate: hover at σ ≈ 1.0 on the main rotors. The seed's "about
             31 kg" of hover lift needs σ > 1.2 through eq. 43, so it is not used.
         J_x: Roll inertia [kg m²]. estimate (±50 %).
-        J_y: Pitch inertia [kg m²]. estimate (±50 %).
-        J_z: Yaw inertia [kg m²]. estimate (±50 %).
+        J_y: Pitch inertia [kg m²]. derived from paper 002 eq. 16: its 10 N m for a 10° change
+            of α in 0.7 s is ``J_y · 2α / t²``, so ``J_y = 14.0`` (3.5 before calibration).
+        J_z: Yaw inertia [kg m²]. derived: a thin airframe's ``J_x + J_y`` (the inertia
+            triangle ``J_z ≥ J_y − J_x`` needs at least 10 once ``J_y`` is 14; 7.0 before).
         L: Lateral offset of each main rotor [m]. estimate.
         n: Main rotors ahead of the CG [m]. estimate.
-        l: Fan arm behind the CG [m]. estimate.
+        l: Fan arm behind the CG [m]. derived from paper 002 §III.B: the ducted fan's largest
+            pitch moment is 29.5 N m, ``l · k_fan σ_max² = l · 11.52 N``, so 2.56 (1.2 before,
+            13.8 N m).
         h: Fan below the rotor plane [m]. estimate.
         k_main: Main-rotor thrust fit, ``T = k σ²`` [N]. paper 002 eq. 43 (104).
         k_fan: Fan thrust fit [N]. paper 002 eq. 44 (8).
@@ -182,7 +186,9 @@ class TiltrotorParams:
         C_m0: Zero-α pitching moment [-]. estimate.
         C_m_alpha: Pitch stiffness [1/rad]. estimate.
         C_m_q: Pitch damping [-]. estimate.
-        C_m_de: Pitch per elevator [1/rad]. estimate (flying-wing comparables).
+        C_m_de: Pitch per elevator [1/rad]. derived from paper 002 §III.B: the elevator's
+            largest pitch moment is 33 N m at 23 m/s, ``Q S c |C_m_de| A_t_max``, so −1.459
+            (−0.25 before, 5.7 N m).
         C_l_beta: Roll per sideslip [1/rad]. estimate.
         C_l_p: Roll damping [-]. estimate.
         C_l_r: Roll per yaw rate [-]. estimate.
@@ -209,11 +215,11 @@ class TiltrotorParams:
 
     mass: float = 22.0
     J_x: float = 4.0
-    J_y: float = 3.5
-    J_z: float = 7.0
+    J_y: float = 14.0
+    J_z: float = 18.0
     L: float = 0.65
     n: float = 0.05
-    l: float = 1.2  # noqa: E741 - the seed's symbol
+    l: float = 2.56  # noqa: E741 - the seed's symbol
     h: float = 0.15
     k_main: float = 104.0
     k_fan: float = 8.0
@@ -242,7 +248,7 @@ class TiltrotorParams:
     C_m0: float = 0.0
     C_m_alpha: float = -0.3
     C_m_q: float = -4.0
-    C_m_de: float = -0.25
+    C_m_de: float = -1.459
     C_l_beta: float = -0.08
     C_l_p: float = -0.45
     C_l_r: float = 0.10
@@ -434,6 +440,29 @@ class Tiltrotor(Vehicle):
         base[..., 0] = u[..., 0]
         return (np.asarray(self.power(x, u)).sum(axis=-1)
                 - np.asarray(self.power(x, base)).sum(axis=-1))
+
+    def allocation_energy_index(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Seed 002 eq. 35's energy index of the moment effectors, ``J = ½ Σ (u_i / η_i)²``.
+
+        ``P_i = u_i / η_i`` (eq. 34, :meth:`energy_coefficients` at each sample) over every
+        actuator but ``T_m`` (the outer loop's, in no channel): the quantity ``nullspace``
+        minimises at each step. Units W² (the coefficients' W per unit of actuator).
+
+        Args:
+            x: States, ``(N, 13)`` or ``(13,)``.
+            u: Actuators, ``(N, 6)`` or ``(6,)``.
+
+        Returns:
+            ``J`` per sample, ``(N,)`` (or a scalar array for one sample).
+        """
+        x2 = np.atleast_2d(np.asarray(x, dtype=float))
+        u2 = np.atleast_2d(np.asarray(u, dtype=float))
+        fn, args = self.energy_kernel()
+        out = np.empty(len(u2))
+        for k in range(len(u2)):
+            p = fn(np.ascontiguousarray(x2[k]), np.ascontiguousarray(u2[k]), *args) * u2[k]
+            out[k] = 0.5 * float(np.sum(p[1:] ** 2))
+        return out if np.ndim(u) > 1 else out[0]
 
     def energy_coefficients(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Linear energy coefficients ``1/η_i`` of seed 002 eq. 34, per actuator, at ``(x, u)``.

@@ -124,8 +124,9 @@ point of seed 002 Table 3 (``phase="vtol"`` by default; ``"transition_1"``, ``"t
 Action space (``Box(-1, 1)``):
 
 * ``action_mode="pseudo"`` — shape ``(3,)``: body moments ``[M_x, M_y, M_z]`` scaled by
-  ``(30, 15, 10)`` N m (``pseudo_scale``; about the hover authority of ``T_n``, ``T_b`` and
-  ``A_b``), allocated by ``nullspace`` (seed 002's chain) or any registry name (``edms``…). The
+  ``(30, 30, 20)`` N m (``pseudo_scale``; about the largest moments of ``T_n`` (39 N m), the
+  fan's thrust ``T_b`` (29.5) and its swing ``A_b`` at full fan thrust (20.9)), allocated by
+  ``nullspace`` (seed 002's chain) or any registry name (``edms``…). The
   synchronous thrust ``T_m`` and the rotor tilt belong to the vehicle's one outer loop (the
   thrust-vector loop of the classical transition, here with the tilt held at the phase's
   trim), which holds the altitude and airspeed of the episode's start along the rotors'
@@ -178,7 +179,7 @@ PROFILE = register_profile(VehicleProfile(
     env=EnvProfile(
         env_id="tiltbench/Tiltrotor-v0", doc=ENV_DOC, channels=("phi", "theta", "psi"),
         state_index=(6, 7, 8), rate_index=(9, 10, 11), error_scale=(10 * _DEG,) * 3,
-        random_limits=(10 * _DEG, 10 * _DEG, 20 * _DEG), pseudo_scale=(30.0, 15.0, 10.0),
+        random_limits=(10 * _DEG, 10 * _DEG, 20 * _DEG), pseudo_scale=(30.0, 30.0, 20.0),
         default_allocator="nullspace", incremental=False, disturbance_index=(9, 10, 11),
         inertia=("J_x", "J_y", "J_z"), envelope={6: 60 * _DEG, 7: 60 * _DEG}, rate_limit=20.0,
         start_jitter=(1 * _DEG,) * 3, episode_seconds=10.0,
