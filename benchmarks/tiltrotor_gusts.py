@@ -19,30 +19,32 @@ import time
 
 import numpy as np
 
-from tiltbench.allocators import make_allocator
 from tiltbench.control.closed_loop import run_closed_loop
 from tiltbench.control.plant import nominal_plant
-from tiltbench.control.tiltrotor import TiltrotorAttitudeController, TransitionOuterLoop
+from tiltbench.control.registry import classical_controller, classical_outer_loop
 from tiltbench.control.wind import Wind
+from tiltbench.eval.runs import build_allocator, scenario
 from tiltbench.vehicles import make_vehicle
-from tiltbench.vehicles.tiltrotor import state_phase
-from tiltbench.vehicles.tiltrotor_profile import transition
-
-ALLOCATORS = {"gi": {"decouple": False, "minimise_energy": False}, "nullspace": {}}
+from tiltbench.vehicles.profile import get_profile
 
 
 def fly(level: str, seed: int) -> dict:
-    """Both allocators through the transition in one turbulence field; transition II figures."""
+    """Both allocators through the transition in one turbulence field; transition II figures.
+
+    The benchmark's closed loop (the profile's controller, outer loop and envelope, the
+    ``gi`` and ``nullspace`` of the ``tiltrotor-paper`` preset), in the plant with the wind.
+    """
     veh = make_vehicle("tiltrotor")
+    fp = get_profile(veh).flight
     plant = nominal_plant(veh).with_wind(Wind(mean=[0.0, 0.0, 0.0], turbulence=level,
                                               seed=seed))
     out = {}
-    for name, options in ALLOCATORS.items():
-        log = run_closed_loop(veh, TiltrotorAttitudeController(veh),
-                              make_allocator("nullspace", veh, **options), transition(),
-                              outer_loop=TransitionOuterLoop(veh), plant=plant,
-                              envelope=lambda x: abs(x[6]) < 1.0 and abs(x[7]) < 1.0)
-        sel = np.array([state_phase(x) == "transition_2" for x in log.x])
+    for name in ("gi", "nullspace"):
+        log = run_closed_loop(veh, classical_controller(veh), build_allocator(name, veh),
+                              scenario("tiltrotor", "transition"), envelope=fp.inside,
+                              incremental=fp.incremental, outer_loop=classical_outer_loop(veh),
+                              plant=plant)
+        sel = np.array([fp.phase_of(x) == "transition_2" for x in log.x])
         u = log.u[sel]
         rms = np.sqrt(np.mean(u**2, axis=0))
         out[name] = {

@@ -136,9 +136,7 @@ def nullspace_core(jac: np.ndarray, target: np.ndarray, f0: np.ndarray, lo: np.n
         for m in range(k):
             b_real[c, m] = b_all[c, idx[m]]
             b_local[c, m] = b_real[c, m] if (mask[c, idx[m]] or not decouple) else 0.0
-    sc = np.empty(k)
-    for m in range(k):
-        sc[m] = scale[idx[m]]
+    sc = scale[idx]
     du = sc * (np.linalg.pinv(b_local * sc, 1e-10) @ dv)  # eqs. 14, 25-27
     if decouple:  # eqs. 28, 32 on the normalised effectiveness
         du = du - sc * (np.linalg.pinv(b_real * sc, 1e-10) @ ((b_real - b_local) @ du))

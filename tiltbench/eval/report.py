@@ -206,20 +206,20 @@ def _energy_section(runs: list[dict[str, Any]], vehicle: str) -> list[str]:
            "(fan, loaded servos, the differential thrust's extra main-rotor power); T_m is the "
            "outer loop's and the same for both allocators."]
     if "gi" in nom and "nullspace" in nom:
-        a = nom["gi"].get("allocation_energy_by_phase_j", {}).get("transition_2")
-        b = nom["nullspace"].get("allocation_energy_by_phase_j", {}).get("transition_2")
-        ta = nom["gi"].get("energy_by_phase_j", {}).get("transition_2")
-        tb = nom["nullspace"].get("energy_by_phase_j", {}).get("transition_2")
-        if a and b:
-            out.append(f"In transition II nullspace uses {100 * (1 - b / a):.1f} % less "
-                       f"allocation energy than the generalised inverse ({100 * (1 - tb / ta):.1f}"
-                       " % of the total), against the seed's 63.5 %.")
-        ia = nom["gi"].get("energy_index_by_phase_w2s", {}).get("transition_2")
-        ib = nom["nullspace"].get("energy_index_by_phase_w2s", {}).get("transition_2")
-        if ia and ib:
+        def saving(key: str) -> float | None:
+            """Saving of `nullspace` over `gi` in transition II [%] of a per-phase metric."""
+            a, b = (nom[k].get(key, {}).get("transition_2") for k in ("gi", "nullspace"))
+            return 100 * (1 - b / a) if a and b else None
+
+        alloc, total = saving("allocation_energy_by_phase_j"), saving("energy_by_phase_j")
+        if alloc is not None:
+            out.append(f"In transition II nullspace uses {alloc:.1f} % less allocation energy "
+                       f"than the generalised inverse ({total:.1f} % of the total), against the "
+                       "seed's 63.5 %.")
+        index = saving("energy_index_by_phase_w2s")
+        if index is not None:
             out.append(f"By seed eq. 35's index (½ Σ (u_i/η_i)² of the moment effectors, "
-                       f"integrated over the phase) nullspace's saving is {100 * (1 - ib / ia):.1f}"
-                       " %.")
+                       f"integrated over the phase) nullspace's saving is {index:.1f} %.")
     return [*out, ""]
 
 

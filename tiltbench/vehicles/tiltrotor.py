@@ -457,11 +457,8 @@ class Tiltrotor(Vehicle):
         """
         x2 = np.atleast_2d(np.asarray(x, dtype=float))
         u2 = np.atleast_2d(np.asarray(u, dtype=float))
-        fn, args = self.energy_kernel()
-        out = np.empty(len(u2))
-        for k in range(len(u2)):
-            p = fn(np.ascontiguousarray(x2[k]), np.ascontiguousarray(u2[k]), *args) * u2[k]
-            out[k] = 0.5 * float(np.sum(p[1:] ** 2))
+        p = np.array([self.energy_coefficients(xk, uk) for xk, uk in zip(x2, u2, strict=True)])
+        out = 0.5 * np.sum((p * u2)[:, 1:] ** 2, axis=1)
         return out if np.ndim(u) > 1 else out[0]
 
     def energy_coefficients(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
