@@ -11,12 +11,14 @@ env_kwargs:
   action_repeat: 4
   reward_weights: {tracking: 0.0, cross_coupling: 0.0, tracking_log: 1.0,
                    cross_coupling_log: 1.0, termination: 0.0, alive: 20.0}
+# 3M agent steps: with 800k on the calibrated tiltrotor the curve was still falling (final
+# pitch 15 deg², yaw 233 deg² held at 0); with 3M, 5.6 and 9 deg² (metrics.json of the shipped agent).
 # log_std_init -1: the default std of 1 (30 N m of roll per unit) ends most 50 s episodes early
 algo:
   gamma: 0.99
   policy_kwargs: {net_arch: [64, 64], log_std_init: -1.0}
 train:
-  timesteps: 800000
+  timesteps: 3000000
   n_envs: 64
-  eval_freq: 200000
-  checkpoint_freq: 200000
+  eval_freq: 250000
+  checkpoint_freq: 500000

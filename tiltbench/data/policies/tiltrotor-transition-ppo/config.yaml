@@ -24,11 +24,11 @@ env_kwargs:
     tracking_log: 1.0
   scenario: transition
 train:
-  checkpoint_freq: 200000
+  checkpoint_freq: 500000
   eval_episodes: 2
-  eval_freq: 200000
+  eval_freq: 250000
   n_envs: 64
   normalize_reward: true
-  timesteps: 800000
+  timesteps: 3000000
   torch_threads: 1
   vec_env: batched
