@@ -352,6 +352,16 @@ def test_agents_doc_table_is_its_runs_metrics():
         assert _close(att, np.mean([t["phi"], t["theta"]])), name
 
 
+def test_readme_pvtol_action_space_table_is_its_summary():
+    """The PVTOL action-space table: rows of its summary in docs/measurements/."""
+    results = (ROOT / "docs" / "measurements" / "action_spaces_pvtol_400k.md").read_text()
+    rows = _table("| PVTOL arm | tracking MSE, mean (min–max)")
+    assert [r[0] for r in rows] == ["actuator", "pseudo:svd", "pseudo:wls", "pseudo:sqp",
+                                    "pseudo:neural"]
+    for row in rows:
+        assert "| " + " | ".join(row) + " |" in results, row
+
+
 def test_readme_tiltrotor_action_space_table_is_its_summary():
     """The tiltrotor action-space table: rows of its summary in docs/measurements/."""
     results = (ROOT / "docs" / "measurements" / "action_spaces_tiltrotor_500k.md").read_text()
