@@ -327,6 +327,30 @@ def test_readme_agent_tables_are_their_results_files():
         assert abs(float(row[4]) - m["train_seconds"]) < 1
 
 
+def test_readme_pvtol_agent_table_is_its_benchmark():
+    """The classical and shipped rows of the PVTOL agent table are bench_pvtol_policy.json."""
+    import json
+
+    runs = {(r["allocator"], r["scenario"]): r["metrics"] for r in json.loads(
+        (ROOT / "docs" / "measurements" / "bench_pvtol_policy.json").read_text())["runs"]}
+    rows = _table("| agent | budget | pitch steps: tracking / cross-coupling")
+    labels = {"PID + `svd`": "svd", "**PPO, PVTOL-v0 actuator**": "policy:pvtol-actuator-ppo",
+              "**PPO, PVTOL-v0 pseudo**": "policy:pvtol-pseudo-ppo"}
+    checked = 0
+    for row in rows:
+        label = next((v for k, v in labels.items() if row[0].startswith(k)), None)
+        if label is None:
+            continue
+        checked += 1
+        for col, scenario, axes in ((2, "pitch_steps", ("theta", "psi")),
+                                    (3, "yaw_steps", ("psi", "theta"))):
+            m = runs[(label, scenario)]
+            track, cross = row[col].replace("*", "").split(" / ")
+            assert _close(track, m["tracking_mse"][axes[0]]), (label, scenario)
+            assert _close(cross, m["cross_coupling_mse"][axes[1]]), (label, scenario)
+    assert checked == 3
+
+
 def test_agents_doc_table_is_its_runs_metrics():
     """docs/agents.md's table of quad-plane runs is their committed metrics.json."""
     import json
