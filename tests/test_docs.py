@@ -390,7 +390,8 @@ def test_readme_tiltrotor_action_space_table_is_its_summary():
     """The tiltrotor action-space table: rows of its summary in docs/measurements/."""
     results = (ROOT / "docs" / "measurements" / "action_spaces_tiltrotor_500k.md").read_text()
     rows = _table("| tiltrotor arm | tracking MSE, mean (min–max)")
-    assert [r[0] for r in rows] == ["actuator", "pseudo:nullspace", "pseudo:wls", "pseudo:sqp"]
+    assert [r[0] for r in rows] == ["actuator", "pseudo:nullspace", "pseudo:wls", "pseudo:sqp",
+                                    "pseudo:neural"]
     for row in rows:
         assert "| " + " | ".join(row) + " |" in results, row
 
