@@ -376,31 +376,18 @@ def test_agents_doc_table_is_its_runs_metrics():
         assert _close(att, np.mean([t["phi"], t["theta"]])), name
 
 
-def test_readme_pvtol_action_space_table_is_its_summary():
-    """The PVTOL action-space table: rows of its summary in docs/measurements/."""
-    results = (ROOT / "docs" / "measurements" / "action_spaces_pvtol_400k.md").read_text()
-    rows = _table("| PVTOL arm | tracking MSE, mean (min–max)")
-    assert [r[0] for r in rows] == ["actuator", "pseudo:svd", "pseudo:wls", "pseudo:sqp",
-                                    "pseudo:neural"]
-    for row in rows:
-        assert "| " + " | ".join(row) + " |" in results, row
-
-
-def test_readme_tiltrotor_action_space_table_is_its_summary():
-    """The tiltrotor action-space table: rows of its summary in docs/measurements/."""
-    results = (ROOT / "docs" / "measurements" / "action_spaces_tiltrotor_500k.md").read_text()
-    rows = _table("| tiltrotor arm | tracking MSE, mean (min–max)")
-    assert [r[0] for r in rows] == ["actuator", "pseudo:nullspace", "pseudo:wls", "pseudo:sqp",
-                                    "pseudo:neural"]
-    for row in rows:
-        assert "| " + " | ".join(row) + " |" in results, row
-
-
-def test_readme_quadplane_action_space_table_is_its_summary():
-    """The quad-plane action-space table: rows of its summary in docs/measurements/."""
-    results = (ROOT / "docs" / "measurements" / "action_spaces_quadplane_400k.md").read_text()
-    rows = _table("| arm | tracking MSE, mean (min–max)")
-    assert [r[0] for r in rows] == ["actuator", "pseudo:wls", "pseudo:neural"]
+@pytest.mark.parametrize("vehicle,summary,arms", [
+    ("PVTOL", "action_spaces_pvtol_400k.md",
+     ["actuator", "pseudo:svd", "pseudo:wls", "pseudo:sqp", "pseudo:neural"]),
+    ("tiltrotor", "action_spaces_tiltrotor_500k.md",
+     ["actuator", "pseudo:nullspace", "pseudo:wls", "pseudo:sqp", "pseudo:neural"]),
+    ("quad-plane", "action_spaces_quadplane_400k.md", ["actuator", "pseudo:wls", "pseudo:neural"]),
+])
+def test_readme_action_space_table_is_its_summary(vehicle, summary, arms):
+    """Each vehicle's action-space table: rows of its summary in docs/measurements/."""
+    results = (ROOT / "docs" / "measurements" / summary).read_text()
+    rows = _table(f"| {vehicle} arm | tracking MSE, mean (min–max)")
+    assert [r[0] for r in rows] == arms
     for row in rows:
         assert "| " + " | ".join(row) + " |" in results, row
 
