@@ -2,7 +2,7 @@
 
 :attr:`tiltbench.control.flight.Flight.plain` sends ``Flight.advance`` and the environment's
 period through one compiled call (:func:`tiltbench.control.flight.advance_plain`,
-``envs.core._fly_period``); switching it off takes the general Python path. Both must give
+:func:`tiltbench.envs.period.fly_period`); switching it off takes the general Python path. Both must give
 the same numbers bit for bit.
 """
 

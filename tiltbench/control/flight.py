@@ -419,6 +419,24 @@ class Flight:
         self.steps += 1
         return new
 
+    def plain_constants(self) -> tuple[Any, ...]:
+        """:func:`advance_plain`'s arguments that no period replaces.
+
+        ``(lower, upper, has_act, hist, idx, num, den, y1, y2, rate_limits, act_dt, rk4,
+        dt, zeros_u, zeros_x, zeros_w, rates, accels, steps)``: the actuator model's (or
+        placeholders without one), the RK4's address and period, zero arrays, the buffers the
+        rates, accelerations and step counts are written into in place. A reset may replace
+        the actuator history (a longer delay); ask again after one.
+        """
+        act = self.act
+        if act is None:
+            state = self._no_actuators
+        else:
+            state = (act.lower, act.upper, True, act.hist, act._idx, act.num, act.den, act.y1,
+                     act.y2, act.rate_limits, act.dt)
+        return (*state, self.stepper.step_address, self.dt, self._zeros_u, self._zeros_x,
+                self._zeros_w, self.rates, self.accels, self.steps)
+
     def plain_arguments(self) -> tuple[tuple[Any, ...], tuple[np.ndarray, ...]]:
         """:func:`advance_plain`'s arguments after the commands, with fresh output arrays.
 

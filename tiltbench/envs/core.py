@@ -24,134 +24,21 @@ from gymnasium.vector.utils import batch_space
 from tiltbench.allocators import Allocator, make_allocator
 from tiltbench.allocators.batch import BatchAllocator
 from tiltbench.allocators.problem import as_number
-from tiltbench.control.flight import Fault, Flight, advance_plain
+from tiltbench.control.flight import Fault, Flight
 from tiltbench.control.plant import Plant, draw_plant, nominal_plant
 from tiltbench.control.registry import make_outer_loop
 from tiltbench.envs import rewards
+from tiltbench.envs.period import (
+    fly_period,
+    lookup_references,
+    observe_rows,
+    period_constants,
+    post_step,
+)
 from tiltbench.envs.render import close_figure, render_vehicle
 from tiltbench.envs.rewards import KERNEL_SIGNALS, RewardTerm, StepSignals, resolve_weights
 from tiltbench.vehicles import get_profile, make_vehicle
 from tiltbench.vehicles.scenario import Scenario, random_steps
-
-
-@numba.njit(cache=True)
-def _lookup_references(times, values, t, linear, out):  # pragma: no cover
-    """Reference lookup, ``out[b, c]`` at ``t[b]``.
-
-    The value of the last switch at or before ``t[b]``, or where ``linear[b]`` the ramp
-    between it and the next (as ``Scenario.reference``).
-    """
-    nb, nc, nk = times.shape
-    for b in range(nb):
-        for c in range(nc):
-            k = 0
-            while k + 1 < nk and times[b, c, k + 1] <= t[b] + 1e-12:
-                k += 1
-            out[b, c] = values[b, c, k]
-            if linear[b] and k + 1 < nk and np.isfinite(times[b, c, k + 1]):
-                t0, t1 = times[b, c, k], times[b, c, k + 1]
-                w = (t[b] - t0) / (t1 - t0)
-                if w > 0.0:
-                    out[b, c] = values[b, c, k] + w * (values[b, c, k + 1] - values[b, c, k])
-
-
-@numba.njit(cache=True)
-def _post_step(x, cmd, ref_t, ref_v, linear, steps, dt, max_steps, mask, state_idx, rate_idx,
-               err_scale, u_trim, half, env_idx, env_lim, rate_limit, neg_w, ref, signals,
-               weighted, reward, terminated, truncated):  # pragma: no cover
-    """References, the reward signals, termination and truncation of every instance.
-
-    ``signals[b]`` receives the :data:`~tiltbench.envs.rewards.KERNEL_SIGNALS` columns
-    (tracking, cross-coupling, effort, termination), ``weighted[b] = neg_w * signals[b]`` (the
-    declared terms on those columns) and ``reward[b]`` their sum. Non-finite states are zeroed
-    in place (after being counted as terminated).
-    """
-    nb, nc, _ = ref_t.shape
-    n_u = cmd.shape[1]
-    _lookup_references(ref_t, ref_v, steps * dt, linear, ref)
-    for b in range(nb):
-        finite = True
-        for j in range(x.shape[1]):
-            if not np.isfinite(x[b, j]):
-                finite = False
-        track = 0.0
-        cross = 0.0
-        for c in range(nc):
-            e = ref[b, c] - x[b, state_idx[c]]
-            if not np.isfinite(e):
-                e = 1e3
-            sq = (e / err_scale[c]) ** 2
-            if mask[b, c]:
-                track += sq
-            else:
-                cross += sq
-        eff = 0.0
-        for j in range(n_u):
-            d = (cmd[b, j] - u_trim[j]) / half[j]
-            eff += d * d
-        if not finite:
-            for j in range(x.shape[1]):
-                x[b, j] = 0.0
-        inside = True
-        worst = 0.0
-        for r in rate_idx:
-            worst = max(worst, abs(x[b, r]))
-        if not worst < rate_limit:
-            inside = False
-        for m in range(env_idx.shape[0]):
-            if not abs(x[b, env_idx[m]]) < env_lim[m]:
-                inside = False
-        terminated[b] = not (finite and inside)
-        truncated[b] = steps[b] >= max_steps and not terminated[b]
-        signals[b, 0] = track
-        signals[b, 1] = cross
-        signals[b, 2] = eff / n_u
-        signals[b, 3] = float(max_steps - steps[b]) if terminated[b] else 0.0
-        total = 0.0
-        for k in range(signals.shape[1]):
-            weighted[b, k] = neg_w[k] * signals[b, k]
-            total += weighted[b, k]
-        reward[b] = total
-
-
-@numba.njit(cache=True)
-def _observe(x, u, ref, state_idx, rate_idx, mid, half, out):  # pragma: no cover
-    """Noise-free observations ``[ref − measured, rates, ref, (u − mid) / half]`` (float32)."""
-    nb, nc = ref.shape
-    nr = rate_idx.shape[0]
-    for b in range(nb):
-        for c in range(nc):
-            out[b, c] = ref[b, c] - x[b, state_idx[c]]
-            out[b, nc + nr + c] = ref[b, c]
-        for r in range(nr):
-            out[b, nc + r] = x[b, rate_idx[r]]
-        for j in range(u.shape[1]):
-            out[b, 2 * nc + nr + j] = (u[b, j] - mid[j]) / half[j]
-
-
-@numba.njit(cache=True)
-def _fly_period(action, actuator_mode, centre, half, about_trim, lower, upper, cmd, flight, x,
-                new, post, observed, ref, state_idx, rate_idx, mid, obs):  # pragma: no cover
-    """One control period of a plain flight (:attr:`Flight.plain`) in one compiled call.
-
-    In actuator mode ``cmd`` first receives the commands of ``action`` (as
-    :meth:`VehicleEnvCore.actuator_command`); then :func:`~tiltbench.control.flight.\
-advance_plain` with ``flight`` (:meth:`~tiltbench.control.flight.Flight.plain_arguments`,
-    whose flown state and positions are ``x`` and ``new``), :func:`_post_step` with ``post``
-    (its arguments after the state and the commands) and, where ``observed``,
-    :func:`_observe` into ``obs``.
-    """
-    if actuator_mode:
-        for b in range(cmd.shape[0]):
-            for j in range(cmd.shape[1]):
-                c = centre[j] + action[b, j] * half[j]
-                if about_trim:
-                    c = min(max(c, lower[j]), upper[j])
-                cmd[b, j] = c
-    advance_plain(cmd, *flight)
-    _post_step(x, cmd, *post)
-    if observed:
-        _observe(x, new, ref, state_idx, rate_idx, mid, half, obs)
 
 
 def _store_table(times: np.ndarray, values: np.ndarray, i: int, ts: Any, vs: Any
@@ -437,6 +324,20 @@ class VehicleEnvCore:
         self._zero_term = np.zeros(batch)
         self._zero_term.flags.writeable = False
         self._no_obs = np.empty((1, 1), np.float32)
+        self._no_status = np.full(batch, "", dtype=object)
+        self._no_status.flags.writeable = False
+        self._kernel_keys = [key for key, _ in self._kernel_terms]
+        rows = [k for _, k in self._kernel_terms]
+        self._kernel_rows = None if rows == list(range(len(KERNEL_SIGNALS))) else rows
+        self._unused_terms = ({key: self._zero_term for key, *_ in self._other_terms}
+                              if all(w == 0.0 for *_, w in self._other_terms) else None)
+        self._period: Any = None  # envs.period.PeriodConstants, built on first use
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickle without the period's constants (a numba structref): rebuilt on first use."""
+        state = self.__dict__.copy()
+        state["_period"] = None
+        return state
 
     # -- the flight's state, for readers of the core -----------------------------------------
     @property
@@ -474,6 +375,7 @@ class VehicleEnvCore:
         x[list(self.spec.state_index)] += rng.uniform(-1, 1, len(jitter)) * jitter
         self._ref_now = None
         self._fresh_obs = None
+        self._period = None  # rebuilt on the next plain period
         self._held_obs.pop(i, None)
         scales = None
         if self.spread > 0:
@@ -509,14 +411,14 @@ class VehicleEnvCore:
     def outer_references(self) -> np.ndarray:
         """References of the outer channels now, ``(batch, n_outer)`` (empty without them)."""
         out = np.empty(self._oref_t.shape[:2])
-        _lookup_references(self._oref_t, self._oref_v, self.steps * self.dt, self._linear, out)
+        lookup_references(self._oref_t, self._oref_v, self.steps * self.dt, self._linear, out)
         return out
 
     # -- stepping -------------------------------------------------------------------------
     def references(self) -> np.ndarray:
         """Current references, shape ``(batch, n_channels)``."""
         out = np.empty(self._ref_t.shape[:2])
-        _lookup_references(self._ref_t, self._ref_v, self.steps * self.dt, self._linear, out)
+        lookup_references(self._ref_t, self._ref_v, self.steps * self.dt, self._linear, out)
         return out
 
     def observe(self) -> np.ndarray:
@@ -538,7 +440,7 @@ class VehicleEnvCore:
         seen = self.flight.x_measured  # the true state without a plant's sensors
         if not self._noisy:
             out = np.empty((self.batch, self.n_obs), dtype=np.float32)
-            _observe(seen, self.u, ref, self._state_idx, self._rate_idx, self.mid, self.half,
+            observe_rows(seen, self.u, ref, self._state_idx, self._rate_idx, self.mid, self.half,
                      out)
         else:
             meas = seen[:, list(self.spec.state_index)].copy()
@@ -636,10 +538,11 @@ class VehicleEnvCore:
         act_mask = active
         if act_mask is None and (self.action_mode == "pseudo" or self.disturbance_std > 0):
             act_mask = np.ones(self.batch, bool)
-        status = np.empty(self.batch, dtype=object)
-        status.fill("")
         flight = self.flight
+        status = self._no_status  # actuator mode: no allocator, no status (read-only)
         if self.action_mode == "pseudo":
+            status = np.empty(self.batch, dtype=object)
+            status.fill("")
             cmd = flight.u.copy()
             ref_before = (self._ref_now if self._ref_now is not None else self.references()) \
                 if self.outer_loops else None
@@ -666,25 +569,24 @@ class VehicleEnvCore:
         ref = np.empty(self._ref_t.shape[:2])
         nk = len(KERNEL_SIGNALS)
         sig = np.empty((nk, self.batch)).T  # columns contiguous: each a plain vector
-        weighted = np.empty((nk, self.batch)).T
+        by_term = np.empty((nk, self.batch))  # a row per kernel signal
+        weighted = by_term.T
         reward = np.empty(self.batch)
         terminated = np.empty(self.batch, dtype=bool)
         truncated = np.empty(self.batch, dtype=bool)
-        post = (self._ref_t, self._ref_v, self._linear, flight.steps, self.dt, self.max_steps,
-                self._mask, self._state_idx, self._rate_idx, self.error_scale, self.u_trim,
-                self.half, self._env_idx, self._env_lim, self._rate_limit, self._neg_w, ref,
-                sig, weighted, reward, terminated, truncated)  # _post_step's, after x and cmd
         if flight.plain and not self._disturbed:  # the whole period in one compiled call
+            k = self._period if self._period is not None else self._period_constants()
             to_command = cmd is None
             if to_command:
                 cmd = np.empty(flight.u.shape)
             observed = observe and not self._noisy and not self.n_outer
             obs = np.empty((self.batch, self.n_obs), np.float32) if observed else self._no_obs
-            args, outputs = flight.plain_arguments()
-            _fly_period(a, to_command, self.action_centre, self.half, self.about_trim,
-                        self._lower, self._upper, cmd, args, outputs[0], outputs[2], post,
-                        observed, ref, self._state_idx, self._rate_idx, self.mid, obs)
-            flight.plain_commit(outputs)
+            shape = flight.u.shape
+            x, kept, new = flight.x.copy(), np.empty(shape), np.empty(shape)
+            rate, accel = np.empty(shape), np.empty(shape)
+            fly_period(k, a, to_command, observed, cmd, x, kept, new, rate, accel, ref, sig,
+                       weighted, reward, terminated, truncated, obs)
+            flight.plain_commit((x, kept, new, rate, accel))
             self._fresh_obs = obs if observed else None
         else:
             if cmd is None:
@@ -699,12 +601,16 @@ class VehicleEnvCore:
                                                          moment.shape[1])
                 extra[:, self._dist_idx] = moment / self._inertia
             flight.advance(cmd, extra)
-            _post_step(flight.x, cmd, *post)
+            post_step(flight.x, cmd, *self._post_arguments(), ref, sig, weighted, reward,
+                      terminated, truncated)
             self._fresh_obs = None
         self._ref_now = ref
         # declared terms on a kernel column come out of the kernel; any other calls its cost
-        info = {key: weighted[:, k] for key, k in self._kernel_terms}
-        if self._other_terms:
+        info = dict(zip(self._kernel_keys, by_term[self._kernel_rows], strict=True)) \
+            if self._kernel_rows is not None else dict(zip(self._kernel_keys, by_term, strict=True))
+        if self._unused_terms is not None:  # every other term off (the default)
+            info.update(self._unused_terms)
+        elif self._other_terms:
             signals = None
             for key, term, w in self._other_terms:
                 if w == 0.0:  # an unused term costs nothing to compute (read-only zeros)
@@ -723,13 +629,33 @@ class VehicleEnvCore:
                      "time": flight.steps * self.dt, "allocator_status": status})
         return reward, terminated, truncated, info
 
+    def _post_arguments(self) -> tuple[Any, ...]:
+        """:func:`~tiltbench.envs.period.post_step`'s arguments after the state and commands.
+
+        Those that stay between resets (a reset may replace the reference tables).
+        """
+        return (self._ref_t, self._ref_v, self._linear, self.flight.steps, self.dt,
+                self.max_steps, self._mask, self._state_idx, self._rate_idx, self.error_scale,
+                self.u_trim, self.half, self._env_idx, self._env_lim, self._rate_limit,
+                self._neg_w)
+
+    def _period_constants(self) -> Any:
+        """The plain period's constants, built after each reset (which may replace some)."""
+        post = (self._ref_t, self._ref_v, self._linear, self.dt, self.max_steps, self._mask,
+                self._state_idx, self._rate_idx, self.error_scale, self.u_trim, self._env_idx,
+                self._env_lim, self._rate_limit, self._neg_w, self.mid)
+        self._period = period_constants(self.action_centre, self.half, self.about_trim,
+                                        self._lower, self._upper, self.flight.plain_constants(),
+                                        post)
+        return self._period
+
     def instance_info(self, info: dict[str, np.ndarray], i: int) -> dict[str, Any]:
         """Instance ``i``'s share of a batched step ``info`` (what a single env returns).
 
         Reward terms and the time as floats, the rest as that instance's entry.
         """
         floats = self._float_keys
-        return {k: float(v[i]) if k in floats else v[i] for k, v in info.items()}
+        return {k: v.item(i) if k in floats else v[i] for k, v in info.items()}
 
     def instance_infos(self, info: dict[str, np.ndarray]) -> list[dict[str, Any]]:
         """:meth:`instance_info` of every instance (each float column converted once)."""
@@ -807,7 +733,7 @@ class TiltbenchEnv(gym.Env):
         self._last_info = out
         if self.render_mode == "human":
             self.render()
-        return obs[0], float(rew[0]), bool(term[0]), bool(trunc[0]), out
+        return obs[0], rew.item(0), term.item(0), trunc.item(0), out
 
     def render(self) -> np.ndarray | None:
         frame, self._figure = render_vehicle(self.core.vehicle, self.core.x[0], self.core.u[0],
