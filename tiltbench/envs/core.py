@@ -324,6 +324,10 @@ class VehicleEnvCore:
         self._zero_term = np.zeros(batch)
         self._zero_term.flags.writeable = False
         self._no_obs = np.empty((1, 1), np.float32)
+        self._all_active = np.ones(batch, bool)  # every instance steps (read-only)
+        self._all_active.flags.writeable = False
+        self._all_rows = np.arange(batch)
+        self._all_rows.flags.writeable = False
         self._no_status = np.full(batch, "", dtype=object)
         self._no_status.flags.writeable = False
         self._kernel_keys = [key for key, _ in self._kernel_terms]
@@ -537,7 +541,7 @@ class VehicleEnvCore:
         a = action
         act_mask = active
         if act_mask is None and (self.action_mode == "pseudo" or self.disturbance_std > 0):
-            act_mask = np.ones(self.batch, bool)
+            act_mask = self._all_active
         flight = self.flight
         status = self._no_status  # actuator mode: no allocator, no status (read-only)
         if self.action_mode == "pseudo":
@@ -548,7 +552,7 @@ class VehicleEnvCore:
                 if self.outer_loops else None
             if self.n_outer and ref_before is not None:
                 ref_before = np.concatenate([ref_before, self.outer_references()], axis=1)
-            rows = np.flatnonzero(act_mask)
+            rows = self._all_rows if act_mask is self._all_active else np.flatnonzero(act_mask)
             u0 = None
             if self.outer_loops:  # the outer loops first: they set the rows' scheduled states
                 u0 = flight.outer_rows(rows, [self.outer_loops[i] for i in rows],

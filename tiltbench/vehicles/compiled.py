@@ -322,6 +322,59 @@ def call_step_batch(typingctx: Any, address: Any, n: Any, x: Any, u: Any, u_dot:
     return sig, codegen
 
 
+@intrinsic
+def call_dyn_eval(typingctx: Any, address: Any, x: Any, u: Any, u_dot: Any, u_ddot: Any,
+                  wind: Any, out: Any) -> Any:
+    """Call the compiled ``tb_dyn_eval`` at ``address`` from numba code.
+
+    ``void tb_dyn_eval(const double* x, const double* u, const double* ud, const double* udd,
+    const double* wind, double* out)``: the address and the buffers' ``.ctypes.data`` are
+    integers (as :func:`call_step_batch`).
+    """
+    args = (address, x, u, u_dot, u_ddot, wind, out)
+    if not all(isinstance(t, types.Integer) for t in args):
+        return None
+    sig = types.void(*args)
+
+    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+        ptr = ir.IntType(8).as_pointer()
+        fnty = ir.FunctionType(ir.VoidType(), [ptr] * 6)
+        fn = builder.inttoptr(args[0], fnty.as_pointer())
+        builder.call(fn, [builder.inttoptr(a, ptr) for a in args[1:]])
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+@numba.njit(cache=True)
+def _derivative_row(address, x, u, u_dot, u_ddot, wind, out):  # pragma: no cover
+    """``out = f(x, u, u̇, ü, wind)`` ``(n_x,)`` through ``tb_dyn_eval`` (float64 inputs)."""
+    xc, uc = np.ascontiguousarray(x), np.ascontiguousarray(u)
+    dc, ddc = np.ascontiguousarray(u_dot), np.ascontiguousarray(u_ddot)
+    wc = np.ascontiguousarray(wind)
+    call_dyn_eval(address, xc.ctypes.data, uc.ctypes.data, dc.ctypes.data, ddc.ctypes.data,
+                  wc.ctypes.data, out.ctypes.data)
+
+
+@numba.njit(cache=True)
+def _measured_row(address, x, u, u_dot, u_ddot, wind, idx, full, out):  # pragma: no cover
+    """``out = f(x, u, u̇, ü, wind)[idx]`` (``full`` ``(n_x,)`` is scratch)."""
+    _derivative_row(address, x, u, u_dot, u_ddot, wind, full)
+    for k in range(idx.shape[0]):
+        out[k] = full[idx[k]]
+
+
+_F64 = np.dtype(np.float64)
+
+
+def _plain_rows(shapes: tuple[tuple[int, ...], ...], *arrays: Any) -> bool:
+    """Whether every array is a float64 ndarray of its shape (the compiled row's inputs)."""
+    for a, shape in zip(arrays, shapes, strict=True):
+        if not (type(a) is np.ndarray and a.dtype is _F64 and a.shape == shape):
+            return False
+    return True
+
+
 PARALLEL_FROM = 512
 """Batch size from which the compiled RK4 step runs on every CPU (smaller: one thread)."""
 
@@ -425,6 +478,12 @@ class FastStepper:
             self._dyn_batch.restype = None
             self._dbufs = [np.zeros(n) for n in (nx, nu, nu, nu, 3, nx)]
             self._dptrs = tuple(a.ctypes.data for a in self._dbufs)
+            self._dyn_address = ctypes.cast(self._dyn, ctypes.c_void_p).value or 0
+            self._row_shapes = ((nx,), (nu,), (nu,), (nu,))
+            self._zero_u, self._zero_w = np.zeros(nu), np.zeros(3)
+            self._full = np.empty(nx)
+            idx = getattr(vehicle, "MEASURED_STATE", None)
+            self._measured_idx = None if idx is None else np.array(list(idx), dtype=np.int64)
 
     @property
     def step_address(self) -> int:
@@ -466,6 +525,13 @@ class FastStepper:
                 return np.asarray(self.vehicle.dynamics_in_wind(x, u, u_dot, u_ddot, wind),
                                   dtype=float)
             return np.asarray(self.vehicle.dynamics(x, u, u_dot, u_ddot), dtype=float)
+        if wind is None and self._dyn_address and _plain_rows(
+                self._row_shapes, x, u, self._zero_u if u_dot is None else u_dot,
+                self._zero_u if u_ddot is None else u_ddot):
+            out = np.empty(self.vehicle.n_x)  # float64 rows: one compiled call, no copies
+            _derivative_row(self._dyn_address, x, u, self._zero_u if u_dot is None else u_dot,
+                            self._zero_u if u_ddot is None else u_ddot, self._zero_w, out)
+            return out
         b = self._dbufs
         np.copyto(b[0], x)
         np.copyto(b[1], u)
@@ -521,6 +587,12 @@ class FastStepper:
         ``(3,)`` it is what an IMU measures there: the true acceleration in the moving air.
         """
         idx = getattr(self.vehicle, "MEASURED_STATE", None)
+        if idx is not None and self.compiled and wind is None and self._dyn_address and \
+                _plain_rows(self._row_shapes, x, u, u_dot, u_ddot):
+            out = np.empty(len(idx))  # float64 rows: one compiled call
+            _measured_row(self._dyn_address, x, u, u_dot, u_ddot, self._zero_w,
+                          self._measured_idx, self._full, out)
+            return out
         if idx is not None and (self.compiled or wind is not None):
             return self.derivative(x, u, u_dot, u_ddot, wind)[list(idx)]
         return self.vehicle.measured_pseudo_control(x, u, u_dot, u_ddot)
