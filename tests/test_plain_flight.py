@@ -2,8 +2,8 @@
 
 :attr:`tiltbench.control.flight.Flight.plain` sends ``Flight.advance`` and the environment's
 period through one compiled call (:func:`tiltbench.control.flight.advance_plain`,
-:func:`tiltbench.envs.period.fly_period`); switching it off takes the general Python path. Both must give
-the same numbers bit for bit.
+:func:`tiltbench.envs.period.fly_period`); switching it off takes the general Python path.
+Both must give the same numbers bit for bit.
 """
 
 from __future__ import annotations
@@ -104,3 +104,38 @@ def test_closed_loop_plain_equals_general(monkeypatch: pytest.MonkeyPatch) -> No
     assert a.x.shape[0] > 100
     np.testing.assert_array_equal(a.x, b.x)
     np.testing.assert_array_equal(a.u, b.u)
+
+
+def test_period_constants_follow_a_reset_that_replaces_their_arrays() -> None:
+    """A reset that grows the reference tables (a scenario with more switches) replaces arrays
+    the compiled period reads from its constants (envs.period.PeriodConstants); the next
+    period must read the new ones, as the general path does."""
+    from tiltbench.vehicles.scenario import Scenario
+
+    def scenario(n: int) -> Scenario:
+        times = (tuple(0.02 * k for k in range(n)), (0.0,))
+        values = (tuple(np.radians(np.linspace(0.0, 5.0, n)).tolist()), (0.0,))
+        return Scenario(name=f"steps{n}", channels=("theta", "psi"), times=times,
+                        values=values, commanded=("theta",), duration=1.0)
+
+    def fly(plain: bool) -> list:
+        env = gym.make("tiltbench/PVTOL-v0", action_mode="actuator",
+                       scenario=scenario(2)).unwrapped
+        env.core.flight.plain = plain
+        out = []
+        for n in (2, 40):  # the second episode's tables are 20x longer
+            env.core.scenario_spec = scenario(n)
+            env.reset(seed=0)
+            before = env.core._ref_t
+            for _ in range(30):
+                obs, r, *_ = env.step(np.zeros(env.action_space.shape, np.float32))
+                out.append((obs.copy(), r))
+            assert env.core._ref_t is before
+        assert env.core._ref_t.shape[-1] >= 40
+        return out
+
+    a, b = fly(True), fly(False)
+    for (oa, ra), (ob, rb) in zip(a, b, strict=True):
+        np.testing.assert_array_equal(oa, ob)
+        assert ra == rb
+    assert not np.array_equal(a[29][0], a[59][0])  # the second reference moved the flight
