@@ -118,3 +118,17 @@ def test_scenarios_and_pid_validate():
         PID(1.0, 0.0, 0.0, 0.0)
     with pytest.raises(ValueError, match="gains"):
         PVTOLAttitudeController(make_vehicle("pvtol"), gains="tuned")
+
+
+def test_a_scenario_at_one_time_equals_its_array_lookup():
+    """``Scenario.reference`` of one Python float (the loops' bisection path) is the array
+    path's row, at the switching times themselves, between them, before 0 and after the end."""
+    rs = random_steps(np.random.default_rng(3), ("theta", "psi"), np.radians([30, 30]), 20.0)
+    times = sorted({t for ts in rs.times for t in ts}
+                   | {t + 1e-9 for ts in rs.times for t in ts}
+                   | {t - 1e-9 for ts in rs.times for t in ts} | {-1.0, 25.0, 0.0})
+    rows = rs.reference(np.array(times))
+    for t, row in zip(times, rows, strict=True):
+        one = rs.reference(float(t))
+        assert one.shape == (2,) and one.dtype == np.float64
+        np.testing.assert_array_equal(one, row)

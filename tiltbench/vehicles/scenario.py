@@ -10,6 +10,7 @@ for training. It sits in the bottom layer so that every layer can read scenarios
 
 from __future__ import annotations
 
+import bisect
 import functools
 from dataclasses import dataclass, field, replace
 
@@ -56,6 +57,11 @@ class Scenario:
 
     def reference(self, t: float | np.ndarray) -> np.ndarray:
         """Reference at time(s) ``t``: shape ``(n_channels,)`` or ``(len(t), n_channels)``."""
+        if type(t) is float and self.interpolation == "step":
+            # one time, the loops' per-period call: a bisection of each channel's times (the
+            # same index as searchsorted's), a tenth of the array path's cost
+            return np.array([v[bisect.bisect_right(ts, t) - 1]
+                             for ts, v in zip(self.times, self.values, strict=True)], float)
         ta = np.asarray(t, dtype=float)
         if self.interpolation == "linear":
             out = [np.interp(ta, ts, v) for ts, v in self._arrays]
