@@ -113,3 +113,17 @@ def test_benchmark_preset_runs(tmp_path):
     assert all(r["metrics"]["success"] for r in doc["runs"]), [r["error"] for r in doc["runs"]]
     assert (tmp_path / "quadrotor_attitude_steps.png").exists()
     assert "coupling" in doc and "quadrotor" in doc["coupling"]
+
+
+def test_the_env_ends_on_height_but_not_on_horizontal_drift():
+    """An attitude loop drifts horizontally (25 m over the benchmark's attitude steps with the
+    classical loop), and the observation has no horizontal position: only the height, the
+    attitude and the rates end an episode."""
+    env = gym.make("tiltbench/Quadrotor-v0", action_mode="pseudo").unwrapped
+    zero = np.zeros(env.action_space.shape, np.float32)
+    env.reset(seed=0)
+    env.core.flight.x[0, 0] = env.core.flight.x[0, 1] = 15.0  # 15 m away in x and y
+    assert not env.step(zero)[2]
+    env.reset(seed=0)
+    env.core.flight.x[0, 2] += 15.0  # 15 m of height lost
+    assert env.step(zero)[2]

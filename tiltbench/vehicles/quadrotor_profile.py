@@ -115,8 +115,10 @@ Action space (``Box(-1, 1)``):
 Observation (``float32``, ``(16,)``): errors of ``[z, φ, θ, ψ]``, the vertical speed and body
 rates, the references, the thrusts normalised to ``[-1, 1]``. Reward: the declared terms of
 :mod:`tiltbench.envs.rewards` (error scales 0.5 m and 10°). Terminated past 60° of roll or
-pitch, 10 m from the start or a rate of 30; truncated after 10 s (``"random_steps"``), or fly
-``"attitude_steps"`` / ``"altitude_step"``.
+pitch, 10 m of height from the start or a rate of 30 (not on horizontal position: the
+observation has none, and an attitude step carries any loop away, 25 m in x and y over the
+benchmark's ``attitude_steps`` with the classical loop); truncated after 10 s
+(``"random_steps"``), or fly ``"attitude_steps"`` / ``"altitude_step"``.
 """
 
 _PSEUDO_SCALE = (0.5 * _P.mass * _P.gravity, 200 * _P.I_xx, 200 * _P.I_yy, 200 * _P.I_zz)
@@ -157,7 +159,7 @@ PROFILE = register_profile(VehicleProfile(
         pseudo_scale=_PSEUDO_SCALE,
         default_allocator="wls", incremental=False, disturbance_index=(9, 10, 11),
         inertia=("I_xx", "I_yy", "I_zz"),
-        envelope={6: 60 * _DEG, 7: 60 * _DEG, 0: 10.0, 1: 10.0, 2: 10.0}, rate_limit=30.0,
+        envelope={6: 60 * _DEG, 7: 60 * _DEG, 2: 10.0}, rate_limit=30.0,
         start_jitter=(0.05, 2 * _DEG, 2 * _DEG, 2 * _DEG), episode_seconds=10.0,
         scenarios={"attitude_steps": attitude_steps, "altitude_step": altitude_step},
         pseudo_about_trim=True),
