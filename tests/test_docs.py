@@ -440,3 +440,24 @@ def test_plants_doc_wind_table_is_its_results_file():
     assert doc["command"].startswith("python benchmarks/wind.py")
     assert {r["wind"] for r in doc["runs"]} == {"calm", "light", "moderate", "severe"}
     assert mod.table(doc).strip() in (ROOT / "docs" / "plants.md").read_text()
+
+
+def test_readme_quadrotor_agent_table_is_its_benchmark():
+    """The quadrotor agent table is docs/measurements/bench_quadrotor_policy.json."""
+    import json
+
+    doc = json.loads((ROOT / "docs" / "measurements" / "bench_quadrotor_policy.json")
+                     .read_text())
+    runs = {(r["allocator"], r["scenario"]): r["metrics"] for r in doc["runs"]}
+    rows = _table("| quadrotor | attitude steps")
+    assert len(rows) == 2
+    for row, who in zip(rows, ("wls", "policy:quadrotor-actuator-ppo"), strict=True):
+        att, alt = runs[(who, "attitude_steps")], runs[(who, "altitude_step")]
+        cells = [(row[1], [att["tracking_mse"][c] for c in ("phi", "theta")]),
+                 (row[2], [att["cross_coupling_mse"][c] for c in ("z", "psi")]),
+                 (row[3], [alt["tracking_mse"]["z"]]),
+                 (row[4], [alt["cross_coupling_mse"][c] for c in ("phi", "theta", "psi")])]
+        for cell, values in cells:
+            for shown, value in zip(cell.split(" / "), values, strict=True):
+                assert _close(shown, value), (who, shown, value)
+        assert row[5] == f"{int(att['success']) + int(alt['success'])} of 2"

@@ -20,7 +20,8 @@ each channel's MSE, as a factor either way."""
 
 def test_there_are_shipped_agents():
     assert {"pvtol-actuator-ppo", "pvtol-pseudo-ppo", "quadplane-actuator-ppo",
-            "quadplane-pseudo-ppo", "tiltrotor-transition-ppo"} <= set(shipped_policies())
+            "quadplane-pseudo-ppo", "quadrotor-actuator-ppo",
+            "tiltrotor-transition-ppo"} <= set(shipped_policies())
 
 
 @pytest.mark.parametrize("name", shipped_policies())
