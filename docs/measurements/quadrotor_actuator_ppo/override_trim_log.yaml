@@ -5,7 +5,9 @@
 # remedies (tiltbench/training/configs/sb3.yaml): actions about the hover trim, the costs as
 # log(1 + cost) with an alive bonus of 10 per period and no termination lump, gamma 0.99,
 # log_std_init -1; the PVTOL's held channels (hold_fraction 0.5) with the held channels' log
-# cost weighted 5. 3M agent steps, seed 0.
+# cost weighted 5. 3M agent steps, seed 0. On the env that still ended episodes 10 m away in
+# x or y it left the envelope in every evaluation too (override_trim_log_10m_envelope_
+# evaluations.json); on the env without that bound it is the shipped quadrotor-actuator-ppo.
 env_kwargs:
   actuator_about_trim: true
   hold_fraction: 0.5
