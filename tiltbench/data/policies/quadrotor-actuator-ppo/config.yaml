@@ -28,6 +28,6 @@ train:
   eval_freq: 250000
   n_envs: 64
   normalize_reward: true
-  timesteps: 3000000
+  timesteps: 6000000
   torch_threads: 1
   vec_env: batched
