@@ -444,8 +444,8 @@ class VehicleEnvCore:
         seen = self.flight.x_measured  # the true state without a plant's sensors
         if not self._noisy:
             out = np.empty((self.batch, self.n_obs), dtype=np.float32)
-            observe_rows(seen, self.u, ref, self._state_idx, self._rate_idx, self.mid, self.half,
-                     out)
+            observe_rows(seen, self.u, ref, self._state_idx, self._rate_idx, self.mid,
+                         self.half, out)
         else:
             meas = seen[:, list(self.spec.state_index)].copy()
             rate = seen[:, list(self.spec.rate_index)].copy()
