@@ -428,14 +428,16 @@ class Flight:
         rates, accelerations and step counts are written into in place. A reset may replace
         the actuator history (a longer delay); ask again after one.
         """
+        return (*self._actuator_arguments(), self.stepper.step_address, self.dt,
+                self._zeros_u, self._zeros_x, self._zeros_w, self.rates, self.accels, self.steps)
+
+    def _actuator_arguments(self) -> tuple[Any, ...]:
+        """:func:`advance_plain`'s actuator-model arguments (placeholders without a model)."""
         act = self.act
         if act is None:
-            state = self._no_actuators
-        else:
-            state = (act.lower, act.upper, True, act.hist, act._idx, act.num, act.den, act.y1,
-                     act.y2, act.rate_limits, act.dt)
-        return (*state, self.stepper.step_address, self.dt, self._zeros_u, self._zeros_x,
-                self._zeros_w, self.rates, self.accels, self.steps)
+            return self._no_actuators
+        return (act.lower, act.upper, True, act.hist, act._idx, act.num, act.den, act.y1,
+                act.y2, act.rate_limits, act.dt)
 
     def plain_arguments(self) -> tuple[tuple[Any, ...], tuple[np.ndarray, ...]]:
         """:func:`advance_plain`'s arguments after the commands, with fresh output arrays.
@@ -444,16 +446,12 @@ class Flight:
         kernel writes, ``(x, kept, new, rate, accel)``: after the kernel has run,
         :meth:`plain_commit` makes them the flight's.
         """
-        act, shape = self.act, self.u.shape
+        shape = self.u.shape
         x = self.x.copy()  # advanced in place by the kernel
         kept, new, rate, accel = (np.empty(shape) for _ in range(4))
-        if act is None:
-            state = self._no_actuators
-        else:
-            state = (act.lower, act.upper, True, act.hist, act._idx, act.num, act.den, act.y1,
-                     act.y2, act.rate_limits, act.dt)
-        args = (*state, self.stepper.step_address, self.dt, x, self._zeros_u, self._zeros_x,
-                self._zeros_w, kept, new, rate, accel, self.rates, self.accels, self.steps)
+        args = (*self._actuator_arguments(), self.stepper.step_address, self.dt, x,
+                self._zeros_u, self._zeros_x, self._zeros_w, kept, new, rate, accel,
+                self.rates, self.accels, self.steps)
         return args, (x, kept, new, rate, accel)
 
     def plain_commit(self, outputs: tuple[np.ndarray, ...]) -> np.ndarray:

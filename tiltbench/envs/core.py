@@ -33,7 +33,7 @@ from tiltbench.envs.period import (
     lookup_references,
     observe_rows,
     period_constants,
-    post_step,
+    post_period,
 )
 from tiltbench.envs.render import close_figure, render_vehicle
 from tiltbench.envs.rewards import KERNEL_SIGNALS, RewardTerm, StepSignals, resolve_weights
@@ -331,8 +331,9 @@ class VehicleEnvCore:
         self._no_status = np.full(batch, "", dtype=object)
         self._no_status.flags.writeable = False
         self._kernel_keys = [key for key, _ in self._kernel_terms]
-        rows = [k for _, k in self._kernel_terms]
-        self._kernel_rows = None if rows == list(range(len(KERNEL_SIGNALS))) else rows
+        if [k for _, k in self._kernel_terms] != list(range(len(KERNEL_SIGNALS))):
+            raise RuntimeError("rewards.REWARD_TERMS must declare the kernel's terms in "
+                               "KERNEL_SIGNALS order (info takes the kernel's rows in turn)")
         self._unused_terms = ({key: self._zero_term for key, *_ in self._other_terms}
                               if all(w == 0.0 for *_, w in self._other_terms) else None)
         self._period: Any = None  # envs.period.PeriodConstants, built on first use
@@ -605,13 +606,12 @@ class VehicleEnvCore:
                                                          moment.shape[1])
                 extra[:, self._dist_idx] = moment / self._inertia
             flight.advance(cmd, extra)
-            post_step(flight.x, cmd, *self._post_arguments(), ref, sig, weighted, reward,
-                      terminated, truncated)
+            k = self._period if self._period is not None else self._period_constants()
+            post_period(k, flight.x, cmd, ref, sig, weighted, reward, terminated, truncated)
             self._fresh_obs = None
         self._ref_now = ref
         # declared terms on a kernel column come out of the kernel; any other calls its cost
-        info = dict(zip(self._kernel_keys, by_term[self._kernel_rows], strict=True)) \
-            if self._kernel_rows is not None else dict(zip(self._kernel_keys, by_term, strict=True))
+        info = dict(zip(self._kernel_keys, by_term, strict=True))
         if self._unused_terms is not None:  # every other term off (the default)
             info.update(self._unused_terms)
         elif self._other_terms:
@@ -633,18 +633,11 @@ class VehicleEnvCore:
                      "time": flight.steps * self.dt, "allocator_status": status})
         return reward, terminated, truncated, info
 
-    def _post_arguments(self) -> tuple[Any, ...]:
-        """:func:`~tiltbench.envs.period.post_step`'s arguments after the state and commands.
-
-        Those that stay between resets (a reset may replace the reference tables).
-        """
-        return (self._ref_t, self._ref_v, self._linear, self.flight.steps, self.dt,
-                self.max_steps, self._mask, self._state_idx, self._rate_idx, self.error_scale,
-                self.u_trim, self.half, self._env_idx, self._env_lim, self._rate_limit,
-                self._neg_w)
-
     def _period_constants(self) -> Any:
-        """The plain period's constants, built after each reset (which may replace some)."""
+        """The period's constants (:class:`~tiltbench.envs.period.PeriodConstants`).
+
+        Built after each reset, which may replace some of them; read by every period.
+        """
         post = (self._ref_t, self._ref_v, self._linear, self.dt, self.max_steps, self._mask,
                 self._state_idx, self._rate_idx, self.error_scale, self.u_trim, self._env_idx,
                 self._env_lim, self._rate_limit, self._neg_w, self.mid)

@@ -202,8 +202,19 @@ def fly_period(k, action, to_command, observed, cmd, x, kept, new, rate, accel, 
     advance_plain(cmd, k.a_lower, k.a_upper, k.has_act, k.hist, k.idx, k.num, k.den, k.y1,
                   k.y2, k.rate_limits, k.act_dt, k.rk4, k.flight_dt, x, k.zeros_u, k.zeros_x,
                   k.zeros_w, kept, new, rate, accel, k.rates, k.accels, k.steps)
+    post_period(k, x, cmd, ref, signals, weighted, reward, terminated, truncated)
+    if observed:
+        observe_rows(x, new, ref, k.state_idx, k.rate_idx, k.mid, k.half, obs)
+
+
+@numba.njit(cache=True)
+def post_period(k, x, cmd, ref, signals, weighted, reward, terminated, truncated
+                ):  # pragma: no cover
+    """:func:`post_step` with its constant arguments from ``k`` (:class:`PeriodConstants`).
+
+    What every period runs after the flight has advanced, the plain one inside
+    :func:`fly_period` and the general one after ``Flight.advance``.
+    """
     post_step(x, cmd, k.ref_t, k.ref_v, k.linear, k.steps, k.dt, k.max_steps, k.mask,
               k.state_idx, k.rate_idx, k.err_scale, k.u_trim, k.half, k.env_idx, k.env_lim,
               k.rate_limit, k.neg_w, ref, signals, weighted, reward, terminated, truncated)
-    if observed:
-        observe_rows(x, new, ref, k.state_idx, k.rate_idx, k.mid, k.half, obs)

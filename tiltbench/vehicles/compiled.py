@@ -525,12 +525,11 @@ class FastStepper:
                 return np.asarray(self.vehicle.dynamics_in_wind(x, u, u_dot, u_ddot, wind),
                                   dtype=float)
             return np.asarray(self.vehicle.dynamics(x, u, u_dot, u_ddot), dtype=float)
-        if wind is None and self._dyn_address and _plain_rows(
-                self._row_shapes, x, u, self._zero_u if u_dot is None else u_dot,
-                self._zero_u if u_ddot is None else u_ddot):
+        ud = self._zero_u if u_dot is None else u_dot
+        udd = self._zero_u if u_ddot is None else u_ddot
+        if wind is None and self._dyn_address and _plain_rows(self._row_shapes, x, u, ud, udd):
             out = np.empty(self.vehicle.n_x)  # float64 rows: one compiled call, no copies
-            _derivative_row(self._dyn_address, x, u, self._zero_u if u_dot is None else u_dot,
-                            self._zero_u if u_ddot is None else u_ddot, self._zero_w, out)
+            _derivative_row(self._dyn_address, x, u, ud, udd, self._zero_w, out)
             return out
         b = self._dbufs
         np.copyto(b[0], x)
