@@ -7,7 +7,8 @@ demand projection, the default) and of ``neural_refined``; whether the bounds we
 
 Speed (same run, same machine): one call of the numpy/numba runtime; ``allocate()`` of
 ``neural`` without and with the projection and of ``sqp`` (validation included), and the
-solve time each reports; batched inference (numpy, allocations/s).
+solve time each reports (the three take turns in blocks of :data:`BLOCK` draws, each call
+timed); batched inference (numpy, allocations/s).
 
 Usage: ``python benchmarks/bench_neural.py [--vehicles quadplane pvtol tiltrotor]
 [--samples 5000] [--jobs 2]``
@@ -26,6 +27,9 @@ from tiltbench.allocators.neural import load_model, shipped_model_path
 from tiltbench.training.dataset import eq9_costs, generate, teacher
 from tiltbench.training.distill import TEACHER_OPTIONS
 from tiltbench.vehicles import make_vehicle
+
+BLOCK = 50
+"""Draws each allocator solves in a row before the next takes its turn (speed section)."""
 
 
 def _median_us(fn, n: int, block: int = 50) -> float:
@@ -75,17 +79,21 @@ def _row(name: str, samples: int, jobs: int) -> dict:
             sqp.reset()  # each draw solved from its u0, as labelled
         return alloc.allocate(tg[i % k], u0=u0[i % k], x=xs[i % k]).solve_time
 
-    # interleaved, so that the machine's load drifts alike over all three
+    # interleaved in blocks of BLOCK draws, so that the machine's load drifts alike over all
+    # three, while each allocator runs consecutive calls as in a control loop (one call each
+    # in turn had the fast allocators follow 1.5 ms of SQP every time: a cold cache, 43.5
+    # instead of 16 µs for the quad-plane's network alone, seventh session's table)
     allocs = (raw, neural, sqp)
     for a in allocs:
         call(a, 0)
     walls: list[list[float]] = [[], [], []]
     solves: list[list[float]] = [[], [], []]
-    for i in range(2000):
+    for start in range(0, 2000, BLOCK):
         for j, a in enumerate(allocs):
-            t0 = time.perf_counter()
-            solves[j].append(call(a, i))
-            walls[j].append(time.perf_counter() - t0)
+            for i in range(start, start + BLOCK):
+                t0 = time.perf_counter()
+                solves[j].append(call(a, i))
+                walls[j].append(time.perf_counter() - t0)
     med = [float(np.median(w) * 1e6) for w in walls]
     row["alloc_raw"], row["alloc_neural"], row["alloc_sqp"] = med
     row["solve_neural"], row["solve_sqp"] = (float(np.median(solves[j]) * 1e6) for j in (1, 2))

@@ -295,6 +295,45 @@ def test_fused_single_call_refuses_bad_values_naming_them():
     np.testing.assert_array_equal(a.u, b.u)
 
 
+def _strided(a):
+    """``a`` as a non-contiguous view (every other element of a buffer of twice its size)."""
+    buf = np.full((*a.shape[:-1], 2 * a.shape[-1]), -7.0)
+    buf[..., ::2] = a
+    view = buf[..., ::2]
+    assert not view.flags.c_contiguous
+    return view
+
+
+@pytest.mark.parametrize(("name", "alg"), COMPILED)
+def test_strided_inputs_give_the_contiguous_answer(name, alg):
+    """Views of other arrays (a column of a log, every other element) are read as numbers.
+
+    The compiled kernels pass their inputs' addresses to the model's C code, which reads
+    them as contiguous; before this was checked a strided ``x`` gave the quad-plane a
+    command 552 rad/s away.
+    """
+    veh = make_vehicle(name)
+    rng = np.random.default_rng(3)
+    a, b = make_allocator(alg, veh), make_allocator(alg, veh)
+    x0, u0 = a._trim
+    for _ in range(3):
+        v = _demands(a, rng, 1, 0.3)[0]
+        x = x0 + 0.01 * rng.normal(size=veh.n_x)
+        h = np.full(veh.n_u, 0.9)
+        want = a.allocate(v, u0, x, dt=0.01, health=h, u_prev=u0, ydot0=v)
+        got = b.allocate(_strided(v), _strided(u0), _strided(x), dt=0.01, health=_strided(h),
+                         u_prev=_strided(u0), ydot0=_strided(v))
+        for f in FIELDS:
+            np.testing.assert_array_equal(getattr(got, f), getattr(want, f), err_msg=f)
+    V = _demands(a, rng, 4, 0.3)
+    X = x0 + 0.01 * rng.normal(size=(4, veh.n_x))
+    want = make_allocator(alg, veh).allocate(V, np.tile(u0, (4, 1)), X)
+    got = make_allocator(alg, veh).allocate(_strided(V), _strided(np.tile(u0, (4, 1))),
+                                            _strided(X))
+    for f in FIELDS:
+        np.testing.assert_array_equal(getattr(got, f), getattr(want, f), err_msg=f)
+
+
 def test_a_packed_result_pickles_and_compares_like_the_dataclass():
     import dataclasses
 

@@ -461,3 +461,20 @@ def test_readme_quadrotor_agent_table_is_its_benchmark():
             for shown, value in zip(cell.split(" / "), values, strict=True):
                 assert _close(shown, value), (who, shown, value)
         assert row[5] == f"{int(att['success']) + int(alt['success'])} of 2"
+
+
+def test_readme_seed_scale_study_is_its_results_file():
+    """The §5 sentence at the seed's 7000 × 300 states the committed study's figures."""
+    import json
+
+    lm = json.loads((ROOT / "docs/measurements/monte_carlo_seed/results.json").read_text())[
+        "local_minima"]
+    text = " ".join((ROOT / "README.md").read_text().split())
+    want = (f"within 10 % of the best of {lm['n_starts']} starts in "
+            f"{100 * lm['fraction_within_10pct']:.1f} % of the {lm['n_tests']} draws "
+            f"(the seed: {100 * lm['seed_fraction_within_10pct']:.1f} %): "
+            f"{100 * lm['fraction_within_10pct_feasible']:.1f} % of the {lm['n_feasible']} "
+            f"draws whose demand can be met, {100 * lm['fraction_within_10pct_infeasible']:.1f}"
+            f" % of the {lm['n_infeasible']} that no start meets")
+    assert want in text
+    assert (lm["n_tests"], lm["n_starts"]) == (7000, 300)

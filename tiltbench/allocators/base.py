@@ -49,8 +49,8 @@ _F64 = np.dtype(np.float64)
 
 
 def _plain(a: Any, n: int) -> bool:
-    """A float64 ndarray of shape ``(n,)``: what the compiled kernels take as they are."""
-    return type(a) is np.ndarray and a.dtype is _F64 and a.shape == (n,)
+    """A C-contiguous float64 ndarray of shape ``(n,)``: what the compiled kernels take."""
+    return type(a) is np.ndarray and a.dtype is _F64 and a.shape == (n,) and a.flags.c_contiguous
 
 
 RESIDUAL_TOL = 1e-3

@@ -30,6 +30,7 @@ from typing import Any
 
 import numba
 import numpy as np
+from numba.core import types
 
 from tiltbench.allocators.problem import _control_step, build_problem
 from tiltbench.allocators.result import STATUSES, PackedResult, _layout
@@ -93,44 +94,66 @@ def prepare_kernel(model: FastModel) -> Any:
 
     ``flags``: bit 0 health given, bit 1 ``ydot0`` given, bit 2 ``u_prev`` given (the array
     passed otherwise is ignored); ``dt <= 0``: no rate box. Returns ``(code, ub, f0, jac0,
-    target, lo, hi)``; ``code`` 0, or an index of :data:`ERRORS`.
+    target, lo, hi)``; ``code`` 0, or an index of :data:`ERRORS`. The work is
+    :func:`prepare_into_kernel`'s, into fresh arrays.
     """
     key = _key(model)
     if key not in _PREPARE:
-        evaluate = numba_functions(model)[0]
+        into = prepare_into_kernel(model)
 
         @numba.njit
         def prepare(v, x, u0, health, ydot0, u_prev, flags, lower, upper, rate, dt,
                     held):  # pragma: no cover
             n_v, n_u = v.shape[0], u0.shape[0]
-            ub = np.empty(n_u)
-            f0 = np.empty(n_v)
-            jt = np.empty((n_u, n_v))
-            jac = np.empty((n_v, n_u))
-            target = np.empty(n_v)
-            lo = np.empty(n_u)
-            hi = np.empty(n_u)
+            ub, f0, jac = np.empty(n_u), np.empty(n_v), np.empty((n_v, n_u))
+            target, lo, hi = np.empty(n_v), np.empty(n_u), np.empty(n_u)
+            code = into(v, x, u0, health, ydot0, u_prev, flags, lower, upper, rate, dt, held,
+                        ub, f0, jac, target, lo, hi)
+            return code, ub, f0, jac, target, lo, hi
+
+        _PREPARE[key] = prepare
+    return _PREPARE[key]
+
+
+_PREPARE_INTO: dict[Any, Any] = {}
+
+
+def prepare_into_kernel(model: FastModel) -> Any:
+    """:func:`prepare_kernel`, writing into the arrays it is given.
+
+    ``prepare_into(…, held, ub, f0, jac0, target, lo, hi) -> code``: the fused single call
+    passes views of its result buffer, so nothing is copied into it afterwards.
+    """
+    key = _key(model)
+    if key not in _PREPARE_INTO:
+        evaluate = numba_functions(model)[0]
+
+        @numba.njit
+        def prepare_into(v, x, u0, health, ydot0, u_prev, flags, lower, upper, rate, dt,
+                         held, ub, f0, jac, target, lo, hi):  # pragma: no cover
+            n_v, n_u = v.shape[0], u0.shape[0]
             for i in range(n_v):
                 if not np.isfinite(v[i]):
-                    return 1, ub, f0, jac, target, lo, hi
+                    return 1
             for i in range(x.shape[0]):
                 if not np.isfinite(x[i]):
-                    return 2, ub, f0, jac, target, lo, hi
+                    return 2
             for j in range(n_u):
                 if not np.isfinite(u0[j]):
-                    return 3, ub, f0, jac, target, lo, hi
+                    return 3
                 if flags & 1:
                     if not np.isfinite(health[j]):
-                        return 4, ub, f0, jac, target, lo, hi
+                        return 4
                     if health[j] < 0.0 or health[j] > 1.0:
-                        return 5, ub, f0, jac, target, lo, hi
+                        return 5
                 if flags & 4 and not np.isfinite(u_prev[j]):
-                    return 7, ub, f0, jac, target, lo, hi
+                    return 7
                 ub[j] = min(max(u0[j], lower[j]), upper[j])
             if flags & 2:
                 for i in range(n_v):
                     if not np.isfinite(ydot0[i]):
-                        return 6, ub, f0, jac, target, lo, hi
+                        return 6
+            jt = np.empty((n_u, n_v))
             evaluate(x, ub, f0, jt)
             for i in range(n_v):
                 target[i] = v[i] - ydot0[i] + f0[i] if flags & 2 else v[i]
@@ -149,10 +172,10 @@ def prepare_kernel(model: FastModel) -> Any:
                     a = b = ub[j]
                 lo[j] = a
                 hi[j] = b
-            return 0, ub, f0, jac, target, lo, hi
+            return 0
 
-        _PREPARE[key] = prepare
-    return _PREPARE[key]
+        _PREPARE_INTO[key] = prepare_into
+    return _PREPARE_INTO[key]
 
 
 def finish_kernel(model: FastModel) -> Any:
@@ -165,33 +188,55 @@ def finish_kernel(model: FastModel) -> Any:
     """
     key = _key(model)
     if key not in _FINISH:
-        evaluate = numba_functions(model)[0]
+        into = finish_into_kernel(model)
 
         @numba.njit
         def finish(u, lo, hi, u0, health, tol, x, target, v_tol):  # pragma: no cover
             n_u, n_v = u.shape[0], target.shape[0]
-            us = np.empty(n_u)
-            delivered = np.empty(n_u)
-            sat = np.zeros(n_u, dtype=np.bool_)
+            us, delivered = np.empty(n_u), np.empty(n_u)
+            sat = np.empty(n_u, dtype=np.bool_)
+            achieved, residual = np.empty(n_v), np.empty(n_v)
+            met = into(u, lo, hi, u0, health, tol, x, target, v_tol, us, delivered, sat,
+                       achieved, residual, np.empty((n_u, n_v)))
+            return us, delivered, sat, achieved, residual, met
+
+        _FINISH[key] = finish
+    return _FINISH[key]
+
+
+_FINISH_INTO: dict[Any, Any] = {}
+
+
+def finish_into_kernel(model: FastModel) -> Any:
+    """:func:`finish_kernel`, writing into the arrays it is given.
+
+    ``finish_into(…, v_tol, us, delivered, saturated, achieved, residual, jt) -> met``;
+    ``jt`` ``(n_u, n_v)`` receives the transposed effectiveness at the delivered actuators.
+    """
+    key = _key(model)
+    if key not in _FINISH_INTO:
+        evaluate = numba_functions(model)[0]
+
+        @numba.njit
+        def finish_into(u, lo, hi, u0, health, tol, x, target, v_tol, us, delivered, sat,
+                        achieved, residual, jt):  # pragma: no cover
+            n_u, n_v = u.shape[0], target.shape[0]
             for j in range(n_u):
                 c = min(max(u[j], lo[j]), hi[j])
                 us[j] = c
                 delivered[j] = u0[j] + health[j] * (c - u0[j])
                 at = (c <= lo[j] + tol[j] or c >= hi[j] - tol[j]) and hi[j] > lo[j]
                 sat[j] = at or u[j] < lo[j] or u[j] > hi[j]
-            achieved = np.empty(n_v)
-            jt = np.empty((n_u, n_v))
             evaluate(x, delivered, achieved, jt)
-            residual = np.empty(n_v)
             met = True
             for i in range(n_v):
                 residual[i] = achieved[i] - target[i]
                 if not abs(residual[i]) <= v_tol[i]:
                     met = False
-            return us, delivered, sat, achieved, residual, met
+            return met
 
-        _FINISH[key] = finish
-    return _FINISH[key]
+        _FINISH_INTO[key] = finish_into
+    return _FINISH_INTO[key]
 
 
 def _monotonic_clock() -> Any:
@@ -227,37 +272,63 @@ def settle_kernel(model: FastModel) -> Any:
     ``settle(u, st, ub, lo, hi, health, tol, x, target, v_tol, nonlinear) -> (u, st, us,
     sat, achieved, residual, final)``: a non-finite answer becomes ``failed`` at ``ub``
     (``Allocator._guarded_solve``), then :func:`finish_kernel`, then the status the
-    nonlinear residual supports (``Allocator._judge``): ``final``.
+    nonlinear residual supports (``Allocator._judge``): ``final``. The work is
+    :func:`settle_into_kernel`'s, into fresh arrays.
     """
     key = _key(model)
     if key not in _SETTLE:
-        finish = finish_kernel(model)
-        evaluate = numba_functions(model)[0]
+        into = settle_into_kernel(model)
 
         @numba.njit
         def settle(u, st, ub, lo, hi, health, tol, x, target, v_tol,
                    nonlinear):  # pragma: no cover
+            n_v, n_u = target.shape[0], ub.shape[0]
+            us, sat = np.empty(n_u), np.empty(n_u, dtype=np.bool_)
+            achieved, residual = np.empty(n_v), np.empty(n_v)
+            u, st, final = into(u, st, ub, lo, hi, health, tol, x, target, v_tol, nonlinear,
+                                us, sat, achieved, residual)
+            return u, st, us, sat, achieved, residual, final
+
+        _SETTLE[key] = settle
+    return _SETTLE[key]
+
+
+_SETTLE_INTO: dict[Any, Any] = {}
+
+
+def settle_into_kernel(model: FastModel) -> Any:
+    """:func:`settle_kernel`, writing into the arrays it is given.
+
+    ``settle_into(…, nonlinear, us, sat, achieved, residual) -> (u, st, final)``; the
+    effectiveness :func:`finish_into_kernel` returns is the one the judgement needs, so the
+    model is evaluated once here, not twice.
+    """
+    key = _key(model)
+    if key not in _SETTLE_INTO:
+        finish = finish_into_kernel(model)
+
+        @numba.njit
+        def settle_into(u, st, ub, lo, hi, health, tol, x, target, v_tol, nonlinear, us, sat,
+                        achieved, residual):  # pragma: no cover
             n_v, n_u = target.shape[0], ub.shape[0]
             for j in range(n_u):
                 if not np.isfinite(u[j]):
                     u = ub.copy()
                     st = _FAILED
                     break
-            us, delivered, sat, achieved, residual, met = finish(u, lo, hi, ub, health, tol, x,
-                                                                 target, v_tol)
+            delivered, jt = np.empty(n_u), np.empty((n_u, n_v))
+            met = finish(u, lo, hi, ub, health, tol, x, target, v_tol, us, delivered, sat,
+                         achieved, residual, jt)
             final = st
             if st == _OPTIMAL and not met:
-                fb = np.empty(n_v)
-                jt = np.empty((n_u, n_v))
-                evaluate(x, delivered, fb, jt)
                 if _reducible(jt.T.copy(), residual, v_tol, us, lo, hi, health, tol) == 0:
                     final = _INFEASIBLE
                 elif not nonlinear:
                     final = _APPROXIMATE
-            return u, st, us, sat, achieved, residual, final
+            return u, st, final
 
-        _SETTLE[key] = settle
-    return _SETTLE[key]
+        _SETTLE_INTO[key] = settle_into
+    return _SETTLE_INTO[key]
 
 
 def refused(alloc: Any, code: int, v: Any, u0: Any, x: Any, dt: Any, health: Any,
@@ -281,7 +352,7 @@ def one_kernel(model: FastModel, solve: Any) -> Any:
     ``(5, n_u)`` holds the allocator's lower, upper, rate limits, saturation tolerance and
     held mask (1.0 where held); ``ic`` ``int64 (5,)`` is the clock's scratch and, in
     ``ic[4]``, whether ``ws`` (the warm start, updated in place) starts afresh; ``out``
-    ``(5 n_u + 3 n_v,)`` receives ``[u, u_request, achieved, demand, residual, lower,
+    ``(4 n_u + 3 n_v,)`` receives ``[u, u_request, achieved, demand, residual, lower,
     upper]`` and ``sat`` ``(n_u,)`` the saturation flags. ``seconds`` is the solve's own
     time (the clock read around ``solve`` alone), ``status`` what
     :meth:`~tiltbench.allocators.base.Allocator._judge` makes of ``solver_status``, and
@@ -294,16 +365,23 @@ def one_kernel(model: FastModel, solve: Any) -> Any:
         return None
     key = (_key(model), solve)
     if key not in _ONE:
-        prepare, settle = prepare_kernel(model), settle_kernel(model)
+        prepare, settle = prepare_into_kernel(model), settle_into_kernel(model)
 
         @numba.njit
         def one(v, x, u0, health, ydot0, u_prev, flags, dt, cb, v_tol, ws, ic, params,
                 nonlinear, out, sat):  # pragma: no cover
             n_v, n_u = v.shape[0], u0.shape[0]
             tol = cb[3]
-            code, ub, f0, jac0, target, lo, hi = prepare(v, x, u0, health, ydot0, u_prev,
-                                                          flags, cb[0], cb[1], cb[2], dt,
-                                                          cb[4] != 0.0)
+            # the result buffer's fields, written in place (PackedResult's layout)
+            us, u_req = out[:n_u], out[n_u:2 * n_u]
+            achieved = out[2 * n_u:2 * n_u + n_v]
+            target = out[2 * n_u + n_v:2 * n_u + 2 * n_v]
+            residual = out[2 * n_u + 2 * n_v:2 * n_u + 3 * n_v]
+            lo = out[2 * n_u + 3 * n_v:3 * n_u + 3 * n_v]
+            hi = out[3 * n_u + 3 * n_v:4 * n_u + 3 * n_v]
+            ub, f0, jac0 = np.empty(n_u), np.empty(n_v), np.empty((n_v, n_u))
+            code = prepare(v, x, u0, health, ydot0, u_prev, flags, cb[0], cb[1], cb[2], dt,
+                           cb[4] != 0.0, ub, f0, jac0, target, lo, hi)
             if code != 0:
                 return code, 0, 0, 0, 0, 0.0, 0.0, 0
             clock(clock_id, ic.ctypes.data)
@@ -312,8 +390,8 @@ def one_kernel(model: FastModel, solve: Any) -> Any:
             clock(clock_id, ic[2:].ctypes.data)
             seconds = (ic[2] - ic[0]) + 1e-9 * (ic[3] - ic[1])
             ic[4] = 0
-            u, st, us, s, achieved, residual, final = settle(u, st, ub, lo, hi, health, tol,
-                                                              x, target, v_tol, nonlinear)
+            u, st, final = settle(u, st, ub, lo, hi, health, tol, x, target, v_tol, nonlinear,
+                                  us, sat, achieved, residual)
             worst, n_fixed = 0.0, 0
             if final != st:  # what the judged message says
                 for i in range(n_v):
@@ -322,15 +400,7 @@ def one_kernel(model: FastModel, solve: Any) -> Any:
                     if not hi[j] > lo[j] or health[j] <= 0.0:
                         n_fixed += 1
             for j in range(n_u):
-                out[j] = us[j]
-                out[n_u + j] = u[j]
-                out[2 * n_u + 3 * n_v + j] = lo[j]
-                out[3 * n_u + 3 * n_v + j] = hi[j]
-                sat[j] = s[j]
-            for i in range(n_v):
-                out[2 * n_u + i] = achieved[i]
-                out[2 * n_u + n_v + i] = target[i]
-                out[2 * n_u + 2 * n_v + i] = residual[i]
+                u_req[j] = u[j]
             return 0, it, st, final, detail, seconds, worst, n_fixed
 
         _ONE[key] = one
@@ -346,16 +416,22 @@ class FusedCall:
 
     Calling it with ``(v, u0, x, dt, health, ydot0, u_prev)`` returns the
     :class:`~tiltbench.allocators.result.AllocationResult` the allocator's Python path gives
-    (the same numbers, status and message; tested), or None when an input is not a float64
-    ndarray of its exact shape (the Python path then converts and checks it). Invalid
-    values (NaN, health outside [0, 1], a bad ``dt``) raise the Python path's
-    ``ValueError`` naming the argument. The result's arrays are views of one buffer, sliced
-    when first read (:class:`~tiltbench.allocators.result.PackedResult`).
+    (the same numbers, status and message; tested), or None when an input is not a
+    C-contiguous float64 ndarray of its exact shape (the Python path then converts and
+    checks it). Invalid values (NaN, health outside [0, 1], a bad ``dt``) raise the Python
+    path's ``ValueError`` naming the argument. The result's arrays are views of one buffer,
+    sliced when first read (:class:`~tiltbench.allocators.result.PackedResult`).
+
+    The kernel is compiled once, at construction, for exactly these argument types, and
+    called through that compiled version's entry point: the checks above are the ones
+    numba's dispatcher would otherwise make on every call by typing each argument
+    (measured on PVTOL ``wls``, 3.96 → 3.30 µs per kernel call; ``benchmarks/bench_overhead.py``
+    gives the whole call).
     """
 
     __slots__ = ("alloc", "kernel", "params", "ic", "ws", "ones", "stateful", "n_x",
                  "n_u", "n_v", "sx", "su", "sv", "x_trim", "u_trim", "cb", "v_tol",
-                 "nonlinear", "size", "dt", "layout")
+                 "nonlinear", "size", "dt", "layout", "entry")
 
     def __init__(self, alloc: Any, kernel: Any, params: tuple[Any, ...]) -> None:
         veh = alloc.vehicle
@@ -366,14 +442,20 @@ class FusedCall:
         self.stateful = bool(alloc.WARM_START)
         self.n_x, self.n_u, self.n_v = veh.n_x, veh.n_u, veh.n_v
         self.sx, self.su, self.sv = (veh.n_x,), (veh.n_u,), (veh.n_v,)
-        self.x_trim, self.u_trim = alloc._trim
+        self.x_trim, self.u_trim = (np.ascontiguousarray(a, dtype=np.float64)
+                                    for a in alloc._trim)
         self.cb = np.array([alloc.lower, alloc.upper, alloc._rate, alloc._tol,
                             np.asarray(alloc.held, float)], dtype=np.float64)
         self.v_tol = np.ascontiguousarray(alloc._v_tol, dtype=np.float64)
         self.nonlinear = bool(alloc.NONLINEAR)
-        self.size = 5 * veh.n_u + 3 * veh.n_v
+        self.size = 4 * veh.n_u + 3 * veh.n_v
         self.dt = math.nan  # the last control step that passed _control_step (none yet)
         self.layout = _layout(veh.n_u, veh.n_v)
+        vec = types.Array(types.float64, 1, "C")
+        self.entry = kernel.compile((
+            vec, vec, vec, vec, vec, vec, types.int64, types.float64, numba.typeof(self.cb),
+            numba.typeof(self.v_tol), numba.typeof(self.ws), numba.typeof(self.ic),
+            numba.typeof(params), types.boolean, vec, types.Array(types.boolean, 1, "C")))
 
     def __call__(self, v: Any, u0: Any, x: Any, dt: Any, health: Any, ydot0: Any,
                  u_prev: Any) -> Any:
@@ -381,24 +463,25 @@ class FusedCall:
         xb = self.x_trim if x is None else x
         ub = self.u_trim if u0 is None else u0
         if not (type(v) is np.ndarray and v.dtype is _F64 and v.shape == self.sv
-                and type(xb) is np.ndarray and xb.dtype is _F64 and xb.shape == self.sx
-                and type(ub) is np.ndarray and ub.dtype is _F64 and ub.shape == su):
+                and v.flags.c_contiguous and type(xb) is np.ndarray and xb.dtype is _F64
+                and xb.shape == self.sx and xb.flags.c_contiguous and type(ub) is np.ndarray
+                and ub.dtype is _F64 and ub.shape == su and ub.flags.c_contiguous):
             return None
         flags = 0
         hb, yb, pb = self.ones, v, ub
         if health is not None:
             if not (type(health) is np.ndarray and health.dtype is _F64
-                    and health.shape == su):
+                    and health.shape == su and health.flags.c_contiguous):
                 return None
             hb, flags = health, 1
         if ydot0 is not None:
             if not (type(ydot0) is np.ndarray and ydot0.dtype is _F64
-                    and ydot0.shape == self.sv):
+                    and ydot0.shape == self.sv and ydot0.flags.c_contiguous):
                 return None
             yb, flags = ydot0, flags | 2
         if u_prev is not None:
             if not (type(u_prev) is np.ndarray and u_prev.dtype is _F64
-                    and u_prev.shape == su):
+                    and u_prev.shape == su and u_prev.flags.c_contiguous):
                 return None
             pb, flags = u_prev, flags | 4
         if dt is None:
@@ -419,7 +502,7 @@ class FusedCall:
             ws = self.ws
         out = np.empty(self.size)
         sat = np.empty(self.n_u, dtype=np.bool_)
-        code, it, st, final, detail, seconds, worst, n_fixed = self.kernel(
+        code, it, st, final, detail, seconds, worst, n_fixed = self.entry(
             v, xb, ub, hb, yb, pb, flags, step, self.cb, self.v_tol, ws, ic, self.params,
             self.nonlinear, out, sat)
         if code:
@@ -427,7 +510,7 @@ class FusedCall:
         if self.stateful:
             alloc._keep_warm_state(ws)
         res = _new(PackedResult)  # the message is worded when read (PackedResult)
-        res.__dict__.update(saturated=sat, iterations=it, status=STATUSES[final],
-                            solve_time=seconds, _buf=out, _layout=self.layout,
-                            _words=(alloc, st, it, detail, final, worst, n_fixed))
+        res.__dict__ = {"saturated": sat, "iterations": it, "status": STATUSES[final],
+                        "solve_time": seconds, "_buf": out, "_layout": self.layout,
+                        "_words": (alloc, st, it, detail, final, worst, n_fixed)}
         return res

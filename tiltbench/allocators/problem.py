@@ -34,7 +34,8 @@ def as_floats(name: str, value: Any) -> np.ndarray:
         ValueError: naming ``name`` when the value is not real numbers.
     """
     if isinstance(value, np.ndarray) and value.dtype.kind in "fiu":
-        return value.astype(float, copy=False) if value.dtype != np.float64 else value
+        # C order: the compiled kernels hand these buffers to C by their address
+        return value.astype(np.float64, order="C", copy=False)
     if isinstance(value, (str, bytes)):
         raise ValueError(f"{name}: expected numbers, got the string {value!r}")
     try:
@@ -47,7 +48,7 @@ def as_floats(name: str, value: Any) -> np.ndarray:
         kind = {"c": "complex numbers", "U": "strings", "S": "strings"}.get(arr.dtype.kind,
                                                                          "objects")
         raise ValueError(f"{name}: expected real numbers, got {kind}")
-    return arr.astype(float)
+    return arr.astype(np.float64, order="C", copy=False)
 
 
 def as_number(name: str, value: Any, *, integer: bool = False, low: float | None = None,
