@@ -350,8 +350,10 @@ def one_kernel(model: FastModel, solve: Any) -> Any:
     out, sat) -> (code, iterations, solver_status, status, detail, seconds, worst,
     n_fixed)``: ``cb``
     ``(5, n_u)`` holds the allocator's lower, upper, rate limits, saturation tolerance and
-    held mask (1.0 where held); ``ic`` ``int64 (5,)`` is the clock's scratch and, in
-    ``ic[4]``, whether ``ws`` (the warm start, updated in place) starts afresh; ``out``
+    held mask (1.0 where held); ``ic`` ``int64 (6,)`` is the clock's scratch, in ``ic[4]``
+    whether ``ws`` (the warm start, updated in place) starts afresh and in ``ic[5]`` the
+    state's length ``n_x``. ``code`` −1: an input is not a contiguous vector of its length
+    (the caller takes the Python path); ``out``
     ``(4 n_u + 3 n_v,)`` receives ``[u, u_request, achieved, demand, residual, lower,
     upper]`` and ``sat`` ``(n_u,)`` the saturation flags. ``seconds`` is the solve's own
     time (the clock read around ``solve`` alone), ``status`` what
@@ -370,7 +372,14 @@ def one_kernel(model: FastModel, solve: Any) -> Any:
         @numba.njit
         def one(v, x, u0, health, ydot0, u_prev, flags, dt, cb, v_tol, ws, ic, params,
                 nonlinear, out, sat):  # pragma: no cover
-            n_v, n_u = v.shape[0], u0.shape[0]
+            n_v, n_u = v_tol.shape[0], cb.shape[1]
+            # lengths and C order: the model's C code reads the buffers by address
+            if (v.shape[0] != n_v or ydot0.shape[0] != n_v or x.shape[0] != ic[5]
+                    or u0.shape[0] != n_u or health.shape[0] != n_u or u_prev.shape[0] != n_u
+                    or v.strides[0] != 8 or ydot0.strides[0] != 8 or x.strides[0] != 8
+                    or u0.strides[0] != 8 or health.strides[0] != 8
+                    or u_prev.strides[0] != 8):
+                return -1, 0, 0, 0, 0, 0.0, 0.0, 0
             tol = cb[3]
             # the result buffer's fields, written in place (PackedResult's layout)
             us, u_req = out[:n_u], out[n_u:2 * n_u]
@@ -422,11 +431,12 @@ class FusedCall:
     path's ``ValueError`` naming the argument. The result's arrays are views of one buffer,
     sliced when first read (:class:`~tiltbench.allocators.result.PackedResult`).
 
-    The kernel is compiled once, at construction, for exactly these argument types, and
-    called through that compiled version's entry point: the checks above are the ones
-    numba's dispatcher would otherwise make on every call by typing each argument
-    (measured on PVTOL ``wls``, 3.96 → 3.30 µs per kernel call; ``benchmarks/bench_overhead.py``
-    gives the whole call).
+    The kernel is compiled once, at construction, for these argument types (the vectors as
+    any-layout 1-D float64 arrays) and called through that compiled version's entry point,
+    which skips the typing of every argument by numba's dispatcher (measured on PVTOL
+    ``wls``, 3.96 → 3.30 µs per kernel call). So that this is safe, Python checks what
+    unboxing cannot (an ndarray, float64, one dimension) and the kernel checks the lengths
+    and the C order (code −1: the Python path).
     """
 
     __slots__ = ("alloc", "kernel", "params", "ic", "ws", "ones", "stateful", "n_x",
@@ -436,7 +446,8 @@ class FusedCall:
     def __init__(self, alloc: Any, kernel: Any, params: tuple[Any, ...]) -> None:
         veh = alloc.vehicle
         self.alloc, self.kernel, self.params = alloc, kernel, params
-        self.ic = np.zeros(5, dtype=np.int64)
+        self.ic = np.zeros(6, dtype=np.int64)
+        self.ic[5] = veh.n_x
         self.ws = np.zeros(veh.n_u, dtype=np.int64)  # a stateless allocator's scratch
         self.ones = np.ones(veh.n_u)
         self.stateful = bool(alloc.WARM_START)
@@ -451,37 +462,33 @@ class FusedCall:
         self.size = 4 * veh.n_u + 3 * veh.n_v
         self.dt = math.nan  # the last control step that passed _control_step (none yet)
         self.layout = _layout(veh.n_u, veh.n_v)
-        vec = types.Array(types.float64, 1, "C")
+        vec, out = types.Array(types.float64, 1, "A"), types.Array(types.float64, 1, "C")
         self.entry = kernel.compile((
             vec, vec, vec, vec, vec, vec, types.int64, types.float64, numba.typeof(self.cb),
             numba.typeof(self.v_tol), numba.typeof(self.ws), numba.typeof(self.ic),
-            numba.typeof(params), types.boolean, vec, types.Array(types.boolean, 1, "C")))
+            numba.typeof(params), types.boolean, out, types.Array(types.boolean, 1, "C")))
 
     def __call__(self, v: Any, u0: Any, x: Any, dt: Any, health: Any, ydot0: Any,
                  u_prev: Any) -> Any:
-        su = self.su
         xb = self.x_trim if x is None else x
         ub = self.u_trim if u0 is None else u0
-        if not (type(v) is np.ndarray and v.dtype is _F64 and v.shape == self.sv
-                and v.flags.c_contiguous and type(xb) is np.ndarray and xb.dtype is _F64
-                and xb.shape == self.sx and xb.flags.c_contiguous and type(ub) is np.ndarray
-                and ub.dtype is _F64 and ub.shape == su and ub.flags.c_contiguous):
+        # what unboxing cannot check (the kernel checks lengths and C order)
+        if not (type(v) is np.ndarray and v.dtype is _F64 and v.ndim == 1
+                and type(xb) is np.ndarray and xb.dtype is _F64 and xb.ndim == 1
+                and type(ub) is np.ndarray and ub.dtype is _F64 and ub.ndim == 1):
             return None
         flags = 0
         hb, yb, pb = self.ones, v, ub
         if health is not None:
-            if not (type(health) is np.ndarray and health.dtype is _F64
-                    and health.shape == su and health.flags.c_contiguous):
+            if not (type(health) is np.ndarray and health.dtype is _F64 and health.ndim == 1):
                 return None
             hb, flags = health, 1
         if ydot0 is not None:
-            if not (type(ydot0) is np.ndarray and ydot0.dtype is _F64
-                    and ydot0.shape == self.sv and ydot0.flags.c_contiguous):
+            if not (type(ydot0) is np.ndarray and ydot0.dtype is _F64 and ydot0.ndim == 1):
                 return None
             yb, flags = ydot0, flags | 2
         if u_prev is not None:
-            if not (type(u_prev) is np.ndarray and u_prev.dtype is _F64
-                    and u_prev.shape == su and u_prev.flags.c_contiguous):
+            if not (type(u_prev) is np.ndarray and u_prev.dtype is _F64 and u_prev.ndim == 1):
                 return None
             pb, flags = u_prev, flags | 4
         if dt is None:
@@ -491,10 +498,11 @@ class FusedCall:
         else:
             step = self.dt = _control_step(dt)
         alloc, ic = self.alloc, self.ic
+        fresh = False
         if self.stateful:
             ws = alloc._warm_state()
             if ws is None:
-                ws = np.zeros(self.n_u, dtype=np.int64)
+                ws, fresh = np.zeros(self.n_u, dtype=np.int64), True
                 ic[4] = 1
             else:
                 ic[4] = 0
@@ -506,11 +514,18 @@ class FusedCall:
             v, xb, ub, hb, yb, pb, flags, step, self.cb, self.v_tol, ws, ic, self.params,
             self.nonlinear, out, sat)
         if code:
+            if code < 0:
+                return None
             refused(alloc, code, v, u0, x, dt, health, ydot0, u_prev)
-        if self.stateful:
+        if fresh:  # a kept warm start is updated in place
             alloc._keep_warm_state(ws)
         res = _new(PackedResult)  # the message is worded when read (PackedResult)
-        res.__dict__ = {"saturated": sat, "iterations": it, "status": STATUSES[final],
-                        "solve_time": seconds, "_buf": out, "_layout": self.layout,
-                        "_words": (alloc, st, it, detail, final, worst, n_fixed)}
+        d = res.__dict__  # item by item: the frozen dataclass's __setattr__ is not passed
+        d["saturated"] = sat
+        d["iterations"] = it
+        d["status"] = STATUSES[final]
+        d["solve_time"] = seconds
+        d["_buf"] = out
+        d["_layout"] = self.layout
+        d["_words"] = (alloc, st, it, detail, final, worst, n_fixed)
         return res
