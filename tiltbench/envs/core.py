@@ -29,7 +29,7 @@ from tiltbench.control.plant import Plant, draw_plant, nominal_plant
 from tiltbench.control.registry import make_outer_loop
 from tiltbench.envs import rewards
 from tiltbench.envs.period import (
-    fly_period,
+    PeriodCall,
     lookup_references,
     observe_rows,
     period_constants,
@@ -324,6 +324,7 @@ class VehicleEnvCore:
         self._zero_term = np.zeros(batch)
         self._zero_term.flags.writeable = False
         self._no_obs = np.empty((1, 1), np.float32)
+        self._fly = PeriodCall()
         self._all_active = np.ones(batch, bool)  # every instance steps (read-only)
         self._all_active.flags.writeable = False
         self._all_rows = np.arange(batch)
@@ -339,9 +340,10 @@ class VehicleEnvCore:
         self._period: Any = None  # envs.period.PeriodConstants, built on first use
 
     def __getstate__(self) -> dict[str, Any]:
-        """Pickle without the period's constants (a numba structref): rebuilt on first use."""
+        """Pickle without the period's constants and its call's entry point (rebuilt on use)."""
         state = self.__dict__.copy()
         state["_period"] = None
+        state["_fly"] = PeriodCall()  # its entry point is found again on the first period
         return state
 
     # -- the flight's state, for readers of the core -----------------------------------------
@@ -589,8 +591,8 @@ class VehicleEnvCore:
             shape = flight.u.shape
             x, kept, new = flight.x.copy(), np.empty(shape), np.empty(shape)
             rate, accel = np.empty(shape), np.empty(shape)
-            fly_period(k, a, to_command, observed, cmd, x, kept, new, rate, accel, ref, sig,
-                       weighted, reward, terminated, truncated, obs)
+            self._fly(k, a, to_command, observed, cmd, x, kept, new, rate, accel, ref, sig,
+                      weighted, reward, terminated, truncated, obs)
             flight.plain_commit((x, kept, new, rate, accel))
             self._fresh_obs = obs if observed else None
         else:

@@ -218,3 +218,39 @@ def post_period(k, x, cmd, ref, signals, weighted, reward, terminated, truncated
     post_step(x, cmd, k.ref_t, k.ref_v, k.linear, k.steps, k.dt, k.max_steps, k.mask,
               k.state_idx, k.rate_idx, k.err_scale, k.u_trim, k.half, k.env_idx, k.env_lim,
               k.rate_limit, k.neg_w, ref, signals, weighted, reward, terminated, truncated)
+
+
+_F64 = np.dtype(np.float64)
+
+
+class PeriodCall:
+    """:func:`fly_period` through the entry point of its compiled version (no dispatch).
+
+    Numba's dispatcher types every argument on every call before it picks the compiled
+    version; a structref's type is read through Python, so typing the 17 arguments of a
+    period costs about as much as the kernel's work for one instance. The env core passes
+    arrays it makes itself, whose types do not change, so after the first call through the
+    dispatcher this calls that version's entry point while the constants' type is the same
+    object and the action a C-contiguous 2-D float64 array (the only argument a caller of
+    :meth:`~tiltbench.envs.core.VehicleEnvCore.step` hands in); anything else goes through
+    the dispatcher again.
+    """
+
+    __slots__ = ("key", "entry")
+
+    def __init__(self) -> None:
+        self.key: object = None
+        self.entry: object = None
+
+    def __call__(self, k, action, *rest) -> None:
+        if (self.key is k._numba_type_ and type(action) is np.ndarray
+                and action.dtype is _F64 and action.ndim == 2 and action.flags.c_contiguous):
+            self.entry(k, action, *rest)
+            return
+        fly_period(k, action, *rest)
+        if type(action) is np.ndarray and action.dtype is _F64 and action.ndim == 2 \
+                and action.flags.c_contiguous:
+            sig = tuple(numba.typeof(a) for a in (k, action, *rest))
+            cres = fly_period.overloads.get(sig)
+            if cres is not None:
+                self.key, self.entry = k._numba_type_, cres.entry_point
