@@ -32,7 +32,7 @@ BLOCK = 50
 """Draws each allocator solves in a row before the next takes its turn (speed section)."""
 
 
-def _median_us(fn, n: int, block: int = 50) -> float:
+def _median_us(fn, n: int, block: int = BLOCK) -> float:
     """Median over blocks of ``block`` calls of the time per call [µs] (timer cost amortised)."""
     ts = []
     for start in range(0, n, block):

@@ -439,20 +439,18 @@ class FusedCall:
     and the C order (code −1: the Python path).
     """
 
-    __slots__ = ("alloc", "kernel", "params", "ic", "ws", "ones", "stateful", "n_x",
-                 "n_u", "n_v", "sx", "su", "sv", "x_trim", "u_trim", "cb", "v_tol",
-                 "nonlinear", "size", "dt", "layout", "entry")
+    __slots__ = ("alloc", "params", "ic", "ws", "ones", "stateful", "n_u", "x_trim",
+                 "u_trim", "cb", "v_tol", "nonlinear", "size", "dt", "layout", "entry")
 
     def __init__(self, alloc: Any, kernel: Any, params: tuple[Any, ...]) -> None:
         veh = alloc.vehicle
-        self.alloc, self.kernel, self.params = alloc, kernel, params
+        self.alloc, self.params = alloc, params
         self.ic = np.zeros(6, dtype=np.int64)
         self.ic[5] = veh.n_x
         self.ws = np.zeros(veh.n_u, dtype=np.int64)  # a stateless allocator's scratch
         self.ones = np.ones(veh.n_u)
         self.stateful = bool(alloc.WARM_START)
-        self.n_x, self.n_u, self.n_v = veh.n_x, veh.n_u, veh.n_v
-        self.sx, self.su, self.sv = (veh.n_x,), (veh.n_u,), (veh.n_v,)
+        self.n_u = veh.n_u
         self.x_trim, self.u_trim = (np.ascontiguousarray(a, dtype=np.float64)
                                     for a in alloc._trim)
         self.cb = np.array([alloc.lower, alloc.upper, alloc._rate, alloc._tol,

@@ -229,11 +229,12 @@ class PeriodCall:
     Numba's dispatcher types every argument on every call before it picks the compiled
     version; a structref's type is read through Python, so typing the 17 arguments of a
     period costs about as much as the kernel's work for one instance. The env core passes
-    arrays it makes itself, whose types do not change, so after the first call through the
-    dispatcher this calls that version's entry point while the constants' type is the same
-    object and the action a C-contiguous 2-D float64 array (the only argument a caller of
-    :meth:`~tiltbench.envs.core.VehicleEnvCore.step` hands in); anything else goes through
-    the dispatcher again.
+    arrays it makes itself, whose types do not change, so this takes the entry point of the
+    version for these argument types (``Dispatcher.compile``, as
+    :class:`~tiltbench.allocators.fastcall.FusedCall` does) and calls it while the
+    constants' type is the same object and the action a C-contiguous 2-D float64 array (the
+    only argument a caller of :meth:`~tiltbench.envs.core.VehicleEnvCore.step` hands in); any
+    other action goes through the dispatcher.
     """
 
     __slots__ = ("key", "entry")
@@ -243,14 +244,11 @@ class PeriodCall:
         self.entry: object = None
 
     def __call__(self, k, action, *rest) -> None:
-        if (self.key is k._numba_type_ and type(action) is np.ndarray
-                and action.dtype is _F64 and action.ndim == 2 and action.flags.c_contiguous):
-            self.entry(k, action, *rest)
+        if not (type(action) is np.ndarray and action.dtype is _F64 and action.ndim == 2
+                and action.flags.c_contiguous):
+            fly_period(k, action, *rest)
             return
-        fly_period(k, action, *rest)
-        if type(action) is np.ndarray and action.dtype is _F64 and action.ndim == 2 \
-                and action.flags.c_contiguous:
-            sig = tuple(numba.typeof(a) for a in (k, action, *rest))
-            cres = fly_period.overloads.get(sig)
-            if cres is not None:
-                self.key, self.entry = k._numba_type_, cres.entry_point
+        if self.key is not k._numba_type_:  # compiled (or loaded) once per constants' type
+            self.entry = fly_period.compile(tuple(numba.typeof(a) for a in (k, action, *rest)))
+            self.key = k._numba_type_
+        self.entry(k, action, *rest)
