@@ -43,7 +43,7 @@ _KERNELS: dict[Any, Any] = {}
 def damped_step(a: np.ndarray, c: np.ndarray, wd: np.ndarray, lo_d: np.ndarray,
                 hi_d: np.ndarray, step: np.ndarray, state: np.ndarray, aw: np.ndarray,
                 m: np.ndarray, low: np.ndarray, y: np.ndarray,
-                rhs: np.ndarray) -> bool:  # pragma: no cover
+                rhs: np.ndarray, warm: bool = False) -> bool:  # pragma: no cover
     """``min_δ ||a δ − c||² + ||diag(wd) δ||²`` with ``lo_d ≤ δ ≤ hi_d`` (primal–dual active set).
 
     With the actuators not at a bound free, the minimiser is ``δ = D⁻² aᵀ (a D⁻² aᵀ + I)⁻¹ r``
@@ -62,19 +62,29 @@ def damped_step(a: np.ndarray, c: np.ndarray, wd: np.ndarray, lo_d: np.ndarray,
         hi_d: Upper step bound, ``(n_u,)`` (``lo_d = hi_d``: a held actuator).
         step: Output ``δ``, ``(n_u,)``.
         state: Output ``(n_u,)`` int: 0 free, −1 at the lower bound, +1 at the upper, 2 held.
+            With ``warm`` also the input: the rounds start from its ±1 (at this call's
+            bounds) instead of all free.
         aw: Work ``(n_v, n_u)``.
         m: Work ``(n_v, n_v)``.
         low: Work ``(n_v, n_v)``.
         y: Work ``(n_v,)``.
         rhs: Work ``(n_v,)``.
+        warm: Start from ``state``'s fixed set (the previous projection step's, which the
+            next step mostly keeps: fewer rounds, the same KKT point).
 
     Returns:
         True at a KKT point; False when the round cap stopped it (``step`` is feasible).
     """
     n_v, n_u = a.shape
     for j in range(n_u):
-        state[j] = 2 if lo_d[j] >= hi_d[j] else 0
-        step[j] = lo_d[j] if state[j] == 2 else 0.0
+        if lo_d[j] >= hi_d[j]:
+            state[j], step[j] = 2, lo_d[j]
+        elif warm and state[j] == -1:
+            step[j] = lo_d[j]
+        elif warm and state[j] == 1:
+            step[j] = hi_d[j]
+        else:
+            state[j], step[j] = 0, 0.0
         for i in range(n_v):
             aw[i, j] = a[i, j] / (wd[j] * wd[j])
     free = np.empty(n_u, dtype=np.int64)
@@ -134,16 +144,17 @@ def damped_step(a: np.ndarray, c: np.ndarray, wd: np.ndarray, lo_d: np.ndarray,
 
 @numba.njit(cache=True)
 def bounded_damped_step(a, c, wd, lo_d, hi_d, step, state, aw, m, low, y, rhs, a_s, b_s,
-                        ws):  # pragma: no cover
+                        ws, warm=False):  # pragma: no cover
     """:func:`damped_step`, with the active-set kernel where its rounds ran out.
 
+    ``warm`` is passed on to :func:`damped_step`.
     The stacked problem ``[a; D] δ ≈ [c; 0]`` then goes to
     :func:`tiltbench.allocators.activeset.active_set_lsq`, warm-started from the last state,
     so the step is always the exact bounded least-squares one. ``a_s`` ``(n_v + n_u, n_u)``
     (its lower block ``D``), ``b_s`` ``(n_v + n_u,)`` (lower block zero) and ``ws`` ``(n_u,)``
     are work arrays. Returns whether the active set was needed.
     """
-    if damped_step(a, c, wd, lo_d, hi_d, step, state, aw, m, low, y, rhs):
+    if damped_step(a, c, wd, lo_d, hi_d, step, state, aw, m, low, y, rhs, warm):
         return False
     n_v, n_u = a.shape
     for i in range(n_v):
@@ -201,29 +212,33 @@ def _make_projection(evaluate: Any) -> Any:
         free actuator at a bound (the ``sqp`` allocator's test).
         """
         n_u, n_v = u.shape[0], target.shape[0]
-        un = np.empty(n_u)
-        lo_n = np.empty(n_u)
-        hi_n = np.empty(n_u)
-        v = np.empty(n_v)
-        jt = np.empty((n_u, n_v))
-        ubuf = np.empty(n_u)
-        a = np.empty((n_v, n_u))
-        b = np.empty(n_v)
-        lo_d = np.empty(n_u)
-        hi_d = np.empty(n_u)
-        step = np.empty(n_u)
-        trial = np.empty(n_u)
-        state = np.empty(n_u, dtype=np.int64)
-        aw = np.empty((n_v, n_u))
-        m = np.zeros((n_v, n_v))
-        low = np.zeros((n_v, n_v))
-        y = np.empty(n_v)
-        rhs = np.empty(n_v)
-        a_s = np.zeros((n_v + n_u, n_u))
-        b_s = np.zeros(n_v + n_u)
-        ws = np.zeros(n_u, dtype=np.int64)
-        e = np.zeros(n_u)
-        udn = np.empty(n_u)
+        # one zeroed buffer cut into the work arrays: 23 allocations cost ~1.5 µs a call
+        buf = np.zeros(10 * n_u + 4 * n_v + 3 * n_u * n_v + 2 * n_v * n_v
+                       + (n_v + n_u) * (n_u + 1))
+        o = 0
+        un, o = buf[o:o + n_u], o + n_u
+        lo_n, o = buf[o:o + n_u], o + n_u
+        hi_n, o = buf[o:o + n_u], o + n_u
+        ubuf, o = buf[o:o + n_u], o + n_u
+        lo_d, o = buf[o:o + n_u], o + n_u
+        hi_d, o = buf[o:o + n_u], o + n_u
+        step, o = buf[o:o + n_u], o + n_u
+        trial, o = buf[o:o + n_u], o + n_u
+        e, o = buf[o:o + n_u], o + n_u
+        udn, o = buf[o:o + n_u], o + n_u
+        v, o = buf[o:o + n_v], o + n_v
+        b, o = buf[o:o + n_v], o + n_v
+        y, o = buf[o:o + n_v], o + n_v
+        rhs, o = buf[o:o + n_v], o + n_v
+        jt, o = buf[o:o + n_u * n_v].reshape((n_u, n_v)), o + n_u * n_v
+        a, o = buf[o:o + n_v * n_u].reshape((n_v, n_u)), o + n_v * n_u
+        aw, o = buf[o:o + n_v * n_u].reshape((n_v, n_u)), o + n_v * n_u
+        m, o = buf[o:o + n_v * n_v].reshape((n_v, n_v)), o + n_v * n_v
+        low, o = buf[o:o + n_v * n_v].reshape((n_v, n_v)), o + n_v * n_v
+        a_s, o = buf[o:o + (n_v + n_u) * n_u].reshape((n_v + n_u, n_u)), o + (n_v + n_u) * n_u
+        b_s = buf[o:o + n_v + n_u]
+        ibuf = np.zeros(2 * n_u, dtype=np.int64)
+        state, ws = ibuf[:n_u], ibuf[n_u:]
         for j in range(n_u):
             a_s[n_v + j, j] = wd[j]
             udn[j] = ud[j] / g[j]
@@ -249,7 +264,7 @@ def _make_projection(evaluate: Any) -> Any:
                     for j in range(n_u):
                         b[i] -= a[i, j] * e[j]
                 bounded_damped_step(a, b, wd, lo_d, hi_d, step, state, aw, m, low, y, rhs,
-                                    a_s, b_s, ws)
+                                    a_s, b_s, ws, it > 0)
                 for j in range(n_u):
                     step[j] += e[j]
                 alpha = 1.0
