@@ -10,6 +10,11 @@ the same episode length), at the same budget, once per seed. The script writes
 (final tracking and cross-coupling MSE, mean ± spread over seeds, wall time) and
 ``curves.png`` (evaluation tracking MSE, mean and min–max over seeds, against env steps and
 against wall time).
+
+Seeds or arms run apart (in parallel processes, on other machines, or an arm added later)
+combine into one report: ``--merge A/summary.json B/summary.json --out DIR`` trains nothing;
+each arm's runs are joined over the files (sorted by seed; a seed given twice for an arm is
+an error), and ``--env``/``--timesteps`` name the report.
 """
 
 from __future__ import annotations
@@ -43,8 +48,15 @@ def main() -> None:
     ap.add_argument("--arms", nargs="+", default=["actuator", "pseudo:svd", "pseudo:wls"])
     ap.add_argument("--out", default="action-spaces")
     ap.add_argument("--config", help="YAML overrides applied to every arm")
+    ap.add_argument("--merge", nargs="+", metavar="SUMMARY_JSON",
+                    help="combine these summary.json files into one report; trains nothing")
     args = ap.parse_args()
     out = Path(args.out)
+    if args.merge:
+        summary = merge_summaries([json.loads(Path(f).read_text()) for f in args.merge])
+        seeds = sorted({r["seed"] for s in summary.values() for r in s["runs"]})
+        _write(summary, out, args.env, args.timesteps, seeds)
+        return
     summary: dict[str, dict] = {}
     for arm in args.arms:
         mode, alloc = _arm(arm)
@@ -67,9 +79,44 @@ def main() -> None:
                   f"{wall:.0f} s", flush=True)
         summary[arm] = {"runs": runs, "classical": {
             k: doc["classical"][k] for k in ("tracking_mse", "cross_coupling_mse")}}
+    _write(summary, out, args.env, args.timesteps, args.seeds)
+
+
+def merge_summaries(parts: list[dict]) -> dict[str, dict]:
+    """Join the arms of several ``summary.json`` documents.
+
+    Args:
+        parts: Parsed ``summary.json`` documents (``{arm: {"runs": [...], "classical": {...}}}``).
+
+    Returns:
+        One document: each arm's runs from every part, sorted by seed, the arm's
+        ``classical`` entry from the first part that has the arm.
+
+    Raises:
+        ValueError: ``parts`` is empty, or an arm has the same seed in two parts.
+    """
+    if not parts:
+        raise ValueError("parts: expected at least one summary")
+    merged: dict[str, dict] = {}
+    for part in parts:
+        for arm, s in part.items():
+            m = merged.setdefault(arm, {"runs": [], "classical": s["classical"]})
+            have = {r["seed"] for r in m["runs"]}
+            for r in s["runs"]:
+                if r["seed"] in have:
+                    raise ValueError(f"parts: arm {arm!r} has seed {r['seed']} twice")
+                m["runs"].append(r)
+    for m in merged.values():
+        m["runs"].sort(key=lambda r: r["seed"])
+    return merged
+
+
+def _write(summary: dict[str, dict], out: Path, env: str, timesteps: int,
+           seeds: list[int]) -> None:
+    """``summary.json``, ``summary.md`` and ``curves.png`` in ``out``."""
     out.mkdir(parents=True, exist_ok=True)
     (out / "summary.json").write_text(json.dumps(summary, indent=1))
-    lines = [f"# {args.env}, PPO, {args.timesteps} steps, seeds {args.seeds}", "",
+    lines = [f"# {env}, PPO, {timesteps} steps, seeds {seeds}", "",
              "| arm | tracking MSE, mean (min–max) | cross-coupling MSE, mean (min–max) | "
              "train time [s] |", "|---|---|---|---:|"]
     for arm, s in summary.items():
@@ -97,7 +144,7 @@ def main() -> None:
     axes[0].set_ylabel("evaluation tracking MSE")
     axes[0].set_yscale("log")
     axes[0].legend(fontsize=8)
-    fig.suptitle(f"{args.env}: action spaces, PPO, mean and min–max over {len(args.seeds)} "
+    fig.suptitle(f"{env}: action spaces, PPO, mean and min–max over {len(seeds)} "
                  "seeds", fontsize=9)
     fig.tight_layout()
     fig.savefig(out / "curves.png", dpi=90)
