@@ -125,9 +125,16 @@ def _write(summary: dict[str, dict], out: Path, env: str, timesteps: int,
         w = np.mean([r["train_s"] for r in s["runs"]])
         lines.append(f"| {arm} | {t.mean():.2f} ({t.min():.2f}–{t.max():.2f}) | "
                      f"{c.mean():.3f} ({c.min():.3f}–{c.max():.3f}) | {w:.0f} |")
-    first = next(iter(summary.values()))["classical"]
-    lines += ["", f"Classical loop on the same episodes: tracking {first['tracking_mse']:.2f}, "
-              f"cross-coupling {first['cross_coupling_mse']:.3f} (MSE in deg² / m²)."]
+    classical = {arm: (s["classical"]["tracking_mse"], s["classical"]["cross_coupling_mse"])
+                 for arm, s in summary.items()}
+    if len(set(classical.values())) == 1:
+        t, c = next(iter(classical.values()))
+        lines += ["", f"Classical loop on the same episodes: tracking {t:.2f}, "
+                  f"cross-coupling {c:.3f} (MSE in deg² / m²)."]
+    else:  # each arm's env (its mode, its allocator) flown by the classical loop
+        lines += ["", "Classical loop on each arm's episodes (MSE in deg² / m²): " + "; ".join(
+            f"{arm} tracking {t:.2f}, cross-coupling {c:.3f}"
+            for arm, (t, c) in classical.items()) + "."]
     (out / "summary.md").write_text("\n".join(lines) + "\n")
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.6), sharey=True)
     for k, (arm, s) in enumerate(summary.items()):

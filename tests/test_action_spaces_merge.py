@@ -45,6 +45,11 @@ def test_merge_joins_arms_and_seeds_sorted(tmp_path):
     assert json.loads((tmp_path / "summary.json").read_text()) == json.loads(
         json.dumps(merged))
     assert (tmp_path / "curves.png").stat().st_size > 0
+    merged["actuator"]["classical"] = {"tracking_mse": 3.0, "cross_coupling_mse": 0.5}
+    mod._write(merged, tmp_path, "tiltbench/PVTOL-v0", 100, [0, 1, 2])
+    md = (tmp_path / "summary.md").read_text()
+    assert ("pseudo:sqp tracking 1.50, cross-coupling 0.250; actuator tracking 3.00, "
+            "cross-coupling 0.500.") in md
 
 
 def test_merge_rejects_a_seed_twice_and_nothing():

@@ -381,7 +381,8 @@ def test_agents_doc_table_is_its_runs_metrics():
      ["actuator", "pseudo:svd", "pseudo:wls", "pseudo:sqp", "pseudo:neural"]),
     ("tiltrotor", "action_spaces_tiltrotor_500k.md",
      ["actuator", "pseudo:nullspace", "pseudo:wls", "pseudo:sqp", "pseudo:neural"]),
-    ("quad-plane", "action_spaces_quadplane_400k.md", ["actuator", "pseudo:wls", "pseudo:neural"]),
+    ("quad-plane", "action_spaces_quadplane_400k.md",
+     ["actuator", "pseudo:wls", "pseudo:neural", "pseudo:sqp"]),
 ])
 def test_readme_action_space_table_is_its_summary(vehicle, summary, arms):
     """Each vehicle's action-space table: rows of its summary in docs/measurements/."""
