@@ -40,29 +40,6 @@ def test_bounded_damped_step_is_the_box_least_squares_optimum(seed):
     np.testing.assert_allclose(step, ref, atol=1e-9)
 
 
-@pytest.mark.parametrize("seed", range(20))
-def test_warm_started_step_reaches_the_cold_optimum(seed):
-    """Warm from the cold answer's own fixed set, or from a random wrong one: the same KKT
-    point (the projection warm-starts each step from the step before)."""
-    rng = np.random.default_rng(100 + seed)
-    n_v, n_u = 4, 9
-    a = rng.normal(size=(n_v, n_u))
-    c = rng.normal(size=n_v) * 3.0  # far enough that bounds are active
-    wd = rng.uniform(0.05, 0.5, n_u)
-    lo, hi = -rng.uniform(0.0, 1.0, n_u), rng.uniform(0.0, 1.0, n_u)
-    lo[1] = hi[1] = 0.2  # a held actuator
-    cold, *work = _work(n_v, n_u, wd)
-    bounded_damped_step(a, c, wd, lo, hi, cold, *work)
-    fixed = work[0].copy()
-    assert np.any(np.abs(fixed) == 1)
-    for start in (fixed, rng.integers(-1, 2, n_u), np.full(n_u, 2)):
-        warm, *work = _work(n_v, n_u, wd)
-        work[0][:] = start
-        bounded_damped_step(a, c, wd, lo, hi, warm, *work, True)
-        np.testing.assert_allclose(warm, cold, atol=1e-9)
-        assert work[0][1] == 2 and np.all(np.abs(work[0][np.arange(n_u) != 1]) <= 1)
-
-
 def test_unconstrained_step_is_the_closed_form():
     rng = np.random.default_rng(4)
     a, c, wd = rng.normal(size=(2, 5)), rng.normal(size=2), rng.uniform(0.5, 1.0, 5)

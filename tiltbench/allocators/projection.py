@@ -43,7 +43,7 @@ _KERNELS: dict[Any, Any] = {}
 def damped_step(a: np.ndarray, c: np.ndarray, wd: np.ndarray, lo_d: np.ndarray,
                 hi_d: np.ndarray, step: np.ndarray, state: np.ndarray, aw: np.ndarray,
                 m: np.ndarray, low: np.ndarray, y: np.ndarray,
-                rhs: np.ndarray, warm: bool = False) -> bool:  # pragma: no cover
+                rhs: np.ndarray) -> bool:  # pragma: no cover
     """``min_δ ||a δ − c||² + ||diag(wd) δ||²`` with ``lo_d ≤ δ ≤ hi_d`` (primal–dual active set).
 
     With the actuators not at a bound free, the minimiser is ``δ = D⁻² aᵀ (a D⁻² aᵀ + I)⁻¹ r``
@@ -62,29 +62,19 @@ def damped_step(a: np.ndarray, c: np.ndarray, wd: np.ndarray, lo_d: np.ndarray,
         hi_d: Upper step bound, ``(n_u,)`` (``lo_d = hi_d``: a held actuator).
         step: Output ``δ``, ``(n_u,)``.
         state: Output ``(n_u,)`` int: 0 free, −1 at the lower bound, +1 at the upper, 2 held.
-            With ``warm`` also the input: the rounds start from its ±1 (at this call's
-            bounds) instead of all free.
         aw: Work ``(n_v, n_u)``.
         m: Work ``(n_v, n_v)``.
         low: Work ``(n_v, n_v)``.
         y: Work ``(n_v,)``.
         rhs: Work ``(n_v,)``.
-        warm: Start from ``state``'s fixed set (the previous projection step's, which the
-            next step mostly keeps: fewer rounds, the same KKT point).
 
     Returns:
         True at a KKT point; False when the round cap stopped it (``step`` is feasible).
     """
     n_v, n_u = a.shape
     for j in range(n_u):
-        if lo_d[j] >= hi_d[j]:
-            state[j], step[j] = 2, lo_d[j]
-        elif warm and state[j] == -1:
-            step[j] = lo_d[j]
-        elif warm and state[j] == 1:
-            step[j] = hi_d[j]
-        else:
-            state[j], step[j] = 0, 0.0
+        state[j] = 2 if lo_d[j] >= hi_d[j] else 0
+        step[j] = lo_d[j] if state[j] == 2 else 0.0
         for i in range(n_v):
             aw[i, j] = a[i, j] / (wd[j] * wd[j])
     free = np.empty(n_u, dtype=np.int64)
@@ -144,17 +134,16 @@ def damped_step(a: np.ndarray, c: np.ndarray, wd: np.ndarray, lo_d: np.ndarray,
 
 @numba.njit(cache=True)
 def bounded_damped_step(a, c, wd, lo_d, hi_d, step, state, aw, m, low, y, rhs, a_s, b_s,
-                        ws, warm=False):  # pragma: no cover
+                        ws):  # pragma: no cover
     """:func:`damped_step`, with the active-set kernel where its rounds ran out.
 
-    ``warm`` is passed on to :func:`damped_step`.
     The stacked problem ``[a; D] δ ≈ [c; 0]`` then goes to
     :func:`tiltbench.allocators.activeset.active_set_lsq`, warm-started from the last state,
     so the step is always the exact bounded least-squares one. ``a_s`` ``(n_v + n_u, n_u)``
     (its lower block ``D``), ``b_s`` ``(n_v + n_u,)`` (lower block zero) and ``ws`` ``(n_u,)``
     are work arrays. Returns whether the active set was needed.
     """
-    if damped_step(a, c, wd, lo_d, hi_d, step, state, aw, m, low, y, rhs, warm):
+    if damped_step(a, c, wd, lo_d, hi_d, step, state, aw, m, low, y, rhs):
         return False
     n_v, n_u = a.shape
     for i in range(n_v):
@@ -264,7 +253,7 @@ def _make_projection(evaluate: Any) -> Any:
                     for j in range(n_u):
                         b[i] -= a[i, j] * e[j]
                 bounded_damped_step(a, b, wd, lo_d, hi_d, step, state, aw, m, low, y, rhs,
-                                    a_s, b_s, ws, it > 0)
+                                    a_s, b_s, ws)
                 for j in range(n_u):
                     step[j] += e[j]
                 alpha = 1.0
