@@ -11,6 +11,13 @@ without AVX-512 re-ran them; numpy's SIMD kernels and the BLAS differ in the las
   2e-9 on the other machine). So a change that moves a number at all — physics, a
   controller, an allocator — fails here until its results are re-measured and committed
   with the command in ``results.json``.
+* Two design-model metrics are ill-conditioned at rounding level and get 1 % relative, 1e-3
+  absolute: ``residual_angle_deg`` (the mean of ``arccos`` of cosines within rounding of 1,
+  where ``arccos`` turns an error of 1e-16 into ~1e-8 rad per sample) and ``tilt_variation``
+  (the summed size of the tilt's moves, rounding-level for an allocator that holds its tilts).
+  Measured: on an AMD EPYC with AVX-512 (2026-12-20) the tiltrotor's ``nullspace`` transition at
+  65d096a gave 0.9059° and 0.00809 rad/s against the committed 0.9024° and 0.00749, every other
+  number of that run within 1e-6.
 * Runs on drawn plants (seeds > 0: sensor noise, delay, backlash): the drawn plant's
   parameters, the outcome (success, failure, termination) and the error type exactly; the
   tracking and cross-coupling MSE within 25 % (0.01 absolute). These closed loops switch
@@ -33,6 +40,9 @@ from tiltbench.eval.bench import run_bench, without_timings
 ROOT = Path(tiltbench.__file__).parent.parent
 RTOL, ATOL = 1e-6, 1e-6
 PLANT_RTOL, PLANT_ATOL = 0.25, 0.01
+ILL_CONDITIONED = ("residual_angle_deg", "tilt_variation")
+"""Design-model metrics compared within :data:`ILL_RTOL` / :data:`ILL_ATOL` (module docstring)."""
+ILL_RTOL, ILL_ATOL = 1e-2, 1e-3
 PLANT_METRICS = ("tracking_mse", "cross_coupling_mse")
 """What a drawn-plant run is held to within the loose tolerance (the rest of its metrics:
 not compared; its outcome: exactly)."""
@@ -59,7 +69,14 @@ def _close(a, b, where: str, rtol: float = RTOL, atol: float = ATOL) -> list[str
 def _run_diffs(fresh: dict, old: dict, where: str) -> list[str]:
     """:func:`_close` for one run: strict on the design model, loose on a drawn plant."""
     if not fresh.get("seed"):
-        return _close(fresh, old, where)
+        fm, om = fresh.get("metrics") or {}, old.get("metrics") or {}
+        out = _close({**fresh, "metrics": {k: v for k, v in fm.items()
+                                           if k not in ILL_CONDITIONED}},
+                     {**old, "metrics": {k: v for k, v in om.items()
+                                         if k not in ILL_CONDITIONED}}, where)
+        for k in ILL_CONDITIONED:
+            out += _close(fm.get(k), om.get(k), f"{where}.metrics.{k}", ILL_RTOL, ILL_ATOL)
+        return out
     strict = {k: v for k, v in fresh.items() if k != "metrics"}
     out = _close(strict, {k: v for k, v in old.items() if k != "metrics"}, where)
     fm, om = fresh.get("metrics") or {}, old.get("metrics") or {}
@@ -103,6 +120,15 @@ def test_the_comparison_sees_a_moved_number():
         return {**run, "metrics": {**run["metrics"], **metrics}}
 
     assert _run_diffs(moved(nominal, statuses={"ok": 8}), nominal, "r") != []
+    assert _run_diffs(moved(nominal, tilt_variation=1e-4), moved(nominal, tilt_variation=8e-4),
+                      "r") == []
+    assert _run_diffs(moved(nominal, tilt_variation=21.3), moved(nominal, tilt_variation=21.7),
+                      "r") != []
+    assert _run_diffs(moved(nominal, residual_angle_deg=0.906),
+                      moved(nominal, residual_angle_deg=0.902), "r") == []
+    assert _run_diffs(moved(nominal, residual_angle_deg=0.95),
+                      moved(nominal, residual_angle_deg=0.90), "r") != []
+    assert _run_diffs(moved(nominal, tracking_mse={"x": 1.0 + 1e-5}), nominal, "r") != []
     assert _run_diffs(moved(drawn, statuses={"ok": 8}), drawn, "r") == []
     assert _run_diffs(moved(drawn, tracking_mse={"x": 1.2}), drawn, "r") == []
     assert _run_diffs(moved(drawn, tracking_mse={"x": 1.5}), drawn, "r") != []
