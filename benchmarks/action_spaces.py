@@ -105,6 +105,7 @@ def merge_summaries(parts: list[dict]) -> dict[str, dict]:
             for r in s["runs"]:
                 if r["seed"] in have:
                     raise ValueError(f"parts: arm {arm!r} has seed {r['seed']} twice")
+                have.add(r["seed"])
                 m["runs"].append(r)
     for m in merged.values():
         m["runs"].sort(key=lambda r: r["seed"])

@@ -56,5 +56,7 @@ def test_merge_rejects_a_seed_twice_and_nothing():
     mod = _module()
     with pytest.raises(ValueError, match="parts: arm 'actuator' has seed 0 twice"):
         mod.merge_summaries([_part("actuator", _run(0, 1.0)), _part("actuator", _run(0, 2.0))])
+    with pytest.raises(ValueError, match="parts: arm 'actuator' has seed 0 twice"):
+        mod.merge_summaries([_part("actuator", _run(0, 1.0), _run(0, 2.0))])
     with pytest.raises(ValueError, match="parts"):
         mod.merge_summaries([])

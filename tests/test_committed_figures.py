@@ -67,23 +67,25 @@ def _close(a, b, where: str, rtol: float = RTOL, atol: float = ATOL) -> list[str
 
 
 def _run_diffs(fresh: dict, old: dict, where: str) -> list[str]:
-    """:func:`_close` for one run: strict on the design model, loose on a drawn plant."""
-    if not fresh.get("seed"):
-        fm, om = fresh.get("metrics") or {}, old.get("metrics") or {}
-        out = _close({**fresh, "metrics": {k: v for k, v in fm.items()
-                                           if k not in ILL_CONDITIONED}},
-                     {**old, "metrics": {k: v for k, v in om.items()
-                                         if k not in ILL_CONDITIONED}}, where)
-        for k in ILL_CONDITIONED:
-            out += _close(fm.get(k), om.get(k), f"{where}.metrics.{k}", ILL_RTOL, ILL_ATOL)
-        return out
-    strict = {k: v for k, v in fresh.items() if k != "metrics"}
-    out = _close(strict, {k: v for k, v in old.items() if k != "metrics"}, where)
+    """:func:`_close` for one run: strict on the design model, loose on a drawn plant.
+
+    Everything but the metrics is compared strictly; of the metrics, the design model's are
+    strict except :data:`ILL_CONDITIONED`, a drawn plant's outcome is strict and its
+    :data:`PLANT_METRICS` loose (the rest of them not compared).
+    """
     fm, om = fresh.get("metrics") or {}, old.get("metrics") or {}
-    for k in ("success", "failure", "terminated"):
-        out += _close(fm.get(k), om.get(k), f"{where}.metrics.{k}")
-    for k in PLANT_METRICS:
-        out += _close(fm.get(k), om.get(k), f"{where}.metrics.{k}", PLANT_RTOL, PLANT_ATOL)
+    if fresh.get("seed"):
+        strict = ("success", "failure", "terminated")
+        loose, rtol, atol = PLANT_METRICS, PLANT_RTOL, PLANT_ATOL
+    else:
+        strict = tuple(k for k in fm.keys() | om.keys() if k not in ILL_CONDITIONED)
+        loose, rtol, atol = ILL_CONDITIONED, ILL_RTOL, ILL_ATOL
+    rest = {k: v for k, v in fresh.items() if k != "metrics"}
+    out = _close(rest, {k: v for k, v in old.items() if k != "metrics"}, where)
+    out += _close({k: fm.get(k) for k in strict}, {k: om.get(k) for k in strict},
+                  f"{where}.metrics")
+    for k in loose:
+        out += _close(fm.get(k), om.get(k), f"{where}.metrics.{k}", rtol, atol)
     return out
 
 

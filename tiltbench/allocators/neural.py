@@ -84,7 +84,7 @@ def _forward_one(target, u0, x, fl, il, out):  # pragma: no cover
             hv = h[i]
             # a view indexed by the loop counter: numba then skips the negative-index
             # wraparound that ``fl[base + j]`` costs each element, and the loop is vectorised
-            # (quad-plane network 5.3 → 1.5 µs without its tanh, /tmp harness, tenth session)
+            # (the runtime call's timings before and after: docs/measurements/bench_neural.md)
             row = fl[off + i * n_b:off + (i + 1) * n_b]
             for j in range(n_b):
                 nxt[j] += hv * row[j]
