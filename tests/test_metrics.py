@@ -107,3 +107,16 @@ def test_failure_reason_says_why():
     assert reason.startswith("tracking: theta RMS") and "> 0.5" in reason
     assert metrics.failure_reason(_log(terminated=True), {"theta": 1.5}).startswith(
         "left the envelope")
+
+
+def test_vector_angle_is_accurate_near_zero_and_pi():
+    from tiltbench.eval.metrics import vector_angle
+
+    a = np.array([[1.0, 0.0, 0.0]] * 3)
+    b = np.array([[1.0, 1e-9, 0.0], [np.cos(0.3), np.sin(0.3), 0.0], [-1.0, 1e-9, 0.0]])
+    got = vector_angle(a, b)
+    assert got[0] == pytest.approx(1e-9, rel=1e-6)  # arccos of the cosine gives 0 here
+    assert got[1] == pytest.approx(0.3, rel=1e-12)
+    assert got[2] == pytest.approx(np.pi - 1e-9, rel=1e-12)
+    cos0 = float(a[0] @ b[0] / np.linalg.norm(b[0]))
+    assert np.arccos(min(cos0, 1.0)) == 0.0  # what the plain formula returned

@@ -37,6 +37,30 @@ def _fsync_dir(folder: Path) -> None:
         os.close(fd)
 
 
+def _umask_mode() -> int:
+    """The mode ``open()`` gives a new file: ``0o666`` less the process umask.
+
+    ``tempfile.mkstemp`` creates its file ``0o600`` (private); an artefact renamed from it
+    would stay private, so the temporary file is given this mode before the rename.
+    """
+    mask = os.umask(0o022)  # reading the umask means setting it; restored at once
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
+def _temporary(folder: Path, prefix: str, suffix: str) -> tuple[int, str]:
+    """A new temporary file in ``folder`` with the usual umask-derived mode (fd, name)."""
+    fd, name = tempfile.mkstemp(dir=folder, prefix=prefix, suffix=suffix)
+    try:
+        os.chmod(name, _umask_mode())
+    except BaseException:
+        os.close(fd)
+        with contextlib.suppress(OSError):
+            os.unlink(name)
+        raise
+    return fd, name
+
+
 def atomic_write(path: str | os.PathLike, data: bytes | str) -> Path:
     """Replace ``path`` with ``data`` atomically (temporary file, fsync, rename).
 
@@ -50,7 +74,7 @@ def atomic_write(path: str | os.PathLike, data: bytes | str) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     raw = data.encode() if isinstance(data, str) else data
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    fd, tmp = _temporary(path.parent, f".{path.name}.", ".tmp")
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(raw)
@@ -79,8 +103,7 @@ def atomic_write_with(path: str | os.PathLike, writer: Callable[[Path], Any]) ->
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.",
-                                    suffix=path.suffix)
+    fd, tmp_name = _temporary(path.parent, f".{path.stem}.", path.suffix)
     os.close(fd)
     tmp = Path(tmp_name)
     try:

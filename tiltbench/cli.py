@@ -29,16 +29,15 @@ def _cmd_vehicles(args: argparse.Namespace) -> int:
 def _cmd_envs(args: argparse.Namespace) -> int:
     import gymnasium as gym
 
-    rows = []
+    print("building each environment (a first use compiles its step; later ones load the "
+          "cache)", file=sys.stderr, flush=True)
     for env_id in sorted(env_ids()):
         for mode in ("pseudo", "actuator"):
             env = gym.make(env_id, action_mode=mode)
-            rows.append((env_id, f"action_mode={mode}", f"action {env.action_space}",
-                         f"observation {env.observation_space.shape}"))
+            print(f"{env_id:<24} {'action_mode=' + mode:<20} "
+                  f"{'action ' + str(env.action_space):<48} "
+                  f"observation {env.observation_space.shape}".rstrip(), flush=True)
             env.close()
-    widths = [max(len(r[k]) for r in rows) for k in range(4)]
-    for r in rows:
-        print("  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip())
     return 0
 
 
@@ -111,7 +110,7 @@ def _executor_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--address", default=None,
                    help="Ray cluster to join, host:port of its head (default RAY_ADDRESS; "
                    "neither: a private Ray instance with --jobs CPUs)")
-    p.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1),
+    p.add_argument("--jobs", type=_positive_int, default=min(2, os.cpu_count() or 1),
                    help="local worker processes, or the CPUs of a private Ray instance")
 
 
@@ -144,6 +143,25 @@ def _cmd_train(args: argparse.Namespace) -> int:
               f"{m['tracking_mse']:10.3f}  cross-coupling MSE {m['cross_coupling_mse']:10.4f}"
               f"  terminated {m['terminated']}")
     return 0
+
+
+def _int_at_least(low: int):
+    """An argparse type: an integer of at least ``low`` (others refused before any work)."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+        if value < low:
+            raise argparse.ArgumentTypeError(f"need at least {low}, got {value}")
+        return value
+
+    return parse
+
+
+_positive_int = _int_at_least(1)
+_count = _int_at_least(0)
 
 
 class _DefaultsFormatter(argparse.ArgumentDefaultsHelpFormatter):
@@ -183,7 +201,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="these allocators (registry names or variants such as wls_identity, "
                    "wls_local_10, gi) instead of the preset's")
     p.add_argument("--scenarios", nargs="+", help="these scenarios instead of the preset's")
-    p.add_argument("--seeds", type=int, default=1,
+    p.add_argument("--seeds", type=_positive_int, default=1,
                    help="seeds 0..N-1 (seed 0 the design model, others a drawn plant: "
                    "other parameters, sensor noise and delay, servo offsets, randomised "
                    "actuators)")
@@ -205,13 +223,13 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("distill", help="train the neural allocator from SQP solutions "
                        "(label, train, DAgger, export)")
     p.add_argument("--vehicle", required=True, choices=available_vehicles())
-    p.add_argument("--samples", type=int, default=20000, help="teacher-labelled samples")
-    p.add_argument("--rounds", type=int, default=1, help="DAgger rounds after the first fit")
+    p.add_argument("--samples", type=_positive_int, default=20000, help="teacher-labelled samples")
+    p.add_argument("--rounds", type=_count, default=1, help="DAgger rounds after the first fit")
     p.add_argument("--out", default="distilled", help="output folder (tiltbench/data "
                    "rebuilds the shipped model)")
     _executor_args(p)
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--epochs", type=int, default=200, help="epoch cap (early stopping)")
+    p.add_argument("--epochs", type=_positive_int, default=200, help="epoch cap (early stopping)")
     p.add_argument("--hidden", default="128,128", help="hidden layer widths")
     p.add_argument("--size", default="full", choices=["full", "tiny"],
                    help="scenario size of the DAgger flights")
@@ -239,11 +257,17 @@ def build_parser() -> argparse.ArgumentParser:
                    help="Stable-Baselines3 algorithm")
     p.add_argument("--action-mode", default="pseudo", choices=["pseudo", "actuator"],
                    help="pseudo: pseudo-controls through the allocator; actuator: raw commands")
-    p.add_argument("--allocator", help="allocator of the pseudo mode (config: svd on the PVTOL, "
-                   "wls on the quad-plane and quadrotor, nullspace on the tiltrotor)")
-    p.add_argument("--timesteps", type=int, help="environment steps (config: 200000)")
-    p.add_argument("--n-envs", type=int, help="training environments, the batch (config: 64 for "
-                   "PPO, 4 for SAC and TD3)")
+    from tiltbench.training.config import describe_default
+
+    ids = sorted(env_ids())
+    p.add_argument("--allocator", help="allocator of the pseudo mode (default, from the "
+                   "config: " + describe_default("env_kwargs", "allocator", ids, ("pseudo",))
+                   + ")")
+    p.add_argument("--timesteps", type=_positive_int, help="environment steps (default, from "
+                   "the config: " + describe_default("train", "timesteps", ids) + ")")
+    p.add_argument("--n-envs", type=_positive_int, help="training environments, the batch "
+                   "(default, from the config: " + describe_default("train", "n_envs", ids)
+                   + ")")
     p.add_argument("--vec-env", choices=["batched", "dummy", "subproc"],
                    help="batched: one process over the batched core (config: batched); "
                    "dummy/subproc: SB3's VecEnvs over single environments")

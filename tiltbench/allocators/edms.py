@@ -73,9 +73,18 @@ class EDMSAllocator(Allocator):
 
     def _setup(self) -> None:
         opt = self.options
+        if not isinstance(opt["inner"], str):
+            raise ValueError(f"inner: expected an allocator name, got {opt['inner']!r}")
         if opt["inner"] == self.name:
             raise ValueError("inner: edms cannot wrap itself")
-        self.inner = make_allocator(opt["inner"], self.vehicle, **(opt["inner_options"] or {}))
+        inner_options = opt["inner_options"] or {}
+        if not isinstance(inner_options, dict):
+            raise ValueError("inner_options: expected a mapping of the inner allocator's "
+                             f"options, got {inner_options!r}")
+        try:
+            self.inner = make_allocator(opt["inner"], self.vehicle, **inner_options)
+        except ValueError as exc:
+            raise ValueError(f"inner: {exc}") from exc
         self.schedule = get_profile(self.vehicle).allocation.schedule
         if opt["demand"] is None:
             p = self.vehicle.params

@@ -117,7 +117,12 @@ def adaptive_kernel(model: FastModel) -> Any:
                 at = np.ascontiguousarray(a.T)
                 lhs = at @ a + 1e-6 * np.eye(m)
                 rhs = -(at @ r) - 1e-6 * (y - y_ref)
-                step = np.linalg.solve(lhs, rhs)
+                if not (np.all(np.isfinite(lhs)) and np.all(np.isfinite(rhs))):
+                    break  # the model is not finite here (an extreme state): keep the last y
+                try:
+                    step = np.linalg.solve(lhs, rhs)
+                except Exception:  # singular in floating point (entries so large that the
+                    break          # 1e-6 ridge is lost): keep the last y, the result says how far
                 y = y + step
                 if np.linalg.norm(step) < 1e-10 * (1 + np.linalg.norm(y)):
                     break

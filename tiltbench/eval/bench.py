@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from tqdm import tqdm
 
 from tiltbench import __version__
 from tiltbench.allocators.neural import shipped_model_path
@@ -28,6 +29,7 @@ from tiltbench.artefacts import atomic_write_json
 from tiltbench.eval.coupling import coupling_matrix
 from tiltbench.eval.failures import failure_matrix
 from tiltbench.eval.local_minima import LOCAL_MINIMA_VEHICLE, local_minimum_study
+from tiltbench.eval.policies import policy_folder
 from tiltbench.eval.report import write_report
 from tiltbench.eval.runs import (
     SIZES,
@@ -121,8 +123,8 @@ def _with_neural(preset: Preset) -> Preset:
 
 def plan_runs(preset: str = "all", vehicles: list[str] | None = None,
               allocators: list[str] | None = None, scenarios: list[str] | None = None,
-              seeds: int = 1, size: str = "full", wind: str = "calm"
-              ) -> tuple[Preset, list[RunSpec]]:
+              seeds: int = 1, size: str = "full", wind: str = "calm",
+              progress: bool = False) -> tuple[Preset, list[RunSpec]]:
     """The runs of a preset, narrowed or overridden by the command line.
 
     Args:
@@ -134,6 +136,8 @@ def plan_runs(preset: str = "all", vehicles: list[str] | None = None,
             plant with randomised actuators).
         size: ``"full"`` or ``"tiny"``.
         wind: Wind level of every run (:data:`~tiltbench.eval.runs.WINDS`).
+        progress: A progress bar over the allocators built to check them (their first use
+            in an environment compiles their kernels, which takes minutes).
 
     Raises:
         ValueError: naming the argument for an unknown preset, vehicle, allocator or scenario.
@@ -153,25 +157,32 @@ def plan_runs(preset: str = "all", vehicles: list[str] | None = None,
         if unknown:
             raise ValueError(f"vehicles: unknown {unknown}; choose from {available_vehicles()}")
         veh_names = [v for v in vehicles if v in p.allocators or allocators]
+    if scenarios:
+        known = {s for w in available_vehicles() for s in scenario_names(w)}
+        unknown = [s for s in scenarios if s not in known]
+        if unknown:
+            raise ValueError(f"scenarios: unknown {unknown}")
+    pairs = [(v, a) for v in veh_names
+             for a in (tuple(allocators) if allocators else p.allocators.get(v, ()))]
     runs = []
-    for v in veh_names:
-        allocs = tuple(allocators) if allocators else p.allocators.get(v, ())
+    vehicles_made: dict[str, Any] = {}
+    bar = tqdm(pairs, desc="preparing allocators (a first use compiles)", unit="allocator",
+               disable=not progress or not pairs, leave=False)
+    for v, a in bar:
+        bar.set_postfix_str(f"{v} {a}")
+        if v not in vehicles_made:
+            vehicles_made[v] = make_vehicle(v)
+        vehicle = vehicles_made[v]
+        try:
+            build_allocator(a, vehicle)
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ValueError(f"allocators: {a!r} does not run on the {v}: {exc}") from exc
         scens = p.scenarios.get(v, tuple(scenario_names(v)))
         if scenarios:
-            known = {s for w in available_vehicles() for s in scenario_names(w)}
-            unknown = [s for s in scenarios if s not in known]
-            if unknown:
-                raise ValueError(f"scenarios: unknown {unknown}")
             scens = tuple(s for s in scenarios if s in scenario_names(v))
-        vehicle = make_vehicle(v)
-        for a in allocs:
-            try:
-                build_allocator(a, vehicle)
-            except (KeyError, TypeError, ValueError) as exc:
-                raise ValueError(f"allocators: {a!r} does not run on the {v}: {exc}") from exc
-            for s in scens:
-                for seed in range(seeds):
-                    runs.append(RunSpec(v, a, s, seed, size, wind))
+        for s in scens:
+            for seed in range(seeds):
+                runs.append(RunSpec(v, a, s, seed, size, wind))
     return p, runs
 
 
@@ -185,19 +196,20 @@ def plan_policy_runs(policies: list[str], preset: Preset, scenarios: list[str] |
     """
     out = []
     for folder in policies:
+        path = policy_folder(folder)  # a run folder or a shipped agent's name
         try:
-            v = policy_vehicle(folder)
+            v = policy_vehicle(path)
         except (OSError, KeyError, ValueError) as exc:
             raise ValueError(f"policy: {folder} is not a `tiltbench train` folder ({exc})") \
                 from exc
         scens = preset.scenarios.get(v, tuple(scenario_names(v)))
         if scenarios:
             scens = tuple(s for s in scenarios if s in scenario_names(v))
-        label = "policy:" + Path(folder).name
+        label = "policy:" + path.name
         env = get_profile(v).env
         # the observation the policy learnt on: with the outer loop's references (trained on
         # a scenario that has them, e.g. the tiltrotor transition) or without
-        trained = json.loads((Path(folder) / "run.json").read_text())["env_kwargs"].get(
+        trained = json.loads((path / "run.json").read_text())["env_kwargs"].get(
             "scenario", "random_steps")
         outer = isinstance(trained, str) and env.follows_outer(trained)
         channels = tuple(env.channels) + (tuple(env.outer_channels) if outer else ())
@@ -298,7 +310,11 @@ def run_bench(preset: str = "all", *, vehicles: list[str] | None = None,
         raise ValueError("jobs: need at least 1")
     if wind not in WINDS:
         raise ValueError(f"wind: expected one of {WINDS}, got {wind!r}")
-    p, runs = plan_runs(preset, vehicles, allocators, scenarios, seeds, size, wind)
+    t0 = time.perf_counter()  # wall_s covers the preparation (compiling) too
+    if policies:  # a wrong policy name fails before any allocator is built
+        plan_policy_runs(policies, PRESETS.get(preset, PRESETS["all"]), scenarios, seeds, size,
+                         wind)
+    p, runs = plan_runs(preset, vehicles, allocators, scenarios, seeds, size, wind, progress)
     policy_runs = plan_policy_runs(policies or [], p, scenarios, seeds, size, wind)
     store = None
     if out is not None:
@@ -308,7 +324,6 @@ def run_bench(preset: str = "all", *, vehicles: list[str] | None = None,
     own = executor is None
     ex = executor if executor is not None else make_executor(backend, jobs, address)
     try:
-        t0 = time.perf_counter()
         results = _run_all(runs, ex, progress, policy_runs, store)
         series = [r.pop("series") for r in results]
         doc: dict[str, Any] = {

@@ -60,6 +60,24 @@ def percent_change(reference: float, value: float) -> float:
     return 100.0 * (value - reference) / reference
 
 
+def vector_angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Angle between the rows of ``a`` and ``b`` [rad], accurate near 0 and π.
+
+    Kahan's ``2·atan2(|â − b̂|, |â + b̂|)`` of the unit vectors: ``arccos`` of the cosine
+    loses half the digits near 0 (an angle of 1e-8 rad reads as 0 or 1.5e-8 by rounding).
+
+    Args:
+        a: Vectors, shape ``(n, d)``, none zero.
+        b: Vectors, shape ``(n, d)``, none zero.
+
+    Returns:
+        Angles, shape ``(n,)``, in ``[0, π]``.
+    """
+    ua = a / np.linalg.norm(a, axis=1, keepdims=True)
+    ub = b / np.linalg.norm(b, axis=1, keepdims=True)
+    return 2.0 * np.arctan2(np.linalg.norm(ua - ub, axis=1), np.linalg.norm(ua + ub, axis=1))
+
+
 def residual_stats(log: TrajectoryLog) -> dict[str, float]:
     """Allocation residual ``v_allocated − v_demand``: RMS, max and direction error.
 
@@ -72,9 +90,8 @@ def residual_stats(log: TrajectoryLog) -> dict[str, float]:
     d = np.linalg.norm(log.v_demand, axis=1)
     a = np.linalg.norm(log.v_allocated, axis=1)
     ok = (d > 1e-12) & (a > 1e-12)
-    cosang = np.sum(log.v_demand[ok] * log.v_allocated[ok], axis=1) / (d[ok] * a[ok])
-    angle = float(np.degrees(np.mean(np.arccos(np.clip(cosang, -1.0, 1.0))))) if ok.any() \
-        else 0.0
+    angle = float(np.degrees(np.mean(vector_angle(log.v_demand[ok], log.v_allocated[ok])))) \
+        if ok.any() else 0.0
     return {"residual_rms": float(np.sqrt(np.mean(norm**2))), "residual_max": float(norm.max()),
             "residual_angle_deg": angle}
 

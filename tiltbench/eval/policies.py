@@ -183,15 +183,46 @@ def algo_class(algo: str) -> Any:
     return {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[algo]
 
 
-def load_agent(folder: str | os.PathLike) -> tuple[Any, Any, dict[str, Any]]:
-    """``(model, vecnormalize statistics, run info)`` of a folder ``tiltbench train`` wrote.
+SHIPPED = Path(__file__).resolve().parent.parent / "data" / "policies"
+"""Folder of the shipped agents (``<vehicle>-<mode>-<algo>``), inside the installed package."""
+
+
+def shipped_policies() -> list[str]:
+    """Names of the shipped agents, usable wherever a policy folder is asked for."""
+    return sorted(p.name for p in SHIPPED.iterdir() if (p / "model.zip").exists()) \
+        if SHIPPED.exists() else []
+
+
+def policy_folder(folder: str | os.PathLike) -> Path:
+    """The run folder of a policy given as a folder or as a shipped agent's name.
+
+    A path that exists wins over a shipped name (a user's ``runs/pvtol-actuator-ppo``).
 
     Raises:
-        ValueError: for a folder without ``model.zip``.
+        ValueError: naming ``policy`` when it is neither a folder with ``model.zip`` and
+            ``run.json`` nor a shipped name.
     """
-    folder = Path(folder)
-    if not (folder / "model.zip").exists():
-        raise ValueError(f"policy: {folder} has no model.zip")
+    path = Path(folder)
+    if not path.exists() and str(folder) in shipped_policies():
+        path = SHIPPED / str(folder)
+    if not (path / "model.zip").exists() or not (path / "run.json").exists():
+        raise ValueError(
+            f"policy: {str(folder)!r} is neither a `tiltbench train` folder (model.zip and "
+            f"run.json) nor a shipped agent ({', '.join(shipped_policies()) or 'none shipped'})")
+    return path
+
+
+def load_agent(folder: str | os.PathLike) -> tuple[Any, Any, dict[str, Any]]:
+    """``(model, vecnormalize statistics, run info)`` of a trained policy.
+
+    Args:
+        folder: A folder ``tiltbench train`` wrote, or a shipped agent's name
+            (:func:`shipped_policies`).
+
+    Raises:
+        ValueError: for anything else (:func:`policy_folder`).
+    """
+    folder = policy_folder(folder)
     run = json.loads((folder / "run.json").read_text())
     model = algo_class(run["algo"]).load(str(folder / "model.zip"), device="cpu")
     stats = None

@@ -464,7 +464,7 @@ def _steps_figures(vehicle: str, sel: list[tuple[dict, dict]]) -> list[tuple[Any
             for r, s in runs:
                 axes[k].plot(s["t"], f * s["measured"][:, k], label=r["allocator"])
             axes[k].set_ylabel(f"{ch} [{unit}]")
-        axes[0].legend(fontsize=7, ncol=4)
+        axes[0].legend(fontsize=8, ncol=4)
         axes[-1].set_xlabel("t [s]")
         ctrl = get_profile(vehicle).flight.controller
         axes[0].set_title(f"{vehicle} {scen}: {ctrl}")
@@ -479,22 +479,22 @@ def _tilt_figures(vehicle: str, sel: list[tuple[dict, dict]]) -> list[tuple[Any,
     veh = make_vehicle(vehicle)
     tilts = tilt_indices(veh)
     out = []
-    fig, axes = plt.subplots(len(sel), 1, figsize=(8, 1.8 * len(sel) + 0.9), sharex=True,
-                             sharey=True, squeeze=False)
+    fig, axes = plt.subplots(len(sel), 1, figsize=(8, 2.0 * len(sel) + 1.4), sharex=True,
+                             sharey=True, squeeze=False, layout="constrained")
     half = len(tilts) // 2
     colours = [f"C{k}" for k in range(half)]
     for ax, (r, s) in zip(axes[:, 0], sel, strict=True):
         for k in range(half):
-            ax.plot(s["t"], np.degrees(s["u_command"][:, tilts[k]]), lw=0.8, color=colours[k],
+            ax.plot(s["t"], np.degrees(s["u_command"][:, tilts[k]]), lw=0.9, color=colours[k],
                     label=veh.actuator_names[tilts[k]])
-            ax.plot(s["t"], np.degrees(s["u_command"][:, tilts[half + k]]), lw=0.8, ls=":",
+            ax.plot(s["t"], np.degrees(s["u_command"][:, tilts[half + k]]), lw=0.9, ls="--",
                     color=colours[k], label=veh.actuator_names[tilts[half + k]])
-        ax.set_ylabel(f"{r['allocator']}\n[deg]")
+        ax.set_ylabel(f"{r['allocator']}\ntilt [deg]", fontsize=9)
     first = ", ".join(veh.actuator_names[j] for j in tilts[:half])
     second = ", ".join(veh.actuator_names[j] for j in tilts[half:])
-    axes[0, 0].set_title(f"{vehicle} tilt commands per allocator ({first} solid, {second} "
-                         "dotted; one colour per rotor)", fontsize=8)
-    axes[0, 0].legend(fontsize=6, ncol=2 * half, loc="lower left")
+    fig.suptitle(f"{vehicle} tilt commands per allocator ({first} solid, {second} dashed; "
+                 "one colour per rotor)", fontsize=10)
+    axes[0, 0].legend(fontsize=8, ncol=half, loc="lower left")
     axes[-1, 0].set_xlabel("t [s]")
     out.append((fig, f"{vehicle}_tilts"))
     fig, axes = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
@@ -503,10 +503,11 @@ def _tilt_figures(vehicle: str, sel: list[tuple[dict, dict]]) -> list[tuple[Any,
         lin = [k for k, c in enumerate(s["channels"]) if c not in ANGLE_CHANNELS]
         ang = [k for k, c in enumerate(s["channels"]) if c in ANGLE_CHANNELS]
         axes[0].plot(s["t"], np.linalg.norm(err[:, lin], axis=1), label=r["allocator"])
-        axes[1].plot(s["t"], np.degrees(np.linalg.norm(err[:, ang], axis=1)))
+        axes[1].plot(s["t"], np.degrees(np.linalg.norm(err[:, ang], axis=1)),
+                     label=r["allocator"])
     axes[0].set_ylabel("position error [m]")
     axes[1].set_ylabel("attitude error [deg]")
-    axes[0].legend(fontsize=7, ncol=3)
+    axes[0].legend(fontsize=8, ncol=3)
     axes[-1].set_xlabel("t [s]")
     out.append((fig, f"{vehicle}_tracking"))
     return out
@@ -523,29 +524,33 @@ def _transition_figures(vehicle: str, sel: list[tuple[dict, dict]]) -> list[tupl
     sched = get_profile(vehicle).allocation.schedule
     out = []
     s0 = sel[0][1]
-    fig, axes = plt.subplots(3, 1, figsize=(8, 6), sharex=True)
+    held = set(get_profile(vehicle).allocation.hold)
+    effectors = [(j, n) for j, n in enumerate(veh.actuator_names) if n not in held]
+    # one effector panel per allocator: every series of a panel has its own colour
+    fig, axes = plt.subplots(2 + len(sel), 1, figsize=(8, 4.4 + 1.9 * len(sel)), sharex=True,
+                             layout="constrained")
     axes[0].plot(s0["t"], s0["tilt_deg"], label="rotor tilt [deg]")
     axes[0].plot(s0["t"], s0["airspeed"], label="airspeed [m/s]")
     axes[0].plot(s0["t"], -s0["measured"][:, 3], label="altitude [m]")
-    axes[0].legend(fontsize=7)
+    axes[0].set_ylabel("tilt [deg], airspeed\n[m/s], altitude [m]", fontsize=8)
+    axes[0].legend(fontsize=8)
     axes[0].set_title(f"{vehicle} transition ({sel[0][0]['scenario']}): tilt schedule, airspeed "
-                      f"and altitude with {sel[0][0]['allocator']}", fontsize=9)
-    for r, s in sel:
-        axes[1].plot(s["t"], np.degrees(s["measured"][:, 1]), label=r["allocator"])
+                      f"and altitude with {sel[0][0]['allocator']}", fontsize=10)
+    for k, (r, s) in enumerate(sel):
+        axes[1].plot(s["t"], np.degrees(s["measured"][:, 1]), color=f"C{k}",
+                     label=r["allocator"])
     axes[1].plot(s0["t"], np.degrees(s0["reference"][:, 1]), "k--", lw=1, label="reference")
     axes[1].set_ylabel("pitch [deg]")
-    axes[1].legend(fontsize=7)
-    held = set(get_profile(vehicle).allocation.hold)
-    effectors = [(j, n) for j, n in enumerate(veh.actuator_names) if n not in held]
-    for r, s in sel:
-        ls = "-" if r is sel[0][0] else ":"
-        for j, nm in effectors:
-            f = np.degrees(1.0) if veh.actuator_units[j] == "rad" else 1.0
-            axes[2].plot(s["t"], s["u"][:, j] * f, ls=ls, lw=0.9, color=f"C{j}",
-                         label=nm if r is sel[0][0] else None)
-    axes[2].set_ylabel("N / deg")
-    axes[2].legend(fontsize=7, ncol=5)
-    axes[2].set_title(f"effectors ({sel[0][0]['allocator']} solid, others dotted)", fontsize=8)
+    axes[1].legend(fontsize=8, ncol=min(5, len(sel) + 1))
+    for ax, (r, s) in zip(axes[2:], sel, strict=True):
+        for k, (j, nm) in enumerate(effectors):
+            deg = veh.actuator_units[j] == "rad"
+            ax.plot(s["t"], s["u"][:, j] * (np.degrees(1.0) if deg else 1.0), lw=0.9,
+                    color=f"C{k % 10}", ls="-" if k < 10 else "--",
+                    label=f"{nm} [{'deg' if deg else veh.actuator_units[j]}]")
+        ax.set_ylabel(f"{r['allocator']}\n[N] / [deg]", fontsize=8)
+    axes[2].legend(fontsize=8, ncol=min(5, len(effectors)), loc="upper left")
+    axes[2].set_title("effector commands, one panel per allocator", fontsize=9)
     axes[-1].set_xlabel("t [s]")
     out.append((fig, f"{vehicle}_transition"))
     fig, ax = plt.subplots(figsize=(7, 3.5))

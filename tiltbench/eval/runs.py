@@ -19,7 +19,6 @@ import time
 from collections import Counter
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
-from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -32,7 +31,7 @@ from tiltbench.control.plant import Plant, draw_plant, nominal_plant
 from tiltbench.control.registry import classical_controller, classical_outer_loop
 from tiltbench.control.wind import INTENSITY, Wind
 from tiltbench.eval import metrics
-from tiltbench.eval.policies import load_agent, rollout, sb3_policy
+from tiltbench.eval.policies import load_agent, policy_folder, rollout, sb3_policy
 from tiltbench.vehicles import available_vehicles, get_profile, make_vehicle
 from tiltbench.vehicles.base import Vehicle
 from tiltbench.vehicles.profile import env_profile
@@ -276,7 +275,7 @@ def fly_policy(spec: RunSpec, policy_dir: str) -> TrajectoryLog:
 
 def policy_vehicle(policy_dir: str) -> str:
     """The vehicle a trained policy folder flies."""
-    run = json.loads((Path(policy_dir) / "run.json").read_text())
+    run = json.loads((policy_folder(policy_dir) / "run.json").read_text())
     return env_profile(run["env_id"]).name
 
 

@@ -10,7 +10,9 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from tiltbench.eval.policies import load_agent
+from tiltbench.eval.policies import SHIPPED, load_agent, policy_folder, shipped_policies
+
+__all__ = ["SHIPPED", "LoadedPolicy", "load_policy", "shipped_policies"]
 
 
 @dataclass
@@ -51,16 +53,6 @@ class LoadedPolicy:
         return gym.make(self.env_id, **{**self.env_kwargs, **overrides})
 
 
-SHIPPED = Path(__file__).resolve().parent.parent / "data" / "policies"
-"""Folder of the shipped agents (``<vehicle>-<mode>-<algo>``)."""
-
-
-def shipped_policies() -> list[str]:
-    """Names of the shipped agents, for :func:`load_policy`."""
-    return sorted(p.name for p in SHIPPED.iterdir() if (p / "model.zip").exists()) \
-        if SHIPPED.exists() else []
-
-
 def load_policy(folder: str | os.PathLike) -> LoadedPolicy:
     """Load a folder ``tiltbench train`` wrote, or a shipped agent by name.
 
@@ -70,8 +62,7 @@ def load_policy(folder: str | os.PathLike) -> LoadedPolicy:
     Raises:
         ValueError: for a folder without a trained model.
     """
-    if not Path(folder).exists() and str(folder) in shipped_policies():
-        folder = SHIPPED / str(folder)
+    folder = policy_folder(folder)
     model, stats, run = load_agent(folder)
     return LoadedPolicy(model=model, normalisation=stats, env_id=run["env_id"],
                         env_kwargs=dict(run["env_kwargs"]), algo=run["algo"],

@@ -28,7 +28,6 @@ import json
 import os
 import time
 import warnings
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -38,13 +37,13 @@ import yaml
 
 from tiltbench.artefacts import atomic_write, atomic_write_json, atomic_write_with
 from tiltbench.eval.policies import (
-    ALGOS,
     algo_class,
     classical_policy,
     evaluate,
     random_policy,
     sb3_policy,
 )
+from tiltbench.training.config import default_config, merge_config
 from tiltbench.training.vec_env import make_vec_env
 from tiltbench.vehicles.profile import env_profile
 
@@ -65,27 +64,6 @@ def eval_scenarios(env_id: str, env_kwargs: dict[str, Any] | None = None) -> lis
     if isinstance(trained, str) and spec.follows_outer(trained):
         return [trained]
     return [*(n for n in spec.scenarios if not spec.follows_outer(n)), "random_steps"]
-
-
-def merge_config(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
-    """``base`` with ``over`` merged in, mapping by mapping (a deep copy; ``over`` wins)."""
-    out = copy.deepcopy(base)
-    for k, v in over.items():
-        out[k] = merge_config(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) \
-            else copy.deepcopy(v)
-    return out
-
-
-def default_config(env_id: str, algo: str, action_mode: str) -> dict[str, Any]:
-    """The packaged defaults for an environment, algorithm and action mode."""
-    text = resources.files("tiltbench.training").joinpath("configs/sb3.yaml").read_text()
-    doc = yaml.safe_load(text)
-    cfg = {"algo": {}, "env_kwargs": {}, "train": dict(doc["defaults"]["train"])}
-    cfg = merge_config(cfg, doc["defaults"].get(algo, {}))
-    env_part = doc["envs"].get(env_id, {}).get(action_mode, {})
-    cfg = merge_config(cfg, {k: v for k, v in env_part.items() if k not in ALGOS})
-    cfg = merge_config(cfg, env_part.get(algo, {}))
-    return cfg
 
 
 def validate_config(cfg: dict[str, Any], algo: str) -> None:
@@ -314,10 +292,11 @@ def train(env_id: str, algo: str = "ppo", action_mode: str = "pseudo", *,
         out = res_dir
     else:
         cfg = load_config(env_id, algo, action_mode, config)
-    if timesteps is not None:
-        cfg["train"]["timesteps"] = int(timesteps)
-    if n_envs is not None:
-        cfg["train"]["n_envs"] = int(n_envs)
+    for name, value in (("timesteps", timesteps), ("n_envs", n_envs)):
+        if value is not None:
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+                raise ValueError(f"{name}: need an integer of at least 1, got {value!r}")
+            cfg["train"][name] = int(value)
     if allocator is not None:
         cfg["env_kwargs"]["allocator"] = allocator
     if vec_env is not None:
@@ -361,6 +340,9 @@ def train(env_id: str, algo: str = "ppo", action_mode: str = "pseudo", *,
     stats.training = False
     scen = list(cfg["train"].get("eval_scenarios") or eval_scenarios(env_id, env_kwargs))
     final_episodes = int(cfg["train"].get("final_episodes", final_episodes))
+    if progress:
+        print(f"final evaluation: the agent, a random policy and the classical loop, "
+              f"{final_episodes} episode(s) of each of {len(scen)} scenario(s)", flush=True)
     results = {
         "agent": _eval_episodes(env_id, env_kwargs, lambda env: sb3_policy(model, stats),
                                 final_episodes, scen),
