@@ -255,8 +255,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="environment id")
     p.add_argument("--algo", default="ppo", choices=["ppo", "sac", "td3"],
                    help="Stable-Baselines3 algorithm")
-    p.add_argument("--action-mode", default="pseudo", choices=["pseudo", "actuator"],
-                   help="pseudo: pseudo-controls through the allocator; actuator: raw commands")
+    p.add_argument("--action-mode", default="pseudo", choices=["pseudo", "actuator", "residual"],
+                   help="pseudo: pseudo-controls through the allocator; actuator: raw commands; "
+                   "residual: a bounded correction of the classical loop (its zero action "
+                   "flies the classical loop)")
     from tiltbench.training.config import describe_default
 
     ids = sorted(env_ids())

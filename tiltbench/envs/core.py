@@ -36,6 +36,7 @@ from tiltbench.envs.period import (
     post_period,
 )
 from tiltbench.envs.render import close_figure, render_vehicle
+from tiltbench.envs.residual import DEFAULT_RESIDUAL_SCALE, RESIDUAL_SPACES, ResidualLoop
 from tiltbench.envs.rewards import KERNEL_SIGNALS, RewardTerm, StepSignals, resolve_weights
 from tiltbench.vehicles import get_profile, make_vehicle
 from tiltbench.vehicles.scenario import Scenario, random_steps
@@ -94,6 +95,11 @@ def _clip_unit(a, out):  # pragma: no cover
     return True
 
 
+ACTION_MODES = ("pseudo", "actuator", "residual")
+"""What an environment's action is: a pseudo-control demand, actuator commands, or a
+correction of the classical loop (:mod:`tiltbench.envs.residual`)."""
+
+
 class VehicleEnvCore:
     """Batched simulation behind both the single and the vector environment of a vehicle.
 
@@ -108,7 +114,10 @@ class VehicleEnvCore:
     Args (the options of ``gym.make``):
         vehicle: Registered vehicle name.
         batch: Number of instances.
-        action_mode: ``"pseudo"`` (the allocator inside) or ``"actuator"``.
+        action_mode: ``"pseudo"`` (the allocator inside), ``"actuator"``, or
+            ``"residual"``: the classical loop flies and the action is a bounded correction
+            of it (``residual_space``, ``residual_scale``); its zero action flies the
+            classical loop exactly.
         allocator: Pseudo mode's allocator (registry name or instance; default the profile's).
         scenario: ``"random_steps"``, a scenario name of the profile, or a
             :class:`~tiltbench.vehicles.scenario.Scenario`.
@@ -145,6 +154,13 @@ class VehicleEnvCore:
             measured state (noise, delay), the reward the true one.
         plant_seed: Seed of that draw: an int or a list of ints (``default_rng``'s entropy,
             e.g. the benchmark's ``[seed, 7]``).
+        residual_space: With ``action_mode="residual"``: ``"pseudo"`` (the correction is
+            added to the classical demand before the allocator) or ``"actuator"`` (to the
+            loop's allocated commands; the loop allocates with ``allocator``).
+        residual_scale: With ``action_mode="residual"``: the correction's authority, a
+            fraction in ``(0, 1]`` of the action range (a number or one per action entry):
+            ``Δv = s ⊙ pseudo_scale ⊙ a`` or ``Δu = s ⊙ half-travel ⊙ a``
+            (:mod:`tiltbench.envs.residual`).
         wind: The air the aircraft flies in: a :class:`~tiltbench.control.wind.Wind` or its
             dict (``{"mean": [n, e, d], "turbulence": "moderate", "seed": 0}``): a steady
             wind plus Dryden turbulence, each instance its own gusts; the allocator and the
@@ -167,9 +183,16 @@ class VehicleEnvCore:
                  actuator_about_trim: bool = False, error_scale: Any = None,
                  plant: Plant | float | None = None,
                  plant_seed: int | list[int] = 0, wind: Any = None,
+                 residual_space: str = "pseudo", residual_scale: Any = DEFAULT_RESIDUAL_SCALE,
                  **overrides: Any) -> None:
-        if action_mode not in ("pseudo", "actuator"):
-            raise ValueError(f"action_mode: expected 'pseudo' or 'actuator', got {action_mode!r}")
+        if action_mode not in ACTION_MODES:
+            raise ValueError(f"action_mode: expected one of {ACTION_MODES}, got {action_mode!r}")
+        residual = action_mode == "residual"
+        if residual:
+            if residual_space not in RESIDUAL_SPACES:
+                raise ValueError(f"residual_space: expected one of {RESIDUAL_SPACES}, got "
+                                 f"{residual_space!r}")
+            action_mode = residual_space  # the core flies the space the correction is in
         self.profile = get_profile(vehicle)
         spec = self.spec = self.profile.env
         trim_kw = {k: overrides.pop(k, d) for k, d in spec.trim_options.items()}
@@ -295,6 +318,10 @@ class VehicleEnvCore:
                                     for _ in range(batch)]
         else:
             self.allocators = []
+        self.residual = ResidualLoop(self, residual_scale, allocator if isinstance(
+            allocator, str) else None) if residual else None
+        self.mode = "residual" if residual else action_mode
+        self._prev_command = np.tile(np.asarray(self.u_trim, float), (batch, 1))
         self.rngs: list[np.random.Generator] = [np.random.default_rng() for _ in range(batch)]
         for i in range(batch):
             self.flight.reset_instance(i, self.x_trim, self.u_trim)
@@ -388,10 +415,13 @@ class VehicleEnvCore:
         if self.spread > 0:
             scales = rng.uniform(1 - self.spread, 1 + self.spread, (3, veh.n_u))
         self.flight.reset_instance(i, x, self.u_trim, scales)
+        self._prev_command[i] = self.u_trim
         if self.allocators:
             self.batch_allocator.reset(i)
         if self.outer_loops:
             self.outer_loops[i].reset()
+        if self.residual is not None:
+            self.residual.reset(i)
 
     def _store_references(self, i: int, sc: Scenario) -> None:
         n_ch = len(self.spec.channels)
@@ -437,6 +467,8 @@ class VehicleEnvCore:
         out = self._observe_now()
         for i, row in self._held_obs.items():
             out[i] = row
+        if self.residual is not None:  # then the classical action the agent corrects
+            out = np.concatenate([out, self.residual.classical(self)], axis=1)
         return out
 
     def _observe_now(self) -> np.ndarray:
@@ -499,6 +531,8 @@ class VehicleEnvCore:
         truncated, info)``; observe with :meth:`observe` afterwards.
         """
         self._held_obs.clear()
+        if self.residual is not None:
+            action = self.residual.command(self, action)
         if self.action_repeat == 1:
             # a single env observes in the same call; a batch resets instances before it does
             return self._step_period(action, active, observe=self.batch == 1)
@@ -624,13 +658,15 @@ class VehicleEnvCore:
                     continue
                 if signals is None:
                     err = (ref - flight.x[:, self._state_idx]) / self.error_scale
+                    rate = np.mean(((cmd - self._prev_command) / self.half) ** 2, axis=1)
                     signals = StepSignals(tracking=sig[:, 0], cross_coupling=sig[:, 1],
                                           effort=sig[:, 2], terminated=terminated,
                                           steps_left=self.max_steps - flight.steps,
                                           x=flight.x, command=cmd, error=err,
-                                          commanded=self._mask)
+                                          commanded=self._mask, command_rate=rate)
                 info[key] = -w * np.asarray(term.cost(signals), float)
                 reward = reward + info[key]
+        self._prev_command[:] = cmd
         info.update({"u_command": cmd, "u": flight.u.copy(), "reference": ref,
                      "time": flight.steps * self.dt, "allocator_status": status})
         return reward, terminated, truncated, info
@@ -676,7 +712,9 @@ class VehicleEnvCore:
                             zip(veh.actuator_units, veh.lower, strict=True)])
         act = np.where(stopped, np.maximum(1.0, np.abs((0.0 - self.mid) / self.half)), 1.0)
         high = np.concatenate([np.full(n_ch, 100.0), np.full(n_r, 100.0), np.full(n_ch, 100.0),
-                               act, np.full(self._n_outer_obs, 1e3)]).astype(np.float32)
+                               act, np.full(self._n_outer_obs, 1e3),
+                               np.ones(self.n_action if self.residual is not None else 0)]
+                              ).astype(np.float32)
         return spaces.Box(-high, high, dtype=np.float32)
 
     def action_space(self) -> spaces.Box:

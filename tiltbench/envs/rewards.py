@@ -35,6 +35,9 @@ class StepSignals:
         error: ``e / scale`` per channel, ``(B, n_ch)`` (the step kernel has zeroed a
             non-finite state by then: it terminates).
         commanded: The channels each scenario commands, ``(B, n_ch)`` bool.
+        command_rate: ``mean_j ((u_cmd − u_cmd,prev) / half-travel)²``, the change of the
+            actuator commands since the last period, ``(B,)`` (the previous command of a new
+            episode is the trim).
     """
 
     tracking: np.ndarray
@@ -46,6 +49,7 @@ class StepSignals:
     command: np.ndarray
     error: np.ndarray | None = None
     commanded: np.ndarray | None = None
+    command_rate: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -128,6 +132,18 @@ def cross_coupling_distance_cost(s: StepSignals) -> np.ndarray:
     return _distance(s, False)
 
 
+def action_rate_cost(s: StepSignals) -> np.ndarray:
+    """``mean_j (Δu_cmd,j / half-travel_j)²``: what the commands moved since the last period.
+
+    The action-rate cost of smooth-policy training (DESIGN §11): a policy free to saturate
+    learns bang-bang commands; this term makes every change of command cost, in either
+    action mode (in the pseudo mode through the allocator's answer).
+    """
+    if s.command_rate is None:
+        raise ValueError("signals: the action_rate term needs the command rate")
+    return np.asarray(s.command_rate, dtype=float)
+
+
 REWARD_TERMS: tuple[RewardTerm, ...] = (
     RewardTerm("tracking", 1.0, lambda s: s.tracking,
                "squared error on the commanded channels, in error scales", "tracking"),
@@ -158,6 +174,9 @@ REWARD_TERMS: tuple[RewardTerm, ...] = (
                "a bonus per period spent in the envelope (the cost −1; off by default): with "
                "termination 0 it replaces the lump paid on leaving by the bonuses lost, the "
                "healthy reward of Gymnasium's locomotion tasks"),
+    RewardTerm("action_rate", 0.0, action_rate_cost,
+               "mean squared change of the actuator commands since the last period, in "
+               "half-travels: smooth commands (off by default)"),
 )
 """The reward terms of every environment, in ``info`` order."""
 

@@ -31,9 +31,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from tiltbench.allocators import make_allocator
 from tiltbench.control.closed_loop import LogRecorder, TrajectoryLog
-from tiltbench.control.registry import classical_controller
+from tiltbench.envs.residual import ClassicalLoop
 from tiltbench.eval import metrics
 
 ALGOS = ("ppo", "sac", "td3")
@@ -51,26 +50,27 @@ def random_policy(seed: int = 0) -> Policy:
 def classical_policy(env: Any, allocator: str | None = None) -> Policy:
     """The classical baseline of an environment, as a policy.
 
+    The environment's :class:`~tiltbench.envs.residual.ClassicalLoop`: the vehicle's
+    classical controller on the measured state, its output scaled to the action space (pseudo
+    mode), or allocated through the environment's flight step and normalised (actuator mode).
+    In the residual mode the classical loop is inside the environment: the baseline is the
+    zero correction.
+
     Args:
         env: The (unwrapped) environment; its core gives the vehicle, scales and allocator.
         allocator: Allocator for the actuator mode (default the environment's default).
     """
     core = env.unwrapped.core
-    ctrl = classical_controller(core.vehicle, core.dt)
-    alloc = None
-    if core.action_mode == "actuator":
-        alloc = make_allocator(allocator or core.spec.default_allocator, core.vehicle)
+    if core.residual is not None:
+        zero = np.zeros(env.action_space.shape, dtype=np.float32)
+        return lambda obs, env_: zero.copy()
+    loop = ClassicalLoop(core, allocator)
 
     def policy(obs: np.ndarray, env_: Any) -> np.ndarray:
         c = env_.unwrapped.core
         if c.steps[0] == 0:
-            ctrl.reset()
-        v = np.asarray(ctrl(c.x[:1], c.references()[:1]))[0]
-        if c.action_mode == "pseudo":
-            offset = 0.0 if c.v_offset is None else c.v_offset
-            return np.clip((v - offset) / c.pseudo_scale, -1.0, 1.0).astype(np.float32)
-        u = c.flight.allocate(0, alloc, v).u  # the env's own flight step: dt, INDI, faults
-        return c.actuator_action(u)
+            loop.reset(0)
+        return loop.action(c, 0)
 
     return policy
 
@@ -121,7 +121,8 @@ def rollout(env: gym.Env, policy: Policy, seed: int = 0,
         decide = time.perf_counter() - t0
         obs, r, term, trunc, info = env.step(action)
         total += float(r)
-        a = np.clip(action, -1, 1)
+        # the action the core flew: the classical loop's plus the correction (residual mode)
+        a = core.residual.last[0] if core.residual is not None else np.clip(action, -1, 1)
         cmd = np.asarray(info["u_command"], float)
         vd = core.pseudo_demand(a) if core.action_mode == "pseudo" else \
             rec.model.value(x, core.actuator_command(a))
@@ -199,16 +200,16 @@ def policy_folder(folder: str | os.PathLike) -> Path:
     A path that exists wins over a shipped name (a user's ``runs/pvtol-actuator-ppo``).
 
     Raises:
-        ValueError: naming ``policy`` when it is neither a folder with ``model.zip`` and
-            ``run.json`` nor a shipped name.
+        ValueError: naming ``policy`` when it is neither a folder with ``run.json`` nor a
+            shipped name.
     """
     path = Path(folder)
     if not path.exists() and str(folder) in shipped_policies():
         path = SHIPPED / str(folder)
-    if not (path / "model.zip").exists() or not (path / "run.json").exists():
+    if not (path / "run.json").exists():
         raise ValueError(
-            f"policy: {str(folder)!r} is neither a `tiltbench train` folder (model.zip and "
-            f"run.json) nor a shipped agent ({', '.join(shipped_policies()) or 'none shipped'})")
+            f"policy: {str(folder)!r} is neither a `tiltbench train` folder (with run.json) "
+            f"nor a shipped agent ({', '.join(shipped_policies()) or 'none shipped'})")
     return path
 
 
@@ -223,6 +224,8 @@ def load_agent(folder: str | os.PathLike) -> tuple[Any, Any, dict[str, Any]]:
         ValueError: for anything else (:func:`policy_folder`).
     """
     folder = policy_folder(folder)
+    if not (folder / "model.zip").exists():
+        raise ValueError(f"policy: {folder} has no model.zip")
     run = json.loads((folder / "run.json").read_text())
     model = algo_class(run["algo"]).load(str(folder / "model.zip"), device="cpu")
     stats = None

@@ -36,6 +36,7 @@ import numpy as np
 import yaml
 
 from tiltbench.artefacts import atomic_write, atomic_write_json, atomic_write_with
+from tiltbench.envs.core import ACTION_MODES
 from tiltbench.eval.policies import (
     algo_class,
     classical_policy,
@@ -142,7 +143,7 @@ def algo_kwargs(algo_cfg: dict[str, Any]) -> dict[str, Any]:
 
 def _env_kwargs(cfg: dict[str, Any], action_mode: str, allocator: str | None) -> dict[str, Any]:
     kw = {**cfg.get("env_kwargs", {}), "action_mode": action_mode}
-    if action_mode == "pseudo" and allocator is not None:
+    if action_mode in ("pseudo", "residual") and allocator is not None:
         kw["allocator"] = allocator
     if action_mode == "actuator":
         kw.pop("allocator", None)
@@ -250,8 +251,9 @@ def train(env_id: str, algo: str = "ppo", action_mode: str = "pseudo", *,
     Args:
         env_id: ``tiltbench/PVTOL-v0``, ``tiltbench/QuadPlane-v0`` or ``tiltbench/Tiltrotor-v0``.
         algo: ``"ppo"``, ``"sac"`` or ``"td3"``.
-        action_mode: ``"pseudo"`` or ``"actuator"``.
-        allocator: Allocator of the pseudo mode (default from the config).
+        action_mode: ``"pseudo"``, ``"actuator"`` or ``"residual"`` (a correction of the
+            classical loop; ``env_kwargs`` ``residual_space`` and ``residual_scale``).
+        allocator: Allocator of the pseudo and residual modes (default from the config).
         timesteps: Total environment steps (default from the config); with ``resume``, the
             total to reach.
         n_envs: Training environments (the batch of the batched VecEnv).
@@ -273,8 +275,8 @@ def train(env_id: str, algo: str = "ppo", action_mode: str = "pseudo", *,
 
     if env_id not in gym.registry:
         raise ValueError(f"env: unknown environment {env_id!r}")
-    if action_mode not in ("pseudo", "actuator"):
-        raise ValueError(f"action_mode: expected 'pseudo' or 'actuator', got {action_mode!r}")
+    if action_mode not in ACTION_MODES:
+        raise ValueError(f"action_mode: expected one of {ACTION_MODES}, got {action_mode!r}")
     cls = algo_class(algo)
     out = Path(out)
     state = None

@@ -56,8 +56,8 @@ class Cell:
 
     Attributes:
         env_id: Environment id.
-        action_mode: ``"pseudo"`` or ``"actuator"``.
-        allocator: Allocator of the pseudo mode (None: the config's; always None in
+        action_mode: ``"pseudo"``, ``"actuator"`` or ``"residual"``.
+        allocator: Allocator of the pseudo and residual modes (None: the config's; always None in
             actuator mode).
         algo: ``"ppo"``, ``"sac"`` or ``"td3"``.
         seed: Training seed.
@@ -162,8 +162,9 @@ def plan_cells(doc: dict[str, Any]) -> list[Cell]:
             raise ValueError(f"grid.env_id: unknown environment {e!r}")
     modes = _as_list("action_mode", g.get("action_mode", "pseudo"))
     for m in modes:
-        if m not in ("pseudo", "actuator"):
-            raise ValueError(f"grid.action_mode: expected 'pseudo' or 'actuator', got {m!r}")
+        if m not in ("pseudo", "actuator", "residual"):
+            raise ValueError(f"grid.action_mode: expected 'pseudo', 'actuator' or 'residual', "
+                             f"got {m!r}")
     allocs = _as_list("allocator", g.get("allocator", None))
     algos = _as_list("algo", g.get("algo", "ppo"))
     for a in algos:
@@ -180,7 +181,7 @@ def plan_cells(doc: dict[str, Any]) -> list[Cell]:
     cells: list[Cell] = []
     for env_id, mode, alloc, algo, combo, seed in itertools.product(
             envs, modes, allocs, algos, list(itertools.product(*hp_values)), seeds):
-        alloc = alloc if mode == "pseudo" else None
+        alloc = alloc if mode in ("pseudo", "residual") else None
         params = dict(zip(hp_keys, combo, strict=True))
         cfg = dict(fixed)
         for k, v in params.items():

@@ -1,0 +1,106 @@
+"""The residual action mode: the classical loop flies, the agent adds a bounded correction."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from tiltbench.allocators import make_allocator
+from tiltbench.control.closed_loop import run_closed_loop
+from tiltbench.control.registry import classical_controller
+from tiltbench.envs import env_ids
+from tiltbench.eval.policies import classical_policy, rollout
+from tiltbench.vehicles import get_profile, make_vehicle
+
+IDS = sorted(env_ids())
+
+
+def _zero(obs, env):
+    return np.zeros(env.action_space.shape, dtype=np.float32)
+
+
+@pytest.mark.parametrize("space", ["pseudo", "actuator"])
+@pytest.mark.parametrize("env_id", IDS)
+def test_zero_correction_flies_the_classical_loop_bit_for_bit(env_id, space):
+    kw = {"max_episode_steps": 120}
+    res = gym.make(env_id, action_mode="residual", residual_space=space, **kw)
+    base = gym.make(env_id, action_mode=space, **kw)
+    log_r, ret_r = rollout(res, _zero, seed=3)
+    log_c, ret_c = rollout(base, classical_policy(base), seed=3)
+    np.testing.assert_array_equal(log_r.x, log_c.x)
+    np.testing.assert_array_equal(log_r.u_command, log_c.u_command)
+    np.testing.assert_array_equal(log_r.v_demand, log_c.v_demand)
+    assert ret_r == ret_c
+
+
+def test_zero_correction_equals_the_closed_loop_on_a_named_scenario():
+    """Through the env (float32 actions) the residual loop is the package's closed loop."""
+    veh = make_vehicle("pvtol")
+    sc = get_profile(veh).flight.scenarios["pitch_steps"]("tiny")
+    env = gym.make("tiltbench/PVTOL-v0", scenario=sc, action_mode="residual",
+                   residual_space="actuator", allocator="wls")
+    core = env.unwrapped.core
+    core.spec = type(core.spec)(**{**core.spec.__dict__, "start_jitter": (0.0, 0.0)})
+    log_env, _ = rollout(env, _zero, seed=0)
+    log_cl = run_closed_loop(veh, classical_controller(veh), make_allocator("wls", veh), sc)
+    np.testing.assert_allclose(log_env.x, log_cl.x, atol=2e-5)
+
+
+def test_observation_ends_with_the_classical_action_and_the_space_says_so():
+    env = gym.make("tiltbench/QuadPlane-v0", action_mode="residual")
+    plain = gym.make("tiltbench/QuadPlane-v0", action_mode="pseudo")
+    obs, _ = env.reset(seed=0)
+    n = env.action_space.shape[0]
+    assert env.observation_space.shape[0] == plain.observation_space.shape[0] + n
+    assert env.observation_space.contains(obs)
+    classical = env.unwrapped.core.residual.base[0]
+    np.testing.assert_array_equal(obs[-n:], classical)
+    assert np.any(classical != 0)
+
+
+def test_the_correction_is_bounded_by_the_scale():
+    scale = 0.05
+    env = gym.make("tiltbench/PVTOL-v0", action_mode="residual", residual_space="actuator",
+                   residual_scale=scale, actuator_dynamics=False)
+    core = env.unwrapped.core
+    env.reset(seed=1)
+    base = core.residual.classical(core).copy()
+    env.step(np.ones(env.action_space.shape, dtype=np.float32))
+    applied = core.residual.last[0]
+    np.testing.assert_allclose(applied, np.clip(base[0] + scale, -1, 1))
+    # in actuator units: at most scale · half-travel from the classical command
+    cmd = core.actuator_command(applied)
+    assert np.all(np.abs(cmd - core.actuator_command(base[0])) <= scale * core.half + 1e-12)
+
+
+def test_the_vector_env_equals_single_residual_envs():
+    from conftest import assert_vector_equals_singles
+
+    kw = {"action_mode": "residual", "episode_seconds": 0.15}  # episodes end: autoresets
+    vec = gym.make_vec("tiltbench/PVTOL-v0", num_envs=3, vectorization_mode="vector_entry_point",
+                       **kw)
+    singles = [gym.make("tiltbench/PVTOL-v0", **kw) for _ in range(3)]
+    vec.reset(seed=[5, 6, 7])
+    for i, env in enumerate(singles):
+        env.reset(seed=5 + i)
+    rng = np.random.default_rng(0)
+    actions = [rng.uniform(-1, 1, (3, 2)).astype(np.float32)
+               for _ in range(70)]
+    assert_vector_equals_singles(vec, singles, actions)
+
+
+@pytest.mark.parametrize(("kw", "match"), [
+    ({"residual_space": "wing"}, "residual_space"),
+    ({"residual_scale": 0.0}, "residual_scale"),
+    ({"residual_scale": 1.5}, "residual_scale"),
+    ({"residual_scale": [0.1, 0.2, 0.3]}, "residual_scale")])
+def test_bad_residual_options_are_named(kw, match):
+    with pytest.raises(ValueError, match=match):
+        gym.make("tiltbench/PVTOL-v0", action_mode="residual", **kw)
+
+
+def test_the_classical_baseline_of_a_residual_env_is_the_zero_correction():
+    env = gym.make("tiltbench/PVTOL-v0", action_mode="residual")
+    obs, _ = env.reset(seed=0)
+    np.testing.assert_array_equal(classical_policy(env)(obs, env), np.zeros(2, np.float32))

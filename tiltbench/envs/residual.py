@@ -1,0 +1,130 @@
+"""The classical loop as environment actions, and the residual action mode built on it.
+
+:class:`ClassicalLoop` is the vehicle's classical controller (the profile's: PID of seed 000,
+INDI of seed 001, the tiltrotor's attitude PID) evaluated on what the flight stack measures
+(:attr:`~tiltbench.control.flight.Flight.x_measured`), its pseudo-control demand expressed as
+the action of the environment's mode:
+
+* pseudo mode: ``(v − v_trim) / pseudo_scale``, clipped to ``[-1, 1]`` (the environment's
+  allocator then allocates it);
+* actuator mode: the demand allocated by the loop's own allocator through the environment's
+  flight step (``dt``, rate limits, INDI measurement, a known fault), as the action that
+  commands it.
+
+It is the one implementation of "the classical loop inside an environment": the baseline
+policy of :func:`~tiltbench.eval.policies.classical_policy` and the base of the residual mode
+both call it, so a residual agent's zero action flies exactly the baseline.
+
+:class:`ResidualLoop` is ``action_mode="residual"`` (``docs/agents.md``): the classical loop
+flies and the agent adds a bounded correction, ``a_env = clip(a_classical + s ⊙ a, −1, 1)``,
+where ``s`` is ``residual_scale`` as a fraction of the action range. In pseudo-control units
+(``residual_space="pseudo"``) the correction is ``Δv = s ⊙ pseudo_scale ⊙ a`` [N, N m] before
+the allocator, which still enforces bounds, rates and faults; in actuator units
+(``residual_space="actuator"``) it is ``Δu = s ⊙ half-travel ⊙ a`` [rad/s, rad, N] after the
+loop's allocator. The observation ends with the classical action the agent corrects.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from tiltbench.allocators import make_allocator
+from tiltbench.control.registry import classical_controller
+
+RESIDUAL_SPACES = ("pseudo", "actuator")
+"""Where a residual agent's correction is added: before or after the allocator."""
+
+DEFAULT_RESIDUAL_SCALE = 0.1
+"""Residual authority: a tenth of the action range (of the pseudo-control scale, or of the
+half-travel of each actuator)."""
+
+
+class ClassicalLoop:
+    """The classical controller of every instance of an environment core, as actions.
+
+    Args:
+        core: The :class:`~tiltbench.envs.core.VehicleEnvCore` it flies.
+        allocator: Allocator of the actuator mode (default the profile's pseudo-mode one).
+    """
+
+    def __init__(self, core: Any, allocator: str | None = None) -> None:
+        self.mode = core.action_mode
+        self.controllers = [classical_controller(core.vehicle, core.dt)
+                            for _ in range(core.batch)]
+        self.allocators = ([make_allocator(allocator or core.spec.default_allocator,
+                                           core.vehicle) for _ in range(core.batch)]
+                           if self.mode == "actuator" else [])
+
+    def reset(self, i: int) -> None:
+        """Forget instance ``i``'s controller and allocator state (a new episode)."""
+        self.controllers[i].reset()
+        if self.allocators:
+            self.allocators[i].reset()
+
+    def action(self, core: Any, i: int) -> np.ndarray:
+        """The classical action of instance ``i`` now, ``(n_action,)`` float32 in ``[-1, 1]``.
+
+        Calls the controller once (its integrators advance): once per agent step.
+        """
+        seen = core.flight.x_measured[i:i + 1]
+        v = np.asarray(self.controllers[i](seen, core.references()[i:i + 1]))[0]
+        if self.mode == "pseudo":
+            offset = 0.0 if core.v_offset is None else core.v_offset
+            return np.clip((v - offset) / core.pseudo_scale, -1.0, 1.0).astype(np.float32)
+        u = core.flight.allocate(i, self.allocators[i], v).u
+        return core.actuator_action(u)
+
+
+class ResidualLoop:
+    """The residual action mode of an environment core (module docstring).
+
+    Args:
+        core: The core, built in the mode of ``residual_space``.
+        scale: ``residual_scale``: a number or one per action entry, in ``(0, 1]``, the
+            fraction of the action range the agent may add.
+        allocator: Allocator of the classical loop in actuator space.
+
+    Raises:
+        ValueError: naming ``residual_scale`` for a scale outside ``(0, 1]`` or of the wrong
+            length.
+    """
+
+    def __init__(self, core: Any, scale: Any = DEFAULT_RESIDUAL_SCALE,
+                 allocator: str | None = None) -> None:
+        n = core.n_action
+        try:
+            s = np.broadcast_to(np.asarray(scale, dtype=float), (n,)).copy()
+        except (ValueError, TypeError):
+            raise ValueError(f"residual_scale: expected a number or {n} numbers, got "
+                             f"{scale!r}") from None
+        if not np.all(np.isfinite(s) & (s > 0) & (s <= 1)):
+            raise ValueError(f"residual_scale: each entry must lie in (0, 1], got {scale!r}")
+        self.scale = s
+        self.loop = ClassicalLoop(core, allocator)
+        self.base = np.zeros((core.batch, n), dtype=np.float32)
+        self.last = np.zeros((core.batch, n))  # the core's action of the last step
+        self._fresh = np.zeros(core.batch, dtype=bool)
+
+    def reset(self, i: int) -> None:
+        """A new episode for instance ``i``."""
+        self.loop.reset(i)
+        self._fresh[i] = False
+
+    def classical(self, core: Any) -> np.ndarray:
+        """The classical actions for the coming step, ``(batch, n_action)`` float32.
+
+        Each instance's controller runs once per agent step, whichever of the observation
+        or the step asks first.
+        """
+        for i in np.flatnonzero(~self._fresh):
+            self.base[i] = self.loop.action(core, int(i))
+            self._fresh[i] = True
+        return self.base
+
+    def command(self, core: Any, action: np.ndarray) -> np.ndarray:
+        """The action of the core's mode for agent actions ``(batch, n_action)`` in [-1, 1]."""
+        self.last = np.clip(self.classical(core) + self.scale * action, -1.0, 1.0)
+        self._fresh[:] = False  # the step moves every instance on
+        return self.last
