@@ -6,16 +6,26 @@ site_dir: site
 strict: true
 exclude_docs: |
   make_parameters.py
+  make_results.py
   griffe_rst.py
   # benchmark reports as `tiltbench bench` wrote them; their figures are not kept in the repo
   measurements/*_report.md
 nav:
-  - Home: index.md
+  - Getting started: index.md
+  - Guides:
+      - Vehicle models: models.md
+      - Environments and action spaces: environments.md
+      - Allocators: allocators.md
+      - The benchmark: benchmark.md
+      - Training agents: training.md
+      - Neural allocator and C export: neural.md
+      - Plants, wind and faults: plants.md
+      - Cluster backend: cluster.md
+      - Examples and plug-ins: extending.md
+  - Results: results.md
   - Architecture: architecture.md
-  - Plant and model: plants.md
   - Physics beyond the seeds: physics.md
   - Agents that fly: agents.md
-  - Cluster backend: cluster.md
   - Vehicle parameters: parameters.md
   - API reference:
       - Vehicles: api/vehicles.md

@@ -9,7 +9,7 @@ Measured, each on the local backend (``jobs`` processes) and on a private Ray in
 1. **Empty tasks** (``--noop`` tasks returning their argument): tasks/s and the wall time per
    task, the executor's own overhead.
 2. **The default benchmark** (``tiltbench bench`` on the shipped defaults, no plots): wall time,
-   ``--repeat`` times on each backend, alternating (this machine's speed drifts over minutes);
+   ``--repeat`` times on each backend, alternating (a shared machine's speed drifts over minutes);
    Ray's start-up is given apart.
 3. **The seed 001 §5 local-minimum study** at ``--tests`` × ``--starts`` (the seed's scale by
    default: 7000 × 300, about 2.1 million SQP solves; tasks of 10 tests): wall time, the
@@ -71,7 +71,7 @@ def main() -> None:
             row["default_bench_s"] = []
             doc[backend] = row
             print(f"{backend}: {a.noop} empty tasks in {t:.2f} s", flush=True)
-        # the default benchmark alternately on each backend: this machine's speed drifts
+        # the default benchmark alternately on each backend: a shared machine's speed drifts
         for _ in range(a.repeat):
             for backend, ex in executors.items():
                 with tempfile.TemporaryDirectory() as tmp:

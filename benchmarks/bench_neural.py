@@ -82,7 +82,7 @@ def _row(name: str, samples: int, jobs: int) -> dict:
     # interleaved in blocks of BLOCK draws, so that the machine's load drifts alike over all
     # three, while each allocator runs consecutive calls as in a control loop (one call each
     # in turn had the fast allocators follow 1.5 ms of SQP every time: a cold cache, 43.5
-    # instead of 16 µs for the quad-plane's network alone, seventh session's table)
+    # instead of 16 µs for the quad-plane's network alone)
     allocs = (raw, neural, sqp)
     for a in allocs:
         call(a, 0)

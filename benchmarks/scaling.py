@@ -1,6 +1,6 @@
 """How cost grows: allocators with the number of actuators, envs with the batch, PPO with n_envs.
 
-Three measurements, one run, on this machine:
+Three measurements, one run, on the machine it runs on:
 
 1. **Allocators against actuators.** PVTOL benches with 2, 4, 8, 16 and 32 rotors (4…64
    actuators, 2 pseudo-controls) and the seed vehicles (tiltrotor 6, quad-plane 12 actuators),

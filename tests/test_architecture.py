@@ -166,10 +166,13 @@ def test_kernel_signals_equal_the_declared_costs():
     env.reset(seed=3)
     rng = np.random.default_rng(3)
     seen_termination = False
+    prev = core.u_trim.copy()
     for _ in range(400):
         a = rng.uniform(-1, 1, 4)
         _, _, term, trunc, info = env.step(a)
         cmd = core.mid + np.clip(a, -1, 1) * core.half
+        rate = np.array([np.mean(((cmd - prev) / core.half) ** 2)])
+        prev = cmd
         err = (core.references()[0] - core.x[0, [0, 1]]) / core.error_scale
         mask = core._mask[0]
         sig = rewards.StepSignals(
@@ -177,7 +180,8 @@ def test_kernel_signals_equal_the_declared_costs():
             cross_coupling=np.array([np.sum(err[~mask] ** 2)]),
             effort=np.array([np.mean(((cmd - core.u_trim) / core.half) ** 2)]),
             terminated=np.array([term]), steps_left=core.max_steps - core.steps,
-            x=core.x, command=cmd[None, :], error=err[None, :], commanded=mask[None, :])
+            x=core.x, command=cmd[None, :], error=err[None, :], commanded=mask[None, :],
+            command_rate=rate)
         for t in rewards.REWARD_TERMS:
             want = -core.weights[t.name] * t.cost(sig)[0]
             assert info[f"reward_{t.name}"] == pytest.approx(want, rel=1e-9, abs=1e-12), t.name

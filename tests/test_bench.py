@@ -69,6 +69,7 @@ def test_tiny_runs_are_judged_by_bounds_that_fit_them(pvtol_doc):
         (r["allocator"], r["scenario"], r["metrics"].get("failure")) for r in doc["runs"]]
 
 
+@pytest.mark.slow
 def test_tiltrotor_paper_preset(tmp_path):
     doc = run_bench("tiltrotor-paper", size="tiny", out=tmp_path, progress=False, plots=False)
     _check_schema(doc)
@@ -90,6 +91,7 @@ def test_quadplane_paper_preset(tmp_path):
     assert "Table 4" in (tmp_path / "report.md").read_text()
 
 
+@pytest.mark.slow
 def test_monte_carlo_preset(tmp_path):
     doc = run_bench("monte-carlo", size="tiny", out=tmp_path, progress=False)
     assert doc["runs"] == []

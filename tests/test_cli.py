@@ -64,6 +64,7 @@ def test_module_entry_point():
     assert "T_b" in out
 
 
+@pytest.mark.slow
 def test_distill_labels_trains_runs_a_dagger_round_and_exports(tmp_path, capsys):
     import json
 

@@ -1,4 +1,4 @@
-"""The Ray backend on a real two-node cluster on this machine (loopback only).
+"""The Ray backend on a real two-node cluster on the local host (loopback only).
 
 The fixture starts a Ray head and one extra worker node with ``ray start --block`` on
 127.0.0.2 (a loopback address: Ray maps 127.0.0.1 itself to the machine's outward address),

@@ -60,24 +60,58 @@ def _run_blocks(blocks: list[str], where: str) -> None:
             raise AssertionError(f"{where} block {i + 1} fails: {exc!r}\n{code}") from exc
 
 
-def test_readme_python_blocks_run():
-    """Every README snippet runs as written, in order (the training one in the slow test)."""
-    blocks = [b for b in _python_blocks(ROOT / "README.md") if "stable_baselines3" not in b]
-    assert len(blocks) >= 4
-    _run_blocks(blocks, "README.md")
+def _pages() -> str:
+    """README and every docs page, where the tables tested below live."""
+    return "\n".join(p.read_text() for p in [ROOT / "README.md",
+                                              *sorted((ROOT / "docs").glob("*.md"))])
 
 
-@pytest.mark.slow
-def test_readme_training_block_runs():
-    pytest.importorskip("stable_baselines3")
-    blocks = [b for b in _python_blocks(ROOT / "README.md") if "stable_baselines3" in b]
-    assert blocks
-    _run_blocks(blocks, "README.md")
+def test_readme_quick_start_is_the_example_it_names():
+    """The README's one snippet is examples/quickstart.py (run by tests/test_examples.py)."""
+    (block,) = _python_blocks(ROOT / "README.md")
+    assert block == (ROOT / "examples" / "quickstart.py").read_text().split('"""\n\n', 1)[1]
+
+
+def test_readme_is_an_entrance():
+    """README ≤ 250 lines; no run history; the two set-up commands."""
+    text = (ROOT / "README.md").read_text()
+    assert len(text.splitlines()) <= 250
+    assert not re.search(r"session|20\d\d-\d\d-\d\d|this machine", text, flags=re.I)
+    bash = re.findall(r"```bash\n(.*?)```", text, flags=re.S)
+    assert bash[0].strip().endswith("tiltbench bench") and "torch==2.13.0" in bash[0]
+    assert "pytest -q" in bash[1]
+
+
+def test_readme_and_results_page_are_their_results_files():
+    out = subprocess.run([sys.executable, str(ROOT / "docs" / "make_results.py"), "--check"],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+
+
+def test_guides_state_no_run_history():
+    """Guides speak of the package now: no sessions, no dated narrative."""
+    found = []
+    for p in sorted((ROOT / "docs").glob("*.md")):
+        for k, line in enumerate(p.read_text().splitlines()):
+            if re.search(r"\bsession\b|\bthis machine\b", line, flags=re.I) or \
+                    (p.name != "results.md" and re.search(r"20\d\d-\d\d-\d\d", line)):
+                found.append(f"{p.name}:{k + 1}: {line.strip()[:80]}")
+    assert found == []
 
 
 def test_docs_python_blocks_run():
     for path in sorted((ROOT / "docs").glob("*.md")):
-        _run_blocks(_python_blocks(path), str(path.relative_to(ROOT)))
+        blocks = [b for b in _python_blocks(path) if "stable_baselines3" not in b]
+        _run_blocks(blocks, str(path.relative_to(ROOT)))
+
+
+@pytest.mark.slow
+def test_docs_training_blocks_run():
+    pytest.importorskip("stable_baselines3")
+    for path in sorted((ROOT / "docs").glob("*.md")):
+        blocks = _python_blocks(path)
+        if any("stable_baselines3" in b for b in blocks):
+            _run_blocks(blocks, str(path.relative_to(ROOT)))
 
 
 def test_readme_export_table_matches_its_results_file():
@@ -85,7 +119,7 @@ def test_readme_export_table_matches_its_results_file():
     import json
 
     data = json.loads((ROOT / "docs" / "measurements" / "export_c.json").read_text())
-    text = (ROOT / "README.md").read_text()
+    text = _pages()
     for vehicle, r in data["vehicles"].items():
         w, n = r["wls"], r["neural"]
         c, p = n["eq9_cost_over_teacher"]["c"], n["eq9_cost_over_teacher"]["python"]
@@ -133,7 +167,7 @@ def test_readme_plant_table_matches_its_results_file():
 
     doc = json.loads((ROOT / "docs" / "measurements" / "plants" / "pvtol" /
                       "results.json").read_text())
-    text = (ROOT / "README.md").read_text()
+    text = _pages()
     for sc, ch in (("pitch_steps", "psi"), ("yaw_steps", "theta")):
         by = {(r["allocator"], r["seed"]): r["metrics"]["cross_coupling_mse"][ch]
               for r in doc["runs"] if r["scenario"] == sc}
@@ -151,7 +185,7 @@ def test_readme_calibrated_bench_table_matches_its_results_file():
     import json
 
     doc = json.loads((ROOT / "docs" / "measurements" / "pvtol_bench.json").read_text())
-    text = (ROOT / "README.md").read_text()
+    text = _pages()
     for r in doc["rows"]:
         kind = "tracking" if r["kind"] == "tracking" else "cross-coupling"
         row = (f"| {r['experiment']} | {r['axis']} {kind} | {r['seed_mixer']:.2f} | "
@@ -167,7 +201,7 @@ def test_readme_scaling_tables_match_their_results_file():
     import json
 
     doc = json.loads((ROOT / "docs" / "measurements" / "scaling.json").read_text())
-    text = (ROOT / "README.md").read_text()
+    text = _pages()
     g = doc["growth"]
     keys = ("piu", "wls", "qp", "sqp", "neural", "solve_wls", "daqp")
     for r in doc["allocators"]["pvtol"] + doc["allocators"]["seed_vehicles"]:
@@ -204,7 +238,7 @@ def test_scaling_benchmark_runs(tmp_path):
 def test_readme_env_speed_table_is_its_results_file():
     """The env-speed table is the first run in docs/measurements/bench_envs.md, row by row."""
     results = (ROOT / "docs" / "measurements" / "bench_envs.md").read_text()
-    text = (ROOT / "README.md").read_text()
+    text = _pages()
     start = text.index("Speed, `python benchmarks/bench_envs.py")
     rows = [line for line in text[start:].split("\n\n")[1].splitlines()
             if line.startswith("| ") and "---" not in line]
@@ -226,7 +260,7 @@ def test_readme_quadplane_bench_table_matches_its_results_file():
     labels = {"piu": "piu", "wls (seed W_u)": "wls", "wls, W_u = I": "wls_identity",
               "wls_local δc = 10°": "wls_local_10", "wls_local δc = 5°": "wls_local_5",
               "sqp": "sqp", "neural": "neural", "neural_refined": "neural_refined"}
-    text = (ROOT / "README.md").read_text()
+    text = _pages()
     table = text[text.index("| allocator | outcome | position RMS [m]"):].split("\n\n")[0]
     rows = [r.split("|")[1:-1] for r in table.splitlines()[2:]]
     assert len(rows) == len(labels)
@@ -244,7 +278,7 @@ def test_readme_quadplane_bench_table_matches_its_results_file():
 def test_readme_training_throughput_table_matches_its_results_file():
     """The PPO throughput table's numbers are rows of docs/measurements/bench_training.md."""
     results = (ROOT / "docs" / "measurements" / "bench_training.md").read_text()
-    text = (ROOT / "README.md").read_text()
+    text = _pages()
     table = text[text.index("| env | mode | batched (64 envs)"):].split("\n\n")[0]
 
     def numbers(row: str) -> tuple[str, tuple[str, ...]]:
@@ -261,7 +295,7 @@ def test_readme_training_throughput_table_matches_its_results_file():
 def test_readme_neural_tables_are_their_results_file():
     """Both neural-allocator tables are rows of docs/measurements/bench_neural.md."""
     results = (ROOT / "docs" / "measurements" / "bench_neural.md").read_text()
-    text = (ROOT / "README.md").read_text()
+    text = _pages()
     for head in ("| vehicle | held-out (teacher converged)", "| vehicle | runtime one call"):
         table = text[text.index(head):].split("\n\n")[0].splitlines()
         assert len(table) == 5
@@ -270,7 +304,7 @@ def test_readme_neural_tables_are_their_results_file():
 
 
 def _table(head: str) -> list[list[str]]:
-    text = (ROOT / "README.md").read_text()
+    text = _pages()
     rows = text[text.index(head):].split("\n\n")[0].splitlines()[2:]
     return [[c.strip() for c in r.split("|")[1:-1]] for r in rows]
 
@@ -407,7 +441,7 @@ def test_readme_overhead_table_is_its_results_file():
                 r["python_path"]["overhead_us"])
         assert [float(c) for c in cells[2:]] == [round(w, 1) for w in want], cells
     others = [r["overhead_us"] for r in doc["rows"] if not r["fused"]]
-    text = (ROOT / "README.md").read_text()
+    text = _pages()
     assert f"{min(others):.1f}–{max(others):.1f} µs of overhead" in text
 
     def span(rows: list[dict]) -> str:
@@ -470,7 +504,7 @@ def test_readme_seed_scale_study_is_its_results_file():
 
     lm = json.loads((ROOT / "docs/measurements/monte_carlo_seed/results.json").read_text())[
         "local_minima"]
-    text = " ".join((ROOT / "README.md").read_text().split())
+    text = " ".join(_pages().split())
     want = (f"within 10 % of the best of {lm['n_starts']} starts in "
             f"{100 * lm['fraction_within_10pct']:.1f} % of the {lm['n_tests']} draws "
             f"(the seed: {100 * lm['seed_fraction_within_10pct']:.1f} %): "

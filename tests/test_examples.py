@@ -18,6 +18,13 @@ def _run(script: str, *args: str, cwd: Path | None = None) -> str:
     return proc.stdout
 
 
+def test_quickstart():
+    out = _run("quickstart.py")
+    assert "wls: " in out and "sqp: " in out
+    assert "residual mode, zero correction (the classical loop): return" in out
+
+
+@pytest.mark.slow
 def test_compare_allocators():
     out = _run("compare_allocators.py", "--seconds", "2.5")
     rows = [line.split() for line in out.splitlines()[1:]]
@@ -25,11 +32,13 @@ def test_compare_allocators():
     assert all(float(r[2]) < 10.0 for r in rows)  # the 15° roll is tracked (deg RMS)
 
 
+@pytest.mark.slow
 def test_own_allocator():
     out = _run("own_allocator.py")
     assert "one demand: status optimal" in out and "benchmark run: success True" in out
 
 
+@pytest.mark.slow
 def test_custom_pvtol():
     out = _run("custom_pvtol.py", "--rotors", "4")
     assert "4 rotors" in out and "svd on [0.05, 0.02] N m: status optimal" in out

@@ -45,6 +45,7 @@ def test_feasibility_check_tells_jams_from_losses():
     assert hover_feasible("quadplane", "failed", 4, starts=2)["feasible"]  # one elevation
 
 
+@pytest.mark.slow
 def test_failure_preset_writes_the_matrix(tmp_path):
     doc = run_bench("failures", vehicles=["pvtol"], allocators=["wls", "sqp"], size="tiny",
                     out=tmp_path, progress=False, plots=False)

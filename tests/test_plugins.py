@@ -2,7 +2,7 @@
 
 The example package in ``tests/plugin_example`` is installed into a folder of its own (pip
 ``--target``, no dependencies, no build isolation: offline) and put on the path of a fresh
-interpreter, so this test session's tiltbench and other tests never see it.
+interpreter, so this test run's tiltbench and other tests never see it.
 """
 
 from __future__ import annotations
@@ -37,6 +37,7 @@ def plugin_path(tmp_path_factory) -> Path:
     return target
 
 
+@pytest.mark.slow
 def test_plugin_vehicle_and_allocator_appear_everywhere(plugin_path, tmp_path):
     code = f"""
 import json

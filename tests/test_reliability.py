@@ -310,6 +310,7 @@ def test_pseudo_inverse_without_authority_is_finite(name):
 
 
 @pytest.mark.parametrize("n", [3, 4, 6])
+@pytest.mark.slow
 def test_static_svd_with_more_rotors_meets_small_demands(n):
     """Found by examples/custom_pvtol.py: with n > 2 rotors the static design's fit had many
     exact solutions and picked one far from the trim (6 rotors: saturated, 0.75 N m missed)."""

@@ -58,6 +58,7 @@ def test_the_checker_finds_an_unreadable_figure():
 
 
 @pytest.mark.parametrize(("vehicle", "kind", "allocators"), CASES)
+@pytest.mark.slow
 def test_report_figures_are_readable(vehicle, kind, allocators):
     assert kind in get_profile(vehicle).flight.report
     scen = get_profile(vehicle).flight.preset[3][0]

@@ -105,7 +105,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 def _executor_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--backend", default="local", choices=["local", "ray"],
-                   help="local: processes on this machine; ray: Ray tasks (pip install "
+                   help="local: local processes; ray: Ray tasks (pip install "
                    "'tiltbench[cluster]')")
     p.add_argument("--address", default=None,
                    help="Ray cluster to join, host:port of its head (default RAY_ADDRESS; "

@@ -4,7 +4,7 @@ The benchmark runs, the failure matrix, the local-minimum study, teacher labelli
 neural allocator and ``tiltbench sweep`` are lists of independent tasks: a module-level
 function and its arguments. :func:`make_executor` gives the engine that runs them:
 
-- ``"local"`` (the default): a process pool on this machine (``jobs`` processes; 1 runs in
+- ``"local"`` (the default): a process pool on the local machine (``jobs`` processes; 1 runs in
   this process). A worker that dies takes the pool with it; the unfinished tasks are resubmitted
   to a fresh pool, up to ``max_retries`` times.
 - ``"ray"``: Ray tasks (one CPU each). With an address (``address=`` or ``RAY_ADDRESS``) the
@@ -128,7 +128,7 @@ class Executor(ABC):
 
 
 class LocalExecutor(Executor):
-    """A process pool on this machine (``jobs = 1``: in this process, no pool).
+    """A process pool on the local machine (``jobs = 1``: in this process, no pool).
 
     The pool starts on the first call with more than one task and is kept until
     :meth:`close`, so later calls reuse warm workers (their compiled kernels loaded).

@@ -3,10 +3,10 @@
 :meth:`~tiltbench.allocators.base.Allocator.allocate` for one demand spends most of its time
 outside the solver: checking the inputs, clipping ``u0``, evaluating ``f(x, u0)`` and the
 effectiveness, intersecting the position, rate and health bounds, and afterwards clipping the
-answer, evaluating what it achieves and judging the residual. In Python that was about 20 µs
-per call (``allocate()`` minus ``solve_time``, ``benchmarks/bench_neural.py``; about 13 µs
-with these kernels) against a few µs of solver for the linear allocators. Here each half is
-one numba kernel bound to the vehicle's compiled model:
+answer, evaluating what it achieves and judging the residual: in Python that costs more than
+the solver of a linear allocator (``allocate()`` minus ``solve_time`` in
+``benchmarks/bench_neural.py``). Here each half is one numba kernel bound to the vehicle's
+compiled model:
 
 - :func:`prepare_kernel` — the checks of :func:`tiltbench.allocators.problem.build_problem`
   (every value finite, health in [0, 1]), the clipped ``u0``, ``f0``, ``B0``, the INDI target,

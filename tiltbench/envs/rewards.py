@@ -135,9 +135,9 @@ def cross_coupling_distance_cost(s: StepSignals) -> np.ndarray:
 def action_rate_cost(s: StepSignals) -> np.ndarray:
     """``mean_j (Δu_cmd,j / half-travel_j)²``: what the commands moved since the last period.
 
-    The action-rate cost of smooth-policy training (DESIGN §11): a policy free to saturate
-    learns bang-bang commands; this term makes every change of command cost, in either
-    action mode (in the pseudo mode through the allocator's answer).
+    The action-rate cost of smooth-policy training (``docs/environments.md``): a policy free
+    to saturate learns bang-bang commands; this term makes every change of command cost, in
+    every action mode (in the pseudo mode through the allocator's answer).
     """
     if s.command_rate is None:
         raise ValueError("signals: the action_rate term needs the command rate")
