@@ -2,17 +2,16 @@
 
     python benchmarks/bench_envs.py [--steps 5000] [--vector 4096]
 
-CartPole is first run for a few seconds, discarded (the first seconds of a process ran up
-to 1.5x slow on a shared 2-core machine), then measured three times (at the start, after the
+CartPole is first run for a few seconds, discarded (the first seconds of a process ran up to
+1.5x slow on a shared 2-core machine), then measured three times (at the start, after the
 single envs, at the end) and the fastest is the baseline, so that a burst of load on the
 machine during one of them does not move every ratio. Single environments step random
-actions (resetting at episode ends) after 200 warm-up steps; the vector envs step ``--vector`` instances at once,
-every vehicle in actuator mode and three in pseudo mode (the quad-plane with ``wls``,
-``neural`` and ``sqp``; one allocator per instance, called in turn or solved as one compiled
-batch by :class:`tiltbench.allocators.batch.BatchAllocator`), timed after warm-up steps (200
-in actuator mode) so that the autoresets of a steady state are counted. Prints a Markdown
-table.
-"""
+actions (resetting at episode ends) after 200 warm-up steps; the vector envs step
+``--vector`` instances at once, every vehicle in actuator mode and three in pseudo mode (the
+quad-plane with ``wls``, ``neural`` and ``sqp``; one allocator per instance, called in turn
+or solved as one compiled batch by :class:`tiltbench.allocators.batch.BatchAllocator`),
+timed after warm-up steps (200 in actuator mode) so that the autoresets of a steady state
+are counted. Prints a Markdown table. """
 
 from __future__ import annotations
 
