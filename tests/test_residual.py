@@ -104,3 +104,19 @@ def test_the_classical_baseline_of_a_residual_env_is_the_zero_correction():
     env = gym.make("tiltbench/PVTOL-v0", action_mode="residual")
     obs, _ = env.reset(seed=0)
     np.testing.assert_array_equal(classical_policy(env)(obs, env), np.zeros(2, np.float32))
+
+
+def test_with_action_repeat_the_classical_loop_still_runs_every_period():
+    """The correction is held over the repeat; the classical loop underneath is not."""
+    kw = {"scenario": "pitch_steps", "actuator_dynamics": True}
+    res = gym.make("tiltbench/PVTOL-v0", action_mode="residual", action_repeat=5, **kw)
+    base = gym.make("tiltbench/PVTOL-v0", action_mode="pseudo", **kw)
+    res.reset(seed=2)
+    base.reset(seed=2)
+    policy = classical_policy(base)
+    obs = None
+    for _ in range(40):
+        res.step(np.zeros(2, np.float32))
+        for _ in range(5):
+            obs = base.step(policy(obs, base))[0]
+        np.testing.assert_array_equal(res.unwrapped.core.x, base.unwrapped.core.x)

@@ -524,16 +524,17 @@ class VehicleEnvCore:
 
         An agent step is ``action_repeat`` control periods with the action held (the agent
         decides at ``1 / (action_repeat · dt)``; the allocator and the flight still run every
-        period). Rewards and reward terms are summed over the periods; an instance whose
+        period, and so does the classical loop of the residual mode, the correction held). Rewards and reward terms are summed over the periods; an instance whose
         episode ends inside the step stops counting there, and its ``info`` and observation
         are those of that period. Instances not in ``active`` draw no random numbers and call
         no allocator (their state is about to be reset). Returns ``(reward, terminated,
         truncated, info)``; observe with :meth:`observe` afterwards.
         """
         self._held_obs.clear()
-        if self.residual is not None:
-            action = self.residual.command(self, action)
+        residual = self.residual
         if self.action_repeat == 1:
+            if residual is not None:
+                action = residual.command(self, action)
             # a single env observes in the same call; a batch resets instances before it does
             return self._step_period(action, active, observe=self.batch == 1)
         live = np.ones(self.batch, bool) if active is None else np.asarray(active, bool).copy()
@@ -542,7 +543,9 @@ class VehicleEnvCore:
         truncated = np.zeros(self.batch, bool)
         out: dict[str, np.ndarray] = {}
         for _ in range(self.action_repeat):
-            r, term, trunc, info = self._step_period(action, live)
+            # the residual mode's classical loop runs every period; the correction is held
+            period_action = action if residual is None else residual.command(self, action)
+            r, term, trunc, info = self._step_period(period_action, live)
             reward += np.where(live, r, 0.0)
             if not out:
                 out = {k: np.array(v, copy=True) for k, v in info.items()}

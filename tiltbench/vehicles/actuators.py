@@ -29,7 +29,7 @@ from dataclasses import dataclass, replace
 
 import numba
 import numpy as np
-from scipy import linalg, signal
+from scipy import linalg
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -71,6 +71,7 @@ def _no_b0_warning() -> Iterator[None]:
     Strictly proper channels have ``b0 = 0`` by construction (or as ~1e-17 round-off, which
     :func:`_pad3` zeroes); scipy flags that as badly conditioned, which here it is not.
     """
+    from scipy import signal  # on use: importing scipy.signal costs most of an import
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", signal.BadCoefficients)
         yield
@@ -113,6 +114,7 @@ def second_order(wn: float, zeta: float, dt: float, *, delay: float = 0.0,
         delay: Pure delay [s].
         rate_limit: Rate limit [unit/s].
     """
+    from scipy import signal  # on use: importing scipy.signal costs most of an import
     if wn <= 0 or zeta <= 0 or dt <= 0:
         raise ValueError(f"wn, zeta, dt: must be positive, got {wn}, {zeta}, {dt}")
     with _no_b0_warning():
@@ -123,6 +125,7 @@ def second_order(wn: float, zeta: float, dt: float, *, delay: float = 0.0,
 
 def _continuous_equivalent(spec: ChannelSpec) -> tuple[np.ndarray, ...]:
     """ZOH continuous equivalent ``(A, B, C, D)`` of a strictly proper discrete channel."""
+    from scipy import signal  # on use: importing scipy.signal costs most of an import
     order = 2 if abs(spec.den[2]) > 0 or abs(spec.num[2]) > 0 else 1
     num = np.array(spec.num[: order + 1])
     den = np.array(spec.den[: order + 1])
@@ -141,6 +144,7 @@ def rediscretise(spec: ChannelSpec, dt: float) -> ChannelSpec:
 
     At ``dt == spec.dt`` the coefficients are returned unchanged (bit for bit).
     """
+    from scipy import signal  # on use: importing scipy.signal costs most of an import
     if abs(dt - spec.dt) <= 1e-12 * spec.dt:
         return spec
     a, b, c, d = _continuous_equivalent(spec)
