@@ -524,8 +524,9 @@ class VehicleEnvCore:
 
         An agent step is ``action_repeat`` control periods with the action held (the agent
         decides at ``1 / (action_repeat · dt)``; the allocator and the flight still run every
-        period, and so does the classical loop of the residual mode, the correction held). Rewards and reward terms are summed over the periods; an instance whose
-        episode ends inside the step stops counting there, and its ``info`` and observation
+        period, and so does the classical loop of the residual mode, the correction held).
+        Rewards and reward terms are summed over the periods; an instance whose episode ends
+        inside the step stops counting there, and its ``info`` and observation
         are those of that period. Instances not in ``active`` draw no random numbers and call
         no allocator (their state is about to be reset). Returns ``(reward, terminated,
         truncated, info)``; observe with :meth:`observe` afterwards.

@@ -37,6 +37,7 @@ from tiltbench.eval.runs import (
     RunSpec,
     build_allocator,
     execute_run,
+    heldout_names,
     policy_vehicle,
     scenario,
     scenario_names,
@@ -97,6 +98,14 @@ def _profile_presets() -> dict[str, Preset]:
         "all", "every preset above (the default)",
         {k: v for p in out.values() for k, v in p.allocators.items()},
         {k: v for p in out.values() for k, v in p.scenarios.items()}, local_minima=True)
+    held = {v: tuple(sorted(p.flight.heldout)) for v, p in registered_profiles().items()
+            if p.flight.heldout}
+    out["heldout"] = Preset(
+        "heldout", "manoeuvres no named preset or training config uses (simultaneous and "
+        "opposite-sign steps, sinusoids, larger steps), flown by policies and classical loops "
+        "alike; add --seeds N for drawn plants and --wind light for turbulence",
+        {v: out["all"].allocators[v] for v in held if v in out["all"].allocators}, held,
+        coupling=False)
     return out
 
 
@@ -158,7 +167,8 @@ def plan_runs(preset: str = "all", vehicles: list[str] | None = None,
             raise ValueError(f"vehicles: unknown {unknown}; choose from {available_vehicles()}")
         veh_names = [v for v in vehicles if v in p.allocators or allocators]
     if scenarios:
-        known = {s for w in available_vehicles() for s in scenario_names(w)}
+        known = {s for w in available_vehicles()
+                 for s in (*scenario_names(w), *heldout_names(w))}
         unknown = [s for s in scenarios if s not in known]
         if unknown:
             raise ValueError(f"scenarios: unknown {unknown}")
@@ -179,7 +189,7 @@ def plan_runs(preset: str = "all", vehicles: list[str] | None = None,
             raise ValueError(f"allocators: {a!r} does not run on the {v}: {exc}") from exc
         scens = p.scenarios.get(v, tuple(scenario_names(v)))
         if scenarios:
-            scens = tuple(s for s in scenarios if s in scenario_names(v))
+            scens = tuple(s for s in scenarios if s in (*scenario_names(v), *heldout_names(v)))
         for s in scens:
             for seed in range(seeds):
                 runs.append(RunSpec(v, a, s, seed, size, wind))
@@ -204,7 +214,7 @@ def plan_policy_runs(policies: list[str], preset: Preset, scenarios: list[str] |
                 from exc
         scens = preset.scenarios.get(v, tuple(scenario_names(v)))
         if scenarios:
-            scens = tuple(s for s in scenarios if s in scenario_names(v))
+            scens = tuple(s for s in scenarios if s in (*scenario_names(v), *heldout_names(v)))
         label = "policy:" + path.name
         env = get_profile(v).env
         # the observation the policy learnt on: with the outer loop's references (trained on

@@ -141,7 +141,7 @@ class RunSpec:
         if self.vehicle not in available_vehicles():
             raise ValueError(f"vehicle: unknown {self.vehicle!r}; choose from "
                              f"{available_vehicles()}")
-        names = scenario_names(self.vehicle)
+        names = scenario_names(self.vehicle) + heldout_names(self.vehicle)
         if self.scenario not in names:
             raise ValueError(f"scenario: {self.scenario!r} is not a {self.vehicle} scenario; "
                              f"choose from {names}")
@@ -158,9 +158,15 @@ def scenario_names(vehicle: str) -> list[str]:
     return sorted(get_profile(vehicle).flight.scenarios)
 
 
+def heldout_names(vehicle: str) -> list[str]:
+    """The held-out scenarios of a vehicle's profile (the ``heldout`` preset's)."""
+    return sorted(get_profile(vehicle).flight.heldout)
+
+
 def scenario(vehicle: str, name: str, size: str = "full") -> Scenario:
-    """A benchmark scenario of a vehicle at a size (``"full"`` or ``"tiny"``)."""
-    return get_profile(vehicle).flight.scenarios[name](size)
+    """A benchmark scenario (named or held out) of a vehicle at a size (``"full"``/``"tiny"``)."""
+    flight = get_profile(vehicle).flight
+    return (flight.scenarios[name] if name in flight.scenarios else flight.heldout[name])(size)
 
 
 def tilt_indices(vehicle: Vehicle) -> list[int]:

@@ -259,6 +259,9 @@ class FlightProfile:
         series: Extra plot series from the logged states ``(N, n_x)``.
         report: Report sections and figures (:mod:`tiltbench.eval.report` ``SECTIONS`` and
             ``FIGURES``) for this vehicle.
+        heldout: Held-out scenarios, ``heldout[name](size) -> Scenario``: manoeuvres no
+            named preset and no training configuration uses (simultaneous and opposite-sign
+            steps, sinusoids, larger steps), flown by the ``heldout`` benchmark preset.
     """
 
     controller: str
@@ -277,10 +280,11 @@ class FlightProfile:
     operating_points: Callable[[Vehicle], list[tuple[str, np.ndarray, np.ndarray]]] | None = None
     series: Callable[[np.ndarray], dict[str, Any]] | None = None
     report: tuple[str, ...] = ()
+    heldout: Mapping[str, Callable[[str], Scenario]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         for nm in ("controller_options", "outer_loop_options", "scenarios", "success_bounds",
-                   "envelope"):
+                   "envelope", "heldout"):
             object.__setattr__(self, nm, _frozen(getattr(self, nm)))
 
     def points(self, vehicle: Vehicle) -> list[tuple[str, np.ndarray, np.ndarray]]:

@@ -7,6 +7,7 @@ given beside each; ``docs/parameters.md`` lists them for users.
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -23,7 +24,7 @@ from tiltbench.vehicles.profile import (
     register_profile,
 )
 from tiltbench.vehicles.pvtol import PVTOL, PVTOLParams
-from tiltbench.vehicles.scenario import Scenario
+from tiltbench.vehicles.scenario import Scenario, sinusoid
 
 _DEG = float(np.radians(1.0))
 
@@ -83,6 +84,28 @@ def bench_pitch_steps(size: str) -> Scenario:
 def bench_yaw_steps(size: str) -> Scenario:
     """The benchmark's yaw steps: 20 s holds (``"full"``, the seed's) or 3 s (``"tiny"``)."""
     return yaw_steps(hold=20.0 if size == "full" else 3.0)
+
+
+def simultaneous_steps(size: str) -> Scenario:
+    """Held out: pitch and yaw step together, then in opposite senses (15° and 20°)."""
+    h = 8.0 if size == "full" else 3.0
+    p, y = np.radians(15.0), np.radians(20.0)
+    return Scenario("simultaneous_steps", ("theta", "psi"),
+                    ((0.0, 2.0, 2.0 + h, 2.0 + 2 * h, 2.0 + 3 * h),) * 2,
+                    ((0.0, p, p, -p, 0.0), (0.0, y, -y, y, 0.0)), 2.0 + 4 * h,
+                    commanded=("theta", "psi"))
+
+
+def pitch_sinusoid(size: str) -> Scenario:
+    """Held out: pitch follows 15° at 0.2 Hz, yaw held."""
+    return sinusoid("pitch_sinusoid", ("theta", "psi"), "theta", np.radians(15.0), 0.2,
+                    21.0 if size == "full" else 6.0)
+
+
+def large_pitch_steps(size: str) -> Scenario:
+    """Held out: the seed's pitch steps at 30° (the random training steps reach 20°)."""
+    return replace(pitch_steps(30.0, hold=8.0 if size == "full" else 3.0),
+                   name="large_pitch_steps")
 
 
 RANGES = {"thrust [fraction of max]": (0.05, 0.95), "tilt [fraction of range]": (-0.9, 0.9),
@@ -160,6 +183,8 @@ PROFILE = register_profile(VehicleProfile(
     flight=FlightProfile(
         controller="pvtol_pid",
         scenarios={"pitch_steps": bench_pitch_steps, "yaw_steps": bench_yaw_steps},
+        heldout={"simultaneous_steps": simultaneous_steps, "pitch_sinusoid": pitch_sinusoid,
+                 "large_pitch_steps": large_pitch_steps},
         # the 40° steps of seed 000 §3.1 give about 7–8° RMS with the seed's PIDs (the
         # transients dominate); 12° flags a loop that no longer settles
         success_bounds={"theta": 12.0, "psi": 12.0},

@@ -7,6 +7,7 @@ sources of the numbers.
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -64,6 +65,18 @@ def manoeuvre(attitude_deg: float = 20.0, altitude_step: float = 1.0,
 def bench_manoeuvre(size: str) -> Scenario:
     """The benchmark's manoeuvre: the seed's 18 s (``"full"``) or its first 3 s (``"tiny"``)."""
     return manoeuvre() if size == "full" else manoeuvre().truncated(3.0)
+
+
+def mirrored_manoeuvre(size: str) -> Scenario:
+    """Held out: the manoeuvre mirrored (−20° of roll and pitch, descent, steps south-west)."""
+    sc = replace(manoeuvre(-20.0, -1.0, -1.0), name="mirrored_manoeuvre")
+    return sc if size == "full" else sc.truncated(3.0)
+
+
+def larger_manoeuvre(size: str) -> Scenario:
+    """Held out: roll and pitch to 25° at once, a 2 m climb and 2 m position steps."""
+    sc = replace(manoeuvre(25.0, 2.0, 2.0), name="larger_manoeuvre")
+    return sc if size == "full" else sc.truncated(3.0)
 
 
 def desired_actuators(vehicle: Vehicle) -> np.ndarray:
@@ -181,6 +194,7 @@ PROFILE = register_profile(VehicleProfile(
     flight=FlightProfile(
         controller="quadplane_indi", incremental=True,
         scenarios={"manoeuvre": bench_manoeuvre},
+        heldout={"mirrored_manoeuvre": mirrored_manoeuvre, "larger_manoeuvre": larger_manoeuvre},
         # 0.5 m and 6° over seed 001 §4.4 (SQP: 0.1 m, 1.5°)
         success_bounds={"x": 0.5, "y": 0.5, "z": 0.5, "phi": 6.0, "theta": 6.0},
         envelope={6: 1.2, 7: 1.2, 2: 20.0},

@@ -8,6 +8,7 @@ file, the import in ``tiltbench/vehicles/__init__.py`` and its tests are all it 
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -25,7 +26,7 @@ from tiltbench.vehicles.profile import (
     register_profile,
 )
 from tiltbench.vehicles.quadrotor import Quadrotor, QuadrotorParams
-from tiltbench.vehicles.scenario import Scenario
+from tiltbench.vehicles.scenario import Scenario, sinusoid
 
 _DEG = float(np.radians(1.0))
 _P = QuadrotorParams()
@@ -65,6 +66,29 @@ def bench_attitude_steps(size: str) -> Scenario:
 def bench_altitude_step(size: str) -> Scenario:
     """The benchmark's altitude step: 4 s holds (``"full"``) or 2.5 s (``"tiny"``)."""
     return altitude_step(hold=4.0 if size == "full" else 2.5)
+
+
+def opposite_steps(size: str) -> Scenario:
+    """Held out: roll and pitch step at once in opposite senses (±15°), then swap."""
+    h = 3.0 if size == "full" else 1.0
+    a = np.radians(15.0)
+    return Scenario("opposite_steps", ("z", "phi", "theta", "psi"),
+                    ((0.0,), (0.0, 1.0, 1.0 + h, 1.0 + 2 * h), (0.0, 1.0, 1.0 + h, 1.0 + 2 * h),
+                     (0.0,)),
+                    ((0.0,), (0.0, a, -a, 0.0), (0.0, -a, a, 0.0), (0.0,)), 2.0 + 3 * h,
+                    commanded=("phi", "theta"))
+
+
+def roll_sinusoid(size: str) -> Scenario:
+    """Held out: roll follows 15° at 0.5 Hz; altitude, pitch and yaw held."""
+    return sinusoid("roll_sinusoid", ("z", "phi", "theta", "psi"), "phi", np.radians(15.0),
+                    0.5, 9.0 if size == "full" else 3.0)
+
+
+def large_attitude_steps(size: str) -> Scenario:
+    """Held out: the attitude steps at 30°."""
+    return replace(attitude_steps(30.0, hold=3.0 if size == "full" else 1.0),
+                   name="large_attitude_steps")
 
 
 def mixer_matrix(vehicle: Vehicle) -> tuple[np.ndarray, np.ndarray]:
@@ -166,6 +190,8 @@ PROFILE = register_profile(VehicleProfile(
     flight=FlightProfile(
         controller="channel_pid", controller_options={"loops": _LOOPS, "about_trim": True},
         scenarios={"attitude_steps": bench_attitude_steps, "altitude_step": bench_altitude_step},
+        heldout={"opposite_steps": opposite_steps, "roll_sinusoid": roll_sinusoid,
+                 "large_attitude_steps": large_attitude_steps},
         # RMS over the steps, transients included: 1 m climbs give 0.39 m (full) and 0.47 m
         # (tiny) with the PIDs here; 15° steps 4.3° and 6.6°
         success_bounds={"z": 0.6, "phi": 8.0, "theta": 8.0, "psi": 3.0},

@@ -134,3 +134,35 @@ def random_steps(rng: np.random.Generator, channels: tuple[str, ...], limits: np
     commanded = tuple(c for c, h in zip(channels, held, strict=True) if not h)
     return Scenario("random_steps", tuple(channels), tuple(times), tuple(values), duration,
                     commanded=commanded)
+
+
+def sinusoid(name: str, channels: tuple[str, ...], channel: str, amplitude: float,
+             frequency: float, duration: float, start: float = 1.0,
+             sample: float = 0.05) -> Scenario:
+    """One channel follows ``amplitude · sin(2π f (t − start))`` from ``start``; others held at 0.
+
+    Sampled every ``sample`` seconds and interpolated linearly (a piecewise-linear reference),
+    so that every loop sees the same curve.
+
+    Args:
+        name: Scenario name.
+        channels: The environment's reference channels.
+        channel: The one that moves (commanded); the others are held (cross-coupling).
+        amplitude: Peak reference [rad or m].
+        frequency: [Hz].
+        duration: Scenario length [s].
+        start: Time the motion starts [s].
+        sample: Interpolation step [s].
+    """
+    t = np.arange(start, duration + 1e-9, sample)
+    values = amplitude * np.sin(2 * np.pi * frequency * (t - start))
+    times, vals = [], []
+    for ch in channels:
+        if ch == channel:
+            times.append((0.0, *map(float, t)))
+            vals.append((0.0, *map(float, values)))
+        else:
+            times.append((0.0,))
+            vals.append((0.0,))
+    return Scenario(name, tuple(channels), tuple(times), tuple(vals), duration,
+                    commanded=(channel,), interpolation="linear")
