@@ -7,6 +7,7 @@ vehicles`` start without loading torch, Stable-Baselines3 or matplotlib.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 
@@ -134,7 +135,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
     doc = train(args.env, args.algo, args.action_mode, allocator=args.allocator,
                 timesteps=args.timesteps, n_envs=args.n_envs, seed=args.seed,
                 config=args.config, out=args.out, resume=args.resume,
-                progress=not args.quiet, vec_env=args.vec_env)
+                progress=not args.quiet, vec_env=args.vec_env, smoothness=args.smoothness)
     print(f"{doc['algo']} on {doc['env_id']} ({doc['action_mode']}): {doc['timesteps']} steps "
           f"in {doc['train_seconds']:.0f} s; results in {args.resume or args.out}")
     for who in ("agent", "random", "classical"):
@@ -158,6 +159,17 @@ def _int_at_least(low: int):
         return value
 
     return parse
+
+
+def _weights(text: str) -> tuple[float, float]:
+    """An argparse type: two non-negative numbers ``a,b``."""
+    try:
+        a, b = (float(x) for x in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected two numbers LT,LS, got {text!r}") from None
+    if not (a >= 0 and b >= 0) or not math.isfinite(a + b):
+        raise argparse.ArgumentTypeError(f"need two non-negative numbers, got {text!r}")
+    return a, b
 
 
 _positive_int = _int_at_least(1)
@@ -273,6 +285,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--vec-env", choices=["batched", "dummy", "subproc"],
                    help="batched: one process over the batched core (config: batched); "
                    "dummy/subproc: SB3's VecEnvs over single environments")
+    p.add_argument("--smoothness", type=_weights, metavar="LT,LS",
+                   help="CAPS smoothness regularisation of the policy: temporal and spatial "
+                   "weights, e.g. 1,0.5 (PPO, SAC, TD3; default off)")
     p.add_argument("--seed", type=int, default=0,
                    help="seed of SB3 and the training environments")
     p.add_argument("--config", help="YAML file overriding the packaged defaults")

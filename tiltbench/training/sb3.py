@@ -44,12 +44,14 @@ from tiltbench.eval.policies import (
     random_policy,
     sb3_policy,
 )
+from tiltbench.training.caps import caps_options, install_caps
 from tiltbench.training.config import default_config, merge_config
 from tiltbench.training.vec_env import make_vec_env
 from tiltbench.vehicles.profile import env_profile
 
 TRAIN_KEYS = {"n_envs", "timesteps", "eval_freq", "eval_episodes", "checkpoint_freq",
-              "normalize_reward", "eval_scenarios", "final_episodes", "vec_env", "torch_threads"}
+              "normalize_reward", "eval_scenarios", "final_episodes", "vec_env", "torch_threads",
+              "caps"}
 TOP_KEYS = {"algo", "env_kwargs", "train"}
 
 
@@ -245,7 +247,8 @@ def train(env_id: str, algo: str = "ppo", action_mode: str = "pseudo", *,
           n_envs: int | None = None, seed: int = 0, config: str | os.PathLike | None = None,
           out: str | os.PathLike = "runs/agent", resume: str | os.PathLike | None = None,
           progress: bool = True, final_episodes: int = 2,
-          vec_env: str | None = None) -> dict[str, Any]:
+          vec_env: str | None = None,
+          smoothness: tuple[float, float] | None = None) -> dict[str, Any]:
     """Train an agent and evaluate it against a random policy and the classical baseline.
 
     Args:
@@ -265,6 +268,9 @@ def train(env_id: str, algo: str = "ppo", action_mode: str = "pseudo", *,
         final_episodes: Episodes per scenario in the final evaluation.
         vec_env: ``"batched"`` (one process, the default of the config), ``"dummy"`` or
             ``"subproc"`` (:func:`~tiltbench.training.vec_env.make_vec_env`).
+        smoothness: ``(λ_T, λ_S)``: CAPS regularisation of the policy
+            (:mod:`tiltbench.training.caps`; the config's ``train.caps`` sets σ and the
+            batch too).
 
     Returns:
         The content of ``metrics.json``.
@@ -303,6 +309,11 @@ def train(env_id: str, algo: str = "ppo", action_mode: str = "pseudo", *,
         cfg["env_kwargs"]["allocator"] = allocator
     if vec_env is not None:
         cfg["train"]["vec_env"] = vec_env
+    if smoothness is not None:
+        lt, ls = smoothness
+        cfg["train"]["caps"] = {**(cfg["train"].get("caps") or {}), "temporal": float(lt),
+                                "spatial": float(ls)}
+    caps_options(cfg["train"].get("caps"))  # a bad option fails before any work
     env_kwargs = _env_kwargs(cfg, action_mode, allocator)
     _warn_quick_paths(cfg, algo)
     torch.set_num_threads(int(cfg["train"].get("torch_threads", 1)))
@@ -321,6 +332,9 @@ def train(env_id: str, algo: str = "ppo", action_mode: str = "pseudo", *,
                                gamma=float(cfg["algo"].get("gamma", 0.99)))
         model = cls("MlpPolicy", vecnorm, seed=seed, verbose=0, tensorboard_log=str(out / "tb"),
                     device="cpu", **algo_kwargs(cfg["algo"]))
+    caps = caps_options(cfg["train"].get("caps"))
+    if caps is not None:  # smoothness regularisation of the policy (training/caps.py)
+        install_caps(model, caps)
     atomic_write_json(out / "run.json", {"env_id": env_id, "algo": algo,
                                          "action_mode": action_mode, "seed": seed,
                                          "env_kwargs": env_kwargs})
