@@ -58,16 +58,17 @@ envs:
                    reward_weights: {cross_coupling: 20.0, termination: 4.0}}
       train: {timesteps: 6000000}
     # residual: PID + svd fly, the agent adds up to 10 % of the pseudo-control scale (pseudo
-    # space). The start is a flying controller, so exploration and steps are small (log_std
-    # -1.5, learning rate 1e-4, 5 epochs): at scale 0.3, lr 3e-4 and 10 epochs an agent
-    # beat PID + svd's tracking at 40k steps and then diverged (tracking 12.7 -> 800+ deg²
-    # by 1.2M steps); every change of command costs (action_rate)
+    # space). Measured (1M steps, seed 0, final evaluation tracking / held-axis MSE in deg²,
+    # PID + svd 22.5 / 0.047; docs/measurements/pvtol_residual_ppo/): learning rate 1e-4,
+    # 5 epochs, action_rate 1: diverged, 155 / 94.8; 3e-5, clip 0.1: 21.4 / 0.61; the same
+    # without action_rate and reward normalisation (kept): 22.2 / 0.131. At scale 0.3,
+    # lr 3e-4 and 10 epochs the evaluation's tracking grew from 16 at 20k steps to 800+.
     residual:
       env_kwargs: {allocator: svd, residual_scale: 0.1, episode_seconds: 10.0,
                    hold_fraction: 0.5,
-                   reward_weights: {cross_coupling: 20.0, termination: 4.0, action_rate: 1.0}}
-      train: {timesteps: 1000000}
-      ppo: {algo: {learning_rate: 0.0001, n_epochs: 5,
+                   reward_weights: {cross_coupling: 20.0, termination: 4.0}}
+      train: {timesteps: 1000000, normalize_reward: false}
+      ppo: {algo: {learning_rate: 0.00003, n_epochs: 5, clip_range: 0.1,
                    policy_kwargs: {net_arch: [64, 64], log_std_init: -1.5}}}
   # Quad-plane: the agent decides at 50 Hz (action_repeat 10; the allocator and INDI still run
   # at 500 Hz) with gamma 0.99 (a 2 s horizon). Earlier runs crashed in every evaluation: with

@@ -1,0 +1,1 @@
+algo: {learning_rate: 0.00003, clip_range: 0.1}
