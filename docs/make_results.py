@@ -135,8 +135,31 @@ def page(doc: dict) -> str:
             f"{x['solve_time_us_median']:.1f} | {'yes' if x['success'] else 'no'} |")
     lines += ["", "The full report `tiltbench bench` wrote beside it, with its figures' "
               "captions: [measurements/bench_all_report.md](measurements/bench_all_report.md).",
-              ""]
+              "", *results_index()]
     return "\n".join(lines)
+
+
+def results_index() -> list[str]:
+    """Every committed results file that records its command: what made it, where, when."""
+    lines = ["## Every results file", "",
+             "Each guide's tables come from one of these files (the tests check the tables "
+             "against them); each file records the command that wrote it.", "",
+             "| file | command | machine | date |", "|---|---|---|---|"]
+    for path in sorted((ROOT / "docs" / "measurements").rglob("*.json")):
+        doc = json.loads(path.read_text())
+        if not isinstance(doc, dict) or "command" not in doc:
+            continue
+        m = doc.get("machine")
+        if isinstance(m, dict):
+            parts = [str(m[k]) for k in ("cpu", "processor", "machine") if m.get(k)][:1]
+            parts += [f"{m['cpus']} CPUs"] if m.get("cpus") else []
+            parts += [f"Python {m['python']}"] if m.get("python") else []
+            m = ", ".join(parts)
+        when = str(doc.get("created") or doc.get("date") or "")[:10]
+        rel = path.relative_to(ROOT / "docs").as_posix()
+        command = str(doc["command"]).replace("|", "\\|")
+        lines.append(f"| [{rel}]({rel}) | `{command}` | {m or ''} | {when} |")
+    return lines
 
 
 def main(argv: list[str]) -> int:

@@ -1,6 +1,6 @@
 """Train a PPO agent on PVTOL-v0 (actuator mode), save it, load it and evaluate it.
 
-    python examples/train_and_evaluate.py [--timesteps 200000] [--out runs/example]
+    python examples/train_and_evaluate.py [--timesteps 200000] [--out runs/example] [--quiet]
 
 Needs the ``[rl]`` extra. The same as ``tiltbench train`` with a short budget; the loaded
 policy applies the saved observation normalisation (``tiltbench.training.load_policy``).
@@ -21,9 +21,12 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--timesteps", type=int, default=200_000)
     ap.add_argument("--out", default="runs/example")
+    ap.add_argument("--quiet", action="store_true", help="no progress bar")
     a = ap.parse_args()
+    print(f"training PPO for {a.timesteps} steps (the first steps compile the env: a minute)",
+          flush=True)
     doc = train("tiltbench/PVTOL-v0", "ppo", "actuator", timesteps=a.timesteps, out=a.out,
-                progress=False)
+                progress=not a.quiet)
     agent, classical = doc["agent"]["tracking_mse"], doc["classical"]["tracking_mse"]
     print(f"trained {doc['timesteps']} steps in {doc['train_seconds']:.0f} s; agent tracking "
           f"MSE {agent:.2f} (PID + svd {classical:.2f})")

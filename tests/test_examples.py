@@ -50,4 +50,5 @@ def test_train_and_evaluate(tmp_path):
     pytest.importorskip("stable_baselines3")
     out = _run("train_and_evaluate.py", "--timesteps", "8192", "--out", str(tmp_path / "run"),
                cwd=tmp_path)
+    assert out.startswith("training PPO for 8192 steps")  # a line before the long work
     assert "trained" in out and "loaded policy on pitch_steps" in out
