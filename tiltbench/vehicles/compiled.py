@@ -30,6 +30,7 @@ from numba import types
 from numba.extending import intrinsic
 
 from tiltbench.artefacts import atomic_write
+from tiltbench.cache import cache_dir
 from tiltbench.vehicles.base import Vehicle
 
 _WRAPPER = """
@@ -60,11 +61,6 @@ def _warn_once(message: str) -> None:
     if not _WARNED:
         _WARNED.append(message)
         warnings.warn(message, RuntimeWarning, stacklevel=3)
-
-
-def cache_dir() -> Path:
-    """Folder for compiled model libraries."""
-    return Path(os.environ.get("TILTBENCH_CACHE", Path.home() / ".cache" / "tiltbench"))
 
 
 def _compiler() -> str | None:
