@@ -146,7 +146,7 @@ def test_plan_validates_its_arguments():
         with pytest.raises(ValueError, match=name):
             plan_runs(**kwargs)
     assert set(PRESETS) == {"pvtol-paper", "quadplane-paper", "tiltrotor-paper", "quadrotor",
-                            "monte-carlo", "monte-carlo-seed", "failures", "all"}
+                            "monte-carlo", "monte-carlo-seed", "failures", "all", "heldout"}
 
 
 def test_seeds_randomise_the_actuators():

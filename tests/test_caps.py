@@ -41,6 +41,7 @@ def test_the_caps_step_makes_a_policy_smoother():
     assert set(opt.last) == {"caps_temporal", "caps_spatial"}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algo", ["ppo", "sac"])
 def test_train_with_smoothness_logs_its_terms(algo, tmp_path):
     from tiltbench.training.sb3 import train

@@ -18,6 +18,7 @@ def _run(script: str, *args: str, cwd: Path | None = None) -> str:
     return proc.stdout
 
 
+@pytest.mark.slow
 def test_quickstart():
     out = _run("quickstart.py")
     assert "wls: " in out and "sqp: " in out
