@@ -135,8 +135,37 @@ def page(doc: dict) -> str:
             f"{x['solve_time_us_median']:.1f} | {'yes' if x['success'] else 'no'} |")
     lines += ["", "The full report `tiltbench bench` wrote beside it, with its figures' "
               "captions: [measurements/bench_all_report.md](measurements/bench_all_report.md).",
-              "", *results_index()]
+              "", *cold_start(), *results_index()]
     return "\n".join(lines)
+
+
+def cold_start() -> list[str]:
+    """The first calls in a new process (``benchmarks/bench_cold_start.py``), warm and cold."""
+    runs = {name: json.loads(p.read_text()) for name in ("warm", "cold")
+            if (p := ROOT / "docs" / "measurements" / f"cold_start_{name}.json").exists()}
+    if not runs:
+        return []
+    lines = ["## The first calls in a new process", "",
+             "Each in a fresh process, by `benchmarks/bench_cold_start.py`: *warm* with the "
+             "caches earlier runs left, *cold* with empty ones (the first run after an "
+             "install). Per vehicle one process builds every allocator in turn and calls it "
+             "once, so the first allocator of a process also pays for the kernels the others "
+             "share.", ""]
+    for name, doc in runs.items():
+        m = doc["machine"]
+        lines += [f"**{name}** (`{doc['command']}`, {doc['date']}, {m['cpus']} CPUs): "
+                  f"`import tiltbench` {doc['import_s']:.2f} s.", "",
+                  "| vehicle | construction + first `allocate()` of each allocator [s] |",
+                  "|---|---|"]
+        for v, rows in doc["allocators_s"].items():
+            cells = ", ".join(f"`{a}` {s:.1f}" for a, s in rows.items())
+            lines.append(f"| {v} | {cells} |")
+        lines += ["", "| environment | `gym.make` + `reset` + first `step` [s], pseudo / "
+                  "actuator |", "|---|---|"]
+        for env_id, r in doc["envs_s"].items():
+            lines.append(f"| {env_id} | {r['pseudo']:.1f} / {r['actuator']:.1f} |")
+        lines.append("")
+    return lines
 
 
 def results_index() -> list[str]:
