@@ -35,6 +35,7 @@ def _rollout(env, seed: int, n: int, actions: np.ndarray | None = None):
     return np.array(out, dtype=object)
 
 
+@pytest.mark.slow
 def test_registered_on_import_from_a_bare_program():
     code = ("import gymnasium as gym; env = gym.make('tiltbench:tiltbench/PVTOL-v0'); "
             "env.reset(seed=0); print(env.step(env.action_space.sample())[1])")

@@ -142,6 +142,7 @@ def test_an_interrupted_benchmark_resumes_from_what_finished(tmp_path):
     assert resumed["machine"]["executor"] == {"backend": "local", "cpus": 1}
 
 
+@pytest.mark.slow
 def test_local_minimum_study_does_not_depend_on_how_it_is_split():
     a = local_minimum_study(6, 3, seed=2, chunk=1)
     with LocalExecutor(2) as ex:

@@ -89,6 +89,7 @@ def test_min_energy_nullspace_is_the_constrained_minimum():
         assert np.sum((e * other) ** 2) >= np.sum((e * u) ** 2) - 1e-12
 
 
+@pytest.mark.slow
 def test_decoupling_removes_the_cross_coupling_error(veh):
     x, u0 = veh.trim("transition_2")
     v = veh.pseudo_control(x, u0) + np.array([2.0, -1.0, 3.0])
