@@ -30,8 +30,8 @@ def _cmd_vehicles(args: argparse.Namespace) -> int:
 def _cmd_envs(args: argparse.Namespace) -> int:
     import gymnasium as gym
 
-    print("building each environment (a first use compiles its step; later ones load the "
-          "cache)", file=sys.stderr, flush=True)
+    print("building each environment (the first in a process compiles its step: seconds to "
+          "a minute each)", file=sys.stderr, flush=True)
     for env_id in sorted(env_ids()):
         for mode in ("pseudo", "actuator"):
             env = gym.make(env_id, action_mode=mode)

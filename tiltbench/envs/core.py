@@ -321,6 +321,8 @@ class VehicleEnvCore:
         self.residual = ResidualLoop(self, residual_scale, allocator if isinstance(
             allocator, str) else None) if residual else None
         self.mode = "residual" if residual else action_mode
+        # the previous commands, kept only for a weighted action_rate term (its only reader)
+        self._track_rate = self.weights["action_rate"] != 0.0
         self._prev_command = np.tile(np.asarray(self.u_trim, float), (batch, 1))
         self.rngs: list[np.random.Generator] = [np.random.default_rng() for _ in range(batch)]
         for i in range(batch):
@@ -662,7 +664,8 @@ class VehicleEnvCore:
                     continue
                 if signals is None:
                     err = (ref - flight.x[:, self._state_idx]) / self.error_scale
-                    rate = np.mean(((cmd - self._prev_command) / self.half) ** 2, axis=1)
+                    rate = np.mean(((cmd - self._prev_command) / self.half) ** 2, axis=1) \
+                        if self._track_rate else None
                     signals = StepSignals(tracking=sig[:, 0], cross_coupling=sig[:, 1],
                                           effort=sig[:, 2], terminated=terminated,
                                           steps_left=self.max_steps - flight.steps,
@@ -670,7 +673,8 @@ class VehicleEnvCore:
                                           commanded=self._mask, command_rate=rate)
                 info[key] = -w * np.asarray(term.cost(signals), float)
                 reward = reward + info[key]
-        self._prev_command[:] = cmd
+        if self._track_rate:
+            self._prev_command[:] = cmd
         info.update({"u_command": cmd, "u": flight.u.copy(), "reference": ref,
                      "time": flight.steps * self.dt, "allocator_status": status})
         return reward, terminated, truncated, info

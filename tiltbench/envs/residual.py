@@ -63,13 +63,18 @@ class ClassicalLoop:
         if self.allocators:
             self.allocators[i].reset()
 
-    def action(self, core: Any, i: int) -> np.ndarray:
+    def action(self, core: Any, i: int, references: np.ndarray) -> np.ndarray:
         """The classical action of instance ``i`` now, ``(n_action,)`` float32 in ``[-1, 1]``.
 
         Calls the controller once (its integrators advance): once per agent step.
+
+        Args:
+            core: The environment core.
+            i: The instance.
+            references: Its references now, ``(n_channels,)`` (``core.references()[i]``).
         """
         seen = core.flight.x_measured[i:i + 1]
-        v = np.asarray(self.controllers[i](seen, core.references()[i:i + 1]))[0]
+        v = np.asarray(self.controllers[i](seen, references[None, :]))[0]
         if self.mode == "pseudo":
             offset = 0.0 if core.v_offset is None else core.v_offset
             return np.clip((v - offset) / core.pseudo_scale, -1.0, 1.0).astype(np.float32)
@@ -118,9 +123,12 @@ class ResidualLoop:
         Each instance's controller runs once per agent step, whichever of the observation
         or the step asks first.
         """
-        for i in np.flatnonzero(~self._fresh):
-            self.base[i] = self.loop.action(core, int(i))
-            self._fresh[i] = True
+        stale = np.flatnonzero(~self._fresh)
+        if len(stale):
+            references = core.references()  # every instance's, looked up once
+            for i in stale:
+                self.base[i] = self.loop.action(core, int(i), references[i])
+            self._fresh[stale] = True
         return self.base
 
     def command(self, core: Any, action: np.ndarray) -> np.ndarray:

@@ -37,7 +37,7 @@ from tiltbench.eval.runs import (
     RunSpec,
     build_allocator,
     execute_run,
-    heldout_names,
+    known_scenarios,
     policy_vehicle,
     scenario,
     scenario_names,
@@ -167,8 +167,7 @@ def plan_runs(preset: str = "all", vehicles: list[str] | None = None,
             raise ValueError(f"vehicles: unknown {unknown}; choose from {available_vehicles()}")
         veh_names = [v for v in vehicles if v in p.allocators or allocators]
     if scenarios:
-        known = {s for w in available_vehicles()
-                 for s in (*scenario_names(w), *heldout_names(w))}
+        known = {s for w in available_vehicles() for s in known_scenarios(w)}
         unknown = [s for s in scenarios if s not in known]
         if unknown:
             raise ValueError(f"scenarios: unknown {unknown}")
@@ -189,7 +188,7 @@ def plan_runs(preset: str = "all", vehicles: list[str] | None = None,
             raise ValueError(f"allocators: {a!r} does not run on the {v}: {exc}") from exc
         scens = p.scenarios.get(v, tuple(scenario_names(v)))
         if scenarios:
-            scens = tuple(s for s in scenarios if s in (*scenario_names(v), *heldout_names(v)))
+            scens = tuple(s for s in scenarios if s in known_scenarios(v))
         for s in scens:
             for seed in range(seeds):
                 runs.append(RunSpec(v, a, s, seed, size, wind))
@@ -214,7 +213,7 @@ def plan_policy_runs(policies: list[str], preset: Preset, scenarios: list[str] |
                 from exc
         scens = preset.scenarios.get(v, tuple(scenario_names(v)))
         if scenarios:
-            scens = tuple(s for s in scenarios if s in (*scenario_names(v), *heldout_names(v)))
+            scens = tuple(s for s in scenarios if s in known_scenarios(v))
         label = "policy:" + path.name
         env = get_profile(v).env
         # the observation the policy learnt on: with the outer loop's references (trained on
@@ -321,11 +320,11 @@ def run_bench(preset: str = "all", *, vehicles: list[str] | None = None,
     if wind not in WINDS:
         raise ValueError(f"wind: expected one of {WINDS}, got {wind!r}")
     t0 = time.perf_counter()  # wall_s covers the preparation (compiling) too
-    if policies:  # a wrong policy name fails before any allocator is built
-        plan_policy_runs(policies, PRESETS.get(preset, PRESETS["all"]), scenarios, seeds, size,
-                         wind)
+    # policies first: a wrong name fails before any allocator is built (the preset's
+    # scenarios, all they read, are those plan_runs keeps; an unknown preset fails there)
+    policy_runs = plan_policy_runs(policies or [], PRESETS[preset], scenarios, seeds, size,
+                                   wind) if policies and preset in PRESETS else []
     p, runs = plan_runs(preset, vehicles, allocators, scenarios, seeds, size, wind, progress)
-    policy_runs = plan_policy_runs(policies or [], p, scenarios, seeds, size, wind)
     store = None
     if out is not None:
         store = TaskStore(Path(out) / ".partial")

@@ -70,7 +70,7 @@ def classical_policy(env: Any, allocator: str | None = None) -> Policy:
         c = env_.unwrapped.core
         if c.steps[0] == 0:
             loop.reset(0)
-        return loop.action(c, 0)
+        return loop.action(c, 0, c.references()[0])
 
     return policy
 

@@ -141,7 +141,7 @@ class RunSpec:
         if self.vehicle not in available_vehicles():
             raise ValueError(f"vehicle: unknown {self.vehicle!r}; choose from "
                              f"{available_vehicles()}")
-        names = scenario_names(self.vehicle) + heldout_names(self.vehicle)
+        names = known_scenarios(self.vehicle)
         if self.scenario not in names:
             raise ValueError(f"scenario: {self.scenario!r} is not a {self.vehicle} scenario; "
                              f"choose from {names}")
@@ -161,6 +161,11 @@ def scenario_names(vehicle: str) -> list[str]:
 def heldout_names(vehicle: str) -> list[str]:
     """The held-out scenarios of a vehicle's profile (the ``heldout`` preset's)."""
     return sorted(get_profile(vehicle).flight.heldout)
+
+
+def known_scenarios(vehicle: str) -> list[str]:
+    """Every scenario a run of the vehicle may fly: the named ones, then the held-out ones."""
+    return scenario_names(vehicle) + heldout_names(vehicle)
 
 
 def scenario(vehicle: str, name: str, size: str = "full") -> Scenario:

@@ -185,9 +185,11 @@ def install_caps(model: Any, options: dict[str, float]) -> CAPSOptimizer:
     if actor is None or not hasattr(model, "replay_buffer"):
         raise ValueError(f"caps: {type(model).__name__} has no policy or actor optimizer")
 
+    # SAC's actor samples unless told otherwise; TD3's is deterministic and takes no flag
+    stochastic = "deterministic" in actor.forward.__code__.co_varnames
+
     def actor_action(obs: torch.Tensor) -> torch.Tensor:
-        return actor(obs, deterministic=True) if "deterministic" in \
-            actor.forward.__code__.co_varnames else actor(obs)
+        return actor(obs, deterministic=True) if stochastic else actor(obs)
 
     wrapped = CAPSOptimizer(actor.optimizer, actor_action, _replay_pairs(model, n), options,
                             log)

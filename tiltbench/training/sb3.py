@@ -313,7 +313,7 @@ def train(env_id: str, algo: str = "ppo", action_mode: str = "pseudo", *,
         lt, ls = smoothness
         cfg["train"]["caps"] = {**(cfg["train"].get("caps") or {}), "temporal": float(lt),
                                 "spatial": float(ls)}
-    caps_options(cfg["train"].get("caps"))  # a bad option fails before any work
+    caps = caps_options(cfg["train"].get("caps"))  # a bad option fails before any work
     env_kwargs = _env_kwargs(cfg, action_mode, allocator)
     _warn_quick_paths(cfg, algo)
     torch.set_num_threads(int(cfg["train"].get("torch_threads", 1)))
@@ -332,7 +332,6 @@ def train(env_id: str, algo: str = "ppo", action_mode: str = "pseudo", *,
                                gamma=float(cfg["algo"].get("gamma", 0.99)))
         model = cls("MlpPolicy", vecnorm, seed=seed, verbose=0, tensorboard_log=str(out / "tb"),
                     device="cpu", **algo_kwargs(cfg["algo"]))
-    caps = caps_options(cfg["train"].get("caps"))
     if caps is not None:  # smoothness regularisation of the policy (training/caps.py)
         install_caps(model, caps)
     atomic_write_json(out / "run.json", {"env_id": env_id, "algo": algo,
