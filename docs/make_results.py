@@ -135,7 +135,7 @@ def page(doc: dict) -> str:
             f"{x['solve_time_us_median']:.1f} | {'yes' if x['success'] else 'no'} |")
     lines += ["", "The full report `tiltbench bench` wrote beside it, with its figures' "
               "captions: [measurements/bench_all_report.md](measurements/bench_all_report.md).",
-              "", *cold_start(), *results_index()]
+              "", *cold_start(), *rounding(), *results_index()]
     return "\n".join(lines)
 
 
@@ -166,6 +166,44 @@ def cold_start() -> list[str]:
             lines.append(f"| {env_id} | {r['pseudo']:.1f} / {r['actuator']:.1f} |")
         lines.append("")
     return lines
+
+
+def rounding() -> list[str]:
+    """How far rounding moves the committed runs (``benchmarks/rounding_spread.py``)."""
+    path = ROOT / "docs" / "measurements" / "rounding_spread.json"
+    if not path.exists():
+        return []
+    doc = json.loads(path.read_text())
+    lines = ["## How far rounding moves a result", "",
+             f"By `{doc['command']}` ({doc['created'][:10]}): every committed run flown "
+             f"{doc['repeats']} more times with its commands perturbed at rounding level "
+             "(`tiltbench/eval/rounding.py`); the slow tests compare a re-run within four times "
+             "these deviations or 1e-6, whichever is wider (docs/benchmark.md). *Chaotic* "
+             "runs are those whose tracking MSE moved by more than 1e-6 relative.", "",
+             "| results | runs | chaotic | outcome changed | largest tracking-MSE move |",
+             "|---|---:|---:|---:|---:|"]
+    for rel, entry in doc["results"].items():
+        committed = json.loads((ROOT / "docs" / "measurements" / rel).read_text())
+        by_key = {(r["vehicle"], r["allocator"], r["scenario"], r["seed"]): r
+                  for r in committed["runs"]}
+        moves = []
+        for s in entry["runs"]:
+            track = (by_key[tuple(s["key"])].get("metrics") or {}).get("tracking_mse") or {}
+            rel_moves = [s["deviation"].get(f"tracking_mse.{ch}", 0.0) / max(abs(v), 1e-12)
+                         for ch, v in track.items()]
+            moves.append(max(rel_moves, default=0.0))
+        unstable = sum(not s["outcome_stable"] for s in entry["runs"])
+        lines.append(f"| {rel} | {len(moves)} | {sum(m > 1e-6 for m in moves)} | {unstable} | "
+                     f"{100 * max(moves, default=0.0):.2g} % |")
+    agents = doc.get("shipped_policies") or {}
+    if agents:
+        lines += ["", "| shipped agent | outcome changed | largest move of a channel's MSE "
+                  "[deg², m²] |", "|---|---|---:|"]
+        for name, s in agents.items():
+            worst = max((v for k, v in s["deviation"].items() if k != "return"), default=0.0)
+            lines.append(f"| {name} | {'yes' if not s['outcome_stable'] else 'no'} | "
+                         f"{worst:.3g} |")
+    return [*lines, ""]
 
 
 def results_index() -> list[str]:

@@ -3,27 +3,24 @@
 Each small preset behind a README table is flown again and compared, run by run, with its
 committed ``results.json`` (timings aside).
 
-Tolerances, measured across two machines (the files were written on one, and an AMD EPYC
-without AVX-512 re-ran them; numpy's SIMD kernels and the BLAS differ in the last bits):
+What may differ is measured, not chosen: another CPU rounds the same arithmetic differently
+in the last bits, and a closed loop that switches active sets or saturates grows those bits.
+``benchmarks/rounding_spread.py`` flew every committed run again with its commands perturbed
+at rounding level (:mod:`tiltbench.eval.rounding`) and recorded in
+``docs/measurements/rounding_spread.json`` each metric's largest deviation over the repeats.
+A re-run then agrees with a committed run when
 
-* Runs on the design model (seed 0) and every run of the default benchmark: 1e-6 relative,
-  with 1e-6 absolute for quantities at rounding level (a residual angle of 1e-7 deg came out
-  2e-9 on the other machine). So a change that moves a number at all — physics, a
-  controller, an allocator — fails here until its results are re-measured and committed
-  with the command in ``results.json``.
-* Two design-model metrics are ill-conditioned at rounding level and get 1 % relative, 1e-3
-  absolute: ``residual_angle_deg`` (the mean of ``arccos`` of cosines within rounding of 1,
-  where ``arccos`` turns an error of 1e-16 into ~1e-8 rad per sample) and ``tilt_variation``
-  (the summed size of the tilt's moves, rounding-level for an allocator that holds its tilts).
-  Measured: on an AMD EPYC with AVX-512 (2026-12-20) the tiltrotor's ``nullspace`` transition at
-  65d096a gave 0.9059° and 0.00809 rad/s against the committed 0.9024° and 0.00749, every other
-  number of that run within 1e-6.
-* Runs on drawn plants (seeds > 0: sensor noise, delay, backlash): the drawn plant's
-  parameters, the outcome (success, failure, termination) and the error type exactly; the
-  tracking and cross-coupling MSE within 25 % (0.01 absolute). These closed loops switch
-  active sets and saturations, and last-bit differences grow: between the two machines the
-  quad-plane's drawn-plant runs differed by up to 16 % in tracking MSE and 9 % in status
-  counts, and bit-for-bit agreement is only possible on the machine that wrote the file.
+* everything but the metrics and the error's message (the run's names, its drawn plant's
+  parameters) is equal;
+* its outcome (success, failure reason, termination, error type) is equal wherever no
+  perturbed repeat changed it;
+* every metric lies within ``SPREAD_FACTOR`` (4) times its measured deviation, or within
+  :data:`RTOL` relative / :data:`ATOL` absolute of the committed number, whichever is wider
+  (a metric that rounding made appear or vanish may be missing on either side).
+
+A flight that damps rounding is held at 1e-6; a chaotic one by how far rounding moves it.
+A change of physics, a controller or an allocator moves the numbers beyond both, and fails
+here until its results (and their spread) are re-measured and committed.
 """
 
 from __future__ import annotations
@@ -31,123 +28,133 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
+from typing import Any
 
 import pytest
 
 import tiltbench
 from tiltbench.eval.bench import run_bench, without_timings
+from tiltbench.eval.rounding import SPREAD_FACTOR, numeric_leaves, outcome, within_spread
 
 ROOT = Path(tiltbench.__file__).parent.parent
+MEASURED = ROOT / "docs" / "measurements"
 RTOL, ATOL = 1e-6, 1e-6
-PLANT_RTOL, PLANT_ATOL = 0.25, 0.01
-ILL_CONDITIONED = ("residual_angle_deg", "tilt_variation")
-"""Design-model metrics compared within :data:`ILL_RTOL` / :data:`ILL_ATOL` (module docstring)."""
-ILL_RTOL, ILL_ATOL = 1e-2, 1e-3
-PLANT_METRICS = ("tracking_mse", "cross_coupling_mse")
-"""What a drawn-plant run is held to within the loose tolerance (the rest of its metrics:
-not compared; its outcome: exactly)."""
+"""Floors of the comparison: the agreement of re-runs on one machine is bit for bit; these
+leave room for a result written with rounding of its own (JSON's 17 digits) and for
+quantities at rounding level (a residual of 1e-16)."""
 
 
-def _close(a, b, where: str, rtol: float = RTOL, atol: float = ATOL) -> list[str]:
-    """Where two JSON-like values differ beyond the tolerances (numbers) or at all (the rest)."""
-    if isinstance(a, dict) and isinstance(b, dict):
-        out = [f"{where}: keys {sorted(set(a) ^ set(b))}"] if set(a) != set(b) else []
-        return out + [d for k in sorted(set(a) & set(b))
-                      for d in _close(a[k], b[k], f"{where}.{k}", rtol, atol)]
-    if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
-        if len(a) != len(b):
-            return [f"{where}: lengths {len(a)} != {len(b)}"]
-        return [d for i, (x, y) in enumerate(zip(a, b, strict=True))
-                for d in _close(x, y, f"{where}[{i}]", rtol, atol)]
-    if isinstance(a, (int, float)) and isinstance(b, (int, float)) and \
-            not isinstance(a, bool) and not isinstance(b, bool):
-        ok = math.isclose(a, b, rel_tol=rtol, abs_tol=atol) or (math.isnan(a) and math.isnan(b))
-        return [] if ok else [f"{where}: {a} != {b}"]
+def spread_of(results: str) -> dict[tuple, dict[str, Any]]:
+    """The measured rounding spread of each run of a committed results file, by run key."""
+    doc = json.loads((MEASURED / "rounding_spread.json").read_text())
+    committed = json.loads((MEASURED / results).read_text())
+    measured = doc["results"][results]
+    assert measured["created"] == committed["created"], \
+        f"{results} was re-measured after its rounding spread: run benchmarks/rounding_spread.py"
+    return {tuple(s["key"]): s for s in measured["runs"]}
+
+
+def _equal(a: Any, b: Any, where: str) -> list[str]:
+    """Where two JSON-like values differ at all."""
     return [] if a == b else [f"{where}: {a!r} != {b!r}"]
 
 
-def _run_diffs(fresh: dict, old: dict, where: str) -> list[str]:
-    """:func:`_close` for one run: strict on the design model, loose on a drawn plant.
+def run_diffs(fresh: dict, old: dict, spread: dict[str, Any], where: str) -> list[str]:
+    """How a re-run differs from its committed run beyond what rounding explains.
 
-    Everything but the metrics is compared strictly; of the metrics, the design model's are
-    strict except :data:`ILL_CONDITIONED`, a drawn plant's outcome is strict and its
-    :data:`PLANT_METRICS` loose (the rest of them not compared).
+    Args:
+        fresh: The re-run (``results.json`` form, timings removed).
+        old: The committed run (timings removed).
+        spread: Its entry of ``rounding_spread.json`` (``outcome_stable``, ``deviation``).
+        where: A label for the messages.
     """
-    fm, om = fresh.get("metrics") or {}, old.get("metrics") or {}
-    if fresh.get("seed"):
-        strict = ("success", "failure", "terminated")
-        loose, rtol, atol = PLANT_METRICS, PLANT_RTOL, PLANT_ATOL
-    else:
-        strict = tuple(k for k in fm.keys() | om.keys() if k not in ILL_CONDITIONED)
-        loose, rtol, atol = ILL_CONDITIONED, ILL_RTOL, ILL_ATOL
-    rest = {k: v for k, v in fresh.items() if k != "metrics"}
-    out = _close(rest, {k: v for k, v in old.items() if k != "metrics"}, where)
-    out += _close({k: fm.get(k) for k in strict}, {k: om.get(k) for k in strict},
-                  f"{where}.metrics")
-    for k in loose:
-        out += _close(fm.get(k), om.get(k), f"{where}.metrics.{k}", rtol, atol)
+    out = _equal({k: v for k, v in fresh.items() if k not in ("metrics", "error")},
+                 {k: v for k, v in old.items() if k not in ("metrics", "error")}, where)
+    if spread["outcome_stable"]:
+        out += _equal(outcome(fresh), outcome(old), f"{where}.outcome")
+    got, want = (numeric_leaves(r.get("metrics") or {}) for r in (fresh, old))
+    dev = spread["deviation"]
+    for path in sorted(set(got) | set(want)):
+        if not within_spread(got.get(path), want.get(path), dev.get(path, 0.0), RTOL, ATOL):
+            out.append(f"{where}.metrics.{path}: {got.get(path)} != {want.get(path)} "
+                       f"(rounding moved it by {dev.get(path, 0.0):.3g})")
     return out
+
+
+def _compare(fresh: dict, results: str) -> None:
+    committed = json.loads((MEASURED / results).read_text())
+    spreads = spread_of(results)
+    fresh_runs = json.loads(json.dumps([without_timings(r) for r in fresh["runs"]]))
+    old_runs = [without_timings(r) for r in committed["runs"]]
+    key = lambda r: (r["vehicle"], r["allocator"], r["scenario"], r["seed"])  # noqa: E731
+    assert sorted(map(key, fresh_runs)) == sorted(map(key, old_runs))
+    assert set(spreads) == set(map(key, old_runs))
+    by_key = {key(r): r for r in old_runs}
+    diffs = [d for r in fresh_runs
+             for d in run_diffs(r, by_key[key(r)], spreads[key(r)], "/".join(map(str, key(r))))]
+    assert diffs == [], diffs[:10]
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("vehicle", ["pvtol", "quadplane", "tiltrotor"])
 def test_the_plant_presets_reproduce_their_committed_results(vehicle, tmp_path):
-    committed = json.loads((ROOT / "docs" / "measurements" / "plants" / vehicle /
-                            "results.json").read_text())
+    results = f"plants/{vehicle}/results.json"
+    committed = json.loads((MEASURED / results).read_text())
     assert committed["command"].startswith(f"tiltbench bench --preset {vehicle}-paper --seeds 5")
-    fresh = run_bench(out=tmp_path, jobs=2, progress=False, plots=False,
-                      preset=f"{vehicle}-paper", seeds=committed["seeds"],
-                      size=committed["size"])
-    fresh_runs = json.loads(json.dumps([without_timings(r) for r in fresh["runs"]]))
-    old_runs = [without_timings(r) for r in committed["runs"]]
-    key = lambda r: (r["allocator"], r["scenario"], r["seed"])  # noqa: E731
-    assert sorted(map(key, fresh_runs)) == sorted(map(key, old_runs))
-    by_key = {key(r): r for r in old_runs}
-    diffs = [d for r in fresh_runs
-             for d in _run_diffs(r, by_key[key(r)], "/".join(map(str, key(r))))]
-    assert diffs == [], diffs[:10]
-
-
-def test_the_comparison_sees_a_moved_number():
-    assert _close({"a": [1.0, 2.0]}, {"a": [1.0, 2.0 * (1 + 1e-9)]}, "r") == []
-    assert _close({"a": [1.0, 2.0]}, {"a": [1.0, 2.0 * (1 + 1e-5)]}, "r") != []
-    assert _close({"a": 1e-7}, {"a": 2e-9}, "r") == []  # rounding-level quantities
-    assert _close({"a": 1e-3}, {"a": 1.1e-3}, "r") != []
-    assert _close({"a": "x"}, {"a": "y"}, "r") and _close({"a": 1}, {"b": 1}, "r")
-    nominal = {"seed": 0, "plant": None, "metrics": {"tracking_mse": {"x": 1.0},
-                                                      "success": True, "statuses": {"ok": 9}}}
-    drawn = {**nominal, "seed": 1, "plant": {"mass": 2.0}}
-
-    def moved(run: dict, **metrics: object) -> dict:
-        return {**run, "metrics": {**run["metrics"], **metrics}}
-
-    assert _run_diffs(moved(nominal, statuses={"ok": 8}), nominal, "r") != []
-    assert _run_diffs(moved(nominal, tilt_variation=1e-4), moved(nominal, tilt_variation=8e-4),
-                      "r") == []
-    assert _run_diffs(moved(nominal, tilt_variation=21.3), moved(nominal, tilt_variation=21.7),
-                      "r") != []
-    assert _run_diffs(moved(nominal, residual_angle_deg=0.906),
-                      moved(nominal, residual_angle_deg=0.902), "r") == []
-    assert _run_diffs(moved(nominal, residual_angle_deg=0.95),
-                      moved(nominal, residual_angle_deg=0.90), "r") != []
-    assert _run_diffs(moved(nominal, tracking_mse={"x": 1.0 + 1e-5}), nominal, "r") != []
-    assert _run_diffs(moved(drawn, statuses={"ok": 8}), drawn, "r") == []
-    assert _run_diffs(moved(drawn, tracking_mse={"x": 1.2}), drawn, "r") == []
-    assert _run_diffs(moved(drawn, tracking_mse={"x": 1.5}), drawn, "r") != []
-    assert _run_diffs(moved(drawn, success=False), drawn, "r") != []
-    assert _run_diffs({**drawn, "plant": {"mass": 2.1}}, drawn, "r") != []
+    _compare(run_bench(out=tmp_path, jobs=2, progress=False, plots=False,
+                       preset=f"{vehicle}-paper", seeds=committed["seeds"],
+                       size=committed["size"]), results)
 
 
 @pytest.mark.slow
 def test_the_default_benchmark_reproduces_its_committed_results(tmp_path):
     """docs/measurements/bench_all.json (the README's quad-plane table): every run."""
-    committed = json.loads((ROOT / "docs" / "measurements" / "bench_all.json").read_text())
-    fresh = run_bench(out=tmp_path, jobs=2, progress=False, plots=False,
-                      preset=committed["preset"], seeds=committed["seeds"],
-                      size=committed["size"])
-    fresh_runs = json.loads(json.dumps([without_timings(r) for r in fresh["runs"]]))
-    old_runs = [without_timings(r) for r in committed["runs"]]
-    assert len(fresh_runs) == len(old_runs)
-    diffs = [d for i, (r, o) in enumerate(zip(fresh_runs, old_runs, strict=True))
-             for d in _run_diffs(r, o, f"runs[{i}]")]
-    assert diffs == [], diffs[:10]
+    committed = json.loads((MEASURED / "bench_all.json").read_text())
+    _compare(run_bench(out=tmp_path, jobs=2, progress=False, plots=False,
+                       preset=committed["preset"], seeds=committed["seeds"],
+                       size=committed["size"]), "bench_all.json")
+
+
+def test_every_committed_run_has_its_rounding_spread():
+    doc = json.loads((MEASURED / "rounding_spread.json").read_text())
+    assert doc["repeats"] >= 3 and doc["command"].startswith("python benchmarks/rounding_spread")
+    for results in doc["results"]:
+        spread = spread_of(results)
+        for s in spread.values():
+            assert s["repeats"] == doc["repeats"] and s["deviation"], s["key"]
+            assert all(v >= 0 for v in s["deviation"].values())
+    assert set(doc["results"]) >= {"bench_all.json", "plants/pvtol/results.json",
+                                   "plants/quadplane/results.json",
+                                   "plants/tiltrotor/results.json"}
+
+
+def test_the_comparison_sees_a_moved_number():
+    run = {"vehicle": "v", "seed": 1, "plant": {"mass": 2.0}, "error": None,
+           "metrics": {"tracking_mse": {"x": 1.0}, "success": True, "failure": None,
+                       "terminated": False, "statuses": {"ok": 9}, "residual_max": 1e-16}}
+    calm = {"outcome_stable": True, "deviation": {"tracking_mse.x": 1e-14,
+                                                  "statuses.ok": 0.0, "residual_max": 1e-16}}
+    chaotic = {"outcome_stable": False, "deviation": {"tracking_mse.x": 0.1,
+                                                      "statuses.ok": 1.0, "residual_max": 1e-16}}
+
+    def moved(**metrics: object) -> dict:
+        return {**run, "metrics": {**run["metrics"], **metrics}}
+
+    assert run_diffs(run, run, calm, "r") == []
+    # a damped flight: held at the floors
+    assert run_diffs(moved(tracking_mse={"x": 1.0 + 1e-7}), run, calm, "r") == []
+    assert run_diffs(moved(tracking_mse={"x": 1.0 + 1e-5}), run, calm, "r") != []
+    assert run_diffs(moved(residual_max=3e-16), run, calm, "r") == []  # rounding level
+    assert run_diffs(moved(statuses={"ok": 8}), run, calm, "r") != []
+    assert run_diffs(moved(success=False), run, calm, "r") != []
+    # a chaotic one: within SPREAD_FACTOR of what rounding moved it, its outcome free
+    assert run_diffs(moved(tracking_mse={"x": 1.0 + 0.9 * SPREAD_FACTOR * 0.1},
+                           statuses={"ok": 7}), run, chaotic, "r") == []
+    assert run_diffs(moved(tracking_mse={"x": 1.0 + 1.1 * SPREAD_FACTOR * 0.1}), run, chaotic,
+                     "r") != []
+    assert run_diffs(moved(success=False), run, chaotic, "r") == []
+    # what no flight changes: the drawn plant, a metric's presence where rounding kept it
+    assert run_diffs({**run, "plant": {"mass": 2.1}}, run, chaotic, "r") != []
+    assert run_diffs(moved(energy_j=3.0), run, chaotic, "r") != []
+    assert run_diffs(moved(energy_j=3.0), run, {**chaotic, "deviation": {
+        **chaotic["deviation"], "energy_j": math.inf}}, "r") == []

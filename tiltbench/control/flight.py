@@ -27,12 +27,14 @@ from typing import Any
 
 import numba
 import numpy as np
+from numba.experimental import structref
 
 from tiltbench.allocators.base import Allocator
 from tiltbench.allocators.batch import BatchAllocator
 from tiltbench.allocators.result import AllocationResult
 from tiltbench.control.plant import Plant
 from tiltbench.control.wind import WindField
+from tiltbench.records import Record, RecordType
 from tiltbench.vehicles.actuators import ActuatorModel, _step_kernel
 from tiltbench.vehicles.base import Vehicle
 from tiltbench.vehicles.compiled import FastStepper, call_step_batch
@@ -43,37 +45,68 @@ actuator freezes where it is; ``stuck_lower`` / ``stuck_upper``: it jams at that
 limit; ``loss``: only ``value`` of every commanded change is delivered."""
 
 
+@structref.register
+class PlainFlightType(RecordType):
+    """Numba type of :data:`PLAIN_FLIGHT`'s records."""
+
+
+class PlainFlight(structref.StructRefProxy):
+    """What :func:`advance_plain` reads and no period replaces (:data:`PLAIN_FLIGHT`)."""
+
+
 @numba.njit(cache=True)
-def advance_plain(cmd, lower, upper, has_act, hist, idx, num, den, y1, y2, rate_limits,
-                  act_dt, rk4, dt, x, zeros_u, zeros_x, zeros_w, kept, new, rate, accel, rates,
-                  accels, steps):  # pragma: no cover
+def _new_plain_flight(lower, upper, has_act, hist, idx, num, den, y1, y2, rate_limits, act_dt,
+                      rk4, dt, zeros_u, zeros_x, zeros_w, rates, accels, steps
+                      ):  # pragma: no cover
+    return PlainFlight(lower, upper, has_act, hist, idx, num, den, y1, y2, rate_limits, act_dt,
+                       rk4, dt, zeros_u, zeros_x, zeros_w, rates, accels, steps)
+
+
+PLAIN_FLIGHT = Record("plain flight", {
+    "lower": "f8[:]", "upper": "f8[:]",  # the actuator bounds
+    "has_act": "b1",  # an actuator model (else the commands are clipped to the bounds)
+    # the actuator model's state and coefficients (vehicles.actuators._step_kernel)
+    "hist": "f8[:, :, :]", "idx": "i8[:, :, :]", "num": "f8[:, :, :]", "den": "f8[:, :, :]",
+    "y1": "f8[:, :]", "y2": "f8[:, :]", "rate_limits": "f8[:, :]", "act_dt": "f8",
+    "rk4": "i8", "dt": "f8",  # the compiled RK4's address and the period [s]
+    "zeros_u": "f8[:, :]", "zeros_x": "f8[:, :]", "zeros_w": "f8[:, :]",
+    # the flight's rate, acceleration and step-count buffers, written in place
+    "rates": "f8[:, :]", "accels": "f8[:, :]", "steps": "i8[:]",
+}, PlainFlight, PlainFlightType, _new_plain_flight)
+"""The record of a plain flight's constants (:meth:`Flight.plain_record`)."""
+
+
+@numba.njit(cache=True)
+def advance_plain(cmd, f, x, kept, new, rate, accel):  # pragma: no cover
     """:meth:`Flight.advance` of a flight without faults, servos or sensors, compiled.
 
-    ``kept`` receives a copy of the commands ``cmd`` ``(B, n_u)``; the actuator model
+    ``f`` is the flight's :data:`PLAIN_FLIGHT` record. ``kept`` receives a copy of the
+    commands ``cmd`` ``(B, n_u)``; the actuator model
     (:func:`~tiltbench.vehicles.actuators._step_kernel`, its state in place) or, without
-    one, the clip to ``[lower, upper]`` gives the positions ``new`` (and ``rate``,
-    ``accel``, copied into ``rates``, ``accels``); the compiled RK4 at address ``rk4``
-    advances ``x`` in place; ``steps`` counts the period.
+    one, the clip to the bounds gives the positions ``new`` (and ``rate``, ``accel``, copied
+    into the flight's buffers); the compiled RK4 advances ``x`` ``(B, n_x)`` in place; the
+    step counts grow by one.
     """
     nb, nu = cmd.shape
     for b in range(nb):
         for j in range(nu):
             kept[b, j] = cmd[b, j]
-    if has_act:
-        _step_kernel(cmd, lower, upper, hist, idx, num, den, y1, y2, rate_limits, act_dt, new,
-                     rate, accel)
+    if f.has_act:
+        _step_kernel(cmd, f.lower, f.upper, f.hist, f.idx, f.num, f.den, f.y1, f.y2,
+                     f.rate_limits, f.act_dt, new, rate, accel)
         for b in range(nb):
             for j in range(nu):
-                rates[b, j] = rate[b, j]
-                accels[b, j] = accel[b, j]
+                f.rates[b, j] = rate[b, j]
+                f.accels[b, j] = accel[b, j]
         ud, udd = rate, accel
     else:
         for b in range(nb):
             for j in range(nu):
-                new[b, j] = min(max(cmd[b, j], lower[j]), upper[j])
-        ud, udd = zeros_u, zeros_u
-    call_step_batch(rk4, nb, x.ctypes.data, new.ctypes.data, ud.ctypes.data, udd.ctypes.data,
-                    zeros_x.ctypes.data, dt, zeros_w.ctypes.data)
+                new[b, j] = min(max(cmd[b, j], f.lower[j]), f.upper[j])
+        ud, udd = f.zeros_u, f.zeros_u
+    call_step_batch(f.rk4, nb, x.ctypes.data, new.ctypes.data, ud.ctypes.data, udd.ctypes.data,
+                    f.zeros_x.ctypes.data, f.dt, f.zeros_w.ctypes.data)
+    steps = f.steps
     for b in range(nb):
         steps[b] += 1
 
@@ -220,11 +253,8 @@ class Flight:
         self._zeros_u = np.zeros((batch, n_u))
         self._zeros_x = np.zeros((batch, n_x))
         self._zeros_w = np.zeros((batch, 3))
-        # advance_plain's actuator-model arguments when there is none (of the right types)
-        self._no_actuators = (vehicle.lower, vehicle.upper, False, np.zeros((1, 1, 1)),
-                              np.zeros((1, 1, 2), dtype=np.int64), np.zeros((1, 1, 3)),
-                              np.zeros((1, 1, 3)), self._zeros_u, self._zeros_u, self._zeros_u,
-                              self.dt)
+        self._plain: PlainFlight | None = None  # plain_record(), built on first use
+        self._plain_key: tuple | None = None
 
     def reset_instance(self, i: int, x0: np.ndarray, u0: np.ndarray,
                        scales: np.ndarray | None = None) -> None:
@@ -356,9 +386,9 @@ class Flight:
             The actuator positions applied over the period, ``(batch, n_u)``.
         """
         if self.plain and extra is None and np.shape(cmd) == self.u.shape:
-            cmd = np.asarray(cmd, dtype=float)
-            args, outputs = self.plain_arguments()
-            advance_plain(np.ascontiguousarray(cmd), *args)
+            cmd = np.ascontiguousarray(cmd, dtype=float)
+            outputs = self.plain_outputs()
+            advance_plain(cmd, self.plain_record(), *outputs)
             return self.plain_commit(outputs)
         veh = self.vehicle
         cmd = np.array(cmd, dtype=float)  # a copy: resets write into self.cmd in place
@@ -419,40 +449,46 @@ class Flight:
         self.steps += 1
         return new
 
-    def plain_constants(self) -> tuple[Any, ...]:
-        """:func:`advance_plain`'s arguments that no period replaces.
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickle without the :data:`PLAIN_FLIGHT` record (built again on use)."""
+        return {**self.__dict__, "_plain": None, "_plain_key": None}
 
-        ``(lower, upper, has_act, hist, idx, num, den, y1, y2, rate_limits, act_dt, rk4,
-        dt, zeros_u, zeros_x, zeros_w, rates, accels, steps)``: the actuator model's (or
-        placeholders without one), the RK4's address and period, zero arrays, the buffers the
-        rates, accelerations and step counts are written into in place. A reset may replace
-        the actuator history (a longer delay); ask again after one.
+    def plain_record(self) -> PlainFlight:
+        """The :data:`PLAIN_FLIGHT` record :func:`advance_plain` reads.
+
+        Built again whenever the actuator model has replaced one of its arrays (a reset, a
+        longer delay), else the same record.
         """
-        return (*self._actuator_arguments(), self.stepper.step_address, self.dt,
-                self._zeros_u, self._zeros_x, self._zeros_w, self.rates, self.accels, self.steps)
-
-    def _actuator_arguments(self) -> tuple[Any, ...]:
-        """:func:`advance_plain`'s actuator-model arguments (placeholders without a model)."""
         act = self.act
+        key = None if act is None else (act.hist, act.y1, act.y2)
+        rec = self._plain
+        if rec is not None and (key is None or all(
+                a is b for a, b in zip(key, self._plain_key, strict=True))):
+            return rec
         if act is None:
-            return self._no_actuators
-        return (act.lower, act.upper, True, act.hist, act._idx, act.num, act.den, act.y1,
-                act.y2, act.rate_limits, act.dt)
+            model = dict(lower=self.vehicle.lower, upper=self.vehicle.upper, has_act=False,
+                         hist=np.zeros((1, 1, 1)), idx=np.zeros((1, 1, 2), dtype=np.int64),
+                         num=np.zeros((1, 1, 3)), den=np.zeros((1, 1, 3)), y1=self._zeros_u,
+                         y2=self._zeros_u, rate_limits=self._zeros_u, act_dt=self.dt)
+        else:
+            model = dict(lower=act.lower, upper=act.upper, has_act=True, hist=act.hist,
+                         idx=act._idx, num=act.num, den=act.den, y1=act.y1, y2=act.y2,
+                         rate_limits=act.rate_limits, act_dt=float(act.dt))
+        self._plain = PLAIN_FLIGHT.make(
+            **model, rk4=self.stepper.step_address, dt=self.dt, zeros_u=self._zeros_u,
+            zeros_x=self._zeros_x, zeros_w=self._zeros_w, rates=self.rates,
+            accels=self.accels, steps=self.steps)
+        self._plain_key = key
+        return self._plain
 
-    def plain_arguments(self) -> tuple[tuple[Any, ...], tuple[np.ndarray, ...]]:
-        """:func:`advance_plain`'s arguments after the commands, with fresh output arrays.
+    def plain_outputs(self) -> tuple[np.ndarray, ...]:
+        """Fresh arrays for :func:`advance_plain` to write, ``(x, kept, new, rate, accel)``.
 
-        Returns ``(arguments, outputs)``; ``outputs`` are the arrays among the arguments the
-        kernel writes, ``(x, kept, new, rate, accel)``: after the kernel has run,
-        :meth:`plain_commit` makes them the flight's.
+        ``x`` starts as a copy of the flight's state (advanced in place); after the kernel
+        has run, :meth:`plain_commit` makes them the flight's.
         """
         shape = self.u.shape
-        x = self.x.copy()  # advanced in place by the kernel
-        kept, new, rate, accel = (np.empty(shape) for _ in range(4))
-        args = (*self._actuator_arguments(), self.stepper.step_address, self.dt, x,
-                self._zeros_u, self._zeros_x, self._zeros_w, kept, new, rate, accel,
-                self.rates, self.accels, self.steps)
-        return args, (x, kept, new, rate, accel)
+        return (self.x.copy(), *(np.empty(shape) for _ in range(4)))
 
     def plain_commit(self, outputs: tuple[np.ndarray, ...]) -> np.ndarray:
         """Make :func:`advance_plain`'s ``outputs`` the flight's state; returns ``u``."""

@@ -29,11 +29,11 @@ from tiltbench.control.plant import Plant, draw_plant, nominal_plant
 from tiltbench.control.registry import make_outer_loop
 from tiltbench.envs import rewards
 from tiltbench.envs.period import (
+    PERIOD,
     PeriodCall,
     lookup_references,
     observe_rows,
-    period_constants,
-    post_period,
+    post_step,
 )
 from tiltbench.envs.render import close_figure, render_vehicle
 from tiltbench.envs.residual import DEFAULT_RESIDUAL_SCALE, RESIDUAL_SPACES, ResidualLoop
@@ -628,12 +628,10 @@ class VehicleEnvCore:
                 cmd = np.empty(flight.u.shape)
             observed = observe and not self._noisy and not self.n_outer
             obs = np.empty((self.batch, self.n_obs), np.float32) if observed else self._no_obs
-            shape = flight.u.shape
-            x, kept, new = flight.x.copy(), np.empty(shape), np.empty(shape)
-            rate, accel = np.empty(shape), np.empty(shape)
-            self._fly(k, a, to_command, observed, cmd, x, kept, new, rate, accel, ref, sig,
-                      weighted, reward, terminated, truncated, obs)
-            flight.plain_commit((x, kept, new, rate, accel))
+            x, *flown = outputs = flight.plain_outputs()
+            self._fly(k, a, to_command, observed, cmd, x, tuple(flown),
+                      (ref, sig, weighted, reward, terminated, truncated), obs)
+            flight.plain_commit(outputs)
             self._fresh_obs = obs if observed else None
         else:
             if cmd is None:
@@ -649,7 +647,7 @@ class VehicleEnvCore:
                 extra[:, self._dist_idx] = moment / self._inertia
             flight.advance(cmd, extra)
             k = self._period if self._period is not None else self._period_constants()
-            post_period(k, flight.x, cmd, ref, sig, weighted, reward, terminated, truncated)
+            post_step(k, flight.x, cmd, ref, sig, weighted, reward, terminated, truncated)
             self._fresh_obs = None
         self._ref_now = ref
         # declared terms on a kernel column come out of the kernel; any other calls its cost
@@ -680,16 +678,18 @@ class VehicleEnvCore:
         return reward, terminated, truncated, info
 
     def _period_constants(self) -> Any:
-        """The period's constants (:class:`~tiltbench.envs.period.PeriodConstants`).
+        """The period's constants (a :data:`~tiltbench.envs.period.PERIOD` record).
 
         Built after each reset, which may replace some of them; read by every period.
         """
-        post = (self._ref_t, self._ref_v, self._linear, self.dt, self.max_steps, self._mask,
-                self._state_idx, self._rate_idx, self.error_scale, self.u_trim, self._env_idx,
-                self._env_lim, self._rate_limit, self._neg_w, self.mid)
-        self._period = period_constants(self.action_centre, self.half, self.about_trim,
-                                        self._lower, self._upper, self.flight.plain_constants(),
-                                        post)
+        self._period = PERIOD.make(
+            centre=self.action_centre, half=self.half, about_trim=bool(self.about_trim),
+            lower=self._lower, upper=self._upper, flight=self.flight.plain_record(),
+            ref_t=self._ref_t, ref_v=self._ref_v, linear=self._linear, dt=self.dt,
+            max_steps=self.max_steps, mask=self._mask, state_idx=self._state_idx,
+            rate_idx=self._rate_idx, err_scale=self.error_scale, u_trim=self.u_trim,
+            env_idx=self._env_idx, env_lim=self._env_lim, rate_limit=self._rate_limit,
+            neg_w=self._neg_w, mid=self.mid)
         return self._period
 
     def instance_info(self, info: dict[str, np.ndarray], i: int) -> dict[str, Any]:

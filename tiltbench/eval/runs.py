@@ -187,8 +187,14 @@ HIGH_FREQUENCY_HZ = 5.0
 """Cut-off of the high-frequency share of the tilt commands [Hz]."""
 
 
+Perturb = Callable[[Callable[..., Any]], Callable[..., Any]]
+"""Wraps the part of a loop that decides (the classical controller, a policy) in another
+callable (:mod:`tiltbench.eval.rounding`: the same commands, rounded differently)."""
+
+
 def fly(spec: RunSpec, allocator: Allocator | None = None, fault: Any = None,
-        scenario_override: Scenario | None = None) -> TrajectoryLog:
+        scenario_override: Scenario | None = None,
+        perturb: Perturb | None = None) -> TrajectoryLog:
     """Fly one run's closed loop and return its log.
 
     Args:
@@ -198,6 +204,7 @@ def fly(spec: RunSpec, allocator: Allocator | None = None, fault: Any = None,
         fault: An actuator fault (:class:`~tiltbench.control.flight.Fault` or its dict), told
             to the allocator.
         scenario_override: Fly this scenario instead of ``spec.scenario`` (e.g. a hover).
+        perturb: Fly the classical controller through this wrapper.
     """
     vehicle = make_vehicle(spec.vehicle)
     fp = get_profile(vehicle).flight
@@ -205,7 +212,10 @@ def fly(spec: RunSpec, allocator: Allocator | None = None, fault: Any = None,
     rng = np.random.default_rng(spec.seed) if spec.seed > 0 else None
     sc = scenario_override if scenario_override is not None else \
         scenario(spec.vehicle, spec.scenario, spec.size)
-    return run_closed_loop(vehicle, classical_controller(vehicle), alloc, sc,
+    controller = classical_controller(vehicle)
+    if perturb is not None:
+        controller = perturb(controller)
+    return run_closed_loop(vehicle, controller, alloc, sc,
                            envelope=fp.inside, rng=rng, fault=fault,
                            actuator_spread=ACTUATOR_SPREAD if spec.seed > 0 else 0.0,
                            incremental=fp.incremental,
@@ -261,11 +271,13 @@ def _series(log: TrajectoryLog, max_points: int = 1500) -> dict[str, Any]:
     return out
 
 
-def fly_policy(spec: RunSpec, policy_dir: str) -> TrajectoryLog:
+def fly_policy(spec: RunSpec, policy_dir: str, perturb: Perturb | None = None
+               ) -> TrajectoryLog:
     """Fly a run's scenario with a trained SB3 policy in its environment (same metrics).
 
     The environment runs the policy's action mode and allocator, with the run's scenario and
-    seed (for seeds > 0 the same perturbed plant and randomised actuators as :func:`fly`).
+    seed (for seeds > 0 the same perturbed plant and randomised actuators as :func:`fly`);
+    ``perturb`` wraps the policy.
     """
     model, stats, info = load_agent(policy_dir)
     kw = {**info["env_kwargs"], "scenario": scenario(spec.vehicle, spec.scenario, spec.size),
@@ -279,7 +291,8 @@ def fly_policy(spec: RunSpec, policy_dir: str) -> TrajectoryLog:
     env = gym.make(info["env_id"], **kw)
     if env.unwrapped.core.vehicle.name != spec.vehicle:
         raise ValueError(f"policy: {policy_dir} flies the {env.unwrapped.core.vehicle.name}")
-    log, _ = rollout(env, sb3_policy(model, stats), seed=spec.seed)
+    policy = sb3_policy(model, stats)
+    log, _ = rollout(env, policy if perturb is None else perturb(policy), seed=spec.seed)
     env.close()
     return log
 
@@ -291,7 +304,7 @@ def policy_vehicle(policy_dir: str) -> str:
 
 
 def execute_run(spec: RunSpec, allocator: Allocator | None = None,
-                policy: str | None = None) -> dict[str, Any]:
+                policy: str | None = None, perturb: Perturb | None = None) -> dict[str, Any]:
     """Fly a run and measure it.
 
     A run that fails (leaves the envelope, or raises) is reported with ``success: False`` and
@@ -301,6 +314,7 @@ def execute_run(spec: RunSpec, allocator: Allocator | None = None,
         spec: The run.
         allocator: Use this allocator instead of building ``spec.allocator``.
         policy: Fly this trained SB3 policy folder instead of the classical loop.
+        perturb: Wrap the classical controller or the policy (:data:`Perturb`).
 
     Returns:
         ``{"vehicle", "allocator", "scenario", "seed", "size", "metrics", "wall_s", "error",
@@ -313,7 +327,8 @@ def execute_run(spec: RunSpec, allocator: Allocator | None = None,
     if policy is not None:
         out["policy"] = str(policy)
     try:
-        log = fly_policy(spec, policy) if policy is not None else fly(spec, allocator)
+        log = (fly_policy(spec, policy, perturb) if policy is not None
+               else fly(spec, allocator, perturb=perturb))
         out["metrics"] = log_metrics(spec, log, make_vehicle(spec.vehicle))
         out["plant"] = log.meta.get("plant")
         out["series"] = _series(log)

@@ -1,0 +1,102 @@
+"""How far rounding alone moves each committed benchmark result (:mod:`tiltbench.eval.rounding`).
+
+    python benchmarks/rounding_spread.py [--repeats 3] [--jobs 2] \
+        [--out docs/measurements/rounding_spread.json]
+
+Every run of the committed results that ``tests/test_committed_figures.py`` re-flies (the
+drawn-plant presets ``docs/measurements/plants/<vehicle>/results.json`` and the default
+benchmark ``docs/measurements/bench_all.json``) and the first held-out episode of every
+shipped agent (``tests/test_shipped_policies.py``) is flown ``--repeats`` times with its
+commands perturbed at rounding level; each metric's largest deviation from the committed
+number is written with the command, machine and date. Re-run it whenever one of those
+results files is re-measured (the test checks that the dates match).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parent.parent
+RESULTS = ("plants/pvtol/results.json", "plants/quadplane/results.json",
+           "plants/tiltrotor/results.json", "bench_all.json")
+"""The committed results measured, relative to ``docs/measurements``."""
+
+
+def shipped_spread(name: str, repeats: int) -> dict[str, Any]:
+    """A shipped agent's first held-out episode (as its test flies it), rounded differently."""
+    from tiltbench.eval.policies import evaluate, sb3_policy
+    from tiltbench.eval.rounding import POLICY_EPS, Rounded, deviations
+    from tiltbench.training import load_policy
+    from tiltbench.training.policy import SHIPPED
+    from tiltbench.training.sb3 import EVAL_SEED_BASE
+
+    pol = load_policy(name)
+    metrics = json.loads((SHIPPED / name / "metrics.json").read_text())
+    ev = metrics["evaluation"]
+    scenario = (ev["held_out"] or ev["training_distribution"])[0]
+    key = f"{scenario}/{EVAL_SEED_BASE}"
+    want = metrics["per_scenario"]["agent"][key]
+    flown = []
+    for s in range(1, repeats + 1):
+        got = evaluate(pol.env_id, lambda env, s=s: Rounded(sb3_policy(pol.model,
+                                                                       pol.normalisation),
+                                                            POLICY_EPS, s),
+                       pol.env_kwargs, [scenario], seeds=[EVAL_SEED_BASE])
+        flown.append(got["per_scenario"][key])
+    strip = lambda r: {"metrics": {k: r[k] for k in ("return", "tracking_mse",  # noqa: E731
+                                                     "cross_coupling_mse")}}
+    return {"episode": key, "repeats": repeats,
+            "outcome_stable": all(r["terminated"] == want["terminated"] for r in flown),
+            "deviation": deviations([strip(r) for r in flown], strip(want))}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--out", default=str(ROOT / "docs" / "measurements" /
+                                         "rounding_spread.json"))
+    args = ap.parse_args(argv)
+    from tiltbench.eval.rounding import rounding_spread
+    from tiltbench.executor import TaskStore, make_executor
+    from tiltbench.training.policy import shipped_policies
+
+    t0 = time.perf_counter()
+    store = TaskStore(Path(args.out).with_suffix(".partial"))
+    doc: dict[str, Any] = {
+        "command": "python benchmarks/rounding_spread.py " + " ".join(argv or sys.argv[1:]),
+        "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        "machine": {"platform": platform.platform(), "python": platform.python_version(),
+                    "cpus": os.cpu_count(), "jobs": args.jobs},
+        "repeats": args.repeats, "results": {}, "shipped_policies": {}}
+    with make_executor("local", args.jobs) as ex:
+        for rel in RESULTS:
+            committed = json.loads((ROOT / "docs" / "measurements" / rel).read_text())
+            spreads = ex.map(rounding_spread, [(r, args.repeats) for r in committed["runs"]],
+                             desc=rel, progress=True, store=store, unit="run")
+            doc["results"][rel] = {"created": committed["created"], "runs": spreads}
+        names = shipped_policies()
+        spreads = ex.map(shipped_spread, [(n, args.repeats) for n in names],
+                         desc="shipped agents", progress=True, store=store, unit="agent")
+        doc["shipped_policies"] = dict(zip(names, spreads, strict=True))
+    wall = time.perf_counter() - t0  # printed only: a resumed run measured part of the work
+    from tiltbench.artefacts import atomic_write_json
+    atomic_write_json(args.out, doc)
+    store.clear()
+    unstable = [(rel, s["key"]) for rel, d in doc["results"].items() for s in d["runs"]
+                if not s["outcome_stable"]]
+    print(f"{args.out}: {sum(len(d['runs']) for d in doc['results'].values())} runs, "
+          f"{len(names)} agents in {wall:.0f} s; outcome moved by rounding: "
+          f"{unstable or 'none'}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
