@@ -135,7 +135,7 @@ def page(doc: dict) -> str:
             f"{x['solve_time_us_median']:.1f} | {'yes' if x['success'] else 'no'} |")
     lines += ["", "The full report `tiltbench bench` wrote beside it, with its figures' "
               "captions: [measurements/bench_all_report.md](measurements/bench_all_report.md).",
-              "", *cold_start(), *rounding(), *results_index()]
+              "", *cold_start(), *rounding(), *noise_energy(), *results_index()]
     return "\n".join(lines)
 
 
@@ -166,6 +166,39 @@ def cold_start() -> list[str]:
             lines.append(f"| {env_id} | {r['pseudo']:.1f} / {r['actuator']:.1f} |")
         lines.append("")
     return lines
+
+
+def noise_energy() -> list[str]:
+    """Seed 002's transition-II saving under noise (``benchmarks/tiltrotor_noise_energy.py``)."""
+    path = ROOT / "docs" / "measurements" / "tiltrotor_noise_energy.json"
+    if not path.exists():
+        return []
+    doc = json.loads(path.read_text())
+    lines = ["## Seed 002's saving under navigation noise", "",
+             f"By `{doc['command']}` ({doc['created'][:10]}): the tiltrotor transition on the "
+             "design model with measurement noise only (benchmarks/tiltrotor_noise_energy.py "
+             f"says each case; *estimator*: errors correlated over {doc['tau_s']:g} s, "
+             f"*MEMS gyro*: {doc['gyro_deg_s']:g} deg/s). Saving: `nullspace`'s "
+             "transition-II allocation energy below `gi`'s, mean ± std over the noise seeds; "
+             "*saturated*: the share of transition-II periods `gi` reported `saturated`; "
+             "*fan at 0*: the share its fan command sat at the lower bound; *demand RMS*: "
+             "`gi`'s moment demand, roll / pitch / yaw [N m].", "",
+             "| case | saving [%] | `gi` [J] | `nullspace` [J] | saturated | fan at 0 "
+             "| demand RMS [N m] |", "|---|---:|---:|---:|---:|---:|---|"]
+    for case, d in doc["cases"].items():
+        gi = [r for k, r in d["runs"].items() if k.startswith("gi/")]
+        ns = [r for k, r in d["runs"].items() if k.startswith("nullspace/")]
+
+        def mean(rs: list, key: str) -> float:
+            return sum(r[key] for r in rs) / len(rs)
+
+        rms = " / ".join(f"{sum(r['demand_rms'][k] for r in gi) / len(gi):.2f}"
+                         for k in range(3))
+        lines.append(f"| {case} | {d['saving_mean']:.1f} ± {d['saving_std']:.1f} | "
+                     f"{mean(gi, 'energy_j'):.0f} | {mean(ns, 'energy_j'):.0f} | "
+                     f"{100 * mean(gi, 'saturated_fraction'):.0f} % | "
+                     f"{100 * mean(gi, 'fan_at_lower_fraction'):.0f} % | {rms} |")
+    return [*lines, ""]
 
 
 def rounding() -> list[str]:

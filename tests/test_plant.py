@@ -230,3 +230,28 @@ def test_a_policy_env_draws_the_plant_the_classical_run_flies():
     env = gym.make("tiltbench/PVTOL-v0", plant=1.0, plant_seed=plant_seed(spec))
     assert env.unwrapped.core.plant.describe() == run_plant(spec, make_vehicle("pvtol")).describe()
     assert plant_seed(RunSpec("pvtol", "svd", "pitch_steps", 0, "tiny")) is None
+
+
+def test_a_correlated_measurement_error_keeps_its_deviation_and_its_time_constant():
+    """Plant.noise_correlation: a first-order Gauss-Markov error of the declared standard
+    deviation whose autocorrelation after one period is exp(-dt / tau); white where tau = 0."""
+    from tiltbench.control.flight import Flight
+    veh = make_vehicle("pvtol")
+    sigma, tau = np.zeros(veh.n_x), np.zeros(veh.n_x)
+    sigma[:2], tau[0] = 0.01, 0.05  # state 0 correlated, state 1 white
+    plant = Plant(veh, sigma, noise_correlation=tau, seed=4)
+    flight = Flight(veh, 1, veh.control_dt, plant=plant)
+    x0, u0 = veh.trim()
+    flight.reset_instance(0, x0, u0)
+    errors = []
+    for _ in range(20000):
+        flight.advance(flight.u)
+        errors.append(flight.x_measured[0, :2] - flight.x[0, :2])
+    e = np.array(errors)
+    assert e.std(axis=0) == pytest.approx([0.01, 0.01], rel=0.1)
+    lag1 = [np.corrcoef(e[:-1, k], e[1:, k])[0, 1] for k in range(2)]
+    assert lag1[0] == pytest.approx(np.exp(-veh.control_dt / 0.05), abs=0.03)
+    assert abs(lag1[1]) < 0.03
+    assert plant.describe()["noise_correlation_s"] == {veh.state_names[0]: 0.05}
+    with pytest.raises(ValueError, match="noise_correlation"):
+        Plant(veh, sigma, noise_correlation=-tau)

@@ -228,6 +228,12 @@ class Flight:
         self.wind = (WindField(plant.wind, self.dt, self.batch)
                      if plant is not None and plant.wind is not None else None)
         self._noise_rng = np.random.default_rng(0 if plant is None else plant.seed)
+        # a correlated measurement error: its state and the Gauss-Markov step's factors
+        tau = np.zeros(n_x) if plant is None else plant.noise_correlation
+        self._keep = (np.where(tau > 0, np.exp(-self.dt / np.where(tau > 0, tau, 1.0)), 0.0)
+                      if np.any(tau > 0) else None)
+        self._fresh = None if self._keep is None else np.sqrt(1.0 - self._keep ** 2)
+        self._error = np.zeros((batch, n_x))
         delay = 0 if plant is None else plant.sensor_delay
         self._history = np.zeros((batch, delay + 1, n_x))  # a ring over the last periods
         self._slot = 0  # where the newest state sits
@@ -267,7 +273,7 @@ class Flight:
             self.u_physical[i] = u0 + self.plant.servo_offset
         if self._senses:
             self._history[i] = x0
-            self.x_measured[i] = self._measure(np.asarray(x0, float))
+            self.x_measured[i] = self._measure(np.asarray(x0, float), i)
         self.rates[i] = 0.0
         self.accels[i] = 0.0
         self.steps[i] = 0
@@ -277,10 +283,22 @@ class Flight:
         if self.wind is not None:
             self.wind.reset_instance(i)
 
-    def _measure(self, x: np.ndarray) -> np.ndarray:
-        """A measurement of true states ``x`` (noise only; the delay is the history's)."""
+    def _measure(self, x: np.ndarray, i: int | None = None) -> np.ndarray:
+        """A measurement of true states ``x`` (noise only; the delay is the history's).
+
+        ``x`` is instance ``i``'s ``(n_x,)`` (a reset: a correlated error starts from its
+        stationary distribution) or the batch's ``(batch, n_x)`` (a period: the error
+        ``e ← a e + √(1 − a²) σ w``, ``a = exp(−dt / τ)``; white where ``τ = 0``).
+        """
         noise = self.plant.sensor_noise
-        return x + noise * self._noise_rng.standard_normal(x.shape)
+        draw = noise * self._noise_rng.standard_normal(x.shape)
+        if self._keep is None:  # white noise
+            return x + draw
+        if i is None:
+            self._error = self._keep * self._error + self._fresh * draw
+        else:
+            self._error[i] = draw
+        return x + (self._error if i is None else self._error[i])
 
     def time(self, i: int) -> float:
         """Time of instance ``i`` since its reset [s]."""

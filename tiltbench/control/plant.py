@@ -51,6 +51,11 @@ class Plant:
         changes: ``parameter → (model value, plant value)`` for every parameter that differs.
         wind: The air the aircraft flies in (:class:`~tiltbench.control.wind.Wind`, or its
             dict; None: still air).
+        noise_correlation: Correlation time of each state's measurement error [s], ``(n_x,)``
+            (empty or 0: white noise, each period's error independent). A navigation
+            estimator's output errs slowly (its error is a first-order Gauss–Markov process of
+            standard deviation ``sensor_noise`` and this time constant), a gyro's rate nearly
+            white.
     """
 
     vehicle: Vehicle
@@ -62,6 +67,7 @@ class Plant:
     spread: float | None = None
     changes: dict[str, tuple[Any, Any]] = field(default_factory=dict)
     wind: Wind | None = None
+    noise_correlation: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     def __post_init__(self) -> None:
         veh = self.vehicle
@@ -70,15 +76,16 @@ class Plant:
             raise ValueError(f"wind: the {veh.name} does not fly in the air (no WIND_STATE)")
         object.__setattr__(self, "wind", wind)
         for name, n in (("sensor_noise", veh.n_x), ("servo_offset", veh.n_u),
-                        ("backlash", veh.n_u)):
+                        ("backlash", veh.n_u), ("noise_correlation", veh.n_x)):
             arr = np.asarray(getattr(self, name), dtype=float)
             if arr.size == 0:
                 arr = np.zeros(n)
             if arr.shape != (n,) or not np.all(np.isfinite(arr)):
                 raise ValueError(f"{name}: expected {n} finite values, got shape {arr.shape}")
             object.__setattr__(self, name, arr)
-        if np.any(self.sensor_noise < 0) or np.any(self.backlash < 0):
-            raise ValueError("sensor_noise, backlash: must be non-negative")
+        if np.any(self.sensor_noise < 0) or np.any(self.backlash < 0) or \
+                np.any(self.noise_correlation < 0):
+            raise ValueError("sensor_noise, backlash, noise_correlation: must be non-negative")
         if isinstance(self.sensor_delay, bool) or not isinstance(self.sensor_delay, int) \
                 or self.sensor_delay < 0:
             raise ValueError(f"sensor_delay: expected a whole number of periods >= 0, got "
@@ -104,6 +111,8 @@ class Plant:
             "sensor_delay_periods": self.sensor_delay,
             "sensor_noise": {veh.state_names[i]: float(s)
                              for i, s in enumerate(self.sensor_noise) if s > 0},
+            **({"noise_correlation_s": {veh.state_names[i]: float(c) for i, c in enumerate(
+                self.noise_correlation) if c > 0}} if np.any(self.noise_correlation > 0) else {}),
             "servo_offset_rad": {veh.actuator_names[j]: float(o)
                                  for j, o in enumerate(self.servo_offset) if o != 0},
             "backlash_rad": {veh.actuator_names[j]: float(b)
