@@ -34,21 +34,17 @@ def shipped_spread(name: str, repeats: int) -> dict[str, Any]:
     from tiltbench.eval.policies import evaluate, sb3_policy
     from tiltbench.eval.rounding import POLICY_EPS, Rounded, deviations
     from tiltbench.training import load_policy
-    from tiltbench.training.policy import SHIPPED
-    from tiltbench.training.sb3 import EVAL_SEED_BASE
+    from tiltbench.training.policy import first_evaluation
 
     pol = load_policy(name)
-    metrics = json.loads((SHIPPED / name / "metrics.json").read_text())
-    ev = metrics["evaluation"]
-    scenario = (ev["held_out"] or ev["training_distribution"])[0]
-    key = f"{scenario}/{EVAL_SEED_BASE}"
-    want = metrics["per_scenario"]["agent"][key]
+    scenario, seed, want = first_evaluation(name)
+    key = f"{scenario}/{seed}"
     flown = []
     for s in range(1, repeats + 1):
         got = evaluate(pol.env_id, lambda env, s=s: Rounded(sb3_policy(pol.model,
                                                                        pol.normalisation),
                                                             POLICY_EPS, s),
-                       pol.env_kwargs, [scenario], seeds=[EVAL_SEED_BASE])
+                       pol.env_kwargs, [scenario], seeds=[seed])
         flown.append(got["per_scenario"][key])
     strip = lambda r: {"metrics": {k: r[k] for k in ("return", "tracking_mse",  # noqa: E731
                                                      "cross_coupling_mse")}}

@@ -34,27 +34,109 @@ def _run(doc: dict, vehicle: str, allocator: str, scenario: str) -> dict:
     return hit["metrics"]
 
 
+def _relative(a: float, b: float) -> float:
+    """``b`` against ``a`` [%] (negative: ``b`` is smaller)."""
+    return 100 * (b - a) / a if a else 0.0
+
+
+def _cross_theta(m: dict) -> float:
+    return m["cross_coupling_mse"]["theta"]
+
+
+def _energy_t2(m: dict) -> float:
+    return m["allocation_energy_by_phase_j"]["transition_2"]
+
+
+COMPARISONS = {
+    "pvtol": ("mixer", "svd", "yaw_steps", _cross_theta, "pitch cross-coupling"),
+    "quadplane": ("wls", "sqp", "manoeuvre", lambda m: m["tilt_variation"],
+                  "tilt-command variation"),
+    "tiltrotor": ("gi", "nullspace", "transition", _energy_t2,
+                  "transition-II allocation energy"),
+    "quadrotor": ("mixer", "sqp", "attitude_steps", lambda m: _mean(m["tracking_mse"]),
+                  "tracking MSE"),
+}
+"""Each vehicle's headline: (reference allocator, the other, scenario, the metric, its name);
+the comparison is the other's metric against the reference's [%]."""
+
+
+def off_model(vehicle: str) -> dict[str, list[float]]:
+    """A headline's comparison [%] on each drawn plant and with sensor noise alone.
+
+    ``{"plants": [...], "noise": [...]}`` from ``docs/measurements/plants/<vehicle>/``
+    (seeds > 0) and ``docs/measurements/headline_noise.json``; empty where not measured.
+    """
+    ref, other, scenario, metric, _ = COMPARISONS[vehicle]
+    out: dict[str, list[float]] = {"plants": [], "noise": []}
+    sources = {"plants": (ROOT / "docs" / "measurements" / "plants" / vehicle /
+                          "results.json", "seed"),
+               "noise": (ROOT / "docs" / "measurements" / "headline_noise.json",
+                         "noise_seed")}
+    for kind, (path, seed_key) in sources.items():
+        if not path.exists():
+            continue
+        runs = [r for r in json.loads(path.read_text())["runs"]
+                if r["vehicle"] == vehicle and r["scenario"] == scenario and r[seed_key] > 0
+                and r["allocator"] in (ref, other) and (r.get("metrics") or {}).get("success")
+                is not None and r.get("error") is None]
+        by = {(r["allocator"], r[seed_key]): r["metrics"] for r in runs}
+        for seed in sorted({s for _, s in by}):
+            if (ref, seed) in by and (other, seed) in by:
+                out[kind].append(_relative(metric(by[ref, seed]), metric(by[other, seed])))
+    return out
+
+
+def _spread(values: list[float]) -> str:
+    mean = sum(values) / len(values)
+    std = (sum((v - mean) ** 2 for v in values) / len(values)) ** 0.5
+    return f"{mean:+.1f} ± {std:.1f} %"
+
+
+def off_model_words(vehicle: str, on_model: float) -> str:
+    """``; on N drawn plants …, with sensor noise alone …`` (and whether the sign flips)."""
+    parts = []
+    for kind, label in (("plants", "drawn plants"), ("noise", "noise seeds")):
+        values = off_model(vehicle)[kind]
+        if not values:
+            continue
+        mean = sum(values) / len(values)
+        flip = " — the sign flips" if mean * on_model < 0 else ""
+        what = (f"on {len(values)} {label}" if kind == "plants"
+                else f"with sensor noise alone ({len(values)} {label})")
+        parts.append(f"{what} {_spread(values)}{flip}")
+    return ("; " + ", ".join(parts)) if parts else "; measured on the design model only"
+
+
 def headlines(doc: dict) -> dict[str, str]:
-    """The seeds' comparisons on the shipped benchmark, one sentence per vehicle."""
+    """The seeds' comparisons on the shipped benchmark, one sentence per vehicle.
+
+    The design model's figures, then the same comparison on drawn plants and with sensor
+    noise alone (:func:`off_model_words`).
+    """
     out = {}
     mixer = _run(doc, "pvtol", "mixer", "yaw_steps")["cross_coupling_mse"]["theta"]
     svd = _run(doc, "pvtol", "svd", "yaw_steps")["cross_coupling_mse"]["theta"]
     out["pvtol"] = (f"PVTOL, yaw steps: pitch cross-coupling {svd:.3g} deg² with `svd` against "
-                    f"{mixer:.3g} with the mixer ({100 * (svd - mixer) / mixer:+.1f} %)")
+                    f"{mixer:.3g} with the mixer ({_relative(mixer, svd):+.1f} %)")
     wls = _run(doc, "quadplane", "wls", "manoeuvre")["tilt_variation"]
     sqp = _run(doc, "quadplane", "sqp", "manoeuvre")["tilt_variation"]
     out["quadplane"] = (f"quad-plane manoeuvre: tilt commands vary {sqp:.3g} rad/s with `sqp` "
-                        f"against {wls:.3g} with `wls`")
+                        f"against {wls:.3g} with `wls` ({_relative(wls, sqp):+.1f} %)")
     gi = _run(doc, "tiltrotor", "gi", "transition")["allocation_energy_by_phase_j"]
     ns = _run(doc, "tiltrotor", "nullspace", "transition")["allocation_energy_by_phase_j"]
-    saving = 100 * (1 - ns["transition_2"] / gi["transition_2"])
-    out["tiltrotor"] = (f"tiltrotor transition II: `nullspace` uses {saving:.1f} % less "
-                        f"allocation energy than `gi` ({ns['transition_2'] / 1e3:.2f} against "
-                        f"{gi['transition_2'] / 1e3:.2f} kJ)")
+    out["tiltrotor"] = (f"tiltrotor transition II: `nullspace` spends "
+                        f"{ns['transition_2'] / 1e3:.2f} kJ of allocation energy against "
+                        f"{gi['transition_2'] / 1e3:.2f} with `gi` "
+                        f"({_relative(gi['transition_2'], ns['transition_2']):+.1f} %)")
     mix = _mean(_run(doc, "quadrotor", "mixer", "attitude_steps")["tracking_mse"])
     q = _mean(_run(doc, "quadrotor", "sqp", "attitude_steps")["tracking_mse"])
     out["quadrotor"] = (f"quadrotor attitude steps: tracking MSE {q:.3g} deg² with `sqp`, "
-                        f"{mix:.3g} with the mixer")
+                        f"{mix:.3g} with the mixer ({_relative(mix, q):+.1f} %)")
+    for vehicle in out:
+        ref, other, scenario, metric, _ = COMPARISONS[vehicle]
+        on_model = _relative(metric(_run(doc, vehicle, ref, scenario)),
+                             metric(_run(doc, vehicle, other, scenario)))
+        out[vehicle] += off_model_words(vehicle, on_model)
     return out
 
 
@@ -168,12 +250,17 @@ def cold_start() -> list[str]:
     return lines
 
 
+def _measured(name: str) -> dict | None:
+    """A results file of docs/measurements (None where it is not there)."""
+    path = ROOT / "docs" / "measurements" / name
+    return json.loads(path.read_text()) if path.exists() else None
+
+
 def noise_energy() -> list[str]:
     """Seed 002's transition-II saving under noise (``benchmarks/tiltrotor_noise_energy.py``)."""
-    path = ROOT / "docs" / "measurements" / "tiltrotor_noise_energy.json"
-    if not path.exists():
+    doc = _measured("tiltrotor_noise_energy.json")
+    if doc is None:
         return []
-    doc = json.loads(path.read_text())
     lines = ["## Seed 002's saving under navigation noise", "",
              f"By `{doc['command']}` ({doc['created'][:10]}): the tiltrotor transition on the "
              "design model with measurement noise only (benchmarks/tiltrotor_noise_energy.py "
@@ -203,10 +290,9 @@ def noise_energy() -> list[str]:
 
 def rounding() -> list[str]:
     """How far rounding moves the committed runs (``benchmarks/rounding_spread.py``)."""
-    path = ROOT / "docs" / "measurements" / "rounding_spread.json"
-    if not path.exists():
+    doc = _measured("rounding_spread.json")
+    if doc is None:
         return []
-    doc = json.loads(path.read_text())
     lines = ["## How far rounding moves a result", "",
              f"By `{doc['command']}` ({doc['created'][:10]}): every committed run flown "
              f"{doc['repeats']} more times with its commands perturbed at rounding level "

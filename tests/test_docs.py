@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import re
 import subprocess
 import sys
@@ -513,3 +514,30 @@ def test_readme_seed_scale_study_is_its_results_file():
             f" % of the {lm['n_infeasible']} that no start meets")
     assert want in text
     assert (lm["n_tests"], lm["n_starts"]) == (7000, 300)
+
+
+def _make_results():
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("make_results", ROOT / "docs" / "make_results.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_a_headline_says_when_its_comparison_flips_off_the_model(monkeypatch):
+    mr = _make_results()
+    monkeypatch.setattr(mr, "off_model", lambda vehicle: {"plants": [5.0, 15.0], "noise": []})
+    assert mr.off_model_words("pvtol", -60.0) == \
+        "; on 2 drawn plants +10.0 ± 5.0 % — the sign flips"
+    assert "flips" not in mr.off_model_words("pvtol", 30.0)
+    monkeypatch.setattr(mr, "off_model", lambda vehicle: {"plants": [], "noise": []})
+    assert mr.off_model_words("quadrotor", 1.0) == "; measured on the design model only"
+
+
+def test_every_headline_is_reported_off_the_model_too():
+    mr = _make_results()
+    doc = json.loads((ROOT / "docs" / "measurements" / "bench_all.json").read_text())
+    for vehicle, text in mr.headlines(doc).items():
+        assert "with sensor noise alone" in text, vehicle
+        if vehicle != "quadrotor":  # no drawn-plant preset is committed for it
+            assert "drawn plants" in text, vehicle

@@ -141,11 +141,10 @@ def test_period_constants_follow_a_reset_that_replaces_their_arrays() -> None:
     assert not np.array_equal(a[29][0], a[59][0])  # the second reference moved the flight
 
 
-def test_period_call_takes_its_entry_point_only_for_what_it_was_compiled_for() -> None:
-    """The core's period goes through the compiled entry point (envs.period.PeriodCall) for
-    C-ordered float64 actions, and through numba's dispatcher for anything else: F-ordered
-    actions handed to the core straight, between C-ordered ones, give the same flight."""
-    def fly(orders: str) -> tuple[list, object]:
+def test_the_period_flies_any_layout_of_actions_alike() -> None:
+    """F-ordered actions handed to the core straight, between C-ordered ones (a second
+    compiled version of the period), give the same flight."""
+    def fly(orders: str) -> list:
         vec = gym.make_vec("tiltbench/PVTOL-v0", num_envs=4,
                            vectorization_mode="vector_entry_point", action_mode="actuator")
         core = vec.unwrapped.core
@@ -156,11 +155,10 @@ def test_period_call_takes_its_entry_point_only_for_what_it_was_compiled_for() -
             a = np.asarray(rng.uniform(-1, 1, (4, core.n_action)), order=orders[i % 2])
             reward = core.step(a)[0]
             out.append((np.array(core.x, copy=True), np.array(reward, copy=True)))
-        return out, core._fly
+        return out
 
-    c, call = fly("CC")
-    assert call.entry is not None  # the entry point is in use
-    mixed, _ = fly("CF")
+    c = fly("CC")
+    mixed = fly("CF")
     for (xa, ra), (xb, rb) in zip(c, mixed, strict=True):
         np.testing.assert_array_equal(xa, xb)
         np.testing.assert_array_equal(ra, rb)

@@ -11,8 +11,7 @@ import tiltbench
 from tiltbench.eval.policies import evaluate, sb3_policy
 from tiltbench.eval.rounding import within_spread
 from tiltbench.training import load_policy
-from tiltbench.training.policy import SHIPPED, shipped_policies
-from tiltbench.training.sb3 import EVAL_SEED_BASE
+from tiltbench.training.policy import first_evaluation, shipped_policies
 
 pytestmark = pytest.mark.slow
 
@@ -36,15 +35,12 @@ def test_shipped_agent_reproduces_its_metrics(name):
     the actions perturbed at float32 rounding level), or within ``RTOL``.
     """
     pol = load_policy(name)
-    metrics = json.loads((SHIPPED / name / "metrics.json").read_text())
-    ev = metrics["evaluation"]
-    scenario = (ev["held_out"] or ev["training_distribution"])[0]
-    key = f"{scenario}/{EVAL_SEED_BASE}"
-    want = metrics["per_scenario"]["agent"][key]
+    scenario, seed, want = first_evaluation(name)
+    key = f"{scenario}/{seed}"
     spread = json.loads(SPREAD.read_text())["shipped_policies"][name]
     assert spread["episode"] == key
     got = evaluate(pol.env_id, lambda env: sb3_policy(pol.model, pol.normalisation),
-                   pol.env_kwargs, [scenario], seeds=[EVAL_SEED_BASE])
+                   pol.env_kwargs, [scenario], seeds=[seed])
     got = got["per_scenario"][key]
     if spread["outcome_stable"]:
         assert got["terminated"] == want["terminated"]

@@ -30,7 +30,7 @@ from tiltbench.control.registry import make_outer_loop
 from tiltbench.envs import rewards
 from tiltbench.envs.period import (
     PERIOD,
-    PeriodCall,
+    fly_period,
     lookup_references,
     observe_rows,
     post_step,
@@ -353,7 +353,6 @@ class VehicleEnvCore:
         self._zero_term = np.zeros(batch)
         self._zero_term.flags.writeable = False
         self._no_obs = np.empty((1, 1), np.float32)
-        self._fly = PeriodCall()
         self._all_active = np.ones(batch, bool)  # every instance steps (read-only)
         self._all_active.flags.writeable = False
         self._all_rows = np.arange(batch)
@@ -369,11 +368,8 @@ class VehicleEnvCore:
         self._period: Any = None  # envs.period.PeriodConstants, built on first use
 
     def __getstate__(self) -> dict[str, Any]:
-        """Pickle without the period's constants and its call's entry point (rebuilt on use)."""
-        state = self.__dict__.copy()
-        state["_period"] = None
-        state["_fly"] = PeriodCall()  # its entry point is found again on the first period
-        return state
+        """Pickle without the period's record (rebuilt on use)."""
+        return {**self.__dict__, "_period": None}
 
     # -- the flight's state, for readers of the core -----------------------------------------
     @property
@@ -629,7 +625,7 @@ class VehicleEnvCore:
             observed = observe and not self._noisy and not self.n_outer
             obs = np.empty((self.batch, self.n_obs), np.float32) if observed else self._no_obs
             x, *flown = outputs = flight.plain_outputs()
-            self._fly(k, a, to_command, observed, cmd, x, tuple(flown),
+            fly_period(k, a, to_command, observed, cmd, x, tuple(flown),
                       (ref, sig, weighted, reward, terminated, truncated), obs)
             flight.plain_commit(outputs)
             self._fresh_obs = obs if observed else None

@@ -185,37 +185,3 @@ def fly_period(k, action, to_command, observed, cmd, x, flown, post, obs):  # pr
     post_step(k, x, cmd, ref, signals, weighted, reward, terminated, truncated)
     if observed:
         observe_rows(x, new, ref, k.state_idx, k.rate_idx, k.mid, k.half, obs)
-
-
-_F64 = np.dtype(np.float64)
-
-
-class PeriodCall:
-    """:func:`fly_period` through the entry point of its compiled version (no dispatch).
-
-    Numba's dispatcher types every argument on every call before it picks the compiled
-    version; a structref's type is read through Python, so typing the 9 arguments of a
-    period costs about as much as the kernel's work for one instance. The env core passes
-    arrays it makes itself, whose types do not change, so this takes the entry point of the
-    version for these argument types (``Dispatcher.compile``, as
-    :class:`~tiltbench.allocators.fastcall.FusedCall` does) and calls it while the
-    record's type is the same object and the action a C-contiguous 2-D float64 array (the
-    only argument a caller of :meth:`~tiltbench.envs.core.VehicleEnvCore.step` hands in); any
-    other action goes through the dispatcher.
-    """
-
-    __slots__ = ("key", "entry")
-
-    def __init__(self) -> None:
-        self.key: object = None
-        self.entry: object = None
-
-    def __call__(self, k, action, *rest) -> None:
-        if not (type(action) is np.ndarray and action.dtype is _F64 and action.ndim == 2
-                and action.flags.c_contiguous):
-            fly_period(k, action, *rest)
-            return
-        if self.key is not k._numba_type_:  # compiled (or loaded) once per constants' type
-            self.entry = fly_period.compile(tuple(numba.typeof(a) for a in (k, action, *rest)))
-            self.key = k._numba_type_
-        self.entry(k, action, *rest)

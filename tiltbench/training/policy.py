@@ -12,7 +12,7 @@ import numpy as np
 
 from tiltbench.eval.policies import SHIPPED, load_agent, policy_folder, shipped_policies
 
-__all__ = ["SHIPPED", "LoadedPolicy", "load_policy", "shipped_policies"]
+__all__ = ["SHIPPED", "LoadedPolicy", "first_evaluation", "load_policy", "shipped_policies"]
 
 
 @dataclass
@@ -67,3 +67,26 @@ def load_policy(folder: str | os.PathLike) -> LoadedPolicy:
     return LoadedPolicy(model=model, normalisation=stats, env_id=run["env_id"],
                         env_kwargs=dict(run["env_kwargs"]), algo=run["algo"],
                         path=Path(folder))
+
+
+def first_evaluation(folder: str | os.PathLike) -> tuple[str, int, dict[str, Any]]:
+    """The first episode of a trained agent's final evaluation, to fly it again.
+
+    Args:
+        folder: A run folder or a shipped agent's name (as :func:`load_policy`).
+
+    Returns:
+        ``(scenario, seed, record)``: the first held-out scenario of ``metrics.json`` (or of
+        the training distribution, for an agent trained on one scenario), its evaluation
+        seed, and the agent's committed record of that episode (``return``,
+        ``tracking_mse``, ``cross_coupling_mse``, ``terminated``).
+    """
+    import json
+
+    from tiltbench.training.sb3 import EVAL_SEED_BASE
+
+    metrics = json.loads((policy_folder(folder) / "metrics.json").read_text())
+    ev = metrics["evaluation"]
+    scenario = (ev["held_out"] or ev["training_distribution"])[0]
+    return scenario, EVAL_SEED_BASE, metrics["per_scenario"]["agent"][
+        f"{scenario}/{EVAL_SEED_BASE}"]
