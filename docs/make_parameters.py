@@ -6,6 +6,7 @@ Run ``python docs/make_parameters.py``; ``tests/test_docs.py`` checks the file i
 from __future__ import annotations
 
 import dataclasses
+import json
 import re
 import sys
 from pathlib import Path
@@ -71,7 +72,38 @@ def render() -> str:
         for f in dataclasses.fields(cls):
             desc = attrs.get(f.name, "").replace("|", "\\|")
             parts.append(f"| `{f.name}` | {_value(getattr(veh.params, f.name))} | {desc} |")
+        if name == "tiltrotor":
+            parts += calibration_table()
     return "\n".join(parts) + "\n"
+
+
+CALIBRATION = Path(__file__).parent / "measurements" / "tiltrotor_calibration.json"
+
+
+def calibration_table() -> list[str]:
+    """The tiltrotor headline's sensitivity to its calibrated parameters (±20 % each)."""
+    if not CALIBRATION.exists():
+        return []
+    doc = json.loads(CALIBRATION.read_text())
+    rows = doc["rows"]
+    (base,) = [r for r in rows if r["parameter"] is None]
+
+    def cell(r: dict) -> str:
+        if r["saving_percent"] is not None:
+            return f"{r['saving_percent']:.1f} %"
+        return "no hover trim" if "no trim" in str(r["gi"].get("error")) else "does not fly"
+
+    out = ["", "### How seed 002's headline depends on the calibrated parameters", "",
+           f"By `{doc['command']}`: `nullspace`'s transition-II allocation energy below "
+           f"`gi`'s ({cell(base)} with the defaults above) with one calibrated parameter at "
+           "0.8 and 1.2 times its default, loop and allocators built on the changed model. "
+           "Each parameter's row above names the seed number it follows.", "",
+           "| parameter | default | at 0.8× | at 1.2× |", "|---|---|---:|---:|"]
+    veh = make_vehicle("tiltrotor")
+    for p in dict.fromkeys(r["parameter"] for r in rows if r["parameter"] is not None):
+        at = {r["factor"]: cell(r) for r in rows if r["parameter"] == p}
+        out.append(f"| `{p}` | {_value(getattr(veh.params, p))} | {at[0.8]} | {at[1.2]} |")
+    return out
 
 
 if __name__ == "__main__":
