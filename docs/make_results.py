@@ -217,7 +217,7 @@ def page(doc: dict) -> str:
             f"{x['solve_time_us_median']:.1f} | {'yes' if x['success'] else 'no'} |")
     lines += ["", "The full report `tiltbench bench` wrote beside it, with its figures' "
               "captions: [measurements/bench_all_report.md](measurements/bench_all_report.md).",
-              "", *cold_start(), *rounding(), *noise_energy(), *results_index()]
+              "", *cold_start(), *full_box(), *rounding(), *noise_energy(), *results_index()]
     return "\n".join(lines)
 
 
@@ -254,6 +254,26 @@ def _measured(name: str) -> dict | None:
     """A results file of docs/measurements (None where it is not there)."""
     path = ROOT / "docs" / "measurements" / name
     return json.loads(path.read_text()) if path.exists() else None
+
+
+def full_box() -> list[str]:
+    """``neural`` against ``sqp`` over the whole actuator box (``benchmarks/bench_full_box.py``)."""
+    doc = _measured("full_box_quadplane.json")
+    if doc is None:
+        return []
+    lines = ["## `neural` and `sqp` over the whole actuator box", "",
+             f"By `{doc['command']}` ({doc['created'][:10]}, {doc['machine']['cpus']} CPUs): "
+             f"{doc['draws']} {doc['vehicle']} demands from actuators drawn anywhere in their "
+             "bounds (not the training ranges), ±20 % off what those actuators give; *met*: "
+             "`sqp` reported `optimal`, *not met*: `infeasible_demand` or `max_iterations`. "
+             "Time per `allocate()` call [µs].", "",
+             "| draws | n | `sqp` median / p99 | `neural` median / p99 | `sqp` / `neural` "
+             "(medians) | `neural` out of range or fallback |", "|---|---:|---:|---:|---:|---:|"]
+    for g, r in doc["groups"].items():
+        lines.append(f"| {g} | {r['n']} | {r['sqp_median_us']:.0f} / {r['sqp_p99_us']:.0f} | "
+                     f"{r['neural_median_us']:.0f} / {r['neural_p99_us']:.0f} | "
+                     f"{r['ratio_median']:.1f}× | {100 * r['neural_fallback_fraction']:.1f} % |")
+    return [*lines, ""]
 
 
 def noise_energy() -> list[str]:

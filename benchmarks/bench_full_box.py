@@ -1,0 +1,96 @@
+"""``neural`` against ``sqp`` on demands from the whole actuator box, not the training ranges.
+
+    python benchmarks/bench_full_box.py [--vehicle quadplane] [--draws 2000] [--out FILE.json]
+
+Each draw takes the hover trim state, actuators ``u0`` uniform in the bounds, and the demand
+``v = f(x, u0) + δ`` with ``δ`` uniform within ±20 % of the spread of ``f(x, u0)`` over the
+draws per axis, so that some demands are reachable and others not. ``sqp`` and ``neural``
+(the default, with its projection) each allocate every draw, warm-started from ``u0``; each
+call of ``allocate()`` is timed alone. Reported per group of draws, *met* (``sqp`` reported
+``optimal``: the demand is reachable) and *not met* (``infeasible_demand``, or
+``max_iterations`` before it could tell): the median and 99th percentile time per call of
+each, their ratio, and how often ``neural`` said its input lay outside its training ranges
+or fell back (``out_of_range``, ``fallback``).
+Timings are this machine's, both allocators in the same run, alternating draw by draw.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import time
+from collections import Counter
+
+import numpy as np
+
+from tiltbench.allocators import make_allocator
+from tiltbench.vehicles import make_vehicle
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--vehicle", default="quadplane")
+    ap.add_argument("--draws", type=int, default=2000)
+    ap.add_argument("--seed", type=int, default=20261223)
+    ap.add_argument("--out", default=None)
+    args = ap.parse_args(argv)
+    veh = make_vehicle(args.vehicle)
+    x, u_trim = veh.trim()
+    rng = np.random.default_rng(args.seed)
+    u0 = rng.uniform(veh.lower, veh.upper, (args.draws, veh.n_u))
+    f0 = np.array([np.asarray(veh.pseudo_control(x, u), float) for u in u0])
+    spread = f0.std(axis=0)
+    v = f0 + rng.uniform(-0.2, 0.2, f0.shape) * spread
+    allocs = {name: make_allocator(name, veh) for name in ("sqp", "neural")}
+    for a in allocs.values():  # compile and warm
+        for k in range(20):
+            a.allocate(v[k], u0=u0[k], x=x)
+    times = {name: np.empty(args.draws) for name in allocs}
+    status = {name: [] for name in allocs}
+    for k in range(args.draws):
+        for name, a in allocs.items():
+            t0 = time.perf_counter()
+            res = a.allocate(v[k], u0=u0[k], x=x)
+            times[name][k] = time.perf_counter() - t0
+            status[name].append(str(res.status))
+    feasible = np.array([s == "optimal" for s in status["sqp"]])
+    groups = {"all": np.ones(args.draws, bool), "met": feasible, "not met": ~feasible}
+    out = {"command": "python benchmarks/bench_full_box.py " + " ".join(
+               argv if argv is not None else __import__("sys").argv[1:]),
+           "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+           "machine": {"platform": platform.platform(), "python": platform.python_version(),
+                       "cpus": os.cpu_count()},
+           "vehicle": args.vehicle, "draws": args.draws, "groups": {}}
+    print(f"| {args.vehicle}, draws | n | sqp median / p99 [µs] | neural median / p99 [µs] | "
+          "median ratio | neural out of range or fallback |")
+    print("|---|---:|---:|---:|---:|---:|")
+    for g, m in groups.items():
+        if not m.any():
+            continue
+        row = {"n": int(m.sum()),
+               "sqp_status": dict(Counter(np.array(status["sqp"])[m].tolist())),
+               "neural_status": dict(Counter(np.array(status["neural"])[m].tolist()))}
+        for name in allocs:
+            t = times[name][m] * 1e6
+            row[f"{name}_median_us"] = float(np.median(t))
+            row[f"{name}_p99_us"] = float(np.percentile(t, 99))
+        row["ratio_median"] = row["sqp_median_us"] / row["neural_median_us"]
+        other = sum(n for s, n in row["neural_status"].items()
+                    if s in ("fallback", "out_of_range"))
+        row["neural_fallback_fraction"] = other / row["n"]
+        out["groups"][g] = row
+        print(f"| {g} | {row['n']} | {row['sqp_median_us']:.0f} / {row['sqp_p99_us']:.0f} | "
+              f"{row['neural_median_us']:.0f} / {row['neural_p99_us']:.0f} | "
+              f"{row['ratio_median']:.1f}× | {100 * row['neural_fallback_fraction']:.1f} % |")
+    if args.out:
+        from tiltbench.artefacts import atomic_write_json
+        atomic_write_json(args.out, out)
+    print(json.dumps({g: {"sqp": r["sqp_status"], "neural": r["neural_status"]}
+                      for g, r in out["groups"].items()}))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
