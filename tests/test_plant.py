@@ -255,3 +255,30 @@ def test_a_correlated_measurement_error_keeps_its_deviation_and_its_time_constan
     assert plant.describe()["noise_correlation_s"] == {veh.state_names[0]: 0.05}
     with pytest.raises(ValueError, match="noise_correlation"):
         Plant(veh, sigma, noise_correlation=-tau)
+
+
+@pytest.mark.slow
+def test_tiltrotor_navigation_noise_reaches_the_moment_demand_through_the_attitude():
+    """docs/plants.md: seed 002's saving shrinks under noise because attitude noise drives the
+    attitude PID's moment demand; position and velocity noise barely reach it."""
+    veh = make_vehicle("tiltrotor")
+    prof = get_profile(veh)
+    full = np.zeros(veh.n_x)
+    for i, s in prof.plant.sensor_noise.items():
+        full[i] = s
+
+    def demand(states: list[int]) -> np.ndarray:
+        noise = np.zeros(veh.n_x)
+        noise[states] = full[states]
+        plant = Plant(veh, noise, seed=3) if states else None
+        log = run_closed_loop(veh, classical_controller(veh), build_allocator("gi", veh),
+                              scenario("tiltrotor", "transition", "tiny"),
+                              envelope=prof.flight.inside, outer_loop=classical_outer_loop(veh),
+                              plant=plant)
+        return log.v_demand
+
+    clean = demand([])
+    through_position = np.abs(demand(list(range(6))) - clean).max()
+    through_attitude = np.abs(demand([6, 7, 8]) - clean).max()
+    assert through_attitude > 1.0  # N m: the size of the transition's whole pitch trim
+    assert through_position < 0.2 * through_attitude
