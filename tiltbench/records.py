@@ -13,10 +13,9 @@ Kinds: ``"f8"``, ``"i8"``, ``"b1"`` (a float, integer or boolean scalar), the sa
 ``[:]``, ``[:, :]`` or ``[:, :, :]`` for a C-contiguous float64 / int64 / bool array of that
 many dimensions, or another :class:`Record` (a value made by its :meth:`~Record.make`).
 
-The constructor is written out as an ``njit(cache=True)`` function in the declaring module
-(so a new process loads it from the cache, 0.4 s, rather than compiling the proxy's own,
-1.3 s, measured for the environment period's record as the first construction in a fresh
-process).
+The constructor is written out as an ``njit(cache=True)`` function in the declaring module,
+so a new process loads it from numba's cache instead of compiling the proxy's own
+constructor (compiled anew in every process) on its first record.
 """
 
 from __future__ import annotations
