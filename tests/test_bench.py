@@ -109,10 +109,10 @@ def test_monte_carlo_preset(tmp_path):
 def test_failed_run_is_reported_not_dropped(tmp_path, monkeypatch):
     real = runs.fly
 
-    def flaky(spec, allocator=None):
+    def flaky(spec, allocator=None, **options):
         if spec.allocator == "mixer":
             raise RuntimeError("solver exploded")
-        return real(spec, allocator)
+        return real(spec, allocator, **options)
 
     monkeypatch.setattr(runs, "fly", flaky)
     doc = run_bench("pvtol-paper", scenarios=["pitch_steps"], size="tiny", out=tmp_path,

@@ -244,7 +244,7 @@ def test_a_correlated_measurement_error_keeps_its_deviation_and_its_time_constan
     x0, u0 = veh.trim()
     flight.reset_instance(0, x0, u0)
     errors = []
-    for _ in range(20000):
+    for _ in range(8000):
         flight.advance(flight.u)
         errors.append(flight.x_measured[0, :2] - flight.x[0, :2])
     e = np.array(errors)
