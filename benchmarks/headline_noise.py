@@ -22,8 +22,6 @@ import sys
 import time
 from typing import Any
 
-import numpy as np
-
 HEADLINES = {"pvtol": (("mixer", "svd"), "yaw_steps"),
              "quadplane": (("wls", "sqp"), "manoeuvre"),
              "tiltrotor": (("gi", "nullspace"), "transition"),
@@ -33,23 +31,14 @@ HEADLINES = {"pvtol": (("mixer", "svd"), "yaw_steps"),
 
 def fly_noisy(vehicle: str, allocator: str, scenario_name: str, seed: int) -> dict[str, Any]:
     """One run on the model with the profile's sensor noise (seed ``seed``): its metrics."""
-    from tiltbench.control.closed_loop import run_closed_loop
-    from tiltbench.control.plant import Plant
-    from tiltbench.control.registry import classical_controller, classical_outer_loop
-    from tiltbench.eval.runs import RunSpec, build_allocator, log_metrics, scenario
-    from tiltbench.vehicles import get_profile, make_vehicle
+    from tiltbench.control.plant import Plant, profile_noise
+    from tiltbench.eval.runs import RunSpec, fly, log_metrics
+    from tiltbench.vehicles import make_vehicle
 
     veh = make_vehicle(vehicle)
-    prof = get_profile(veh)
-    noise = np.zeros(veh.n_x)
-    for i, s in prof.plant.sensor_noise.items():
-        noise[i] = s
-    fp = prof.flight
-    log = run_closed_loop(veh, classical_controller(veh), build_allocator(allocator, veh),
-                          scenario(vehicle, scenario_name), envelope=fp.inside,
-                          incremental=fp.incremental, outer_loop=classical_outer_loop(veh),
-                          plant=Plant(veh, noise, seed=seed))
-    return log_metrics(RunSpec(vehicle, allocator, scenario_name, 0), log, veh)
+    spec = RunSpec(vehicle, allocator, scenario_name, 0)
+    log = fly(spec, plant=Plant(veh, profile_noise(veh), seed=seed))
+    return log_metrics(spec, log, veh)
 
 
 def main(argv: list[str] | None = None) -> int:

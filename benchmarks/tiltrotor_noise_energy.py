@@ -38,11 +38,10 @@ GROUPS = {"position_velocity": range(0, 6), "attitude": range(6, 9), "rates": ra
 
 def case_plant(case: str, tau: float, gyro_deg_s: float) -> tuple[list[float], list[float]]:
     """``(sensor_noise, noise_correlation)`` of a case, ``(n_x,)`` each (empty: the model)."""
-    from tiltbench.vehicles import get_profile, make_vehicle
+    from tiltbench.control.plant import profile_noise
+    from tiltbench.vehicles import make_vehicle
     veh = make_vehicle("tiltrotor")
-    full = np.zeros(veh.n_x)
-    for i, s in get_profile(veh).plant.sensor_noise.items():
-        full[i] = s
+    full = profile_noise(veh)
     sigma, corr = np.zeros(veh.n_x), np.zeros(veh.n_x)
     if case == "model":
         return [], []
@@ -63,21 +62,17 @@ def case_plant(case: str, tau: float, gyro_deg_s: float) -> tuple[list[float], l
 
 def fly(allocator: str, sigma: list[float], corr: list[float], seed: int) -> dict[str, Any]:
     """One transition; the transition-II figures of the module docstring."""
-    from tiltbench.control.closed_loop import run_closed_loop
     from tiltbench.control.plant import Plant
-    from tiltbench.control.registry import classical_controller, classical_outer_loop
     from tiltbench.eval import metrics
-    from tiltbench.eval.runs import build_allocator, scenario
+    from tiltbench.eval.runs import RunSpec
+    from tiltbench.eval.runs import fly as fly_run
     from tiltbench.vehicles import get_profile, make_vehicle
 
     veh = make_vehicle("tiltrotor")
     fp = get_profile(veh).flight
     plant = Plant(veh, np.array(sigma), noise_correlation=np.array(corr), seed=seed) \
         if sigma else None
-    log = run_closed_loop(veh, classical_controller(veh), build_allocator(allocator, veh),
-                          scenario("tiltrotor", "transition"), envelope=fp.inside,
-                          incremental=fp.incremental, outer_loop=classical_outer_loop(veh),
-                          plant=plant)
+    log = fly_run(RunSpec("tiltrotor", allocator, "transition"), plant=plant)
     phase = np.array([fp.phase_of(x) == "transition_2" for x in log.x])
     fan = veh.actuator_names.index("T_b")
     return {

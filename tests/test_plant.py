@@ -11,11 +11,11 @@ import pytest
 import tiltbench  # noqa: F401 - registers the environments
 from tiltbench.control.closed_loop import run_closed_loop
 from tiltbench.control.flight import Flight
-from tiltbench.control.plant import Plant, draw_plant, nominal_plant
+from tiltbench.control.plant import Plant, draw_plant, nominal_plant, profile_noise
 from tiltbench.control.registry import classical_controller, classical_outer_loop
 from tiltbench.eval import metrics
 from tiltbench.eval.bench import without_timings
-from tiltbench.eval.runs import RunSpec, build_allocator, execute_run, scenario
+from tiltbench.eval.runs import RunSpec, build_allocator, execute_run, fly, scenario
 from tiltbench.vehicles import available_vehicles, get_profile, make_vehicle
 from tiltbench.vehicles.profile import perturbed
 
@@ -262,20 +262,13 @@ def test_tiltrotor_navigation_noise_reaches_the_moment_demand_through_the_attitu
     """docs/plants.md: seed 002's saving shrinks under noise because attitude noise drives the
     attitude PID's moment demand; position and velocity noise barely reach it."""
     veh = make_vehicle("tiltrotor")
-    prof = get_profile(veh)
-    full = np.zeros(veh.n_x)
-    for i, s in prof.plant.sensor_noise.items():
-        full[i] = s
+    full = profile_noise(veh)
 
     def demand(states: list[int]) -> np.ndarray:
         noise = np.zeros(veh.n_x)
         noise[states] = full[states]
         plant = Plant(veh, noise, seed=3) if states else None
-        log = run_closed_loop(veh, classical_controller(veh), build_allocator("gi", veh),
-                              scenario("tiltrotor", "transition", "tiny"),
-                              envelope=prof.flight.inside, outer_loop=classical_outer_loop(veh),
-                              plant=plant)
-        return log.v_demand
+        return fly(RunSpec("tiltrotor", "gi", "transition", 0, "tiny"), plant=plant).v_demand
 
     clean = demand([])
     through_position = np.abs(demand(list(range(6))) - clean).max()

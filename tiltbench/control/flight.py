@@ -290,15 +290,14 @@ class Flight:
         stationary distribution) or the batch's ``(batch, n_x)`` (a period: the error
         ``e ← a e + √(1 − a²) σ w``, ``a = exp(−dt / τ)``; white where ``τ = 0``).
         """
-        noise = self.plant.sensor_noise
-        draw = noise * self._noise_rng.standard_normal(x.shape)
+        draw = self.plant.sensor_noise * self._noise_rng.standard_normal(x.shape)
         if self._keep is None:  # white noise
             return x + draw
-        if i is None:
-            self._error = self._keep * self._error + self._fresh * draw
-        else:
+        if i is not None:
             self._error[i] = draw
-        return x + (self._error if i is None else self._error[i])
+            return x + draw
+        self._error = self._keep * self._error + self._fresh * draw
+        return x + self._error
 
     def time(self, i: int) -> float:
         """Time of instance ``i`` since its reset [s]."""

@@ -144,6 +144,17 @@ def _changes(model: Vehicle, plant: Vehicle) -> dict[str, tuple[Any, Any]]:
     return {k: (a[k], b[k]) for k in a if a[k] != b[k]}
 
 
+def profile_noise(vehicle: Vehicle, spread: float = 1.0) -> np.ndarray:
+    """The measurement-noise standard deviations of the vehicle's profile, ``(n_x,)``.
+
+    ``PlantProfile.sensor_noise`` scaled by ``spread`` (0 where the profile names none).
+    """
+    noise = np.zeros(vehicle.n_x)
+    for i, s in plant_profile(vehicle, spread).sensor_noise.items():
+        noise[i] = spread * s
+    return noise
+
+
 def draw_plant(vehicle: Vehicle, rng: np.random.Generator, spread: float = 1.0, *,
                dt: float | None = None, parameters: bool = True, sensors: bool = True,
                servos: bool = True) -> Plant:
@@ -164,12 +175,8 @@ def draw_plant(vehicle: Vehicle, rng: np.random.Generator, spread: float = 1.0, 
     prof = plant_profile(vehicle, spread)
     dt = vehicle.control_dt if dt is None else float(dt)
     phys = perturbed(vehicle, rng, spread) if parameters else vehicle
-    noise = np.zeros(vehicle.n_x)
-    delay = 0
-    if sensors:
-        for i, s in prof.sensor_noise.items():
-            noise[i] = spread * s
-        delay = int(round(spread * prof.sensor_delay / dt))
+    noise = profile_noise(vehicle, spread) if sensors else np.zeros(vehicle.n_x)
+    delay = int(round(spread * prof.sensor_delay / dt)) if sensors else 0
     angle = np.array([unit == "rad" for unit in vehicle.actuator_units])
     offset = np.zeros(vehicle.n_u)
     backlash = np.zeros(vehicle.n_u)

@@ -624,9 +624,9 @@ class VehicleEnvCore:
                 cmd = np.empty(flight.u.shape)
             observed = observe and not self._noisy and not self.n_outer
             obs = np.empty((self.batch, self.n_obs), np.float32) if observed else self._no_obs
-            x, *flown = outputs = flight.plain_outputs()
-            fly_period(k, a, to_command, observed, cmd, x, tuple(flown),
-                      (ref, sig, weighted, reward, terminated, truncated), obs)
+            outputs = flight.plain_outputs()  # (x, kept, new, rate, accel)
+            fly_period(k, a, to_command, observed, cmd, outputs[0], outputs[1:],
+                       (ref, sig, weighted, reward, terminated, truncated), obs)
             flight.plain_commit(outputs)
             self._fresh_obs = obs if observed else None
         else:

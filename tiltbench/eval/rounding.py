@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -68,26 +69,6 @@ class Rounded:
         if hasattr(self.inner, "reset"):
             self.inner.reset()
         self.rng = np.random.default_rng(self.seed)
-
-
-class Rounding:
-    """The :data:`~tiltbench.eval.runs.Perturb` of one repeat: wraps in :class:`Rounded`.
-
-    Args:
-        seed: Seed of this repeat's signs.
-        eps: Relative size (default: :data:`POLICY_EPS` for a policy, which the wrapped
-            callable's two arguments ``(obs, env)`` cannot tell apart from a controller's, so
-            the caller says which with ``policy``; else :data:`CONTROLLER_EPS`).
-        policy: The wrapped part is a policy.
-    """
-
-    def __init__(self, seed: int, eps: float | None = None, policy: bool = False) -> None:
-        self.seed = int(seed)
-        self.eps = float(eps) if eps is not None else (POLICY_EPS if policy else
-                                                       CONTROLLER_EPS)
-
-    def __call__(self, inner: Callable[..., Any]) -> Rounded:
-        return Rounded(inner, self.eps, self.seed)
 
 
 def numeric_leaves(tree: Any, prefix: str = "") -> dict[str, float]:
@@ -161,7 +142,7 @@ def rounding_spread(run: Mapping[str, Any], repeats: int = 3) -> dict[str, Any]:
 
     Args:
         run: A run of ``results.json`` (an allocator's; a policy's, with ``policy``).
-        repeats: Perturbed flights (seeds ``1 … repeats`` of :class:`Rounding`).
+        repeats: Perturbed flights (seeds ``1 … repeats`` of :class:`Rounded`).
 
     Returns:
         ``{"key": [vehicle, allocator, scenario, seed], "repeats", "outcome_stable": every repeat
@@ -170,7 +151,8 @@ def rounding_spread(run: Mapping[str, Any], repeats: int = 3) -> dict[str, Any]:
     if not isinstance(repeats, int) or repeats < 1:
         raise ValueError("repeats: need at least 1")
     spec, policy = run_spec(run), run.get("policy")
-    flown = [execute_run(spec, policy=policy, perturb=Rounding(s, policy=policy is not None))
+    eps = CONTROLLER_EPS if policy is None else POLICY_EPS
+    flown = [execute_run(spec, policy=policy, perturb=partial(Rounded, eps=eps, seed=s))
              for s in range(1, repeats + 1)]
     flown = [without_timings(r) for r in flown]
     return {"key": [run["vehicle"], run["allocator"], run["scenario"], run["seed"]],

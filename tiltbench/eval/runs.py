@@ -194,7 +194,7 @@ callable (:mod:`tiltbench.eval.rounding`: the same commands, rounded differently
 
 def fly(spec: RunSpec, allocator: Allocator | None = None, fault: Any = None,
         scenario_override: Scenario | None = None,
-        perturb: Perturb | None = None) -> TrajectoryLog:
+        perturb: Perturb | None = None, plant: Plant | None = None) -> TrajectoryLog:
     """Fly one run's closed loop and return its log.
 
     Args:
@@ -205,6 +205,8 @@ def fly(spec: RunSpec, allocator: Allocator | None = None, fault: Any = None,
             to the allocator.
         scenario_override: Fly this scenario instead of ``spec.scenario`` (e.g. a hover).
         perturb: Fly the classical controller through this wrapper.
+        plant: Fly this aircraft instead of the run's (:func:`run_plant`), e.g. the model
+            with one kind of sensor noise.
     """
     vehicle = make_vehicle(spec.vehicle)
     fp = get_profile(vehicle).flight
@@ -220,7 +222,7 @@ def fly(spec: RunSpec, allocator: Allocator | None = None, fault: Any = None,
                            actuator_spread=ACTUATOR_SPREAD if spec.seed > 0 else 0.0,
                            incremental=fp.incremental,
                            outer_loop=classical_outer_loop(vehicle),
-                           plant=run_plant(spec, vehicle))
+                           plant=run_plant(spec, vehicle) if plant is None else plant)
 
 
 def log_metrics(spec: RunSpec, log: TrajectoryLog, vehicle: Vehicle) -> dict[str, Any]:
