@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 from tiltbench.allocators import make_allocator
-from tiltbench.allocators.sqp import sqp_kernel
 from tiltbench.vehicles import make_vehicle
 from tiltbench.vehicles.compiled import FastModel
 
@@ -27,15 +26,17 @@ def test_compiled_and_casadi_function_paths_agree(name):
 
 
 def test_sqp_without_a_compiler_gives_the_same_solution():
-    """The objmode fallback kernel (CasADi Function calls) solves exactly as the compiled one."""
+    """The fallback (C callbacks into the CasADi Function) solves exactly as the compiled model."""
     veh = make_vehicle("quadplane")
     alloc = make_allocator("sqp", veh)
     x, u0 = veh.trim()
     v = veh.pseudo_control(x, u0) + np.array([0.5, -0.3, -1.0, 0.4, -0.2, 0.1])
     compiled = alloc.allocate(v, u0=u0, x=x)
-    alloc._kernel = sqp_kernel(FastModel(veh, compiled=False))
-    alloc.reset()
-    fallback = alloc.allocate(v, u0=u0, x=x)
+    slow = make_allocator("sqp", veh)
+    slow.model = FastModel(veh, compiled=False)
+    slow.__dict__.pop("_fused", None)  # built at construction: rebuilt with the new model
+    assert not slow.model.compiled
+    fallback = slow.allocate(v, u0=u0, x=x)
     assert fallback.status == compiled.status
     np.testing.assert_allclose(fallback.u, compiled.u, rtol=1e-10, atol=1e-9)
 

@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 import pytest
+from numba import carray, cfunc, types
 
 from tiltbench.allocators import make_allocator
 from tiltbench.allocators.activeset import initial_working_set
-from tiltbench.allocators.sqp import FAILED, OPTIMAL, _make_kernel
+from tiltbench.allocators.sqp import FAILED, OPTIMAL, sqp_loop
 from tiltbench.eval.local_minima import local_minimum_study
 from tiltbench.vehicles import make_vehicle
 from tiltbench.vehicles.quadplane_profile import sample_table5
@@ -80,29 +80,35 @@ def test_warm_start_previous_uses_the_last_solution(quadplane):
 
 # -- the kernel on a synthetic model: f(u) = u (2 actuators, 2 pseudo-controls) ------------
 
-@numba.njit
-def _identity_model(x, u, v, jt):
+_MODEL_SIGNATURE = types.void(*[types.CPointer(types.float64)] * 4)
+
+
+@cfunc(_MODEL_SIGNATURE)
+def _identity_model(px, pu, pv, pj):
+    u, v, jt = carray(pu, 2), carray(pv, 2), carray(pj, (2, 2))
     for i in range(2):
         v[i] = u[i] if u[0] <= 0.5 else np.nan  # no valid evaluation beyond u0 = 0.5
         for j in range(2):
             jt[j, i] = 1.0 if i == j else 0.0
 
 
-@numba.njit
-def _zero_curvature(x, u, lam, out):
+@cfunc(_MODEL_SIGNATURE)
+def _zero_curvature(px, pu, pl, po):
+    out = carray(po, (2, 2))
     for i in range(2):
         for j in range(2):
             out[i, j] = 0.0
 
 
 def _run(target, start):
-    kernel = _make_kernel(_identity_model, _zero_curvature)
+    model = (_identity_model.address, _zero_curvature.address)  # as FastModel.handle
     un = np.array(start, dtype=float)
     lo, hi = -np.ones(2), np.ones(2)
     ws = initial_working_set(np.zeros(2), lo - un, hi - un)
     ones = np.ones(2)
-    it, st, cost = kernel(np.zeros(1), np.zeros(2), lo, hi, np.array(target, float), ones,
-                          1e-3 * ones, np.zeros(2), ones, ones, un, ws, 60, 1e-12, 1e-14, True)
+    it, st, cost = sqp_loop(model, np.zeros(1), np.zeros(2), lo, hi, np.array(target, float),
+                            ones, 1e-3 * ones, np.zeros(2), ones, ones, un, ws, 60, 1e-12,
+                            1e-14, True)
     return un, it, st, cost
 
 

@@ -19,9 +19,9 @@ from tiltbench.allocators.fastcall import (
     FusedCall,
     _met,
     _reducible,
-    finish_kernel,
+    finish,
     one_kernel,
-    prepare_kernel,
+    prepare,
     refused,
 )
 from tiltbench.allocators.problem import (
@@ -243,7 +243,7 @@ class Allocator(ABC):
 
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
-        for key in (*self.TRANSIENT, "_fast_kernels", "_fused"):  # compiled: rebuilt on use
+        for key in (*self.TRANSIENT, "_fused"):  # compiled: rebuilt on use
             state.pop(key, None)
         return state
 
@@ -408,11 +408,11 @@ class Allocator(ABC):
         :mod:`tiltbench.allocators.fastcall`; anything else through the Python builder
         (which raises the ``ValueError`` naming the argument).
         """
-        kernels = self.__dict__.get("_fast_kernels") or self._load_fast_kernels()
-        p = self._fast_problem(kernels[0], v, u0, x, dt, health, ydot0, u_prev)
+        model = self.model.handle
+        p = self._fast_problem(model, v, u0, x, dt, health, ydot0, u_prev)
         u, it, st, msg, elapsed = self._guarded_solve(p)
-        us, delivered, saturated, achieved, residual, met = kernels[1](
-            u, p.lower, p.upper, p.u0, p.health, self._tol, p.x, p.target, self._v_tol)
+        us, delivered, saturated, achieved, residual, met = finish(
+            model, u, p.lower, p.upper, p.u0, p.health, self._tol, p.x, p.target, self._v_tol)
         st, msg = self._judge(p, us, delivered, residual, st, msg, met)
         return AllocationResult.make(u=us, achieved=achieved, demand=p.target,
                                      residual=residual, saturated=saturated,
@@ -423,19 +423,17 @@ class Allocator(ABC):
     def _load_fused(self) -> FusedCall | bool:
         """The fused single call of this allocator (:class:`FusedCall`), or False."""
         row = self.row_solver()
-        kernel = None if row is None else one_kernel(self.model, row[0])
+        kernel = None if row is None else one_kernel(row[0])
         fused: FusedCall | bool = False if kernel is None else FusedCall(self, kernel, row[1])
         self.__dict__["_fused"] = fused
         return fused
 
-    def _load_fast_kernels(self) -> tuple[Any, Any]:
-        k = self.__dict__["_fast_kernels"] = (prepare_kernel(self.model),
-                                              finish_kernel(self.model))
-        return k
-
-    def _fast_problem(self, prepare: Any, v: np.ndarray, u0: Any, x: Any, dt: Any,
+    def _fast_problem(self, model: tuple[int, int], v: np.ndarray, u0: Any, x: Any, dt: Any,
                       health: Any, ydot0: Any, u_prev: Any) -> Problem:
-        """One sample's :class:`Problem`, by the compiled ``prepare`` kernel where it can."""
+        """One sample's :class:`Problem`, by the compiled ``prepare`` kernel where it can.
+
+        ``model``: the vehicle's :attr:`~tiltbench.vehicles.compiled.FastModel.handle`.
+        """
         veh = self.vehicle
         xb = self._trim[0] if x is None else x
         ub = self._trim[1] if u0 is None else u0
@@ -453,7 +451,7 @@ class Allocator(ABC):
             ones = _ONES.setdefault(n_u, np.ones(n_u))
         hb = ones if health is None else health
         code, ub_c, f0, jac0, target, lo, hi = prepare(
-            v, xb, ub, hb, v if ydot0 is None else ydot0, ub if u_prev is None else u_prev,
+            model, v, xb, ub, hb, v if ydot0 is None else ydot0, ub if u_prev is None else u_prev,
             flags, self.lower, self.upper, self._rate, step, self.held)
         if code:
             refused(self, code, v, u0, x, dt, health, ydot0, u_prev)

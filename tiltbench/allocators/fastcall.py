@@ -5,15 +5,16 @@ outside the solver: checking the inputs, clipping ``u0``, evaluating ``f(x, u0)`
 effectiveness, intersecting the position, rate and health bounds, and afterwards clipping the
 answer, evaluating what it achieves and judging the residual: in Python that costs more than
 the solver of a linear allocator (``allocate()`` minus ``solve_time`` in
-``benchmarks/bench_neural.py``). Here each half is one numba kernel bound to the vehicle's
-compiled model:
+``benchmarks/bench_neural.py``). Here each half is one numba kernel that receives the vehicle's
+compiled model as data (its :attr:`~tiltbench.vehicles.compiled.FastModel.handle`), so numba
+caches it on disk:
 
-- :func:`prepare_kernel` — the checks of :func:`tiltbench.allocators.problem.build_problem`
+- :func:`prepare` — the checks of :func:`tiltbench.allocators.problem.build_problem`
   (every value finite, health in [0, 1]), the clipped ``u0``, ``f0``, ``B0``, the INDI target,
   and the effective bounds (seed 002 eq. 5, failed actuators held, held actuators pinned);
   it returns an error code instead of raising, and the caller then runs the Python builder,
   which raises the ``ValueError`` naming the argument;
-- :func:`finish_kernel` — clip, delivered actuators (health), saturation flags, achieved
+- :func:`finish` — clip, delivered actuators (health), saturation flags, achieved
   pseudo-control through the nonlinear model, residual, and whether the demand is met.
 
 Inputs of another type or shape (lists, float32, wrong lengths) take the Python path, so the
@@ -34,7 +35,7 @@ from numba.core import types
 
 from tiltbench.allocators.problem import _control_step, build_problem
 from tiltbench.allocators.result import STATUSES, PackedResult, _layout
-from tiltbench.vehicles.compiled import FastModel, numba_functions
+from tiltbench.vehicles.compiled import model_eval
 
 ERRORS = ("", "v", "x", "u0", "health", "health", "ydot0", "u_prev")
 """Argument named by each error code of the prepare kernel (0: none)."""
@@ -81,162 +82,116 @@ def _reducible(jac, residual, tol, u, lower, upper, health, utol):  # pragma: no
     return count
 
 
-_PREPARE: dict[Any, Any] = {}
-_FINISH: dict[Any, Any] = {}
+@numba.njit(cache=True)
+def prepare(model, v, x, u0, health, ydot0, u_prev, flags, lower, upper, rate, dt,
+            held):  # pragma: no cover
+    """The checked problem of one sample: ``(code, ub, f0, jac0, target, lo, hi)``.
 
-
-def _key(model: FastModel) -> Any:
-    return model.function_pointer or id(model)
-
-
-def prepare_kernel(model: FastModel) -> Any:
-    """``prepare(v, x, u0, health, ydot0, u_prev, flags, lower, upper, rate, dt, held)``.
-
+    ``model``: the vehicle's :attr:`~tiltbench.vehicles.compiled.FastModel.handle`.
     ``flags``: bit 0 health given, bit 1 ``ydot0`` given, bit 2 ``u_prev`` given (the array
-    passed otherwise is ignored); ``dt <= 0``: no rate box. Returns ``(code, ub, f0, jac0,
-    target, lo, hi)``; ``code`` 0, or an index of :data:`ERRORS`. The work is
-    :func:`prepare_into_kernel`'s, into fresh arrays.
+    passed otherwise is ignored); ``dt <= 0``: no rate box. ``code`` 0, or an index of
+    :data:`ERRORS`. The work is :func:`prepare_into`'s, into fresh arrays.
     """
-    key = _key(model)
-    if key not in _PREPARE:
-        into = prepare_into_kernel(model)
-
-        @numba.njit
-        def prepare(v, x, u0, health, ydot0, u_prev, flags, lower, upper, rate, dt,
-                    held):  # pragma: no cover
-            n_v, n_u = v.shape[0], u0.shape[0]
-            ub, f0, jac = np.empty(n_u), np.empty(n_v), np.empty((n_v, n_u))
-            target, lo, hi = np.empty(n_v), np.empty(n_u), np.empty(n_u)
-            code = into(v, x, u0, health, ydot0, u_prev, flags, lower, upper, rate, dt, held,
-                        ub, f0, jac, target, lo, hi)
-            return code, ub, f0, jac, target, lo, hi
-
-        _PREPARE[key] = prepare
-    return _PREPARE[key]
+    n_v, n_u = v.shape[0], u0.shape[0]
+    ub, f0, jac = np.empty(n_u), np.empty(n_v), np.empty((n_v, n_u))
+    target, lo, hi = np.empty(n_v), np.empty(n_u), np.empty(n_u)
+    code = prepare_into(model, v, x, u0, health, ydot0, u_prev, flags, lower, upper, rate,
+                        dt, held, ub, f0, jac, target, lo, hi)
+    return code, ub, f0, jac, target, lo, hi
 
 
-_PREPARE_INTO: dict[Any, Any] = {}
+@numba.njit(cache=True)
+def prepare_into(model, v, x, u0, health, ydot0, u_prev, flags, lower, upper, rate, dt,
+                 held, ub, f0, jac, target, lo, hi):  # pragma: no cover
+    """:func:`prepare`, writing into the arrays it is given.
 
-
-def prepare_into_kernel(model: FastModel) -> Any:
-    """:func:`prepare_kernel`, writing into the arrays it is given.
-
-    ``prepare_into(…, held, ub, f0, jac0, target, lo, hi) -> code``: the fused single call
+    ``prepare_into(model, …, held, ub, f0, jac0, target, lo, hi) -> code``: the fused single call
     passes views of its result buffer, so nothing is copied into it afterwards.
     """
-    key = _key(model)
-    if key not in _PREPARE_INTO:
-        evaluate = numba_functions(model)[0]
-
-        @numba.njit
-        def prepare_into(v, x, u0, health, ydot0, u_prev, flags, lower, upper, rate, dt,
-                         held, ub, f0, jac, target, lo, hi):  # pragma: no cover
-            n_v, n_u = v.shape[0], u0.shape[0]
-            for i in range(n_v):
-                if not np.isfinite(v[i]):
-                    return 1
-            for i in range(x.shape[0]):
-                if not np.isfinite(x[i]):
-                    return 2
-            for j in range(n_u):
-                if not np.isfinite(u0[j]):
-                    return 3
-                if flags & 1:
-                    if not np.isfinite(health[j]):
-                        return 4
-                    if health[j] < 0.0 or health[j] > 1.0:
-                        return 5
-                if flags & 4 and not np.isfinite(u_prev[j]):
-                    return 7
-                ub[j] = min(max(u0[j], lower[j]), upper[j])
-            if flags & 2:
-                for i in range(n_v):
-                    if not np.isfinite(ydot0[i]):
-                        return 6
-            jt = np.empty((n_u, n_v))
-            evaluate(x, ub, f0, jt)
-            for i in range(n_v):
-                target[i] = v[i] - ydot0[i] + f0[i] if flags & 2 else v[i]
-                for j in range(n_u):
-                    jac[i, j] = jt[j, i]
-            for j in range(n_u):
-                a, b = lower[j], upper[j]
-                base = u_prev[j] if flags & 4 else ub[j]
-                if dt > 0:
-                    step = rate[j] * dt
-                    a = min(max(max(a, base - step), lower[j]), upper[j])
-                    b = min(max(min(b, base + step), lower[j]), upper[j])
-                if flags & 1 and health[j] <= 0.0:
-                    a = b = min(max(ub[j], a), b)
-                if held[j]:
-                    a = b = ub[j]
-                lo[j] = a
-                hi[j] = b
-            return 0
-
-        _PREPARE_INTO[key] = prepare_into
-    return _PREPARE_INTO[key]
+    n_v, n_u = v.shape[0], u0.shape[0]
+    for i in range(n_v):
+        if not np.isfinite(v[i]):
+            return 1
+    for i in range(x.shape[0]):
+        if not np.isfinite(x[i]):
+            return 2
+    for j in range(n_u):
+        if not np.isfinite(u0[j]):
+            return 3
+        if flags & 1:
+            if not np.isfinite(health[j]):
+                return 4
+            if health[j] < 0.0 or health[j] > 1.0:
+                return 5
+        if flags & 4 and not np.isfinite(u_prev[j]):
+            return 7
+        ub[j] = min(max(u0[j], lower[j]), upper[j])
+    if flags & 2:
+        for i in range(n_v):
+            if not np.isfinite(ydot0[i]):
+                return 6
+    jt = np.empty((n_u, n_v))
+    model_eval(model, x, ub, f0, jt)
+    for i in range(n_v):
+        target[i] = v[i] - ydot0[i] + f0[i] if flags & 2 else v[i]
+        for j in range(n_u):
+            jac[i, j] = jt[j, i]
+    for j in range(n_u):
+        a, b = lower[j], upper[j]
+        base = u_prev[j] if flags & 4 else ub[j]
+        if dt > 0:
+            step = rate[j] * dt
+            a = min(max(max(a, base - step), lower[j]), upper[j])
+            b = min(max(min(b, base + step), lower[j]), upper[j])
+        if flags & 1 and health[j] <= 0.0:
+            a = b = min(max(ub[j], a), b)
+        if held[j]:
+            a = b = ub[j]
+        lo[j] = a
+        hi[j] = b
+    return 0
 
 
-def finish_kernel(model: FastModel) -> Any:
-    """``finish(u, lo, hi, u0, health, tol, x, target, v_tol)``.
+@numba.njit(cache=True)
+def finish(model, u, lo, hi, u0, health, tol, x, target, v_tol):  # pragma: no cover
+    """The answer clipped and judged: ``(us, delivered, saturated, achieved, residual, met)``.
 
-    Returns ``(us, delivered, saturated, achieved, residual, met)``: ``us`` the answer
-    clipped to ``[lo, hi]``, ``delivered = u0 + health (us − u0)``, ``saturated`` an actuator
-    at a bound (within ``tol``) or clipped, ``achieved = f(x, delivered)``, ``residual =
-    achieved − target`` and ``met`` whether every ``|residual_i| <= v_tol_i``.
+    ``model``: the vehicle's handle; ``us`` the answer clipped to ``[lo, hi]``, ``delivered =
+    u0 + health (us − u0)``, ``saturated`` an actuator at a bound (within ``tol``) or
+    clipped, ``achieved = f(x, delivered)``, ``residual = achieved − target`` and
+    ``met`` whether every ``|residual_i| <= v_tol_i``.
     """
-    key = _key(model)
-    if key not in _FINISH:
-        into = finish_into_kernel(model)
-
-        @numba.njit
-        def finish(u, lo, hi, u0, health, tol, x, target, v_tol):  # pragma: no cover
-            n_u, n_v = u.shape[0], target.shape[0]
-            us, delivered = np.empty(n_u), np.empty(n_u)
-            sat = np.empty(n_u, dtype=np.bool_)
-            achieved, residual = np.empty(n_v), np.empty(n_v)
-            met = into(u, lo, hi, u0, health, tol, x, target, v_tol, us, delivered, sat,
-                       achieved, residual, np.empty((n_u, n_v)))
-            return us, delivered, sat, achieved, residual, met
-
-        _FINISH[key] = finish
-    return _FINISH[key]
+    n_u, n_v = u.shape[0], target.shape[0]
+    us, delivered = np.empty(n_u), np.empty(n_u)
+    sat = np.empty(n_u, dtype=np.bool_)
+    achieved, residual = np.empty(n_v), np.empty(n_v)
+    met = finish_into(model, u, lo, hi, u0, health, tol, x, target, v_tol, us, delivered, sat,
+                      achieved, residual, np.empty((n_u, n_v)))
+    return us, delivered, sat, achieved, residual, met
 
 
-_FINISH_INTO: dict[Any, Any] = {}
+@numba.njit(cache=True)
+def finish_into(model, u, lo, hi, u0, health, tol, x, target, v_tol, us, delivered, sat,
+                achieved, residual, jt):  # pragma: no cover
+    """:func:`finish`, writing into the arrays it is given.
 
-
-def finish_into_kernel(model: FastModel) -> Any:
-    """:func:`finish_kernel`, writing into the arrays it is given.
-
-    ``finish_into(…, v_tol, us, delivered, saturated, achieved, residual, jt) -> met``;
+    ``finish_into(model, …, v_tol, us, delivered, saturated, achieved, residual, jt) -> met``;
     ``jt`` ``(n_u, n_v)`` receives the transposed effectiveness at the delivered actuators.
     """
-    key = _key(model)
-    if key not in _FINISH_INTO:
-        evaluate = numba_functions(model)[0]
-
-        @numba.njit
-        def finish_into(u, lo, hi, u0, health, tol, x, target, v_tol, us, delivered, sat,
-                        achieved, residual, jt):  # pragma: no cover
-            n_u, n_v = u.shape[0], target.shape[0]
-            for j in range(n_u):
-                c = min(max(u[j], lo[j]), hi[j])
-                us[j] = c
-                delivered[j] = u0[j] + health[j] * (c - u0[j])
-                at = (c <= lo[j] + tol[j] or c >= hi[j] - tol[j]) and hi[j] > lo[j]
-                sat[j] = at or u[j] < lo[j] or u[j] > hi[j]
-            evaluate(x, delivered, achieved, jt)
-            met = True
-            for i in range(n_v):
-                residual[i] = achieved[i] - target[i]
-                if not abs(residual[i]) <= v_tol[i]:
-                    met = False
-            return met
-
-        _FINISH_INTO[key] = finish_into
-    return _FINISH_INTO[key]
+    n_u, n_v = u.shape[0], target.shape[0]
+    for j in range(n_u):
+        c = min(max(u[j], lo[j]), hi[j])
+        us[j] = c
+        delivered[j] = u0[j] + health[j] * (c - u0[j])
+        at = (c <= lo[j] + tol[j] or c >= hi[j] - tol[j]) and hi[j] > lo[j]
+        sat[j] = at or u[j] < lo[j] or u[j] > hi[j]
+    model_eval(model, x, delivered, achieved, jt)
+    met = True
+    for i in range(n_v):
+        residual[i] = achieved[i] - target[i]
+        if not abs(residual[i]) <= v_tol[i]:
+            met = False
+    return met
 
 
 def _monotonic_clock() -> Any:
@@ -263,72 +218,50 @@ _OPTIMAL, _INFEASIBLE, _APPROXIMATE, _FAILED = (STATUSES.index(s) for s in (
     "optimal", "infeasible_demand", "approximate", "failed"))
 
 
-_SETTLE: dict[Any, Any] = {}
-
-
-def settle_kernel(model: FastModel) -> Any:
+@numba.njit(cache=True)
+def settle(model, u, st, ub, lo, hi, health, tol, x, target, v_tol,
+           nonlinear):  # pragma: no cover
     """What follows a row solve, shared by the fused single call and the compiled batch.
 
-    ``settle(u, st, ub, lo, hi, health, tol, x, target, v_tol, nonlinear) -> (u, st, us,
-    sat, achieved, residual, final)``: a non-finite answer becomes ``failed`` at ``ub``
-    (``Allocator._guarded_solve``), then :func:`finish_kernel`, then the status the
-    nonlinear residual supports (``Allocator._judge``): ``final``. The work is
-    :func:`settle_into_kernel`'s, into fresh arrays.
+    ``settle(model, u, st, ub, lo, hi, health, tol, x, target, v_tol, nonlinear) -> (u, st,
+    us, sat, achieved, residual, final)``: a non-finite answer becomes ``failed`` at ``ub``
+    (``Allocator._guarded_solve``), then :func:`finish`, then the status the nonlinear
+    residual supports (``Allocator._judge``): ``final``. The work is :func:`settle_into`'s,
+    into fresh arrays.
     """
-    key = _key(model)
-    if key not in _SETTLE:
-        into = settle_into_kernel(model)
-
-        @numba.njit
-        def settle(u, st, ub, lo, hi, health, tol, x, target, v_tol,
-                   nonlinear):  # pragma: no cover
-            n_v, n_u = target.shape[0], ub.shape[0]
-            us, sat = np.empty(n_u), np.empty(n_u, dtype=np.bool_)
-            achieved, residual = np.empty(n_v), np.empty(n_v)
-            u, st, final = into(u, st, ub, lo, hi, health, tol, x, target, v_tol, nonlinear,
-                                us, sat, achieved, residual)
-            return u, st, us, sat, achieved, residual, final
-
-        _SETTLE[key] = settle
-    return _SETTLE[key]
+    n_v, n_u = target.shape[0], ub.shape[0]
+    us, sat = np.empty(n_u), np.empty(n_u, dtype=np.bool_)
+    achieved, residual = np.empty(n_v), np.empty(n_v)
+    u, st, final = settle_into(model, u, st, ub, lo, hi, health, tol, x, target, v_tol,
+                               nonlinear, us, sat, achieved, residual)
+    return u, st, us, sat, achieved, residual, final
 
 
-_SETTLE_INTO: dict[Any, Any] = {}
+@numba.njit(cache=True)
+def settle_into(model, u, st, ub, lo, hi, health, tol, x, target, v_tol, nonlinear, us, sat,
+                achieved, residual):  # pragma: no cover
+    """:func:`settle`, writing into the arrays it is given.
 
-
-def settle_into_kernel(model: FastModel) -> Any:
-    """:func:`settle_kernel`, writing into the arrays it is given.
-
-    ``settle_into(…, nonlinear, us, sat, achieved, residual) -> (u, st, final)``; the
-    effectiveness :func:`finish_into_kernel` returns is the one the judgement needs, so the
+    ``settle_into(model, …, nonlinear, us, sat, achieved, residual) -> (u, st, final)``; the
+    effectiveness :func:`finish_into` returns is the one the judgement needs, so the
     model is evaluated once here, not twice.
     """
-    key = _key(model)
-    if key not in _SETTLE_INTO:
-        finish = finish_into_kernel(model)
-
-        @numba.njit
-        def settle_into(u, st, ub, lo, hi, health, tol, x, target, v_tol, nonlinear, us, sat,
-                        achieved, residual):  # pragma: no cover
-            n_v, n_u = target.shape[0], ub.shape[0]
-            for j in range(n_u):
-                if not np.isfinite(u[j]):
-                    u = ub.copy()
-                    st = _FAILED
-                    break
-            delivered, jt = np.empty(n_u), np.empty((n_u, n_v))
-            met = finish(u, lo, hi, ub, health, tol, x, target, v_tol, us, delivered, sat,
-                         achieved, residual, jt)
-            final = st
-            if st == _OPTIMAL and not met:
-                if _reducible(jt.T.copy(), residual, v_tol, us, lo, hi, health, tol) == 0:
-                    final = _INFEASIBLE
-                elif not nonlinear:
-                    final = _APPROXIMATE
-            return u, st, final
-
-        _SETTLE_INTO[key] = settle_into
-    return _SETTLE_INTO[key]
+    n_v, n_u = target.shape[0], ub.shape[0]
+    for j in range(n_u):
+        if not np.isfinite(u[j]):
+            u = ub.copy()
+            st = _FAILED
+            break
+    delivered, jt = np.empty(n_u), np.empty((n_u, n_v))
+    met = finish_into(model, u, lo, hi, ub, health, tol, x, target, v_tol, us, delivered, sat,
+                      achieved, residual, jt)
+    final = st
+    if st == _OPTIMAL and not met:
+        if _reducible(jt.T.copy(), residual, v_tol, us, lo, hi, health, tol) == 0:
+            final = _INFEASIBLE
+        elif not nonlinear:
+            final = _APPROXIMATE
+    return u, st, final
 
 
 def refused(alloc: Any, code: int, v: Any, u0: Any, x: Any, dt: Any, health: Any,
@@ -343,11 +276,11 @@ def refused(alloc: Any, code: int, v: Any, u0: Any, x: Any, dt: Any, health: Any
     raise RuntimeError(f"fast path refused {ERRORS[code]!r}, the builder did not")
 
 
-def one_kernel(model: FastModel, solve: Any) -> Any:
+def one_kernel(solve: Any) -> Any:
     """Prepare, the allocator's row solve (timed), finish and judge: one call per sample.
 
-    ``one(v, x, u0, health, ydot0, u_prev, flags, dt, cb, v_tol, ws, ic, params, nonlinear,
-    out, sat) -> (code, iterations, solver_status, status, detail, seconds, worst,
+    ``one(model, v, x, u0, health, ydot0, u_prev, flags, dt, cb, v_tol, ws, ic, params,
+    nonlinear, out, sat) -> (code, iterations, solver_status, status, detail, seconds, worst,
     n_fixed)``: ``cb``
     ``(5, n_u)`` holds the allocator's lower, upper, rate limits, saturation tolerance and
     held mask (1.0 where held); ``ic`` ``int64 (6,)`` is the clock's scratch, in ``ic[4]``
@@ -365,12 +298,11 @@ def one_kernel(model: FastModel, solve: Any) -> Any:
     clock, clock_id = _CLOCK
     if clock is None:
         return None
-    key = (_key(model), solve)
+    key = solve
     if key not in _ONE:
-        prepare, settle = prepare_into_kernel(model), settle_into_kernel(model)
 
         @numba.njit
-        def one(v, x, u0, health, ydot0, u_prev, flags, dt, cb, v_tol, ws, ic, params,
+        def one(model, v, x, u0, health, ydot0, u_prev, flags, dt, cb, v_tol, ws, ic, params,
                 nonlinear, out, sat):  # pragma: no cover
             n_v, n_u = v_tol.shape[0], cb.shape[1]
             # lengths and C order: the model's C code reads the buffers by address
@@ -389,8 +321,8 @@ def one_kernel(model: FastModel, solve: Any) -> Any:
             lo = out[2 * n_u + 3 * n_v:3 * n_u + 3 * n_v]
             hi = out[3 * n_u + 3 * n_v:4 * n_u + 3 * n_v]
             ub, f0, jac0 = np.empty(n_u), np.empty(n_v), np.empty((n_v, n_u))
-            code = prepare(v, x, u0, health, ydot0, u_prev, flags, cb[0], cb[1], cb[2], dt,
-                           cb[4] != 0.0, ub, f0, jac0, target, lo, hi)
+            code = prepare_into(model, v, x, u0, health, ydot0, u_prev, flags, cb[0], cb[1],
+                                cb[2], dt, cb[4] != 0.0, ub, f0, jac0, target, lo, hi)
             if code != 0:
                 return code, 0, 0, 0, 0, 0.0, 0.0, 0
             clock(clock_id, ic.ctypes.data)
@@ -399,8 +331,8 @@ def one_kernel(model: FastModel, solve: Any) -> Any:
             clock(clock_id, ic[2:].ctypes.data)
             seconds = (ic[2] - ic[0]) + 1e-9 * (ic[3] - ic[1])
             ic[4] = 0
-            u, st, final = settle(u, st, ub, lo, hi, health, tol, x, target, v_tol, nonlinear,
-                                  us, sat, achieved, residual)
+            u, st, final = settle_into(model, u, st, ub, lo, hi, health, tol, x, target, v_tol,
+                                       nonlinear, us, sat, achieved, residual)
             worst, n_fixed = 0.0, 0
             if final != st:  # what the judged message says
                 for i in range(n_v):
@@ -439,12 +371,13 @@ class FusedCall:
     and the C order (code −1: the Python path).
     """
 
-    __slots__ = ("alloc", "params", "ic", "ws", "ones", "stateful", "n_u", "x_trim",
+    __slots__ = ("alloc", "model", "params", "ic", "ws", "ones", "stateful", "n_u", "x_trim",
                  "u_trim", "cb", "v_tol", "nonlinear", "size", "dt", "layout", "entry")
 
     def __init__(self, alloc: Any, kernel: Any, params: tuple[Any, ...]) -> None:
         veh = alloc.vehicle
         self.alloc, self.params = alloc, params
+        self.model = alloc.model.handle
         self.ic = np.zeros(6, dtype=np.int64)
         self.ic[5] = veh.n_x
         self.ws = np.zeros(veh.n_u, dtype=np.int64)  # a stateless allocator's scratch
@@ -462,7 +395,8 @@ class FusedCall:
         self.layout = _layout(veh.n_u, veh.n_v)
         vec, out = types.Array(types.float64, 1, "A"), types.Array(types.float64, 1, "C")
         self.entry = kernel.compile((
-            vec, vec, vec, vec, vec, vec, types.int64, types.float64, numba.typeof(self.cb),
+            numba.typeof(self.model), vec, vec, vec, vec, vec, vec, types.int64, types.float64,
+            numba.typeof(self.cb),
             numba.typeof(self.v_tol), numba.typeof(self.ws), numba.typeof(self.ic),
             numba.typeof(params), types.boolean, out, types.Array(types.boolean, 1, "C")))
 
@@ -509,8 +443,8 @@ class FusedCall:
         out = np.empty(self.size)
         sat = np.empty(self.n_u, dtype=np.bool_)
         code, it, st, final, detail, seconds, worst, n_fixed = self.entry(
-            v, xb, ub, hb, yb, pb, flags, step, self.cb, self.v_tol, ws, ic, self.params,
-            self.nonlinear, out, sat)
+            self.model, v, xb, ub, hb, yb, pb, flags, step, self.cb, self.v_tol, ws, ic,
+            self.params, self.nonlinear, out, sat)
         if code:
             if code < 0:
                 return None

@@ -35,7 +35,7 @@ import numpy as np
 
 from tiltbench.allocators.base import Allocator, available_allocators, make_allocator, register
 from tiltbench.allocators.problem import Problem
-from tiltbench.allocators.projection import projection_kernel
+from tiltbench.allocators.projection import project
 from tiltbench.allocators.result import STATUSES
 from tiltbench.allocators.wls import WLSAllocator, _wls_row
 from tiltbench.artefacts import sha256
@@ -364,77 +364,57 @@ def load_model(path: str | os.PathLike, vehicle: Vehicle | None = None) -> Neura
     return NeuralRuntime(meta, weights, biases)
 
 
-_FUSED: dict[Any, Any] = {}
-
-
-def fused_kernel(model: Any) -> Any:
+@numba.njit(cache=True)
+def neural_fused(target, u0, x, fl, il, lower, upper, f0, wv, wd, ud, g, h, out, steps, rtol,
+                 pull, model):  # pragma: no cover
     """Network, clip to the problem's bounds and projection in one compiled call.
 
-    ``run(target, u0, x, fl, il, lower, upper, f0, W_v, wd, u_d, g, health, out, steps, rtol,
-    pull) -> (inside, steps taken, infeasible)``; ``out`` receives ``u`` (the unclipped network
-    answer when an input is outside the training ranges, and nothing else is done then).
-    One call instead of three saves the Python between them (the quad-plane's solve median
-    went from 35–37 µs to 29–33 µs, measured before and after on the same 1000 draws).
+    Returns ``(inside, steps taken, infeasible)``; ``out`` receives ``u`` (the unclipped
+    network answer when an input is outside the training ranges, and nothing else is done
+    then); ``model`` is the vehicle's
+    :attr:`~tiltbench.vehicles.compiled.FastModel.handle`. One call instead of three saves
+    the Python between them (the quad-plane's solve median went from 35–37 µs to 29–33 µs,
+    measured before and after on the same 1000 draws).
     """
-    key = model.function_pointer or id(model)
-    if key not in _FUSED:
-        project = projection_kernel(model)
-
-        @numba.njit
-        def run(target, u0, x, fl, il, lower, upper, f0, wv, wd, ud, g, h, out, steps, rtol,
-                pull):  # pragma: no cover
-            if not _forward_one(target, u0, x, fl, il, out):
-                return False, 0, False
-            for j in range(out.shape[0]):
-                out[j] = min(max(out[j], lower[j]), upper[j])
-            if steps == 0:
-                return True, 0, False
-            k, _, infeasible = project(x, u0, lower, upper, target, f0, wv, wd, ud, g, h, out,
-                                       steps, rtol, pull)
-            return True, k, infeasible
-
-        _FUSED[key] = run
-    return _FUSED[key]
+    if not _forward_one(target, u0, x, fl, il, out):
+        return False, 0, False
+    for j in range(out.shape[0]):
+        out[j] = min(max(out[j], lower[j]), upper[j])
+    if steps == 0:
+        return True, 0, False
+    k, _, infeasible = project(model, x, u0, lower, upper, target, f0, wv, wd, ud, g, h, out,
+                               steps, rtol, pull)
+    return True, k, infeasible
 
 
-_ROWS: dict[Any, Any] = {}
 _OUT_OF_RANGE, _APPROXIMATE, _INFEASIBLE = (STATUSES.index(s) for s in (
     "out_of_range", "approximate", "infeasible_demand"))
 
 
-def row_kernel(model: Any) -> Any:
+@numba.njit(cache=True)
+def neural_row(jac, target, f0, lo, hi, u0, health, x, state, init,
+               params):  # pragma: no cover
     """:meth:`NeuralAllocator._solve` of one row for ``BatchAllocator``, compiled.
 
     ``params``: ``(fl, il, W_v, wd, u_d, has_u_d, g, steps, rtol, pull, has_fallback,
-    fallback_params)``; the fallback is ``wls`` (:func:`~tiltbench.allocators.wls._wls_row`,
-    its working set in the row's ``state``).
+    fallback_params, model)``; the fallback is ``wls``
+    (:func:`~tiltbench.allocators.wls._wls_row`, its working set in the row's ``state``).
     """
-    key = model.function_pointer or id(model)
-    if key not in _ROWS:
-        fused = fused_kernel(model)
-
-        @numba.njit
-        def row(jac, target, f0, lo, hi, u0, health, x, state, init,
-                params):  # pragma: no cover
-            fl, il, wv, wd, ud, has_ud, g, steps, rtol, pull, has_fb, fb = params
-            u = np.empty(u0.shape[0])
-            inside, k, infeasible = fused(target, u0, x, fl, il, lo, hi, f0, wv, wd,
-                                          ud if has_ud else u0, g, health, u, steps, rtol,
-                                          pull)
-            if not inside:  # detail: the fallback's status code, -1 without one
-                if has_fb:
-                    u, _, st, _ = _wls_row(jac, target, f0, lo, hi, u0, health, x, state,
-                                           init, fb)
-                    return u, 1, _OUT_OF_RANGE, st
-                for j in range(u.shape[0]):
-                    u[j] = min(max(u[j], lo[j]), hi[j])
-                return u, 1, _OUT_OF_RANGE, -1
-            if steps == 0:
-                return u, 1, _APPROXIMATE, 0
-            return u, 1 + k, _INFEASIBLE if infeasible else _APPROXIMATE, k
-
-        _ROWS[key] = row
-    return _ROWS[key]
+    fl, il, wv, wd, ud, has_ud, g, steps, rtol, pull, has_fb, fb, model = params
+    u = np.empty(u0.shape[0])
+    inside, k, infeasible = neural_fused(target, u0, x, fl, il, lo, hi, f0, wv, wd,
+                                         ud if has_ud else u0, g, health, u, steps, rtol, pull,
+                                         model)
+    if not inside:  # detail: the fallback's status code, -1 without one
+        if has_fb:
+            u, _, st, _ = _wls_row(jac, target, f0, lo, hi, u0, health, x, state, init, fb)
+            return u, 1, _OUT_OF_RANGE, st
+        for j in range(u.shape[0]):
+            u[j] = min(max(u[j], lo[j]), hi[j])
+        return u, 1, _OUT_OF_RANGE, -1
+    if steps == 0:
+        return u, 1, _APPROXIMATE, 0
+    return u, 1 + k, _INFEASIBLE if infeasible else _APPROXIMATE, k
 
 
 @register
@@ -473,8 +453,7 @@ class NeuralAllocator(Allocator):
     HINT: ClassVar[str] = ": no shipped model; pass model= or run `tiltbench distill`"
     OPTIONS: ClassVar[dict[str, Any]] = {"model": None, "project": 6, "rtol": 0.01, "pull": None,
                                          "fallback": "wls", "record": False}
-    TRANSIENT: ClassVar[tuple[str, ...]] = ("model", "runtime", "_fallback", "_weights",
-                                            "_kernel")
+    TRANSIENT: ClassVar[tuple[str, ...]] = ("model", "runtime", "_fallback", "_weights")
 
     @classmethod
     def supports(cls, vehicle: Vehicle | str, **options: Any) -> bool:
@@ -511,7 +490,6 @@ class NeuralAllocator(Allocator):
         # the teacher's weights and normalisation: the projection lowers the teacher's cost
         self._weights = make_allocator("sqp", self.vehicle, lower=self.options["lower"],
                                        upper=self.options["upper"])
-        self._kernel = fused_kernel(self.model)
         pull = self.options["pull"]
         if pull is not None and not isinstance(pull, bool):
             raise ValueError(f"pull: expected None, True or False, got {pull!r}")
@@ -533,10 +511,10 @@ class NeuralAllocator(Allocator):
         rt, w = self.runtime, self._weights
         fb_params = fb.row_solver()[1] if fb is not None else _wls_params_unused(self.vehicle)
         ud = np.zeros(self.vehicle.n_u) if w.u_d is None else w.u_d
-        return row_kernel(self.model), (
+        return neural_row, (
             rt._fl, rt._il, w.W_v, w.wus, ud, w.u_d is not None, w.scale,
             int(self.options["project"]), float(self.options["rtol"]), bool(self._pull),
-            fb is not None, fb_params)
+            fb is not None, fb_params, self.model.handle)
 
     def row_message(self, status: str, iterations: int, detail: int) -> str:
         if status == "out_of_range":
@@ -562,10 +540,10 @@ class NeuralAllocator(Allocator):
             self.recorded.append((p.x.copy(), p.u0.copy(), p.target.copy()))
         rt, w = self.runtime, self._weights
         u = np.empty(self.vehicle.n_u)
-        inside, k, infeasible = self._kernel(
+        inside, k, infeasible = neural_fused(
             p.target, p.u0, p.x, rt._fl, rt._il, p.lower, p.upper, p.f0, w.W_v, w.wus,
             w.desired(p), w.scale, p.health, u, self.options["project"], self.options["rtol"],
-            self._pull)
+            self._pull, self.model.handle)
         if not inside:
             if self._fallback is not None:
                 u, _, st, msg = self._fallback._solve(p)

@@ -27,16 +27,12 @@ right where ``u_d = u0`` (a minimum-change cost) and the curvature of ``f`` is s
 
 from __future__ import annotations
 
-from typing import Any
-
 import numba
 import numpy as np
 
 from tiltbench.allocators.activeset import active_set_lsq
 from tiltbench.allocators.linalg import cholesky_solve, modified_cholesky
-from tiltbench.vehicles.compiled import FastModel, numba_functions
-
-_KERNELS: dict[Any, Any] = {}
+from tiltbench.vehicles.compiled import model_eval
 
 
 @numba.njit(cache=True)
@@ -166,136 +162,118 @@ def actuator_term(un, udn, wd):  # pragma: no cover
     return c
 
 
-def make_residual_merit(evaluate: Any) -> Any:
-    """``merit(x, un, u0, g, h, target, wv, v, jt, ubuf)``: ``||W_v (f(x, u) − v_n)||²``.
+@numba.njit(cache=True)
+def merit_at(model, x, un, u0, g, h, target, wv, v, jt, ubuf):  # pragma: no cover
+    """``||W_v (f(x, u) − v_n)||²`` with ``u = u0 + h (un g − u0)`` (health ``h``).
 
-    ``u = u0 + h (un g − u0)`` is what the actuators deliver (health ``h``); ``v`` and ``jt``
-    (the transposed effectiveness) receive the model's value and Jacobian there. Shared by the
-    projection and the ``sqp`` kernel.
+    ``model``: the vehicle's :attr:`~tiltbench.vehicles.compiled.FastModel.handle`; ``v`` and
+    ``jt`` (the transposed effectiveness) receive the model's value and Jacobian there.
+    Shared by the projection and the ``sqp`` kernel.
     """
-
-    @numba.njit
-    def merit_at(x, un, u0, g, h, target, wv, v, jt, ubuf):  # pragma: no cover
-        for j in range(un.shape[0]):
-            ubuf[j] = u0[j] + h[j] * (un[j] * g[j] - u0[j])
-        evaluate(x, ubuf, v, jt)
-        c = 0.0
-        for i in range(v.shape[0]):
-            r = wv[i] * (v[i] - target[i])
-            c += r * r
-        return c
-
-    return merit_at
+    for j in range(un.shape[0]):
+        ubuf[j] = u0[j] + h[j] * (un[j] * g[j] - u0[j])
+    model_eval(model, x, ubuf, v, jt)
+    c = 0.0
+    for i in range(v.shape[0]):
+        r = wv[i] * (v[i] - target[i])
+        c += r * r
+    return c
 
 
-def _make_projection(evaluate: Any) -> Any:
-    """Instantiate the projection loop for one model's value/Jacobian function."""
-    merit_at = make_residual_merit(evaluate)
+@numba.njit(cache=True)
+def project(model, x, u0, lower, upper, target, f0, wv, wd, ud, g, h, u, steps, rtol,
+            pull):  # pragma: no cover
+    """Project ``u`` (overwritten) onto the demand; ``(steps taken, |W_v r|², infeasible)``.
 
-    @numba.njit
-    def project(x, u0, lower, upper, target, f0, wv, wd, ud, g, h, u, steps, rtol,
-                pull):  # pragma: no cover
-        """Project ``u`` (overwritten) onto the demand; ``(steps taken, |W_v r|², infeasible)``.
-
-        ``infeasible``: the residual is still above 1e-6 of ``1 + |W_v (v_n − f0)|²`` with a
-        free actuator at a bound (the ``sqp`` allocator's test).
-        """
-        n_u, n_v = u.shape[0], target.shape[0]
-        # one zeroed buffer cut into the work arrays: 23 allocations cost ~1.5 µs a call
-        buf = np.zeros(10 * n_u + 4 * n_v + 3 * n_u * n_v + 2 * n_v * n_v
-                       + (n_v + n_u) * (n_u + 1))
-        o = 0
-        un, o = buf[o:o + n_u], o + n_u
-        lo_n, o = buf[o:o + n_u], o + n_u
-        hi_n, o = buf[o:o + n_u], o + n_u
-        ubuf, o = buf[o:o + n_u], o + n_u
-        lo_d, o = buf[o:o + n_u], o + n_u
-        hi_d, o = buf[o:o + n_u], o + n_u
-        step, o = buf[o:o + n_u], o + n_u
-        trial, o = buf[o:o + n_u], o + n_u
-        e, o = buf[o:o + n_u], o + n_u
-        udn, o = buf[o:o + n_u], o + n_u
-        v, o = buf[o:o + n_v], o + n_v
-        b, o = buf[o:o + n_v], o + n_v
-        y, o = buf[o:o + n_v], o + n_v
-        rhs, o = buf[o:o + n_v], o + n_v
-        jt, o = buf[o:o + n_u * n_v].reshape((n_u, n_v)), o + n_u * n_v
-        a, o = buf[o:o + n_v * n_u].reshape((n_v, n_u)), o + n_v * n_u
-        aw, o = buf[o:o + n_v * n_u].reshape((n_v, n_u)), o + n_v * n_u
-        m, o = buf[o:o + n_v * n_v].reshape((n_v, n_v)), o + n_v * n_v
-        low, o = buf[o:o + n_v * n_v].reshape((n_v, n_v)), o + n_v * n_v
-        a_s, o = buf[o:o + (n_v + n_u) * n_u].reshape((n_v + n_u, n_u)), o + (n_v + n_u) * n_u
-        b_s = buf[o:o + n_v + n_u]
-        ibuf = np.zeros(2 * n_u, dtype=np.int64)
-        state, ws = ibuf[:n_u], ibuf[n_u:]
-        for j in range(n_u):
-            a_s[n_v + j, j] = wd[j]
-            udn[j] = ud[j] / g[j]
-            lo_n[j] = lower[j] / g[j]
-            hi_n[j] = upper[j] / g[j]
-            un[j] = min(max(u[j] / g[j], lo_n[j]), hi_n[j])
-        resid = merit_at(x, un, u0, g, h, target, wv, v, jt, ubuf)
-        act = actuator_term(un, udn, wd)
-        merit = resid + act if pull else resid  # what the line search lowers
-        k = 0
-        if np.isfinite(merit):
-            for it in range(steps):
-                for i in range(n_v):
-                    b[i] = wv[i] * (target[i] - v[i])
-                    for j in range(n_u):
-                        a[i, j] = wv[i] * jt[j, i] * h[j] * g[j]
+    ``infeasible``: the residual is still above 1e-6 of ``1 + |W_v (v_n − f0)|²`` with a
+    free actuator at a bound (the ``sqp`` allocator's test).
+    """
+    n_u, n_v = u.shape[0], target.shape[0]
+    # one zeroed buffer cut into the work arrays: 23 allocations cost ~1.5 µs a call
+    buf = np.zeros(10 * n_u + 4 * n_v + 3 * n_u * n_v + 2 * n_v * n_v
+                   + (n_v + n_u) * (n_u + 1))
+    o = 0
+    un, o = buf[o:o + n_u], o + n_u
+    lo_n, o = buf[o:o + n_u], o + n_u
+    hi_n, o = buf[o:o + n_u], o + n_u
+    ubuf, o = buf[o:o + n_u], o + n_u
+    lo_d, o = buf[o:o + n_u], o + n_u
+    hi_d, o = buf[o:o + n_u], o + n_u
+    step, o = buf[o:o + n_u], o + n_u
+    trial, o = buf[o:o + n_u], o + n_u
+    e, o = buf[o:o + n_u], o + n_u
+    udn, o = buf[o:o + n_u], o + n_u
+    v, o = buf[o:o + n_v], o + n_v
+    b, o = buf[o:o + n_v], o + n_v
+    y, o = buf[o:o + n_v], o + n_v
+    rhs, o = buf[o:o + n_v], o + n_v
+    jt, o = buf[o:o + n_u * n_v].reshape((n_u, n_v)), o + n_u * n_v
+    a, o = buf[o:o + n_v * n_u].reshape((n_v, n_u)), o + n_v * n_u
+    aw, o = buf[o:o + n_v * n_u].reshape((n_v, n_u)), o + n_v * n_u
+    m, o = buf[o:o + n_v * n_v].reshape((n_v, n_v)), o + n_v * n_v
+    low, o = buf[o:o + n_v * n_v].reshape((n_v, n_v)), o + n_v * n_v
+    a_s, o = buf[o:o + (n_v + n_u) * n_u].reshape((n_v + n_u, n_u)), o + (n_v + n_u) * n_u
+    b_s = buf[o:o + n_v + n_u]
+    ibuf = np.zeros(2 * n_u, dtype=np.int64)
+    state, ws = ibuf[:n_u], ibuf[n_u:]
+    for j in range(n_u):
+        a_s[n_v + j, j] = wd[j]
+        udn[j] = ud[j] / g[j]
+        lo_n[j] = lower[j] / g[j]
+        hi_n[j] = upper[j] / g[j]
+        un[j] = min(max(u[j] / g[j], lo_n[j]), hi_n[j])
+    resid = merit_at(model, x, un, u0, g, h, target, wv, v, jt, ubuf)
+    act = actuator_term(un, udn, wd)
+    merit = resid + act if pull else resid  # what the line search lowers
+    k = 0
+    if np.isfinite(merit):
+        for it in range(steps):
+            for i in range(n_v):
+                b[i] = wv[i] * (target[i] - v[i])
                 for j in range(n_u):
-                    # with the pull, δ = e + δ' and the damping acts on δ' (e = u_d − u)
-                    e[j] = udn[j] - un[j] if pull else 0.0
-                    lo_d[j] = lo_n[j] - un[j] - e[j]
-                    hi_d[j] = hi_n[j] - un[j] - e[j]
-                for i in range(n_v):
-                    for j in range(n_u):
-                        b[i] -= a[i, j] * e[j]
-                bounded_damped_step(a, b, wd, lo_d, hi_d, step, state, aw, m, low, y, rhs,
-                                    a_s, b_s, ws)
+                    a[i, j] = wv[i] * jt[j, i] * h[j] * g[j]
+            for j in range(n_u):
+                # with the pull, δ = e + δ' and the damping acts on δ' (e = u_d − u)
+                e[j] = udn[j] - un[j] if pull else 0.0
+                lo_d[j] = lo_n[j] - un[j] - e[j]
+                hi_d[j] = hi_n[j] - un[j] - e[j]
+            for i in range(n_v):
                 for j in range(n_u):
-                    step[j] += e[j]
-                alpha = 1.0
-                accepted = False
-                new, new_resid, new_act = merit, resid, act
-                for _ in range(9):
-                    for j in range(n_u):
-                        trial[j] = min(max(un[j] + alpha * step[j], lo_n[j]), hi_n[j])
-                    new_resid = merit_at(x, trial, u0, g, h, target, wv, v, jt, ubuf)
-                    new_act = actuator_term(trial, udn, wd)
-                    new = new_resid + new_act if pull else new_resid
-                    if np.isfinite(new) and new < merit:
-                        accepted = True
-                        break
-                    alpha *= 0.5
-                if not accepted:
+                    b[i] -= a[i, j] * e[j]
+            bounded_damped_step(a, b, wd, lo_d, hi_d, step, state, aw, m, low, y, rhs,
+                                a_s, b_s, ws)
+            for j in range(n_u):
+                step[j] += e[j]
+            alpha = 1.0
+            accepted = False
+            new, new_resid, new_act = merit, resid, act
+            for _ in range(9):
+                for j in range(n_u):
+                    trial[j] = min(max(un[j] + alpha * step[j], lo_n[j]), hi_n[j])
+                new_resid = merit_at(model, x, trial, u0, g, h, target, wv, v, jt, ubuf)
+                new_act = actuator_term(trial, udn, wd)
+                new = new_resid + new_act if pull else new_resid
+                if np.isfinite(new) and new < merit:
+                    accepted = True
                     break
-                k = it + 1
-                for j in range(n_u):
-                    un[j] = trial[j]
-                stalled = new > (1.0 - rtol) * merit
-                merit, resid, act = new, new_resid, new_act
-                if (not pull and resid <= rtol * act) or stalled:
-                    break
-        ref = 1.0
-        for i in range(n_v):
-            r = wv[i] * (target[i] - f0[i])
-            ref += r * r
-        at_bound = False
-        for j in range(n_u):
-            u[j] = un[j] * g[j]
-            if lower[j] < upper[j] and (u[j] <= lower[j] + 1e-9 * g[j]
-                                        or u[j] >= upper[j] - 1e-9 * g[j]):
-                at_bound = True
-        return k, resid, at_bound and resid > 1e-6 * ref
-
-    return project
-
-
-def projection_kernel(model: FastModel) -> Any:
-    """The projection loop bound to a model (compiled C, or CasADi through objmode)."""
-    key = model.function_pointer or id(model)
-    if key not in _KERNELS:
-        _KERNELS[key] = _make_projection(numba_functions(model)[0])
-    return _KERNELS[key]
+                alpha *= 0.5
+            if not accepted:
+                break
+            k = it + 1
+            for j in range(n_u):
+                un[j] = trial[j]
+            stalled = new > (1.0 - rtol) * merit
+            merit, resid, act = new, new_resid, new_act
+            if (not pull and resid <= rtol * act) or stalled:
+                break
+    ref = 1.0
+    for i in range(n_v):
+        r = wv[i] * (target[i] - f0[i])
+        ref += r * r
+    at_bound = False
+    for j in range(n_u):
+        u[j] = un[j] * g[j]
+        if lower[j] < upper[j] and (u[j] <= lower[j] + 1e-9 * g[j]
+                                    or u[j] >= upper[j] - 1e-9 * g[j]):
+            at_bound = True
+    return k, resid, at_bound and resid > 1e-6 * ref

@@ -10,9 +10,9 @@ their allocators: ``wls`` and ``wls_local`` (:func:`tiltbench.allocators.wls._wl
 :func:`~tiltbench.allocators.wls._wls_local_row`), the minimum-norm ``piu``/``wpi`` and the
 redistributing ``rpi`` (:func:`tiltbench.allocators.pinv.min_norm_row`,
 :func:`~tiltbench.allocators.pinv.rpi_row`), the SQP
-(:func:`tiltbench.allocators.sqp.sqp_row_kernel`), the adaptive ``svd``
-(:func:`tiltbench.allocators.svd.adaptive_row_kernel`) and the network
-(:func:`tiltbench.allocators.neural.row_kernel`).
+(:func:`tiltbench.allocators.sqp.sqp_row`), the adaptive ``svd``
+(:func:`tiltbench.allocators.svd.adaptive_row`) and the network
+(:func:`tiltbench.allocators.neural.neural_row`).
 """
 
 from __future__ import annotations

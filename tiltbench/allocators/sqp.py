@@ -38,217 +38,204 @@ from tiltbench.allocators.activeset import active_set_lsq, initial_working_set
 from tiltbench.allocators.base import WeightedAllocator, register
 from tiltbench.allocators.linalg import modified_cholesky, symmetric_eig
 from tiltbench.allocators.problem import Problem, as_number, build_problems
-from tiltbench.allocators.projection import actuator_term, make_residual_merit
+from tiltbench.allocators.projection import actuator_term, merit_at
 from tiltbench.allocators.result import STATUSES
-from tiltbench.vehicles.compiled import FastModel, numba_functions
+from tiltbench.vehicles.compiled import model_eval, model_hessian
 
 OPTIMAL, MAX_ITER, FAILED = 0, 1, 2
-_KERNELS: dict[Any, Any] = {}
 
 
-def _make_kernel(evaluate: Any, hessian: Any) -> Any:
-    """Instantiate the SQP loop for one model (value/Jacobian and curvature functions)."""
-    merit_at = make_residual_merit(evaluate)
+@numba.njit(cache=True)
+def cost_at(model, x, un, u0, g, h, target, wv, wus, udn, v, jt, ubuf):  # pragma: no cover
+    """The eq. 9 cost at ``un`` (normalised units); ``v``, ``jt`` receive ``f`` and ``Bᵀ``."""
+    return (merit_at(model, x, un, u0, g, h, target, wv, v, jt, ubuf)
+            + actuator_term(un, udn, wus))
 
-    @numba.njit
-    def cost_at(x, un, u0, g, h, target, wv, wus, udn, v, jt, ubuf):  # pragma: no cover
-        return (merit_at(x, un, u0, g, h, target, wv, v, jt, ubuf)
-                + actuator_term(un, udn, wus))
 
-    @numba.njit
-    def kernel(x, u0, lo_n, hi_n, target, wv, wus, udn, g, h, un, ws, max_iter, xtol, ftol,
-               exact):  # pragma: no cover
-        n_u, n_v = un.shape[0], target.shape[0]
-        v = np.empty(n_v)
-        jt = np.empty((n_u, n_v))
-        ubuf = np.empty(n_u)
-        jn = np.empty((n_v, n_u))
-        grad = np.empty(n_u)
-        hes = np.empty((n_u, n_u))
-        hf = np.empty((n_u, n_u))
-        low = np.zeros((n_u, n_u))
-        lam = np.empty(n_v)
-        m = n_v + n_u if not exact else n_u
-        a = np.zeros((m, n_u))
-        b = np.empty(m)
-        lo_d = np.empty(n_u)
-        hi_d = np.empty(n_u)
-        step = np.zeros(n_u)
-        trial = np.empty(n_u)
-        evals = np.empty(n_u)
-        evecs = np.empty((n_u, n_u))
-        escratch = np.empty(n_u)
-        cost = cost_at(x, un, u0, g, h, target, wv, wus, udn, v, jt, ubuf)
-        if not np.isfinite(cost):
-            return 0, FAILED, cost
-        for it in range(max_iter):
+@numba.njit(cache=True)
+def sqp_loop(model, x, u0, lo_n, hi_n, target, wv, wus, udn, g, h, un, ws, max_iter, xtol,
+             ftol, exact):  # pragma: no cover
+    """The SQP iterations from ``un`` (overwritten): ``(iterations, code, cost)``.
+
+    ``model``: the vehicle's :attr:`~tiltbench.vehicles.compiled.FastModel.handle`; bounds
+    ``lo_n``, ``hi_n``, demand ``target``, weights ``wv``, ``wus`` (``√γ_u W_u``) and
+    ``udn`` (``u_d``) in normalised units (actuator ``j`` divided by ``g_j``); ``ws`` the
+    active set (kept between calls); ``code`` :data:`OPTIMAL`, :data:`MAX_ITER` or
+    :data:`FAILED`.
+    """
+    n_u, n_v = un.shape[0], target.shape[0]
+    v = np.empty(n_v)
+    jt = np.empty((n_u, n_v))
+    ubuf = np.empty(n_u)
+    jn = np.empty((n_v, n_u))
+    grad = np.empty(n_u)
+    hes = np.empty((n_u, n_u))
+    hf = np.empty((n_u, n_u))
+    low = np.zeros((n_u, n_u))
+    lam = np.empty(n_v)
+    m = n_v + n_u if not exact else n_u
+    a = np.zeros((m, n_u))
+    b = np.empty(m)
+    lo_d = np.empty(n_u)
+    hi_d = np.empty(n_u)
+    step = np.zeros(n_u)
+    trial = np.empty(n_u)
+    evals = np.empty(n_u)
+    evecs = np.empty((n_u, n_u))
+    escratch = np.empty(n_u)
+    cost = cost_at(model, x, un, u0, g, h, target, wv, wus, udn, v, jt, ubuf)
+    if not np.isfinite(cost):
+        return 0, FAILED, cost
+    for it in range(max_iter):
+        for i in range(n_v):
+            for j in range(n_u):
+                jn[i, j] = jt[j, i] * h[j] * g[j]
+        for j in range(n_u):
+            s = 2.0 * wus[j] * wus[j] * (un[j] - udn[j])
             for i in range(n_v):
-                for j in range(n_u):
-                    jn[i, j] = jt[j, i] * h[j] * g[j]
+                s += 2.0 * wv[i] * wv[i] * (v[i] - target[i]) * jn[i, j]
+            grad[j] = s
+            lo_d[j] = lo_n[j] - un[j]
+            hi_d[j] = hi_n[j] - un[j]
+            step[j] = 0.0
+        if exact:
+            # H = 2 Jnᵀ W_v² Jn + 2 W_us² + D (Σ λ_i ∇²f_i) D, λ = 2 W_v² r, D = diag(h g)
+            for i in range(n_v):
+                lam[i] = 2.0 * wv[i] * wv[i] * (v[i] - target[i])
+            model_hessian(model, x, ubuf, lam, hf)
+            diag_max = 0.0
             for j in range(n_u):
-                s = 2.0 * wus[j] * wus[j] * (un[j] - udn[j])
-                for i in range(n_v):
-                    s += 2.0 * wv[i] * wv[i] * (v[i] - target[i]) * jn[i, j]
-                grad[j] = s
-                lo_d[j] = lo_n[j] - un[j]
-                hi_d[j] = hi_n[j] - un[j]
-                step[j] = 0.0
-            if exact:
-                # H = 2 Jnᵀ W_v² Jn + 2 W_us² + D (Σ λ_i ∇²f_i) D, λ = 2 W_v² r, D = diag(h g)
-                for i in range(n_v):
-                    lam[i] = 2.0 * wv[i] * wv[i] * (v[i] - target[i])
-                hessian(x, ubuf, lam, hf)
-                diag_max = 0.0
-                for j in range(n_u):
-                    for k in range(n_u):
-                        s = hf[j, k] * h[j] * g[j] * h[k] * g[k]
-                        for i in range(n_v):
-                            s += 2.0 * wv[i] * wv[i] * jn[i, j] * jn[i, k]
-                        hes[j, k] = s
-                    hes[j, j] += 2.0 * wus[j] * wus[j]
-                    diag_max = max(diag_max, abs(hes[j, j]))
-                floor = 1e-10 * max(diag_max, 1e-300)
-                if modified_cholesky(hes, low, floor) > 0:
-                    # Not convex here. A uniform shift τI large enough for positive
-                    # definiteness would swamp the weak (γ_u-sized) curvature along the demand
-                    # manifold and crawl; replacing each eigenvalue by its magnitude keeps every
-                    # direction's scale (measured: matches IPOPT's local minimum in as many
-                    # iterations; pivot-wise modification stalled at the iteration cap).
-                    if not symmetric_eig(hes, evals, evecs, escratch):
-                        ev, vv = np.linalg.eigh(hes)  # LAPACK, should QL not converge
-                        evals[:] = ev
-                        evecs[:, :] = vv
-                    for k in range(n_u):
-                        evals[k] = max(abs(evals[k]), floor)
-                    for j in range(n_u):
-                        for k in range(n_u):
-                            t = 0.0
-                            for q in range(n_u):
-                                t += evecs[j, q] * evals[q] * evecs[k, q]
-                            hes[j, k] = t
-                    modified_cholesky(hes, low, floor)
-                # ½δᵀHδ + gᵀδ = ½||Lᵀδ − b||² + const with L b = −g
-                for j in range(n_u):
-                    s = -grad[j]
-                    for k in range(j):
-                        s -= low[j, k] * b[k]
-                    b[j] = s / low[j, j]
-                    for k in range(n_u):
-                        a[j, k] = low[k, j]
-            else:
-                for i in range(n_v):
-                    b[i] = wv[i] * (target[i] - v[i])
-                    for j in range(n_u):
-                        a[i, j] = wv[i] * jn[i, j]
-                for j in range(n_u):
-                    b[n_v + j] = wus[j] * (udn[j] - un[j])
-                    for k in range(n_u):
-                        a[n_v + j, k] = 0.0
-                    a[n_v + j, j] = wus[j]
-                    for k in range(n_u):
-                        hes[j, k] = 0.0
-                    hes[j, j] = 2.0 * wus[j] * wus[j]
-                for j in range(n_u):
-                    for k in range(n_u):
-                        s = 0.0
-                        for i in range(n_v):
-                            s += 2.0 * wv[i] * wv[i] * jn[i, j] * jn[i, k]
-                        hes[j, k] += s
-            active_set_lsq(a, b, lo_d, hi_d, step, ws, 100)
-            predicted = 0.0  # −(gᵀδ + ½ δᵀHδ)
-            for j in range(n_u):
-                s = 0.0
                 for k in range(n_u):
-                    s += hes[j, k] * step[k]
-                predicted -= grad[j] * step[j] + 0.5 * step[j] * s
-            alpha = 1.0
-            accepted = False
-            new_cost = cost
-            for _ in range(30):
+                    s = hf[j, k] * h[j] * g[j] * h[k] * g[k]
+                    for i in range(n_v):
+                        s += 2.0 * wv[i] * wv[i] * jn[i, j] * jn[i, k]
+                    hes[j, k] = s
+                hes[j, j] += 2.0 * wus[j] * wus[j]
+                diag_max = max(diag_max, abs(hes[j, j]))
+            floor = 1e-10 * max(diag_max, 1e-300)
+            if modified_cholesky(hes, low, floor) > 0:
+                # Not convex here. A uniform shift τI large enough for positive
+                # definiteness would swamp the weak (γ_u-sized) curvature along the demand
+                # manifold and crawl; replacing each eigenvalue by its magnitude keeps every
+                # direction's scale (measured: matches IPOPT's local minimum in as many
+                # iterations; pivot-wise modification stalled at the iteration cap).
+                if not symmetric_eig(hes, evals, evecs, escratch):
+                    ev, vv = np.linalg.eigh(hes)  # LAPACK, should QL not converge
+                    evals[:] = ev
+                    evecs[:, :] = vv
+                for k in range(n_u):
+                    evals[k] = max(abs(evals[k]), floor)
                 for j in range(n_u):
-                    trial[j] = min(max(un[j] + alpha * step[j], lo_n[j]), hi_n[j])
-                new_cost = cost_at(x, trial, u0, g, h, target, wv, wus, udn, v, jt, ubuf)
-                if np.isfinite(new_cost) and new_cost <= cost - 1e-4 * alpha * max(predicted, 0.0):
-                    accepted = True
-                    break
-                alpha *= 0.5  # also the step halving on a non-finite evaluation
-            smax = 0.0
+                    for k in range(n_u):
+                        t = 0.0
+                        for q in range(n_u):
+                            t += evecs[j, q] * evals[q] * evecs[k, q]
+                        hes[j, k] = t
+                modified_cholesky(hes, low, floor)
+            # ½δᵀHδ + gᵀδ = ½||Lᵀδ − b||² + const with L b = −g
             for j in range(n_u):
-                smax = max(smax, abs(alpha * step[j]))
-            if not accepted:
-                cost_at(x, un, u0, g, h, target, wv, wus, udn, v, jt, ubuf)
-                return it + 1, OPTIMAL, cost  # no descent left along the step: stationary
-            decrease = cost - new_cost
+                s = -grad[j]
+                for k in range(j):
+                    s -= low[j, k] * b[k]
+                b[j] = s / low[j, j]
+                for k in range(n_u):
+                    a[j, k] = low[k, j]
+        else:
+            for i in range(n_v):
+                b[i] = wv[i] * (target[i] - v[i])
+                for j in range(n_u):
+                    a[i, j] = wv[i] * jn[i, j]
             for j in range(n_u):
-                un[j] = trial[j]
-            cost = new_cost
-            if smax < xtol or decrease <= ftol * max(cost, 1e-300):
-                return it + 1, OPTIMAL, cost
-        return max_iter, MAX_ITER, cost
+                b[n_v + j] = wus[j] * (udn[j] - un[j])
+                for k in range(n_u):
+                    a[n_v + j, k] = 0.0
+                a[n_v + j, j] = wus[j]
+                for k in range(n_u):
+                    hes[j, k] = 0.0
+                hes[j, j] = 2.0 * wus[j] * wus[j]
+            for j in range(n_u):
+                for k in range(n_u):
+                    s = 0.0
+                    for i in range(n_v):
+                        s += 2.0 * wv[i] * wv[i] * jn[i, j] * jn[i, k]
+                    hes[j, k] += s
+        active_set_lsq(a, b, lo_d, hi_d, step, ws, 100)
+        predicted = 0.0  # −(gᵀδ + ½ δᵀHδ)
+        for j in range(n_u):
+            s = 0.0
+            for k in range(n_u):
+                s += hes[j, k] * step[k]
+            predicted -= grad[j] * step[j] + 0.5 * step[j] * s
+        alpha = 1.0
+        accepted = False
+        new_cost = cost
+        for _ in range(30):
+            for j in range(n_u):
+                trial[j] = min(max(un[j] + alpha * step[j], lo_n[j]), hi_n[j])
+            new_cost = cost_at(model, x, trial, u0, g, h, target, wv, wus, udn, v, jt, ubuf)
+            if np.isfinite(new_cost) and new_cost <= cost - 1e-4 * alpha * max(predicted, 0.0):
+                accepted = True
+                break
+            alpha *= 0.5  # also the step halving on a non-finite evaluation
+        smax = 0.0
+        for j in range(n_u):
+            smax = max(smax, abs(alpha * step[j]))
+        if not accepted:
+            cost_at(model, x, un, u0, g, h, target, wv, wus, udn, v, jt, ubuf)
+            return it + 1, OPTIMAL, cost  # no descent left along the step: stationary
+        decrease = cost - new_cost
+        for j in range(n_u):
+            un[j] = trial[j]
+        cost = new_cost
+        if smax < xtol or decrease <= ftol * max(cost, 1e-300):
+            return it + 1, OPTIMAL, cost
+    return max_iter, MAX_ITER, cost
 
-    return kernel
 
 
-def sqp_kernel(model: FastModel) -> Any:
-    """The exact-Hessian SQP kernel bound to a model (compiled C, or CasADi through objmode)."""
-    key = model.function_pointer or id(model)
-    if key not in _KERNELS:
-        _KERNELS[key] = _make_kernel(*numba_functions(model))
-    return _KERNELS[key]
-
-
-_ROWS: dict[Any, Any] = {}
 _OPTIMAL, _INFEASIBLE, _MAX_ITERATIONS, _FAILED = (STATUSES.index(s) for s in (
     "optimal", "infeasible_demand", "max_iterations", "failed"))
 
 
-def sqp_row_kernel(model: FastModel) -> Any:
+@numba.njit(cache=True)
+def sqp_row(jac, target, f0, lo, hi, u0, health, x, state, init, params):  # pragma: no cover
     """:meth:`SQPAllocator._solve` of one row, compiled (:meth:`SQPAllocator.row_solver`).
 
-    ``params``: ``(W_v, √γ_u W_u, u_d, has_u_d, scale, max_iter, xtol, ftol, exact)``; the
-    row's ``state`` is the SQP's active set, set from the start point when ``init``.
+    ``params``: ``(W_v, √γ_u W_u, u_d, has_u_d, scale, max_iter, xtol, ftol, exact,
+    model)``, ``model`` the vehicle's
+    :attr:`~tiltbench.vehicles.compiled.FastModel.handle`; the row's ``state`` is the SQP's
+    active set, set from the start point when ``init``.
     """
-    key = model.function_pointer or id(model)
-    if key not in _ROWS:
-        kernel = sqp_kernel(model)
-        evaluate = numba_functions(model)[0]
-
-        @numba.njit
-        def row(jac, target, f0, lo, hi, u0, health, x, state, init,
-                params):  # pragma: no cover
-            wv, wus, ud, has_ud, g, max_iter, xtol, ftol, exact = params
-            n_u, n_v = u0.shape[0], target.shape[0]
-            lo_n, hi_n = lo / g, hi / g
-            un = np.empty(n_u)
-            udn = np.empty(n_u)
-            for j in range(n_u):
-                un[j] = min(max(u0[j] / g[j], lo_n[j]), hi_n[j])
-                udn[j] = (ud[j] if has_ud else u0[j]) / g[j]
-            if init:  # the start point's, as _solve's
-                state[:] = initial_working_set(np.zeros(n_u), lo_n - un, hi_n - un)
-            it, st, _ = kernel(x, u0, lo_n, hi_n, target, wv, wus, udn, g, health, un, state,
-                               max_iter, xtol, ftol, exact)
-            u = un * g
-            if st == FAILED:
-                return u0.copy(), it, _FAILED, 0
-            if st == MAX_ITER:
-                return u, it, _MAX_ITERATIONS, 0
-            delivered = u0 + health * (u - u0)  # SQPAllocator._classify
-            fv = np.empty(n_v)
-            jt = np.empty((n_u, n_v))
-            evaluate(x, delivered, fv, jt)
-            r = wv * (fv - target)
-            ref = wv * (target - f0)
-            at_bound = False
-            for j in range(n_u):
-                if (u[j] <= lo[j] + 1e-9 or u[j] >= hi[j] - 1e-9) and hi[j] > lo[j]:
-                    at_bound = True
-            if at_bound and np.dot(r, r) > 1e-6 * (1.0 + np.dot(ref, ref)):
-                return u, it, _INFEASIBLE, 0
-            return u, it, _OPTIMAL, 0
-
-        _ROWS[key] = row
-    return _ROWS[key]
+    wv, wus, ud, has_ud, g, max_iter, xtol, ftol, exact, model = params
+    n_u, n_v = u0.shape[0], target.shape[0]
+    lo_n, hi_n = lo / g, hi / g
+    un = np.empty(n_u)
+    udn = np.empty(n_u)
+    for j in range(n_u):
+        un[j] = min(max(u0[j] / g[j], lo_n[j]), hi_n[j])
+        udn[j] = (ud[j] if has_ud else u0[j]) / g[j]
+    if init:  # the start point's, as _solve's
+        state[:] = initial_working_set(np.zeros(n_u), lo_n - un, hi_n - un)
+    it, st, _ = sqp_loop(model, x, u0, lo_n, hi_n, target, wv, wus, udn, g, health, un, state,
+                         max_iter, xtol, ftol, exact)
+    u = un * g
+    if st == FAILED:
+        return u0.copy(), it, _FAILED, 0
+    if st == MAX_ITER:
+        return u, it, _MAX_ITERATIONS, 0
+    delivered = u0 + health * (u - u0)  # SQPAllocator._classify
+    fv = np.empty(n_v)
+    jt = np.empty((n_u, n_v))
+    model_eval(model, x, delivered, fv, jt)
+    r = wv * (fv - target)
+    ref = wv * (target - f0)
+    at_bound = False
+    for j in range(n_u):
+        if (u[j] <= lo[j] + 1e-9 or u[j] >= hi[j] - 1e-9) and hi[j] > lo[j]:
+            at_bound = True
+    if at_bound and np.dot(r, r) > 1e-6 * (1.0 + np.dot(ref, ref)):
+        return u, it, _INFEASIBLE, 0
+    return u, it, _OPTIMAL, 0
 
 
 @register
@@ -294,27 +281,23 @@ class SQPAllocator(WeightedAllocator):
         self.method = opt["method"]
         self.exact = self.method == "newton"
         self.wus = np.sqrt(self.gamma_u) * self.W_u
-        if self.method != "ipopt":
-            self._kernel = sqp_kernel(self.model)
-        else:
+        if self.method == "ipopt":
             self._build_ipopt()
         self._ws: np.ndarray | None = None
         self._prev: np.ndarray | None = None
 
-    TRANSIENT: ClassVar[tuple[str, ...]] = ("model", "_kernel", "_nlp")
+    TRANSIENT: ClassVar[tuple[str, ...]] = ("model", "_nlp")
 
     def _rebuild(self) -> None:
         if self.method == "ipopt":
             self._build_ipopt()
-        else:
-            self._kernel = sqp_kernel(self.model)
 
     def reset(self) -> None:
         self._ws = None
         self._prev = None
 
     def row_solver(self) -> tuple[Any, tuple[Any, ...]] | None:
-        """The compiled row solve (:func:`sqp_row_kernel`).
+        """The compiled row solve (:func:`sqp_row`).
 
         None for the ``"previous"`` start, a time budget or IPOPT (the Python path).
         """
@@ -322,9 +305,9 @@ class SQPAllocator(WeightedAllocator):
                 self.time_budget is not None or self.options["warm_start"] != "u0":
             return None
         ud = np.zeros(self.vehicle.n_u) if self.u_d is None else self.u_d
-        return sqp_row_kernel(self.model), (
+        return sqp_row, (
             self.W_v, self.wus, ud, self.u_d is not None, self.scale, int(self.max_iter),
-            float(self.xtol), float(self.ftol), bool(self.exact))
+            float(self.xtol), float(self.ftol), bool(self.exact), self.model.handle)
 
     def row_message(self, status: str, iterations: int, detail: int) -> str:
         return {"failed": "model evaluation not finite at the start",
@@ -382,15 +365,16 @@ class SQPAllocator(WeightedAllocator):
         ws = self._ws if self._ws is not None else initial_working_set(
             np.zeros_like(un), lo_n - un, hi_n - un)
         udn = self.desired(p) / g
-        args = (p.x, p.u0, lo_n, hi_n, p.target, self.W_v, self.wus, udn, g, p.health)
+        args = (self.model.handle, p.x, p.u0, lo_n, hi_n, p.target, self.W_v, self.wus, udn,
+                g, p.health)
         if self.time_budget is None:
-            it, st, cost = self._kernel(*args, un, ws, self.max_iter, self.xtol, self.ftol,
-                                        self.exact)
+            it, st, cost = sqp_loop(*args, un, ws, self.max_iter, self.xtol, self.ftol,
+                                   self.exact)
         else:
             t_end = time.perf_counter() + self.time_budget
             it, st = 0, MAX_ITER
             while it < self.max_iter:
-                k, st, cost = self._kernel(*args, un, ws, 1, self.xtol, self.ftol, self.exact)
+                k, st, cost = sqp_loop(*args, un, ws, 1, self.xtol, self.ftol, self.exact)
                 it += k
                 if st != MAX_ITER or time.perf_counter() >= t_end:
                     break

@@ -30,7 +30,7 @@ from tiltbench.allocators.base import WeightedAllocator, register, unconstrained
 from tiltbench.allocators.problem import Problem, as_number
 from tiltbench.allocators.rows import OPTIMAL, SATURATED, _outside, affine_row
 from tiltbench.vehicles.base import Vehicle
-from tiltbench.vehicles.compiled import FastModel, numba_functions
+from tiltbench.vehicles.compiled import model_eval
 from tiltbench.vehicles.profile import get_profile
 
 _INSIDE = "inside the bounds"
@@ -55,106 +55,84 @@ def svd_decomposition(P: np.ndarray, rcond: float = 1e-10) -> tuple[np.ndarray, 
     return pinv, V[:, rank:], rank
 
 
-_ADAPTIVE: dict[Any, Any] = {}
+@numba.njit(cache=True)
+def adaptive_solve(jac, target, f0, lo, hi, u0, health, x, g, wv, ud, has_ud, refine_steps,
+                   model):  # pragma: no cover
+    """The adaptive mode's solve of one problem: ``(u, iterations)``.
 
-
-def adaptive_kernel(model: FastModel) -> Any:
-    """The adaptive mode's solve of one problem, compiled and bound to a model.
-
-    ``solve(jac, target, f0, lo, hi, u0, health, x, g, wv, ud, has_ud, refine_steps) ->
-    (u, iterations)``: the SVD of the normalised, health-weighted effectiveness (failed and
-    fixed actuators removed), the pseudo-inverse for ``Δv``, the null-space injection towards
-    ``u_d`` and the Gauss–Newton refinement of its coefficients through the model (module
-    docstring). :meth:`SVDAllocator._solve` and the row solve both run it.
+    The SVD of the normalised, health-weighted effectiveness (failed and fixed actuators
+    removed), the pseudo-inverse for ``Δv``, the null-space injection towards ``u_d`` and the
+    Gauss–Newton refinement of its coefficients through the model (module docstring), ``model``
+    the vehicle's :attr:`~tiltbench.vehicles.compiled.FastModel.handle`.
+    :meth:`SVDAllocator._solve` and the row solve both run it.
     """
-    key = model.function_pointer or id(model)
-    if key not in _ADAPTIVE:
-        evaluate = numba_functions(model)[0]
-
-        @numba.njit
-        def solve(jac, target, f0, lo, hi, u0, health, x, g, wv, ud, has_ud,
-                  refine_steps):  # pragma: no cover
-            n_v, n_u = jac.shape
-            free = hi > lo
-            hg = health * g
-            bn = np.empty((n_v, n_u))
-            for i in range(n_v):
-                for j in range(n_u):
-                    bn[i, j] = jac[i, j] * hg[j] if free[j] else 0.0
-            uu, sv, vt = np.linalg.svd(bn)
-            smax = sv.max() if sv.shape[0] else 0.0
-            rank = 0
-            for k in range(sv.shape[0]):
-                if sv[k] > 1e-10 * smax:
-                    rank += 1
-            v = np.ascontiguousarray(vt.T)
-            pinv = np.ascontiguousarray(v[:, :rank]) @ np.diag(1.0 / sv[:rank]) @ \
-                np.ascontiguousarray(uu[:, :rank].T)
-            null = np.ascontiguousarray(v[:, rank:])
+    n_v, n_u = jac.shape
+    free = hi > lo
+    hg = health * g
+    bn = np.empty((n_v, n_u))
+    for i in range(n_v):
+        for j in range(n_u):
+            bn[i, j] = jac[i, j] * hg[j] if free[j] else 0.0
+    uu, sv, vt = np.linalg.svd(bn)
+    smax = sv.max() if sv.shape[0] else 0.0
+    rank = 0
+    for k in range(sv.shape[0]):
+        if sv[k] > 1e-10 * smax:
+            rank += 1
+    v = np.ascontiguousarray(vt.T)
+    pinv = np.ascontiguousarray(v[:, :rank]) @ np.diag(1.0 / sv[:rank]) @ \
+        np.ascontiguousarray(uu[:, :rank].T)
+    null = np.ascontiguousarray(v[:, rank:])
+    for j in range(n_u):
+        if not free[j]:
+            null[j, :] = 0.0
+    base = pinv @ (target - f0)
+    u0n = u0 / g
+    desired = ud if has_ud else u0
+    y = np.ascontiguousarray(null.T) @ (desired / g - u0n)
+    y_ref = y.copy()
+    m = null.shape[1]
+    val = np.empty(n_v)
+    jt = np.empty((n_u, n_v))
+    it = 1
+    for k in range(1, refine_steps + 1):
+        it = k
+        u = (u0n + base + null @ y) * g
+        delivered = u0 + health * (u - u0)
+        model_eval(model, x, delivered, val, jt)
+        r = wv * (val - target)
+        a = np.empty((n_v, n_u))
+        for i in range(n_v):
             for j in range(n_u):
-                if not free[j]:
-                    null[j, :] = 0.0
-            base = pinv @ (target - f0)
-            u0n = u0 / g
-            desired = ud if has_ud else u0
-            y = np.ascontiguousarray(null.T) @ (desired / g - u0n)
-            y_ref = y.copy()
-            m = null.shape[1]
-            val = np.empty(n_v)
-            jt = np.empty((n_u, n_v))
-            it = 1
-            for k in range(1, refine_steps + 1):
-                it = k
-                u = (u0n + base + null @ y) * g
-                delivered = u0 + health * (u - u0)
-                evaluate(x, delivered, val, jt)
-                r = wv * (val - target)
-                a = np.empty((n_v, n_u))
-                for i in range(n_v):
-                    for j in range(n_u):
-                        a[i, j] = wv[i] * jt[j, i] * hg[j]
-                a = a @ null
-                at = np.ascontiguousarray(a.T)
-                lhs = at @ a + 1e-6 * np.eye(m)
-                rhs = -(at @ r) - 1e-6 * (y - y_ref)
-                if not (np.all(np.isfinite(lhs)) and np.all(np.isfinite(rhs))):
-                    break  # the model is not finite here (an extreme state): keep the last y
-                try:
-                    step = np.linalg.solve(lhs, rhs)
-                except Exception:  # singular in floating point (entries so large that the
-                    break          # 1e-6 ridge is lost): keep the last y, the result says how far
-                y = y + step
-                if np.linalg.norm(step) < 1e-10 * (1 + np.linalg.norm(y)):
-                    break
-            return (u0n + base + null @ y) * g, it
-
-        _ADAPTIVE[key] = solve
-    return _ADAPTIVE[key]
+                a[i, j] = wv[i] * jt[j, i] * hg[j]
+        a = a @ null
+        at = np.ascontiguousarray(a.T)
+        lhs = at @ a + 1e-6 * np.eye(m)
+        rhs = -(at @ r) - 1e-6 * (y - y_ref)
+        if not (np.all(np.isfinite(lhs)) and np.all(np.isfinite(rhs))):
+            break  # the model is not finite here (an extreme state): keep the last y
+        try:
+            step = np.linalg.solve(lhs, rhs)
+        except Exception:  # singular in floating point (entries so large that the
+            break          # 1e-6 ridge is lost): keep the last y, the result says how far
+        y = y + step
+        if np.linalg.norm(step) < 1e-10 * (1 + np.linalg.norm(y)):
+            break
+    return (u0n + base + null @ y) * g, it
 
 
-_ADAPTIVE_ROWS: dict[Any, Any] = {}
+@numba.njit(cache=True)
+def adaptive_row(jac, target, f0, lo, hi, u0, health, x, state, init,
+                 params):  # pragma: no cover
+    """:func:`adaptive_solve` as a row solve.
 
-
-def adaptive_row_kernel(model: FastModel) -> Any:
-    """:func:`adaptive_kernel` as a row solve.
-
-    ``params``: ``(scale, W_v, u_d, has_u_d, refine_steps)``.
+    ``params``: ``(scale, W_v, u_d, has_u_d, refine_steps, model)``.
     """
-    key = model.function_pointer or id(model)
-    if key not in _ADAPTIVE_ROWS:
-        solve = adaptive_kernel(model)
-
-        @numba.njit
-        def row(jac, target, f0, lo, hi, u0, health, x, state, init,
-                params):  # pragma: no cover
-            g, wv, ud, has_ud, refine_steps = params
-            u, it = solve(jac, target, f0, lo, hi, u0, health, x, g, wv, ud, has_ud,
-                          refine_steps)
-            out = _outside(u, lo, hi)
-            return u, it, SATURATED if out else OPTIMAL, out
-
-        _ADAPTIVE_ROWS[key] = row
-    return _ADAPTIVE_ROWS[key]
+    g, wv, ud, has_ud, refine_steps, model = params
+    u, it = adaptive_solve(jac, target, f0, lo, hi, u0, health, x, g, wv, ud, has_ud,
+                           refine_steps, model)
+    out = _outside(u, lo, hi)
+    return u, it, SATURATED if out else OPTIMAL, out
 
 
 TRIM_PULL = 1e-6
@@ -249,7 +227,7 @@ class SVDAllocator(WeightedAllocator):
         if type(self) is not SVDAllocator:
             return None
         if self.mode == "adaptive":
-            return adaptive_row_kernel(self.model), self._adaptive_params()
+            return adaptive_row, self._adaptive_params()
         return affine_row, (np.ascontiguousarray(self.design["offset"], dtype=float),
                              np.ascontiguousarray(self.design["pinv"], dtype=float))
 
@@ -257,7 +235,7 @@ class SVDAllocator(WeightedAllocator):
         ud = np.zeros(self.vehicle.n_u) if self.u_d is None else self.u_d
         return (np.ascontiguousarray(self.scale, dtype=float),
                 np.ascontiguousarray(self.W_v, dtype=float), np.ascontiguousarray(ud, float),
-                self.u_d is not None, int(self.refine_steps))
+                self.u_d is not None, int(self.refine_steps), self.model.handle)
 
     def row_message(self, status: str, iterations: int, detail: int) -> str:
         return unconstrained_message(status, detail, _INSIDE)
@@ -272,7 +250,7 @@ class SVDAllocator(WeightedAllocator):
         return self._unconstrained_result(p, u, it, inside=_INSIDE)
 
     def _adaptive(self, p: Problem) -> tuple[np.ndarray, int]:
-        u, it = adaptive_kernel(self.model)(
+        u, it = adaptive_solve(
             np.ascontiguousarray(self._jacobian(p), dtype=float), p.target, p.f0, p.lower,
             p.upper, p.u0, p.health, p.x, *self._adaptive_params())
         return u, int(it)

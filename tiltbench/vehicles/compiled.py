@@ -163,13 +163,22 @@ class FastModel:
         # buffer addresses, taken once (``ndarray.ctypes`` costs microseconds per access)
         self._ptrs = tuple(a.ctypes.data for a in (self._x, self._u, self._v, self._jac))
         self.calls = 0
+        self._handle: tuple[int, int] | None = None
 
     @property
-    def function_pointer(self) -> int:
-        """Address of the compiled ``tb_eval(x, u, v, jac)`` (0 without a compiled library)."""
-        if self._lib is None:
-            return 0
-        return ctypes.cast(self._lib.tb_eval, ctypes.c_void_p).value or 0
+    def handle(self) -> tuple[int, int]:
+        """``(address of tb_eval, address of tb_hess)``: the model as data for compiled code.
+
+        :func:`model_eval` and :func:`model_hessian` call through it. Without a compiled
+        library the addresses are C callbacks into the CasADi ``Function``.
+        """
+        if self._handle is None:
+            if self._lib is not None:
+                fns = (self._lib.tb_eval, self._lib.tb_hess)
+            else:
+                fns = self._callbacks = _python_callbacks(self)  # kept alive with the model
+            self._handle = tuple(ctypes.cast(f, ctypes.c_void_p).value or 0 for f in fns)
+        return self._handle
 
     def hessian(self, x: np.ndarray, u: np.ndarray, lam: np.ndarray) -> np.ndarray:
         """``Σ_i λ_i ∂²f_i/∂u²`` at ``(x, u)``, shape ``(n_u, n_u)``."""
@@ -620,59 +629,73 @@ def fast_model(vehicle: Vehicle) -> FastModel:
     return model
 
 
-_NUMBA_FUNCS: dict[Any, tuple[Any, Any]] = {}
+@intrinsic
+def call_model(typingctx: Any, address: Any, a: Any, b: Any, c: Any, d: Any) -> Any:
+    """Call a ``void f(double*, double*, double*, double*)`` at ``address`` from numba code.
 
-
-def numba_functions(model: FastModel) -> tuple[Any, Any]:
-    """``evaluate(x, u, v, jt)`` and ``hessian(x, u, lam, out)`` callable from numba code.
-
-    ``v`` receives ``f(x, u)``, ``jt`` the transposed effectiveness ``(n_u, n_v)``, ``out``
-    ``Σ λ_i ∇²f_i``. They call the compiled C library directly, or the CasADi ``Function``
-    through ``objmode`` without a compiler. One pair per model, shared by the kernels.
+    ``tb_eval(x, u, v, jac)`` and ``tb_hess(x, u, lam, hess)`` have this signature; the
+    address and the buffers' ``.ctypes.data`` are integers. Kernels that receive the address
+    as data (:attr:`FastModel.handle`) are one compiled function for every vehicle, which
+    numba caches on disk; a function object or an address baked into the code is not.
     """
-    key = model.function_pointer or id(model)
-    if key not in _NUMBA_FUNCS:
-        if model.compiled:
-            _NUMBA_FUNCS[key] = _compiled_functions(model._lib.tb_eval, model._lib.tb_hess)
-        else:
-            _NUMBA_FUNCS[key] = _python_functions(model)
-    return _NUMBA_FUNCS[key]
+    args = (address, a, b, c, d)
+    if not all(isinstance(t, types.Integer) for t in args):
+        return None
+    sig = types.void(*args)
+
+    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+        ptr = ir.IntType(8).as_pointer()
+        fnty = ir.FunctionType(ir.VoidType(), [ptr] * 4)
+        fn = builder.inttoptr(args[0], fnty.as_pointer())
+        builder.call(fn, [builder.inttoptr(a, ptr) for a in args[1:]])
+        return context.get_dummy_value()
+
+    return sig, codegen
 
 
-def _compiled_functions(fn: Any, fh: Any) -> tuple[Any, Any]:
-    @numba.njit
-    def evaluate(x, u, v, jt):  # pragma: no cover
-        fn(x.ctypes.data, u.ctypes.data, v.ctypes.data, jt.ctypes.data)
+@numba.njit(cache=True)
+def model_eval(model, x, u, v, jt):  # pragma: no cover
+    """``v = f(x, u)`` ``(n_v,)`` and ``jt = (∂f/∂u)ᵀ`` ``(n_u, n_v)`` for compiled code.
 
-    @numba.njit
-    def hessian(x, u, lam, out):  # pragma: no cover
-        fh(x.ctypes.data, u.ctypes.data, lam.ctypes.data, out.ctypes.data)
-
-    return evaluate, hessian
+    ``model``: :attr:`FastModel.handle`. Every array C-contiguous float64.
+    """
+    call_model(model[0], x.ctypes.data, u.ctypes.data, v.ctypes.data, jt.ctypes.data)
 
 
-def _python_functions(model: FastModel) -> tuple[Any, Any]:
-    def call(x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        val, jac = model(x, u)
-        return val, np.ascontiguousarray(jac.T)
+@numba.njit(cache=True)
+def model_hessian(model, x, u, lam, out):  # pragma: no cover
+    """``out = Σ λ_i ∇²f_i(x, u)`` ``(n_u, n_u)`` for compiled code (``model``: the handle)."""
+    call_model(model[1], x.ctypes.data, u.ctypes.data, lam.ctypes.data, out.ctypes.data)
 
-    def call_hess(x: np.ndarray, u: np.ndarray, lam: np.ndarray) -> np.ndarray:
-        return np.ascontiguousarray(model.hessian(x, u, lam))
 
-    @numba.njit
-    def evaluate(x, u, v, jt):  # pragma: no cover
-        with numba.objmode(val="float64[:]", jtt="float64[:, :]"):
-            val, jtt = call(x, u)
-        v[:] = val
-        jt[:, :] = jtt
+_CALLBACK = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p,
+                             ctypes.c_void_p)
 
-    @numba.njit
-    def hessian(x, u, lam, out):  # pragma: no cover
-        with numba.objmode(hh="float64[:, :]"):
-            hh = call_hess(x, u, lam)
-        out[:, :] = hh
 
-    return evaluate, hessian
+def _doubles(address: int, n: int) -> np.ndarray:
+    """The ``n`` doubles at ``address`` as an array (no copy)."""
+    return np.ctypeslib.as_array(ctypes.cast(address, ctypes.POINTER(ctypes.c_double)),
+                                 shape=(n,))
+
+
+def _python_callbacks(model: FastModel) -> tuple[Any, Any]:
+    """``tb_eval``/``tb_hess`` as C callbacks into the CasADi ``Function`` (no compiler).
+
+    Compiled kernels then call the same address-taking code on both paths, slower here.
+    """
+    n_x, n_u, n_v = model.n_x, model.n_u, model.n_v
+
+    def evaluate(px: int, pu: int, pv: int, pj: int) -> None:
+        val, jac = model(_doubles(px, n_x).copy(), _doubles(pu, n_u).copy())
+        _doubles(pv, n_v)[:] = val
+        _doubles(pj, n_u * n_v)[:] = np.asarray(jac).T.ravel()
+
+    def hessian(px: int, pu: int, pl: int, po: int) -> None:
+        out = model.hessian(_doubles(px, n_x).copy(), _doubles(pu, n_u).copy(),
+                            _doubles(pl, n_v).copy())
+        _doubles(po, n_u * n_u)[:] = np.asarray(out).ravel()
+
+    return _CALLBACK(evaluate), _CALLBACK(hessian)
 
 
 def rk4_step(vehicle: Vehicle, x: np.ndarray, u: np.ndarray, dt: float,
