@@ -15,8 +15,12 @@ from pathlib import Path
 
 
 def cache_dir() -> Path:
-    """Folder for compiled model libraries (and, under ``numba/``, numba's cache)."""
-    return Path(os.environ.get("TILTBENCH_CACHE", Path.home() / ".cache" / "tiltbench"))
+    """Folder for compiled model libraries (and, under ``numba/``, numba's cache), absolute.
+
+    ``$TILTBENCH_CACHE`` where it is set and not empty, else ``~/.cache/tiltbench``.
+    """
+    folder = os.environ.get("TILTBENCH_CACHE") or Path.home() / ".cache" / "tiltbench"
+    return Path(folder).expanduser().absolute()
 
 
 def point_numba_here() -> None:
