@@ -16,11 +16,11 @@ from typing import Any, ClassVar
 import numpy as np
 
 from tiltbench.allocators.fastcall import (
+    CLOCK,
     FusedCall,
     _met,
     _reducible,
     finish,
-    one_kernel,
     prepare,
     refused,
 )
@@ -264,7 +264,7 @@ class Allocator(ABC):
         ``params`` the allocator's configuration as a tuple. None (the default): the batch
         calls :meth:`allocate` per row. A single call
         with plain float64 inputs runs the same row solve inside one compiled call
-        (:func:`~tiltbench.allocators.fastcall.one_kernel`), its warm start in
+        (:func:`~tiltbench.allocators.fastcall.one`), its warm start in
         :meth:`_warm_state`.
         """
         return None
@@ -423,8 +423,8 @@ class Allocator(ABC):
     def _load_fused(self) -> FusedCall | bool:
         """The fused single call of this allocator (:class:`FusedCall`), or False."""
         row = self.row_solver()
-        kernel = None if row is None else one_kernel(row[0])
-        fused: FusedCall | bool = False if kernel is None else FusedCall(self, kernel, row[1])
+        fused: FusedCall | bool = False if row is None or CLOCK is None else FusedCall(
+            self, row[0], row[1])
         self.__dict__["_fused"] = fused
         return fused
 

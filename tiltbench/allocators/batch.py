@@ -32,6 +32,7 @@ from tiltbench.allocators.base import Allocator
 from tiltbench.allocators.fastcall import prepare, refused, settle
 from tiltbench.allocators.problem import _control_step
 from tiltbench.allocators.result import STATUSES, AllocationResult
+from tiltbench.kernels import Kernel, call
 
 MESSAGES = {
     "optimal": "converged", "saturated": "left the bounds; clipped",
@@ -44,53 +45,44 @@ MESSAGES = {
 
 _STATUS = np.array(STATUSES, dtype=object)
 _MESSAGE = np.array([MESSAGES.get(s, s) for s in STATUSES], dtype=object)
-_KERNELS: dict[Any, Any] = {}
 
 
-def rows_kernel(solve: Any) -> Any:
-    """The compiled loop over the rows of a batch for the row solve ``solve``.
+@numba.njit(cache=True)
+def rows_loop(solve, model, rows, v, x, u0, health, ydot0, u_prev, flags, lower, upper, rate,
+              dt, held, tol, v_tol, state, init, params, nonlinear, out_u, out_req, out_ach,
+              out_dem, out_res, out_sat, out_lo, out_hi, out_it, out_st):  # pragma: no cover
+    """The compiled loop over the rows of a batch: ``(code, k)``.
 
-    ``run(model, rows, v, x, u0, health, ydot0, u_prev, flags, lower, upper, rate, dt, held, tol,
-    v_tol, state, init, params, nonlinear, out_u, out_req, out_ach, out_dem, out_res, out_sat,
-    out_lo, out_hi, out_it, out_st) -> (code, k)``: the data arrays hold one row per entry
+    ``solve``: the row solve as a :class:`~tiltbench.kernels.Kernel`. The data arrays hold
+    one row per entry
     of ``rows`` (the instance indices of ``state`` and ``init``), ``model`` is the vehicle's
     :attr:`~tiltbench.vehicles.compiled.FastModel.handle`; ``code`` 0, or the
     :data:`~tiltbench.allocators.fastcall.ERRORS` index of the argument row ``k`` failed on.
     """
-    key = solve
-    if key not in _KERNELS:
-
-        @numba.njit
-        def run(model, rows, v, x, u0, health, ydot0, u_prev, flags, lower, upper, rate, dt,
-                held, tol, v_tol, state, init, params, nonlinear, out_u, out_req, out_ach, out_dem,
-                out_res, out_sat, out_lo, out_hi, out_it, out_st):  # pragma: no cover
-            for k in range(rows.shape[0]):
-                i = rows[k]
-                code, ub, f0, jac0, target, lo, hi = prepare(
-                    model, v[k], x[k], u0[k], health[k], ydot0[k], u_prev[k], flags, lower,
-                    upper, rate, dt, held)
-                if code != 0:
-                    return code, k
-                u, it, st, _ = solve(jac0, target, f0, lo, hi, ub, health[k], x[k], state[i],
-                                     init[i], params)
-                init[i] = False
-                u, _, us, sat, achieved, residual, st = settle(model, u, st, ub, lo, hi,
-                                                               health[k], tol, x[k], target,
-                                                               v_tol, nonlinear)
-                out_u[k] = us
-                out_req[k] = u
-                out_ach[k] = achieved
-                out_dem[k] = target
-                out_res[k] = residual
-                out_sat[k] = sat
-                out_lo[k] = lo
-                out_hi[k] = hi
-                out_it[k] = it
-                out_st[k] = st
-            return 0, 0
-
-        _KERNELS[key] = run
-    return _KERNELS[key]
+    for k in range(rows.shape[0]):
+        i = rows[k]
+        code, ub, f0, jac0, target, lo, hi = prepare(
+            model, v[k], x[k], u0[k], health[k], ydot0[k], u_prev[k], flags, lower,
+            upper, rate, dt, held)
+        if code != 0:
+            return code, k
+        u, it, st, _ = call(solve, jac0, target, f0, lo, hi, ub, health[k], x[k], state[i],
+                             init[i], params)
+        init[i] = False
+        u, _, us, sat, achieved, residual, st = settle(model, u, st, ub, lo, hi,
+                                                       health[k], tol, x[k], target,
+                                                       v_tol, nonlinear)
+        out_u[k] = us
+        out_req[k] = u
+        out_ach[k] = achieved
+        out_dem[k] = target
+        out_res[k] = residual
+        out_sat[k] = sat
+        out_lo[k] = lo
+        out_hi[k] = hi
+        out_it[k] = it
+        out_st[k] = st
+    return 0, 0
 
 
 def _same_configuration(a: Allocator, b: Allocator) -> bool:
@@ -134,20 +126,19 @@ class BatchAllocator:
         n = len(self.allocators)
         if self.compiled:
             self._solve, self._params = row
-            self._kernel = rows_kernel(self._solve)
+            self._solve = Kernel(self._solve)
             self._state = np.zeros((n, self.vehicle.n_u), dtype=np.int64)
             self._init = np.ones(n, dtype=np.bool_)
 
     def __getstate__(self) -> dict[str, Any]:
         # the compiled kernel is rebuilt from the allocators; the warm starts travel
-        return {k: v for k, v in self.__dict__.items() if k not in ("_kernel", "_solve",
-                                                                    "_params")}
+        return {k: v for k, v in self.__dict__.items() if k not in ("_solve", "_params")}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
         if self.compiled:
-            self._solve, self._params = self.allocators[0].row_solver()
-            self._kernel = rows_kernel(self._solve)
+            solve, self._params = self.allocators[0].row_solver()
+            self._solve = Kernel(solve)
 
     def __len__(self) -> int:
         return len(self.allocators)
@@ -203,10 +194,10 @@ class BatchAllocator:
         lo, hi = np.empty((k, n_u)), np.empty((k, n_u))
         it, st = np.empty(k, dtype=np.int64), np.empty(k, dtype=np.int64)
         t0 = time.perf_counter()
-        code, bad = self._kernel(first.model.handle, rows, *arrays, flags, first.lower,
-                                 first.upper, first._rate, step, first.held, first._tol,
-                                 first._v_tol, self._state, self._init, self._params,
-                                 first.NONLINEAR, *out, sat, lo, hi, it, st)
+        code, bad = rows_loop(self._solve, first.model.handle, rows, *arrays, flags,
+                              first.lower, first.upper, first._rate, step, first.held,
+                              first._tol, first._v_tol, self._state, self._init, self._params,
+                              first.NONLINEAR, *out, sat, lo, hi, it, st)
         elapsed = time.perf_counter() - t0
         if code:  # the Python builder names the argument
             j = int(bad)

@@ -31,10 +31,13 @@ from typing import Any
 
 import numba
 import numpy as np
+from llvmlite import ir
 from numba.core import types
+from numba.extending import intrinsic
 
 from tiltbench.allocators.problem import _control_step, build_problem
 from tiltbench.allocators.result import STATUSES, PackedResult, _layout
+from tiltbench.kernels import Kernel, call
 from tiltbench.vehicles.compiled import model_eval
 
 ERRORS = ("", "v", "x", "u0", "health", "health", "ydot0", "u_prev")
@@ -194,26 +197,41 @@ def finish_into(model, u, lo, hi, u0, health, tol, x, target, v_tol, us, deliver
     return met
 
 
-def _monotonic_clock() -> Any:
-    """``(clock_gettime, CLOCK_MONOTONIC)`` of libc for compiled code, or ``(None, 0)``.
+def _monotonic_clock() -> tuple[int, int] | None:
+    """``(address of libc's clock_gettime, CLOCK_MONOTONIC)`` for compiled code, or None.
 
     The clock of ``time.perf_counter`` on Linux; where there is none, the fused single call
     is not used.
     """
     clock_id = getattr(time, "CLOCK_MONOTONIC", None)
     if clock_id is None or os.name == "nt":
-        return None, 0
+        return None
     try:
         fn = ctypes.CDLL(None).clock_gettime
     except (OSError, AttributeError):
-        return None, 0
-    fn.argtypes = [ctypes.c_int, ctypes.c_void_p]
-    fn.restype = ctypes.c_int
-    return fn, int(clock_id)
+        return None
+    return ctypes.cast(fn, ctypes.c_void_p).value or 0, int(clock_id)
 
 
-_CLOCK = _monotonic_clock()
-_ONE: dict[Any, Any] = {}
+@intrinsic
+def _read_clock(typingctx: Any, address: Any, clock_id: Any, out: Any) -> Any:
+    """``clock_gettime(clock_id, out)`` at ``address`` (integers) from numba code."""
+    if not all(isinstance(t, types.Integer) for t in (address, clock_id, out)):
+        return None
+    sig = types.void(address, clock_id, out)
+
+    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+        fnty = ir.FunctionType(ir.IntType(32), [ir.IntType(32), ir.IntType(8).as_pointer()])
+        fn = builder.inttoptr(args[0], fnty.as_pointer())
+        builder.call(fn, [builder.trunc(args[1], ir.IntType(32)),
+                          builder.inttoptr(args[2], ir.IntType(8).as_pointer())])
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+CLOCK = _monotonic_clock()
+"""The monotonic clock the fused call reads around the solve (None: no fused call)."""
 _OPTIMAL, _INFEASIBLE, _APPROXIMATE, _FAILED = (STATUSES.index(s) for s in (
     "optimal", "infeasible_demand", "approximate", "failed"))
 
@@ -276,12 +294,15 @@ def refused(alloc: Any, code: int, v: Any, u0: Any, x: Any, dt: Any, health: Any
     raise RuntimeError(f"fast path refused {ERRORS[code]!r}, the builder did not")
 
 
-def one_kernel(solve: Any) -> Any:
+@numba.njit(cache=True)
+def one(solve, model, clock, v, x, u0, health, ydot0, u_prev, flags, dt, cb, v_tol, ws, ic,
+        params, nonlinear, out, sat):  # pragma: no cover
     """Prepare, the allocator's row solve (timed), finish and judge: one call per sample.
 
-    ``one(model, v, x, u0, health, ydot0, u_prev, flags, dt, cb, v_tol, ws, ic, params,
-    nonlinear, out, sat) -> (code, iterations, solver_status, status, detail, seconds, worst,
-    n_fixed)``: ``cb``
+    Returns ``(code, iterations, solver_status, status, detail, seconds, worst, n_fixed)``.
+    ``solve``: the row solve as a :class:`~tiltbench.kernels.Kernel`; ``model``: the
+    vehicle's :attr:`~tiltbench.vehicles.compiled.FastModel.handle`; ``clock``: the
+    :data:`CLOCK`; ``cb``
     ``(5, n_u)`` holds the allocator's lower, upper, rate limits, saturation tolerance and
     held mask (1.0 where held); ``ic`` ``int64 (6,)`` is the clock's scratch, in ``ic[4]``
     whether ``ws`` (the warm start, updated in place) starts afresh and in ``ic[5]`` the
@@ -292,60 +313,47 @@ def one_kernel(solve: Any) -> Any:
     time (the clock read around ``solve`` alone), ``status`` what
     :meth:`~tiltbench.allocators.base.Allocator._judge` makes of ``solver_status``, and
     where the two differ ``worst`` (the largest ``|residual_i| / tol_i``) and ``n_fixed``
-    (failed or held actuators) are what its message states. None where compiled code cannot
-    read the clock.
+    (failed or held actuators) are what its message states.
     """
-    clock, clock_id = _CLOCK
-    if clock is None:
-        return None
-    key = solve
-    if key not in _ONE:
-
-        @numba.njit
-        def one(model, v, x, u0, health, ydot0, u_prev, flags, dt, cb, v_tol, ws, ic, params,
-                nonlinear, out, sat):  # pragma: no cover
-            n_v, n_u = v_tol.shape[0], cb.shape[1]
-            # lengths and C order: the model's C code reads the buffers by address
-            if (v.shape[0] != n_v or ydot0.shape[0] != n_v or x.shape[0] != ic[5]
-                    or u0.shape[0] != n_u or health.shape[0] != n_u or u_prev.shape[0] != n_u
-                    or v.strides[0] != 8 or ydot0.strides[0] != 8 or x.strides[0] != 8
-                    or u0.strides[0] != 8 or health.strides[0] != 8
-                    or u_prev.strides[0] != 8):
-                return -1, 0, 0, 0, 0, 0.0, 0.0, 0
-            tol = cb[3]
-            # the result buffer's fields, written in place (PackedResult's layout)
-            us, u_req = out[:n_u], out[n_u:2 * n_u]
-            achieved = out[2 * n_u:2 * n_u + n_v]
-            target = out[2 * n_u + n_v:2 * n_u + 2 * n_v]
-            residual = out[2 * n_u + 2 * n_v:2 * n_u + 3 * n_v]
-            lo = out[2 * n_u + 3 * n_v:3 * n_u + 3 * n_v]
-            hi = out[3 * n_u + 3 * n_v:4 * n_u + 3 * n_v]
-            ub, f0, jac0 = np.empty(n_u), np.empty(n_v), np.empty((n_v, n_u))
-            code = prepare_into(model, v, x, u0, health, ydot0, u_prev, flags, cb[0], cb[1],
-                                cb[2], dt, cb[4] != 0.0, ub, f0, jac0, target, lo, hi)
-            if code != 0:
-                return code, 0, 0, 0, 0, 0.0, 0.0, 0
-            clock(clock_id, ic.ctypes.data)
-            u, it, st, detail = solve(jac0, target, f0, lo, hi, ub, health, x, ws, ic[4] != 0,
-                                      params)
-            clock(clock_id, ic[2:].ctypes.data)
-            seconds = (ic[2] - ic[0]) + 1e-9 * (ic[3] - ic[1])
-            ic[4] = 0
-            u, st, final = settle_into(model, u, st, ub, lo, hi, health, tol, x, target, v_tol,
-                                       nonlinear, us, sat, achieved, residual)
-            worst, n_fixed = 0.0, 0
-            if final != st:  # what the judged message says
-                for i in range(n_v):
-                    worst = max(worst, abs(residual[i]) / v_tol[i])
-                for j in range(n_u):
-                    if not hi[j] > lo[j] or health[j] <= 0.0:
-                        n_fixed += 1
-            for j in range(n_u):
-                u_req[j] = u[j]
-            return 0, it, st, final, detail, seconds, worst, n_fixed
-
-        _ONE[key] = one
-    return _ONE[key]
+    n_v, n_u = v_tol.shape[0], cb.shape[1]
+    # lengths and C order: the model's C code reads the buffers by address
+    if (v.shape[0] != n_v or ydot0.shape[0] != n_v or x.shape[0] != ic[5]
+            or u0.shape[0] != n_u or health.shape[0] != n_u or u_prev.shape[0] != n_u
+            or v.strides[0] != 8 or ydot0.strides[0] != 8 or x.strides[0] != 8
+            or u0.strides[0] != 8 or health.strides[0] != 8
+            or u_prev.strides[0] != 8):
+        return -1, 0, 0, 0, 0, 0.0, 0.0, 0
+    tol = cb[3]
+    # the result buffer's fields, written in place (PackedResult's layout)
+    us, u_req = out[:n_u], out[n_u:2 * n_u]
+    achieved = out[2 * n_u:2 * n_u + n_v]
+    target = out[2 * n_u + n_v:2 * n_u + 2 * n_v]
+    residual = out[2 * n_u + 2 * n_v:2 * n_u + 3 * n_v]
+    lo = out[2 * n_u + 3 * n_v:3 * n_u + 3 * n_v]
+    hi = out[3 * n_u + 3 * n_v:4 * n_u + 3 * n_v]
+    ub, f0, jac0 = np.empty(n_u), np.empty(n_v), np.empty((n_v, n_u))
+    code = prepare_into(model, v, x, u0, health, ydot0, u_prev, flags, cb[0], cb[1],
+                        cb[2], dt, cb[4] != 0.0, ub, f0, jac0, target, lo, hi)
+    if code != 0:
+        return code, 0, 0, 0, 0, 0.0, 0.0, 0
+    _read_clock(clock[0], clock[1], ic.ctypes.data)
+    u, it, st, detail = call(solve, jac0, target, f0, lo, hi, ub, health, x, ws, ic[4] != 0,
+                              params)
+    _read_clock(clock[0], clock[1], ic[2:].ctypes.data)
+    seconds = (ic[2] - ic[0]) + 1e-9 * (ic[3] - ic[1])
+    ic[4] = 0
+    u, st, final = settle_into(model, u, st, ub, lo, hi, health, tol, x, target, v_tol,
+                               nonlinear, us, sat, achieved, residual)
+    worst, n_fixed = 0.0, 0
+    if final != st:  # what the judged message says
+        for i in range(n_v):
+            worst = max(worst, abs(residual[i]) / v_tol[i])
+        for j in range(n_u):
+            if not hi[j] > lo[j] or health[j] <= 0.0:
+                n_fixed += 1
+    for j in range(n_u):
+        u_req[j] = u[j]
+    return 0, it, st, final, detail, seconds, worst, n_fixed
 
 
 _F64 = np.dtype(np.float64)
@@ -353,7 +361,7 @@ _new = object.__new__
 
 
 class FusedCall:
-    """A single-sample ``allocate()`` in one compiled call (:func:`one_kernel`).
+    """A single-sample ``allocate()`` in one compiled call (:func:`one`).
 
     Calling it with ``(v, u0, x, dt, health, ydot0, u_prev)`` returns the
     :class:`~tiltbench.allocators.result.AllocationResult` the allocator's Python path gives
@@ -371,12 +379,13 @@ class FusedCall:
     and the C order (code −1: the Python path).
     """
 
-    __slots__ = ("alloc", "model", "params", "ic", "ws", "ones", "stateful", "n_u", "x_trim",
-                 "u_trim", "cb", "v_tol", "nonlinear", "size", "dt", "layout", "entry")
+    __slots__ = ("alloc", "solve", "model", "params", "ic", "ws", "ones", "stateful", "n_u",
+                 "x_trim", "u_trim", "cb", "v_tol", "nonlinear", "size", "dt", "layout", "entry")
 
-    def __init__(self, alloc: Any, kernel: Any, params: tuple[Any, ...]) -> None:
+    def __init__(self, alloc: Any, solve: Any, params: tuple[Any, ...]) -> None:
         veh = alloc.vehicle
         self.alloc, self.params = alloc, params
+        self.solve = Kernel(solve)
         self.model = alloc.model.handle
         self.ic = np.zeros(6, dtype=np.int64)
         self.ic[5] = veh.n_x
@@ -394,9 +403,9 @@ class FusedCall:
         self.dt = math.nan  # the last control step that passed _control_step (none yet)
         self.layout = _layout(veh.n_u, veh.n_v)
         vec, out = types.Array(types.float64, 1, "A"), types.Array(types.float64, 1, "C")
-        self.entry = kernel.compile((
-            numba.typeof(self.model), vec, vec, vec, vec, vec, vec, types.int64, types.float64,
-            numba.typeof(self.cb),
+        self.entry = one.compile((
+            numba.typeof(self.solve), numba.typeof(self.model), numba.typeof(CLOCK), vec, vec,
+            vec, vec, vec, vec, types.int64, types.float64, numba.typeof(self.cb),
             numba.typeof(self.v_tol), numba.typeof(self.ws), numba.typeof(self.ic),
             numba.typeof(params), types.boolean, out, types.Array(types.boolean, 1, "C")))
 
@@ -443,8 +452,8 @@ class FusedCall:
         out = np.empty(self.size)
         sat = np.empty(self.n_u, dtype=np.bool_)
         code, it, st, final, detail, seconds, worst, n_fixed = self.entry(
-            self.model, v, xb, ub, hb, yb, pb, flags, step, self.cb, self.v_tol, ws, ic,
-            self.params, self.nonlinear, out, sat)
+            self.solve, self.model, CLOCK, v, xb, ub, hb, yb, pb, flags, step, self.cb,
+            self.v_tol, ws, ic, self.params, self.nonlinear, out, sat)
         if code:
             if code < 0:
                 return None

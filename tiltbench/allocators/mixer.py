@@ -10,6 +10,7 @@ import numpy as np
 from tiltbench.allocators.base import Allocator, register, unconstrained_message
 from tiltbench.allocators.problem import Problem
 from tiltbench.allocators.rows import OPTIMAL, SATURATED, _outside, affine_row
+from tiltbench.kernels import Kernel, call
 from tiltbench.vehicles.base import Vehicle
 from tiltbench.vehicles.profile import get_profile
 
@@ -53,26 +54,18 @@ def paired_core(jac: np.ndarray, target: np.ndarray, f0: np.ndarray, u0: np.ndar
     return u0 + du
 
 
-_PAIRED_ROWS: dict[Any, Any] = {}
-
-
-def paired_row_kernel(phase_index: Any) -> Any:
+@numba.njit(cache=True)
+def paired_row(jac, target, f0, lo, hi, u0, health, x, state, init,
+               params):  # pragma: no cover - compiled
     """:func:`paired_core` as a row solve with a vehicle's compiled phase.
 
-    ``params``: ``(masks,)``, the schedule's ``(n_phases, n_v, n_u)`` masks.
+    ``params``: ``(masks, phase_index)``, the schedule's ``(n_phases, n_v, n_u)`` masks and
+    its phase function as a :class:`~tiltbench.kernels.Kernel`.
     """
-    if phase_index not in _PAIRED_ROWS:
-
-        @numba.njit
-        def row(jac, target, f0, lo, hi, u0, health, x, state, init,
-                params):  # pragma: no cover - compiled
-            mask = params[0][phase_index(x)] & (hi > lo)
-            u = paired_core(jac, target, f0, u0, health, mask)
-            out = _outside(u, lo, hi)
-            return u, 1, SATURATED if out else OPTIMAL, out
-
-        _PAIRED_ROWS[phase_index] = row
-    return _PAIRED_ROWS[phase_index]
+    mask = params[0][call(params[1], x)] & (hi > lo)
+    u = paired_core(jac, target, f0, u0, health, mask)
+    out = _outside(u, lo, hi)
+    return u, 1, SATURATED if out else OPTIMAL, out
 
 
 @register
@@ -108,8 +101,8 @@ class MixerAllocator(Allocator):
         if self.K is None:
             if self.schedule.phase_index is None:
                 return None
-            return (paired_row_kernel(self.schedule.phase_index),
-                    (self.schedule.masks(self.vehicle.actuator_names),))
+            return paired_row, (self.schedule.masks(self.vehicle.actuator_names),
+                                Kernel(self.schedule.phase_index))
         return affine_row, (np.ascontiguousarray(self.offset, dtype=float),
                             np.ascontiguousarray(self.K, dtype=float))
 

@@ -37,6 +37,7 @@ from tiltbench.allocators.base import Allocator, register
 from tiltbench.allocators.problem import Problem
 from tiltbench.allocators.result import STATUSES
 from tiltbench.allocators.rows import OPTIMAL, SATURATED
+from tiltbench.kernels import Kernel, call
 from tiltbench.vehicles.profile import get_profile
 
 _CLIPPED, _SHORTENED, _ALPHA_SHIFT = 8, 16, 5
@@ -100,7 +101,8 @@ def nullspace_core(jac: np.ndarray, target: np.ndarray, f0: np.ndarray, lo: np.n
         schedule: The ``schedule`` option.
         decouple: The ``decouple`` option.
         minimise: The ``minimise_energy`` option.
-        energy_fn: ``energy_fn(x, u, *energy_args) -> (n_u,)``, the energy coefficients.
+        energy_fn: ``energy_fn(x, u, *energy_args) -> (n_u,)``, the energy coefficients (a
+            :class:`~tiltbench.kernels.Kernel`).
         x: State, ``(n_x,)``.
         energy_args: The vehicle's arguments of ``energy_fn``.
         scale: ``W⁻¹`` of seed 002 eq. 14, each effector's operational range
@@ -162,7 +164,7 @@ def nullspace_core(jac: np.ndarray, target: np.ndarray, f0: np.ndarray, lo: np.n
                 rank += 1
         if rank < k:
             null = np.ascontiguousarray(vt[rank:, :].T)
-            coeff = energy_fn(x, u, *energy_args)  # at the unclipped decoupled point
+            coeff = call(energy_fn, x, u, *energy_args)  # at the unclipped decoupled point
             move = null @ min_energy_nullspace(u1, null, coeff[idx])  # eqs. 41-42
             alpha = max_step(u1, move, lo_k, hi_k)
             u1 = u1 + alpha * move
@@ -179,28 +181,20 @@ def _no_energy(x, u, unused):  # pragma: no cover - compiled
     return np.ones(u.shape[0])
 
 
-_ROWS: dict[Any, Any] = {}
+@numba.njit(cache=True)
+def nullspace_row(jac, target, f0, lo, hi, u0, health, x, state, init,
+                  params):  # pragma: no cover - compiled
+    """:func:`nullspace_core` as a row solve.
 
-
-def nullspace_row_kernel(phase_index: Any, energy_fn: Any) -> Any:
-    """:func:`nullspace_core` as a row solve, bound to a vehicle's compiled phase and energy.
-
-    ``params``: ``(masks, schedule, decouple, minimise, energy_args, scale)``.
+    ``params``: ``(masks, schedule, decouple, minimise, energy_args, scale, phase_index,
+    energy_fn)``, the last two the vehicle's compiled phase and energy functions as
+    :class:`~tiltbench.kernels.Kernel` s.
     """
-    key = (phase_index, energy_fn)
-    if key not in _ROWS:
-
-        @numba.njit
-        def row(jac, target, f0, lo, hi, u0, health, x, state, init,
-                params):  # pragma: no cover - compiled
-            masks, schedule, decouple, minimise, energy_args, scale = params
-            u, code, detail = nullspace_core(jac, target, f0, lo, hi, u0, health,
-                                             phase_index(x), masks, schedule, decouple,
-                                             minimise, energy_fn, x, energy_args, scale)
-            return u, 1, code, detail
-
-        _ROWS[key] = row
-    return _ROWS[key]
+    masks, schedule, decouple, minimise, energy_args, scale, phase_index, energy_fn = params
+    u, code, detail = nullspace_core(jac, target, f0, lo, hi, u0, health,
+                                     call(phase_index, x), masks, schedule, decouple,
+                                     minimise, energy_fn, x, energy_args, scale)
+    return u, 1, code, detail
 
 
 @register
@@ -224,7 +218,7 @@ class NullspaceAllocator(Allocator):
     requires: ClassVar[tuple[str, ...]] = ("schedule",)
     OPTIONS: ClassVar[dict[str, Any]] = {"decouple": True, "minimise_energy": True,
                                          "schedule": True, "normalise": True}
-    TRANSIENT: ClassVar[tuple[str, ...]] = ("model", "_row", "_params")
+    TRANSIENT: ClassVar[tuple[str, ...]] = ("model", "_params")
 
     def _setup(self) -> None:
         for k in ("decouple", "minimise_energy", "schedule", "normalise"):
@@ -246,16 +240,16 @@ class NullspaceAllocator(Allocator):
             energy_fn, energy_args = self.vehicle.energy_kernel()
         else:
             energy_fn, energy_args = _no_energy, (np.zeros(1),)
-        self._row = nullspace_row_kernel(self.schedule.phase_index, energy_fn)
         span = np.asarray(self.vehicle.upper, dtype=float) - np.asarray(self.vehicle.lower,
                                                                           dtype=float)
         scale = np.where(span > 0, span, 1.0) if opt["normalise"] else np.ones(span.shape)
         self._params = (self.schedule.masks(self.names), opt["schedule"], opt["decouple"],
-                        opt["minimise_energy"], energy_args, np.ascontiguousarray(scale))
+                        opt["minimise_energy"], energy_args, np.ascontiguousarray(scale),
+                        Kernel(self.schedule.phase_index), Kernel(energy_fn))
         self._state = np.zeros(self.vehicle.n_u, dtype=np.int64)
 
     def row_solver(self) -> tuple[Any, tuple[Any, ...]] | None:
-        return self._row, self._params
+        return nullspace_row, self._params
 
     def row_message(self, status: str, iterations: int, detail: int) -> str:
         msg = f"phase {self.schedule.phases[detail & 7]}"
@@ -272,7 +266,7 @@ class NullspaceAllocator(Allocator):
 
     def _solve(self, p: Problem) -> tuple[np.ndarray, int, str, str]:
         f = np.ascontiguousarray
-        u, it, code, detail = self._row(
+        u, it, code, detail = nullspace_row(
             f(self._jacobian(p), dtype=float), f(p.target, dtype=float), f(p.f0, dtype=float),
             f(p.lower, dtype=float), f(p.upper, dtype=float), f(p.u0, dtype=float),
             f(p.health, dtype=float), f(p.x, dtype=float), self._state, True, self._params)
