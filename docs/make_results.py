@@ -232,7 +232,9 @@ def cold_start() -> list[str]:
              "caches earlier runs left, *cold* with empty ones (the first run after an "
              "install). Per vehicle one process builds every allocator in turn and calls it "
              "once, so the first allocator of a process also pays for the kernels the others "
-             "share.", ""]
+             "share; the processes of one run share the cache folder, so in a cold run the "
+             "first vehicle compiles what the next ones load. Kernels are cached per version "
+             "of the package's sources (`tiltbench/cache.py`).", ""]
     for name, doc in runs.items():
         m = doc["machine"]
         lines += [f"**{name}** (`{doc['command']}`, {doc['date']}, {m['cpus']} CPUs): "
