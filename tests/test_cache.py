@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import os
+import subprocess
+import sys
 from pathlib import Path
 
 import tiltbench.cache as cache
@@ -43,3 +45,13 @@ def test_the_fingerprint_reads_the_package_sources():
     fp = cache.source_fingerprint()
     assert len(fp) == 16 and int(fp, 16) >= 0
     assert fp == cache.source_fingerprint()  # the same sources, the same folder
+
+
+def test_numba_imported_first_still_caches_in_the_folder(tmp_path):
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    env["TILTBENCH_CACHE"] = str(tmp_path)
+    out = subprocess.run([sys.executable, "-c", "import numba, tiltbench.cache as c; "
+                          "print(numba.config.CACHE_DIR == str(c.cache_dir() / 'numba' / "
+                          "c.source_fingerprint()))"], env=env, check=True,
+                         capture_output=True, text=True).stdout.strip()
+    assert out == "True"

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import sys
 from pathlib import Path
 
 
@@ -44,7 +45,11 @@ def source_fingerprint() -> str:
 def point_numba_here() -> None:
     """Set ``NUMBA_CACHE_DIR`` to ``<cache>/numba/<fingerprint>`` unless the user set it.
 
-    Called before numba loads (numba reads the variable once, at its import).
+    Numba reads the variable once, at its import; where numba was imported before tiltbench,
+    its configuration is set as well (it is read when a kernel is decorated).
     """
     if not os.environ.get("NUMBA_CACHE_DIR"):
         os.environ["NUMBA_CACHE_DIR"] = str(cache_dir() / "numba" / source_fingerprint())
+        config = getattr(sys.modules.get("numba"), "config", None)
+        if config is not None:
+            config.CACHE_DIR = os.environ["NUMBA_CACHE_DIR"]
