@@ -63,6 +63,7 @@ def _fly_both(name, alg, steps=25, n=5, spread=0.4, seed=0, options=None, **batc
                 np.testing.assert_allclose(getattr(got, f)[j], getattr(want, f), rtol=0,
                                            atol=1e-12, err_msg=f"{f}, step {step}, row {i}")
             assert got.status[j] == want.status, (step, i, want.message)
+            assert got.message[j] == want.message, (step, i)  # one set of messages
             seen.add(want.status)
         U[rows], P[rows] = got.u, got.u
     return batch, seen

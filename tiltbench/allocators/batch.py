@@ -29,34 +29,27 @@ import numba
 import numpy as np
 
 from tiltbench.allocators.base import Allocator
-from tiltbench.allocators.fastcall import prepare, refused, settle
+from tiltbench.allocators.fastcall import judged_words, prepare, refused, settle
 from tiltbench.allocators.problem import _control_step
-from tiltbench.allocators.result import STATUSES, AllocationResult
+from tiltbench.allocators.result import STATUSES, AllocationResult, BatchResult
 from tiltbench.kernels import Kernel, call
 
-MESSAGES = {
-    "optimal": "converged", "saturated": "left the bounds; clipped",
-    "infeasible_demand": "the demand lies outside what the bounds allow",
-    "max_iterations": "iteration cap reached",
-    "approximate": "the solver's model is met; the nonlinear residual is above the tolerance",
-    "failed": "the solver returned a non-finite answer; u0 kept",
-}
-"""The message of each status in a compiled batch (a single call's message has more detail)."""
-
 _STATUS = np.array(STATUSES, dtype=object)
-_MESSAGE = np.array([MESSAGES.get(s, s) for s in STATUSES], dtype=object)
 
 
 @numba.njit(cache=True)
 def rows_loop(solve, model, rows, v, x, u0, health, ydot0, u_prev, flags, lower, upper, rate,
               dt, held, tol, v_tol, state, init, params, nonlinear, out_u, out_req, out_ach,
-              out_dem, out_res, out_sat, out_lo, out_hi, out_it, out_st):  # pragma: no cover
+              out_dem, out_res, out_sat, out_lo, out_hi, out_int, out_worst):  # pragma: no cover
     """The compiled loop over the rows of a batch: ``(code, k)``.
 
-    ``solve``: the row solve as a :class:`~tiltbench.kernels.Kernel`. The data arrays hold
-    one row per entry
-    of ``rows`` (the instance indices of ``state`` and ``init``), ``model`` is the vehicle's
-    :attr:`~tiltbench.vehicles.compiled.FastModel.handle`; ``code`` 0, or the
+    ``solve``: the row solve as a :class:`~tiltbench.kernels.Kernel`; ``model``: the
+    vehicle's :attr:`~tiltbench.vehicles.compiled.FastModel.handle`. The data arrays hold
+    one row per entry of ``rows`` (the instance indices of ``state`` and ``init``);
+    ``out_int`` ``(k, 5)`` receives each row's iterations, judged status, solver status, the
+    row solve's detail and the count of failed or held actuators, ``out_worst`` the largest
+    ``|residual_i| / tol_i`` (the last two where the statuses differ: what the message
+    states, as in :func:`~tiltbench.allocators.fastcall.one`). ``code`` 0, or the
     :data:`~tiltbench.allocators.fastcall.ERRORS` index of the argument row ``k`` failed on.
     """
     for k in range(rows.shape[0]):
@@ -66,12 +59,14 @@ def rows_loop(solve, model, rows, v, x, u0, health, ydot0, u_prev, flags, lower,
             upper, rate, dt, held)
         if code != 0:
             return code, k
-        u, it, st, _ = call(solve, jac0, target, f0, lo, hi, ub, health[k], x[k], state[i],
-                             init[i], params)
+        u, it, st, detail = call(solve, jac0, target, f0, lo, hi, ub, health[k], x[k],
+                                 state[i], init[i], params)
         init[i] = False
-        u, _, us, sat, achieved, residual, st = settle(model, u, st, ub, lo, hi,
-                                                       health[k], tol, x[k], target,
-                                                       v_tol, nonlinear)
+        u, st, us, sat, achieved, residual, final = settle(model, u, st, ub, lo, hi,
+                                                           health[k], tol, x[k], target,
+                                                           v_tol, nonlinear)
+        worst, n_fixed = (judged_words(residual, v_tol, lo, hi, health[k]) if final != st
+                          else (0.0, 0))
         out_u[k] = us
         out_req[k] = u
         out_ach[k] = achieved
@@ -80,8 +75,12 @@ def rows_loop(solve, model, rows, v, x, u0, health, ydot0, u_prev, flags, lower,
         out_sat[k] = sat
         out_lo[k] = lo
         out_hi[k] = hi
-        out_it[k] = it
-        out_st[k] = st
+        out_int[k, 0] = it
+        out_int[k, 1] = final
+        out_int[k, 2] = st
+        out_int[k, 3] = detail
+        out_int[k, 4] = n_fixed
+        out_worst[k] = worst
     return 0, 0
 
 
@@ -169,9 +168,8 @@ class BatchAllocator:
         Returns:
             A batched :class:`AllocationResult` over ``rows``: row ``j`` is what
             ``allocators[rows[j]].allocate(v[j], u0[j], x[j], dt, health[j], ydot0=ydot0[j],
-            u_prev=u_prev[j])`` returns (status and residual the same; the compiled path's
-            messages are the short ones of :data:`MESSAGES`, and its ``solve_time`` is the
-            whole call's time shared over the rows).
+            u_prev=u_prev[j])`` returns (status, residual and message the same; the
+            compiled path's ``solve_time`` is the whole call's time shared over the rows).
 
         Raises:
             ValueError: naming the argument, as the single call does.
@@ -192,12 +190,12 @@ class BatchAllocator:
         out = [np.empty((k, n)) for n in (n_u, n_u, n_v, n_v, n_v)]
         sat = np.empty((k, n_u), dtype=np.bool_)
         lo, hi = np.empty((k, n_u)), np.empty((k, n_u))
-        it, st = np.empty(k, dtype=np.int64), np.empty(k, dtype=np.int64)
+        ints, worst = np.empty((k, 5), dtype=np.int64), np.empty(k)
         t0 = time.perf_counter()
         code, bad = rows_loop(self._solve, first.model.handle, rows, *arrays, flags,
                               first.lower, first.upper, first._rate, step, first.held,
                               first._tol, first._v_tol, self._state, self._init, self._params,
-                              first.NONLINEAR, *out, sat, lo, hi, it, st)
+                              first.NONLINEAR, *out, sat, lo, hi, ints, worst)
         elapsed = time.perf_counter() - t0
         if code:  # the Python builder names the argument
             j = int(bad)
@@ -205,11 +203,13 @@ class BatchAllocator:
                     None if health is None else arrays[3][j],
                     None if ydot0 is None else arrays[4][j],
                     None if u_prev is None else arrays[5][j])
-        return AllocationResult.make(u=out[0], achieved=out[2], demand=out[3],
-                                     residual=out[4], saturated=sat, iterations=it,
-                                     status=_STATUS[st], message=_MESSAGE[st],
-                                     solve_time=np.full(k, elapsed / max(k, 1)), lower=lo,
-                                     upper=hi, u_request=out[1])
+        it, final = ints[:, 0], ints[:, 1]
+        return BatchResult.make(u=out[0], achieved=out[2], demand=out[3], residual=out[4],
+                                saturated=sat, iterations=it, status=_STATUS[final],
+                                solve_time=np.full(k, elapsed / max(k, 1)), lower=lo,
+                                upper=hi, u_request=out[1],
+                                _words=(first, ints[:, 2], it, ints[:, 3], final, worst,
+                                        ints[:, 4]))
 
     def _loop(self, rows: np.ndarray, v: np.ndarray, u0: np.ndarray, x: np.ndarray,
               dt: float | None, health: np.ndarray | None, ydot0: np.ndarray | None,

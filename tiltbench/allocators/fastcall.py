@@ -282,6 +282,22 @@ def settle_into(model, u, st, ub, lo, hi, health, tol, x, target, v_tol, nonline
     return u, st, final
 
 
+@numba.njit(cache=True)
+def judged_words(residual, v_tol, lo, hi, health):  # pragma: no cover
+    """What a judged message states: ``(largest |residual_i| / tol_i, failed or held count)``.
+
+    :func:`~tiltbench.allocators.result.judged_message`'s numbers, for a row whose judged
+    status differs from the solver's.
+    """
+    worst, n_fixed = 0.0, 0
+    for i in range(residual.shape[0]):
+        worst = max(worst, abs(residual[i]) / v_tol[i])
+    for j in range(lo.shape[0]):
+        if not hi[j] > lo[j] or health[j] <= 0.0:
+            n_fixed += 1
+    return worst, n_fixed
+
+
 def refused(alloc: Any, code: int, v: Any, u0: Any, x: Any, dt: Any, health: Any,
             ydot0: Any, u_prev: Any) -> None:
     """A compiled path refused an input (error ``code``): raise the Python builder's error.
@@ -344,13 +360,7 @@ def one(solve, model, clock, v, x, u0, health, ydot0, u_prev, flags, dt, cb, v_t
     ic[4] = 0
     u, st, final = settle_into(model, u, st, ub, lo, hi, health, tol, x, target, v_tol,
                                nonlinear, us, sat, achieved, residual)
-    worst, n_fixed = 0.0, 0
-    if final != st:  # what the judged message says
-        for i in range(n_v):
-            worst = max(worst, abs(residual[i]) / v_tol[i])
-        for j in range(n_u):
-            if not hi[j] > lo[j] or health[j] <= 0.0:
-                n_fixed += 1
+    worst, n_fixed = judged_words(residual, v_tol, lo, hi, health) if final != st else (0.0, 0)
     for j in range(n_u):
         u_req[j] = u[j]
     return 0, it, st, final, detail, seconds, worst, n_fixed

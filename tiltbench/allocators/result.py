@@ -115,6 +115,22 @@ def _layout(n_u: int, n_v: int) -> dict[str, tuple[int, int]]:
     return _LAYOUT[key]
 
 
+def worded(alloc: Any, st: int, it: int, detail: int, final: int, worst: float,
+           n_fixed: int, n_u: int) -> str:
+    """The message of a compiled row's outcome, as the Python path words it.
+
+    ``st``: the solver's status code, ``final``: the judged one (:data:`STATUSES` indices);
+    ``detail``: the row solve's detail for ``alloc.row_message``; ``worst`` and ``n_fixed``:
+    what :func:`judged_message` states where the two differ.
+    """
+    status = STATUSES[st]
+    msg = ("solver returned a non-finite solution" if status == "failed"
+           else alloc.row_message(status, int(it), int(detail)))
+    if final != st:
+        msg = judged_message(STATUSES[final], msg, float(worst), int(n_fixed), n_u)
+    return msg
+
+
 class PackedResult(AllocationResult):
     """An unbatched :class:`AllocationResult` whose arrays are views of one buffer.
 
@@ -130,13 +146,7 @@ class PackedResult(AllocationResult):
     def __getattr__(self, name: str) -> Any:
         d = self.__dict__
         if name == "message" and "_words" in d:
-            alloc, st, it, detail, final, worst, n_fixed = d["_words"]
-            status = STATUSES[st]
-            msg = ("solver returned a non-finite solution" if status == "failed"
-                   else alloc.row_message(status, it, detail))
-            if final != st:
-                msg = judged_message(STATUSES[final], msg, worst, n_fixed, len(d["saturated"]))
-            d["message"] = msg
+            msg = d["message"] = worded(*d["_words"], len(d["saturated"]))
             return msg
         span = d.get("_layout", {}).get(name) if name != "_layout" else None
         if span is None:
@@ -146,4 +156,29 @@ class PackedResult(AllocationResult):
 
     def __getstate__(self) -> dict[str, Any]:
         """Every field, read (a pickle holds neither the buffer nor the allocator)."""
+        return {f: getattr(self, f) for f in _FIELDS}
+
+
+class BatchResult(AllocationResult):
+    """A batched :class:`AllocationResult` of the compiled batch, messages worded when read.
+
+    The rows' messages are the single call's (:func:`worded`, with the batch's allocator), so
+    the batch and the single call speak with one set of messages; wording them costs Python
+    per row, so it happens the first time ``message`` is read, not in a vector env's step.
+    Built by :class:`~tiltbench.allocators.batch.BatchAllocator`.
+    """
+
+    def __getattr__(self, name: str) -> Any:
+        d = self.__dict__
+        if name == "message" and "_words" in d:
+            alloc, st, it, detail, final, worst, n_fixed = d["_words"]
+            n_u = d["saturated"].shape[-1]
+            msg = d["message"] = np.array(
+                [worded(alloc, st[j], it[j], detail[j], final[j], worst[j], n_fixed[j], n_u)
+                 for j in range(len(st))], dtype=object)
+            return msg
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Every field, read (a pickle does not hold the allocator)."""
         return {f: getattr(self, f) for f in _FIELDS}
