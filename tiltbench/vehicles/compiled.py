@@ -336,19 +336,27 @@ def call_dyn_eval(typingctx: Any, address: Any, x: Any, u: Any, u_dot: Any, u_dd
     const double* wind, double* out)``: the address and the buffers' ``.ctypes.data`` are
     integers (as :func:`call_step_batch`).
     """
-    args = (address, x, u, u_dot, u_ddot, wind, out)
+    return _pointer_call((address, x, u, u_dot, u_ddot, wind, out))
+
+
+def _pointer_call(args: tuple[Any, ...]) -> Any:
+    """Typing and code of a call of ``void f(void*, …)`` at ``args[0]`` with ``args[1:]``.
+
+    Every argument an integer (the address, then the buffers' ``.ctypes.data``); None (no
+    match) otherwise. Shared by :func:`call_dyn_eval` and :func:`call_model`.
+    """
     if not all(isinstance(t, types.Integer) for t in args):
         return None
-    sig = types.void(*args)
+    n = len(args) - 1
 
-    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+    def codegen(context: Any, builder: Any, signature: Any, values: Any) -> Any:
         ptr = ir.IntType(8).as_pointer()
-        fnty = ir.FunctionType(ir.VoidType(), [ptr] * 6)
-        fn = builder.inttoptr(args[0], fnty.as_pointer())
-        builder.call(fn, [builder.inttoptr(a, ptr) for a in args[1:]])
+        fnty = ir.FunctionType(ir.VoidType(), [ptr] * n)
+        fn = builder.inttoptr(values[0], fnty.as_pointer())
+        builder.call(fn, [builder.inttoptr(a, ptr) for a in values[1:]])
         return context.get_dummy_value()
 
-    return sig, codegen
+    return types.void(*args), codegen
 
 
 @numba.njit(cache=True)
@@ -638,19 +646,7 @@ def call_model(typingctx: Any, address: Any, a: Any, b: Any, c: Any, d: Any) -> 
     as data (:attr:`FastModel.handle`) are one compiled function for every vehicle, which
     numba caches on disk; a function object or an address baked into the code is not.
     """
-    args = (address, a, b, c, d)
-    if not all(isinstance(t, types.Integer) for t in args):
-        return None
-    sig = types.void(*args)
-
-    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
-        ptr = ir.IntType(8).as_pointer()
-        fnty = ir.FunctionType(ir.VoidType(), [ptr] * 4)
-        fn = builder.inttoptr(args[0], fnty.as_pointer())
-        builder.call(fn, [builder.inttoptr(a, ptr) for a in args[1:]])
-        return context.get_dummy_value()
-
-    return sig, codegen
+    return _pointer_call((address, a, b, c, d))
 
 
 @numba.njit(cache=True)
