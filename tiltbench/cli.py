@@ -10,6 +10,7 @@ import argparse
 import math
 import os
 import sys
+from typing import Any
 
 from tiltbench import __version__
 from tiltbench.envs import env_ids
@@ -129,13 +130,22 @@ def _cmd_export_c(args: argparse.Namespace) -> int:
     return 0
 
 
+def _randomise_options(args: argparse.Namespace) -> dict[str, Any] | None:
+    """The domain-randomisation options given on the command line (None: none)."""
+    given = {key: getattr(args, key) for key in ("randomise_plant", "plant_pool",
+                                                 "randomise_wind", "randomise_turbulence")
+             if getattr(args, key) is not None}
+    return given or None
+
+
 def _cmd_train(args: argparse.Namespace) -> int:
     from tiltbench.training.sb3 import train
 
     doc = train(args.env, args.algo, args.action_mode, allocator=args.allocator,
                 timesteps=args.timesteps, n_envs=args.n_envs, seed=args.seed,
                 config=args.config, out=args.out, resume=args.resume,
-                progress=not args.quiet, vec_env=args.vec_env, smoothness=args.smoothness)
+                progress=not args.quiet, vec_env=args.vec_env, smoothness=args.smoothness,
+                randomise=_randomise_options(args))
     print(f"{doc['algo']} on {doc['env_id']} ({doc['action_mode']}): {doc['timesteps']} steps "
           f"in {doc['train_seconds']:.0f} s; results in {args.resume or args.out}")
     for who in ("agent", "random", "classical"):
@@ -174,6 +184,17 @@ def _weights(text: str) -> tuple[float, float]:
 
 _positive_int = _int_at_least(1)
 _count = _int_at_least(0)
+
+
+def _non_negative(text: str) -> float:
+    """An argparse type: a finite number >= 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (math.isfinite(value) and value >= 0):
+        raise argparse.ArgumentTypeError(f"need a finite number >= 0, got {text!r}")
+    return value
 
 
 class _DefaultsFormatter(argparse.ArgumentDefaultsHelpFormatter):
@@ -288,6 +309,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--smoothness", type=_weights, metavar="LT,LS",
                    help="CAPS smoothness regularisation of the policy: temporal and spatial "
                    "weights, e.g. 1,0.5 (PPO, SAC, TD3; default off)")
+    p.add_argument("--randomise-plant", type=_non_negative, metavar="SPREAD",
+                   help="domain randomisation: a plant drawn per episode from the vehicle's "
+                   "PlantProfile at this spread (1: typical), from a pool seeded by --seed; "
+                   "steps single environments (tiltbench/envs/randomise.py)")
+    p.add_argument("--plant-pool", type=_positive_int, metavar="N",
+                   help="distinct plants of that pool (default 16)")
+    p.add_argument("--randomise-wind", type=_non_negative, metavar="M_S",
+                   help="largest steady horizontal wind of an episode [m/s]")
+    p.add_argument("--randomise-turbulence", type=_non_negative, metavar="W20",
+                   help="largest Dryden W20 of an episode [m/s] (light: 7.7)")
     p.add_argument("--seed", type=int, default=0,
                    help="seed of SB3 and the training environments")
     p.add_argument("--config", help="YAML file overriding the packaged defaults")

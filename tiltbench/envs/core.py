@@ -23,11 +23,11 @@ from gymnasium.vector.utils import batch_space
 
 from tiltbench.allocators import Allocator, make_allocator
 from tiltbench.allocators.batch import BatchAllocator
-from tiltbench.allocators.problem import as_number
-from tiltbench.control.flight import Fault, Flight
+from tiltbench.control.flight import Flight
 from tiltbench.control.plant import Plant, draw_plant, nominal_plant
 from tiltbench.control.registry import make_outer_loop
 from tiltbench.envs import rewards
+from tiltbench.envs.config import EnvConfig
 from tiltbench.envs.period import (
     PERIOD,
     fly_period,
@@ -35,8 +35,9 @@ from tiltbench.envs.period import (
     observe_rows,
     post_step,
 )
+from tiltbench.envs.randomise import EpisodeDraws
 from tiltbench.envs.render import close_figure, render_vehicle
-from tiltbench.envs.residual import DEFAULT_RESIDUAL_SCALE, RESIDUAL_SPACES, ResidualLoop
+from tiltbench.envs.residual import ResidualLoop
 from tiltbench.envs.rewards import KERNEL_SIGNALS, RewardTerm, StepSignals, resolve_weights
 from tiltbench.vehicles import get_profile, make_vehicle
 from tiltbench.vehicles.scenario import Scenario, random_steps
@@ -95,11 +96,6 @@ def _clip_unit(a, out):  # pragma: no cover
     return True
 
 
-ACTION_MODES = ("pseudo", "actuator", "residual")
-"""What an environment's action is: a pseudo-control demand, actuator commands, or a
-correction of the classical loop (:mod:`tiltbench.envs.residual`)."""
-
-
 class VehicleEnvCore:
     """Batched simulation behind both the single and the vector environment of a vehicle.
 
@@ -111,161 +107,120 @@ class VehicleEnvCore:
     has a compiled row solve (``wls``, ``sqp``, ``svd``, ``neural``, …:
     :class:`~tiltbench.allocators.batch.BatchAllocator`, equal to the calls one by one).
 
-    Args (the options of ``gym.make``):
+    The options are one validated :class:`~tiltbench.envs.config.EnvConfig` (``config``);
+    the core builds from it the flight, the reward, the allocators and the buffers of a step
+    (each in a method of its own below), then steps.
+
+    Args:
         vehicle: Registered vehicle name.
         batch: Number of instances.
-        action_mode: ``"pseudo"`` (the allocator inside), ``"actuator"``, or
-            ``"residual"``: the classical loop flies and the action is a bounded correction
-            of it (``residual_space``, ``residual_scale``); its zero action flies the
-            classical loop exactly.
-        allocator: Pseudo mode's allocator (registry name or instance; default the profile's).
-        scenario: ``"random_steps"``, a scenario name of the profile, or a
-            :class:`~tiltbench.vehicles.scenario.Scenario`.
-        control_dt: Control period [s] (default the vehicle's).
-        actuator_dynamics: Pass commands through the actuator model.
-        randomise_actuators: Relative spread of each instance's actuator gains, in [0, 1).
-        observation_noise: Standard deviations of the (angle, rate) observation noise.
-        disturbance: Constant external moments [N m], scalar or one per disturbed axis.
-        disturbance_std: Standard deviation of a white external moment [N m].
-        fault: An actuator fault (:class:`~tiltbench.control.flight.Fault` or its dict).
-        fault_known: Tell the allocator the fault's health mask.
-        max_episode_steps: Episode length in control periods (overrides the seconds).
-        pseudo_scale: Pseudo-control per unit action, ``(n_v,)`` or a scalar.
-        reward_weights: Weights of the declared reward terms (:mod:`tiltbench.envs.rewards`).
-        termination_penalty: Weight of the termination term.
-        episode_seconds: Random-step episode length [s].
-        hold_fraction: Probability that a random-step channel is held at 0.
-        action_repeat: Control periods per agent step, the action held over them (the agent
-            decides at ``1 / (action_repeat · control_dt)``).
-        random_limits: Largest random-step reference per channel (``(n_ch,)`` or a scalar;
-            default the profile's), e.g. wider than the scenarios an agent is tested on.
-        actuator_about_trim: Actuator-mode actions about the trim: ``u = u_trim + a ·
-            half-travel``, clipped to the range, so that the zero action (an untrained
-            policy's mean) hovers; by default ``u`` spans the range, the zero action at its
-            middle (the quad-plane's middle is 65 % of its hover speed and −32° of tilt).
-        error_scale: Error per channel that costs 1 in the reward, ``(n_ch,)`` or a scalar
-            (SI units: m, rad; default the profile's, e.g. 1 m and 10°): a smaller scale
-            makes small steady errors cost more (with ``tracking_log`` the bounded cost then
-            saturates sooner far from the reference).
-        plant: The aircraft flown when it is not the model the allocator (and the reward's
-            trim) are built on: a :class:`~tiltbench.control.plant.Plant`, or a spread to
-            draw one with :func:`~tiltbench.control.plant.draw_plant` from ``plant_seed``
-            (the same plant for every episode and instance). Observations then show the
-            measured state (noise, delay), the reward the true one.
-        plant_seed: Seed of that draw: an int or a list of ints (``default_rng``'s entropy,
-            e.g. the benchmark's ``[seed, 7]``).
-        residual_space: With ``action_mode="residual"``: ``"pseudo"`` (the correction is
-            added to the classical demand before the allocator) or ``"actuator"`` (to the
-            loop's allocated commands; the loop allocates with ``allocator``).
-        residual_scale: With ``action_mode="residual"``: the correction's authority, a
-            fraction in ``(0, 1]`` of the action range (a number or one per action entry):
-            ``Δv = s ⊙ pseudo_scale ⊙ a`` or ``Δu = s ⊙ half-travel ⊙ a``
-            (:mod:`tiltbench.envs.residual`).
-        wind: The air the aircraft flies in: a :class:`~tiltbench.control.wind.Wind` or its
-            dict (``{"mean": [n, e, d], "turbulence": "moderate", "seed": 0}``): a steady
-            wind plus Dryden turbulence, each instance its own gusts; the allocator and the
-            outer loop do not know it. With ``plant`` it is that plant's wind.
-        **overrides: Vehicle parameter overrides (and the profile's trim options).
+        **options: The fields of :class:`~tiltbench.envs.config.EnvConfig` (the options of
+            ``gym.make``), and vehicle parameter overrides (and the profile's trim options).
+
+    Raises:
+        ValueError: naming the option, for a bad option.
     """
 
-    def __init__(self, vehicle: str, batch: int, *, action_mode: str = "pseudo",
-                 allocator: str | Allocator | None = None,
-                 scenario: str | Scenario = "random_steps",
-                 control_dt: float | None = None, actuator_dynamics: bool = True,
-                 randomise_actuators: float = 0.0, observation_noise: tuple[float, float] =
-                 (0.0, 0.0), disturbance: Any = 0.0,
-                 disturbance_std: float = 0.0, fault: dict | Fault | None = None,
-                 fault_known: bool = True, max_episode_steps: int | None = None,
-                 pseudo_scale: Any = None, reward_weights: Any = None,
-                 termination_penalty: float | None = None,
-                 episode_seconds: float | None = None, hold_fraction: float = 0.0,
-                 action_repeat: int = 1, random_limits: Any = None,
-                 actuator_about_trim: bool = False, error_scale: Any = None,
-                 plant: Plant | float | None = None,
-                 plant_seed: int | list[int] = 0, wind: Any = None,
-                 residual_space: str = "pseudo", residual_scale: Any = DEFAULT_RESIDUAL_SCALE,
-                 **overrides: Any) -> None:
-        if action_mode not in ACTION_MODES:
-            raise ValueError(f"action_mode: expected one of {ACTION_MODES}, got {action_mode!r}")
-        residual = action_mode == "residual"
-        if residual:
-            if residual_space not in RESIDUAL_SPACES:
-                raise ValueError(f"residual_space: expected one of {RESIDUAL_SPACES}, got "
-                                 f"{residual_space!r}")
-            action_mode = residual_space  # the core flies the space the correction is in
+    def __init__(self, vehicle: str, batch: int, **options: Any) -> None:
+        cfg = self.config = EnvConfig.from_options(options)
         self.profile = get_profile(vehicle)
         spec = self.spec = self.profile.env
+        overrides = dict(cfg.overrides)
         trim_kw = {k: overrides.pop(k, d) for k, d in spec.trim_options.items()}
-        self.vehicle = make_vehicle(self.profile.name, **overrides)
-        n_ch = len(spec.channels)
-        scenarios = spec.scenarios
-        veh = self.vehicle
+        veh = self.vehicle = make_vehicle(self.profile.name, **overrides)
         self.batch = batch
-        self.action_mode = action_mode
-        self.dt = veh.control_dt if control_dt is None else float(control_dt)
-        if not self.dt > 0:
-            raise ValueError("control_dt: must be positive")
+        self.action_mode = cfg.flown_mode  # the residual mode flies its correction's space
+        self.mode = cfg.action_mode
+        self.dt = veh.control_dt if cfg.control_dt is None else float(cfg.control_dt)
+        self._check_scenario(cfg.scenario)
+        self.scenario_spec = cfg.scenario
+        self.hold_fraction = cfg.hold_fraction
+        self.action_repeat = cfg.action_repeat
+        self._held_obs: dict[int, np.ndarray] = {}
+        self.spread = cfg.randomise_actuators
+        self.obs_noise, self.disturbance = cfg.per_axis(len(spec.disturbance_index))
+        self.disturbance_std = cfg.disturbance_std
+        self._build_flight(cfg, veh)
+        self._build_reward(cfg)
+        self.x_trim, self.u_trim = veh.trim(**trim_kw)
+        self.v_offset = (np.asarray(veh.pseudo_control(self.x_trim, self.u_trim), dtype=float)
+                         if spec.pseudo_about_trim else None)
+        self.half = 0.5 * (veh.upper - veh.lower)
+        self.mid = 0.5 * (veh.upper + veh.lower)
+        self.about_trim = bool(cfg.actuator_about_trim)
+        self.action_centre = np.asarray(self.u_trim, float).copy() if self.about_trim \
+            else self.mid
+        self.n_action = veh.n_v if self.action_mode == "pseudo" else veh.n_u
+        self._n_outer_obs = spec.outer_observation_size if self.n_outer else 0
+        self.n_obs = 2 * len(spec.channels) + len(spec.rate_index) + veh.n_u \
+            + self._n_outer_obs
+        self._inertia = np.array([getattr(veh.params, nm) for nm in spec.inertia])
+        self._build_allocators(cfg)
+        # the previous commands, kept only for a weighted action_rate term (its only reader)
+        self._track_rate = self.weights["action_rate"] != 0.0
+        self._prev_command = np.tile(np.asarray(self.u_trim, float), (batch, 1))
+        self.rngs: list[np.random.Generator] = [np.random.default_rng() for _ in range(batch)]
+        for i in range(batch):
+            self.flight.reset_instance(i, self.x_trim, self.u_trim)
+        self._build_buffers()
+
+    def _check_scenario(self, scenario: str | Scenario) -> None:
+        """Check the scenario against the profile and set ``n_outer`` (outer channels)."""
+        spec = self.spec
         if isinstance(scenario, str) and scenario != "random_steps" and \
-                scenario not in scenarios:
+                scenario not in spec.scenarios:
             raise ValueError(f"scenario: unknown {scenario!r}; use 'random_steps', "
-                             f"{sorted(scenarios)} or a Scenario")
-        self.scenario_spec = scenario
+                             f"{sorted(spec.scenarios)} or a Scenario")
         self.n_outer = len(spec.outer_channels) if spec.follows_outer(scenario) else 0
-        if self.n_outer and action_mode != "pseudo":
+        if self.n_outer and self.action_mode != "pseudo":
             name = scenario if isinstance(scenario, str) else scenario.name
             raise ValueError(f"scenario: {name!r} gives references to the outer loop "
                              f"({', '.join(spec.outer_channels)}), which flies in "
                              f"action_mode='pseudo' only")
-        if not 0.0 <= hold_fraction < 1.0:
-            raise ValueError(f"hold_fraction: must lie in [0, 1), got {hold_fraction}")
-        self.hold_fraction = float(hold_fraction)
-        self.action_repeat = as_number("action_repeat", action_repeat, integer=True, low=1)
-        self._held_obs: dict[int, np.ndarray] = {}
-        if not 0 <= randomise_actuators < 1:
-            raise ValueError("randomise_actuators: spread must lie in [0, 1)")
-        self.spread = float(randomise_actuators)
-        self.obs_noise = np.asarray(observation_noise, dtype=float)
-        n_d = len(spec.disturbance_index)
-        self.disturbance = np.broadcast_to(np.asarray(disturbance, dtype=float), (n_d,)).copy() \
-            if np.ndim(disturbance) == 0 or len(disturbance) in (1, n_d) else None
-        if self.obs_noise.shape != (2,) or self.disturbance is None:
-            raise ValueError(f"observation_noise, disturbance: expected (angle, rate) noise and "
-                             f"{n_d} external moments")
-        self.disturbance_std = float(disturbance_std)
+
+    def _build_flight(self, cfg: EnvConfig, veh: Any) -> None:
+        """The plant (fixed, or drawn per episode) and the flight step of the batch."""
+        plant = cfg.plant
         if plant is not None and not isinstance(plant, Plant):
-            spread = as_number("plant", plant, low=0.0)
-            seeds = plant_seed if isinstance(plant_seed, (list, tuple)) else [plant_seed]
-            seeds = [as_number("plant_seed", s, integer=True, low=0) for s in seeds]
-            plant = draw_plant(veh, np.random.default_rng(seeds), spread, dt=self.dt)
-        if wind is not None:
-            plant = (nominal_plant(veh) if plant is None else plant).with_wind(wind)
+            plant = draw_plant(veh, np.random.default_rng(cfg.plant_seed), float(plant),
+                               dt=self.dt)
+        if cfg.wind is not None:
+            plant = (nominal_plant(veh) if plant is None else plant).with_wind(cfg.wind)
         self.plant = plant
-        self.flight = Flight(veh, batch, self.dt, actuator_dynamics=actuator_dynamics,
-                             incremental=spec.incremental, fault=fault,
-                             fault_known=fault_known, plant=plant)
+        options = dict(actuator_dynamics=cfg.actuator_dynamics,
+                       incremental=self.spec.incremental, fault=cfg.fault,
+                       fault_known=cfg.fault_known)
+        self.draws: EpisodeDraws | None = None
+        self.plant_index = -1  # the episode's plant in the pool (-1: no randomisation)
+        if cfg.randomised:
+            if self.batch != 1:
+                raise ValueError("randomise_plant: per-episode plants need one instance per "
+                                 "core (batch=1); train with vec_env='dummy' or 'subproc'")
+            self.draws = EpisodeDraws(veh, self.dt, options, spread=cfg.randomise_plant,
+                                      pool=cfg.plant_pool, seeds=cfg.plant_seed,
+                                      wind_speed=cfg.randomise_wind,
+                                      turbulence=cfg.randomise_turbulence)
+        self.flight = Flight(veh, self.batch, self.dt, plant=plant, **options)
         self.fault = self.flight.fault
-        self.pseudo_scale = np.broadcast_to(np.asarray(
-            spec.pseudo_scale if pseudo_scale is None else pseudo_scale, dtype=float),
-            (self.vehicle.n_v,)).copy()
-        limits = spec.random_limits if random_limits is None else random_limits
-        try:
-            self.random_limits = np.broadcast_to(np.asarray(limits, dtype=float),
-                                                 (n_ch,)).copy()
-        except (ValueError, TypeError):
-            raise ValueError(f"random_limits: expected a number or {n_ch} numbers, got "
-                             f"{limits!r}") from None
+        self.pseudo_scale = cfg.per_channel(
+            "pseudo_scale", self.spec.pseudo_scale if cfg.pseudo_scale is None
+            else cfg.pseudo_scale, veh.n_v)
+
+    def _build_reward(self, cfg: EnvConfig) -> None:
+        """Reference limits, error scales, the reward's weights and the episode length."""
+        spec = self.spec
+        n_ch = len(spec.channels)
+        limits = spec.random_limits if cfg.random_limits is None else cfg.random_limits
+        self.random_limits = cfg.per_channel("random_limits", limits, n_ch)
         if not np.all(np.isfinite(self.random_limits) & (self.random_limits >= 0)):
             raise ValueError("random_limits: must be finite and non-negative")
-        scale = spec.error_scale if error_scale is None else error_scale
-        try:
-            self.error_scale = np.broadcast_to(np.asarray(scale, dtype=float), (n_ch,)).copy()
-        except (ValueError, TypeError):
-            raise ValueError(f"error_scale: expected a number or {n_ch} numbers, got "
-                             f"{error_scale!r}") from None
+        scale = spec.error_scale if cfg.error_scale is None else cfg.error_scale
+        self.error_scale = cfg.per_channel("error_scale", scale, n_ch)
         if not np.all(np.isfinite(self.error_scale) & (self.error_scale > 0)):
-            raise ValueError(f"error_scale: must be finite and positive, got {error_scale!r}")
+            raise ValueError(f"error_scale: must be finite and positive, got "
+                             f"{cfg.error_scale!r}")
         self.weights = resolve_weights(
-            reward_weights, termination_penalty,
+            cfg.reward_weights, cfg.termination_penalty,
             {"termination": rewards.termination_weight(self.random_limits, self.error_scale)})
         self._neg_w = np.zeros(len(KERNEL_SIGNALS))
         self._kernel_terms: list[tuple[str, int]] = []
@@ -278,32 +233,24 @@ class VehicleEnvCore:
             else:
                 self._other_terms.append((f"reward_{term.name}", term,
                                           float(self.weights[term.name])))
-        seconds = spec.episode_seconds if episode_seconds is None else float(episode_seconds)
+        scenario = cfg.scenario
+        seconds = spec.episode_seconds if cfg.episode_seconds is None \
+            else float(cfg.episode_seconds)
         if isinstance(scenario, Scenario):
             self.max_steps = int(round(scenario.duration / self.dt))
-        elif isinstance(scenario, str) and scenario in scenarios:
-            self.max_steps = int(round(scenarios[scenario]().duration / self.dt))
+        elif isinstance(scenario, str) and scenario in spec.scenarios:
+            self.max_steps = int(round(spec.scenarios[scenario]().duration / self.dt))
         else:
             self.max_steps = int(round(seconds / self.dt))
-        if max_episode_steps is not None:
-            self.max_steps = int(max_episode_steps)
-        self.x_trim, self.u_trim = veh.trim(**trim_kw)
-        self.v_offset = (np.asarray(veh.pseudo_control(self.x_trim, self.u_trim), dtype=float)
-                         if spec.pseudo_about_trim else None)
-        self.half = 0.5 * (veh.upper - veh.lower)
-        self.mid = 0.5 * (veh.upper + veh.lower)
-        if not isinstance(actuator_about_trim, (bool, np.bool_)):
-            raise ValueError(f"actuator_about_trim: expected a bool, got {actuator_about_trim!r}")
-        self.about_trim = bool(actuator_about_trim)
-        self.action_centre = np.asarray(self.u_trim, float).copy() if self.about_trim \
-            else self.mid
-        self.n_action = veh.n_v if action_mode == "pseudo" else veh.n_u
-        self._n_outer_obs = spec.outer_observation_size if self.n_outer else 0
-        self.n_obs = 2 * n_ch + len(spec.rate_index) + veh.n_u + self._n_outer_obs
-        self._inertia = np.array([getattr(veh.params, nm) for nm in spec.inertia])
-        allocator = spec.default_allocator if allocator is None else allocator
+        if cfg.max_episode_steps is not None:
+            self.max_steps = int(cfg.max_episode_steps)
+
+    def _build_allocators(self, cfg: EnvConfig) -> None:
+        """Pseudo mode's allocators and outer loops, and the residual mode's classical loop."""
+        spec, veh, batch = self.spec, self.vehicle, self.batch
+        allocator = spec.default_allocator if cfg.allocator is None else cfg.allocator
         self.outer_loops: list[Any] = []
-        if action_mode == "pseudo":
+        if self.action_mode == "pseudo":
             self.allocators = [allocator if isinstance(allocator, Allocator)
                                else make_allocator(allocator, veh) for _ in range(batch)]
             if batch > 1 and isinstance(allocator, Allocator):
@@ -318,15 +265,13 @@ class VehicleEnvCore:
                                     for _ in range(batch)]
         else:
             self.allocators = []
-        self.residual = ResidualLoop(self, residual_scale, allocator if isinstance(
-            allocator, str) else None) if residual else None
-        self.mode = "residual" if residual else action_mode
-        # the previous commands, kept only for a weighted action_rate term (its only reader)
-        self._track_rate = self.weights["action_rate"] != 0.0
-        self._prev_command = np.tile(np.asarray(self.u_trim, float), (batch, 1))
-        self.rngs: list[np.random.Generator] = [np.random.default_rng() for _ in range(batch)]
-        for i in range(batch):
-            self.flight.reset_instance(i, self.x_trim, self.u_trim)
+        self.residual = ResidualLoop(self, cfg.residual_scale, allocator if isinstance(
+            allocator, str) else None) if cfg.residual else None
+
+    def _build_buffers(self) -> None:
+        """The reference tables, index arrays and reusable buffers of a step."""
+        spec, batch, veh = self.spec, self.batch, self.vehicle
+        n_ch = len(spec.channels)
         self.scenarios: list[Scenario] = [None] * batch  # type: ignore[list-item]
         # references of every instance as padded step tables (vectorised lookup)
         self._ref_t = np.full((batch, n_ch, 1), np.inf)
@@ -409,6 +354,8 @@ class VehicleEnvCore:
         self._fresh_obs = None
         self._period = None  # rebuilt on the next plain period
         self._held_obs.pop(i, None)
+        if self.draws is not None:  # domain randomisation: this episode's aircraft
+            self.plant_index, self.plant, self.flight = self.draws.draw(rng)
         scales = None
         if self.spread > 0:
             scales = rng.uniform(1 - self.spread, 1 + self.spread, (3, veh.n_u))

@@ -36,7 +36,8 @@ import numpy as np
 import yaml
 
 from tiltbench.artefacts import atomic_write, atomic_write_json, atomic_write_with
-from tiltbench.envs.core import ACTION_MODES
+from tiltbench.envs.config import ACTION_MODES
+from tiltbench.envs.randomise import check_options
 from tiltbench.eval.policies import (
     algo_class,
     classical_policy,
@@ -51,7 +52,7 @@ from tiltbench.vehicles.profile import env_profile
 
 TRAIN_KEYS = {"n_envs", "timesteps", "eval_freq", "eval_episodes", "checkpoint_freq",
               "normalize_reward", "eval_scenarios", "final_episodes", "vec_env", "torch_threads",
-              "caps"}
+              "caps", "randomise"}
 TOP_KEYS = {"algo", "env_kwargs", "train"}
 
 
@@ -152,6 +153,26 @@ def _env_kwargs(cfg: dict[str, Any], action_mode: str, allocator: str | None) ->
     return kw
 
 
+def _randomised(cfg: dict[str, Any], env_kwargs: dict[str, Any], seed: int, *,
+                explicit_vec_env: bool) -> dict[str, Any]:
+    """The training environments' options: ``env_kwargs`` plus ``train.randomise``.
+
+    Randomised training steps single environments: ``cfg["train"]["vec_env"]`` becomes
+    ``"dummy"`` unless a ``vec_env`` was asked for (then the core refuses a batch).
+
+    Raises:
+        ValueError: naming the option for an unknown key or a bad value
+            (:func:`~tiltbench.envs.randomise.check_options`).
+    """
+    rand = check_options(cfg["train"].get("randomise") or {})
+    if not any(rand.get(k) for k in ("randomise_plant", "randomise_wind",
+                                     "randomise_turbulence")):
+        return env_kwargs
+    if not explicit_vec_env and cfg["train"].get("vec_env", "batched") == "batched":
+        cfg["train"]["vec_env"] = "dummy"
+    return {"plant_seed": int(seed), **env_kwargs, **rand}
+
+
 def _atomic_save(obj_save: Any, path: Path) -> None:
     """``obj_save(name)`` (SB3's ``save``) through a temporary file, fsynced and renamed."""
     atomic_write_with(path, lambda tmp: obj_save(str(tmp)))
@@ -248,7 +269,8 @@ def train(env_id: str, algo: str = "ppo", action_mode: str = "pseudo", *,
           out: str | os.PathLike = "runs/agent", resume: str | os.PathLike | None = None,
           progress: bool = True, final_episodes: int = 2,
           vec_env: str | None = None,
-          smoothness: tuple[float, float] | None = None) -> dict[str, Any]:
+          smoothness: tuple[float, float] | None = None,
+          randomise: dict[str, Any] | None = None) -> dict[str, Any]:
     """Train an agent and evaluate it against a random policy and the classical baseline.
 
     Args:
@@ -271,6 +293,12 @@ def train(env_id: str, algo: str = "ppo", action_mode: str = "pseudo", *,
         smoothness: ``(λ_T, λ_S)``: CAPS regularisation of the policy
             (:mod:`tiltbench.training.caps`; the config's ``train.caps`` sets σ and the
             batch too).
+        randomise: Domain randomisation of the training episodes
+            (:mod:`tiltbench.envs.randomise`: ``randomise_plant``, ``plant_pool``,
+            ``randomise_wind``, ``randomise_turbulence``), over the config's
+            ``train.randomise``. The pool is seeded by ``seed``; training then steps single
+            environments (``vec_env`` ``"dummy"`` unless ``"subproc"`` is asked), and every
+            evaluation flies the model (the benchmark's drawn plants are never in the pool).
 
     Returns:
         The content of ``metrics.json``.
@@ -313,15 +341,18 @@ def train(env_id: str, algo: str = "ppo", action_mode: str = "pseudo", *,
         lt, ls = smoothness
         cfg["train"]["caps"] = {**(cfg["train"].get("caps") or {}), "temporal": float(lt),
                                 "spatial": float(ls)}
+    if randomise is not None:
+        cfg["train"]["randomise"] = {**(cfg["train"].get("randomise") or {}), **randomise}
     caps = caps_options(cfg["train"].get("caps"))  # a bad option fails before any work
     env_kwargs = _env_kwargs(cfg, action_mode, allocator)
+    train_kwargs = _randomised(cfg, env_kwargs, seed, explicit_vec_env=vec_env is not None)
     _warn_quick_paths(cfg, algo)
     torch.set_num_threads(int(cfg["train"].get("torch_threads", 1)))
     out.mkdir(parents=True, exist_ok=True)
     atomic_write(out / "config.yaml", yaml.safe_dump(cfg, sort_keys=True))
     n = int(cfg["train"]["n_envs"])
     venv = make_vec_env(env_id, n, seed=seed, vec_env=cfg["train"].get("vec_env", "batched"),
-                        **env_kwargs)
+                        **train_kwargs)
     if state is not None:
         ck = out / "checkpoints"
         vecnorm = VecNormalize.load(str(ck / f"step_{state['step']}_vecnormalize.pkl"), venv)
@@ -336,7 +367,9 @@ def train(env_id: str, algo: str = "ppo", action_mode: str = "pseudo", *,
         install_caps(model, caps)
     atomic_write_json(out / "run.json", {"env_id": env_id, "algo": algo,
                                          "action_mode": action_mode, "seed": seed,
-                                         "env_kwargs": env_kwargs})
+                                         "env_kwargs": env_kwargs,
+                                         "randomisation": {k: v for k, v in train_kwargs.items()
+                                                           if k not in env_kwargs}})
     callback = _callback(out, env_id, env_kwargs, cfg, vecnorm)
     remaining = int(cfg["train"]["timesteps"]) - int(model.num_timesteps)
     t0 = time.perf_counter()
@@ -382,7 +415,9 @@ def train(env_id: str, algo: str = "ppo", action_mode: str = "pseudo", *,
                    if trained_on == "random_steps" else
                    f"training episodes are the {trained_on!r} scenario from seeds "
                    f"{seed}..{seed + n - 1} (their start jitter); 'training_distribution' "
-                   "is that scenario from evaluation seeds never used in training")},
+                   "is that scenario from evaluation seeds never used in training")
+               + ("; training drew a plant per episode (run.json 'randomisation'), every "
+                  "evaluation flies the design model" if train_kwargs != env_kwargs else "")},
            "units": "MSE in deg² (angles) and m² (positions), mean over channels and episodes",
            **{k: {m: v[m] for m in ("mean_return", "tracking_mse", "cross_coupling_mse",
                                     "terminated")} for k, v in results.items()},
