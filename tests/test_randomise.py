@@ -130,3 +130,28 @@ def test_train_randomised_records_it_and_evaluates_the_model(tmp_path):
     with pytest.raises(ValueError, match="randomise"):
         train("tiltbench/PVTOL-v0", out=tmp_path / "bad", randomise={"spread": 1.0})
     assert not (tmp_path / "bad").exists()
+
+
+@pytest.mark.filterwarnings("ignore::UserWarning")
+def test_evaluations_on_the_benchmarks_plants(tmp_path):
+    """``eval_plants``: each evaluation flies the agent and the classical loop on drawn plants."""
+    pytest.importorskip("stable_baselines3")
+    from tiltbench.training.sb3 import train
+
+    cfg = tmp_path / "cfg.yaml"
+    cfg.write_text("train: {eval_freq: 128, checkpoint_freq: 1000000, final_episodes: 1, "
+                   "eval_episodes: 1, eval_scenarios: [pitch_steps]}\n"
+                   "env_kwargs: {episode_seconds: 1.0}\n")
+    out = tmp_path / "run"
+    train("tiltbench/PVTOL-v0", "ppo", "residual", timesteps=256, n_envs=2, out=out,
+          progress=False, config=cfg, eval_plants=2)
+    rows = json.loads((out / "evaluations.json").read_text())
+    assert len(rows) >= 2
+    for row in rows:
+        plants = row["plants"]
+        assert plants["seeds"] == [1, 2]
+        assert plants["tracking_mse"] > 0 and plants["classical"]["tracking_mse"] > 0
+        assert row["train_seconds"] >= 0
+    assert rows[0]["plants"]["classical"] == rows[-1]["plants"]["classical"]  # measured once
+    with pytest.raises(ValueError, match="eval_plants"):
+        train("tiltbench/PVTOL-v0", out=tmp_path / "bad", eval_plants=-1)

@@ -145,7 +145,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
                 timesteps=args.timesteps, n_envs=args.n_envs, seed=args.seed,
                 config=args.config, out=args.out, resume=args.resume,
                 progress=not args.quiet, vec_env=args.vec_env, smoothness=args.smoothness,
-                randomise=_randomise_options(args))
+                randomise=_randomise_options(args), eval_plants=args.eval_plants)
     print(f"{doc['algo']} on {doc['env_id']} ({doc['action_mode']}): {doc['timesteps']} steps "
           f"in {doc['train_seconds']:.0f} s; results in {args.resume or args.out}")
     for who in ("agent", "random", "classical"):
@@ -313,6 +313,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="domain randomisation: a plant drawn per episode from the vehicle's "
                    "PlantProfile at this spread (1: typical), from a pool seeded by --seed; "
                    "steps single environments (tiltbench/envs/randomise.py)")
+    p.add_argument("--eval-plants", type=_count, metavar="N",
+                   help="also evaluate the agent and the classical loop on the benchmark's "
+                   "drawn plants of seeds 1..N at every evaluation (evaluations.json "
+                   "'plants'; default 0)")
     p.add_argument("--plant-pool", type=_positive_int, metavar="N",
                    help="distinct plants of that pool (default 16)")
     p.add_argument("--randomise-wind", type=_non_negative, metavar="M_S",

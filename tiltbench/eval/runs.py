@@ -74,9 +74,27 @@ def plant_seed(spec: RunSpec) -> list[int] | None:
     loop (:func:`run_plant`) and a policy's environment (``plant_seed=``) draw from it, so both
     fly the same aircraft. None as well for a vehicle whose profile describes no uncertainty.
     """
-    if spec.seed == 0 or get_profile(spec.vehicle).plant is None:
+    return drawn_plant_seed(spec.vehicle, spec.seed)
+
+
+def drawn_plant_seed(vehicle: str, seed: int) -> list[int] | None:
+    """:func:`plant_seed` of a vehicle's run with this seed."""
+    if seed == 0 or get_profile(vehicle).plant is None:
         return None
-    return [spec.seed, 7]
+    return [seed, 7]
+
+
+def plant_options(vehicle: str, seed: int) -> dict[str, Any]:
+    """The environment options that fly a run's aircraft (:func:`plant_seed`'s plant).
+
+    Seed 0: the model with nominal actuators; a seed > 0: the drawn plant (the env draws it
+    on the model the policy learnt on) and randomised actuators, as :func:`fly` flies them.
+    """
+    kw: dict[str, Any] = {"randomise_actuators": ACTUATOR_SPREAD if seed > 0 else 0.0}
+    drawn = drawn_plant_seed(vehicle, seed)
+    if drawn is not None:
+        kw.update(plant=PLANT_SPREAD, plant_seed=drawn)
+    return kw
 
 
 def run_plant(spec: RunSpec, vehicle: Vehicle) -> Plant | None:
@@ -283,10 +301,7 @@ def fly_policy(spec: RunSpec, policy_dir: str, perturb: Perturb | None = None
     """
     model, stats, info = load_agent(policy_dir)
     kw = {**info["env_kwargs"], "scenario": scenario(spec.vehicle, spec.scenario, spec.size),
-          "randomise_actuators": ACTUATOR_SPREAD if spec.seed > 0 else 0.0}
-    seed = plant_seed(spec)
-    if seed is not None:  # the env draws it on the model the policy learnt on
-        kw.update(plant=PLANT_SPREAD, plant_seed=seed)
+          **plant_options(spec.vehicle, spec.seed)}
     wind = run_wind(spec)
     if wind is not None:
         kw.update(wind=wind)

@@ -45,6 +45,7 @@ from tiltbench.eval.policies import (
     random_policy,
     sb3_policy,
 )
+from tiltbench.eval.runs import plant_options
 from tiltbench.training.caps import caps_options, install_caps
 from tiltbench.training.config import default_config, merge_config
 from tiltbench.training.vec_env import make_vec_env
@@ -52,7 +53,7 @@ from tiltbench.vehicles.profile import env_profile
 
 TRAIN_KEYS = {"n_envs", "timesteps", "eval_freq", "eval_episodes", "checkpoint_freq",
               "normalize_reward", "eval_scenarios", "final_episodes", "vec_env", "torch_threads",
-              "caps", "randomise"}
+              "caps", "randomise", "eval_plants"}
 TOP_KEYS = {"algo", "env_kwargs", "train"}
 
 
@@ -192,6 +193,21 @@ def _eval_episodes(env_id: str, env_kwargs: dict[str, Any], policy_factory: Any,
                     seeds=list(range(EVAL_SEED_BASE, EVAL_SEED_BASE + episodes)))
 
 
+def _on_plants(env_id: str, env_kwargs: dict[str, Any], plants: int, policy_factory: Any,
+               episodes: int) -> dict[str, Any]:
+    """Mean tracking / held-axis MSE over the benchmark's drawn plants ``1 … plants``.
+
+    Each plant is the one ``tiltbench bench --seeds`` flies for that seed
+    (:func:`~tiltbench.eval.runs.plant_options`), never in a randomised training's pool.
+    """
+    res = [_eval_episodes(env_id, {**env_kwargs, **plant_options(env_profile(env_id).name,
+                                                                 k)},
+                          policy_factory, episodes) for k in range(1, plants + 1)]
+    return {m: float(np.mean([r[m] for r in res]))
+            for m in ("tracking_mse", "cross_coupling_mse")} | {
+        "terminated": int(sum(r["terminated"] for r in res))}
+
+
 def _callback(out: Path, env_id: str, env_kwargs: dict[str, Any], cfg: dict[str, Any],
               vecnorm: Any) -> Any:
     from stable_baselines3.common.callbacks import BaseCallback
@@ -205,12 +221,19 @@ def _callback(out: Path, env_id: str, env_kwargs: dict[str, Any], cfg: dict[str,
             super().__init__()
             self.next_ckpt = 0
             self.next_eval = 0
+            self.plants = int(train.get("eval_plants", 0))
             path = out / "evaluations.json"
             self.history = json.loads(path.read_text()) if path.exists() else []
 
         def _on_training_start(self) -> None:
             self.next_ckpt = self.num_timesteps + int(train["checkpoint_freq"])
             self.next_eval = self.num_timesteps + int(train["eval_freq"])
+            self.started = time.perf_counter()
+            self.eval_seconds = 0.0  # spent evaluating, left out of train_seconds
+            self.classical = None  # the classical loop on the evaluation plants (once)
+            if self.plants and self.history and "plants" in self.history[-1]:
+                self.classical = self.history[-1]["plants"]["classical"]
+            self.before = self.history[-1].get("train_seconds", 0.0) if self.history else 0.0
 
         def _on_step(self) -> bool:
             if self.num_timesteps >= self.next_ckpt:
@@ -222,13 +245,25 @@ def _callback(out: Path, env_id: str, env_kwargs: dict[str, Any], cfg: dict[str,
             return True
 
         def evaluate(self) -> None:
+            t0 = time.perf_counter()
             stats = copy.deepcopy(vecnorm)
+            episodes = int(train["eval_episodes"])
             res = _eval_episodes(env_id, env_kwargs,
-                                 lambda env: sb3_policy(self.model, stats),
-                                 int(train["eval_episodes"]))
+                                 lambda env: sb3_policy(self.model, stats), episodes)
             row = {"timesteps": int(self.num_timesteps), "time": time.time(),
+                   "train_seconds": self.before + t0 - self.started - self.eval_seconds,
                    **{k: res[k] for k in ("mean_return", "tracking_mse", "cross_coupling_mse",
                                           "terminated")}}
+            if self.plants:  # the agent and the classical loop on the benchmark's plants
+                if self.classical is None:
+                    self.classical = _on_plants(env_id, env_kwargs, self.plants,
+                                                classical_policy, episodes)
+                row["plants"] = {
+                    "seeds": list(range(1, self.plants + 1)),
+                    **_on_plants(env_id, env_kwargs, self.plants,
+                                 lambda env: sb3_policy(self.model, stats), episodes),
+                    "classical": self.classical}
+            self.eval_seconds += time.perf_counter() - t0
             self.history.append(row)
             for k in ("mean_return", "tracking_mse", "cross_coupling_mse"):
                 self.logger.record(f"eval/{k}", row[k])
@@ -270,7 +305,8 @@ def train(env_id: str, algo: str = "ppo", action_mode: str = "pseudo", *,
           progress: bool = True, final_episodes: int = 2,
           vec_env: str | None = None,
           smoothness: tuple[float, float] | None = None,
-          randomise: dict[str, Any] | None = None) -> dict[str, Any]:
+          randomise: dict[str, Any] | None = None,
+          eval_plants: int | None = None) -> dict[str, Any]:
     """Train an agent and evaluate it against a random policy and the classical baseline.
 
     Args:
@@ -299,6 +335,9 @@ def train(env_id: str, algo: str = "ppo", action_mode: str = "pseudo", *,
             ``train.randomise``. The pool is seeded by ``seed``; training then steps single
             environments (``vec_env`` ``"dummy"`` unless ``"subproc"`` is asked), and every
             evaluation flies the model (the benchmark's drawn plants are never in the pool).
+        eval_plants: Also evaluate, every ``eval_freq`` steps, the agent and (once) the
+            classical loop on the benchmark's drawn plants of seeds ``1 … eval_plants``
+            (``evaluations.json``'s ``plants``; config ``train.eval_plants``).
 
     Returns:
         The content of ``metrics.json``.
@@ -341,6 +380,11 @@ def train(env_id: str, algo: str = "ppo", action_mode: str = "pseudo", *,
         lt, ls = smoothness
         cfg["train"]["caps"] = {**(cfg["train"].get("caps") or {}), "temporal": float(lt),
                                 "spatial": float(ls)}
+    if eval_plants is not None:
+        cfg["train"]["eval_plants"] = eval_plants
+    plants = cfg["train"].get("eval_plants", 0)
+    if isinstance(plants, bool) or not isinstance(plants, int) or plants < 0:
+        raise ValueError(f"eval_plants: need an integer >= 0, got {plants!r}")
     if randomise is not None:
         cfg["train"]["randomise"] = {**(cfg["train"].get("randomise") or {}), **randomise}
     caps = caps_options(cfg["train"].get("caps"))  # a bad option fails before any work
