@@ -208,6 +208,22 @@ def _on_plants(env_id: str, env_kwargs: dict[str, Any], plants: int, policy_fact
         "terminated": int(sum(r["terminated"] for r in res))}
 
 
+def evaluation_baseline(env_id: str, env_kwargs: dict[str, Any], episodes: int,
+                        plants: int = 0) -> dict[str, Any]:
+    """The classical loop on a training run's periodic evaluation episodes.
+
+    Returns ``{"tracking_mse", "cross_coupling_mse", "terminated"}`` on the design model and,
+    with ``plants``, the same under ``"plants"`` on the benchmark's drawn plants
+    ``1 … plants`` — what ``evaluations.json``'s rows measure the agent on.
+    """
+    res = _eval_episodes(env_id, env_kwargs, classical_policy, episodes)
+    out: dict[str, Any] = {k: res[k] for k in ("tracking_mse", "cross_coupling_mse",
+                                              "terminated")}
+    if plants:
+        out["plants"] = _on_plants(env_id, env_kwargs, plants, classical_policy, episodes)
+    return out
+
+
 def _callback(out: Path, env_id: str, env_kwargs: dict[str, Any], cfg: dict[str, Any],
               vecnorm: Any) -> Any:
     from stable_baselines3.common.callbacks import BaseCallback
