@@ -410,22 +410,9 @@ class Flight:
         veh = self.vehicle
         cmd = np.array(cmd, dtype=float)  # a copy: resets write into self.cmd in place
         self.cmd = cmd
-        f = self.fault
-        on = None
-        if f is not None:
-            on = self.steps * self.dt >= f.time
-            j = f.actuator
-            if on.any():
-                cmd = cmd.copy()
-            for i in np.flatnonzero(on):
-                if f.kind == "failed" and self._motor[j]:
-                    cmd[i, j] = veh.lower[j]  # a dead motor: commanded off (zeroed below)
-                elif f.kind in ("failed", "stuck"):
-                    if np.isnan(self.stuck[i, j]):
-                        self.stuck[i, j] = self.u[i, j]
-                    cmd[i, j] = self.stuck[i, j]
-                elif f.kind in ("stuck_lower", "stuck_upper"):
-                    cmd[i, j] = veh.lower[j] if f.kind == "stuck_lower" else veh.upper[j]
+        on = None if self.fault is None else self.steps * self.dt >= self.fault.time
+        if on is not None and on.any():
+            cmd = self._faulty_commands(cmd, on)
         if self.act is not None:
             new = self.act.step(cmd, check=False)
             rate, accel = self.act.rate, self.act.accel
@@ -434,19 +421,7 @@ class Flight:
         else:
             new, rate, accel = np.clip(cmd, veh.lower, veh.upper), None, None
         if on is not None and on.any():
-            j = f.actuator
-            if f.kind == "failed" and self._motor[j]:
-                new[on, j] = 0.0  # no thrust, whatever the speed limit says
-            elif f.kind in ("stuck_lower", "stuck_upper"):
-                new[on, j] = cmd[on, j]  # jammed at the limit from the onset
-                if self.act is not None:
-                    self.act.y1[on, j] = cmd[on, j]
-            elif f.kind == "loss":
-                h = f.health(veh.n_u)
-                for i in np.flatnonzero(on):
-                    new[i] = self.u[i] + h * (new[i] - self.u[i])
-                    if self.act is not None:
-                        self.act.y1[i] = new[i]  # the servo sits where it got to
+            self._faulty_positions(cmd, new, on)
         phys = new
         if self._servos:  # the airframe gets the backlash-lagged, offset positions
             half = 0.5 * self.plant.backlash
@@ -456,15 +431,52 @@ class Flight:
         self.x = self.stepper.step(self.x, phys, rate, accel, extra, self.dt, wind)
         self.u = new
         self.u_physical = phys
-        if self._senses:  # the newest replaces the oldest; the one after it is now oldest
-            n = self._history.shape[1]
-            self._slot = (self._slot + 1) % n
-            self._history[:, self._slot] = self.x
-            self.x_measured = self._measure(self._history[:, (self._slot + 1) % n])
-        else:
-            self.x_measured = self.x
+        self._sense()
         self.steps += 1
         return new
+
+    def _faulty_commands(self, cmd: np.ndarray, on: np.ndarray) -> np.ndarray:
+        """The commands the faulty actuator receives, for the instances where it is on."""
+        f, veh = self.fault, self.vehicle
+        j = f.actuator
+        cmd = cmd.copy()
+        for i in np.flatnonzero(on):
+            if f.kind == "failed" and self._motor[j]:
+                cmd[i, j] = veh.lower[j]  # a dead motor: commanded off (zeroed later)
+            elif f.kind in ("failed", "stuck"):
+                if np.isnan(self.stuck[i, j]):
+                    self.stuck[i, j] = self.u[i, j]
+                cmd[i, j] = self.stuck[i, j]
+            elif f.kind in ("stuck_lower", "stuck_upper"):
+                cmd[i, j] = veh.lower[j] if f.kind == "stuck_lower" else veh.upper[j]
+        return cmd
+
+    def _faulty_positions(self, cmd: np.ndarray, new: np.ndarray, on: np.ndarray) -> None:
+        """Where the faulty actuator got to (``new`` in place), where the fault is on."""
+        f = self.fault
+        j = f.actuator
+        if f.kind == "failed" and self._motor[j]:
+            new[on, j] = 0.0  # no thrust, whatever the speed limit says
+        elif f.kind in ("stuck_lower", "stuck_upper"):
+            new[on, j] = cmd[on, j]  # jammed at the limit from the onset
+            if self.act is not None:
+                self.act.y1[on, j] = cmd[on, j]
+        elif f.kind == "loss":
+            h = f.health(self.vehicle.n_u)
+            for i in np.flatnonzero(on):
+                new[i] = self.u[i] + h * (new[i] - self.u[i])
+                if self.act is not None:
+                    self.act.y1[i] = new[i]  # the servo sits where it got to
+
+    def _sense(self) -> None:
+        """What the loop measures after a period: the delayed, noisy state (or the true)."""
+        if not self._senses:
+            self.x_measured = self.x
+            return
+        n = self._history.shape[1]  # the newest replaces the oldest; the next is now oldest
+        self._slot = (self._slot + 1) % n
+        self._history[:, self._slot] = self.x
+        self.x_measured = self._measure(self._history[:, (self._slot + 1) % n])
 
     def __getstate__(self) -> dict[str, Any]:
         """Pickle without the :data:`PLAIN_FLIGHT` record (built again on use)."""
