@@ -9,7 +9,9 @@ benchmark ``docs/measurements/bench_all.json``) and the first held-out episode o
 shipped agent (``tests/test_shipped_policies.py``) is flown ``--repeats`` times with its
 commands perturbed at rounding level; each metric's largest deviation from the committed
 number is written with the command, machine and date. Re-run it whenever one of those
-results files is re-measured (the test checks that the dates match).
+results files is re-measured (the test checks that the dates match). ``--agents NAME ...``
+measures only those shipped agents and writes them into the existing file (a newly shipped
+agent), recording that update's command, machine and date under ``updates``.
 """
 
 from __future__ import annotations
@@ -59,7 +61,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--out", default=str(ROOT / "docs" / "measurements" /
                                          "rounding_spread.json"))
+    ap.add_argument("--agents", nargs="+", help="only these shipped agents, into the existing "
+                    "file")
     args = ap.parse_args(argv)
+    if args.agents:
+        return _update_agents(args, argv)
     from tiltbench.eval.rounding import rounding_spread
     from tiltbench.executor import TaskStore, make_executor
     from tiltbench.training.policy import shipped_policies
@@ -91,6 +97,27 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{args.out}: {sum(len(d['runs']) for d in doc['results'].values())} runs, "
           f"{len(names)} agents in {wall:.0f} s; outcome moved by rounding: "
           f"{unstable or 'none'}")
+    return 0
+
+
+def _update_agents(args: argparse.Namespace, argv: list[str] | None) -> int:
+    """Measure ``args.agents`` and write them into the existing ``args.out``."""
+    from tiltbench.artefacts import atomic_write_json
+    from tiltbench.executor import make_executor
+
+    doc = json.loads(Path(args.out).read_text())
+    with make_executor("local", args.jobs) as ex:
+        spreads = ex.map(shipped_spread, [(n, args.repeats) for n in args.agents],
+                         desc="shipped agents", progress=True, unit="agent")
+    doc["shipped_policies"].update(dict(zip(args.agents, spreads, strict=True)))
+    doc.setdefault("updates", []).append({
+        "command": "python benchmarks/rounding_spread.py " + " ".join(argv or sys.argv[1:]),
+        "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        "machine": {"platform": platform.platform(), "python": platform.python_version(),
+                    "cpus": os.cpu_count(), "jobs": args.jobs},
+        "agents": list(args.agents)})
+    atomic_write_json(args.out, doc)
+    print(f"{args.out}: {len(args.agents)} agents updated")
     return 0
 
 

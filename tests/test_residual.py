@@ -27,11 +27,54 @@ def test_zero_correction_flies_the_classical_loop_bit_for_bit(env_id, space):
     res = gym.make(env_id, action_mode="residual", residual_space=space, **kw)
     base = gym.make(env_id, action_mode=space, **kw)
     log_r, ret_r = rollout(res, _zero, seed=3)
-    log_c, ret_c = rollout(base, classical_policy(base), seed=3)
+    # the baseline in pseudo space: the controller's demand as it asked for it (a pseudo-mode
+    # policy's action is clipped to ±1, the residual mode's classical demand is not)
+    policy = classical_policy(base) if space == "actuator" else _unclipped(base)
+    log_c, ret_c = rollout(base, policy, seed=3)
     np.testing.assert_array_equal(log_r.x, log_c.x)
     np.testing.assert_array_equal(log_r.u_command, log_c.u_command)
-    np.testing.assert_array_equal(log_r.v_demand, log_c.v_demand)
+    if space == "actuator":  # (the unclipped baseline's log records its zero action)
+        np.testing.assert_array_equal(log_r.v_demand, log_c.v_demand)
     assert ret_r == ret_c
+
+
+def _unclipped(env):
+    """A pseudo-mode env's classical loop with its demand not clipped to the action range."""
+    from tiltbench.envs.residual import ClassicalLoop
+
+    core = env.unwrapped.core
+    loop = ClassicalLoop(core)
+    step = core.step
+
+    def unclipped_step(action, active=None):  # the env clips the policy's action to ±1
+        return step(loop.demand(core, 0, core.references()[0])[None, :].astype(float), active)
+
+    core.step = unclipped_step
+    reset = core.reset_instance
+
+    def reset_both(i):
+        reset(i)
+        loop.reset(i)
+
+    core.reset_instance = reset_both
+    return _zero
+
+
+def test_a_large_manoeuvre_flies_the_benchmarks_classical_loop():
+    """30° steps ask PID for more than pseudo_scale: the residual mode flies that demand."""
+    from tiltbench.eval.runs import RunSpec, fly
+
+    sc = get_profile("pvtol").flight.heldout["large_pitch_steps"]("full")
+    env = gym.make("tiltbench/PVTOL-v0", scenario=sc, action_mode="residual", allocator="svd")
+    core = env.unwrapped.core
+    core.spec = type(core.spec)(**{**core.spec.__dict__, "start_jitter": (0.0, 0.0)})
+    log_env, _ = rollout(env, _zero, seed=0)
+    log_bench = fly(RunSpec("pvtol", "svd", "large_pitch_steps"))
+    assert not log_env.terminated and len(log_env.t) == len(log_bench.t)
+    np.testing.assert_allclose(log_env.x, log_bench.x, atol=2e-5)
+    clipped = gym.make("tiltbench/PVTOL-v0", scenario=sc, action_mode="pseudo", allocator="svd")
+    log_clip, _ = rollout(clipped, classical_policy(clipped), seed=0)
+    assert np.max(np.abs(log_clip.x[:, 0] - log_bench.x[:, 0])) > np.radians(1.0)
 
 
 def test_zero_correction_equals_the_closed_loop_on_a_named_scenario():

@@ -16,12 +16,15 @@ policy of :func:`~tiltbench.eval.policies.classical_policy` and the base of the 
 both call it, so a residual agent's zero action flies exactly the baseline.
 
 :class:`ResidualLoop` is ``action_mode="residual"`` (``docs/agents.md``): the classical loop
-flies and the agent adds a bounded correction, ``a_env = clip(a_classical + s ⊙ a, −1, 1)``,
-where ``s`` is ``residual_scale`` as a fraction of the action range. In pseudo-control units
-(``residual_space="pseudo"``) the correction is ``Δv = s ⊙ pseudo_scale ⊙ a`` [N, N m] before
-the allocator, which still enforces bounds, rates and faults; in actuator units
+flies and the agent adds a bounded correction ``s ⊙ a``, where ``s`` is ``residual_scale``
+as a fraction of the action range. In pseudo-control units (``residual_space="pseudo"``) the
+correction is ``Δv = s ⊙ pseudo_scale ⊙ a`` [N, N m], added to the classical demand as the
+controller asked for it (not clipped to the action range: a large manoeuvre asks for more
+than ``pseudo_scale``) before the allocator, which enforces bounds, rates and faults; the
+zero action is then the benchmark's classical loop in every manoeuvre. In actuator units
 (``residual_space="actuator"``) it is ``Δu = s ⊙ half-travel ⊙ a`` [rad/s, rad, N] after the
-loop's allocator. The observation ends with the classical action the agent corrects.
+loop's allocator, ``a_env = clip(a_classical + s ⊙ a, −1, 1)``. The observation ends with the
+classical action the agent corrects (clipped to ``[-1, 1]``).
 """
 
 from __future__ import annotations
@@ -73,11 +76,20 @@ class ClassicalLoop:
             i: The instance.
             references: Its references now, ``(n_channels,)`` (``core.references()[i]``).
         """
+        return np.clip(self.demand(core, i, references), -1.0, 1.0).astype(np.float32)
+
+    def demand(self, core: Any, i: int, references: np.ndarray) -> np.ndarray:
+        """:meth:`action` before the clip to the action range, ``(n_action,)`` float32.
+
+        In pseudo mode a large manoeuvre asks the controller for more than ``pseudo_scale``;
+        the residual mode flies that demand (the allocator enforces the bounds), so that its
+        zero action flies the classical loop of the benchmark even there.
+        """
         seen = core.flight.x_measured[i:i + 1]
         v = np.asarray(self.controllers[i](seen, references[None, :]))[0]
-        if self.mode == "pseudo":
-            offset = 0.0 if core.v_offset is None else core.v_offset
-            return np.clip((v - offset) / core.pseudo_scale, -1.0, 1.0).astype(np.float32)
+        if self.mode == "pseudo":  # rounded as a float32 action is, so that the zero
+            offset = 0.0 if core.v_offset is None else core.v_offset  # correction flies
+            return ((v - offset) / core.pseudo_scale).astype(np.float32)  # the baseline
         u = core.flight.allocate(i, self.allocators[i], v).u
         return core.actuator_action(u)
 
@@ -108,7 +120,8 @@ class ResidualLoop:
             raise ValueError(f"residual_scale: each entry must lie in (0, 1], got {scale!r}")
         self.scale = s
         self.loop = ClassicalLoop(core, allocator)
-        self.base = np.zeros((core.batch, n), dtype=np.float32)
+        self.pseudo = core.action_mode == "pseudo"
+        self.base = np.zeros((core.batch, n))  # the classical demands (pseudo: unclipped)
         self.last = np.zeros((core.batch, n))  # the core's action of the last step
         self._fresh = np.zeros(core.batch, dtype=bool)
 
@@ -118,21 +131,31 @@ class ResidualLoop:
         self._fresh[i] = False
 
     def classical(self, core: Any) -> np.ndarray:
-        """The classical actions for the coming step, ``(batch, n_action)`` float32.
+        """The classical actions for the coming step as observed, ``(batch, n_action)``
+        float32 in ``[-1, 1]``.
 
         Each instance's controller runs once per agent step, whichever of the observation
         or the step asks first.
         """
+        return np.clip(self._demands(core), -1.0, 1.0).astype(np.float32)
+
+    def _demands(self, core: Any) -> np.ndarray:
         stale = np.flatnonzero(~self._fresh)
         if len(stale):
             references = core.references()  # every instance's, looked up once
             for i in stale:
-                self.base[i] = self.loop.action(core, int(i), references[i])
+                self.base[i] = self.loop.demand(core, int(i), references[i])
             self._fresh[stale] = True
         return self.base
 
     def command(self, core: Any, action: np.ndarray) -> np.ndarray:
-        """The action of the core's mode for agent actions ``(batch, n_action)`` in [-1, 1]."""
-        self.last = np.clip(self.classical(core) + self.scale * action, -1.0, 1.0)
+        """The action of the core's mode for agent actions ``(batch, n_action)`` in [-1, 1].
+
+        Pseudo space: the classical demand plus the correction, not clipped (the allocator
+        holds the bounds; a pseudo-mode action beyond ±1 is a demand beyond
+        ``pseudo_scale``); actuator space: clipped to the actuator range.
+        """
+        total = self._demands(core) + self.scale * action
+        self.last = total if self.pseudo else np.clip(total, -1.0, 1.0)
         self._fresh[:] = False  # the step moves every instance on
         return self.last

@@ -177,7 +177,9 @@ PROFILE = register_profile(VehicleProfile(
         state_index=(0, 1), rate_index=(2, 3), error_scale=(10 * _DEG, 10 * _DEG),
         random_limits=(20 * _DEG, 30 * _DEG), pseudo_scale=(0.1, 0.1),
         default_allocator="svd", incremental=False, disturbance_index=(2, 3),
-        inertia=("I_yy", "I_zz"), envelope={0: 45 * _DEG, 1: 120 * _DEG}, rate_limit=20.0,
+        # pitch: the flight profile's 60° (below), so that a policy flies the benchmark's
+        # envelope (the held-out 30° steps overshoot to 47° under PID + svd)
+        inertia=("I_yy", "I_zz"), envelope={0: 60 * _DEG, 1: 120 * _DEG}, rate_limit=20.0,
         start_jitter=(2 * _DEG, 2 * _DEG), episode_seconds=20.0,
         scenarios={"pitch_steps": pitch_steps, "yaw_steps": yaw_steps}),
     flight=FlightProfile(

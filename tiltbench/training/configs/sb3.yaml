@@ -57,17 +57,23 @@ envs:
       env_kwargs: {episode_seconds: 30.0, hold_fraction: 0.5,
                    reward_weights: {cross_coupling: 20.0, termination: 4.0}}
       train: {timesteps: 6000000}
-    # residual: PID + svd fly, the agent adds up to 10 % of the pseudo-control scale (pseudo
-    # space). Measured (1M steps, seed 0, final evaluation tracking / held-axis MSE in deg²,
-    # PID + svd 22.5 / 0.047; docs/measurements/pvtol_residual_ppo/): learning rate 1e-4,
-    # 5 epochs, action_rate 1: diverged, 155 / 94.8; 3e-5, clip 0.1: 21.4 / 0.61; the same
-    # without action_rate and reward normalisation (kept): 22.2 / 0.131. At scale 0.3,
-    # lr 3e-4 and 10 epochs the evaluation's tracking grew from 16 at 20k steps to 800+.
+    # residual: PID + svd fly, the agent adds up to 30 % of the pseudo-control scale (pseudo
+    # space), deciding at 50 Hz (action_repeat 4; PID and svd still run at 200 Hz), on a plant
+    # drawn per episode (train.randomise: one of 16 plants of the PlantProfile at spread 1),
+    # random steps up to 34 / 40 deg (the held-out preset's large steps reach 30 deg) with
+    # half the axes held. Measured (seed 0, docs/agents.md "Residual agents"): the earlier
+    # scale 0.1 at 200 Hz, 1M steps: 0.98x the classical tracking, held 0.35 deg²; scale 0.3
+    # at 50 Hz with the profile's 20 / 30 deg steps, 600k: 0.80x on the model but 1.5x on the
+    # held-out 30 deg steps; with the wider steps (kept) 0.89x, held 0.18 deg² (final
+    # evaluation), 0.84x on three drawn plants. Small PPO steps (learning rate 3e-5, clip 0.1,
+    # 5 epochs, log_std -1.5, no reward normalisation): at 1e-4 or 3e-4 the policy left the
+    # classical loop and diverged.
     residual:
-      env_kwargs: {allocator: svd, residual_scale: 0.1, episode_seconds: 10.0,
-                   hold_fraction: 0.5,
+      env_kwargs: {allocator: svd, residual_scale: 0.3, action_repeat: 4, episode_seconds: 10.0,
+                   hold_fraction: 0.5, random_limits: [0.6, 0.7],
                    reward_weights: {cross_coupling: 20.0, termination: 4.0}}
-      train: {timesteps: 1000000, normalize_reward: false}
+      train: {timesteps: 600000, normalize_reward: false, eval_plants: 3,
+              randomise: {randomise_plant: 1.0, plant_pool: 16}}
       ppo: {algo: {learning_rate: 0.00003, n_epochs: 5, clip_range: 0.1,
                    policy_kwargs: {net_arch: [64, 64], log_std_init: -1.5}}}
   # Quad-plane: the agent decides at 50 Hz (action_repeat 10; the allocator and INDI still run
