@@ -66,7 +66,7 @@ def test_repeat_stops_counting_at_termination() -> None:
     a = np.array([1, -1, 0, 0], dtype=np.float32)  # one rotor full, one off: it tips over
     want = _held("tiltbench/PVTOL-v0", 25, [a] * 200, **kw)
     assert want[-1][2], "the unbalanced action must leave the envelope"
-    assert len(want) == 2  # terminated in the second agent step (period 40 of 50)
+    assert len(want) == 2  # terminated in the second agent step (period 45 of 50)
     env = gym.make("tiltbench/PVTOL-v0", action_repeat=25, **kw)
     env.reset(seed=3)
     for _ in want:
@@ -118,11 +118,11 @@ def test_alive_bonus_counts_the_periods_in_the_envelope():
     env = gym.make("tiltbench/PVTOL-v0", action_mode="actuator", episode_seconds=2.0,
                    action_repeat=25, reward_weights={"alive": 3.0, "termination": 0.0})
     env.reset(seed=3)
-    a = np.array([1, -1, 0, 0], dtype=np.float32)  # tips over in period 40 (see above)
+    a = np.array([1, -1, 0, 0], dtype=np.float32)  # tips over in period 45 (see above)
     _, _, term, _, info = env.step(a)
     assert not term and info["reward_alive"] == pytest.approx(3.0 * 25)
     _, _, term, _, info = env.step(a)
-    assert term and info["reward_alive"] == pytest.approx(3.0 * 14)  # periods 26..39 alive
+    assert term and info["reward_alive"] == pytest.approx(3.0 * 19)  # periods 26..44 alive
     assert info["reward_termination"] == 0.0
     plain = gym.make("tiltbench/PVTOL-v0", action_mode="actuator")
     plain.reset(seed=0)
