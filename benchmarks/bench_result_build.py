@@ -17,16 +17,14 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import sys
-import time
 import timeit
 
 import numpy as np
 
 from tiltbench.allocators import fastcall, make_allocator
 from tiltbench.allocators.result import AllocationResult, PackedResult, worded
+from tiltbench.artefacts import provenance
 from tiltbench.vehicles import make_vehicle
 
 CASES = (("pvtol", "piu"), ("pvtol", "wls"), ("quadplane", "wls"), ("quadplane", "sqp"))
@@ -82,10 +80,7 @@ def main() -> None:
               f"{1e6 * m['packed_build_s']:.2f} | {1e6 * m['plain_build_s']:.2f} | "
               f"{100 * m['plain_adds_share']:.0f} |")
     if a.out:
-        doc = {"command": "python benchmarks/bench_result_build.py " + " ".join(sys.argv[1:]),
-               "date": time.strftime("%Y-%m-%d"),
-               "machine": {"platform": platform.platform(), "cpus": os.cpu_count(),
-                           "python": platform.python_version()},
+        doc = {**provenance(f"python benchmarks/bench_result_build.py {' '.join(sys.argv[1:])}"),
                "rows": rows}
         with open(a.out, "w") as f:
             json.dump(doc, f, indent=1)

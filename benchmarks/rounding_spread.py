@@ -110,12 +110,11 @@ def _update_agents(args: argparse.Namespace, argv: list[str] | None) -> int:
         spreads = ex.map(shipped_spread, [(n, args.repeats) for n in args.agents],
                          desc="shipped agents", progress=True, unit="agent")
     doc["shipped_policies"].update(dict(zip(args.agents, spreads, strict=True)))
+    from tiltbench.artefacts import provenance
+
     doc.setdefault("updates", []).append({
-        "command": "python benchmarks/rounding_spread.py " + " ".join(argv or sys.argv[1:]),
-        "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-        "machine": {"platform": platform.platform(), "python": platform.python_version(),
-                    "cpus": os.cpu_count(), "jobs": args.jobs},
-        "agents": list(args.agents)})
+        **provenance("python benchmarks/rounding_spread.py " + " ".join(argv or sys.argv[1:])),
+        "jobs": args.jobs, "agents": list(args.agents)})
     atomic_write_json(args.out, doc)
     print(f"{args.out}: {len(args.agents)} agents updated")
     return 0

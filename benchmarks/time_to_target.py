@@ -22,13 +22,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import sys
-import time
 from pathlib import Path
 from typing import Any
 
+from tiltbench.artefacts import provenance
 from tiltbench.training.sb3 import evaluation_baseline
 
 HELD_FLOOR = 0.5  # deg²: the held-axis bound never asks for less than this
@@ -96,10 +94,7 @@ def main() -> None:
               f"{r['evaluated_on']} | <= {r['target']['tracking_ratio']}x classical | {when} | "
               f"{'–' if best is None else f'{best:.2f}'} |")
     if a.out:
-        doc = {"command": "python benchmarks/time_to_target.py " + " ".join(sys.argv[1:]),
-               "date": time.strftime("%Y-%m-%d"),
-               "machine": {"platform": platform.platform(), "cpus": os.cpu_count(),
-                           "python": platform.python_version()},
+        doc = {**provenance(f"python benchmarks/time_to_target.py {' '.join(sys.argv[1:])}"),
                "rows": rows}
         with open(a.out, "w") as f:
             json.dump(doc, f, indent=1)

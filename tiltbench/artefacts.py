@@ -169,3 +169,14 @@ def write_file_set(manifest: str | os.PathLike, writers: Mapping[str, Callable[[
                 with contextlib.suppress(OSError):
                     old.unlink()
     return manifest
+
+
+def provenance(command: str) -> dict[str, Any]:
+    """What a results file records of its run: the command, the time (UTC) and the machine."""
+    import platform
+    import time
+
+    return {"command": command,
+            "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+            "machine": {"platform": platform.platform(), "python": platform.python_version(),
+                        "cpus": os.cpu_count()}}

@@ -131,10 +131,9 @@ class ResidualLoop:
         self._fresh[i] = False
 
     def classical(self, core: Any) -> np.ndarray:
-        """The classical actions for the coming step as observed, ``(batch, n_action)``
-        float32 in ``[-1, 1]``.
+        """The classical actions of the coming step as observed: ``(batch, n_action)`` in ±1.
 
-        Each instance's controller runs once per agent step, whichever of the observation
+        float32, clipped to the action range. Each instance's controller runs once per agent step, whichever of the observation
         or the step asks first.
         """
         return np.clip(self._demands(core), -1.0, 1.0).astype(np.float32)
