@@ -133,8 +133,8 @@ class ResidualLoop:
     def classical(self, core: Any) -> np.ndarray:
         """The classical actions of the coming step as observed: ``(batch, n_action)`` in ±1.
 
-        float32, clipped to the action range. Each instance's controller runs once per agent step, whichever of the observation
-        or the step asks first.
+        float32, clipped to the action range. Each instance's controller runs once per agent
+        step, whichever of the observation or the step asks first.
         """
         return np.clip(self._demands(core), -1.0, 1.0).astype(np.float32)
 
