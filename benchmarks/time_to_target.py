@@ -14,8 +14,9 @@ target of its kind (docs/agents.md):
   evaluation's episodes (random steps from the evaluation seeds).
 
 ``train_seconds`` is the training's wall time to that evaluation with the evaluations'
-own time left out. Prints a Markdown table; ``--out`` writes JSON with the command, machine
-and date.
+own time left out where the run recorded it; for older runs it is read from the evaluations'
+timestamps (evaluations included, a resumed run's pause left out; ``wall_from`` says
+which). Prints a Markdown table; ``--out`` writes JSON with the command, machine and date.
 """
 
 from __future__ import annotations
@@ -35,6 +36,29 @@ HELD_FLOOR = 0.5  # deg²: the held-axis bound never asks for less than this
 def held_bound(classical: float) -> float:
     """The held-axis MSE an agent may leave: max(1.5x the classical loop's, 0.5 deg²)."""
     return max(1.5 * classical, HELD_FLOOR)
+
+
+def _wall_clock(rows: list[dict]) -> list[tuple[float | None, str]]:
+    """Training wall time at each evaluation, and how it is known.
+
+    ``train_seconds`` where the run recorded it (evaluations left out); otherwise from the
+    rows' timestamps (evaluations included): the sum of the gaps between evaluations, the
+    first one taken as the median gap, and any gap over 5x the median (a run resumed later)
+    counted as the median.
+    """
+    if rows and all("train_seconds" in r for r in rows):
+        return [(float(r["train_seconds"]), "recorded") for r in rows]
+    times = [float(r["time"]) for r in rows]
+    gaps = [b - a for a, b in zip(times, times[1:], strict=False)]
+    if not gaps:
+        return [(None, "unknown")] * len(rows)
+    median = sorted(gaps)[len(gaps) // 2]
+    out, total = [], median
+    out.append((total, "timestamps"))
+    for g in gaps:
+        total += g if g <= 5 * median else median
+        out.append((total, "timestamps"))
+    return out
 
 
 def analyse(folder: Path) -> dict[str, Any]:
@@ -58,13 +82,15 @@ def analyse(folder: Path) -> dict[str, Any]:
     held_max = held_bound(base["cross_coupling_mse"])
     met = None
     best = None
-    for row in rows:
+    clock = _wall_clock(rows)
+    for row, wall in zip(rows, clock, strict=True):
         m = row["plants"] if on_plants else row
         score = m["tracking_mse"] / base["tracking_mse"]
         if m["cross_coupling_mse"] <= held_max and m.get("terminated", 0) == 0:
             best = score if best is None else min(best, score)
             if m["tracking_mse"] <= track_max and met is None:
-                met = {"timesteps": row["timesteps"], "train_seconds": row.get("train_seconds"),
+                met = {"timesteps": row["timesteps"], "train_seconds": wall[0],
+                       "wall_from": wall[1],
                        "tracking_mse": m["tracking_mse"],
                        "cross_coupling_mse": m["cross_coupling_mse"]}
     return {"run": str(folder), "env_id": run["env_id"], "action_mode": run["action_mode"],

@@ -61,13 +61,12 @@ envs:
     # space), deciding at 50 Hz (action_repeat 4; PID and svd still run at 200 Hz), on a plant
     # drawn per episode (train.randomise: one of 16 plants of the PlantProfile at spread 1),
     # random steps up to 34 / 40 deg (the held-out preset's large steps reach 30 deg) with
-    # half the axes held. Measured (seed 0, docs/agents.md "Residual agents"): the earlier
-    # scale 0.1 at 200 Hz, 1M steps: 0.98x the classical tracking, held 0.35 deg²; scale 0.3
-    # at 50 Hz with the profile's 20 / 30 deg steps, 600k: 0.80x on the model but 1.5x on the
-    # held-out 30 deg steps; with the wider steps (kept) 0.89x, held 0.18 deg² (final
-    # evaluation), 0.84x on three drawn plants. Small PPO steps (learning rate 3e-5, clip 0.1,
-    # 5 epochs, log_std -1.5, no reward normalisation): at 1e-4 or 3e-4 the policy left the
-    # classical loop and diverged.
+    # half the axes held. Measured, seed 0 (the shipped pvtol-residual-ppo, docs/agents.md
+    # "Residual agents"): 0.88x the classical tracking with 0.16 deg² on the held axes (final
+    # evaluation, model), 0.84x on three drawn plants. Earlier: scale 0.1 at 200 Hz, 1M steps:
+    # 0.98x with the held axis rising to 0.84 deg². Small PPO steps (learning rate 3e-5, clip
+    # 0.1, 5 epochs, log_std -1.5, no reward normalisation): at 1e-4 or 3e-4 the policy left
+    # the classical loop and diverged.
     residual:
       env_kwargs: {allocator: svd, residual_scale: 0.3, action_repeat: 4, episode_seconds: 10.0,
                    hold_fraction: 0.5, random_limits: [0.6, 0.7],
