@@ -12,6 +12,11 @@ number is written with the command, machine and date. Re-run it whenever one of 
 results files is re-measured (the test checks that the dates match). ``--agents NAME ...``
 measures only those shipped agents and writes them into the existing file (a newly shipped
 agent), recording that update's command, machine and date under ``updates``.
+``--results REL ... --before DIR`` does the same for results files re-measured with more runs
+(e.g. more ``--seeds``): ``DIR`` holds the files as they were when their spread was measured
+(same relative paths); a run that agrees with its version there within its measured spread
+(the check of ``tests/test_committed_figures.py``) keeps its spread, every other run (all of a
+file new to the spread) is measured.
 """
 
 from __future__ import annotations
@@ -27,7 +32,7 @@ from typing import Any
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ("plants/pvtol/results.json", "plants/quadplane/results.json",
-           "plants/tiltrotor/results.json", "bench_all.json")
+           "plants/quadrotor/results.json", "plants/tiltrotor/results.json", "bench_all.json")
 """The committed results measured, relative to ``docs/measurements``."""
 
 
@@ -63,9 +68,16 @@ def main(argv: list[str] | None = None) -> int:
                                          "rounding_spread.json"))
     ap.add_argument("--agents", nargs="+", help="only these shipped agents, into the existing "
                     "file")
+    ap.add_argument("--results", nargs="+", help="only these results files (relative to "
+                    "docs/measurements), into the existing file; needs --before")
+    ap.add_argument("--before", help="folder with those files as their spread measured them")
     args = ap.parse_args(argv)
     if args.agents:
         return _update_agents(args, argv)
+    if args.results:
+        if not args.before:
+            ap.error("--results needs --before")
+        return _update_results(args, argv)
     from tiltbench.eval.rounding import rounding_spread
     from tiltbench.executor import TaskStore, make_executor
     from tiltbench.training.policy import shipped_policies
@@ -117,6 +129,43 @@ def _update_agents(args: argparse.Namespace, argv: list[str] | None) -> int:
         "jobs": args.jobs, "agents": list(args.agents)})
     atomic_write_json(args.out, doc)
     print(f"{args.out}: {len(args.agents)} agents updated")
+    return 0
+
+
+def _update_results(args: argparse.Namespace, argv: list[str] | None) -> int:
+    """Measure the new or changed runs of ``args.results`` into the existing ``args.out``."""
+    from tiltbench.artefacts import atomic_write_json, provenance
+    from tiltbench.eval.bench import without_timings
+    from tiltbench.eval.rounding import rounding_spread, run_differences
+    from tiltbench.executor import make_executor
+
+    doc = json.loads(Path(args.out).read_text())
+    key = lambda r: (r["vehicle"], r["allocator"], r["scenario"], r["seed"])  # noqa: E731
+    counts = {}
+    with make_executor("local", args.jobs) as ex:
+        for rel in args.results:
+            committed = json.loads((ROOT / "docs" / "measurements" / rel).read_text())
+            before = Path(args.before) / rel
+            entry = doc["results"].get(rel, {"runs": []})  # a new file: every run measured
+            old_doc = json.loads(before.read_text()) if before.exists() else {"runs": []}
+            if entry["runs"] and entry["created"] != old_doc.get("created"):
+                raise SystemExit(f"{rel}: --before holds another version than the one measured")
+            old = {key(r): without_timings(r) for r in old_doc["runs"]}
+            kept = {tuple(s["key"]): s for s in entry["runs"]}
+            todo = [r for r in committed["runs"]
+                    if key(r) not in kept or key(r) not in old
+                    or run_differences(without_timings(r), old[key(r)], kept[key(r)], rel)]
+            spreads = ex.map(rounding_spread, [(r, args.repeats) for r in todo], desc=rel,
+                             progress=True, unit="run")
+            kept.update({tuple(s["key"]): s for s in spreads})
+            doc["results"][rel] = {"created": committed["created"],
+                                   "runs": [kept[key(r)] for r in committed["runs"]]}
+            counts[rel] = len(todo)
+    doc.setdefault("updates", []).append({
+        **provenance("python benchmarks/rounding_spread.py " + " ".join(argv or sys.argv[1:])),
+        "jobs": args.jobs, "results": counts})
+    atomic_write_json(args.out, doc)
+    print(f"{args.out}: measured {counts}")
     return 0
 
 

@@ -104,6 +104,15 @@ def test_monte_carlo_preset(tmp_path):
     # random starts land elsewhere than the u0 start: the study compares distinct solutions
     assert lm["displacement_arbitrary"] != lm["displacement_u0"]
     assert (tmp_path / "local_minima.png").exists()
+    # seed 001 §5.1's residual statistics: each start's excess over the draw's smallest
+    res = np.array(lm["residual_u0_values"])
+    assert len(res) == lm["n_tests"] and np.all(res >= 0)
+    assert lm["residual_u0"]["max"] == pytest.approx(res.max())
+    assert lm["n_u0_lowest_residual"] == int(np.sum(res <= bench.RESIDUAL_TIE))
+    # the worst start is, per draw, at least as far from the minimum as u0 or the first start
+    assert lm["residual_worst"]["max"] >= max(lm["residual_u0"]["max"],
+                                              lm["residual_arbitrary"]["max"]) - 1e-12
+    assert "Fig. 15" in (tmp_path / "report.md").read_text()
 
 
 def test_failed_run_is_reported_not_dropped(tmp_path, monkeypatch):

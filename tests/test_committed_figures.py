@@ -34,11 +34,11 @@ import pytest
 
 import tiltbench
 from tiltbench.eval.bench import run_bench, without_timings
-from tiltbench.eval.rounding import SPREAD_FACTOR, numeric_leaves, outcome, within_spread
+from tiltbench.eval.rounding import COMMITTED_ATOL, COMMITTED_RTOL, SPREAD_FACTOR, run_differences
 
 ROOT = Path(tiltbench.__file__).parent.parent
 MEASURED = ROOT / "docs" / "measurements"
-RTOL, ATOL = 1e-6, 1e-6
+RTOL, ATOL = COMMITTED_RTOL, COMMITTED_ATOL
 """Floors of the comparison: the agreement of re-runs on one machine is bit for bit; these
 leave room for a result written with rounding of its own (JSON's 17 digits) and for
 quantities at rounding level (a residual of 1e-16)."""
@@ -54,33 +54,6 @@ def spread_of(results: str) -> dict[tuple, dict[str, Any]]:
     return {tuple(s["key"]): s for s in measured["runs"]}
 
 
-def _equal(a: Any, b: Any, where: str) -> list[str]:
-    """Where two JSON-like values differ at all."""
-    return [] if a == b else [f"{where}: {a!r} != {b!r}"]
-
-
-def run_diffs(fresh: dict, old: dict, spread: dict[str, Any], where: str) -> list[str]:
-    """How a re-run differs from its committed run beyond what rounding explains.
-
-    Args:
-        fresh: The re-run (``results.json`` form, timings removed).
-        old: The committed run (timings removed).
-        spread: Its entry of ``rounding_spread.json`` (``outcome_stable``, ``deviation``).
-        where: A label for the messages.
-    """
-    out = _equal({k: v for k, v in fresh.items() if k not in ("metrics", "error")},
-                 {k: v for k, v in old.items() if k not in ("metrics", "error")}, where)
-    if spread["outcome_stable"]:
-        out += _equal(outcome(fresh), outcome(old), f"{where}.outcome")
-    got, want = (numeric_leaves(r.get("metrics") or {}) for r in (fresh, old))
-    dev = spread["deviation"]
-    for path in sorted(set(got) | set(want)):
-        if not within_spread(got.get(path), want.get(path), dev.get(path, 0.0), RTOL, ATOL):
-            out.append(f"{where}.metrics.{path}: {got.get(path)} != {want.get(path)} "
-                       f"(rounding moved it by {dev.get(path, 0.0):.3g})")
-    return out
-
-
 def _compare(fresh: dict, results: str) -> None:
     committed = json.loads((MEASURED / results).read_text())
     spreads = spread_of(results)
@@ -91,18 +64,22 @@ def _compare(fresh: dict, results: str) -> None:
     assert set(spreads) == set(map(key, old_runs))
     by_key = {key(r): r for r in old_runs}
     diffs = [d for r in fresh_runs
-             for d in run_diffs(r, by_key[key(r)], spreads[key(r)], "/".join(map(str, key(r))))]
+             for d in run_differences(r, by_key[key(r)], spreads[key(r)],
+                                      "/".join(map(str, key(r))))]
     assert diffs == [], diffs[:10]
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("vehicle", ["pvtol", "quadplane", "tiltrotor"])
+@pytest.mark.parametrize("vehicle", ["pvtol", "quadplane", "quadrotor", "tiltrotor"])
 def test_the_plant_presets_reproduce_their_committed_results(vehicle, tmp_path):
+    """Each vehicle's preset on the model and five drawn plants (seeds 1–5)."""
     results = f"plants/{vehicle}/results.json"
     committed = json.loads((MEASURED / results).read_text())
-    assert committed["command"].startswith(f"tiltbench bench --preset {vehicle}-paper --seeds 5")
+    preset = committed["preset"]
+    assert preset in (f"{vehicle}-paper", vehicle) and committed["seeds"] >= 6
+    assert committed["command"].startswith(f"tiltbench bench --preset {preset} --seeds ")
     _compare(run_bench(out=tmp_path, jobs=2, progress=False, plots=False,
-                       preset=f"{vehicle}-paper", seeds=committed["seeds"],
+                       preset=preset, seeds=committed["seeds"],
                        size=committed["size"]), results)
 
 
@@ -125,6 +102,7 @@ def test_every_committed_run_has_its_rounding_spread():
             assert all(v >= 0 for v in s["deviation"].values())
     assert set(doc["results"]) >= {"bench_all.json", "plants/pvtol/results.json",
                                    "plants/quadplane/results.json",
+                                   "plants/quadrotor/results.json",
                                    "plants/tiltrotor/results.json"}
 
 
@@ -140,21 +118,21 @@ def test_the_comparison_sees_a_moved_number():
     def moved(**metrics: object) -> dict:
         return {**run, "metrics": {**run["metrics"], **metrics}}
 
-    assert run_diffs(run, run, calm, "r") == []
+    assert run_differences(run, run, calm, "r") == []
     # a damped flight: held at the floors
-    assert run_diffs(moved(tracking_mse={"x": 1.0 + 1e-7}), run, calm, "r") == []
-    assert run_diffs(moved(tracking_mse={"x": 1.0 + 1e-5}), run, calm, "r") != []
-    assert run_diffs(moved(residual_max=3e-16), run, calm, "r") == []  # rounding level
-    assert run_diffs(moved(statuses={"ok": 8}), run, calm, "r") != []
-    assert run_diffs(moved(success=False), run, calm, "r") != []
+    assert run_differences(moved(tracking_mse={"x": 1.0 + 1e-7}), run, calm, "r") == []
+    assert run_differences(moved(tracking_mse={"x": 1.0 + 1e-5}), run, calm, "r") != []
+    assert run_differences(moved(residual_max=3e-16), run, calm, "r") == []  # rounding level
+    assert run_differences(moved(statuses={"ok": 8}), run, calm, "r") != []
+    assert run_differences(moved(success=False), run, calm, "r") != []
     # a chaotic one: within SPREAD_FACTOR of what rounding moved it, its outcome free
-    assert run_diffs(moved(tracking_mse={"x": 1.0 + 0.9 * SPREAD_FACTOR * 0.1},
+    assert run_differences(moved(tracking_mse={"x": 1.0 + 0.9 * SPREAD_FACTOR * 0.1},
                            statuses={"ok": 7}), run, chaotic, "r") == []
-    assert run_diffs(moved(tracking_mse={"x": 1.0 + 1.1 * SPREAD_FACTOR * 0.1}), run, chaotic,
+    assert run_differences(moved(tracking_mse={"x": 1.0 + 1.1 * SPREAD_FACTOR * 0.1}), run, chaotic,
                      "r") != []
-    assert run_diffs(moved(success=False), run, chaotic, "r") == []
+    assert run_differences(moved(success=False), run, chaotic, "r") == []
     # what no flight changes: the drawn plant, a metric's presence where rounding kept it
-    assert run_diffs({**run, "plant": {"mass": 2.1}}, run, chaotic, "r") != []
-    assert run_diffs(moved(energy_j=3.0), run, chaotic, "r") != []
-    assert run_diffs(moved(energy_j=3.0), run, {**chaotic, "deviation": {
+    assert run_differences({**run, "plant": {"mass": 2.1}}, run, chaotic, "r") != []
+    assert run_differences(moved(energy_j=3.0), run, chaotic, "r") != []
+    assert run_differences(moved(energy_j=3.0), run, {**chaotic, "deviation": {
         **chaotic["deviation"], "energy_j": math.inf}}, "r") == []

@@ -28,7 +28,11 @@ from tiltbench.allocators.neural import shipped_model_path
 from tiltbench.artefacts import atomic_write_json
 from tiltbench.eval.coupling import coupling_matrix
 from tiltbench.eval.failures import failure_matrix
-from tiltbench.eval.local_minima import LOCAL_MINIMA_VEHICLE, local_minimum_study
+from tiltbench.eval.local_minima import (
+    LOCAL_MINIMA_VEHICLE,
+    LocalMinimaStudy,
+    local_minimum_study,
+)
 from tiltbench.eval.policies import policy_folder
 from tiltbench.eval.report import write_report
 from tiltbench.eval.runs import (
@@ -256,6 +260,30 @@ def _coupling_study(preset: Preset, runs: list[RunSpec]) -> dict[str, dict[str, 
     return out
 
 
+RESIDUAL_TIE = 1e-9
+"""Residual-norm difference below which a start counts as reaching the minimum residual."""
+
+
+def _residual_statistics(study: LocalMinimaStudy) -> dict[str, Any]:
+    """Seed 001 §5.1's residual figures (Fig. 15) of a local-minimum study.
+
+    How far each start's residual norm lies above the smallest over all starts of its test,
+    and how often the ``u0`` start has that smallest one. The seed (7000 × 300): at most 3.5
+    from ``u0``, 7.2 from an arbitrary start, 10.4 for the worst start; ``u0`` gives the
+    lowest residual in 20 tests. Norms mix m/s² and rad/s², as the seed's do.
+    """
+    out: dict[str, Any] = {}
+    for name, values in (("u0", study.residual_u0), ("arbitrary", study.residual_arbitrary),
+                         ("worst", study.residual_max)):
+        v = np.asarray(values, float)
+        out[f"residual_{name}"] = {"max": float(v.max()), "p99": float(np.quantile(v, 0.99)),
+                                   "median": float(np.median(v))}
+    out["n_u0_lowest_residual"] = int(np.sum(np.asarray(study.residual_u0) <= RESIDUAL_TIE))
+    out["seed_residual"] = {"u0": 3.5, "arbitrary": 7.2, "worst": 10.4, "n_u0_lowest": 20}
+    out["residual_u0_values"] = np.asarray(study.residual_u0, float).tolist()
+    return out
+
+
 def _local_minima(preset: Preset, size: str, progress: bool, executor: Executor,
                   store: TaskStore | None) -> dict[str, Any]:
     n_tests, n_starts = LOCAL_MINIMA_SIZE[size]
@@ -267,7 +295,7 @@ def _local_minima(preset: Preset, size: str, progress: bool, executor: Executor,
                                 store=store)
     ratio = study.cost_u0 / np.maximum(study.cost_best, 1e-300)
     feas = study.feasible
-    return {"n_tests": n_tests, "n_starts": n_starts,
+    return {"n_tests": n_tests, "n_starts": n_starts, **_residual_statistics(study),
             "fraction_within_10pct": study.fraction_within(0.10),
             "n_feasible": int(feas.sum()), "n_infeasible": int((~feas).sum()),
             "fraction_within_10pct_feasible": study.fraction_within(0.10, feas),

@@ -257,7 +257,24 @@ def _monte_carlo_section(doc: dict[str, Any]) -> list[str]:
             f"best of all starts in {pct('fraction_within_10pct')} % of the draws. *Feasible* "
             "draws are those whose demand a minimum-residual solve can meet within 0.1 % of "
             "each channel's authority; on the others every start leaves a residual and the "
-            "comparison is between residuals no start removes.", ""]
+            "comparison is between residuals no start removes.", ""] + _residual_rows(lm)
+
+
+def _residual_rows(lm: dict[str, Any]) -> list[str]:
+    """Seed 001 §5.1's residual statistics (Fig. 15), where the study recorded them."""
+    if "residual_u0" not in lm:
+        return []
+    seed = lm["seed_residual"]
+    rows = [[label, _fmt(lm[f"residual_{k}"]["median"]), _fmt(lm[f"residual_{k}"]["p99"]),
+             _fmt(lm[f"residual_{k}"]["max"]), _fmt(seed[k])]
+            for k, label in (("u0", "from u0"), ("arbitrary", "from an arbitrary start"),
+                             ("worst", "worst start"))]
+    return ["Residual norm above the smallest of all starts of the same draw (Fig. 15; m/s² "
+            "and rad/s² together, as the seed's):", "",
+            _table(["start", "median", "99th percentile", "max", "seed max"], rows), "",
+            f"The u0 start reaches the smallest residual (within {1e-9:g}) in "
+            f"{lm['n_u0_lowest_residual']} of {lm['n_tests']} draws (the seed: "
+            f"{seed['n_u0_lowest']} of 7000).", ""]
 
 
 def _failures_section(doc: dict[str, Any]) -> list[str]:

@@ -131,6 +131,41 @@ def within_spread(got: float | None, want: float | None, deviation: float, rtol:
     return abs(got - want) <= max(rtol * abs(want), atol, SPREAD_FACTOR * deviation)
 
 
+COMMITTED_RTOL = COMMITTED_ATOL = 1e-6
+"""Floor of the agreement of a re-run with a committed run (a flight that damps rounding)."""
+
+
+def run_differences(fresh: Mapping[str, Any], old: Mapping[str, Any],
+                    spread: Mapping[str, Any], where: str) -> list[str]:
+    """How a re-run differs from its committed run beyond what rounding explains.
+
+    Everything but the metrics and the error's message must be equal; the outcome too where
+    no perturbed repeat changed it; each metric within :func:`within_spread` of the committed
+    one (:data:`COMMITTED_RTOL` / :data:`COMMITTED_ATOL`).
+
+    Args:
+        fresh: The re-run (``results.json`` form, timings removed).
+        old: The committed run (timings removed).
+        spread: Its entry of ``rounding_spread.json`` (``outcome_stable``, ``deviation``).
+        where: A label for the messages.
+
+    Returns:
+        One message per difference; empty when the two agree.
+    """
+    strip = lambda r: {k: v for k, v in r.items() if k not in ("metrics", "error")}  # noqa: E731
+    out = [] if strip(fresh) == strip(old) else [f"{where}: {strip(fresh)!r} != {strip(old)!r}"]
+    if spread["outcome_stable"] and outcome(fresh) != outcome(old):
+        out.append(f"{where}.outcome: {outcome(fresh)!r} != {outcome(old)!r}")
+    got, want = (numeric_leaves(r.get("metrics") or {}) for r in (fresh, old))
+    dev = spread["deviation"]
+    for path in sorted(set(got) | set(want)):
+        if not within_spread(got.get(path), want.get(path), dev.get(path, 0.0),
+                             COMMITTED_RTOL, COMMITTED_ATOL):
+            out.append(f"{where}.metrics.{path}: {got.get(path)} != {want.get(path)} "
+                       f"(rounding moved it by {dev.get(path, 0.0):.3g})")
+    return out
+
+
 def run_spec(run: Mapping[str, Any]) -> RunSpec:
     """The :class:`~tiltbench.eval.runs.RunSpec` of a run of ``results.json``."""
     return RunSpec(run["vehicle"], run["allocator"], run["scenario"], int(run["seed"]),
