@@ -414,11 +414,11 @@ class Allocator(ABC):
         us, delivered, saturated, achieved, residual, met = finish(
             model, u, p.lower, p.upper, p.u0, p.health, self._tol, p.x, p.target, self._v_tol)
         st, msg = self._judge(p, us, delivered, residual, st, msg, met)
-        return AllocationResult.make(u=us, achieved=achieved, demand=p.target,
-                                     residual=residual, saturated=saturated,
-                                     iterations=int(it), status=str(st), message=str(msg),
-                                     solve_time=elapsed, lower=p.lower, upper=p.upper,
-                                     u_request=u)
+        return AllocationResult(u=us, achieved=achieved, demand=p.target,
+                                residual=residual, saturated=saturated,
+                                iterations=int(it), status=str(st), message=str(msg),
+                                solve_time=elapsed, lower=p.lower, upper=p.upper,
+                                u_request=u)
 
     def _load_fused(self) -> FusedCall | bool:
         """The fused single call of this allocator (:class:`FusedCall`), or False."""
@@ -455,8 +455,8 @@ class Allocator(ABC):
             flags, self.lower, self.upper, self._rate, step, self.held)
         if code:
             refused(self, code, v, u0, x, dt, health, ydot0, u_prev)
-        return Problem.make(v=v, target=target, x=xb, u0=ub_c, f0=f0, lower=lo, upper=hi,
-                            health=hb, dt=None if dt is None else step, jac0=jac0)
+        return Problem(v=v, target=target, x=xb, u0=ub_c, f0=f0, lower=lo, upper=hi,
+                       health=hb, dt=None if dt is None else step, jac0=jac0)
 
     def _judge(self, p: Problem, u: np.ndarray, delivered: np.ndarray, residual: np.ndarray,
                status: str, message: str, met: bool | None = None) -> tuple[str, str]:

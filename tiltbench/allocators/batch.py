@@ -224,7 +224,7 @@ class BatchAllocator:
         def stack(name: str, n: int, dtype: Any = float) -> np.ndarray:
             return np.array([getattr(r, name) for r in res], dtype=dtype).reshape(len(res), n)
 
-        return AllocationResult.make(
+        return AllocationResult(
             u=stack("u", n_u), achieved=stack("achieved", n_v), demand=stack("demand", n_v),
             residual=stack("residual", n_v), saturated=stack("saturated", n_u, bool),
             iterations=np.array([r.iterations for r in res], dtype=np.int64),

@@ -470,7 +470,7 @@ class FusedCall:
             refused(alloc, code, v, u0, x, dt, health, ydot0, u_prev)
         if fresh:  # a kept warm start is updated in place
             alloc._keep_warm_state(ws)
-        # built without the dataclass __init__: the plain build adds 19-69 % to the call
+        # built without the dataclass __init__: the plain build adds 20-91 % to the call
         # (benchmarks/bench_result_build.py, docs/measurements/result_build.json)
         res = _new(PackedResult)  # the message is worded when read (PackedResult)
         d = res.__dict__  # item by item: the frozen dataclass's __setattr__ is not passed

@@ -14,7 +14,6 @@ from typing import Any
 import numba
 import numpy as np
 
-from tiltbench.allocators.result import frozen_from
 from tiltbench.vehicles.base import Vehicle
 
 
@@ -155,11 +154,6 @@ class Problem:
     health: np.ndarray
     dt: float | None
     jac0: np.ndarray | None = None
-
-    @classmethod
-    def make(cls, **fields: Any) -> Problem:
-        """``Problem(**fields)``, built by :func:`~tiltbench.allocators.result.frozen_from`."""
-        return frozen_from(cls, fields)
 
     @property
     def free(self) -> np.ndarray:

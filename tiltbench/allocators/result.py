@@ -23,10 +23,12 @@ STATUSES = (
 
 
 def frozen_from(cls: type, fields: dict[str, Any]) -> Any:
-    """An instance of the frozen dataclass ``cls`` with these fields, all of them given.
+    """An instance of the frozen dataclass ``cls`` with these fields, without its ``__init__``.
 
-    Skips the dataclass ``__init__``'s ``object.__setattr__`` per field: the single-sample
-    allocation path builds a problem and a result per call.
+    Only for :class:`BatchResult`, whose ``message`` is worded when first read and so has no
+    constructor form (every other result and problem is built by its dataclass constructor:
+    ``python benchmarks/bench_result_build.py`` measured the constructors at 0.4–2.1 % of the
+    Python-path call they sit in).
     """
     obj = object.__new__(cls)
     obj.__dict__.update(fields)
@@ -69,11 +71,6 @@ class AllocationResult:
     lower: np.ndarray
     upper: np.ndarray
     u_request: np.ndarray
-
-    @classmethod
-    def make(cls, **fields: Any) -> AllocationResult:
-        """``AllocationResult(**fields)``, built by :func:`frozen_from` (every field given)."""
-        return frozen_from(cls, fields)
 
     @property
     def residual_norm(self) -> np.ndarray | float:
@@ -143,6 +140,11 @@ class PackedResult(AllocationResult):
     :class:`~tiltbench.allocators.fastcall.FusedCall`.
     """
 
+    @classmethod
+    def make(cls, **fields: Any) -> BatchResult:
+        """A batch result from every field but ``message`` and the ``_words`` to word it."""
+        return frozen_from(cls, fields)
+
     def __getattr__(self, name: str) -> Any:
         d = self.__dict__
         if name == "message" and "_words" in d:
@@ -167,6 +169,11 @@ class BatchResult(AllocationResult):
     per row, so it happens the first time ``message`` is read, not in a vector env's step.
     Built by :class:`~tiltbench.allocators.batch.BatchAllocator`.
     """
+
+    @classmethod
+    def make(cls, **fields: Any) -> BatchResult:
+        """A batch result from every field but ``message`` and the ``_words`` to word it."""
+        return frozen_from(cls, fields)
 
     def __getattr__(self, name: str) -> Any:
         d = self.__dict__
