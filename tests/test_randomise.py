@@ -108,6 +108,7 @@ def test_check_options():
             check_options(bad)
 
 
+@pytest.mark.slow  # a training smoke test (12-19 s of the fast suite)
 @pytest.mark.filterwarnings("ignore::UserWarning")
 def test_train_randomised_records_it_and_evaluates_the_model(tmp_path):
     pytest.importorskip("stable_baselines3")
@@ -132,6 +133,7 @@ def test_train_randomised_records_it_and_evaluates_the_model(tmp_path):
     assert not (tmp_path / "bad").exists()
 
 
+@pytest.mark.slow  # a training smoke test (12-19 s of the fast suite)
 @pytest.mark.filterwarnings("ignore::UserWarning")
 def test_evaluations_on_the_benchmarks_plants(tmp_path):
     """``eval_plants``: each evaluation flies the agent and the classical loop on drawn plants."""
