@@ -13,7 +13,8 @@ from tiltbench.vehicles import make_vehicle, wing
 from tiltbench.vehicles.backend import DUAL, NUMPY, get_ops
 from tiltbench.vehicles.dual import seed
 
-STALL = dict(C_D0=0.38, k_CD=0.2, C_D90=1.2, alpha_stall=math.radians(15.0), sharpness=50.0)
+STALL = dict(C_D0=0.38, k_CD=0.2, C_D90=1.2, alpha_stall=math.radians(15.0), sharpness=50.0,
+             C_L_alpha=5.18)
 
 
 def _coefficients(ops, alpha):
@@ -57,6 +58,66 @@ def test_every_backend_gives_the_same_coefficients_and_float32_stays_finite():
     fd = (np.array(_coefficients(NUMPY, alpha + h)) - np.array(_coefficients(NUMPY, alpha - h)))
     np.testing.assert_allclose(cl_d.d[:, 0], fd[0] / (2 * h), atol=1e-5)
     np.testing.assert_allclose(cd_d.d[:, 0], fd[1] / (2 * h), atol=1e-5)
+
+
+def _vehicle_coefficients(name, alpha, elevator=0.0):
+    """Lift, drag and pitching-moment coefficients of a vehicle's wing (its parameters)."""
+    p = make_vehicle(name).params
+    cl_att = getattr(p, "C_L0", 0.0) + p.C_L_alpha * alpha + getattr(p, "C_L_de", 0.0) * elevator
+    cm_att = p.C_m0 + p.C_m_alpha * alpha + getattr(p, "C_m_de", 0.0) * elevator
+    stall = dict(C_D90=p.C_D90, alpha_stall=p.alpha_stall, sharpness=p.stall_sharpness)
+    cl, cd = wing.lift_drag_coefficients(NUMPY, alpha, cl_att, C_D0=p.C_D0, k_CD=p.k_CD,
+                                         C_L_alpha=p.C_L_alpha, **stall)
+    return cl, cd, wing.pitching_moment_coefficient(NUMPY, alpha, cm_att, **stall)
+
+
+@pytest.mark.parametrize("name,elevator", [("quadplane", 0.0), ("tiltrotor", -0.3),
+                                           ("tiltrotor", 0.0), ("tiltrotor", 0.3)])
+def test_drag_does_not_fall_through_the_stall(name, elevator):
+    """From the zero-lift angle out to ±90° the drag only grows, through the stall included
+    (the attached polar's induced drag alone would fade faster than the plate's grows)."""
+    p = make_vehicle(name).params
+    zero_lift = -(getattr(p, "C_L0", 0.0) + getattr(p, "C_L_de", 0.0) * elevator) / p.C_L_alpha
+    up = np.linspace(zero_lift, math.pi / 2, 20001)
+    down = np.linspace(zero_lift, -math.pi / 2, 20001)
+    for grid in (up, down):
+        _, cd, _ = _vehicle_coefficients(name, grid, elevator)
+        assert np.all(np.diff(cd) >= -1e-12), np.degrees(grid[1:][np.diff(cd) < -1e-12][:3])
+    # Attached flow keeps the polar; square to the flow the wing is the plate.
+    _, cd, _ = _vehicle_coefficients(name, np.array([zero_lift, math.pi / 2]), elevator)
+    assert cd[0] == pytest.approx(p.C_D0, rel=1e-3)
+    assert cd[1] == pytest.approx(p.C_D0 + p.C_D90, rel=1e-9)
+    # The old blend fell here: w k C_L² + (1 − w) C_D90 sin² α, 15° → 19° on the quad-plane.
+    a = np.radians([13.6, 18.7]) + zero_lift
+    w = wing.attached_weight(NUMPY, a, p.alpha_stall, p.stall_sharpness)
+    cl_att = p.C_L_alpha * (a - zero_lift)
+    old = p.C_D0 + w * p.k_CD * cl_att**2 + (1 - w) * p.C_D90 * np.sin(a) ** 2
+    if name == "quadplane":
+        assert old[1] < old[0]  # what the test guards against
+
+
+@pytest.mark.parametrize("name", ["quadplane", "tiltrotor"])
+def test_pitching_moment_is_continuous_and_periodic_over_the_circle(name):
+    p = make_vehicle(name).params
+    grid = np.linspace(-math.pi, math.pi, 36001)
+    _, _, cm = _vehicle_coefficients(name, grid)
+    assert cm[0] == pytest.approx(cm[-1], abs=1e-12)  # the same at −180° and 180°
+    # No jump anywhere: the largest step over 0.01° is a slope of at most a few per radian.
+    assert np.max(np.abs(np.diff(cm))) / (grid[1] - grid[0]) < 2.0
+    # The linear moment of attached flow (the sigmoid's bend ahead of the stall aside).
+    attached = np.radians(np.array([-4.0, 0.0, 4.0]))
+    _, _, cm = _vehicle_coefficients(name, attached)
+    np.testing.assert_allclose(cm, p.C_m0 + p.C_m_alpha * attached, atol=1e-5)
+    # Through the vehicle's own dynamics: flying backwards, just either side of α = ±180°.
+    veh = make_vehicle(name)
+    x, u = veh.trim()
+    pitch = []
+    for alpha in (math.pi - 1e-7, -math.pi + 1e-7):
+        xs = x.copy()
+        xs[6:9] = 0.0
+        xs[3:6] = 10.0 * np.array([math.cos(alpha), 0.0, math.sin(alpha)])
+        pitch.append(veh.dynamics(xs, u)[10])
+    assert pitch[0] == pytest.approx(pitch[1], abs=1e-5)
 
 
 def _wing_acceleration(veh, vel):

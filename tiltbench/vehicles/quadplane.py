@@ -236,6 +236,13 @@ class QuadPlane(Vehicle):
         p = self.params
         return wing.lift_drag_coefficients(
             ops, alpha, p.C_L0 + p.C_L_alpha * alpha, C_D0=p.C_D0, k_CD=p.k_CD, C_D90=p.C_D90,
+            alpha_stall=p.alpha_stall, sharpness=p.stall_sharpness, C_L_alpha=p.C_L_alpha)
+
+    def _pitching(self, ops: Any, alpha: Any) -> Any:
+        """Pitching-moment coefficient at ``alpha`` [rad], attached flow to flat plate."""
+        p = self.params
+        return wing.pitching_moment_coefficient(
+            ops, alpha, p.C_m0 + p.C_m_alpha * alpha, C_D90=p.C_D90,
             alpha_stall=p.alpha_stall, sharpness=p.stall_sharpness)
 
     def _angular(self, w: list, moment: list) -> list:
@@ -249,7 +256,8 @@ class QuadPlane(Vehicle):
         Aerodynamics of the allocator model (see ``docs/parameters.md``): ``α = θ − γ``, γ
         the flight path angle, no sideslip, ``L = Q C_L``, ``D = Q C_D`` with the seed's
         attached-flow polar ``C_L0 + C_Lα α``, ``C_D0 + k_CD C_L²`` blended into a flat plate
-        past the stall (:func:`_wing`), ``M = Q c (C_m0 + C_mα α)``, ``Q = ½ ρ V² S``.
+        past the stall (:func:`_wing`), ``M = Q c C_m`` with ``C_m0 + C_mα α`` blended into the
+        plate's (:func:`_pitching`), ``Q = ½ ρ V² S``.
         """
         p = self.params
         vn, ve, vd, phi, theta, psi, pr, qr, rr = xs[3], xs[4], xs[5], *xs[6:12]
@@ -264,7 +272,7 @@ class QuadPlane(Vehicle):
         f_aero_b = fr.matvec(fr.r_bw(ops, alpha, 0.0), [-drag, 0.0, -lift])
         f_e = fr.matvec(reb, fr.add(force_b, f_aero_b))
         acc = [f_e[0] / p.mass, f_e[1] / p.mass, f_e[2] / p.mass + p.gravity]
-        m_aero = [0.0, qbar * p.c * (p.C_m0 + p.C_m_alpha * alpha), 0.0]
+        m_aero = [0.0, qbar * p.c * self._pitching(ops, alpha), 0.0]
         wdot = self._angular([pr, qr, rr], fr.add(moment_b, m_aero))
         return acc + wdot
 
@@ -305,7 +313,7 @@ class QuadPlane(Vehicle):
         damp = 0.25 * p.rho * vspeed * p.S * span * span
         m_aero = [
             qbar * span * p.C_l_beta * beta + damp * (p.C_l_p * w[0] + p.C_l_r * w[2]),
-            qbar * p.c * (p.C_m0 + p.C_m_alpha * alpha),
+            qbar * p.c * self._pitching(ops, alpha),
             damp * (p.C_n_p * w[0] + p.C_n_r * w[2]),
         ]
         extra: list = [0.0, 0.0, 0.0]

@@ -372,12 +372,15 @@ class Tiltrotor(Vehicle):
         dc = 0.25 * p.rho * vs * p.S * p.chord * p.chord
         m_aero = [  # eq. 11
             qs * p.span * (p.C_l_beta * beta + p.C_l_da * a_d) + db * (p.C_l_p * pr + p.C_l_r * rr),
-            qs * p.chord * (p.C_m0 + p.C_m_alpha * alpha + p.C_m_de * a_t) + dc * p.C_m_q * qr,
+            qs * p.chord * wing.pitching_moment_coefficient(
+                ops, alpha, p.C_m0 + p.C_m_alpha * alpha + p.C_m_de * a_t, C_D90=p.C_D90,
+                alpha_stall=p.alpha_stall, sharpness=p.stall_sharpness) + dc * p.C_m_q * qr,
             qs * p.span * (p.C_n_beta * beta + p.C_n_da * a_d) + db * (p.C_n_p * pr + p.C_n_r * rr),
         ]
         cl, cd = wing.lift_drag_coefficients(
             ops, alpha, p.C_L0 + p.C_L_alpha * alpha + p.C_L_de * a_t, C_D0=p.C_D0, k_CD=p.k_CD,
-            C_D90=p.C_D90, alpha_stall=p.alpha_stall, sharpness=p.stall_sharpness)
+            C_D90=p.C_D90, alpha_stall=p.alpha_stall, sharpness=p.stall_sharpness,
+            C_L_alpha=p.C_L_alpha)
         lift, drag = qs * cl, qs * cd
         side = qs * p.C_Y_beta * wing.sideslip_angle_term(ops, beta)
         f_aero = fr.matvec(fr.r_bw(ops, alpha, beta), [-drag, side, -lift])

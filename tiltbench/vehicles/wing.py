@@ -7,9 +7,17 @@ these lines. ``docs/physics.md`` derives them and states the sources of the para
 **Stall.** The linear polar ``C_L = C_L0 + C_Lα α``, ``C_D = C_D0 + k C_L²`` describes attached
 flow only; at large angles of attack a wing behaves as a flat plate whose normal-force
 coefficient is ``C_D90 sin α`` (Hoerner, *Fluid-Dynamic Drag*, ch. 3: 1.17–1.28 for plates of
-aspect ratio 5, 1.98 for an infinite one), i.e. ``C_L = C_D90 sin α cos α`` and an extra drag
-``C_D90 sin² α``. The two are blended with the sigmoid of Beard & McLain (*Small Unmanned
-Aircraft*, 2012, eq. 4.10),
+aspect ratio 5, 1.98 for an infinite one), i.e. ``C_L = C_D90 sin α cos α`` and a drag
+``C_D90 sin² α``. Past the stall the wing keeps the induced drag it had at the stall angle and
+hands it over to the plate's by 90°, ``C_D = C_D0 + k C_L,s² max(cos α, 0)² + C_D90 sin² α``
+with ``C_L,s`` the attached lift at ``α0 tanh(α/α0)`` (α held to the stall, smoothly):
+non-decreasing in |α| up to 90° wherever ``C_D90 ≥ k C_L,s²``. (The
+plate's drag alone is below the attached polar's near the stall, so a blend of the two would
+fall through the stall.) The
+plate's normal force ``C_D90 sin α`` acts at mid-chord, a quarter chord behind the moment's
+reference, ``C_m = −¼ C_D90 sin α``: continuous and periodic over the whole circle where the
+linear ``C_m0 + C_mα α`` jumps at ±180°. Attached and stalled values are blended with the
+sigmoid of Beard & McLain (*Small Unmanned Aircraft*, 2012, eq. 4.10),
 
     σ(α) = (1 + e^{−M(α−α0)} + e^{M(α+α0)}) / ((1 + e^{−M(α−α0)})(1 + e^{M(α+α0)})),
 
@@ -55,11 +63,12 @@ def attached_weight(ops: Any, alpha: Any, alpha_stall: float, sharpness: float) 
 
 def lift_drag_coefficients(ops: Any, alpha: Any, cl_attached: Any, *, C_D0: float,
                            k_CD: float, C_D90: float, alpha_stall: float,
-                           sharpness: float) -> tuple[Any, Any]:
+                           sharpness: float, C_L_alpha: float) -> tuple[Any, Any]:
     """Lift and drag coefficients with stall.
 
     ``C_L = w C_L,att + (1 − w) C_D90 sin α cos α`` and
-    ``C_D = C_D0 + w k C_L,att² + (1 − w) C_D90 sin² α``, ``w`` the attached-flow weight.
+    ``C_D = C_D0 + w k C_L,att² + (1 − w) (k C_L,s² max(cos α, 0)² + C_D90 sin² α)``, ``w``
+    the attached-flow weight and ``C_L,s`` the attached lift at ``α0 tanh(α/α0)``.
 
     Args:
         ops: Backend.
@@ -70,6 +79,7 @@ def lift_drag_coefficients(ops: Any, alpha: Any, cl_attached: Any, *, C_D0: floa
         C_D90: Flat-plate normal-force coefficient at α = 90° [-].
         alpha_stall: Stall angle [rad].
         sharpness: Blending rate [1/rad].
+        C_L_alpha: Lift slope of ``cl_attached`` [1/rad] (its value at the held angle).
 
     Returns:
         ``(C_L, C_D)``, each the shape of ``alpha``.
@@ -77,8 +87,31 @@ def lift_drag_coefficients(ops: Any, alpha: Any, cl_attached: Any, *, C_D0: floa
     w = attached_weight(ops, alpha, alpha_stall, sharpness)
     sa, ca_ = ops.sin(alpha), ops.cos(alpha)
     cl = w * cl_attached + (1.0 - w) * (C_D90 * sa * ca_)
-    cd = C_D0 + w * (k_CD * cl_attached * cl_attached) + (1.0 - w) * (C_D90 * sa * sa)
+    held = alpha_stall * ops.tanh(alpha / alpha_stall)  # α held to ±α0, smoothly
+    cl_stall = cl_attached + C_L_alpha * (held - alpha)
+    front = ops.fmax(ca_, 0.0)
+    stalled = k_CD * cl_stall * cl_stall * front * front + C_D90 * sa * sa
+    cd = C_D0 + w * (k_CD * cl_attached * cl_attached) + (1.0 - w) * stalled
     return cl, cd
+
+
+def pitching_moment_coefficient(ops: Any, alpha: Any, cm_attached: Any, *, C_D90: float,
+                                alpha_stall: float, sharpness: float) -> Any:
+    """Pitching-moment coefficient with stall: ``w C_m,att − (1 − w) ¼ C_D90 sin α``.
+
+    The stalled wing is the flat plate of :func:`lift_drag_coefficients`, its normal force at
+    mid-chord; the result is continuous and 2π-periodic in ``alpha``.
+
+    Args:
+        ops: Backend.
+        alpha: Angle of attack [rad].
+        cm_attached: The attached-flow coefficient ``C_m0 + C_mα α (+ control terms)`` [-].
+        C_D90: Flat-plate normal-force coefficient at α = 90° [-].
+        alpha_stall: Stall angle [rad].
+        sharpness: Blending rate [1/rad].
+    """
+    w = attached_weight(ops, alpha, alpha_stall, sharpness)
+    return w * cm_attached - (1.0 - w) * (0.25 * C_D90 * ops.sin(alpha))
 
 
 def sideslip_angle_term(ops: Any, beta: Any) -> Any:
