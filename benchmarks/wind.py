@@ -2,14 +2,14 @@
 
     python benchmarks/wind.py [--seeds 3] [--jobs 2] [--out docs/measurements/wind.json]
 
-Flies ``tiltbench bench --preset P --wind LEVEL --seeds N`` for the quad-plane (seed 001
-§4.4 manoeuvre, INDI) and the tiltrotor (seed 002 transition) presets at every level of
-:data:`tiltbench.eval.runs.WINDS`: seed 0 the design model, seeds > 0 a drawn plant, each in a
-mean wind of the level's ``W_20`` from a drawn heading plus the level's Dryden turbulence
-(:mod:`tiltbench.control.wind`). The allocators and controllers do not know the wind. Writes
-the per-run metrics that matter (success, failure, tracking MSE per channel) to ``--out`` and
-prints the Markdown table of ``docs/plants.md`` (success count and median tracking MSE over the
-seeds per allocator and level).
+Flies ``tiltbench bench --preset P --scenarios S --wind LEVEL --seeds N`` for the quad-plane
+(seed 001 §4.4 manoeuvre, INDI) and the tiltrotor (seed 002 transition) presets at every level
+of :data:`tiltbench.eval.runs.WINDS`: seed 0 the design model, seeds > 0 a drawn plant, each in
+a headwind of the level's ``W_20`` (:func:`tiltbench.eval.runs.run_wind`) plus the level's
+Dryden turbulence (:mod:`tiltbench.control.wind`). The allocators and controllers do not know
+the wind. Writes the per-run metrics that matter (success, failure, tracking MSE per channel) to
+``--out`` and prints the Markdown table of ``docs/plants.md`` (success count and median tracking
+MSE over the seeds per allocator and level).
 """
 
 from __future__ import annotations
@@ -24,15 +24,16 @@ import numpy as np
 from tiltbench.eval.bench import run_bench
 from tiltbench.eval.runs import WINDS
 
-PRESETS = {"quadplane": ("quadplane-paper", ("x", "z", "theta")),
-           "tiltrotor": ("tiltrotor-paper", ("vx", "z", "theta"))}
-"""Preset and the tracking channels reported, per vehicle."""
+PRESETS = {"quadplane": ("quadplane-paper", "manoeuvre", ("x", "z", "theta")),
+           "tiltrotor": ("tiltrotor-paper", "transition", ("vx", "z", "theta"))}
+"""Preset, the scenario flown (the seed's manoeuvre, not the preset's landing) and the
+tracking channels reported, per vehicle."""
 
 
 def table(doc: dict) -> str:
     """The Markdown table of a results document (``docs/plants.md``)."""
     lines = []
-    for vehicle, (_, channels) in PRESETS.items():
+    for vehicle, (_, _, channels) in PRESETS.items():
         rows = [r for r in doc["runs"] if r["vehicle"] == vehicle]
         head = ["allocator"] + [f"{w}: ok / {' · '.join(channels)} MSE" for w in WINDS]
         lines += [f"**{vehicle}** ({doc['seeds']} seeds; MSE medians over the seeds, "
@@ -59,13 +60,14 @@ def main() -> None:
     args = ap.parse_args()
     t0 = time.perf_counter()
     runs = []
-    for vehicle, (preset, _) in PRESETS.items():
+    for vehicle, (preset, scenario, _) in PRESETS.items():
         for wind in WINDS:
-            doc = run_bench(preset, vehicles=[vehicle], seeds=args.seeds, jobs=args.jobs,
-                            progress=False, plots=False, wind=wind)
+            doc = run_bench(preset, vehicles=[vehicle], scenarios=[scenario], seeds=args.seeds,
+                            jobs=args.jobs, progress=False, plots=False, wind=wind)
             for r in doc["runs"]:
                 m = r["metrics"]
-                runs.append({"vehicle": vehicle, "allocator": r["allocator"], "wind": wind,
+                runs.append({"vehicle": vehicle, "allocator": r["allocator"],
+                             "scenario": r["scenario"], "wind": wind,
                              "seed": r["seed"], "success": bool(m.get("success")),
                              "failure": m.get("failure"), "error": r["error"],
                              "tracking_mse": m.get("tracking_mse", {}),

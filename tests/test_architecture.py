@@ -105,13 +105,14 @@ def test_closed_loops_respect_the_rate_limits(vehicle):
     """
     veh = make_vehicle(vehicle)
     fp = get_profile(veh).flight
-    for scen in fp.scenarios:
-        for alloc in ("svd", "wls"):
-            log = runs.fly(runs.RunSpec(vehicle, alloc, scen, 0, "tiny"))
-            used = _assert_rate_bounded(veh, log.u_command)
-            # the limit is approached, so the check is not vacuous (the calibrated tiltrotor's
-            # transition uses 0.39 of its rate limits, the others more than half)
-            assert used > 0.3
+    for alloc in ("svd", "wls"):
+        used = [_assert_rate_bounded(veh, runs.fly(runs.RunSpec(vehicle, alloc, scen, 0,
+                                                                 "tiny")).u_command)
+                for scen in fp.scenarios]
+        # the limit is approached in some scenario, so the check is not vacuous (the calibrated
+        # tiltrotor's transition uses 0.39 of its rate limits, the others more than half; the
+        # quad-plane's landing barely tilts)
+        assert max(used) > 0.3, used
 
 
 @pytest.mark.parametrize("env_id", sorted(env_ids()))

@@ -86,9 +86,11 @@ def test_quadplane_paper_preset(tmp_path):
                     plots=False, jobs=2)
     _check_schema(doc)
     assert {r["allocator"] for r in doc["runs"]} >= set(get_profile("quadplane").flight.preset[2])
-    wls, sqp = _by(doc, allocator="wls"), _by(doc, allocator="sqp")
+    assert {r["scenario"] for r in doc["runs"]} == {"manoeuvre", "landing"}
+    wls, sqp = (_by(doc, allocator=a, scenario="manoeuvre") for a in ("wls", "sqp"))
     assert wls["tilt_variation"] > 20 * sqp["tilt_variation"]  # seed 001 §4.5's oscillation
-    assert "Table 4" in (tmp_path / "report.md").read_text()
+    report = (tmp_path / "report.md").read_text()
+    assert "Table 4" in report and "| sqp | landing |" in report
 
 
 @pytest.mark.slow

@@ -257,7 +257,7 @@ def test_readme_quadplane_bench_table_matches_its_results_file():
 
     doc = json.loads((ROOT / "docs" / "measurements" / "bench_all.json").read_text())
     runs = {r["allocator"]: r["metrics"] for r in doc["runs"]
-            if r["vehicle"] == "quadplane" and r["seed"] == 0}
+            if r["vehicle"] == "quadplane" and r["scenario"] == "manoeuvre" and r["seed"] == 0}
     labels = {"piu": "piu", "wls (seed W_u)": "wls", "wls, W_u = I": "wls_identity",
               "wls_local δc = 10°": "wls_local_10", "wls_local δc = 5°": "wls_local_5",
               "sqp": "sqp", "neural": "neural", "neural_refined": "neural_refined"}
@@ -322,6 +322,8 @@ def test_readme_agent_tables_are_their_results_files():
     meas = ROOT / "docs" / "measurements"
     runs: dict = {}
     for run in json.loads((meas / "bench_quadplane_policy.json").read_text())["runs"]:
+        if run["scenario"] != "manoeuvre":  # the table is the seed's manoeuvre
+            continue
         t = run["metrics"]["tracking_mse"]
         runs.setdefault(run["allocator"], []).append(
             (np.mean([t[c] for c in "xyz"]), np.mean([t["phi"], t["theta"]]),
@@ -541,3 +543,25 @@ def test_every_headline_is_reported_off_the_model_too():
         assert "with sensor noise alone" in text, vehicle
         if vehicle != "quadrotor":  # no drawn-plant preset is committed for it
             assert "drawn plants" in text, vehicle
+
+
+def test_table4_delay_table_matches_its_results_file():
+    """docs/benchmark.md's Table 4 delay table is docs/measurements/quadplane_table4.json."""
+    import json
+
+    doc = json.loads((ROOT / "docs" / "measurements" / "quadplane_table4.json").read_text())
+    text = _pages()
+    table = text[text.index("| allocator | seed 001 Table 4 |"):].split("\n\n")[0]
+    lines = table.splitlines()
+    delays = [c.strip() for c in lines[0].split("|")[3:-1]]
+    ks = sorted({r["imu_delay_periods"] for r in doc["runs"]})
+    assert delays == [f"{k * doc['control_dt_s'] * 1e3:.0f} ms" for k in ks]
+    words = {"successful": "successful", "partially successful": "partial", "failed": "failed"}
+    rows = [[c.strip() for c in r.split("|")[1:-1]] for r in lines[2:]]
+    assert len(rows) == len(doc["seed_table4"])
+    for name, seed, *cells in rows:
+        name = name.strip("`")
+        assert seed == doc["seed_table4"][name]
+        want = [words[next(r["outcome"] for r in doc["runs"] if r["allocator"] == name
+                           and r["imu_delay_periods"] == k)] for k in ks]
+        assert cells == want, name

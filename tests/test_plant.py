@@ -15,7 +15,7 @@ from tiltbench.control.plant import Plant, draw_plant, nominal_plant, profile_no
 from tiltbench.control.registry import classical_controller, classical_outer_loop
 from tiltbench.eval import metrics
 from tiltbench.eval.bench import without_timings
-from tiltbench.eval.runs import RunSpec, build_allocator, execute_run, fly, scenario
+from tiltbench.eval.runs import RunSpec, build_allocator, execute_run, fly, log_metrics, scenario
 from tiltbench.vehicles import available_vehicles, get_profile, make_vehicle
 from tiltbench.vehicles.profile import perturbed
 
@@ -275,3 +275,57 @@ def test_tiltrotor_navigation_noise_reaches_the_moment_demand_through_the_attitu
     through_attitude = np.abs(demand([6, 7, 8]) - clean).max()
     assert through_attitude > 1.0  # N m: the size of the transition's whole pitch trim
     assert through_position < 0.2 * through_attitude
+
+
+def test_imu_delay_hands_indi_the_measurement_of_k_periods_ago():
+    """``Plant.imu_delay``: the allocator's ``ydot0`` is the airframe's of ``k`` periods ago.
+
+    The state measurement stays exact (only INDI's feedback is late), and ``k = 0`` flies the
+    model's loop bit for bit.
+    """
+    veh = make_vehicle("quadplane")
+    seen = []
+
+    class Recorder:
+        """Records the ``ydot0`` it is handed and answers the trim."""
+
+        def allocate(self, v, u0=None, x=None, dt=None, health=None, ydot0=None, u_prev=None):
+            seen.append(np.array(ydot0))
+            return None
+
+    x0, u0 = veh.trim()
+    rng = np.random.default_rng(0)
+    cmds = u0 + 0.02 * rng.standard_normal((8, veh.n_u)) * (veh.upper - veh.lower)
+    for k in (0, 3):
+        seen.clear()
+        fl = Flight(veh, incremental=True, plant=Plant(veh, np.zeros(veh.n_x), imu_delay=k))
+        fl.reset_instance(0, x0, u0)
+        now = [fl._indi_now(np.array([0]))[0]]
+        for cmd in cmds:
+            fl.allocate(0, Recorder(), np.zeros(veh.n_v))
+            fl.advance(np.clip(cmd, veh.lower, veh.upper)[None])
+            assert np.array_equal(fl.x_measured, fl.x)
+            now.append(fl._indi_now(np.array([0]))[0])
+        # period j allocates on the measurement of period max(j - k, 0) (at rest before)
+        for j, got in enumerate(seen):
+            assert np.array_equal(got, now[max(j - k, 0)]), (k, j)
+        assert k == 0 or not np.array_equal(seen[-1], now[len(seen) - 1])
+    with pytest.raises(ValueError, match="imu_delay"):
+        Plant(veh, np.zeros(veh.n_x), imu_delay=1.5)
+    assert Plant(veh, np.zeros(veh.n_x), imu_delay=2).describe()["imu_delay_periods"] == 2
+
+
+def test_a_late_imu_degrades_the_weighted_wls_first():
+    """Seed 001 Table 4's mechanism: 32 ms of INDI delay leaves ``sqp`` inside the success
+    bounds and takes the seed-``W_u`` ``wls`` out of them (on time both succeed)."""
+    veh = make_vehicle("quadplane")
+    out = {}
+    for alloc in ("wls", "sqp"):
+        for k in (0, 16):
+            log = _fly(veh, alloc, "manoeuvre", Plant(veh, np.zeros(veh.n_x), imu_delay=k),
+                       size="full")
+            out[alloc, k] = log.terminated, log_metrics(
+                RunSpec("quadplane", alloc, "manoeuvre", 0, "full"), log, veh)["success"]
+    assert out["wls", 0] == (False, True) and out["sqp", 0] == (False, True)
+    assert out["sqp", 16] == (False, True)
+    assert out["wls", 16] == (False, False)

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import torch
 
-from tiltbench.vehicles import make_vehicle, wing
+from tiltbench.vehicles import get_profile, make_vehicle, wing
 from tiltbench.vehicles.backend import DUAL, NUMPY, get_ops
 from tiltbench.vehicles.dual import seed
 
@@ -202,3 +202,55 @@ def test_tilt_inertia_reaction_does_not_depend_on_spin_direction():
         react.append(veh.dynamics(x, u, u_ddot=udd)[10] - base)
     np.testing.assert_allclose(react, react[0], rtol=1e-12)
     assert react[0] == pytest.approx(-100.0 * veh.params.I_tilt / veh.params.I_yy, rel=1e-9)
+
+
+def test_the_landing_scenario_descends_into_ground_effect():
+    """The quad-plane preset's landing: flown on a vehicle 1 m up, ending in ground effect."""
+    from tiltbench.eval.runs import RunSpec, fly, scenario
+    from tiltbench.vehicles.quadplane_profile import LANDING_FINAL_HEIGHT, LANDING_START_HEIGHT
+
+    sc = scenario("quadplane", "landing", "tiny")
+    assert dict(sc.vehicle_overrides) == {"ground_height": LANDING_START_HEIGHT}
+    assert "landing" in get_profile("quadplane").flight.preset[3]
+    log = fly(RunSpec("quadplane", "piu", "landing"))  # "tiny" ends mid-descent
+    height = LANDING_START_HEIGHT - log.x[:, 2]
+    assert not log.terminated
+    assert height[0] > 1.2 * 0.23 > height[-1]  # out of ground effect, then in it
+    assert height[-1] == pytest.approx(LANDING_FINAL_HEIGHT, abs=0.03)
+    # hovering on the same thrust needs the rotors slower by the gain's square root
+    gain = float(wing.ground_effect_gain(NUMPY, height[-1], 0.23))
+    assert gain > 1.05
+    speed_ratio = log.u[-1, :4].mean() / log.u[0, :4].mean()
+    assert speed_ratio == pytest.approx(gain ** -0.5, rel=0.02)
+
+
+def test_an_env_given_the_landing_flies_its_vehicle_and_the_users_override_wins():
+    import gymnasium as gym
+
+    from tiltbench.eval.runs import scenario
+
+    sc = scenario("quadplane", "landing", "tiny")
+    env = gym.make("tiltbench/QuadPlane-v0", scenario=sc, action_mode="actuator")
+    assert env.unwrapped.core.vehicle.params.ground_height == 1.0
+    env.close()
+    env = gym.make("tiltbench/QuadPlane-v0", scenario=sc, action_mode="actuator",
+                   ground_height=3.0)
+    assert env.unwrapped.core.vehicle.params.ground_height == 3.0
+    env.close()
+
+
+def test_a_network_trained_at_altitude_flies_the_landing_and_only_the_ground_is_excused():
+    """airframe_hash leaves out the ground's height; any other parameter still refuses."""
+    from tiltbench.allocators import make_allocator
+    from tiltbench.eval.runs import RunSpec, fly
+
+    veh = make_vehicle("quadplane")
+    low = veh.replace(ground_height=1.0)
+    assert low.params_hash() != veh.params_hash()  # compiled caches still tell them apart
+    assert low.airframe_hash() == veh.airframe_hash() == veh.params_hash()
+    assert veh.replace(mass=veh.params.mass * 1.1).airframe_hash() != veh.params_hash()
+    with pytest.raises(ValueError, match="trained for other quadplane parameters"):
+        make_allocator("neural", veh.replace(mass=veh.params.mass * 1.1))
+    log = fly(RunSpec("quadplane", "neural", "landing", size="tiny"))
+    assert not log.terminated
+    assert np.all(np.isfinite(log.u))

@@ -314,7 +314,7 @@ def load_model(path: str | os.PathLike, vehicle: Vehicle | None = None) -> Neura
     Args:
         path: The ``.json`` metadata file (its weight files beside it).
         vehicle: When given, the model must have been trained for this vehicle's name and
-            parameters (parameter hash).
+            parameters (parameter hash, or :meth:`~tiltbench.vehicles.base.Vehicle.airframe_hash`).
 
     Raises:
         ValueError: for a missing, truncated or corrupted file, a file whose SHA-256
@@ -339,7 +339,8 @@ def load_model(path: str | os.PathLike, vehicle: Vehicle | None = None) -> Neura
         if meta.get("vehicle") != vehicle.name:
             raise ValueError(f"model: trained for the {meta.get('vehicle')}, not the "
                              f"{vehicle.name}")
-        if meta.get("params_hash") != vehicle.params_hash():
+        # a network trained at altitude flies the same airframe near the ground
+        if meta.get("params_hash") not in (vehicle.params_hash(), vehicle.airframe_hash()):
             raise ValueError(f"model: trained for other {vehicle.name} parameters (hash "
                              f"{meta.get('params_hash')}, this vehicle {vehicle.params_hash()})")
         if list(meta.get("actuators", [])) != list(vehicle.actuator_names):

@@ -237,6 +237,10 @@ class Flight:
         delay = 0 if plant is None else plant.sensor_delay
         self._history = np.zeros((batch, delay + 1, n_x))  # a ring over the last periods
         self._slot = 0  # where the newest state sits
+        imu = 0 if plant is None else plant.imu_delay
+        # INDI's measurements of the last periods (a ring like the state's), when delayed
+        self._imu = np.zeros((batch, imu + 1, vehicle.n_v)) if imu and self.incremental else None
+        self._imu_slot = 0
         self._play = np.zeros((batch, n_u))  # backlash outputs
         self.x = np.zeros((batch, n_x))
         self.x_measured = np.zeros((batch, n_x)) if self._senses else self.x
@@ -282,6 +286,8 @@ class Flight:
             self.act.reset_instance(i, u0, scales)
         if self.wind is not None:
             self.wind.reset_instance(i)
+        if self._imu is not None:  # at rest before the start
+            self._imu[i] = self._indi_now(np.array([i]))[0]
 
     def _measure(self, x: np.ndarray, i: int | None = None) -> np.ndarray:
         """A measurement of true states ``x`` (noise only; the delay is the history's).
@@ -362,11 +368,7 @@ class Flight:
         """
         x = self.x_measured[i]
         h = self.health(i) if self.fault_known else None
-        # the INDI measurement is the airframe's (an IMU's): true state, physical positions
-        ydot0 = (self.stepper.measured_pseudo_control(
-            self.x[i], self.u_physical[i], self.rates[i], self.accels[i],
-            None if self.wind is None else self.wind.velocity[i])
-            if self.incremental else None)
+        ydot0 = self._indi_measured(np.array([i]))[0] if self.incremental else None
         return allocator.allocate(v, u0=self.u[i] if u0 is None else u0, x=x, dt=self.dt,
                                   health=h, ydot0=ydot0, u_prev=self.cmd[i])
 
@@ -386,12 +388,21 @@ class Flight:
             if on.any():
                 h = np.ones((len(rows), n_u))
                 h[on] = f.health(n_u)
-        ydot0 = (self.stepper.measured_pseudo_controls(
-            self.x[rows], self.u_physical[rows], self.rates[rows], self.accels[rows],
-            None if self.wind is None else self.wind.velocity[rows])
-            if self.incremental else None)
+        ydot0 = self._indi_measured(rows) if self.incremental else None
         return allocators.allocate(rows, v, self.u[rows] if u0 is None else u0,
                                    self.x_measured[rows], self.dt, h, ydot0, self.cmd[rows])
+
+    def _indi_now(self, rows: np.ndarray) -> np.ndarray:
+        """The airframe's pseudo-control now (an IMU's): true state, physical positions."""
+        return self.stepper.measured_pseudo_controls(
+            self.x[rows], self.u_physical[rows], self.rates[rows], self.accels[rows],
+            None if self.wind is None else self.wind.velocity[rows])
+
+    def _indi_measured(self, rows: np.ndarray) -> np.ndarray:
+        """INDI's ``ẏ0`` of ``rows``, ``(k, n_v)``: now, or ``plant.imu_delay`` periods ago."""
+        if self._imu is None:
+            return self._indi_now(rows)
+        return self._imu[rows, (self._imu_slot + 1) % self._imu.shape[1]]
 
     def advance(self, cmd: np.ndarray, extra: np.ndarray | None = None) -> np.ndarray:
         """Fly one control period with the commands ``cmd`` ``(batch, n_u)``.
@@ -477,6 +488,9 @@ class Flight:
         self._slot = (self._slot + 1) % n
         self._history[:, self._slot] = self.x
         self.x_measured = self._measure(self._history[:, (self._slot + 1) % n])
+        if self._imu is not None:
+            self._imu_slot = (self._imu_slot + 1) % self._imu.shape[1]
+            self._imu[:, self._imu_slot] = self._indi_now(np.arange(self.batch))
 
     def __getstate__(self) -> dict[str, Any]:
         """Pickle without the :data:`PLAIN_FLIGHT` record (built again on use)."""

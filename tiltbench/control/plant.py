@@ -56,6 +56,9 @@ class Plant:
             estimator's output errs slowly (its error is a first-order Gauss–Markov process of
             standard deviation ``sensor_noise`` and this time constant), a gyro's rate nearly
             white.
+        imu_delay: Delay of INDI's measured pseudo-control [control periods]: the IMU's
+            accelerations and the actuator feedback reach the incremental law this many
+            periods late (their filtering and transport; 0: the airframe's acceleration now).
     """
 
     vehicle: Vehicle
@@ -68,6 +71,7 @@ class Plant:
     changes: dict[str, tuple[Any, Any]] = field(default_factory=dict)
     wind: Wind | None = None
     noise_correlation: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    imu_delay: int = 0
 
     def __post_init__(self) -> None:
         veh = self.vehicle
@@ -86,15 +90,16 @@ class Plant:
         if np.any(self.sensor_noise < 0) or np.any(self.backlash < 0) or \
                 np.any(self.noise_correlation < 0):
             raise ValueError("sensor_noise, backlash, noise_correlation: must be non-negative")
-        if isinstance(self.sensor_delay, bool) or not isinstance(self.sensor_delay, int) \
-                or self.sensor_delay < 0:
-            raise ValueError(f"sensor_delay: expected a whole number of periods >= 0, got "
-                             f"{self.sensor_delay!r}")
+        for name in ("sensor_delay", "imu_delay"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+                raise ValueError(f"{name}: expected a whole number of periods >= 0, got "
+                                 f"{value!r}")
 
     @property
     def senses(self) -> bool:
-        """Whether the measured state differs from the true one."""
-        return self.sensor_delay > 0 or bool(np.any(self.sensor_noise > 0))
+        """Whether the measured state (or INDI's measurement) differs from the true one."""
+        return self.sensor_delay > 0 or self.imu_delay > 0 or bool(np.any(self.sensor_noise > 0))
 
     @property
     def servos(self) -> bool:
@@ -109,6 +114,7 @@ class Plant:
             "parameters": {k: {"model": _json(m), "plant": _json(p)}
                            for k, (m, p) in self.changes.items()},
             "sensor_delay_periods": self.sensor_delay,
+            **({"imu_delay_periods": self.imu_delay} if self.imu_delay else {}),
             "sensor_noise": {veh.state_names[i]: float(s)
                              for i, s in enumerate(self.sensor_noise) if s > 0},
             **({"noise_correlation_s": {veh.state_names[i]: float(c) for i, c in enumerate(

@@ -126,6 +126,8 @@ class VehicleEnvCore:
         self.profile = get_profile(vehicle)
         spec = self.spec = self.profile.env
         overrides = dict(cfg.overrides)
+        if isinstance(cfg.scenario, Scenario):  # a scenario's own vehicle, the user's over it
+            overrides = {**dict(cfg.scenario.vehicle_overrides), **overrides}
         trim_kw = {k: overrides.pop(k, d) for k, d in spec.trim_options.items()}
         veh = self.vehicle = make_vehicle(self.profile.name, **overrides)
         self.batch = batch

@@ -170,21 +170,22 @@ def _tilts_section(runs: list[dict[str, Any]], vehicle: str) -> list[str]:
     for r in nom:
         m = r["metrics"]
         t = m["tracking_mse"]
-        pos = np.sqrt(np.mean([t.get(k, 0.0) for k in ("x", "y", "z")]))
-        att = np.sqrt(np.mean([t.get(k, 0.0) for k in ("phi", "theta")]))
+        pos, att = (float(np.sqrt(np.mean([t[k] for k in keys if k in t])))
+                    if any(k in t for k in keys) else None  # a channel the scenario tracks
+                    for keys in (("x", "y", "z"), ("phi", "theta")))
         outcome = "flies" if m["success"] else ("crashed" if m["terminated"] else "poor tracking")
         if m["success"] and m["tilt_variation"] > 20.0:
             outcome = "flies, tilts oscillate"
-        rows.append([r["allocator"], outcome, float(pos), float(att), m["tilt_variation"],
+        rows.append([r["allocator"], r["scenario"], outcome, pos, att, m["tilt_variation"],
                      m["tilt_high_frequency_share"], m["saturation_fraction"],
                      m["solve_time_us_median"], m["solve_time_us_p99"]])
-    best = min(rows, key=lambda row: row[4])
+    best = min((row for row in rows if row[1] == rows[0][1]), key=lambda row: row[5])
     return ["## Quad-plane (seed 001 §4.4–4.5, Table 4)", "",
-            _table(["allocator", "outcome", "position RMS [m]", "attitude RMS [deg]",
+            _table(["allocator", "scenario", "outcome", "position RMS [m]", "attitude RMS [deg]",
                     "tilt variation [rad/s]", "HF share", "saturated", "solve median [µs]",
                     "solve p99 [µs]"], rows), "",
-            f"Smoothest tilts: {best[0]} ({_fmt(best[4])} rad/s). The seed flew sqp "
-            "successfully and saw sustained tilt oscillation with WLS and its W_u of eq. 19, "
+            f"Smoothest tilts on {best[1]}: {best[0]} ({_fmt(best[5])} rad/s). The seed flew "
+            "sqp successfully and saw sustained tilt oscillation with WLS and its W_u of eq. 19, "
             "bounded oscillation with the local tilting constraint.", ""]
 
 

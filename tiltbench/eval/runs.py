@@ -226,12 +226,12 @@ def fly(spec: RunSpec, allocator: Allocator | None = None, fault: Any = None,
         plant: Fly this aircraft instead of the run's (:func:`run_plant`), e.g. the model
             with one kind of sensor noise.
     """
-    vehicle = make_vehicle(spec.vehicle)
+    sc = scenario_override if scenario_override is not None else \
+        scenario(spec.vehicle, spec.scenario, spec.size)
+    vehicle = make_vehicle(spec.vehicle, **dict(sc.vehicle_overrides))
     fp = get_profile(vehicle).flight
     alloc = allocator if allocator is not None else build_allocator(spec.allocator, vehicle)
     rng = np.random.default_rng(spec.seed) if spec.seed > 0 else None
-    sc = scenario_override if scenario_override is not None else \
-        scenario(spec.vehicle, spec.scenario, spec.size)
     controller = classical_controller(vehicle)
     if perturb is not None:
         controller = perturb(controller)

@@ -224,6 +224,38 @@ def evaluation_baseline(env_id: str, env_kwargs: dict[str, Any], episodes: int,
     return out
 
 
+def final_evaluation(env_id: str, env_kwargs: dict[str, Any], agent: Any, seed: int,
+                     scenarios: list[str], episodes: int) -> dict[str, dict[str, Any]]:
+    """A trained agent's final evaluation: the agent, a random policy and the classical loop.
+
+    Args:
+        env_id: The training environment.
+        env_kwargs: Its options (``run.json``'s ``env_kwargs``).
+        agent: ``env -> policy`` of the agent (:func:`~tiltbench.eval.policies.sb3_policy`).
+        seed: The training seed (seeds the random policy).
+        scenarios: The evaluation scenarios (``metrics.json``'s ``scenarios``).
+        episodes: Episodes per scenario, reset seeds from :data:`EVAL_SEED_BASE`.
+
+    Returns:
+        ``{"agent", "random", "classical"}``, each :func:`~tiltbench.eval.policies.evaluate`'s
+        record.
+    """
+    return {
+        "agent": _eval_episodes(env_id, env_kwargs, agent, episodes, scenarios),
+        "random": _eval_episodes(env_id, env_kwargs, lambda env: random_policy(seed),
+                                 episodes, scenarios),
+        "classical": _eval_episodes(env_id, env_kwargs, lambda env: classical_policy(env),
+                                    episodes, scenarios),
+    }
+
+
+def evaluation_fields(results: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    """The fields of ``metrics.json`` that :func:`final_evaluation`'s ``results`` fill."""
+    return {**{k: {m: v[m] for m in ("mean_return", "tracking_mse", "cross_coupling_mse",
+                                     "terminated")} for k, v in results.items()},
+            "per_scenario": {k: v["per_scenario"] for k, v in results.items()}}
+
+
 def _callback(out: Path, env_id: str, env_kwargs: dict[str, Any], cfg: dict[str, Any],
               vecnorm: Any) -> Any:
     from stable_baselines3.common.callbacks import BaseCallback
@@ -451,14 +483,8 @@ def train(env_id: str, algo: str = "ppo", action_mode: str = "pseudo", *,
     if progress:
         print(f"final evaluation: the agent, a random policy and the classical loop, "
               f"{final_episodes} episode(s) of each of {len(scen)} scenario(s)", flush=True)
-    results = {
-        "agent": _eval_episodes(env_id, env_kwargs, lambda env: sb3_policy(model, stats),
-                                final_episodes, scen),
-        "random": _eval_episodes(env_id, env_kwargs, lambda env: random_policy(seed),
-                                 final_episodes, scen),
-        "classical": _eval_episodes(env_id, env_kwargs, lambda env: classical_policy(env),
-                                    final_episodes, scen),
-    }
+    results = final_evaluation(env_id, env_kwargs, lambda env: sb3_policy(model, stats), seed,
+                               scen, final_episodes)
     trained_on = env_kwargs.get("scenario", "random_steps")
     doc = {"env_id": env_id, "algo": algo, "action_mode": action_mode, "seed": seed,
            "timesteps": int(model.num_timesteps), "train_seconds": seconds,
@@ -479,9 +505,7 @@ def train(env_id: str, algo: str = "ppo", action_mode: str = "pseudo", *,
                + ("; training drew a plant per episode (run.json 'randomisation'), every "
                   "evaluation flies the design model" if train_kwargs != env_kwargs else "")},
            "units": "MSE in deg² (angles) and m² (positions), mean over channels and episodes",
-           **{k: {m: v[m] for m in ("mean_return", "tracking_mse", "cross_coupling_mse",
-                                    "terminated")} for k, v in results.items()},
-           "per_scenario": {k: v["per_scenario"] for k, v in results.items()}}
+           **evaluation_fields(results)}
     atomic_write_json(out / "metrics.json", doc, default=float)
     plot_learning_curve(out)
     return doc

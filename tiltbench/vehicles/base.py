@@ -58,6 +58,9 @@ class Vehicle(ABC):
     velocity, where every other use of the velocity is aerodynamic (air-relative), so that
     :meth:`dynamics_in_wind` can fly the vehicle in moving air; None: the vehicle does not
     feel a wind (the PVTOL bench)."""
+    SCENE_PARAMETERS: ClassVar[tuple[str, ...]] = ()
+    """Parameters that place the aircraft in its surroundings (the ground's height below the
+    origin) rather than describe it: :meth:`airframe_hash` leaves them out."""
 
     def __init__(self, params: Any) -> None:
         self.params = params
@@ -142,6 +145,19 @@ class Vehicle(ABC):
                               sort_keys=True, default=str)
             cached = self.__dict__["_params_hash"] = hashlib.sha256(blob.encode()).hexdigest()[:16]
         return cached
+
+    def airframe_hash(self) -> str:
+        """:meth:`params_hash` with the :data:`SCENE_PARAMETERS` at their defaults.
+
+        What a distilled network trained at altitude is checked against: a landing scenario's
+        ``ground_height`` moves the ground, not the aircraft the network was trained for.
+        Caches keyed by the full model (compiled functions) keep :meth:`params_hash`.
+        """
+        defaults = {f.name: f.default for f in dataclasses.fields(self.params)
+                    if f.name in self.SCENE_PARAMETERS}
+        if all(getattr(self.params, k) == v for k, v in defaults.items()):
+            return self.params_hash()
+        return self.replace(**defaults).params_hash()
 
     def replace(self, **overrides: Any) -> Vehicle:
         """A copy of this vehicle with some parameters replaced (unknown names raise TypeError)."""

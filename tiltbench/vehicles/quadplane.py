@@ -173,6 +173,7 @@ class QuadPlane(Vehicle):
 
     name = "quadplane"
     WIND_STATE = ((0, 1, 2), (3, 4, 5))  # NED position and velocity: aerodynamics in the air
+    SCENE_PARAMETERS = ("ground_height",)
 
     def __init__(self, params: QuadPlaneParams | None = None) -> None:
         super().__init__(params or QuadPlaneParams())

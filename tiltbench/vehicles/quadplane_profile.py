@@ -79,6 +79,33 @@ def larger_manoeuvre(size: str) -> Scenario:
     return sc if size == "full" else sc.truncated(3.0)
 
 
+LANDING_START_HEIGHT = 1.0
+"""Rotor height above the ground where the landing scenario starts [m]."""
+LANDING_FINAL_HEIGHT = 0.08
+"""Rotor height the landing descends to and holds [m]: about a third of a propeller diameter,
+where seed 002 eq. 19 gives a thrust gain of about 1.12 (1 above 1.2 diameters)."""
+
+
+def landing(size: str) -> Scenario:
+    """A landing into ground effect: a hover 1 m above the ground, descended to 8 cm and held.
+
+    The rotors start :data:`LANDING_START_HEIGHT` above the ground (``ground_height``, the
+    scenario's vehicle override) and descend at a constant rate to
+    :data:`LANDING_FINAL_HEIGHT`, where they stay in ground effect (the model has no contact,
+    so the vehicle hovers rather than touching down). Attitude and horizontal position are held:
+    their error is cross-coupling. ``"full"``: 1 s hover, a 5 s descent (0.18 m/s), 4 s held;
+    ``"tiny"``: the same in 3 s (0.5 s, 2 s, 0.5 s).
+    """
+    t0, t1, end = (1.0, 6.0, 10.0) if size == "full" else (0.5, 2.5, 3.0)
+    depth = LANDING_START_HEIGHT - LANDING_FINAL_HEIGHT
+    return Scenario(
+        "landing", ("x", "y", "z", "phi", "theta", "psi"),
+        ((0.0,), (0.0,), (0.0, t0, t1), (0.0,), (0.0,), (0.0,)),
+        ((0.0,), (0.0,), (0.0, 0.0, depth), (0.0,), (0.0,), (0.0,)),
+        end, commanded=("z",), interpolation="linear",
+        vehicle_overrides=(("ground_height", LANDING_START_HEIGHT),))
+
+
 def desired_actuators(vehicle: Vehicle) -> np.ndarray:
     """Seed 001 eq. 20's ``u_d``: motors at their minimum speed, tilts 0."""
     return np.concatenate([np.full(4, vehicle.params.omega_min), np.zeros(8)])
@@ -193,15 +220,16 @@ PROFILE = register_profile(VehicleProfile(
         scenarios={"manoeuvre": manoeuvre}),
     flight=FlightProfile(
         controller="quadplane_indi", incremental=True,
-        scenarios={"manoeuvre": bench_manoeuvre},
+        scenarios={"manoeuvre": bench_manoeuvre, "landing": landing},
         heldout={"mirrored_manoeuvre": mirrored_manoeuvre, "larger_manoeuvre": larger_manoeuvre},
         # 0.5 m and 6° over seed 001 §4.4 (SQP: 0.1 m, 1.5°)
         success_bounds={"x": 0.5, "y": 0.5, "z": 0.5, "phi": 6.0, "theta": 6.0},
         envelope={6: 1.2, 7: 1.2, 2: 20.0},
         preset=("quadplane-paper", "seed 001 §4.4-4.5: INDI with each allocator of Table 4 on "
-                "the attitude/altitude/position manoeuvre (Figs. 12-14)",
+                "the attitude/altitude/position manoeuvre (Figs. 12-14), and a landing into "
+                "ground effect (seed 002 eq. 19)",
                 ("piu", "wls", "wls_identity", "wls_local_10", "wls_local_5", "sqp"),
-                ("manoeuvre",)),
+                ("manoeuvre", "landing")),
         report=("seed001_table4", "tilts")),
     sampling=SamplingProfile(ranges=RANGES, features=(3, 6, 7), sampler=sample_table5),
     render=RenderProfile(view="body", rotors=rotors),

@@ -31,6 +31,9 @@ class Scenario:
             error is cross-coupling, seed 000 Table 5).
         interpolation: ``"step"`` (hold each value until the next time) or ``"linear"``
             (ramp between the values, hold the last).
+        vehicle_overrides: Vehicle parameters the scenario is flown with, as ``(name, value)``
+            pairs (e.g. the rotors' height above the ground for a landing); every loop that
+            flies the scenario builds its vehicle with them.
     """
 
     name: str
@@ -40,6 +43,7 @@ class Scenario:
     duration: float
     commanded: tuple[str, ...] = field(default=())
     interpolation: str = "step"
+    vehicle_overrides: tuple[tuple[str, float], ...] = ()
 
     def __post_init__(self) -> None:
         if self.interpolation not in ("step", "linear"):

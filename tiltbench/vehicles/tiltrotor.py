@@ -297,6 +297,7 @@ class Tiltrotor(Vehicle):
 
     name = "tiltrotor"
     WIND_STATE = ((0, 1, 2), (3, 4, 5))  # NED position and velocity: aerodynamics in the air
+    SCENE_PARAMETERS = ("ground_height",)
 
     def __init__(self, params: TiltrotorParams | None = None) -> None:
         super().__init__(params or TiltrotorParams())
