@@ -23,7 +23,8 @@ RTOL = 1e-4
 def test_there_are_shipped_agents():
     assert {"pvtol-actuator-ppo", "pvtol-pseudo-ppo", "quadplane-actuator-ppo",
             "quadplane-pseudo-ppo", "quadrotor-actuator-ppo",
-            "tiltrotor-transition-ppo", "pvtol-residual-ppo"} <= set(shipped_policies())
+            "tiltrotor-transition-ppo", "pvtol-residual-ppo",
+            "quadrotor-residual-ppo"} <= set(shipped_policies())
 
 
 @pytest.mark.parametrize("name", shipped_policies())
