@@ -30,6 +30,7 @@ from tiltbench.artefacts import atomic_write_json, provenance
 from tiltbench.control.plant import Plant
 from tiltbench.eval import runs
 from tiltbench.vehicles import make_vehicle
+from tiltbench.vehicles.base import Vehicle
 from tiltbench.vehicles.profile import get_profile
 
 SEED_TABLE4 = {"sqp": "successful", "wls": "failed", "wls_identity": "partially successful",
@@ -45,9 +46,8 @@ def outcome(metrics: dict) -> str:
     return "successful" if metrics["success"] else "partially successful"
 
 
-def fly(allocator: str, delay: int) -> dict:
+def fly(veh: Vehicle, allocator: str, delay: int) -> dict:
     """The manoeuvre with ``allocator`` on the model whose INDI measurement is ``delay`` late."""
-    veh = make_vehicle("quadplane")
     spec = runs.RunSpec("quadplane", allocator, "manoeuvre", 0, "full")
     log = runs.fly(spec, plant=Plant(veh, np.zeros(veh.n_x), imu_delay=delay))
     m = runs.log_metrics(spec, log, veh)
@@ -64,13 +64,14 @@ def main() -> None:
     ap.add_argument("--delays", type=int, nargs="+", default=[0, 4, 8, 12, 16, 20, 24])
     ap.add_argument("--out", default="docs/measurements/quadplane_table4.json")
     args = ap.parse_args()
-    allocators = list(get_profile(make_vehicle("quadplane")).flight.preset[2])
+    veh = make_vehicle("quadplane")
+    allocators = list(get_profile(veh).flight.preset[2])
     t0 = time.perf_counter()
     rows = []
     for k in tqdm(args.delays, desc="imu delay"):
         for name in allocators:
-            rows.append({"allocator": name, "imu_delay_periods": k, **fly(name, k)})
-    dt = make_vehicle("quadplane").control_dt
+            rows.append({"allocator": name, "imu_delay_periods": k, **fly(veh, name, k)})
+    dt = veh.control_dt
     agree = {k: sum(r["outcome"] == SEED_TABLE4.get(r["allocator"]) for r in rows
                     if r["imu_delay_periods"] == k) for k in args.delays}
     doc = {**provenance("python benchmarks/quadplane_table4.py --delays "

@@ -140,11 +140,6 @@ class PackedResult(AllocationResult):
     :class:`~tiltbench.allocators.fastcall.FusedCall`.
     """
 
-    @classmethod
-    def make(cls, **fields: Any) -> BatchResult:
-        """A batch result from every field but ``message`` and the ``_words`` to word it."""
-        return frozen_from(cls, fields)
-
     def __getattr__(self, name: str) -> Any:
         d = self.__dict__
         if name == "message" and "_words" in d:
