@@ -154,19 +154,36 @@ def test_batched_equals_single(name):
         assert batch.status[i] == one.status
 
 
-def test_construction_warms_up():
-    """The compile happens in the constructor; the first call's state is a fresh one."""
-    calls = []
+def test_first_python_solve_warms_up_on_a_twin():
+    """Construction compiles nothing; the first Python-path solve warms up once, on a twin.
+
+    The twin keeps this allocator's warm start untouched: the same calls give the same
+    answers whether the warm-up ran first or had run before.
+    """
+    from tiltbench.allocators import base
+
     veh = make_vehicle("pvtol")
-    alloc = make_allocator("sqp", veh, warm_start="previous")
-    assert alloc._prev is None  # warm_up ran a solve and reset it
-    orig = type(alloc).warm_up
+    x0, u0 = veh.trim()
+    v = np.asarray(veh.pseudo_control(x0, u0)) + np.array([0.3, -0.2, 0.1, 0.0])[:veh.n_v]
+    calls = []
+    orig = base.Allocator.warm_up
     try:
-        type(alloc).warm_up = lambda self: calls.append(1)
-        make_allocator("sqp", veh)
+        base.Allocator.warm_up = lambda self: (calls.append(1), orig(self))
+        alloc = make_allocator("sqp", veh, warm_start="previous", max_iter=7)
+        assert calls == []  # nothing at construction
+        assert alloc._prev is None
+        first = [alloc.allocate(v * s, u0=u0, x=x0, lower=veh.lower).u for s in (1.0, 1.1)]
+        assert calls == [1]  # once per instance, before the first solve's clock
+        key = (type(alloc), veh.name, veh.params_hash(), repr(alloc.options))
+        assert key in base._WARM
+        again = make_allocator("sqp", veh, warm_start="previous", max_iter=7)
+        second = [again.allocate(v * s, u0=u0, x=x0, lower=veh.lower).u for s in (1.0, 1.1)]
+        assert calls == [1, 1]  # the second instance checks, finds it compiled
     finally:
-        type(alloc).warm_up = orig
-    assert calls == [1]
+        base.Allocator.warm_up = orig
+    for a, b in zip(first, second, strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert alloc._prev is not None and np.array_equal(alloc._prev, first[1])
 
 
 # -- environments --------------------------------------------------------------------------

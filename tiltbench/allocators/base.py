@@ -188,7 +188,7 @@ class Allocator(ABC):
         self.authority = self._authority()
         self._v_tol = RESIDUAL_TOL * self.authority
         self._setup()
-        self.warm_up()
+        self._warmed = False  # the Python path compiles at its first solve (warm_up)
 
     def _authority(self) -> np.ndarray:
         """Each channel's authority at the trim, ``(n_v,)``.
@@ -210,21 +210,26 @@ class Allocator(ABC):
         return self._v_tol.copy()
 
     def warm_up(self) -> None:
-        """One allocation at the trim, then :meth:`reset`: compiles what the first call would.
+        """Compile what a solve of the Python path runs, on a twin, once per configuration.
 
-        Run by the constructor, so that no ``solve_time`` includes compilation; once per
-        process for each allocator class, vehicle and options (what is compiled is shared),
-        so a vector env of thousands of allocators pays it once.
+        Called by the first :meth:`_guarded_solve` of each instance, before its clock starts:
+        a twin built with the same options solves one demand at the trim, so no
+        ``solve_time`` includes compilation and this allocator's warm start is untouched.
+        Nothing is compiled at construction: an allocator that is only consulted for its
+        settings (``neural``'s teacher weights) compiles nothing, and the compiled single
+        call (:class:`~tiltbench.allocators.fastcall.FusedCall`) compiles when it is built
+        and times itself inside the kernel. What is compiled is shared by the process, so a
+        vector env of thousands of allocators pays it once.
         """
+        self._warmed = True
         key = (type(self), self.vehicle.name, self.vehicle.params_hash(), repr(self.options))
         if key in _WARM:
             return
-        x0, u0 = self._trim
-        try:
-            self._allocate_one(np.array(self.model.value(x0, u0)), u0, x0, None, None, None)
-        finally:
-            self.reset()
         _WARM.add(key)
+        twin = type(self)(self.vehicle, **self.options)
+        twin._warmed = True
+        x0, u0 = self._trim
+        twin._allocate_one(np.array(self.model.value(x0, u0)), u0, x0, None, None, None)
 
     @classmethod
     def supports(cls, vehicle: Vehicle | str, **options: Any) -> bool:
@@ -245,6 +250,7 @@ class Allocator(ABC):
         state = self.__dict__.copy()
         for key in (*self.TRANSIENT, "_fused"):  # compiled: rebuilt on use
             state.pop(key, None)
+        state["_warmed"] = False  # another process compiles again
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
@@ -495,6 +501,8 @@ class Allocator(ABC):
 
         Returns ``(u, iterations, status, message, seconds)``.
         """
+        if not self._warmed:
+            self.warm_up()
         t0 = time.perf_counter()
         try:
             u, it, st, msg = self._solve(p)

@@ -500,6 +500,12 @@ class NeuralAllocator(Allocator):
     def _rebuild(self) -> None:
         self._setup()
 
+    def warm_up(self) -> None:
+        """:meth:`Allocator.warm_up`, and the fallback's, which answers inside this solve."""
+        super().warm_up()
+        if self._fallback is not None:
+            self._fallback.warm_up()
+
     def reset(self) -> None:
         if self._fallback is not None:  # its warm start belongs to the episode too
             self._fallback.reset()
