@@ -73,3 +73,21 @@ def test_failure_preset_writes_the_matrix(tmp_path):
     assert "## Single-actuator failures" in report and "stuck_upper" in report
     assert "### pvtol (pitch_steps" in report
     assert "## Every run" not in report  # the preset flies no benchmark runs
+
+
+def test_failure_matrix_flies_each_vehicles_main_scenario():
+    """The quad-plane's manoeuvre, not the landing that sorts before it."""
+    from dataclasses import replace
+
+    from tiltbench.eval.failures import hover
+    from tiltbench.eval.runs import main_scenario, scenario, scenario_names
+    from tiltbench.vehicles.profile import get_profile
+
+    assert scenario_names("quadplane")[0] == "landing"
+    assert main_scenario("quadplane") == "manoeuvre"
+    assert main_scenario("pvtol") == scenario_names("pvtol")[0]
+    start = scenario("quadplane", "manoeuvre", "tiny").values
+    held = hover("quadplane", "tiny")
+    assert [v[0] for v in held.values] == [v[0] for v in start]
+    with pytest.raises(ValueError, match="main_scenario"):
+        replace(get_profile("quadplane").flight, main_scenario="takeoff")

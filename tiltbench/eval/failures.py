@@ -14,15 +14,15 @@ lower or upper position limit, 50 % effectiveness) the study asks two questions:
    :meth:`~tiltbench.allocators.base.Allocator.residual_tolerance` from some start. Loss of
    effectiveness changes how fast, not where, the actuator gets: it is feasible exactly when
    the nominal hover is.
-2. **Does each allocator keep flying?** The vehicle's classical loop flies, with the fault
-   from ``FAULT_TIME`` on, told to the allocator, each of :data:`PHASES`: a hover (every
-   reference held at the value its first benchmark scenario starts from) and that first
-   scenario itself, the seed's manoeuvre (the PVTOL's pitch steps, the quad-plane's §4.4
-   manoeuvre, the tiltrotor's transition, the quadrotor's altitude step). "Flies" = stays in
-   the envelope and within the profile's tracking bounds
-   (:func:`tiltbench.eval.metrics.success`). The statuses the allocator reported after the
-   fault are counted. The feasibility check is the hover's: a manoeuvre asks for more, so an
-   allocator that loses a feasible case there may have met a demand no allocator can.
+2. **Does each allocator keep flying?** The vehicle's classical loop flies, with the fault from
+   ``FAULT_TIME`` on, told to the allocator, each of :data:`PHASES`: a hover (every reference held
+   at the value its main benchmark scenario starts from, :func:`~tiltbench.eval.runs.main_scenario`)
+   and that scenario itself, the seed's manoeuvre (the PVTOL's pitch steps, the quad-plane's §4.4
+   manoeuvre, the tiltrotor's transition, the quadrotor's altitude step). "Flies" = stays in the
+   envelope and within the profile's tracking bounds (:func:`tiltbench.eval.metrics.success`). The
+   statuses the allocator reported after the fault are counted. The feasibility check is the
+   hover's: a manoeuvre asks for more, so an allocator that loses a feasible case there may have met
+   a demand no allocator can.
 
 An allocator that loses a feasible case is a finding; one that keeps an infeasible one
 flying for the run's duration shows the check is static (the loop may hold on for seconds).
@@ -37,7 +37,7 @@ import numpy as np
 
 from tiltbench.allocators import available_allocators, make_allocator
 from tiltbench.eval import metrics
-from tiltbench.eval.runs import RunSpec, build_allocator, fly, scenario, scenario_names
+from tiltbench.eval.runs import RunSpec, build_allocator, fly, main_scenario, scenario
 from tiltbench.executor import Executor, LocalExecutor, TaskStore
 from tiltbench.vehicles import get_profile, make_vehicle
 from tiltbench.vehicles.scenario import Scenario
@@ -49,7 +49,7 @@ FAULT_TIME = 0.5
 """Fault onset in the hover and the manoeuvre [s]."""
 
 PHASES = ("hover", "manoeuvre")
-"""Flights of each fault case: the hover and the vehicle's first benchmark scenario."""
+"""Flights of each fault case: the hover and the vehicle's main benchmark scenario."""
 
 HOVER_SECONDS = {"full": 8.0, "tiny": 2.0}
 """Hover length per benchmark size [s]."""
@@ -71,8 +71,8 @@ def fault_spec(case: str, actuator: int) -> dict[str, Any] | None:
 
 
 def hover(vehicle: str, size: str) -> Scenario:
-    """Every reference of the vehicle's first benchmark scenario held at its start value."""
-    sc = scenario(vehicle, scenario_names(vehicle)[0], size)
+    """Every reference of the vehicle's main benchmark scenario held at its start value."""
+    sc = scenario(vehicle, main_scenario(vehicle), size)
     n = len(sc.channels)
     return Scenario("hover", sc.channels, ((0.0,),) * n, tuple((v[0],) for v in sc.values),
                     HOVER_SECONDS[size])
@@ -140,7 +140,7 @@ def _one(args: tuple[str, str, str, int, str, str]) -> dict[str, Any]:
     """Fly one allocator through one fault case in one phase (a worker task)."""
     vehicle_name, allocator, case, actuator, size, phase = args
     veh = make_vehicle(vehicle_name)
-    spec = RunSpec(vehicle_name, allocator, scenario_names(vehicle_name)[0], 0, size)
+    spec = RunSpec(vehicle_name, allocator, main_scenario(vehicle_name), 0, size)
     out: dict[str, Any] = {"allocator": allocator, "error": None}
     try:
         log = fly(spec, build_allocator(allocator, veh), fault=fault_spec(case, actuator),
@@ -190,8 +190,8 @@ def failure_matrix(vehicles: list[str], size: str = "full", jobs: int | Executor
         allocs = [a for a in (allocators or matrix_allocators(v))
                   if a in available_allocators(v)]
         out[v] = {"allocators": allocs, "rows": [], "hover_s": HOVER_SECONDS[size],
-                  "fault_time_s": FAULT_TIME, "manoeuvre": scenario_names(v)[0],
-                  "manoeuvre_s": scenario(v, scenario_names(v)[0], size).duration}
+                  "fault_time_s": FAULT_TIME, "manoeuvre": main_scenario(v),
+                  "manoeuvre_s": scenario(v, main_scenario(v), size).duration}
         cases = [(-1, "(no fault)", "none")] + [(j, name, case) for j, name in
                                                 enumerate(veh.actuator_names) for case in CASES]
         for j, name, case in cases:

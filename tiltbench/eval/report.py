@@ -287,7 +287,7 @@ def _failures_section(doc: dict[str, Any]) -> list[str]:
              "Each actuator failed (a motor stopped, a servo frozen), jammed at its lower or "
              "upper limit, or at 50 % effectiveness, from "
              f"{next(iter(fm.values()))['fault_time_s']:g} s of a hover and of the vehicle's "
-             "first benchmark scenario (the seed's manoeuvre), the fault told to the "
+             "main benchmark scenario (the seed's manoeuvre), the fault told to the "
              "allocator. *feasible*: a multi-start `sqp` check meets the hover demand and ±2 % "
              "of every channel's authority with the actuator pinned (else the first demand "
              "missed); a manoeuvre asks for more. Per allocator: ✓ kept flying within the "

@@ -176,6 +176,14 @@ def scenario_names(vehicle: str) -> list[str]:
     return sorted(get_profile(vehicle).flight.scenarios)
 
 
+def main_scenario(vehicle: str) -> str:
+    """The scenario that stands for a vehicle: the failure matrix's manoeuvre.
+
+    The profile's ``main_scenario``, else the first of :func:`scenario_names`.
+    """
+    return get_profile(vehicle).flight.main_scenario or scenario_names(vehicle)[0]
+
+
 def heldout_names(vehicle: str) -> list[str]:
     """The held-out scenarios of a vehicle's profile (the ``heldout`` preset's)."""
     return sorted(get_profile(vehicle).flight.heldout)

@@ -262,6 +262,9 @@ class FlightProfile:
         heldout: Held-out scenarios, ``heldout[name](size) -> Scenario``: manoeuvres no
             named preset and no training configuration uses (simultaneous and opposite-sign
             steps, sinusoids, larger steps), flown by the ``heldout`` benchmark preset.
+        main_scenario: The one of ``scenarios`` that stands for the vehicle where a single
+            one is flown (the failure matrix: its manoeuvre, and the hover held at its start);
+            None: the first name in sorted order.
     """
 
     controller: str
@@ -281,11 +284,15 @@ class FlightProfile:
     series: Callable[[np.ndarray], dict[str, Any]] | None = None
     report: tuple[str, ...] = ()
     heldout: Mapping[str, Callable[[str], Scenario]] = field(default_factory=dict)
+    main_scenario: str | None = None
 
     def __post_init__(self) -> None:
         for nm in ("controller_options", "outer_loop_options", "scenarios", "success_bounds",
                    "envelope", "heldout"):
             object.__setattr__(self, nm, _frozen(getattr(self, nm)))
+        if self.main_scenario is not None and self.main_scenario not in self.scenarios:
+            raise ValueError(f"main_scenario: {self.main_scenario!r} is not one of the "
+                             f"scenarios {sorted(self.scenarios)}")
 
     def points(self, vehicle: Vehicle) -> list[tuple[str, np.ndarray, np.ndarray]]:
         """Operating points of the coupling matrix (the trim unless the profile names more)."""

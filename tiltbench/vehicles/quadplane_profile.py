@@ -220,7 +220,7 @@ PROFILE = register_profile(VehicleProfile(
         scenarios={"manoeuvre": manoeuvre}),
     flight=FlightProfile(
         controller="quadplane_indi", incremental=True,
-        scenarios={"manoeuvre": bench_manoeuvre, "landing": landing},
+        scenarios={"manoeuvre": bench_manoeuvre, "landing": landing}, main_scenario="manoeuvre",
         heldout={"mirrored_manoeuvre": mirrored_manoeuvre, "larger_manoeuvre": larger_manoeuvre},
         # 0.5 m and 6° over seed 001 §4.4 (SQP: 0.1 m, 1.5°)
         success_bounds={"x": 0.5, "y": 0.5, "z": 0.5, "phi": 6.0, "theta": 6.0},
