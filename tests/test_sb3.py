@@ -18,7 +18,8 @@ SMOKE = {"train": {"timesteps": 1200, "eval_freq": 600, "eval_episodes": 1,
          "env_kwargs": {"episode_seconds": 0.5}}
 ALGO_SMOKE = {"ppo": {"n_steps": 300, "batch_size": 100, "n_epochs": 2},
               "sac": {"learning_starts": 300, "buffer_size": 5000, "batch_size": 64},
-              "td3": {"learning_starts": 300, "buffer_size": 5000, "batch_size": 64}}
+              "td3": {"learning_starts": 300, "buffer_size": 5000, "batch_size": 64,
+                       "action_noise": 0.1}}
 
 
 def _config(tmp_path, algo: str, **train_over) -> str:
@@ -214,3 +215,25 @@ def test_linear_schedules_decay_and_malformed_ones_are_named(tmp_path):
         path.write_text(yaml.safe_dump({"algo": bad}))
         with pytest.raises(ValueError, match=name):
             load_config("tiltbench/PVTOL-v0", "ppo", "pseudo", path)
+
+
+def test_action_noise_is_gaussian_and_a_bad_one_is_named(tmp_path):
+    """TD3 explores with the configured noise (SB3's TD3 has none by default)."""
+    from stable_baselines3.common.noise import NormalActionNoise
+
+    from tiltbench.training.sb3 import algo_kwargs
+
+    kw = algo_kwargs({"action_noise": 0.1, "learning_rate": 3e-4}, 4)
+    assert isinstance(kw["action_noise"], NormalActionNoise)
+    draws = np.array([kw["action_noise"]() for _ in range(4000)])
+    assert draws.shape == (4000, 4)
+    assert np.all(np.abs(draws.std(axis=0) - 0.1) < 0.01)
+    assert "action_noise" not in algo_kwargs({"action_noise": 0.1})  # validated only
+    path = tmp_path / "noise.yaml"
+    for bad in (0.0, -0.1, "big", True):
+        path.write_text(yaml.safe_dump({"algo": {"action_noise": bad}}))
+        with pytest.raises(ValueError, match="action_noise"):
+            load_config("tiltbench/PVTOL-v0", "td3", "pseudo", path)
+    path.write_text(yaml.safe_dump({"algo": {"action_noise": 0.1}}))
+    with pytest.raises(ValueError, match="action_noise"):  # PPO takes none
+        load_config("tiltbench/PVTOL-v0", "ppo", "pseudo", path)

@@ -122,14 +122,32 @@ class LinearSchedule:
         return f"lin_{self.start:g}"
 
 
-def algo_kwargs(algo_cfg: dict[str, Any]) -> dict[str, Any]:
+def algo_kwargs(algo_cfg: dict[str, Any], n_actions: int | None = None) -> dict[str, Any]:
     """The algorithm's keyword arguments with ``"lin_<start>"`` turned into schedules.
 
+    ``action_noise`` (SAC, TD3) is given as a number, the standard deviation of Gaussian
+    exploration noise added to every action (actions are in [-1, 1]); it becomes SB3's
+    ``NormalActionNoise`` over ``n_actions`` dimensions (None: validated only). Without it
+    SB3's TD3 explores with no noise at all.
+
     Raises:
-        ValueError: naming the key of a malformed schedule, or a schedule on a key that
-            takes none.
+        ValueError: naming the key of a malformed schedule, a schedule on a key that takes
+            none, or an ``action_noise`` that is not a positive number.
     """
     out = dict(algo_cfg)
+    if "action_noise" in algo_cfg:
+        sigma = algo_cfg["action_noise"]
+        if isinstance(sigma, bool) or not isinstance(sigma, (int, float)) or \
+                not np.isfinite(sigma) or sigma <= 0:
+            raise ValueError(f"action_noise: expected the positive standard deviation of the "
+                             f"Gaussian exploration noise, got {sigma!r}")
+        if n_actions is None:
+            del out["action_noise"]
+        else:
+            from stable_baselines3.common.noise import NormalActionNoise
+
+            out["action_noise"] = NormalActionNoise(np.zeros(n_actions),
+                                                    np.full(n_actions, float(sigma)))
     for key, value in algo_cfg.items():
         if not (isinstance(value, str) and value.startswith("lin_")):
             continue
@@ -445,16 +463,19 @@ def train(env_id: str, algo: str = "ppo", action_mode: str = "pseudo", *,
     n = int(cfg["train"]["n_envs"])
     venv = make_vec_env(env_id, n, seed=seed, vec_env=cfg["train"].get("vec_env", "batched"),
                         **train_kwargs)
+    n_act = int(np.prod(venv.action_space.shape))
     if state is not None:
         ck = out / "checkpoints"
         vecnorm = VecNormalize.load(str(ck / f"step_{state['step']}_vecnormalize.pkl"), venv)
         model = cls.load(str(ck / state["model"]), env=vecnorm, tensorboard_log=str(out / "tb"))
+        if "action_noise" in cfg["algo"]:  # rebuilt as the run began
+            model.action_noise = algo_kwargs(cfg["algo"], n_act)["action_noise"]
     else:
         vecnorm = VecNormalize(venv, norm_obs=True,
                                norm_reward=bool(cfg["train"]["normalize_reward"]),
                                gamma=float(cfg["algo"].get("gamma", 0.99)))
         model = cls("MlpPolicy", vecnorm, seed=seed, verbose=0, tensorboard_log=str(out / "tb"),
-                    device="cpu", **algo_kwargs(cfg["algo"]))
+                    device="cpu", **algo_kwargs(cfg["algo"], n_act))
     if caps is not None:  # smoothness regularisation of the policy (training/caps.py)
         install_caps(model, caps)
     atomic_write_json(out / "run.json", {"env_id": env_id, "algo": algo,

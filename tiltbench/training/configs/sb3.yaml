@@ -33,10 +33,10 @@ defaults:
     algo: {learning_rate: 0.0003, buffer_size: 300000, batch_size: 256, gamma: 0.98, tau: 0.01,
            learning_starts: 5000, train_freq: 1, gradient_steps: 1,
            policy_kwargs: {net_arch: [128, 128]}}
-  td3:
+  td3:  # Gaussian exploration noise of std 0.1 (RL Zoo's TD3 default; SB3's TD3 has none)
     train: {n_envs: 4}
     algo: {learning_rate: 0.0003, buffer_size: 300000, batch_size: 256, gamma: 0.98,
-           learning_starts: 5000, train_freq: 1, gradient_steps: 1,
+           learning_starts: 5000, train_freq: 1, gradient_steps: 1, action_noise: 0.1,
            policy_kwargs: {net_arch: [128, 128]}}
 envs:
   # PVTOL: with every axis commanded in the random steps the cross-coupling term is always 0
