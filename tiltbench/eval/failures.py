@@ -189,9 +189,10 @@ def failure_matrix(vehicles: list[str], size: str = "full", jobs: int | Executor
         veh = make_vehicle(v)
         allocs = [a for a in (allocators or matrix_allocators(v))
                   if a in available_allocators(v)]
+        manoeuvre = main_scenario(v)
         out[v] = {"allocators": allocs, "rows": [], "hover_s": HOVER_SECONDS[size],
-                  "fault_time_s": FAULT_TIME, "manoeuvre": main_scenario(v),
-                  "manoeuvre_s": scenario(v, main_scenario(v), size).duration}
+                  "fault_time_s": FAULT_TIME, "manoeuvre": manoeuvre,
+                  "manoeuvre_s": scenario(v, manoeuvre, size).duration}
         cases = [(-1, "(no fault)", "none")] + [(j, name, case) for j, name in
                                                 enumerate(veh.actuator_names) for case in CASES]
         for j, name, case in cases:
