@@ -276,6 +276,53 @@ def test_fused_single_call_statuses_and_messages_at_the_edges():
             "saturated"} <= seen, seen
 
 
+@pytest.mark.parametrize(("name", "alg"), COMPILED)
+def test_batches_bounds_and_other_types_run_the_compiled_row(name, alg):
+    """Every input form of a compiled allocator runs ``fastcall.row``; the Python path agrees.
+
+    Batched demands, bounds for one call and lists go through the same kernel as a plain
+    single call (the Python ``_solve`` is never called), and give the Python path's answer:
+    a batch as single calls on freshly reset allocators, after which the allocator keeps
+    the last row's warm start.
+    """
+    veh = make_vehicle(name)
+    rng = np.random.default_rng(5)
+    fused, python = make_allocator(alg, veh), make_allocator(alg, veh)
+    python.__dict__["_fused"] = False
+
+    def no_python(p):
+        raise AssertionError("the compiled allocator called its Python _solve")
+
+    fused._solve = no_python
+    x0, u0 = fused._trim
+    exact = alg == "wls"
+    V = _demands(fused, rng, 4, 1.5)
+    X = x0 + 0.01 * rng.normal(size=(4, veh.n_x))
+    H = np.ones(veh.n_u)
+    H[1] = 0.5
+    lo = np.maximum(veh.lower, u0 - 0.3 * (veh.upper - veh.lower))
+    hi = np.minimum(veh.upper, u0 + 0.3 * (veh.upper - veh.lower))
+    calls = [((V, u0, X), dict(dt=0.01, health=H, ydot0=V[0])),
+             ((V[0].tolist(), list(u0), X[0]), dict(lower=lo, upper=hi)),
+             ((V, u0, X), dict(lower=lo, upper=hi, u_prev=u0, dt=0.02)),
+             ((V[1], u0.astype(np.float32), X[1]), {})]
+    for args, kw in calls:
+        got, want = fused.allocate(*args, **kw), python.allocate(*args, **kw)
+        for f in FIELDS:
+            np.testing.assert_allclose(getattr(got, f), getattr(want, f),
+                                       rtol=0.0 if exact else 1e-12,
+                                       atol=0.0 if exact else 1e-12, err_msg=f)
+        np.testing.assert_array_equal(got.status, want.status)
+        np.testing.assert_array_equal(got.message, want.message)
+        assert np.all(np.asarray(got.solve_time) > 0)
+    # the warm start after a batch is the last row's: the next single calls agree too
+    for _ in range(2):
+        got, want = fused.allocate(V[2], u0, X[2]), python.allocate(V[2], u0, X[2])
+        np.testing.assert_allclose(got.u, want.u, rtol=0.0 if exact else 1e-12,
+                                   atol=0.0 if exact else 1e-12)
+        assert got.iterations == want.iterations
+
+
 def test_fused_single_call_refuses_bad_values_naming_them():
     veh = make_vehicle("quadplane")
     alloc = make_allocator("wls", veh)
@@ -290,7 +337,7 @@ def test_fused_single_call_refuses_bad_values_naming_them():
         args = {"v": v, "u0": u0, "x": x0, **kw}
         with pytest.raises(ValueError, match=f"^{name}"):
             alloc.allocate(args.pop("v"), **args)
-    # other types take the Python path, with the same answer
+    # other types are converted, with the same answer
     a = alloc.allocate(list(v), list(u0), x0.astype(np.float32).astype(float))
     b = make_allocator("wls", veh).allocate(v, u0, x0)
     np.testing.assert_array_equal(a.u, b.u)

@@ -259,7 +259,7 @@ class Allocator(ABC):
         self._rebuild()
 
     def row_solver(self) -> tuple[Any, tuple[Any, ...]] | None:
-        """The compiled solve of one row for :class:`~tiltbench.allocators.batch.BatchAllocator`.
+        """The compiled solve of one sample, which :func:`~tiltbench.allocators.fastcall.row` calls.
 
         ``(solve, params)``: ``solve(jac0, target, f0, lower, upper, u0, health, x, state,
         init, params) -> (u, iterations, status_code, detail)`` is a numba function that does
@@ -267,11 +267,11 @@ class Allocator(ABC):
         ``state`` an ``int64 (n_u,)`` warm start kept per instance, ``init`` True after a
         reset; status codes index :data:`~tiltbench.allocators.result.STATUSES`; ``detail``
         an integer :meth:`row_message` turns into the message :meth:`_solve` would give), and
-        ``params`` the allocator's configuration as a tuple. None (the default): the batch
-        calls :meth:`allocate` per row. A single call
-        with plain float64 inputs runs the same row solve inside one compiled call
-        (:func:`~tiltbench.allocators.fastcall.one`), its warm start in
-        :meth:`_warm_state`.
+        ``params`` the allocator's configuration as a tuple. Every :meth:`allocate` then runs
+        it (:meth:`compiled_call`; a single call's warm start in :meth:`_warm_state`), and a
+        :class:`~tiltbench.allocators.batch.BatchAllocator` runs it over its rows. None (the
+        default): :meth:`allocate` takes :meth:`_python_allocate`, and the batch calls
+        :meth:`allocate` per row.
         """
         return None
 
@@ -344,14 +344,25 @@ class Allocator(ABC):
             ValueError: naming the argument for NaN, wrong shapes, ``lower > upper``, bad
                 ``dt`` or ``health``.
         """
-        if lower is None and upper is None:
-            fused = self.__dict__.get("_fused")
-            if fused is None:
-                fused = self._load_fused()
-            if fused:  # plain float64 vectors: one compiled call; anything else: None
-                res = fused(v, u0, x, dt, health, ydot0, u_prev)
+        fused = self.__dict__.get("_fused")
+        if fused is None:
+            fused = self._load_fused()
+        if fused:  # the compiled call (fastcall.row), for one sample or many
+            if lower is None and upper is None:
+                res = fused(v, u0, x, dt, health, ydot0, u_prev)  # plain float64 vectors
                 if res is not None:
                     return res
+            return fused.general(v, u0, x, dt, health, ydot0, u_prev, lower, upper)
+        return self._python_allocate(v, u0, x, dt, health, ydot0, lower, upper, u_prev)
+
+    def _python_allocate(self, v: Any, u0: Any, x: Any, dt: float | None, health: Any,
+                         ydot0: Any, lower: Any, upper: Any,
+                         u_prev: Any) -> AllocationResult:
+        """:meth:`allocate` in Python around :meth:`_solve`, one sample at a time.
+
+        The path of allocators without a compiled row solve (:meth:`row_solver` None:
+        ``qp``, ``edms``), and the oracle the tests hold the compiled call to.
+        """
         veh = self.vehicle
         if lower is None and upper is None and isinstance(v, np.ndarray) and v.ndim == 1 \
                 and v.shape[0] == veh.n_v:
@@ -363,68 +374,60 @@ class Allocator(ABC):
         problems, batched = build_problems(veh, v, u0, x, dt, health, ydot0, lo, hi,
                                            held=self.held, trim=self._trim, rate=self._rate,
                                            evaluate=self._pseudo_control, u_prev=u_prev)
-        nb = len(problems)
-        us = np.empty((nb, veh.n_u))
-        raw = np.empty((nb, veh.n_u))
-        iters = np.empty(nb, dtype=int)
-        status = np.empty(nb, dtype=object)
-        message = np.empty(nb, dtype=object)
-        times = np.empty(nb)
-        clipped = np.zeros((nb, veh.n_u), dtype=bool)
-        for i, p in enumerate(problems):
+        results = []
+        for p in problems:
             if batched:  # the samples of a batch are independent: none warm-starts another
                 self.reset()
-            u, it, st, msg, times[i] = self._guarded_solve(p)
-            clipped[i] = (u < p.lower) | (u > p.upper)  # unconstrained methods (piu, wpi)
-            raw[i] = u
-            us[i] = np.clip(u, p.lower, p.upper)
-            iters[i], status[i], message[i] = it, st, msg
-        xs = np.array([p.x for p in problems])
-        u0s = np.array([p.u0 for p in problems])
-        hs = np.array([p.health for p in problems])
-        delivered = u0s + hs * (us - u0s)
-        achieved = self._pseudo_control(xs, delivered)
-        demand = np.array([p.target for p in problems])
-        lows = np.array([p.lower for p in problems])
-        highs = np.array([p.upper for p in problems])
-        tol = self._tol
-        saturated = (((us <= lows + tol) | (us >= highs - tol)) & (highs > lows)) | clipped
-        residual = achieved - demand
-        for i, p in enumerate(problems):
-            status[i], message[i] = self._judge(p, us[i], delivered[i], residual[i],
-                                                status[i], message[i])
-        res = AllocationResult(u=us, achieved=achieved, demand=demand, residual=residual,
-                               saturated=saturated, iterations=iters, status=status,
-                               message=message, solve_time=times, lower=lows, upper=highs,
-                               u_request=raw)
-        if batched:
-            return res
-        return AllocationResult(u=us[0], achieved=achieved[0], demand=demand[0],
-                                residual=res.residual[0], saturated=saturated[0],
-                                iterations=int(iters[0]), status=str(status[0]),
-                                message=str(message[0]), solve_time=float(times[0]),
-                                lower=lows[0], upper=highs[0], u_request=raw[0])
+            results.append(self._settled(p))
+        if not batched:
+            return results[0]
+
+        def stack(name: str) -> np.ndarray:
+            return np.array([getattr(r, name) for r in results])
+
+        return AllocationResult(**{name: stack(name) for name in (
+            "u", "achieved", "demand", "residual", "saturated", "iterations", "status",
+            "message", "solve_time", "lower", "upper", "u_request")})
 
     def _allocate_one(self, v: np.ndarray, u0: Any, x: Any, dt: Any, health: Any,
                       ydot0: Any, u_prev: Any = None) -> AllocationResult:
-        """:meth:`allocate` for one demand with the allocator's bounds.
+        """:meth:`_python_allocate` for one demand with the allocator's bounds.
 
-        Same result, less overhead: the control loops call this at every step. Plain
-        float64 vectors of the right lengths go through the compiled kernels of
-        :mod:`tiltbench.allocators.fastcall`; anything else through the Python builder
-        (which raises the ``ValueError`` naming the argument).
+        Same result, less overhead (the control loops of ``qp`` and ``edms`` call this at
+        every step): plain float64 vectors of the right lengths build their problem by the
+        compiled ``prepare`` kernel of :mod:`tiltbench.allocators.fastcall`, anything else
+        by the Python builder (which raises the ``ValueError`` naming the argument).
         """
-        model = self.model.handle
-        p = self._fast_problem(model, v, u0, x, dt, health, ydot0, u_prev)
+        return self._settled(self._fast_problem(self.model.handle, v, u0, x, dt, health,
+                                                ydot0, u_prev))
+
+    def _settled(self, p: Problem) -> AllocationResult:
+        """The Python path's result of one problem: solve, finish and judge.
+
+        :meth:`_guarded_solve`, then the compiled ``finish`` kernel (clip, delivered,
+        achieved through the nonlinear model, residual) and :meth:`_judge`.
+        """
         u, it, st, msg, elapsed = self._guarded_solve(p)
         us, delivered, saturated, achieved, residual, met = finish(
-            model, u, p.lower, p.upper, p.u0, p.health, self._tol, p.x, p.target, self._v_tol)
+            self.model.handle, u, p.lower, p.upper, p.u0, p.health, self._tol, p.x, p.target,
+            self._v_tol)
         st, msg = self._judge(p, us, delivered, residual, st, msg, met)
         return AllocationResult(u=us, achieved=achieved, demand=p.target,
                                 residual=residual, saturated=saturated,
                                 iterations=int(it), status=str(st), message=str(msg),
                                 solve_time=elapsed, lower=p.lower, upper=p.upper,
                                 u_request=u)
+
+    def compiled_call(self) -> FusedCall | None:
+        """This allocator's compiled ``allocate()`` (:class:`FusedCall`), or None.
+
+        None where it has no :meth:`row_solver` (or the platform has no monotonic clock for
+        compiled code); :meth:`allocate` then takes :meth:`_python_allocate`.
+        """
+        fused = self.__dict__.get("_fused")
+        if fused is None:
+            fused = self._load_fused()
+        return fused or None
 
     def _load_fused(self) -> FusedCall | bool:
         """The fused single call of this allocator (:class:`FusedCall`), or False."""

@@ -3,15 +3,11 @@
 A vector environment (or any batch of aircraft) keeps one allocator per instance, because
 some allocators warm-start from their previous call (``wls`` keeps the active set).
 Calling each in turn costs the Python around every solver once per instance and step
-(4–7 µs per call through the fused single call, about 13 µs on the Python path;
-``benchmarks/bench_overhead.py``); :class:`BatchAllocator`
-instead solves the rows of a batch in one numba loop built from the same compiled pieces as
-a single call:
-
-``prepare`` (checks, ``f(x, u0)``, the effectiveness, the INDI target, the effective bounds)
-→ the allocator's compiled row solve (:meth:`~tiltbench.allocators.base.Allocator.row_solver`)
-→ ``finish`` (clip, delivered, achieved through the nonlinear model, residual) → the same
-status judgement as :meth:`~tiltbench.allocators.base.Allocator._judge`.
+(4–7 µs per call through the compiled single call, about 13 µs on the Python path;
+``benchmarks/bench_overhead.py``); :class:`BatchAllocator` instead solves the rows of a
+batch in one compiled loop, :func:`~tiltbench.allocators.fastcall.rows`, which runs for
+each row the kernel a single call runs (:func:`~tiltbench.allocators.fastcall.row`:
+checks, problem, row solve, result and status).
 
 Each row keeps its own warm-start state here (an integer per actuator: the ``wls`` working
 set), so row ``i`` of consecutive batched calls equals consecutive single calls of instance
@@ -21,67 +17,14 @@ differently, are called one by one, with the same result.
 
 from __future__ import annotations
 
-import time
 from collections.abc import Sequence
 from typing import Any
 
-import numba
 import numpy as np
 
 from tiltbench.allocators.base import Allocator
-from tiltbench.allocators.fastcall import judged_words, prepare, refused, settle
 from tiltbench.allocators.problem import _control_step
-from tiltbench.allocators.result import STATUSES, AllocationResult, BatchResult
-from tiltbench.kernels import Kernel, call
-
-_STATUS = np.array(STATUSES, dtype=object)
-
-
-@numba.njit(cache=True)
-def rows_loop(solve, model, rows, v, x, u0, health, ydot0, u_prev, flags, lower, upper, rate,
-              dt, held, tol, v_tol, state, init, params, nonlinear, out_u, out_req, out_ach,
-              out_dem, out_res, out_sat, out_lo, out_hi, out_int, out_worst):  # pragma: no cover
-    """The compiled loop over the rows of a batch: ``(code, k)``.
-
-    ``solve``: the row solve as a :class:`~tiltbench.kernels.Kernel`; ``model``: the
-    vehicle's :attr:`~tiltbench.vehicles.compiled.FastModel.handle`. The data arrays hold
-    one row per entry of ``rows`` (the instance indices of ``state`` and ``init``);
-    ``out_int`` ``(k, 5)`` receives each row's iterations, judged status, solver status, the
-    row solve's detail and the count of failed or held actuators, ``out_worst`` the largest
-    ``|residual_i| / tol_i`` (the last two where the statuses differ: what the message
-    states, as in :func:`~tiltbench.allocators.fastcall.one`). ``code`` 0, or the
-    :data:`~tiltbench.allocators.fastcall.ERRORS` index of the argument row ``k`` failed on.
-    """
-    for k in range(rows.shape[0]):
-        i = rows[k]
-        code, ub, f0, jac0, target, lo, hi = prepare(
-            model, v[k], x[k], u0[k], health[k], ydot0[k], u_prev[k], flags, lower,
-            upper, rate, dt, held)
-        if code != 0:
-            return code, k
-        u, it, st, detail = call(solve, jac0, target, f0, lo, hi, ub, health[k], x[k],
-                                 state[i], init[i], params)
-        init[i] = False
-        u, st, us, sat, achieved, residual, final = settle(model, u, st, ub, lo, hi,
-                                                           health[k], tol, x[k], target,
-                                                           v_tol, nonlinear)
-        worst, n_fixed = (judged_words(residual, v_tol, lo, hi, health[k]) if final != st
-                          else (0.0, 0))
-        out_u[k] = us
-        out_req[k] = u
-        out_ach[k] = achieved
-        out_dem[k] = target
-        out_res[k] = residual
-        out_sat[k] = sat
-        out_lo[k] = lo
-        out_hi[k] = hi
-        out_int[k, 0] = it
-        out_int[k, 1] = final
-        out_int[k, 2] = st
-        out_int[k, 3] = detail
-        out_int[k, 4] = n_fixed
-        out_worst[k] = worst
-    return 0, 0
+from tiltbench.allocators.result import AllocationResult
 
 
 def _same_configuration(a: Allocator, b: Allocator) -> bool:
@@ -119,25 +62,12 @@ class BatchAllocator:
         self.allocators = list(allocators)
         first = self.allocators[0]
         self.vehicle = first.vehicle
-        row = first.row_solver()
-        self.compiled = bool(compiled) and row is not None and all(
+        self.compiled = bool(compiled) and first.compiled_call() is not None and all(
             _same_configuration(first, a) for a in self.allocators[1:])
         n = len(self.allocators)
         if self.compiled:
-            self._solve, self._params = row
-            self._solve = Kernel(self._solve)
             self._state = np.zeros((n, self.vehicle.n_u), dtype=np.int64)
             self._init = np.ones(n, dtype=np.bool_)
-
-    def __getstate__(self) -> dict[str, Any]:
-        # the compiled kernel is rebuilt from the allocators; the warm starts travel
-        return {k: v for k, v in self.__dict__.items() if k not in ("_solve", "_params")}
-
-    def __setstate__(self, state: dict[str, Any]) -> None:
-        self.__dict__.update(state)
-        if self.compiled:
-            solve, self._params = self.allocators[0].row_solver()
-            self._solve = Kernel(solve)
 
     def __len__(self) -> int:
         return len(self.allocators)
@@ -169,7 +99,7 @@ class BatchAllocator:
             A batched :class:`AllocationResult` over ``rows``: row ``j`` is what
             ``allocators[rows[j]].allocate(v[j], u0[j], x[j], dt, health[j], ydot0=ydot0[j],
             u_prev=u_prev[j])`` returns (status, residual and message the same; the
-            compiled path's ``solve_time`` is the whole call's time shared over the rows).
+            compiled path's ``solve_time`` is each row's own solve, as in a single call).
 
         Raises:
             ValueError: naming the argument, as the single call does.
@@ -179,37 +109,15 @@ class BatchAllocator:
             return self._loop(rows, v, u0, x, dt, health, ydot0, u_prev)
         veh = self.vehicle
         k, n_u, n_v = rows.shape[0], veh.n_u, veh.n_v
-        first = self.allocators[0]
         flags = (health is not None) | (ydot0 is not None) << 1 | (u_prev is not None) << 2
-        arrays = [_rows(name, a, k, n) for name, a, n in (
+        data = tuple(_rows(name, a, k, n) for name, a, n in (
             ("v", v, n_v), ("x", x, veh.n_x), ("u0", u0, n_u),
             ("health", np.ones((k, n_u)) if health is None else health, n_u),
             ("ydot0", v if ydot0 is None else ydot0, n_v),
-            ("u_prev", u0 if u_prev is None else u_prev, n_u))]
+            ("u_prev", u0 if u_prev is None else u_prev, n_u)))
         step = -1.0 if dt is None else _control_step(dt)
-        out = [np.empty((k, n)) for n in (n_u, n_u, n_v, n_v, n_v)]
-        sat = np.empty((k, n_u), dtype=np.bool_)
-        lo, hi = np.empty((k, n_u)), np.empty((k, n_u))
-        ints, worst = np.empty((k, 5), dtype=np.int64), np.empty(k)
-        t0 = time.perf_counter()
-        code, bad = rows_loop(self._solve, first.model.handle, rows, *arrays, flags,
-                              first.lower, first.upper, first._rate, step, first.held,
-                              first._tol, first._v_tol, self._state, self._init, self._params,
-                              first.NONLINEAR, *out, sat, lo, hi, ints, worst)
-        elapsed = time.perf_counter() - t0
-        if code:  # the Python builder names the argument
-            j = int(bad)
-            refused(first, code, arrays[0][j], arrays[2][j], arrays[1][j], dt,
-                    None if health is None else arrays[3][j],
-                    None if ydot0 is None else arrays[4][j],
-                    None if u_prev is None else arrays[5][j])
-        it, final = ints[:, 0], ints[:, 1]
-        return BatchResult.make(u=out[0], achieved=out[2], demand=out[3], residual=out[4],
-                                saturated=sat, iterations=it, status=_STATUS[final],
-                                solve_time=np.full(k, elapsed / max(k, 1)), lower=lo,
-                                upper=hi, u_request=out[1],
-                                _words=(first, ints[:, 2], it, ints[:, 3], final, worst,
-                                        ints[:, 4]))
+        return self.allocators[0].compiled_call().rows(
+            rows, data, flags, step, self._state, self._init, raw=(dt, health, ydot0, u_prev))
 
     def _loop(self, rows: np.ndarray, v: np.ndarray, u0: np.ndarray, x: np.ndarray,
               dt: float | None, health: np.ndarray | None, ydot0: np.ndarray | None,

@@ -1,24 +1,27 @@
-"""The compiled single-sample path around every solver: problem build and result, one call each.
+"""The one compiled implementation of ``allocate()``: :func:`row`, for a sample or a batch.
 
 :meth:`~tiltbench.allocators.base.Allocator.allocate` for one demand spends most of its time
-outside the solver: checking the inputs, clipping ``u0``, evaluating ``f(x, u0)`` and the
-effectiveness, intersecting the position, rate and health bounds, and afterwards clipping the
-answer, evaluating what it achieves and judging the residual: in Python that costs more than
-the solver of a linear allocator (``allocate()`` minus ``solve_time`` in
-``benchmarks/bench_neural.py``). Here each half is one numba kernel that receives the vehicle's
-compiled model as data (its :attr:`~tiltbench.vehicles.compiled.FastModel.handle`), so numba
-caches it on disk:
+outside a linear allocator's solver: checking the inputs, clipping ``u0``, evaluating
+``f(x, u0)`` and the effectiveness, intersecting the position, rate and health bounds, and
+afterwards clipping the answer, evaluating what it achieves and judging the residual
+(``allocate()`` minus ``solve_time`` in ``benchmarks/bench_overhead.py``). :func:`row` does
+all of it around the allocator's compiled row solve, in one numba call that receives the
+vehicle's compiled model as data (its :attr:`~tiltbench.vehicles.compiled.FastModel.handle`),
+so numba caches it on disk. Its pieces:
 
-- :func:`prepare` — the checks of :func:`tiltbench.allocators.problem.build_problem`
+- :func:`prepare_into` — the checks of :func:`tiltbench.allocators.problem.build_problem`
   (every value finite, health in [0, 1]), the clipped ``u0``, ``f0``, ``B0``, the INDI target,
   and the effective bounds (seed 002 eq. 5, failed actuators held, held actuators pinned);
   it returns an error code instead of raising, and the caller then runs the Python builder,
   which raises the ``ValueError`` naming the argument;
-- :func:`finish` — clip, delivered actuators (health), saturation flags, achieved
-  pseudo-control through the nonlinear model, residual, and whether the demand is met.
+- :func:`settle_into` — a non-finite answer becomes ``failed``, then :func:`finish_into`
+  (clip, delivered actuators, saturation flags, achieved pseudo-control through the
+  nonlinear model, residual) and the status judgement.
 
-Inputs of another type or shape (lists, float32, wrong lengths) take the Python path, so the
-checks and their messages are the same on both.
+:func:`one` runs :func:`row` for a single call, :func:`rows` for every row of a batch, and
+:class:`FusedCall` is the Python side of both. The Python path of allocators without a row
+solve (``qp``, ``edms``) uses :func:`prepare` and :func:`finish`, the same kernels into fresh
+arrays.
 """
 
 from __future__ import annotations
@@ -35,8 +38,14 @@ from llvmlite import ir
 from numba.core import types
 from numba.extending import intrinsic
 
-from tiltbench.allocators.problem import _control_step, build_problem
-from tiltbench.allocators.result import STATUSES, PackedResult, _layout
+from tiltbench.allocators.problem import (
+    _control_step,
+    as_vector,
+    build_problem,
+    check_bounds,
+    sample_rows,
+)
+from tiltbench.allocators.result import STATUSES, BatchResult, PackedResult, _layout
 from tiltbench.kernels import Kernel, call
 from tiltbench.vehicles.compiled import model_eval
 
@@ -200,8 +209,9 @@ def finish_into(model, u, lo, hi, u0, health, tol, x, target, v_tol, us, deliver
 def _monotonic_clock() -> tuple[int, int] | None:
     """``(address of libc's clock_gettime, CLOCK_MONOTONIC)`` for compiled code, or None.
 
-    The clock of ``time.perf_counter`` on Linux; where there is none, the fused single call
-    is not used.
+    The clock of ``time.perf_counter`` on Linux. Not a speed trick: numba code has no clock
+    of its own, and ``solve_time`` is the row solve's time alone, read inside :func:`row`.
+    Where there is none, the compiled call is not used (every call takes the Python path).
     """
     clock_id = getattr(time, "CLOCK_MONOTONIC", None)
     if clock_id is None or os.name == "nt":
@@ -237,32 +247,15 @@ _OPTIMAL, _INFEASIBLE, _APPROXIMATE, _FAILED = (STATUSES.index(s) for s in (
 
 
 @numba.njit(cache=True)
-def settle(model, u, st, ub, lo, hi, health, tol, x, target, v_tol,
-           nonlinear):  # pragma: no cover
-    """What follows a row solve, shared by the fused single call and the compiled batch.
-
-    ``settle(model, u, st, ub, lo, hi, health, tol, x, target, v_tol, nonlinear) -> (u, st,
-    us, sat, achieved, residual, final)``: a non-finite answer becomes ``failed`` at ``ub``
-    (``Allocator._guarded_solve``), then :func:`finish`, then the status the nonlinear
-    residual supports (``Allocator._judge``): ``final``. The work is :func:`settle_into`'s,
-    into fresh arrays.
-    """
-    n_v, n_u = target.shape[0], ub.shape[0]
-    us, sat = np.empty(n_u), np.empty(n_u, dtype=np.bool_)
-    achieved, residual = np.empty(n_v), np.empty(n_v)
-    u, st, final = settle_into(model, u, st, ub, lo, hi, health, tol, x, target, v_tol,
-                               nonlinear, us, sat, achieved, residual)
-    return u, st, us, sat, achieved, residual, final
-
-
-@numba.njit(cache=True)
 def settle_into(model, u, st, ub, lo, hi, health, tol, x, target, v_tol, nonlinear, us, sat,
                 achieved, residual):  # pragma: no cover
-    """:func:`settle`, writing into the arrays it is given.
+    """What follows a row solve: ``(u, st, final)``, the arrays written in place.
 
-    ``settle_into(model, …, nonlinear, us, sat, achieved, residual) -> (u, st, final)``; the
-    effectiveness :func:`finish_into` returns is the one the judgement needs, so the
-    model is evaluated once here, not twice.
+    A non-finite answer becomes ``failed`` at ``ub`` (``Allocator._guarded_solve``), then
+    :func:`finish_into` into ``us``, ``sat``, ``achieved`` and ``residual``, then the status
+    the nonlinear residual supports (``Allocator._judge``): ``final``. The effectiveness
+    :func:`finish_into` returns is the one the judgement needs, so the model is evaluated
+    once here, not twice.
     """
     n_v, n_u = target.shape[0], ub.shape[0]
     for j in range(n_u):
@@ -311,34 +304,31 @@ def refused(alloc: Any, code: int, v: Any, u0: Any, x: Any, dt: Any, health: Any
 
 
 @numba.njit(cache=True)
-def one(solve, model, clock, v, x, u0, health, ydot0, u_prev, flags, dt, cb, v_tol, ws, ic,
-        params, nonlinear, out, sat):  # pragma: no cover
-    """Prepare, the allocator's row solve (timed), finish and judge: one call per sample.
+def row(solve, model, clock, v, x, u0, health, ydot0, u_prev, flags, dt, cb, v_tol, ws, fresh,
+        params, nonlinear, out, sat, ic):  # pragma: no cover
+    """One sample's whole ``allocate()``: prepare, the row solve (timed), settle and judge.
 
-    Returns ``(code, iterations, solver_status, status, detail, seconds, worst, n_fixed)``.
+    The one implementation of the allocation contract in compiled code: the single call
+    (:func:`one`) and every row of a batch (:func:`rows`) run it. Returns ``(code,
+    iterations, solver_status, status, detail, seconds, worst, n_fixed)``.
+
     ``solve``: the row solve as a :class:`~tiltbench.kernels.Kernel`; ``model``: the
     vehicle's :attr:`~tiltbench.vehicles.compiled.FastModel.handle`; ``clock``: the
-    :data:`CLOCK`; ``cb``
-    ``(5, n_u)`` holds the allocator's lower, upper, rate limits, saturation tolerance and
-    held mask (1.0 where held); ``ic`` ``int64 (6,)`` is the clock's scratch, in ``ic[4]``
-    whether ``ws`` (the warm start, updated in place) starts afresh and in ``ic[5]`` the
-    state's length ``n_x``. ``code`` −1: an input is not a contiguous vector of its length
-    (the caller takes the Python path); ``out``
-    ``(4 n_u + 3 n_v,)`` receives ``[u, u_request, achieved, demand, residual, lower,
-    upper]`` and ``sat`` ``(n_u,)`` the saturation flags. ``seconds`` is the solve's own
-    time (the clock read around ``solve`` alone), ``status`` what
+    :data:`CLOCK`; the vectors C-contiguous float64 of their lengths (the model's C code
+    reads them by address); ``flags`` as :func:`prepare`'s; ``dt <= 0``: no rate box;
+    ``cb`` ``(5, n_u)`` the lower, upper, rate limits, saturation tolerance and held mask
+    (1.0 where held); ``ws`` the warm start ``int64 (n_u,)`` (updated in place), ``fresh``
+    whether it starts afresh; ``out`` ``(4 n_u + 3 n_v,)`` receives
+    ``[u, u_request, achieved, demand, residual, lower, upper]`` (the layout of
+    :class:`~tiltbench.allocators.result.PackedResult`) and ``sat`` ``(n_u,)`` the
+    saturation flags; ``ic`` ``int64 (4,)`` is the clock's scratch. ``code`` 0, or the
+    :data:`ERRORS` index of a refused argument; ``seconds`` the solve's own time (the clock
+    read around ``solve`` alone); ``status`` what
     :meth:`~tiltbench.allocators.base.Allocator._judge` makes of ``solver_status``, and
     where the two differ ``worst`` (the largest ``|residual_i| / tol_i``) and ``n_fixed``
     (failed or held actuators) are what its message states.
     """
     n_v, n_u = v_tol.shape[0], cb.shape[1]
-    # lengths and C order: the model's C code reads the buffers by address
-    if (v.shape[0] != n_v or ydot0.shape[0] != n_v or x.shape[0] != ic[5]
-            or u0.shape[0] != n_u or health.shape[0] != n_u or u_prev.shape[0] != n_u
-            or v.strides[0] != 8 or ydot0.strides[0] != 8 or x.strides[0] != 8
-            or u0.strides[0] != 8 or health.strides[0] != 8
-            or u_prev.strides[0] != 8):
-        return -1, 0, 0, 0, 0, 0.0, 0.0, 0
     tol = cb[3]
     # the result buffer's fields, written in place (PackedResult's layout)
     us, u_req = out[:n_u], out[n_u:2 * n_u]
@@ -353,11 +343,10 @@ def one(solve, model, clock, v, x, u0, health, ydot0, u_prev, flags, dt, cb, v_t
     if code != 0:
         return code, 0, 0, 0, 0, 0.0, 0.0, 0
     _read_clock(clock[0], clock[1], ic.ctypes.data)
-    u, it, st, detail = call(solve, jac0, target, f0, lo, hi, ub, health, x, ws, ic[4] != 0,
+    u, it, st, detail = call(solve, jac0, target, f0, lo, hi, ub, health, x, ws, fresh,
                               params)
     _read_clock(clock[0], clock[1], ic[2:].ctypes.data)
     seconds = (ic[2] - ic[0]) + 1e-9 * (ic[3] - ic[1])
-    ic[4] = 0
     u, st, final = settle_into(model, u, st, ub, lo, hi, health, tol, x, target, v_tol,
                                nonlinear, us, sat, achieved, residual)
     worst, n_fixed = judged_words(residual, v_tol, lo, hi, health) if final != st else (0.0, 0)
@@ -366,43 +355,96 @@ def one(solve, model, clock, v, x, u0, health, ydot0, u_prev, flags, dt, cb, v_t
     return 0, it, st, final, detail, seconds, worst, n_fixed
 
 
+@numba.njit(cache=True)
+def one(solve, model, clock, v, x, u0, health, ydot0, u_prev, flags, dt, cb, v_tol, ws, fresh,
+        params, nonlinear, out, sat, ic):  # pragma: no cover
+    """:func:`row` for one sample whose vectors Python has not checked for length or order.
+
+    Returns :func:`row`'s tuple; ``code`` −1: an input is not a contiguous vector of its
+    length (the caller converts it and calls again). ``ic`` ``int64 (5,)``: the clock's
+    scratch, and in ``ic[4]`` the state's length ``n_x``.
+    """
+    n_v, n_u = v_tol.shape[0], cb.shape[1]
+    if (v.shape[0] != n_v or ydot0.shape[0] != n_v or x.shape[0] != ic[4]
+            or u0.shape[0] != n_u or health.shape[0] != n_u or u_prev.shape[0] != n_u
+            or v.strides[0] != 8 or ydot0.strides[0] != 8 or x.strides[0] != 8
+            or u0.strides[0] != 8 or health.strides[0] != 8
+            or u_prev.strides[0] != 8):
+        return -1, 0, 0, 0, 0, 0.0, 0.0, 0
+    return row(solve, model, clock, v, x, u0, health, ydot0, u_prev, flags, dt, cb, v_tol, ws,
+               fresh, params, nonlinear, out, sat, ic)
+
+
+@numba.njit(cache=True)
+def rows(solve, model, clock, idx, v, x, u0, health, ydot0, u_prev, flags, dt, cb, v_tol,
+         state, init, params, nonlinear, out, sat, ints, reals):  # pragma: no cover
+    """:func:`row` for every row of a batch: ``(code, k)``.
+
+    The data arrays are C-contiguous, one row per entry of ``idx`` (the instance indices of
+    ``state`` ``int64 (n, n_u)``, the warm starts, and ``init`` ``(n,)``, True where one
+    starts afresh); row ``k`` writes ``out[k]`` and ``sat[k]`` (:func:`row`'s layout),
+    ``ints[k]`` its iterations, judged status, solver status, detail and ``n_fixed``, and
+    ``reals[k]`` its solve time [s] and ``worst``. ``code`` 0, or the :data:`ERRORS` index
+    of the argument row ``k`` was refused for (the rows before it are solved).
+    """
+    ic = np.empty(4, dtype=np.int64)
+    for k in range(idx.shape[0]):
+        i = idx[k]
+        code, it, st, final, detail, seconds, worst, n_fixed = row(
+            solve, model, clock, v[k], x[k], u0[k], health[k], ydot0[k], u_prev[k], flags, dt,
+            cb, v_tol, state[i], init[i], params, nonlinear, out[k], sat[k], ic)
+        if code != 0:
+            return code, k
+        init[i] = False
+        ints[k, 0] = it
+        ints[k, 1] = final
+        ints[k, 2] = st
+        ints[k, 3] = detail
+        ints[k, 4] = n_fixed
+        reals[k, 0] = seconds
+        reals[k, 1] = worst
+    return 0, 0
+
+
 _F64 = np.dtype(np.float64)
 _new = object.__new__
 
 
 class FusedCall:
-    """A single-sample ``allocate()`` in one compiled call (:func:`one`).
+    """An allocator's compiled ``allocate()``: one sample (:func:`one`) or rows (:func:`rows`).
 
-    Calling it with ``(v, u0, x, dt, health, ydot0, u_prev)`` returns the
-    :class:`~tiltbench.allocators.result.AllocationResult` the allocator's Python path gives
-    (the same numbers, status and message; tested), or None when an input is not a
-    C-contiguous float64 ndarray of its exact shape (the Python path then converts and
-    checks it). Invalid values (NaN, health outside [0, 1], a bad ``dt``) raise the Python
-    path's ``ValueError`` naming the argument. The result's arrays are views of one buffer,
-    sliced when first read (:class:`~tiltbench.allocators.result.PackedResult`).
+    Both run :func:`row`, so a batch row and a single call are the same code. Calling it
+    with ``(v, u0, x, dt, health, ydot0, u_prev)`` returns the
+    :class:`~tiltbench.allocators.result.AllocationResult` the allocator's Python path
+    gives (the same numbers, status and message; tested), or None when an input is not a
+    C-contiguous float64 ndarray of its exact shape (:meth:`general` converts it). Invalid
+    values (NaN, health outside [0, 1], a bad ``dt``) raise the Python path's
+    ``ValueError`` naming the argument. The result's arrays are views of one buffer, sliced
+    when first read (:class:`~tiltbench.allocators.result.PackedResult`).
 
-    The kernel is compiled once, at construction, for these argument types (the vectors as
-    any-layout 1-D float64 arrays) and called through that compiled version's entry point,
-    which skips the typing of every argument by numba's dispatcher (measured on PVTOL
-    ``wls``, 3.96 → 3.30 µs per kernel call). So that this is safe, Python checks what
+    The single-sample kernel is compiled on the first call for these argument types (the
+    vectors as any-layout 1-D float64 arrays) and called through that compiled version's
+    entry point, which skips the typing of every argument by numba's dispatcher (measured on
+    PVTOL ``wls``, 3.96 → 3.30 µs per kernel call). So that this is safe, Python checks what
     unboxing cannot (an ndarray, float64, one dimension) and the kernel checks the lengths
-    and the C order (code −1: the Python path).
+    and the C order (code −1).
     """
 
     __slots__ = ("alloc", "solve", "model", "params", "ic", "ws", "ones", "stateful", "n_u",
-                 "x_trim", "u_trim", "cb", "v_tol", "nonlinear", "size", "dt", "layout", "entry")
+                 "n_v", "n_x", "x_trim", "u_trim", "cb", "v_tol", "nonlinear", "size", "dt",
+                 "layout", "entry")
 
     def __init__(self, alloc: Any, solve: Any, params: tuple[Any, ...]) -> None:
         veh = alloc.vehicle
         self.alloc, self.params = alloc, params
         self.solve = Kernel(solve)
         self.model = alloc.model.handle
-        self.ic = np.zeros(6, dtype=np.int64)
-        self.ic[5] = veh.n_x
+        self.n_u, self.n_v, self.n_x = veh.n_u, veh.n_v, veh.n_x
+        self.ic = np.zeros(5, dtype=np.int64)
+        self.ic[4] = veh.n_x
         self.ws = np.zeros(veh.n_u, dtype=np.int64)  # a stateless allocator's scratch
         self.ones = np.ones(veh.n_u)
         self.stateful = bool(alloc.WARM_START)
-        self.n_u = veh.n_u
         self.x_trim, self.u_trim = (np.ascontiguousarray(a, dtype=np.float64)
                                     for a in alloc._trim)
         self.cb = np.array([alloc.lower, alloc.upper, alloc._rate, alloc._tol,
@@ -412,15 +454,21 @@ class FusedCall:
         self.size = 4 * veh.n_u + 3 * veh.n_v
         self.dt = math.nan  # the last control step that passed _control_step (none yet)
         self.layout = _layout(veh.n_u, veh.n_v)
+        self.entry: Any = None  # compiled on the first call
+
+    def _compile(self) -> Any:
         vec, out = types.Array(types.float64, 1, "A"), types.Array(types.float64, 1, "C")
         self.entry = one.compile((
             numba.typeof(self.solve), numba.typeof(self.model), numba.typeof(CLOCK), vec, vec,
             vec, vec, vec, vec, types.int64, types.float64, numba.typeof(self.cb),
-            numba.typeof(self.v_tol), numba.typeof(self.ws), numba.typeof(self.ic),
-            numba.typeof(params), types.boolean, out, types.Array(types.boolean, 1, "C")))
+            numba.typeof(self.v_tol), numba.typeof(self.ws), types.boolean,
+            numba.typeof(self.params), types.boolean, out, types.Array(types.boolean, 1, "C"),
+            numba.typeof(self.ic)))
+        return self.entry
 
     def __call__(self, v: Any, u0: Any, x: Any, dt: Any, health: Any, ydot0: Any,
-                 u_prev: Any) -> Any:
+                 u_prev: Any, cb: np.ndarray | None = None) -> Any:
+        """One sample; ``cb`` replaces the allocator's bounds (:func:`row`), default theirs."""
         xb = self.x_trim if x is None else x
         ub = self.u_trim if u0 is None else u0
         # what unboxing cannot check (the kernel checks lengths and C order)
@@ -448,22 +496,21 @@ class FusedCall:
             step = dt
         else:
             step = self.dt = _control_step(dt)
-        alloc, ic = self.alloc, self.ic
+        alloc = self.alloc
         fresh = False
         if self.stateful:
             ws = alloc._warm_state()
             if ws is None:
                 ws, fresh = np.zeros(self.n_u, dtype=np.int64), True
-                ic[4] = 1
-            else:
-                ic[4] = 0
         else:
             ws = self.ws
         out = np.empty(self.size)
         sat = np.empty(self.n_u, dtype=np.bool_)
-        code, it, st, final, detail, seconds, worst, n_fixed = self.entry(
-            self.solve, self.model, CLOCK, v, xb, ub, hb, yb, pb, flags, step, self.cb,
-            self.v_tol, ws, ic, self.params, self.nonlinear, out, sat)
+        entry = self.entry or self._compile()
+        code, it, st, final, detail, seconds, worst, n_fixed = entry(
+            self.solve, self.model, CLOCK, v, xb, ub, hb, yb, pb, flags, step,
+            self.cb if cb is None else cb, self.v_tol, ws, fresh, self.params, self.nonlinear,
+            out, sat, self.ic)
         if code:
             if code < 0:
                 return None
@@ -482,3 +529,90 @@ class FusedCall:
         d["_layout"] = self.layout
         d["_words"] = (alloc, st, it, detail, final, worst, n_fixed)
         return res
+
+    def rows(self, idx: np.ndarray, data: tuple[np.ndarray, ...], flags: int, step: float,
+             state: np.ndarray, init: np.ndarray, cb: np.ndarray | None = None,
+             raw: tuple[Any, ...] | None = None) -> BatchResult:
+        """The rows ``idx`` of a batch in one compiled call (:func:`rows`).
+
+        Args:
+            idx: Instance index of each row (into ``state`` and ``init``), ``int64 (k,)``.
+            data: ``(v, x, u0, health, ydot0, u_prev)``, C-contiguous float64 ``(k, n)``
+                each (unused ones as :func:`prepare` ignores them under ``flags``).
+            flags: :func:`prepare`'s flags.
+            step: The validated control step [s], or −1 (no rate box).
+            state: Warm starts ``int64 (n, n_u)``, updated in place.
+            init: ``(n,)``, True where an instance starts afresh; cleared as it is solved.
+            cb: Bounds replacing the allocator's (:func:`row`), default theirs.
+            raw: ``(dt, health, ydot0, u_prev)`` as the caller passed them (None where
+                not), so that a refused row raises the single call's error.
+
+        Returns:
+            A :class:`~tiltbench.allocators.result.BatchResult` over the rows; its arrays are
+            column views of one ``(k, 4 n_u + 3 n_v)`` buffer, each row's ``solve_time`` its
+            own solve's.
+        """
+        k = idx.shape[0]
+        out = np.empty((k, self.size))
+        sat = np.empty((k, self.n_u), dtype=np.bool_)
+        ints, reals = np.empty((k, 5), dtype=np.int64), np.empty((k, 2))
+        code, bad = rows(self.solve, self.model, CLOCK, idx, *data, flags, step,
+                         self.cb if cb is None else cb, self.v_tol, state, init, self.params,
+                         self.nonlinear, out, sat, ints, reals)
+        if code:  # the Python builder names the argument
+            j = int(bad)
+            dt, health, ydot0, u_prev = (None,) * 4 if raw is None else raw
+            refused(self.alloc, code, data[0][j], data[2][j], data[1][j], dt,
+                    None if health is None else data[3][j],
+                    None if ydot0 is None else data[4][j],
+                    None if u_prev is None else data[5][j])
+        lay = self.layout
+        it, final = ints[:, 0], ints[:, 1]
+        return BatchResult.make(
+            **{name: out[:, a:b] for name, (a, b) in lay.items()}, saturated=sat,
+            iterations=it, status=_STATUS[final], solve_time=reals[:, 0],
+            _words=(self.alloc, ints[:, 2], it, ints[:, 3], final, reals[:, 1], ints[:, 4]))
+
+    def general(self, v: Any, u0: Any, x: Any, dt: Any, health: Any, ydot0: Any,
+                u_prev: Any, lower: Any, upper: Any) -> Any:
+        """``allocate()`` for what the single call does not take as it is.
+
+        Inputs of other types or shapes, batched demands and bounds for this call are
+        checked and converted with the Python builder's messages
+        (:func:`~tiltbench.allocators.problem.sample_rows`), then solved by the same kernel.
+        A batch's rows are independent: each starts from a fresh warm start, and afterwards
+        the allocator keeps the last row's (as if reset before each sample).
+        """
+        alloc = self.alloc
+        cb = self.cb
+        if lower is not None or upper is not None:
+            lo = alloc.lower if lower is None else as_vector("lower", lower, self.n_u,
+                                                             allow_inf=True)
+            hi = alloc.upper if upper is None else as_vector("upper", upper, self.n_u,
+                                                             allow_inf=True)
+            check_bounds(lo, hi)
+            cb = cb.copy()
+            cb[0], cb[1] = lo, hi
+        batched, data = sample_rows(alloc.vehicle, v, u0, x, health, ydot0, u_prev,
+                                    (self.x_trim, self.u_trim))
+        step = -1.0 if dt is None else _control_step(dt)
+        if not batched:
+            vs, xs, u0s, hs, ys, ps = (a[0] for a in data)
+            res = self(vs, u0s, xs, None if dt is None else step,
+                       None if health is None else hs, None if ydot0 is None else ys,
+                       None if u_prev is None else ps, cb)
+            if res is None:
+                raise RuntimeError("the single call refused the converted inputs")
+            return res
+        nb = data[0].shape[0]
+        flags = (health is not None) | (ydot0 is not None) << 1 | (u_prev is not None) << 2
+        state = np.zeros((nb, self.n_u), dtype=np.int64)
+        res = self.rows(np.arange(nb), data, flags, step, state, np.ones(nb, dtype=np.bool_),
+                        cb, (dt, health, ydot0, u_prev))
+        alloc.reset()
+        if self.stateful:
+            alloc._keep_warm_state(state[nb - 1].copy())
+        return res
+
+
+_STATUS = np.array(STATUSES, dtype=object)

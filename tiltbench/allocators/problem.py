@@ -260,6 +260,55 @@ def build_problem(vehicle: Vehicle, v: np.ndarray, u0: Any, x: Any, dt: Any, hea
 _ONES: dict[int, np.ndarray] = {}
 
 
+def sample_rows(vehicle: Vehicle, v: Any, u0: Any, x: Any, health: Any, ydot0: Any,
+                u_prev: Any, trim: tuple[np.ndarray, np.ndarray] | None = None,
+                finite: bool = False) -> tuple[bool, tuple[np.ndarray, ...]]:
+    """The arguments of ``allocate`` as one C-contiguous float64 row per sample.
+
+    Returns:
+        Whether ``v`` was batched, and ``(v, x, u0, health, ydot0, u_prev)`` of shape
+        ``(batch, n)`` each: a vector given once is repeated over the batch; ``x`` and
+        ``u0`` default to ``trim`` (default the vehicle's), ``health`` to ones, ``ydot0`` to
+        ``v`` and ``u_prev`` to ``u0`` (the compiled kernels ignore those two unless given).
+
+    Raises:
+        ValueError: naming the argument for a wrong shape, an empty batch or values that
+            are not real numbers; with ``finite`` also for NaN or infinite values (else the
+            compiled kernels check those).
+    """
+    n_v, n_u, n_x = vehicle.n_v, vehicle.n_u, vehicle.n_x
+    va = as_floats("v", v)
+    if va.ndim not in (1, 2) or va.shape[-1] != n_v:
+        raise ValueError(f"v: expected shape ({n_v},) or (batch, {n_v}), got {va.shape}")
+    if va.shape[0] == 0:
+        raise ValueError(f"v: an empty batch (shape {va.shape}); pass at least one demand")
+    if finite and not np.all(np.isfinite(va)):
+        raise ValueError("v: contains NaN or infinite values")
+    batched = va.ndim == 2
+    vb = np.ascontiguousarray(va.reshape(-1, n_v))
+    nb = vb.shape[0]
+
+    def per_sample(name: str, value: Any, n: int, default: np.ndarray) -> np.ndarray:
+        if value is None:
+            return np.ascontiguousarray(np.broadcast_to(default, (nb, n)), dtype=np.float64)
+        arr = as_floats(name, value)
+        if arr.shape == (n,):
+            arr = np.broadcast_to(arr, (nb, n))
+        if arr.shape != (nb, n):
+            raise ValueError(f"{name}: expected shape ({n},) or ({nb}, {n}), got {arr.shape}")
+        if finite and not np.all(np.isfinite(arr)):
+            raise ValueError(f"{name}: contains NaN or infinite values")
+        return np.ascontiguousarray(arr, dtype=np.float64)
+
+    x_trim, u_trim = vehicle.trim() if trim is None else trim
+    xb = per_sample("x", x, n_x, x_trim)
+    ub = per_sample("u0", u0, n_u, u_trim)
+    hb = per_sample("health", health, n_u, np.ones(n_u))
+    yb = vb if ydot0 is None else per_sample("ydot0", ydot0, n_v, vb[0])
+    pb = ub if u_prev is None else per_sample("u_prev", u_prev, n_u, u_trim)
+    return batched, (vb, xb, ub, hb, yb, pb)
+
+
 def build_problems(vehicle: Vehicle, v: Any, u0: Any, x: Any, dt: Any, health: Any,
                    ydot0: Any, lower: np.ndarray, upper: np.ndarray,
                    held: np.ndarray | None = None,
@@ -278,42 +327,17 @@ def build_problems(vehicle: Vehicle, v: Any, u0: Any, x: Any, dt: Any, health: A
     Raises:
         ValueError: naming the argument for NaN, wrong shapes, bad ``dt`` or ``health``.
     """
-    n_v, n_u, n_x = vehicle.n_v, vehicle.n_u, vehicle.n_x
-    va = as_floats("v", v)
-    if va.ndim not in (1, 2) or va.shape[-1] != n_v:
-        raise ValueError(f"v: expected shape ({n_v},) or (batch, {n_v}), got {va.shape}")
-    if va.shape[0] == 0:
-        raise ValueError(f"v: an empty batch (shape {va.shape}); pass at least one demand")
-    if not np.all(np.isfinite(va)):
-        raise ValueError("v: contains NaN or infinite values")
-    batched = va.ndim == 2
-    vb = va.reshape(-1, n_v)
+    batched, (vb, xb, ub, hb, yb, pb) = sample_rows(vehicle, v, u0, x, health, ydot0, u_prev,
+                                                    trim, finite=True)
     nb = vb.shape[0]
-
-    def per_sample(name: str, value: Any, n: int, default: np.ndarray) -> np.ndarray:
-        if value is None:
-            return np.broadcast_to(default, (nb, n))
-        arr = as_floats(name, value)
-        if arr.shape == (n,):
-            arr = np.broadcast_to(arr, (nb, n))
-        if arr.shape != (nb, n):
-            raise ValueError(f"{name}: expected shape ({n},) or ({nb}, {n}), got {arr.shape}")
-        if not np.all(np.isfinite(arr)):
-            raise ValueError(f"{name}: contains NaN or infinite values")
-        return arr
-
-    x_trim, u_trim = vehicle.trim() if trim is None else trim
-    xb = per_sample("x", x, n_x, x_trim)
-    ub = per_sample("u0", u0, n_u, u_trim)
-    hb = per_sample("health", health, n_u, np.ones(n_u))
     if np.any(hb < 0) or np.any(hb > 1):
         raise ValueError("health: values must lie in [0, 1]")
     if dt is not None:
         dt = _control_step(dt)
     ub = np.clip(ub, lower, upper)
-    pb = None if u_prev is None else per_sample("u_prev", u_prev, n_u, u_trim)
+    pb = None if u_prev is None else pb
     f0 = (vehicle.pseudo_control if evaluate is None else evaluate)(xb, ub)
-    target = vb if ydot0 is None else vb - per_sample("ydot0", ydot0, n_v, np.zeros(n_v)) + f0
+    target = vb if ydot0 is None else vb - yb + f0
     rate = vehicle.rate_limit if rate is None else rate
     problems = []
     for i in range(nb):
