@@ -237,3 +237,32 @@ def test_action_noise_is_gaussian_and_a_bad_one_is_named(tmp_path):
     path.write_text(yaml.safe_dump({"algo": {"action_noise": 0.1}}))
     with pytest.raises(ValueError, match="action_noise"):  # PPO takes none
         load_config("tiltbench/PVTOL-v0", "ppo", "pseudo", path)
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac", "td3"])
+def test_a_fresh_residual_agent_flies_the_classical_loop(algo):
+    """The zeroed action layer makes every state's deterministic action zero, and learnable."""
+    import torch
+
+    from tiltbench.eval.policies import algo_class
+    from tiltbench.training.sb3 import algo_kwargs, zero_action_head
+
+    env = gym.make("tiltbench/Quadrotor-v0", action_mode="residual", episode_seconds=0.5)
+    kw = algo_kwargs({**ALGO_SMOKE[algo], "policy_kwargs": {"net_arch": [16, 16]}},
+                     env.action_space.shape[0])
+    model = algo_class(algo)("MlpPolicy", env, seed=0, device="cpu", **kw)
+    obs = np.stack([env.observation_space.sample() for _ in range(8)])
+    before, _ = model.predict(obs, deterministic=True)
+    assert np.abs(before).max() > 1e-3  # SB3's own start is not the classical loop
+    zero_action_head(model)
+    after, _ = model.predict(obs, deterministic=True)
+    np.testing.assert_array_equal(after, 0.0)
+    if algo == "td3":  # the target actor starts where the actor does
+        with torch.no_grad():
+            t = model.actor_target(torch.as_tensor(obs, dtype=torch.float32))
+        np.testing.assert_array_equal(t.numpy(), 0.0)
+    model.learn(400)  # gradients still reach the zeroed layer
+    moved, _ = model.predict(obs, deterministic=True)
+    assert np.abs(moved).max() > 0.0
+    with pytest.raises(ValueError, match="model"):
+        zero_action_head(type("Model", (), {"policy": object()})())

@@ -53,7 +53,7 @@ from tiltbench.vehicles.profile import env_profile
 
 TRAIN_KEYS = {"n_envs", "timesteps", "eval_freq", "eval_episodes", "checkpoint_freq",
               "normalize_reward", "eval_scenarios", "final_episodes", "vec_env", "torch_threads",
-              "caps", "randomise", "eval_plants"}
+              "caps", "randomise", "eval_plants", "zero_start"}
 TOP_KEYS = {"algo", "env_kwargs", "train"}
 
 
@@ -161,6 +161,44 @@ def algo_kwargs(algo_cfg: dict[str, Any], n_actions: int | None = None) -> dict[
             raise ValueError(f"{key}: the schedule's start must be positive, got {value!r}")
         out[key] = LinearSchedule(start)
     return out
+
+
+def zero_action_head(model: Any) -> None:
+    """Make a fresh agent's deterministic action zero in every state.
+
+    In the residual mode the zero action flies the classical loop, so a residual agent
+    should start there and learn corrections (residual policy learning). PPO's orthogonal
+    initialisation scales its action layer by 0.01, close to that; SAC's and TD3's default
+    initialisation does not: a fresh SAC residual agent on the quadrotor flew a tracking
+    MSE of 2038 deg² against the loop's 6.8 at its first evaluation. The last layer of the
+    mean action (PPO ``action_net``, SAC ``actor.mu``, TD3 the last linear layer of
+    ``actor.mu``, copied to its target) gets zero weights and biases; its inputs still
+    carry gradients, so it learns as before.
+
+    Raises:
+        ValueError: for a model whose action layer is none of these.
+    """
+    import torch
+
+    policy = model.policy
+    if hasattr(policy, "action_net"):
+        layers = [policy.action_net]
+    elif hasattr(model, "actor") and isinstance(getattr(model.actor, "mu", None),
+                                                torch.nn.Linear):
+        layers = [model.actor.mu]
+    elif hasattr(model, "actor") and isinstance(getattr(model.actor, "mu", None),
+                                                torch.nn.Sequential):
+        layers = [m for m in model.actor.mu if isinstance(m, torch.nn.Linear)][-1:]
+    else:
+        layers = []
+    if not layers:
+        raise ValueError(f"model: no action layer to zero on a {type(model).__name__}")
+    with torch.no_grad():
+        layers[0].weight.zero_()
+        layers[0].bias.zero_()
+    target = getattr(model, "actor_target", None)
+    if target is not None:
+        target.load_state_dict(model.actor.state_dict())
 
 
 def _env_kwargs(cfg: dict[str, Any], action_mode: str, allocator: str | None) -> dict[str, Any]:
@@ -454,6 +492,11 @@ def train(env_id: str, algo: str = "ppo", action_mode: str = "pseudo", *,
     if randomise is not None:
         cfg["train"]["randomise"] = {**(cfg["train"].get("randomise") or {}), **randomise}
     caps = caps_options(cfg["train"].get("caps"))  # a bad option fails before any work
+    zero_start = cfg["train"].get("zero_start", True)
+    if not isinstance(zero_start, bool):
+        raise ValueError(f"zero_start: need true or false, got {zero_start!r}")
+    if action_mode == "residual":
+        cfg["train"]["zero_start"] = zero_start  # recorded in config.yaml
     env_kwargs = _env_kwargs(cfg, action_mode, allocator)
     train_kwargs = _randomised(cfg, env_kwargs, seed, explicit_vec_env=vec_env is not None)
     _warn_quick_paths(cfg, algo)
@@ -476,6 +519,8 @@ def train(env_id: str, algo: str = "ppo", action_mode: str = "pseudo", *,
                                gamma=float(cfg["algo"].get("gamma", 0.99)))
         model = cls("MlpPolicy", vecnorm, seed=seed, verbose=0, tensorboard_log=str(out / "tb"),
                     device="cpu", **algo_kwargs(cfg["algo"], n_act))
+        if action_mode == "residual" and zero_start:  # start at the classical loop
+            zero_action_head(model)
     if caps is not None:  # smoothness regularisation of the policy (training/caps.py)
         install_caps(model, caps)
     atomic_write_json(out / "run.json", {"env_id": env_id, "algo": algo,
