@@ -8,7 +8,6 @@ import pytest
 
 import tiltbench  # noqa: F401
 from tiltbench.control.flight import Fault, Flight
-from tiltbench.eval.bench import run_bench
 from tiltbench.eval.failures import CASES, hover_feasible, pinned_value
 from tiltbench.vehicles import make_vehicle
 
@@ -46,9 +45,15 @@ def test_feasibility_check_tells_jams_from_losses():
 
 
 @pytest.mark.slow
-def test_failure_preset_writes_the_matrix(tmp_path):
-    doc = run_bench("failures", vehicles=["pvtol"], allocators=["wls", "sqp"], size="tiny",
-                    out=tmp_path, progress=False, plots=False)
+def test_failure_preset_writes_the_matrix(tmp_path, capsys):
+    import json
+
+    from tiltbench.cli import main
+
+    assert main(["bench", "--preset", "failures", "--vehicles", "pvtol", "--allocators", "wls",
+                 "sqp", "--size", "tiny", "--out", str(tmp_path), "--quiet",
+                 "--no-plots"]) == 0
+    doc = json.loads((tmp_path / "results.json").read_text())
     fm = doc["failures"]["pvtol"]
     assert fm["allocators"] == ["wls", "sqp"]
     base, *rows = fm["rows"]
@@ -73,6 +78,11 @@ def test_failure_preset_writes_the_matrix(tmp_path):
     assert "## Single-actuator failures" in report and "stuck_upper" in report
     assert "### pvtol (pitch_steps" in report
     assert "## Every run" not in report  # the preset flies no benchmark runs
+    printed = capsys.readouterr().out  # the matrix's own summary, not "0 runs"
+    assert "0 runs" not in printed and "failure matrix in" in printed
+    hover = fm["summary"]["sqp"]
+    assert "pvtol      hover        feasible faults kept: wls " in printed
+    assert f"sqp {hover['feasible_kept']}/{hover['feasible']}" in printed
 
 
 def test_failure_matrix_flies_each_vehicles_main_scenario():

@@ -57,8 +57,16 @@ def _cmd_bench(args: argparse.Namespace) -> int:
                     wind=args.wind)
     runs = doc["runs"]
     ok = sum(bool(r["metrics"].get("success")) for r in runs)
-    print(f"{len(runs)} runs ({ok} succeeded) in {doc['wall_s']:.0f} s; "
-          f"results in {args.out}/results.json and {args.out}/report.md")
+    where = f"results in {args.out}/results.json and {args.out}/report.md"
+    if runs or "failures" not in doc:
+        print(f"{len(runs)} runs ({ok} succeeded) in {doc['wall_s']:.0f} s; {where}")
+    else:  # the failure matrix alone: its own flights
+        print(f"failure matrix in {doc['wall_s']:.0f} s; {where}")
+    for vehicle, study in doc.get("failures", {}).items():
+        for key, label in (("summary", "hover"), ("summary_manoeuvre", study["manoeuvre"])):
+            kept = ", ".join(f"{a} {s['feasible_kept']}/{s['feasible']}"
+                             for a, s in study[key].items())
+            print(f"  {vehicle:<10} {label:<12} feasible faults kept: {kept}")
     for r in runs:
         m = r["metrics"]
         print(f"  {r['vehicle']:<10} {r['allocator']:<13} {r['scenario']:<12} seed {r['seed']}"
