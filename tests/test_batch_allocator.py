@@ -5,6 +5,7 @@ from __future__ import annotations
 import pickle
 
 import gymnasium as gym
+import numba
 import numpy as np
 import pytest
 
@@ -276,7 +277,12 @@ def test_fused_single_call_statuses_and_messages_at_the_edges():
             "saturated"} <= seen, seen
 
 
-@pytest.mark.parametrize(("name", "alg"), COMPILED)
+FAST_FORMS = {("quadplane", "wls"), ("quadplane", "sqp"), ("pvtol", "neural"),
+              ("tiltrotor", "nullspace"), ("tiltrotor", "mixer"), ("quadrotor", "svd")}
+
+
+@pytest.mark.parametrize(("name", "alg"), [
+    c if c in FAST_FORMS else pytest.param(*c, marks=pytest.mark.slow) for c in COMPILED])
 def test_batches_bounds_and_other_types_run_the_compiled_row(name, alg):
     """Every input form of a compiled allocator runs ``fastcall.row``; the Python path agrees.
 
@@ -315,6 +321,15 @@ def test_batches_bounds_and_other_types_run_the_compiled_row(name, alg):
         np.testing.assert_array_equal(got.status, want.status)
         np.testing.assert_array_equal(got.message, want.message)
         assert np.all(np.asarray(got.solve_time) > 0)
+    # the single call and the batch hand row the same types: one compiled row, not two
+    from tiltbench.allocators import fastcall
+
+    kind = numba.typeof(fused.compiled_call().solve)
+    single = [sig[3:9] for sig in fastcall.one.signatures if sig[0] == kind]
+    batch = [sig[4:10] for sig in fastcall.rows.signatures if sig[0] == kind]
+    assert len(single) == len(batch) == 1
+    assert [(t.dtype, t.layout) for t in single[0]] == [(t.dtype, t.layout) for t in batch[0]]
+    assert {t.ndim for t in single[0]} == {1} and {t.ndim for t in batch[0]} == {2}
     # the warm start after a batch is the last row's: the next single calls agree too
     for _ in range(2):
         got, want = fused.allocate(V[2], u0, X[2]), python.allocate(V[2], u0, X[2])

@@ -239,7 +239,8 @@ def test_action_noise_is_gaussian_and_a_bad_one_is_named(tmp_path):
         load_config("tiltbench/PVTOL-v0", "ppo", "pseudo", path)
 
 
-@pytest.mark.parametrize("algo", ["ppo", "sac", "td3"])
+@pytest.mark.parametrize("algo", ["ppo", pytest.param("sac", marks=pytest.mark.slow),
+                                  pytest.param("td3", marks=pytest.mark.slow)])
 def test_a_fresh_residual_agent_flies_the_classical_loop(algo):
     """The zeroed action layer makes every state's deterministic action zero, and learnable."""
     import torch

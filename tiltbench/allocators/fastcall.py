@@ -432,7 +432,7 @@ class FusedCall:
 
     __slots__ = ("alloc", "solve", "model", "params", "ic", "ws", "ones", "stateful", "n_u",
                  "n_v", "n_x", "x_trim", "u_trim", "cb", "v_tol", "nonlinear", "size", "dt",
-                 "layout", "entry")
+                 "layout", "entry", "rows_entry")
 
     def __init__(self, alloc: Any, solve: Any, params: tuple[Any, ...]) -> None:
         veh = alloc.vehicle
@@ -455,6 +455,7 @@ class FusedCall:
         self.dt = math.nan  # the last control step that passed _control_step (none yet)
         self.layout = _layout(veh.n_u, veh.n_v)
         self.entry: Any = None  # compiled on the first call
+        self.rows_entry: Any = None  # compiled on the first batch
 
     def _compile(self) -> Any:
         vec, out = types.Array(types.float64, 1, "A"), types.Array(types.float64, 1, "C")
@@ -465,6 +466,19 @@ class FusedCall:
             numba.typeof(self.params), types.boolean, out, types.Array(types.boolean, 1, "C"),
             numba.typeof(self.ic)))
         return self.entry
+
+    def _compile_rows(self) -> Any:
+        # the data as any-layout 2-D arrays: their rows then have the single call's types, so
+        # the row solve inside is the one compiled for it, not a second specialisation
+        data, c2 = types.Array(types.float64, 2, "A"), types.Array(types.float64, 2, "C")
+        self.rows_entry = rows.compile((
+            numba.typeof(self.solve), numba.typeof(self.model), numba.typeof(CLOCK),
+            types.Array(types.int64, 1, "C"), data, data, data, data, data, data, types.int64,
+            types.float64, numba.typeof(self.cb), numba.typeof(self.v_tol),
+            types.Array(types.int64, 2, "C"), types.Array(types.boolean, 1, "C"),
+            numba.typeof(self.params), types.boolean, c2, types.Array(types.boolean, 2, "C"),
+            types.Array(types.int64, 2, "C"), c2))
+        return self.rows_entry
 
     def __call__(self, v: Any, u0: Any, x: Any, dt: Any, health: Any, ydot0: Any,
                  u_prev: Any, cb: np.ndarray | None = None) -> Any:
@@ -552,13 +566,17 @@ class FusedCall:
             column views of one ``(k, 4 n_u + 3 n_v)`` buffer, each row's ``solve_time`` its
             own solve's.
         """
+        # called through the compiled entry point: every argument must have its exact type
+        idx = np.ascontiguousarray(idx, dtype=np.int64)
+        data = tuple(np.ascontiguousarray(a, dtype=np.float64) for a in data)
         k = idx.shape[0]
         out = np.empty((k, self.size))
         sat = np.empty((k, self.n_u), dtype=np.bool_)
         ints, reals = np.empty((k, 5), dtype=np.int64), np.empty((k, 2))
-        code, bad = rows(self.solve, self.model, CLOCK, idx, *data, flags, step,
-                         self.cb if cb is None else cb, self.v_tol, state, init, self.params,
-                         self.nonlinear, out, sat, ints, reals)
+        entry = self.rows_entry or self._compile_rows()
+        code, bad = entry(self.solve, self.model, CLOCK, idx, *data, flags, step,
+                          self.cb if cb is None else cb, self.v_tol, state, init, self.params,
+                          self.nonlinear, out, sat, ints, reals)
         if code:  # the Python builder names the argument
             j = int(bad)
             dt, health, ydot0, u_prev = (None,) * 4 if raw is None else raw
