@@ -311,7 +311,9 @@ def test_batches_bounds_and_other_types_run_the_compiled_row(name, alg):
     calls = [((V, u0, X), dict(dt=0.01, health=H, ydot0=V[0])),
              ((V[0].tolist(), list(u0), X[0]), dict(lower=lo, upper=hi)),
              ((V, u0, X), dict(lower=lo, upper=hi, u_prev=u0, dt=0.02)),
-             ((V[1], u0.astype(np.float32), X[1]), {})]
+             ((V[1], u0.astype(np.float32), X[1]), {}),
+             # unpickled arrays (an executor's task): float64 equal to numpy's, not the same
+             (pickle.loads(pickle.dumps((V[2], u0, X[2]))), dict(dt=0.01, u_prev=u0))]
     for args, kw in calls:
         got, want = fused.allocate(*args, **kw), python.allocate(*args, **kw)
         for f in FIELDS:

@@ -481,28 +481,34 @@ class FusedCall:
         return self.rows_entry
 
     def __call__(self, v: Any, u0: Any, x: Any, dt: Any, health: Any, ydot0: Any,
-                 u_prev: Any, cb: np.ndarray | None = None) -> Any:
-        """One sample; ``cb`` replaces the allocator's bounds (:func:`row`), default theirs."""
+                 u_prev: Any, cb: np.ndarray | None = None, converted: bool = False) -> Any:
+        """One sample; ``cb`` replaces the allocator's bounds (:func:`row`), default theirs.
+
+        ``converted``: the vectors are float64 ndarrays already (:meth:`general` made them),
+        so the identity checks of their dtype are skipped (an unpickled array's float64 is
+        equal to numpy's, not the same object).
+        """
         xb = self.x_trim if x is None else x
         ub = self.u_trim if u0 is None else u0
         # what unboxing cannot check (the kernel checks lengths and C order)
-        if not (type(v) is np.ndarray and v.dtype is _F64 and v.ndim == 1
+        if not converted and not (
+                type(v) is np.ndarray and v.dtype is _F64 and v.ndim == 1
                 and type(xb) is np.ndarray and xb.dtype is _F64 and xb.ndim == 1
-                and type(ub) is np.ndarray and ub.dtype is _F64 and ub.ndim == 1):
+                and type(ub) is np.ndarray and ub.dtype is _F64 and ub.ndim == 1
+                and (health is None or (type(health) is np.ndarray and health.dtype is _F64
+                                        and health.ndim == 1))
+                and (ydot0 is None or (type(ydot0) is np.ndarray and ydot0.dtype is _F64
+                                       and ydot0.ndim == 1))
+                and (u_prev is None or (type(u_prev) is np.ndarray and u_prev.dtype is _F64
+                                        and u_prev.ndim == 1))):
             return None
         flags = 0
         hb, yb, pb = self.ones, v, ub
         if health is not None:
-            if not (type(health) is np.ndarray and health.dtype is _F64 and health.ndim == 1):
-                return None
             hb, flags = health, 1
         if ydot0 is not None:
-            if not (type(ydot0) is np.ndarray and ydot0.dtype is _F64 and ydot0.ndim == 1):
-                return None
             yb, flags = ydot0, flags | 2
         if u_prev is not None:
-            if not (type(u_prev) is np.ndarray and u_prev.dtype is _F64 and u_prev.ndim == 1):
-                return None
             pb, flags = u_prev, flags | 4
         if dt is None:
             step = -1.0
@@ -618,7 +624,7 @@ class FusedCall:
             vs, xs, u0s, hs, ys, ps = (a[0] for a in data)
             res = self(vs, u0s, xs, None if dt is None else step,
                        None if health is None else hs, None if ydot0 is None else ys,
-                       None if u_prev is None else ps, cb)
+                       None if u_prev is None else ps, cb, converted=True)
             if res is None:
                 raise RuntimeError("the single call refused the converted inputs")
             return res

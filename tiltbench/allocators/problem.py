@@ -285,7 +285,7 @@ def sample_rows(vehicle: Vehicle, v: Any, u0: Any, x: Any, health: Any, ydot0: A
     if finite and not np.all(np.isfinite(va)):
         raise ValueError("v: contains NaN or infinite values")
     batched = va.ndim == 2
-    vb = np.ascontiguousarray(va.reshape(-1, n_v))
+    vb = np.ascontiguousarray(va.reshape(-1, n_v), dtype=np.float64)
     nb = vb.shape[0]
 
     def per_sample(name: str, value: Any, n: int, default: np.ndarray) -> np.ndarray:
