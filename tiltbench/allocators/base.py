@@ -21,6 +21,7 @@ from tiltbench.allocators.fastcall import (
     _met,
     _reducible,
     finish,
+    given_flags,
     prepare,
     refused,
 )
@@ -34,9 +35,14 @@ from tiltbench.allocators.problem import (
     as_weight,
     build_problem,
     build_problems,
-    check_bounds,
+    call_bounds,
 )
-from tiltbench.allocators.result import STATUSES, AllocationResult, judged_message
+from tiltbench.allocators.result import (
+    RESULT_FIELDS,
+    STATUSES,
+    AllocationResult,
+    judged_message,
+)
 from tiltbench.vehicles.base import Vehicle
 from tiltbench.vehicles.compiled import FastModel, fast_model
 from tiltbench.vehicles.profile import get_profile
@@ -165,11 +171,8 @@ class Allocator(ABC):
             raise TypeError(f"{self.name}: missing required option(s) {missing}")
         self.vehicle = vehicle
         self.options = {**spec, **options}
-        lo = vehicle.lower if options.get("lower") is None else \
-            as_vector("lower", options["lower"], vehicle.n_u, allow_inf=True)
-        hi = vehicle.upper if options.get("upper") is None else \
-            as_vector("upper", options["upper"], vehicle.n_u, allow_inf=True)
-        check_bounds(lo, hi)
+        lo, hi = call_bounds(options.get("lower"), options.get("upper"), vehicle.lower,
+                             vehicle.upper)
         self.lower, self.upper = np.asarray(lo, float), np.asarray(hi, float)
         hold = held_actuators(vehicle) if options.get("hold") is None else options["hold"]
         if isinstance(hold, str):
@@ -368,9 +371,7 @@ class Allocator(ABC):
                 and v.shape[0] == veh.n_v:
             return self._allocate_one(np.array(as_floats("v", v)), u0, x, dt, health, ydot0,
                                       u_prev)
-        lo = self.lower if lower is None else as_vector("lower", lower, veh.n_u, allow_inf=True)
-        hi = self.upper if upper is None else as_vector("upper", upper, veh.n_u, allow_inf=True)
-        check_bounds(lo, hi)
+        lo, hi = call_bounds(lower, upper, self.lower, self.upper)
         problems, batched = build_problems(veh, v, u0, x, dt, health, ydot0, lo, hi,
                                            held=self.held, trim=self._trim, rate=self._rate,
                                            evaluate=self._pseudo_control, u_prev=u_prev)
@@ -385,9 +386,7 @@ class Allocator(ABC):
         def stack(name: str) -> np.ndarray:
             return np.array([getattr(r, name) for r in results])
 
-        return AllocationResult(**{name: stack(name) for name in (
-            "u", "achieved", "demand", "residual", "saturated", "iterations", "status",
-            "message", "solve_time", "lower", "upper", "u_request")})
+        return AllocationResult(**{name: stack(name) for name in RESULT_FIELDS})
 
     def _allocate_one(self, v: np.ndarray, u0: Any, x: Any, dt: Any, health: Any,
                       ydot0: Any, u_prev: Any = None) -> AllocationResult:
@@ -454,7 +453,7 @@ class Allocator(ABC):
             return build_problem(veh, v, u0, x, dt, health, ydot0, self.lower, self.upper,
                                  self.held, self._trim, self._rate, self.model, u_prev)
         step = -1.0 if dt is None else _control_step(dt)
-        flags = (health is not None) | (ydot0 is not None) << 1 | (u_prev is not None) << 2
+        flags = given_flags(health, ydot0, u_prev)
         ones = _ONES.get(n_u)
         if ones is None:
             ones = _ONES.setdefault(n_u, np.ones(n_u))

@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from tiltbench.allocators.base import Allocator
+from tiltbench.allocators.fastcall import given_flags
 from tiltbench.allocators.problem import _control_step
 from tiltbench.allocators.result import AllocationResult
 
@@ -109,7 +110,7 @@ class BatchAllocator:
             return self._loop(rows, v, u0, x, dt, health, ydot0, u_prev)
         veh = self.vehicle
         k, n_u, n_v = rows.shape[0], veh.n_u, veh.n_v
-        flags = (health is not None) | (ydot0 is not None) << 1 | (u_prev is not None) << 2
+        flags = given_flags(health, ydot0, u_prev)
         data = tuple(_rows(name, a, k, n) for name, a, n in (
             ("v", v, n_v), ("x", x, veh.n_x), ("u0", u0, n_u),
             ("health", np.ones((k, n_u)) if health is None else health, n_u),

@@ -40,9 +40,8 @@ from numba.extending import intrinsic
 
 from tiltbench.allocators.problem import (
     _control_step,
-    as_vector,
     build_problem,
-    check_bounds,
+    call_bounds,
     sample_rows,
 )
 from tiltbench.allocators.result import STATUSES, BatchResult, PackedResult, _layout
@@ -92,6 +91,11 @@ def _reducible(jac, residual, tol, u, lower, upper, health, utol):  # pragma: no
             continue
         count += 1
     return count
+
+
+def given_flags(health: Any, ydot0: Any, u_prev: Any) -> int:
+    """:func:`prepare`'s ``flags``: bit 0 ``health``, bit 1 ``ydot0``, bit 2 ``u_prev`` given."""
+    return (health is not None) | (ydot0 is not None) << 1 | (u_prev is not None) << 2
 
 
 @numba.njit(cache=True)
@@ -610,13 +614,8 @@ class FusedCall:
         alloc = self.alloc
         cb = self.cb
         if lower is not None or upper is not None:
-            lo = alloc.lower if lower is None else as_vector("lower", lower, self.n_u,
-                                                             allow_inf=True)
-            hi = alloc.upper if upper is None else as_vector("upper", upper, self.n_u,
-                                                             allow_inf=True)
-            check_bounds(lo, hi)
             cb = cb.copy()
-            cb[0], cb[1] = lo, hi
+            cb[0], cb[1] = call_bounds(lower, upper, alloc.lower, alloc.upper)
         batched, data = sample_rows(alloc.vehicle, v, u0, x, health, ydot0, u_prev,
                                     (self.x_trim, self.u_trim))
         step = -1.0 if dt is None else _control_step(dt)
@@ -629,7 +628,7 @@ class FusedCall:
                 raise RuntimeError("the single call refused the converted inputs")
             return res
         nb = data[0].shape[0]
-        flags = (health is not None) | (ydot0 is not None) << 1 | (u_prev is not None) << 2
+        flags = given_flags(health, ydot0, u_prev)
         state = np.zeros((nb, self.n_u), dtype=np.int64)
         res = self.rows(np.arange(nb), data, flags, step, state, np.ones(nb, dtype=np.bool_),
                         cb, (dt, health, ydot0, u_prev))

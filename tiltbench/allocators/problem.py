@@ -126,6 +126,21 @@ def check_bounds(lower: np.ndarray, upper: np.ndarray, lo_name: str = "lower",
                          f"{bad.tolist()}")
 
 
+def call_bounds(lower: Any, upper: Any, default_lower: np.ndarray,
+                default_upper: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Position bounds given for one call (or an allocator), each defaulting to its own.
+
+    Raises:
+        ValueError: naming ``lower`` or ``upper`` for a wrong shape, a NaN, or
+            ``lower > upper`` (infinities are allowed).
+    """
+    n = default_lower.shape[0]
+    lo = default_lower if lower is None else as_vector("lower", lower, n, allow_inf=True)
+    hi = default_upper if upper is None else as_vector("upper", upper, n, allow_inf=True)
+    check_bounds(lo, hi)
+    return lo, hi
+
+
 @dataclass(frozen=True)
 class Problem:
     """One allocation sample.

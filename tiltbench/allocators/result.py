@@ -96,8 +96,9 @@ def judged_message(status: str, message: str, worst: float, n_fixed: int, n_u: i
             f"tolerance")
 
 
-_FIELDS = ("u", "achieved", "demand", "residual", "saturated", "iterations", "status",
-           "message", "solve_time", "lower", "upper", "u_request")
+RESULT_FIELDS = ("u", "achieved", "demand", "residual", "saturated", "iterations", "status",
+                 "message", "solve_time", "lower", "upper", "u_request")
+"""The fields of an :class:`AllocationResult`, in order."""
 _LAYOUT: dict[tuple[int, int], dict[str, tuple[int, int]]] = {}
 
 
@@ -153,7 +154,7 @@ class PackedResult(AllocationResult):
 
     def __getstate__(self) -> dict[str, Any]:
         """Every field, read (a pickle holds neither the buffer nor the allocator)."""
-        return {f: getattr(self, f) for f in _FIELDS}
+        return {f: getattr(self, f) for f in RESULT_FIELDS}
 
 
 class BatchResult(AllocationResult):
@@ -183,4 +184,4 @@ class BatchResult(AllocationResult):
 
     def __getstate__(self) -> dict[str, Any]:
         """Every field, read (a pickle does not hold the allocator)."""
-        return {f: getattr(self, f) for f in _FIELDS}
+        return {f: getattr(self, f) for f in RESULT_FIELDS}
