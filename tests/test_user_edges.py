@@ -206,3 +206,27 @@ def test_reset_answers_as_a_fresh_allocator(veh_name, name):
 def test_edms_options_are_named_in_their_errors(options, match):
     with pytest.raises(ValueError, match=match):
         make_allocator("edms", make_vehicle("tiltrotor"), **options)
+
+
+def test_importing_tiltbench_registers_the_envs_without_loading_a_model():
+    """``import tiltbench`` registers every id from the catalogue; the models load on use."""
+    code = ("import sys, gymnasium as gym, tiltbench\n"
+            "from tiltbench.vehicles.catalogue import BUILT_IN\n"
+            "heavy = [m for m in ('numba', 'scipy', 'torch', 'casadi', 'tiltbench.vehicles.base',"
+            " 'tiltbench.vehicles.profile') if m in sys.modules]\n"
+            "missing = [e.env_id for e in BUILT_IN.values() if e.env_id not in gym.registry]\n"
+            "sys.exit(f'{heavy} {missing}' if heavy or missing else 0)")
+    proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+
+
+def test_the_catalogue_and_the_profiles_agree():
+    from tiltbench.envs import env_ids
+    from tiltbench.vehicles import get_profile
+    from tiltbench.vehicles.catalogue import BUILT_IN
+
+    for name, entry in BUILT_IN.items():
+        profile = get_profile(name)
+        assert profile.env.env_id == entry.env_id
+        assert profile.build.__module__ == entry.module
+        assert env_ids()[entry.env_id] == name
