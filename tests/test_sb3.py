@@ -267,3 +267,36 @@ def test_a_fresh_residual_agent_flies_the_classical_loop(algo):
     assert np.abs(moved).max() > 0.0
     with pytest.raises(ValueError, match="model"):
         zero_action_head(type("Model", (), {"policy": object()})())
+
+
+@pytest.mark.parametrize("algo", ["sac", pytest.param("td3", marks=pytest.mark.slow)])
+def test_actor_delay_holds_the_actor_while_the_critics_learn(algo):
+    """``train.actor_delay``: the actor's weights stay put until the delay, then learn."""
+    import torch
+
+    from tiltbench.eval.policies import algo_class
+    from tiltbench.training.actor_delay import actor_delay_callback, check_actor_delay
+    from tiltbench.training.sb3 import algo_kwargs
+
+    env = gym.make("tiltbench/Quadrotor-v0", action_mode="residual", episode_seconds=0.5)
+    kw = algo_kwargs({**ALGO_SMOKE[algo], "learning_starts": 50,
+                      "policy_kwargs": {"net_arch": [16, 16]}}, env.action_space.shape[0])
+    model = algo_class(algo)("MlpPolicy", env, seed=0, device="cpu", **kw)
+
+    def weights(net: torch.nn.Module) -> list[np.ndarray]:
+        return [p.detach().numpy().copy() for p in net.parameters()]
+
+    actor, critic = weights(model.actor), weights(model.critic)
+    model.learn(300, callback=actor_delay_callback(10_000))
+    assert all(np.array_equal(a, b) for a, b in zip(actor, weights(model.actor), strict=True))
+    assert not all(np.array_equal(a, b)
+                   for a, b in zip(critic, weights(model.critic), strict=True))
+    assert all(p.requires_grad for p in model.actor.parameters())  # never saved frozen
+    model.learn(300, callback=actor_delay_callback(model.num_timesteps + 100),
+                reset_num_timesteps=False)
+    assert not all(np.array_equal(a, b)
+                   for a, b in zip(actor, weights(model.actor), strict=True))
+    assert check_actor_delay(0, "ppo") == 0
+    for bad, name in ((-1, "sac"), (1.5, "sac"), (True, "sac"), (1000, "ppo")):
+        with pytest.raises(ValueError, match="actor_delay"):
+            check_actor_delay(bad, name)

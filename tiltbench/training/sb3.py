@@ -46,6 +46,7 @@ from tiltbench.eval.policies import (
     sb3_policy,
 )
 from tiltbench.eval.runs import plant_options
+from tiltbench.training.actor_delay import actor_delay_callback, check_actor_delay
 from tiltbench.training.caps import caps_options, install_caps
 from tiltbench.training.config import default_config, merge_config
 from tiltbench.training.vec_env import make_vec_env
@@ -53,7 +54,7 @@ from tiltbench.vehicles.profile import env_profile
 
 TRAIN_KEYS = {"n_envs", "timesteps", "eval_freq", "eval_episodes", "checkpoint_freq",
               "normalize_reward", "eval_scenarios", "final_episodes", "vec_env", "torch_threads",
-              "caps", "randomise", "eval_plants", "zero_start"}
+              "caps", "randomise", "eval_plants", "zero_start", "actor_delay"}
 TOP_KEYS = {"algo", "env_kwargs", "train"}
 
 
@@ -497,6 +498,7 @@ def train(env_id: str, algo: str = "ppo", action_mode: str = "pseudo", *,
         raise ValueError(f"zero_start: need true or false, got {zero_start!r}")
     if action_mode == "residual":
         cfg["train"]["zero_start"] = zero_start  # recorded in config.yaml
+    actor_delay = check_actor_delay(cfg["train"].get("actor_delay", 0), algo)
     env_kwargs = _env_kwargs(cfg, action_mode, allocator)
     train_kwargs = _randomised(cfg, env_kwargs, seed, explicit_vec_env=vec_env is not None)
     _warn_quick_paths(cfg, algo)
@@ -529,10 +531,11 @@ def train(env_id: str, algo: str = "ppo", action_mode: str = "pseudo", *,
                                          "randomisation": {k: v for k, v in train_kwargs.items()
                                                            if k not in env_kwargs}})
     callback = _callback(out, env_id, env_kwargs, cfg, vecnorm)
+    callbacks = [callback] + ([actor_delay_callback(actor_delay)] if actor_delay else [])
     remaining = int(cfg["train"]["timesteps"]) - int(model.num_timesteps)
     t0 = time.perf_counter()
     if remaining > 0:
-        model.learn(total_timesteps=remaining, callback=callback, progress_bar=progress,
+        model.learn(total_timesteps=remaining, callback=callbacks, progress_bar=progress,
                     reset_num_timesteps=state is None, tb_log_name=algo)
     seconds = time.perf_counter() - t0
     if remaining > 0 and (not callback.history or

@@ -10,33 +10,43 @@ Use :func:`make_vehicle` to build one by name::
     veh = make_vehicle("quadrotor")
 
 Each vehicle is a model file (``pvtol.py``) and a profile file (``pvtol_profile.py``); the
-profile registers itself when imported below — the one list a new vehicle is added to
-(``docs/architecture.md``).
+profile registers itself when imported. :mod:`~tiltbench.vehicles.catalogue` lists the
+built-in ones — the one list a new vehicle is added to (``docs/architecture.md``). Importing
+this package loads nothing heavy: the profiles load on the registry's first use, the model
+classes on first access (``tiltbench.vehicles.PVTOL``).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import importlib
 import inspect
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from tiltbench.plugins import load_group as _load_group
-from tiltbench.vehicles import (  # noqa: F401  (importing a profile registers it)
-    pvtol_profile,
-    quadplane_profile,
-    quadrotor_profile,
-    tiltrotor_profile,
-)
-from tiltbench.vehicles.base import Vehicle
-from tiltbench.vehicles.profile import VehicleProfile, get_profile, registered_profiles
-from tiltbench.vehicles.pvtol import PVTOL, PVTOLParams
-from tiltbench.vehicles.quadplane import QuadPlane, QuadPlaneParams
-from tiltbench.vehicles.quadrotor import Quadrotor, QuadrotorParams
-from tiltbench.vehicles.tiltrotor import Tiltrotor, TiltrotorParams
+if TYPE_CHECKING:
+    from tiltbench.vehicles.base import Vehicle
+
+_LAZY = {"Vehicle": "base", "VehicleProfile": "profile", "get_profile": "profile",
+         "registered_profiles": "profile",
+         "PVTOL": "pvtol", "PVTOLParams": "pvtol", "QuadPlane": "quadplane",
+         "QuadPlaneParams": "quadplane", "Quadrotor": "quadrotor",
+         "QuadrotorParams": "quadrotor", "Tiltrotor": "tiltrotor",
+         "TiltrotorParams": "tiltrotor"}
+"""Names this package exports → the module that defines them, imported on first access."""
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        value = getattr(importlib.import_module(f"{__name__}.{_LAZY[name]}"), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def available_vehicles() -> list[str]:
     """Names accepted by :func:`make_vehicle`."""
+    from tiltbench.vehicles.profile import registered_profiles
+
     return sorted(registered_profiles())
 
 
@@ -53,6 +63,8 @@ def make_vehicle(name: str, **overrides: Any) -> Vehicle:
         ValueError: for an unknown vehicle name or an invalid parameter value.
         TypeError: for an unknown override (the message names it).
     """
+    from tiltbench.vehicles.profile import get_profile, registered_profiles
+
     if name not in registered_profiles():
         raise ValueError(f"name: unknown vehicle {name!r}; choose from {available_vehicles()}")
     build = get_profile(name).build
@@ -72,5 +84,3 @@ def make_vehicle(name: str, **overrides: Any) -> Vehicle:
 __all__ = ["Vehicle", "VehicleProfile", "PVTOL", "PVTOLParams", "QuadPlane", "QuadPlaneParams",
            "Quadrotor", "QuadrotorParams", "Tiltrotor", "TiltrotorParams", "available_vehicles",
            "get_profile", "make_vehicle"]
-
-_load_group("tiltbench.vehicles")  # last: a plugin module may import from this package

@@ -17,6 +17,7 @@ builds them (``docs/architecture.md``).
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -448,10 +449,31 @@ class VehicleProfile:
 
 
 _PROFILES: dict[str, VehicleProfile] = {}
+_LOADED = False
+
+
+def _load_profiles() -> None:
+    """Import the built-in profiles (:mod:`~tiltbench.vehicles.catalogue`), then the plugins'.
+
+    Once per process, on the first use of the registry: ``import tiltbench`` stays light.
+    A built-in module registers itself when imported; a plugin module may then look up and
+    replace what is registered.
+    """
+    global _LOADED
+    if _LOADED:
+        return
+    _LOADED = True  # first: the modules imported below call register_profile
+    from tiltbench.plugins import load_group
+    from tiltbench.vehicles.catalogue import BUILT_IN
+
+    for entry in BUILT_IN.values():
+        importlib.import_module(entry.module)
+    load_group("tiltbench.vehicles")
 
 
 def register_profile(profile: VehicleProfile) -> VehicleProfile:
     """Add a profile to the registry (a later registration under the same name replaces it)."""
+    _load_profiles()  # the built-ins first, so that they never replace a user's profile
     if not profile.name:
         raise ValueError("name: a profile needs a name")
     _PROFILES[profile.name] = profile
@@ -464,6 +486,7 @@ def get_profile(vehicle: Vehicle | str) -> VehicleProfile:
     Raises:
         ValueError: for a vehicle without a registered profile.
     """
+    _load_profiles()
     name = vehicle if isinstance(vehicle, str) else getattr(vehicle, "name", None)
     if name not in _PROFILES:
         raise ValueError(f"vehicle: no profile registered for {name!r}; registered: "
@@ -473,6 +496,7 @@ def get_profile(vehicle: Vehicle | str) -> VehicleProfile:
 
 def registered_profiles() -> dict[str, VehicleProfile]:
     """A copy of the registry, name → profile."""
+    _load_profiles()
     return dict(_PROFILES)
 
 
@@ -482,6 +506,7 @@ def env_profile(env_id: str) -> VehicleProfile:
     Raises:
         ValueError: for an id no profile registers.
     """
+    _load_profiles()
     for p in _PROFILES.values():
         if p.env.env_id == env_id:
             return p

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from tiltbench.vehicles.base import Vehicle
+from tiltbench.vehicles.catalogue import BUILT_IN
 from tiltbench.vehicles.profile import (
     AllocationProfile,
     EnvProfile,
@@ -173,7 +174,7 @@ PROFILE = register_profile(VehicleProfile(
     allocation=AllocationProfile(u_d="trim", svd_mode="static", svd_static=True,
                                  linear_mixer=mixer_matrix),
     env=EnvProfile(
-        env_id="tiltbench/PVTOL-v0", doc=ENV_DOC, channels=("theta", "psi"),
+        env_id=BUILT_IN["pvtol"].env_id, doc=ENV_DOC, channels=("theta", "psi"),
         state_index=(0, 1), rate_index=(2, 3), error_scale=(10 * _DEG, 10 * _DEG),
         random_limits=(20 * _DEG, 30 * _DEG), pseudo_scale=(0.1, 0.1),
         default_allocator="svd", incremental=False, disturbance_index=(2, 3),

@@ -15,6 +15,7 @@ import numpy as np
 from tiltbench.vehicles import frames as fr
 from tiltbench.vehicles.backend import NUMPY
 from tiltbench.vehicles.base import Vehicle
+from tiltbench.vehicles.catalogue import BUILT_IN
 from tiltbench.vehicles.profile import (
     AllocationProfile,
     EnvProfile,
@@ -208,7 +209,7 @@ PROFILE = register_profile(VehicleProfile(
         u_d=desired_actuators, normalisations={"seed_table3": seed_table3_scales},
         learned=("neural", "neural_refined")),
     env=EnvProfile(
-        env_id="tiltbench/QuadPlane-v0", doc=ENV_DOC,
+        env_id=BUILT_IN["quadplane"].env_id, doc=ENV_DOC,
         channels=("x", "y", "z", "phi", "theta", "psi"), state_index=(0, 1, 2, 6, 7, 8),
         rate_index=(3, 4, 5, 9, 10, 11),
         error_scale=(1.0, 1.0, 1.0, 10 * _DEG, 10 * _DEG, 10 * _DEG),

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from tiltbench.vehicles.base import Vehicle
+from tiltbench.vehicles.catalogue import BUILT_IN
 from tiltbench.vehicles.profile import (
     AllocationProfile,
     EnvProfile,
@@ -176,7 +177,7 @@ PROFILE = register_profile(VehicleProfile(
     allocation=AllocationProfile(W_v=tuple(1.0 / s for s in _PSEUDO_SCALE), u_d="trim",
                                  linear_mixer=mixer_matrix),
     env=EnvProfile(
-        env_id="tiltbench/Quadrotor-v0", doc=ENV_DOC, channels=("z", "phi", "theta", "psi"),
+        env_id=BUILT_IN["quadrotor"].env_id, doc=ENV_DOC, channels=("z", "phi", "theta", "psi"),
         state_index=(2, 6, 7, 8), rate_index=(5, 9, 10, 11),
         error_scale=(0.5, 10 * _DEG, 10 * _DEG, 10 * _DEG),
         random_limits=(1.0, 20 * _DEG, 20 * _DEG, 30 * _DEG),

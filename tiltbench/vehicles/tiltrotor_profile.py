@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from tiltbench.vehicles.base import Vehicle
+from tiltbench.vehicles.catalogue import BUILT_IN
 from tiltbench.vehicles.profile import (
     AllocationProfile,
     EffectorSchedule,
@@ -177,7 +178,7 @@ PROFILE = register_profile(VehicleProfile(
     # lift and speed and is in no Table 3 channel, so the outer loop owns it
     allocation=AllocationProfile(u_d=None, hold=("T_m",), schedule=SCHEDULE),
     env=EnvProfile(
-        env_id="tiltbench/Tiltrotor-v0", doc=ENV_DOC, channels=("phi", "theta", "psi"),
+        env_id=BUILT_IN["tiltrotor"].env_id, doc=ENV_DOC, channels=("phi", "theta", "psi"),
         state_index=(6, 7, 8), rate_index=(9, 10, 11), error_scale=(10 * _DEG,) * 3,
         random_limits=(10 * _DEG, 10 * _DEG, 20 * _DEG), pseudo_scale=(30.0, 30.0, 20.0),
         default_allocator="nullspace", incremental=False, disturbance_index=(9, 10, 11),

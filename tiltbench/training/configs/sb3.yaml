@@ -7,7 +7,9 @@
 #               eval_scenarios (final evaluation; default the seeds' scenarios of the env),
 #               final_episodes (per scenario, default 2), vec_env (batched | dummy |
 #               subproc), torch_threads, zero_start (residual mode: the agent starts at the
-#               classical loop, its action layer zeroed; default true)
+#               classical loop, its action layer zeroed; default true), actor_delay (SAC,
+#               TD3: environment steps in which only the critics learn; default 0;
+#               tiltbench/training/actor_delay.py)
 # How these were chosen: SB3's PPO defaults with gamma 0.98 (a 0.25 s horizon at the 5 ms
 # control rate), then a 4-point sweep (with the earlier 2 envs x 2048-step rollouts, minibatch
 # 256) on PVTOL-v0 pseudo (svd), PPO, 150k steps, seed 1,
