@@ -166,3 +166,32 @@ def test_bad_input_raises():
         veh.actuator_model(spread=0.2)
     with pytest.raises(ValueError, match="lower"):
         ActuatorModel(veh.actuator_channels(), veh.upper, veh.lower, 0.005)
+
+
+
+def test_the_zoh_discretisation_matches_scipy_signal():
+    """second_order and rediscretise (expm, no scipy.signal) against scipy.signal.
+
+    ``second_order`` gives cont2discrete's coefficients; a rediscretised channel's sampled
+    step response equals the original's at the common sample instants (a ZOH discretisation
+    of a step is exact at every rate).
+    """
+    from scipy import signal
+
+    from tiltbench.vehicles.actuators import first_order, rediscretise, second_order
+
+    def step(spec, n):
+        _, y = signal.dlsim((np.array(spec.num), np.array(spec.den), spec.dt), np.ones(n))
+        return y[:, 0]
+
+    for wn, zeta, dt in [(31.4, 0.7, 0.0025), (120.0, 1.3, 0.01), (5.0, 0.3, 0.02)]:
+        num, den, _ = signal.cont2discrete(([wn**2], [1.0, 2 * zeta * wn, wn**2]), dt, "zoh")
+        spec = second_order(wn, zeta, dt)
+        np.testing.assert_allclose(spec.num[1:], np.ravel(num)[1:], rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(spec.den, den, rtol=1e-12, atol=1e-15)
+        for base in (spec, first_order(0.05, dt)):
+            again = rediscretise(base, 0.004)
+            y_again, y_base = step(again, 500), step(base, int(round(2.0 / base.dt)))
+            every = int(round(0.02 / 0.004)), int(round(0.02 / base.dt))  # y[m]: t = m dt
+            np.testing.assert_allclose(y_again[every[0]::every[0]][:90],
+                                       y_base[every[1]::every[1]][:90], atol=1e-9)

@@ -22,9 +22,6 @@ randomisation, :meth:`ActuatorModel.randomised`).
 
 from __future__ import annotations
 
-import contextlib
-import warnings
-from collections.abc import Iterator
 from dataclasses import dataclass, replace
 
 import numba
@@ -64,17 +61,36 @@ class ChannelSpec:
         return float(sum(self.num) / sum(self.den))
 
 
-@contextlib.contextmanager
-def _no_b0_warning() -> Iterator[None]:
-    """Silence scipy's warning about a (near-)zero leading numerator coefficient.
+def _tf2ss(num: np.ndarray, den: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Controllable canonical ``(A, B, C, D)`` of ``num/den`` (same orders, ``den[0] != 0``)."""
+    num, den = np.asarray(num, float) / den[0], np.asarray(den, float) / den[0]
+    n = den.size - 1
+    a = np.zeros((n, n))
+    a[0, :] = -den[1:]
+    a[1:, :-1] = np.eye(n - 1)
+    b = np.zeros((n, 1))
+    b[0, 0] = 1.0
+    c = (num[1:] - num[0] * den[1:]).reshape(1, n)
+    return a, b, c, np.array([[num[0]]])
 
-    Strictly proper channels have ``b0 = 0`` by construction (or as ~1e-17 round-off, which
-    :func:`_pad3` zeroes); scipy flags that as badly conditioned, which here it is not.
+
+def _ss2tf(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, ...]:
+    """``(num, den)`` of a single-input single-output ``(A, B, C, D)``.
+
+    ``C adj(zI − A) B = det(zI − A + BC) − det(zI − A)`` (the matrix determinant lemma).
     """
-    from scipy import signal  # on use: importing scipy.signal costs most of an import
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", signal.BadCoefficients)
-        yield
+    den = np.poly(a)
+    num = np.poly(a - b @ c) - den + float(d[0, 0]) * den
+    return num, den
+
+
+def _zoh(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Zero-order-hold discretisation: ``expm([[A, B], [0, 0]] dt) = [[Ad, Bd], [0, I]]``."""
+    n, m = b.shape
+    big = np.zeros((n + m, n + m))
+    big[:n, :n], big[:n, n:] = a, b
+    e = linalg.expm(big * dt)
+    return e[:n, :n], e[:n, n:]
 
 
 def _pad3(a: np.ndarray, *, numerator: bool = False) -> tuple[float, float, float]:
@@ -114,23 +130,21 @@ def second_order(wn: float, zeta: float, dt: float, *, delay: float = 0.0,
         delay: Pure delay [s].
         rate_limit: Rate limit [unit/s].
     """
-    from scipy import signal  # on use: importing scipy.signal costs most of an import
     if wn <= 0 or zeta <= 0 or dt <= 0:
         raise ValueError(f"wn, zeta, dt: must be positive, got {wn}, {zeta}, {dt}")
-    with _no_b0_warning():
-        num, den, _ = signal.cont2discrete(([wn**2], [1.0, 2 * zeta * wn, wn**2]), dt, "zoh")
+    a, b, c, d = _tf2ss(np.array([0.0, 0.0, wn**2]), np.array([1.0, 2 * zeta * wn, wn**2]))
+    ad, bd = _zoh(a, b, dt)
+    num, den = _ss2tf(ad, bd, c, d)
     return ChannelSpec(num=_pad3(np.ravel(num), numerator=True), den=_pad3(den), dt=dt,
                        delay=delay, rate_limit=rate_limit)
 
 
 def _continuous_equivalent(spec: ChannelSpec) -> tuple[np.ndarray, ...]:
     """ZOH continuous equivalent ``(A, B, C, D)`` of a strictly proper discrete channel."""
-    from scipy import signal  # on use: importing scipy.signal costs most of an import
     order = 2 if abs(spec.den[2]) > 0 or abs(spec.num[2]) > 0 else 1
     num = np.array(spec.num[: order + 1])
     den = np.array(spec.den[: order + 1])
-    with _no_b0_warning():
-        ad, bd, cd, dd = signal.tf2ss(num, den)
+    ad, bd, cd, dd = _tf2ss(num, den)
     n = ad.shape[0]
     # expm([[A, B], [0, 0]] dt) = [[Ad, Bd], [0, I]]  ⇒  take the matrix logarithm.
     big = np.zeros((n + 1, n + 1))
@@ -144,13 +158,11 @@ def rediscretise(spec: ChannelSpec, dt: float) -> ChannelSpec:
 
     At ``dt == spec.dt`` the coefficients are returned unchanged (bit for bit).
     """
-    from scipy import signal  # on use: importing scipy.signal costs most of an import
     if abs(dt - spec.dt) <= 1e-12 * spec.dt:
         return spec
     a, b, c, d = _continuous_equivalent(spec)
-    ad, bd, cd, dd, _ = signal.cont2discrete((a, b, c, d), dt, "zoh")
-    with _no_b0_warning():
-        num, den = signal.ss2tf(ad, bd, cd, dd)
+    ad, bd = _zoh(a, b, dt)
+    num, den = _ss2tf(ad, bd, c, d)
     return replace(spec, num=_pad3(np.ravel(num), numerator=True), den=_pad3(den), dt=dt)
 
 
