@@ -137,7 +137,9 @@ def test_the_vector_env_equals_single_residual_envs():
     ({"residual_space": "wing"}, "residual_space"),
     ({"residual_scale": 0.0}, "residual_scale"),
     ({"residual_scale": 1.5}, "residual_scale"),
-    ({"residual_scale": [0.1, 0.2, 0.3]}, "residual_scale")])
+    ({"residual_scale": [0.1, 0.2, 0.3]}, "residual_scale"),
+    ({"residual_channels": "held"}, "residual_channels"),
+    ({"residual_channels": "commanded", "residual_space": "actuator"}, "residual_channels")])
 def test_bad_residual_options_are_named(kw, match):
     with pytest.raises(ValueError, match=match):
         gym.make("tiltbench/PVTOL-v0", action_mode="residual", **kw)
@@ -163,3 +165,34 @@ def test_with_action_repeat_the_classical_loop_still_runs_every_period():
         for _ in range(5):
             obs = base.step(policy(obs, base))[0]
         np.testing.assert_array_equal(res.unwrapped.core.x, base.unwrapped.core.x)
+
+
+def _fly(env, action, steps=60):
+    env.reset(seed=4)
+    for _ in range(steps):
+        env.step(np.asarray(action, np.float32))
+    return env.unwrapped.core.x.copy()
+
+
+def test_commanded_channels_leave_the_held_ones_to_the_classical_loop():
+    """With residual_channels="commanded" a correction of a held channel's entry does nothing."""
+    kw = {"action_mode": "residual", "scenario": "pitch_steps", "residual_scale": 0.5}
+    gated = gym.make("tiltbench/PVTOL-v0", residual_channels="commanded", **kw)
+    free = gym.make("tiltbench/PVTOL-v0", **kw)
+    gated.reset(seed=4)
+    assert gated.unwrapped.core.commanded_channels.tolist() == [[True, False]]  # yaw held
+    zero = _fly(gated, [0.0, 0.0])
+    np.testing.assert_array_equal(_fly(gated, [0.0, 1.0]), zero)  # yaw's entry: gated off
+    assert not np.array_equal(_fly(free, [0.0, 1.0]), zero)  # without the gate it acts
+    pitched = _fly(gated, [1.0, 0.0])
+    np.testing.assert_array_equal(pitched, _fly(free, [1.0, 0.0]))  # pitch's entry: as before
+    assert not np.array_equal(pitched, zero)
+
+
+def test_channel_pseudo_is_checked_against_the_channels():
+    from dataclasses import replace
+
+    env = get_profile("pvtol").env
+    for bad in [(0,), (0, 0), (0, 2)]:
+        with pytest.raises(ValueError, match="channel_pseudo"):
+            replace(env, channel_pseudo=bad)

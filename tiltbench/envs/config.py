@@ -86,6 +86,9 @@ class EnvConfig:
             fraction in ``(0, 1]`` of the action range (a number or one per action entry):
             ``Δv = s ⊙ pseudo_scale ⊙ a`` or ``Δu = s ⊙ half-travel ⊙ a``
             (:mod:`tiltbench.envs.residual`).
+        residual_channels: With ``action_mode="residual"`` in pseudo space: ``"all"`` (the
+            correction may move every pseudo-control) or ``"commanded"`` (only those of the
+            channels the episode commands; the held channels fly the classical demand).
         randomise_plant: Domain randomisation (:mod:`tiltbench.envs.randomise`): the spread
             of a plant drawn for every episode from a pool of ``plant_pool`` plants
             (``plant_seed`` seeds the pool; 0: the model). Needs ``batch = 1``.
@@ -125,6 +128,7 @@ class EnvConfig:
     wind: Any = None
     residual_space: str = "pseudo"
     residual_scale: Any = DEFAULT_RESIDUAL_SCALE
+    residual_channels: str = "all"
     randomise_plant: float = 0.0
     plant_pool: int = 16
     randomise_wind: float = 0.0

@@ -268,7 +268,7 @@ class VehicleEnvCore:
         else:
             self.allocators = []
         self.residual = ResidualLoop(self, cfg.residual_scale, allocator if isinstance(
-            allocator, str) else None) if cfg.residual else None
+            allocator, str) else None, cfg.residual_channels) if cfg.residual else None
 
     def _build_buffers(self) -> None:
         """The reference tables, index arrays and reusable buffers of a step."""
@@ -444,6 +444,11 @@ class VehicleEnvCore:
                 [oref - seen[:, self._outer_idx], oref,
                  seen[:, list(self.spec.outer_observation)]], axis=1)
         return out
+
+    @property
+    def commanded_channels(self) -> np.ndarray:
+        """Which channels each instance's episode commands, ``(batch, n_channels)`` bool."""
+        return self._mask
 
     def health(self, i: int) -> np.ndarray | None:
         """Actuator health of instance ``i`` now (None before a fault)."""

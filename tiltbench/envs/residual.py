@@ -25,6 +25,12 @@ zero action is then the benchmark's classical loop in every manoeuvre. In actuat
 (``residual_space="actuator"``) it is ``Δu = s ⊙ half-travel ⊙ a`` [rad/s, rad, N] after the
 loop's allocator, ``a_env = clip(a_classical + s ⊙ a, −1, 1)``. The observation ends with the
 classical action the agent corrects (clipped to ``[-1, 1]``).
+
+With ``residual_channels="commanded"`` (pseudo space) the correction of each entry is kept
+only where the episode commands the channel that entry acts on (the profile's
+``EnvProfile.channel_pseudo``) and is zero on the held channels, whose demand stays the
+classical loop's: a residual agent then cannot buy tracking with cross-coupling
+(``docs/agents.md``).
 """
 
 from __future__ import annotations
@@ -38,6 +44,11 @@ from tiltbench.control.registry import classical_controller
 
 RESIDUAL_SPACES = ("pseudo", "actuator")
 """Where a residual agent's correction is added: before or after the allocator."""
+
+RESIDUAL_CHANNELS = ("all", "commanded")
+"""Which pseudo-control entries a pseudo-space correction may move: all of them, or only
+those of the channels the episode commands (the held channels fly the classical loop's
+demand)."""
 
 DEFAULT_RESIDUAL_SCALE = 0.1
 """Residual authority: a tenth of the action range (of the pseudo-control scale, or of the
@@ -102,14 +113,16 @@ class ResidualLoop:
         scale: ``residual_scale``: a number or one per action entry, in ``(0, 1]``, the
             fraction of the action range the agent may add.
         allocator: Allocator of the classical loop in actuator space.
+        channels: ``residual_channels``, one of :data:`RESIDUAL_CHANNELS`.
 
     Raises:
         ValueError: naming ``residual_scale`` for a scale outside ``(0, 1]`` or of the wrong
-            length.
+            length; naming ``residual_channels`` for an unknown value, for ``"commanded"``
+            in actuator space or on a profile without ``channel_pseudo``.
     """
 
     def __init__(self, core: Any, scale: Any = DEFAULT_RESIDUAL_SCALE,
-                 allocator: str | None = None) -> None:
+                 allocator: str | None = None, channels: str = "all") -> None:
         n = core.n_action
         try:
             s = np.broadcast_to(np.asarray(scale, dtype=float), (n,)).copy()
@@ -121,6 +134,7 @@ class ResidualLoop:
         self.scale = s
         self.loop = ClassicalLoop(core, allocator)
         self.pseudo = core.action_mode == "pseudo"
+        self.gated = _commanded_entries(core, channels, self.pseudo)
         self.base = np.zeros((core.batch, n))  # the classical demands (pseudo: unclipped)
         self.last = np.zeros((core.batch, n))  # the core's action of the last step
         self._fresh = np.zeros(core.batch, dtype=bool)
@@ -154,7 +168,29 @@ class ResidualLoop:
         holds the bounds; a pseudo-mode action beyond ±1 is a demand beyond
         ``pseudo_scale``); actuator space: clipped to the actuator range.
         """
-        total = self._demands(core) + self.scale * action
+        correction = self.scale * action
+        if self.gated is not None:  # only the entries of the commanded channels
+            gate = np.zeros_like(correction)
+            gate[:, self.gated] = core.commanded_channels
+            correction = correction * gate
+        total = self._demands(core) + correction
         self.last = total if self.pseudo else np.clip(total, -1.0, 1.0)
         self._fresh[:] = False  # the step moves every instance on
         return self.last
+
+
+def _commanded_entries(core: Any, channels: str, pseudo: bool) -> np.ndarray | None:
+    """The pseudo-control entry of each channel where only commanded ones are corrected."""
+    if channels not in RESIDUAL_CHANNELS:
+        raise ValueError(f"residual_channels: expected one of {RESIDUAL_CHANNELS}, got "
+                         f"{channels!r}")
+    if channels == "all":
+        return None
+    if not pseudo:
+        raise ValueError("residual_channels: 'commanded' needs residual_space='pseudo' (an "
+                         "actuator correction moves every channel)")
+    entries = core.spec.channel_pseudo
+    if entries is None:
+        raise ValueError(f"residual_channels: the {core.vehicle.name} profile does not say "
+                         f"which pseudo-control acts on each channel (channel_pseudo)")
+    return np.asarray(entries, dtype=np.int64)

@@ -84,12 +84,19 @@ def _ss2tf(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray) -> tuple[
     return num, den
 
 
-def _zoh(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """Zero-order-hold discretisation: ``expm([[A, B], [0, 0]] dt) = [[Ad, Bd], [0, I]]``."""
+def _augmented(a: np.ndarray, b: np.ndarray, corner: float) -> np.ndarray:
+    """``[[A, B], [0, corner I]]``: ``expm([[A, B], [0, 0]] dt) = [[Ad, Bd], [0, I]]`` (ZOH)."""
     n, m = b.shape
     big = np.zeros((n + m, n + m))
     big[:n, :n], big[:n, n:] = a, b
-    e = linalg.expm(big * dt)
+    big[n:, n:] = corner * np.eye(m)
+    return big
+
+
+def _zoh(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Zero-order-hold discretisation ``(Ad, Bd)`` of ``(A, B)`` (:func:`_augmented`)."""
+    n = a.shape[0]
+    e = linalg.expm(_augmented(a, b, 0.0) * dt)
     return e[:n, :n], e[:n, n:]
 
 
@@ -146,10 +153,7 @@ def _continuous_equivalent(spec: ChannelSpec) -> tuple[np.ndarray, ...]:
     den = np.array(spec.den[: order + 1])
     ad, bd, cd, dd = _tf2ss(num, den)
     n = ad.shape[0]
-    # expm([[A, B], [0, 0]] dt) = [[Ad, Bd], [0, I]]  ⇒  take the matrix logarithm.
-    big = np.zeros((n + 1, n + 1))
-    big[:n, :n], big[:n, n:], big[n, n] = ad, bd, 1.0
-    log = np.real(linalg.logm(big)) / spec.dt
+    log = np.real(linalg.logm(_augmented(ad, bd, 1.0))) / spec.dt  # the inverse of _zoh
     return log[:n, :n], log[:n, n:], cd, dd
 
 

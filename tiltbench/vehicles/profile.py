@@ -171,6 +171,8 @@ class EnvProfile:
         outer_observation: States observed in such an episode (e.g. the rotor tilt).
         outer_reference_options: Outer-loop options in such an episode (over
             :attr:`outer_loop_options`).
+        channel_pseudo: The pseudo-control entry that acts on each channel (the residual
+            mode's ``residual_channels="commanded"``), or None where none is one channel's.
     """
 
     env_id: str
@@ -197,12 +199,19 @@ class EnvProfile:
     outer_channels: Mapping[str, int] = field(default_factory=dict)
     outer_observation: tuple[int, ...] = ()
     outer_reference_options: Mapping[str, Any] = field(default_factory=dict)
+    channel_pseudo: tuple[int, ...] | None = None
 
     def __post_init__(self) -> None:
         n = len(self.channels)
         for nm in ("state_index", "error_scale", "random_limits", "start_jitter"):
             if len(getattr(self, nm)) != n:
                 raise ValueError(f"{nm}: needs one entry per channel ({n})")
+        if self.channel_pseudo is not None:
+            if len(self.channel_pseudo) != n or len(set(self.channel_pseudo)) != n or any(
+                    k < 0 or k >= len(self.pseudo_scale) for k in self.channel_pseudo):
+                raise ValueError(f"channel_pseudo: needs {n} distinct pseudo-control indices "
+                                 f"in 0..{len(self.pseudo_scale) - 1}, got "
+                                 f"{self.channel_pseudo!r}")
         for nm in ("envelope", "scenarios", "outer_loop_options", "trim_options",
                    "outer_channels", "outer_reference_options"):
             object.__setattr__(self, nm, _frozen(getattr(self, nm)))

@@ -177,6 +177,7 @@ PROFILE = register_profile(VehicleProfile(
         env_id=BUILT_IN["pvtol"].env_id, doc=ENV_DOC, channels=("theta", "psi"),
         state_index=(0, 1), rate_index=(2, 3), error_scale=(10 * _DEG, 10 * _DEG),
         random_limits=(20 * _DEG, 30 * _DEG), pseudo_scale=(0.1, 0.1),
+        channel_pseudo=(0, 1),  # M on pitch, N on yaw
         default_allocator="svd", incremental=False, disturbance_index=(2, 3),
         # pitch: the flight profile's 60° (below), so that a policy flies the benchmark's
         # envelope (the held-out 30° steps overshoot to 47° under PID + svd)

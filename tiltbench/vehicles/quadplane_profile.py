@@ -214,7 +214,9 @@ PROFILE = register_profile(VehicleProfile(
         rate_index=(3, 4, 5, 9, 10, 11),
         error_scale=(1.0, 1.0, 1.0, 10 * _DEG, 10 * _DEG, 10 * _DEG),
         random_limits=(2.0, 2.0, 2.0, 20 * _DEG, 20 * _DEG, 30 * _DEG),
-        pseudo_scale=(5.0, 5.0, 5.0, 20.0, 20.0, 20.0), default_allocator="sqp",
+        pseudo_scale=(5.0, 5.0, 5.0, 20.0, 20.0, 20.0),
+        channel_pseudo=(0, 1, 2, 3, 4, 5),  # each axis' acceleration
+        default_allocator="sqp",
         incremental=True, disturbance_index=(9, 10, 11), inertia=("I_xx", "I_yy", "I_zz"),
         envelope={6: 75 * _DEG, 7: 75 * _DEG, 0: 50.0, 1: 50.0, 2: 50.0}, rate_limit=30.0,
         start_jitter=(0.1, 0.1, 0.1, 2 * _DEG, 2 * _DEG, 2 * _DEG), episode_seconds=10.0,

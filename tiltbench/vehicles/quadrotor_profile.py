@@ -182,6 +182,7 @@ PROFILE = register_profile(VehicleProfile(
         error_scale=(0.5, 10 * _DEG, 10 * _DEG, 10 * _DEG),
         random_limits=(1.0, 20 * _DEG, 20 * _DEG, 30 * _DEG),
         pseudo_scale=_PSEUDO_SCALE,
+        channel_pseudo=(0, 1, 2, 3),  # thrust on altitude, each axis' moment
         default_allocator="wls", incremental=False, disturbance_index=(9, 10, 11),
         inertia=("I_xx", "I_yy", "I_zz"),
         envelope={6: 60 * _DEG, 7: 60 * _DEG, 2: 10.0}, rate_limit=30.0,

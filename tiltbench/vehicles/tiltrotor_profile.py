@@ -181,6 +181,7 @@ PROFILE = register_profile(VehicleProfile(
         env_id=BUILT_IN["tiltrotor"].env_id, doc=ENV_DOC, channels=("phi", "theta", "psi"),
         state_index=(6, 7, 8), rate_index=(9, 10, 11), error_scale=(10 * _DEG,) * 3,
         random_limits=(10 * _DEG, 10 * _DEG, 20 * _DEG), pseudo_scale=(30.0, 30.0, 20.0),
+        channel_pseudo=(0, 1, 2),  # each axis' moment
         default_allocator="nullspace", incremental=False, disturbance_index=(9, 10, 11),
         inertia=("J_x", "J_y", "J_z"), envelope={6: 60 * _DEG, 7: 60 * _DEG}, rate_limit=20.0,
         start_jitter=(1 * _DEG,) * 3, episode_seconds=10.0,
