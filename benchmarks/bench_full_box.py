@@ -10,7 +10,11 @@ call of ``allocate()`` is timed alone. Reported per group of draws, *met* (``sqp
 ``optimal``: the demand is reachable) and *not met* (``infeasible_demand``, or
 ``max_iterations`` before it could tell): the median and 99th percentile time per call of
 each, their ratio, and how often ``neural`` said its input lay outside its training ranges
-or fell back (``out_of_range``, ``fallback``).
+or fell back (``out_of_range``, ``fallback``), and ``sqp``'s iterations (median, and the
+share at its cap). With ``--ipopt`` the same draws are also solved by the reference solver
+(``sqp`` with ``method="ipopt"``, exact Hessian, tolerance 1e-12) from the same start, to
+show how many iterations the problem itself takes: its median iterations, and by how much
+``sqp``'s eq. 9 cost lies above IPOPT's (median and 90th percentile, relative).
 Timings are this machine's, both allocators in the same run, alternating draw by draw.
 """
 
@@ -35,6 +39,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--draws", type=int, default=2000)
     ap.add_argument("--seed", type=int, default=20261223)
     ap.add_argument("--out", default=None)
+    ap.add_argument("--ipopt", action="store_true",
+                    help="also solve every draw with IPOPT (iterations and cost, not timed)")
     args = ap.parse_args(argv)
     veh = make_vehicle(args.vehicle)
     x, u_trim = veh.trim()
@@ -45,16 +51,21 @@ def main(argv: list[str] | None = None) -> int:
     v = f0 + rng.uniform(-0.2, 0.2, f0.shape) * spread
     allocs = {name: make_allocator(name, veh) for name in ("sqp", "neural")}
     for a in allocs.values():  # compile and warm
-        for k in range(20):
+        for k in range(min(20, args.draws)):
             a.allocate(v[k], u0=u0[k], x=x)
     times = {name: np.empty(args.draws) for name in allocs}
     status = {name: [] for name in allocs}
+    iterations = np.empty(args.draws)
     for k in range(args.draws):
         for name, a in allocs.items():
             t0 = time.perf_counter()
             res = a.allocate(v[k], u0=u0[k], x=x)
             times[name][k] = time.perf_counter() - t0
             status[name].append(str(res.status))
+            if name == "sqp":
+                iterations[k] = res.iterations
+    cap = allocs["sqp"].max_iter
+    reference = _ipopt(veh, x, u0, v) if args.ipopt else None
     feasible = np.array([s == "optimal" for s in status["sqp"]])
     groups = {"all": np.ones(args.draws, bool), "met": feasible, "not met": ~feasible}
     out = {"command": "python benchmarks/bench_full_box.py " + " ".join(
@@ -64,8 +75,8 @@ def main(argv: list[str] | None = None) -> int:
                        "cpus": os.cpu_count()},
            "vehicle": args.vehicle, "draws": args.draws, "groups": {}}
     print(f"| {args.vehicle}, draws | n | sqp median / p99 [µs] | neural median / p99 [µs] | "
-          "median ratio | neural out of range or fallback |")
-    print("|---|---:|---:|---:|---:|---:|")
+          "median ratio | neural out of range or fallback | sqp iterations (at cap) |")
+    print("|---|---:|---:|---:|---:|---:|---:|")
     for g, m in groups.items():
         if not m.any():
             continue
@@ -80,16 +91,43 @@ def main(argv: list[str] | None = None) -> int:
         other = sum(n for s, n in row["neural_status"].items()
                     if s in ("fallback", "out_of_range"))
         row["neural_fallback_fraction"] = other / row["n"]
+        row["sqp_iterations_median"] = float(np.median(iterations[m]))
+        row["sqp_at_cap_fraction"] = float(np.mean(iterations[m] >= cap))
+        if reference is not None:
+            it_ref, gap = reference
+            row["ipopt_iterations_median"] = float(np.median(it_ref[m]))
+            row["sqp_cost_above_ipopt_median"] = float(np.median(gap[m]))
+            row["sqp_cost_above_ipopt_p90"] = float(np.percentile(gap[m], 90))
         out["groups"][g] = row
         print(f"| {g} | {row['n']} | {row['sqp_median_us']:.0f} / {row['sqp_p99_us']:.0f} | "
               f"{row['neural_median_us']:.0f} / {row['neural_p99_us']:.0f} | "
-              f"{row['ratio_median']:.1f}× | {100 * row['neural_fallback_fraction']:.1f} % |")
+              f"{row['ratio_median']:.1f}× | {100 * row['neural_fallback_fraction']:.1f} % | "
+              f"{row['sqp_iterations_median']:.0f} ({100 * row['sqp_at_cap_fraction']:.0f} %) |")
     if args.out:
         from tiltbench.artefacts import atomic_write_json
         atomic_write_json(args.out, out)
     print(json.dumps({g: {"sqp": r["sqp_status"], "neural": r["neural_status"]}
                       for g, r in out["groups"].items()}))
     return 0
+
+
+def _ipopt(veh, x: np.ndarray, u0: np.ndarray, v: np.ndarray
+           ) -> tuple[np.ndarray, np.ndarray]:
+    """IPOPT's iterations per draw, and ``sqp``'s eq. 9 cost above IPOPT's (relative).
+
+    Both solve each draw alone from ``u0`` (``solve_from``: no warm active set).
+    """
+    sqp = make_allocator("sqp", veh)
+    ipopt = make_allocator("sqp", veh, method="ipopt")
+    n = len(u0)
+    its, gap = np.empty(n), np.empty(n)
+    for k in range(n):
+        its[k] = ipopt.allocate(v[k], u0=u0[k], x=x).iterations
+        ipopt.reset()
+        _, c_ref, _ = ipopt.solve_from(v[k], x, u0[k], u0[k])
+        _, c_sqp, _ = sqp.solve_from(v[k], x, u0[k], u0[k])
+        gap[k] = (c_sqp - c_ref) / max(abs(c_ref), 1e-300)
+    return its, gap
 
 
 if __name__ == "__main__":

@@ -263,18 +263,34 @@ def full_box() -> list[str]:
     doc = _measured("full_box_quadplane.json")
     if doc is None:
         return []
+    ref = all("ipopt_iterations_median" in r for r in doc["groups"].values())
     lines = ["## `neural` and `sqp` over the whole actuator box", "",
              f"By `{doc['command']}` ({doc['created'][:10]}, {doc['machine']['cpus']} CPUs): "
              f"{doc['draws']} {doc['vehicle']} demands from actuators drawn anywhere in their "
              "bounds (not the training ranges), ±20 % off what those actuators give; *met*: "
              "`sqp` reported `optimal`, *not met*: `infeasible_demand` or `max_iterations`. "
-             "Time per `allocate()` call [µs].", "",
+             "Time per `allocate()` call [µs]; `sqp`'s iterations (median, and the share at "
+             "its cap of 60)" + ("; IPOPT (the reference solver, exact Hessian, tolerance "
+             "1e-12) from the same start: its iterations, and `sqp`'s eq. 9 cost above "
+             "IPOPT's (median / 90th percentile, relative)" if ref else "") + ".", "",
              "| draws | n | `sqp` median / p99 | `neural` median / p99 | `sqp` / `neural` "
-             "(medians) | `neural` out of range or fallback |", "|---|---:|---:|---:|---:|---:|"]
+             "(medians) | `neural` out of range or fallback | `sqp` iterations (at cap) |"
+             + (" IPOPT iterations | `sqp` cost above IPOPT |" if ref else ""),
+             "|---|---:|---:|---:|---:|---:|---:|" + ("---:|---:|" if ref else "")]
     for g, r in doc["groups"].items():
-        lines.append(f"| {g} | {r['n']} | {r['sqp_median_us']:.0f} / {r['sqp_p99_us']:.0f} | "
-                     f"{r['neural_median_us']:.0f} / {r['neural_p99_us']:.0f} | "
-                     f"{r['ratio_median']:.1f}× | {100 * r['neural_fallback_fraction']:.1f} % |")
+        line = (f"| {g} | {r['n']} | {r['sqp_median_us']:.0f} / {r['sqp_p99_us']:.0f} | "
+                f"{r['neural_median_us']:.0f} / {r['neural_p99_us']:.0f} | "
+                f"{r['ratio_median']:.1f}× | {100 * r['neural_fallback_fraction']:.1f} % |")
+        if "sqp_iterations_median" in r:
+            line += (f" {r['sqp_iterations_median']:.0f} "
+                     f"({100 * r['sqp_at_cap_fraction']:.0f} %) |")
+        else:
+            line += " – |"
+        if ref:
+            line += (f" {r['ipopt_iterations_median']:.0f} | "
+                     f"{r['sqp_cost_above_ipopt_median']:.1e} / "
+                     f"{r['sqp_cost_above_ipopt_p90']:.1e} |")
+        lines.append(line)
     return [*lines, ""]
 
 

@@ -80,7 +80,8 @@ def test_readme_is_an_entrance():
     assert not re.search(r"session|20\d\d-\d\d-\d\d|this machine", text, flags=re.I)
     bash = re.findall(r"```bash\n(.*?)```", text, flags=re.S)
     assert bash[0].strip().endswith("tiltbench bench") and "torch==2.13.0" in bash[0]
-    assert "pytest -q" in bash[1]
+    assert "pytest -q -n 2" in bash[1]  # what .ci/run runs
+    assert "run_pytest -q -n 2 --durations" in (ROOT / ".ci" / "run").read_text()
 
 
 def test_readme_and_results_page_are_their_results_files():

@@ -1,0 +1,29 @@
+"""benchmarks/bench_full_box.py: its groups, iteration counts and the IPOPT reference."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from pathlib import Path
+
+_SPEC = importlib.util.spec_from_file_location(
+    "bench_full_box", Path(__file__).resolve().parents[1] / "benchmarks" / "bench_full_box.py")
+full_box = importlib.util.module_from_spec(_SPEC)
+_SPEC.loader.exec_module(full_box)
+
+
+def test_full_box_groups_count_every_draw_and_report_the_reference(tmp_path):
+    out = tmp_path / "fb.json"
+    assert full_box.main(["--draws", "8", "--ipopt", "--out", str(out)]) == 0
+    doc = json.loads(out.read_text())
+    groups = doc["groups"]
+    assert groups["all"]["n"] == 8
+    assert sum(groups[g]["n"] for g in ("met", "not met") if g in groups) == 8
+    for row in groups.values():
+        assert 1 <= row["sqp_iterations_median"] <= 60
+        assert 0.0 <= row["sqp_at_cap_fraction"] <= 1.0
+        assert row["ipopt_iterations_median"] >= 1
+        # IPOPT converges to 1e-12; sqp from the same start stops no lower than a local
+        # minimum of the same cost, so it cannot lie far below
+        assert row["sqp_cost_above_ipopt_median"] > -1e-3
+    assert sum(groups["all"]["sqp_status"].values()) == 8
