@@ -153,7 +153,7 @@ def agents_table() -> list[str]:
             continue
         m = json.loads((folder / "metrics.json").read_text())
         a, c = m["agent"], m["classical"]
-        lines.append(f"| `{folder.name}` | {m['timesteps'] / 1e6:.1f}M | "
+        lines.append(f"| `{folder.name}` | {m['timesteps'] / 1e6:.2g}M | "
                      f"{a['tracking_mse']:.3g} / {c['tracking_mse']:.3g} | "
                      f"{a['cross_coupling_mse']:.3g} / {c['cross_coupling_mse']:.3g} |")
     return lines

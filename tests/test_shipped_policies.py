@@ -24,7 +24,7 @@ def test_there_are_shipped_agents():
     assert {"pvtol-actuator-ppo", "pvtol-pseudo-ppo", "quadplane-actuator-ppo",
             "quadplane-pseudo-ppo", "quadrotor-actuator-ppo",
             "tiltrotor-transition-ppo", "pvtol-residual-ppo",
-            "quadrotor-residual-ppo"} <= set(shipped_policies())
+            "quadrotor-residual-ppo", "quadrotor-residual-sac"} <= set(shipped_policies())
 
 
 @pytest.mark.parametrize("name", shipped_policies())
