@@ -280,12 +280,8 @@ def full_box() -> list[str]:
     for g, r in doc["groups"].items():
         line = (f"| {g} | {r['n']} | {r['sqp_median_us']:.0f} / {r['sqp_p99_us']:.0f} | "
                 f"{r['neural_median_us']:.0f} / {r['neural_p99_us']:.0f} | "
-                f"{r['ratio_median']:.1f}× | {100 * r['neural_fallback_fraction']:.1f} % |")
-        if "sqp_iterations_median" in r:
-            line += (f" {r['sqp_iterations_median']:.0f} "
-                     f"({100 * r['sqp_at_cap_fraction']:.0f} %) |")
-        else:
-            line += " – |"
+                f"{r['ratio_median']:.1f}× | {100 * r['neural_fallback_fraction']:.1f} % | "
+                f"{r['sqp_iterations_median']:.0f} ({100 * r['sqp_at_cap_fraction']:.0f} %) |")
         if ref:
             line += (f" {r['ipopt_iterations_median']:.0f} | "
                      f"{r['sqp_cost_above_ipopt_median']:.1e} / "

@@ -22,7 +22,7 @@ from tiltbench.allocators.problem import as_number
 from tiltbench.control.flight import Fault
 from tiltbench.control.plant import Plant
 from tiltbench.envs.randomise import check_options
-from tiltbench.envs.residual import DEFAULT_RESIDUAL_SCALE, RESIDUAL_SPACES
+from tiltbench.envs.residual import DEFAULT_RESIDUAL_SCALE, RESIDUAL_CHANNELS, RESIDUAL_SPACES
 from tiltbench.vehicles.scenario import Scenario
 
 ACTION_MODES = ("pseudo", "actuator", "residual")
@@ -149,6 +149,9 @@ class EnvConfig:
         if self.action_mode == "residual" and self.residual_space not in RESIDUAL_SPACES:
             raise ValueError(f"residual_space: expected one of {RESIDUAL_SPACES}, got "
                              f"{self.residual_space!r}")
+        if self.action_mode == "residual" and self.residual_channels not in RESIDUAL_CHANNELS:
+            raise ValueError(f"residual_channels: expected one of {RESIDUAL_CHANNELS}, got "
+                             f"{self.residual_channels!r}")
         if self.control_dt is not None and not self.control_dt > 0:
             raise ValueError("control_dt: must be positive")
         if not 0.0 <= self.hold_fraction < 1.0:

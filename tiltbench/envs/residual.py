@@ -117,8 +117,8 @@ class ResidualLoop:
 
     Raises:
         ValueError: naming ``residual_scale`` for a scale outside ``(0, 1]`` or of the wrong
-            length; naming ``residual_channels`` for an unknown value, for ``"commanded"``
-            in actuator space or on a profile without ``channel_pseudo``.
+            length; naming ``residual_channels`` for ``"commanded"`` in actuator space or on
+            a profile without ``channel_pseudo``.
     """
 
     def __init__(self, core: Any, scale: Any = DEFAULT_RESIDUAL_SCALE,
@@ -180,10 +180,11 @@ class ResidualLoop:
 
 
 def _commanded_entries(core: Any, channels: str, pseudo: bool) -> np.ndarray | None:
-    """The pseudo-control entry of each channel where only commanded ones are corrected."""
-    if channels not in RESIDUAL_CHANNELS:
-        raise ValueError(f"residual_channels: expected one of {RESIDUAL_CHANNELS}, got "
-                         f"{channels!r}")
+    """The pseudo-control entry of each channel where only commanded ones are corrected.
+
+    ``channels`` is one of :data:`RESIDUAL_CHANNELS` (:class:`~tiltbench.envs.config.EnvConfig`
+    checks it).
+    """
     if channels == "all":
         return None
     if not pseudo:
