@@ -141,9 +141,7 @@ def test_policy_rollouts_fly_the_same_step_as_the_closed_loop():
     veh = make_vehicle("pvtol")
     sc = get_profile(veh).flight.scenarios["pitch_steps"]("tiny")
     env = gym.make("tiltbench/PVTOL-v0", scenario=sc, action_mode="actuator")
-    env.unwrapped.core.spec = type(env.unwrapped.core.spec)(
-        **{**env.unwrapped.core.spec.__dict__, "start_jitter": (0.0, 0.0)})
-    log_env, _ = rollout(env, classical_policy(env, "wls"), seed=0)
+    log_env, _ = rollout(env, classical_policy(env, "wls"), seed=0, start="trim")
     log_cl = run_closed_loop(veh, classical_controller(veh), make_allocator("wls", veh), sc)
     assert log_env.x.shape == log_cl.x.shape
     np.testing.assert_allclose(log_env.x, log_cl.x, atol=2e-5)

@@ -52,8 +52,8 @@ def _unclipped(env):
     core.step = unclipped_step
     reset = core.reset_instance
 
-    def reset_both(i):
-        reset(i)
+    def reset_both(i, start="jittered"):
+        reset(i, start)
         loop.reset(i)
 
     core.reset_instance = reset_both
@@ -66,9 +66,7 @@ def test_a_large_manoeuvre_flies_the_benchmarks_classical_loop():
 
     sc = get_profile("pvtol").flight.heldout["large_pitch_steps"]("full")
     env = gym.make("tiltbench/PVTOL-v0", scenario=sc, action_mode="residual", allocator="svd")
-    core = env.unwrapped.core
-    core.spec = type(core.spec)(**{**core.spec.__dict__, "start_jitter": (0.0, 0.0)})
-    log_env, _ = rollout(env, _zero, seed=0)
+    log_env, _ = rollout(env, _zero, seed=0, start="trim")
     log_bench = fly(RunSpec("pvtol", "svd", "large_pitch_steps"))
     assert not log_env.terminated and len(log_env.t) == len(log_bench.t)
     np.testing.assert_allclose(log_env.x, log_bench.x, atol=2e-5)
@@ -83,9 +81,7 @@ def test_zero_correction_equals_the_closed_loop_on_a_named_scenario():
     sc = get_profile(veh).flight.scenarios["pitch_steps"]("tiny")
     env = gym.make("tiltbench/PVTOL-v0", scenario=sc, action_mode="residual",
                    residual_space="actuator", allocator="wls")
-    core = env.unwrapped.core
-    core.spec = type(core.spec)(**{**core.spec.__dict__, "start_jitter": (0.0, 0.0)})
-    log_env, _ = rollout(env, _zero, seed=0)
+    log_env, _ = rollout(env, _zero, seed=0, start="trim")
     log_cl = run_closed_loop(veh, classical_controller(veh), make_allocator("wls", veh), sc)
     np.testing.assert_allclose(log_env.x, log_cl.x, atol=2e-5)
 
@@ -196,3 +192,45 @@ def test_channel_pseudo_is_checked_against_the_channels():
     for bad in [(0,), (0, 0), (0, 2)]:
         with pytest.raises(ValueError, match="channel_pseudo"):
             replace(env, channel_pseudo=bad)
+
+
+@pytest.mark.parametrize("seed", [0, 2])
+def test_the_benchmark_flies_a_zero_residual_policy_as_its_classical_loop(seed):
+    """The bench's policy path starts at the trim and draws the run's aircraft as ``fly`` does.
+
+    A shipped residual agent whose action is replaced by zero is the classical loop it
+    corrects: its metrics equal ``fly``'s on the model (seed 0) and on a drawn plant with
+    sensor noise and randomised actuators (seed 2). From the training's jittered start, or
+    with the noise stream shifted by one draw, the held yaw differs by an order of magnitude.
+    """
+    from tiltbench.eval.runs import RunSpec, execute_run
+
+    spec = RunSpec("quadrotor", "wls", "opposite_steps", seed=seed)
+
+    def zero(policy):
+        return lambda obs, env: np.zeros(env.action_space.shape, dtype=np.float32)
+
+    flown = execute_run(spec, policy="quadrotor-residual-sac", perturb=zero)
+    assert flown["error"] is None
+    flown, classical = flown["metrics"], execute_run(spec)["metrics"]
+    for metric in ("tracking_mse", "cross_coupling_mse"):
+        assert flown[metric].keys() == classical[metric].keys()
+        for ch, value in classical[metric].items():
+            assert flown[metric][ch] == pytest.approx(value, rel=1e-6, abs=1e-9), (metric, ch)
+
+
+def test_reset_options_are_checked_and_trim_starts_at_the_trim():
+    env = gym.make("tiltbench/Quadrotor-v0")
+    core = env.unwrapped.core
+    env.reset(seed=1, options={"start": "trim"})
+    np.testing.assert_array_equal(core.x[0], core.x_trim)
+    env.reset(seed=1)
+    assert not np.array_equal(core.x[0], core.x_trim)
+    with pytest.raises(ValueError, match="options"):
+        env.reset(options={"begin": "trim"})
+    with pytest.raises(ValueError, match="options"):
+        env.reset(options={"start": "level"})
+    vec = gym.make_vec("tiltbench/Quadrotor-v0", num_envs=2,
+                       vectorization_mode="vector_entry_point")
+    vec.reset(seed=0, options={"start": "trim"})
+    np.testing.assert_array_equal(vec.unwrapped.core.x, np.tile(core.x_trim, (2, 1)))

@@ -267,8 +267,18 @@ class Flight:
         self._plain_key: tuple | None = None
 
     def reset_instance(self, i: int, x0: np.ndarray, u0: np.ndarray,
-                       scales: np.ndarray | None = None) -> None:
-        """Start instance ``i`` at ``(x0, u0)`` at rest (``scales``: randomised actuators)."""
+                       scales: np.ndarray | None = None, measure: bool = True) -> None:
+        """Start instance ``i`` at ``(x0, u0)`` at rest.
+
+        Args:
+            i: The instance.
+            x0: States, ``(n_x,)``.
+            u0: Actuator positions, ``(n_u,)``.
+            scales: Randomised actuators' factors (``ActuatorModel.reset_instance``).
+            measure: Draw the first measurement's noise (False: measure the true state and
+                draw nothing, for a fill before the first episode, so the noise of that
+                episode is the noise a loop built and reset once would see).
+        """
         self.x[i] = x0
         self.u[i] = u0
         self.cmd[i] = u0
@@ -277,7 +287,7 @@ class Flight:
             self.u_physical[i] = u0 + self.plant.servo_offset
         if self._senses:
             self._history[i] = x0
-            self.x_measured[i] = self._measure(np.asarray(x0, float), i)
+            self.x_measured[i] = self._measure(np.asarray(x0, float), i) if measure else x0
         self.rates[i] = 0.0
         self.accels[i] = 0.0
         self.steps[i] = 0

@@ -162,8 +162,8 @@ class VehicleEnvCore:
         self._track_rate = self.weights["action_rate"] != 0.0
         self._prev_command = np.tile(np.asarray(self.u_trim, float), (batch, 1))
         self.rngs: list[np.random.Generator] = [np.random.default_rng() for _ in range(batch)]
-        for i in range(batch):
-            self.flight.reset_instance(i, self.x_trim, self.u_trim)
+        for i in range(batch):  # a valid state before the first reset, drawing no noise
+            self.flight.reset_instance(i, self.x_trim, self.u_trim, measure=False)
         self._build_buffers()
 
     def _check_scenario(self, scenario: str | Scenario) -> None:
@@ -335,8 +335,19 @@ class VehicleEnvCore:
         return self.flight.steps
 
     # -- episodes ----------------------------------------------------------------------
-    def reset_instance(self, i: int) -> None:
-        """Start a new episode for instance ``i`` with its generator."""
+    def reset_instance(self, i: int, start: str = "jittered") -> None:
+        """Start a new episode for instance ``i`` with its generator.
+
+        Args:
+            i: The instance.
+            start: ``"jittered"``: the trim perturbed by the profile's ``start_jitter``
+                (uniform, drawn from the instance's generator); ``"trim"``: the trim itself,
+                with no draw, so the generator's later draws (the randomised actuators) are
+                those of a classical loop seeded alike (:func:`check_start`).
+        """
+        if start not in RESET_OPTIONS["start"]:
+            raise ValueError(f"start: must be one of {list(RESET_OPTIONS['start'])}, "
+                             f"got {start!r}")
         veh, rng = self.vehicle, self.rngs[i]
         chosen = self.scenario_spec
         if isinstance(chosen, Scenario):
@@ -350,8 +361,9 @@ class VehicleEnvCore:
             self.scenarios[i] = self.spec.scenarios[chosen]()
         self._store_references(i, self.scenarios[i])
         x = self.x_trim.copy()
-        jitter = np.asarray(self.spec.start_jitter, dtype=float)
-        x[list(self.spec.state_index)] += rng.uniform(-1, 1, len(jitter)) * jitter
+        if start == "jittered":
+            jitter = np.asarray(self.spec.start_jitter, dtype=float)
+            x[list(self.spec.state_index)] += rng.uniform(-1, 1, len(jitter)) * jitter
         self._ref_now = None
         self._fresh_obs = None
         self._period = None  # rebuilt on the next plain period
@@ -680,6 +692,36 @@ class VehicleEnvCore:
         return spaces.Box(-1.0, 1.0, shape=(self.n_action,), dtype=np.float32)
 
 
+RESET_OPTIONS = {"start": ("jittered", "trim")}
+"""The options of ``reset(options=...)`` and their values (the first is the default)."""
+
+
+def check_start(options: dict[str, Any] | None) -> str:
+    """The episode start asked for by ``reset``'s ``options`` (:data:`RESET_OPTIONS`).
+
+    ``{"start": "trim"}`` starts at the trim, as the classical loops of the benchmark do
+    (``tiltbench.eval.runs.fly_policy``); the default ``"jittered"`` perturbs it by the
+    profile's ``start_jitter``, as training does. Later autoresets of a vector environment
+    start jittered.
+
+    Raises:
+        ValueError: naming ``options`` for an unknown key or value.
+    """
+    if not options:
+        return "jittered"
+    if not isinstance(options, dict):
+        raise ValueError(f"options: expected a dict, got {type(options).__name__}")
+    unknown = sorted(set(options) - set(RESET_OPTIONS))
+    if unknown:
+        raise ValueError(f"options: unknown reset option(s) {unknown}; known: "
+                         f"{sorted(RESET_OPTIONS)}")
+    start = options.get("start", "jittered")
+    if start not in RESET_OPTIONS["start"]:
+        raise ValueError(f"options: 'start' must be one of {list(RESET_OPTIONS['start'])}, "
+                         f"got {start!r}")
+    return str(start)
+
+
 class TiltbenchEnv(gym.Env):
     """A vehicle's tracking environment (the vehicle's profile documents it; see ``__doc__``).
 
@@ -705,9 +747,10 @@ class TiltbenchEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None,
               options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        start = check_start(options)
         super().reset(seed=seed)
         self.core.rngs[0] = self.np_random
-        self.core.reset_instance(0)
+        self.core.reset_instance(0, start)
         obs = self.core.observe()[0]
         self._last_info = {}
         return obs, {"reference": self.core.references()[0]}
@@ -776,9 +819,10 @@ class TiltbenchVectorEnv(VectorEnv):
             if len(seeds) != self.num_envs:
                 raise ValueError(f"seed: expected an int or {self.num_envs} seeds (one per "
                                  f"instance), got {len(seeds)}")
+        start = check_start(options)
         for i, s in enumerate(seeds):
             self.core.rngs[i], _ = seeding.np_random(s)
-            self.core.reset_instance(i)
+            self.core.reset_instance(i, start)
         self._done[:] = False
         return self.core.observe(), {}
 

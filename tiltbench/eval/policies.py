@@ -88,7 +88,8 @@ def sb3_policy(model: Any, vecnormalize: Any = None, deterministic: bool = True)
 
 
 def rollout(env: gym.Env, policy: Policy, seed: int = 0,
-            max_steps: int | None = None) -> tuple[TrajectoryLog, float]:
+            max_steps: int | None = None, start: str = "jittered", decide_every: int = 1
+            ) -> tuple[TrajectoryLog, float]:
     """One episode; the log (the classical loop's :class:`LogRecorder`) and the return.
 
     Args:
@@ -96,10 +97,20 @@ def rollout(env: gym.Env, policy: Policy, seed: int = 0,
         policy: ``policy(obs, env) -> action``.
         seed: Reset seed.
         max_steps: Stop after this many steps (default: the episode's end).
+        start: The reset's ``start`` option: ``"jittered"`` (as in training) or ``"trim"``
+            (as the benchmark's classical loops start).
+        decide_every: Ask the policy every this many env steps and hold its action in
+            between. In an env built with ``action_repeat=1`` this flies a policy trained
+            with ``action_repeat=N`` as that env did (the observation does not depend on it;
+            the residual mode's classical loop runs every period either way) and logs every
+            control period, the classical loop's grid. A held row's decision time is that of
+            the decision it holds.
     """
+    if not isinstance(decide_every, int) or decide_every < 1:
+        raise ValueError(f"decide_every: must be an integer >= 1, got {decide_every!r}")
     core = env.unwrapped.core
     veh = core.vehicle
-    obs, _ = env.reset(seed=seed)
+    obs, _ = env.reset(seed=seed, options={"start": start})
     sc = core.scenarios[0]
     spec = core.spec
     outer = tuple(spec.outer_channels) if core.n_outer else ()  # followed by the outer loop
@@ -116,9 +127,10 @@ def rollout(env: gym.Env, policy: Policy, seed: int = 0,
         t_state, x, ref = core.steps[0] * core.dt, core.x[0].copy(), core.references()[0]
         if outer:
             ref = np.concatenate([ref, core.outer_references()[0]])
-        t0 = time.perf_counter()
-        action = policy(obs, env)
-        decide = time.perf_counter() - t0
+        if k % decide_every == 0:
+            t0 = time.perf_counter()
+            action = policy(obs, env)
+            decide = time.perf_counter() - t0
         obs, r, term, trunc, info = env.step(action)
         total += float(r)
         # the action the core flew: the classical loop's plus the correction (residual mode)

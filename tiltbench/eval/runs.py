@@ -304,12 +304,16 @@ def fly_policy(spec: RunSpec, policy_dir: str, perturb: Perturb | None = None
     """Fly a run's scenario with a trained SB3 policy in its environment (same metrics).
 
     The environment runs the policy's action mode and allocator, with the run's scenario and
-    seed (for seeds > 0 the same perturbed plant and randomised actuators as :func:`fly`);
-    ``perturb`` wraps the policy.
+    seed (for seeds > 0 the same perturbed plant and randomised actuators as :func:`fly`),
+    from the trim as :func:`fly` starts (not the training's jittered start), logged every
+    control period as :func:`fly` logs (the env steps single periods and the policy decides
+    every ``action_repeat`` of them, as it learnt), so a residual policy's zero action flies
+    :func:`fly`'s loop and both are measured on the same grid; ``perturb`` wraps the policy.
     """
     model, stats, info = load_agent(policy_dir)
     kw = {**info["env_kwargs"], "scenario": scenario(spec.vehicle, spec.scenario, spec.size),
-          **plant_options(spec.vehicle, spec.seed)}
+          **plant_options(spec.vehicle, spec.seed), "action_repeat": 1}
+    repeat = int(info["env_kwargs"].get("action_repeat", 1))
     wind = run_wind(spec)
     if wind is not None:
         kw.update(wind=wind)
@@ -317,7 +321,8 @@ def fly_policy(spec: RunSpec, policy_dir: str, perturb: Perturb | None = None
     if env.unwrapped.core.vehicle.name != spec.vehicle:
         raise ValueError(f"policy: {policy_dir} flies the {env.unwrapped.core.vehicle.name}")
     policy = sb3_policy(model, stats)
-    log, _ = rollout(env, policy if perturb is None else perturb(policy), seed=spec.seed)
+    log, _ = rollout(env, policy if perturb is None else perturb(policy), seed=spec.seed,
+                     start="trim", decide_every=repeat)
     env.close()
     return log
 
