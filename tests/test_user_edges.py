@@ -220,6 +220,26 @@ def test_importing_tiltbench_registers_the_envs_without_loading_a_model():
     assert proc.returncode == 0, proc.stderr[-2000:]
 
 
+def test_the_top_level_help_loads_no_model_and_a_command_gets_its_arguments():
+    """``tiltbench --help`` lists the commands without building their arguments (``bench``
+    and ``train`` load the vehicle profiles for their choices); a command's parser has its
+    own."""
+    code = ("import sys\n"
+            "from tiltbench.cli import main\n"
+            "try:\n    main(['--help'])\nexcept SystemExit:\n    pass\n"
+            "heavy = [m for m in ('numba', 'scipy', 'tiltbench.vehicles.profile',"
+            " 'tiltbench.eval.bench') if m in sys.modules]\n"
+            "sys.exit(str(heavy) if heavy else 0)")
+    proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "bench" in proc.stdout and "train" in proc.stdout
+    only = build_parser("bench")
+    choices = next(a for a in only._actions if a.dest == "command").choices
+    assert any(a.dest == "preset" for a in choices["bench"]._actions)
+    assert not any(a.dest == "algo" for a in choices["train"]._actions)
+    assert build_parser("train").parse_args(["train", "--algo", "sac"]).algo == "sac"
+
+
 def test_the_catalogue_and_the_profiles_agree():
     from tiltbench.envs import env_ids
     from tiltbench.vehicles import get_profile

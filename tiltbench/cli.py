@@ -10,6 +10,7 @@ import argparse
 import math
 import os
 import sys
+from collections.abc import Callable
 from typing import Any
 
 from tiltbench import __version__
@@ -214,28 +215,20 @@ class _DefaultsFormatter(argparse.ArgumentDefaultsHelpFormatter):
         return super()._get_help_string(action)
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of the ``tiltbench`` command."""
-    parser = argparse.ArgumentParser(
-        prog="tiltbench",
-        description="Control allocation for over-actuated tilt-rotor aircraft: vehicle models, "
-        "allocators and their evaluation.",
-    )
-    parser.add_argument("--version", action="version", version=f"tiltbench {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    p = sub.add_parser("vehicles", help="list each vehicle model's actuators, limits and "
-                       "pseudo-controls")
+def _vehicles_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("names", nargs="*", help="vehicles to show (default: all)")
     p.set_defaults(func=_cmd_vehicles)
-    p = sub.add_parser("envs", help="list the registered Gymnasium environments and their spaces")
+
+
+def _envs_args(p: argparse.ArgumentParser) -> None:
     p.set_defaults(func=_cmd_envs)
+
+
+def _bench_args(p: argparse.ArgumentParser) -> None:
     from tiltbench.eval.bench import PRESETS
     from tiltbench.eval.runs import WINDS
 
-    p = sub.add_parser("bench", help="run the benchmark: allocators x vehicles x scenarios, "
-                       "written as results.json, report.md and PNG plots",
-                       description="Presets: " + "; ".join(
-                           f"{k}: {v.description}" for k, v in PRESETS.items()))
+    p.description = "Presets: " + "; ".join(f"{k}: {v.description}" for k, v in PRESETS.items())
     p.add_argument("--preset", default="all", choices=sorted(PRESETS))
     p.add_argument("--vehicles", nargs="+", help="only these vehicles")
     p.add_argument("--allocators", nargs="+",
@@ -261,8 +254,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--policy", nargs="+", help="trained policy folders (tiltbench train --out) "
                    "to measure on their vehicle's scenarios")
     p.set_defaults(func=_cmd_bench, argv=None)
-    p = sub.add_parser("distill", help="train the neural allocator from SQP solutions "
-                       "(label, train, DAgger, export)")
+
+
+def _distill_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--vehicle", required=True, choices=available_vehicles())
     p.add_argument("--samples", type=_positive_int, default=20000, help="teacher-labelled samples")
     p.add_argument("--rounds", type=_count, default=1, help="DAgger rounds after the first fit")
@@ -276,9 +270,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="scenario size of the DAgger flights")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(func=_cmd_distill)
-    p = sub.add_parser("export-c", help="write a vehicle's wls or neural allocator (network "
-                       "and demand projection) as dependency-free C (a header and a source: "
-                       "fixed sizes, no allocation)")
+
+
+def _export_c_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--vehicle", required=True, choices=available_vehicles())
     p.add_argument("--allocator", default="wls", choices=["wls", "neural"],
                    help="which allocator (default: wls; neural needs a shipped or given model)")
@@ -286,12 +280,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--name", default=None,
                    help="C function name (default: tb_wls / tb_neural)")
     p.set_defaults(func=_cmd_export_c)
-    p = sub.add_parser("train", help="train a Stable-Baselines3 agent on an environment and "
-                       "compare it with a random policy and the classical baseline",
-                       formatter_class=_DefaultsFormatter,
-                       description="Defaults not shown here come from the packaged config "
-                       "tiltbench/training/configs/sb3.yaml (per algorithm, env and action "
-                       "mode): PPO steps 64 environments of the batched VecEnv.")
+
+
+def _train_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--env", default="tiltbench/PVTOL-v0", choices=sorted(env_ids()),
                    help="environment id")
     p.add_argument("--algo", default="ppo", choices=["ppo", "sac", "td3"],
@@ -338,10 +329,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--resume", help="continue the run in this folder from its last checkpoint")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_train)
-    p = sub.add_parser("sweep", help="train one SB3 agent per cell of a YAML grid (env, action "
-                       "mode, allocator, algorithm, hyperparameters, seeds), one report",
-                       description="See tiltbench/training/sweep.py for the grid format; each "
-                       "cell's folder is what tiltbench train writes.")
+
+
+def _sweep_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("grid", help="the sweep YAML file")
     p.add_argument("--out", default="sweeps/sweep", help="output folder")
     _executor_args(p)
@@ -349,13 +339,68 @@ def build_parser() -> argparse.ArgumentParser:
                    help="train every cell again (default: only those not finished in --out)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_sweep)
+
+
+_COMMANDS: dict[str, tuple[dict[str, Any], Callable[[argparse.ArgumentParser], None]]] = {
+    "vehicles": ({"help": "list each vehicle model's actuators, limits and pseudo-controls"},
+                 _vehicles_args),
+    "envs": ({"help": "list the registered Gymnasium environments and their spaces"},
+             _envs_args),
+    "bench": ({"help": "run the benchmark: allocators x vehicles x scenarios, written as "
+               "results.json, report.md and PNG plots"}, _bench_args),
+    "distill": ({"help": "train the neural allocator from SQP solutions (label, train, "
+                 "DAgger, export)"}, _distill_args),
+    "export-c": ({"help": "write a vehicle's wls or neural allocator (network and demand "
+                  "projection) as dependency-free C (a header and a source: fixed sizes, "
+                  "no allocation)"}, _export_c_args),
+    "train": ({"help": "train a Stable-Baselines3 agent on an environment and compare it "
+               "with a random policy and the classical baseline",
+               "formatter_class": _DefaultsFormatter,
+               "description": "Defaults not shown here come from the packaged config "
+               "tiltbench/training/configs/sb3.yaml (per algorithm, env and action mode): "
+               "PPO steps 64 environments of the batched VecEnv."}, _train_args),
+    "sweep": ({"help": "train one SB3 agent per cell of a YAML grid (env, action mode, "
+               "allocator, algorithm, hyperparameters, seeds), one report",
+               "description": "See tiltbench/training/sweep.py for the grid format; each "
+               "cell's folder is what tiltbench train writes."}, _sweep_args),
+}
+"""Each command: the keywords of its ``add_parser`` (help, description) and the function
+that adds its arguments (run only for the command invoked: ``bench`` and ``train`` load
+the vehicle profiles for their choices, which ``tiltbench --help`` does not need)."""
+
+
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The argument parser of the ``tiltbench`` command.
+
+    Args:
+        command: Add the arguments of this command only (the others are listed with their
+            help, their arguments left out; ``""``: no command's); None: every command's.
+    """
+    parser = argparse.ArgumentParser(
+        prog="tiltbench",
+        description="Control allocation for over-actuated tilt-rotor aircraft: vehicle models, "
+        "allocators and their evaluation.",
+    )
+    parser.add_argument("--version", action="version", version=f"tiltbench {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name, (keywords, add_arguments) in _COMMANDS.items():
+        p = sub.add_parser(name, **keywords)
+        if command is None or name == command:
+            add_arguments(p)
     return parser
+
+
+def _command(argv: list[str]) -> str | None:
+    """The command an argument list invokes (its first word that is not an option)."""
+    return next((a for a in argv if not a.startswith("-")), None)
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``tiltbench`` console script."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    words = sys.argv[1:] if argv is None else list(argv)
+    command = _command(words)
+    parser = build_parser(command if command in _COMMANDS else "")
+    args = parser.parse_args(words)
     if argv is not None and hasattr(args, "argv"):
         args.argv = list(argv)
     if not getattr(args, "func", None):
