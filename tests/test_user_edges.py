@@ -208,15 +208,26 @@ def test_edms_options_are_named_in_their_errors(options, match):
         make_allocator("edms", make_vehicle("tiltrotor"), **options)
 
 
+def _loads_none_of(code: str, heavy: tuple[str, ...], also: str | None = None
+                   ) -> subprocess.CompletedProcess:
+    """Run ``code`` in a fresh interpreter; it exits non-zero naming any of the ``heavy``
+    modules it loaded (and the list ``also``, when the code defines one and it is not empty).
+    """
+    extra = f" + {also}" if also else ""
+    check = (f"import sys\nheavy = [m for m in {heavy!r} if m in sys.modules]{extra}\n"
+             "sys.exit(str(heavy) if heavy else 0)")
+    return subprocess.run([sys.executable, "-c", "import sys\n" + code + check], cwd=ROOT,
+                          capture_output=True, text=True)
+
+
 def test_importing_tiltbench_registers_the_envs_without_loading_a_model():
     """``import tiltbench`` registers every id from the catalogue; the models load on use."""
-    code = ("import sys, gymnasium as gym, tiltbench\n"
-            "from tiltbench.vehicles.catalogue import BUILT_IN\n"
-            "heavy = [m for m in ('numba', 'scipy', 'torch', 'casadi', 'tiltbench.vehicles.base',"
-            " 'tiltbench.vehicles.profile') if m in sys.modules]\n"
-            "missing = [e.env_id for e in BUILT_IN.values() if e.env_id not in gym.registry]\n"
-            "sys.exit(f'{heavy} {missing}' if heavy or missing else 0)")
-    proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
+    proc = _loads_none_of(
+        "import gymnasium as gym, tiltbench\n"
+        "from tiltbench.vehicles.catalogue import BUILT_IN\n"
+        "missing = [e.env_id for e in BUILT_IN.values() if e.env_id not in gym.registry]\n",
+        ("numba", "scipy", "torch", "casadi", "tiltbench.vehicles.base",
+         "tiltbench.vehicles.profile"), also="missing")
     assert proc.returncode == 0, proc.stderr[-2000:]
 
 
@@ -224,13 +235,10 @@ def test_the_top_level_help_loads_no_model_and_a_command_gets_its_arguments():
     """``tiltbench --help`` lists the commands without building their arguments (``bench``
     and ``train`` load the vehicle profiles for their choices); a command's parser has its
     own."""
-    code = ("import sys\n"
-            "from tiltbench.cli import main\n"
-            "try:\n    main(['--help'])\nexcept SystemExit:\n    pass\n"
-            "heavy = [m for m in ('numba', 'scipy', 'tiltbench.vehicles.profile',"
-            " 'tiltbench.eval.bench') if m in sys.modules]\n"
-            "sys.exit(str(heavy) if heavy else 0)")
-    proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
+    proc = _loads_none_of(
+        "from tiltbench.cli import main\n"
+        "try:\n    main(['--help'])\nexcept SystemExit:\n    pass\n",
+        ("numba", "scipy", "tiltbench.vehicles.profile", "tiltbench.eval.bench"))
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert "bench" in proc.stdout and "train" in proc.stdout
     only = build_parser("bench")
