@@ -9,7 +9,7 @@ import pytest
 from numba.experimental import structref
 
 import tiltbench  # noqa: F401 - registers the environments
-from tiltbench.control.flight import PLAIN_FLIGHT, Flight
+from tiltbench.control.flight import FLIGHT, Flight
 from tiltbench.envs.period import PERIOD
 from tiltbench.records import Record, RecordType
 from tiltbench.vehicles import make_vehicle
@@ -77,17 +77,18 @@ def test_a_constructor_that_disagrees_with_the_fields_fails_at_declaration():
 def test_the_period_and_flight_records_declare_what_their_kernels_read():
     assert list(PERIOD.fields)[:6] == ["centre", "half", "about_trim", "lower", "upper",
                                        "flight"]
-    assert PERIOD.fields["flight"] is PLAIN_FLIGHT
-    assert {"hist", "y1", "y2", "rk4", "steps"} <= set(PLAIN_FLIGHT.fields)
+    assert PERIOD.fields["flight"] is FLIGHT
+    assert {"hist", "y1", "y2", "rk4", "steps", "stuck", "play", "history", "error", "draw",
+            "wind", "extra"} <= set(FLIGHT.fields)
 
 
 def test_the_flight_record_follows_the_actuator_arrays_a_reset_replaces():
     veh = make_vehicle("pvtol")
     flight = Flight(veh, 2, veh.control_dt)
-    first = flight.plain_record()
-    assert flight.plain_record() is first  # nothing replaced: the same record
+    first = flight.record()
+    assert flight.record() is first  # nothing replaced: the same record
     flight.act.reset(veh.trim()[1])  # replaces the actuator model's state arrays
-    assert flight.plain_record() is not first
+    assert flight.record() is not first
 
 
 def test_an_env_builds_its_period_record_by_name():

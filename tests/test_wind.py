@@ -103,7 +103,7 @@ def test_quadplane_env_feels_the_wind_and_the_model_does_not() -> None:
     calm = gym.make("tiltbench/QuadPlane-v0").unwrapped
     windy = gym.make("tiltbench/QuadPlane-v0",
                      wind={"mean": [5.0, 0.0, 0.0], "turbulence": "moderate"}).unwrapped
-    assert not windy.core.flight.plain and calm.core.flight.plain
+    assert windy.core.flight.wind is not None and calm.core.flight.wind is None
     a = np.zeros(calm.action_space.shape, np.float32)
     for env in (calm, windy):
         env.reset(seed=0)

@@ -10,7 +10,9 @@ and offers the two halves of a control period:
 * :meth:`Flight.allocate` — the allocator with the control period ``dt`` (so the rate bounds
   of seed 002 eq. 5 apply around the previous command), the fault's health (when known) and,
   for INDI, the measured pseudo-control of the full model (seed 001 eqs. 6–9);
-* :meth:`Flight.advance` — faults, actuator dynamics and one RK4 period of the full dynamics.
+* :meth:`Flight.advance` — faults, actuator dynamics, servos, one RK4 period of the full
+  dynamics (in the wind) and the sensors, in one compiled call (:func:`advance_flight`, the
+  kernel every environment period runs too).
 
 With a :class:`~tiltbench.control.plant.Plant` the dynamics are the plant's (parameters off
 the model's, servo offsets and backlash), and the loop sees the measured state
@@ -46,69 +48,181 @@ limit; ``loss``: only ``value`` of every commanded change is delivered."""
 
 
 @structref.register
-class PlainFlightType(RecordType):
-    """Numba type of :data:`PLAIN_FLIGHT`'s records."""
+class FlightType(RecordType):
+    """Numba type of :data:`FLIGHT`'s records."""
 
 
-class PlainFlight(structref.StructRefProxy):
-    """What :func:`advance_plain` reads and no period replaces (:data:`PLAIN_FLIGHT`)."""
+class FlightRecord(structref.StructRefProxy):
+    """What :func:`advance_flight` reads and no period replaces (:data:`FLIGHT`)."""
 
 
 @numba.njit(cache=True)
-def _new_plain_flight(lower, upper, has_act, hist, idx, num, den, y1, y2, rate_limits, act_dt,
-                      rk4, dt, zeros_u, zeros_x, zeros_w, rates, accels, steps
-                      ):  # pragma: no cover
-    return PlainFlight(lower, upper, has_act, hist, idx, num, den, y1, y2, rate_limits, act_dt,
-                       rk4, dt, zeros_u, zeros_x, zeros_w, rates, accels, steps)
+def _new_flight(lower, upper, has_act, act_lower, act_upper, hist, idx, num, den, y1, y2,
+                rate_limits, act_dt, rk4, dt, rates, accels, steps, fault_kind, fault_actuator,
+                fault_time, fault_health, motor, stuck, servos, play, offset, half_play, senses,
+                history, slot, sigma, correlated, keep, fresh, error, draw, wind, extra
+                ):  # pragma: no cover
+    return FlightRecord(lower, upper, has_act, act_lower, act_upper, hist, idx, num, den, y1,
+                        y2, rate_limits, act_dt, rk4, dt, rates, accels, steps, fault_kind,
+                        fault_actuator, fault_time, fault_health, motor, stuck, servos, play,
+                        offset, half_play, senses, history, slot, sigma, correlated, keep,
+                        fresh, error, draw, wind, extra)
 
 
-PLAIN_FLIGHT = Record("plain flight", {
-    "lower": "f8[:]", "upper": "f8[:]",  # the actuator bounds
-    "has_act": "b1",  # an actuator model (else the commands are clipped to the bounds)
+FLIGHT = Record("flight", {
+    "lower": "f8[:]", "upper": "f8[:]",  # the vehicle's actuator bounds
+    # an actuator model (else the commands are clipped to the bounds), and its bounds
+    "has_act": "b1", "act_lower": "f8[:]", "act_upper": "f8[:]",
     # the actuator model's state and coefficients (vehicles.actuators._step_kernel)
     "hist": "f8[:, :, :]", "idx": "i8[:, :, :]", "num": "f8[:, :, :]", "den": "f8[:, :, :]",
     "y1": "f8[:, :]", "y2": "f8[:, :]", "rate_limits": "f8[:, :]", "act_dt": "f8",
-    "rk4": "i8", "dt": "f8",  # the compiled RK4's address and the period [s]
-    "zeros_u": "f8[:, :]", "zeros_x": "f8[:, :]", "zeros_w": "f8[:, :]",
+    "rk4": "i8", "dt": "f8",  # the compiled RK4's address (0: none) and the period [s]
     # the flight's rate, acceleration and step-count buffers, written in place
     "rates": "f8[:, :]", "accels": "f8[:, :]", "steps": "i8[:]",
-}, PlainFlight, PlainFlightType, _new_plain_flight)
-"""The record of a plain flight's constants (:meth:`Flight.plain_record`)."""
+    # the fault (kind: its index in FAULT_KINDS, -1 none), each actuator a motor or not,
+    # and where a stuck actuator froze (NaN until it does)
+    "fault_kind": "i8", "fault_actuator": "i8", "fault_time": "f8", "fault_health": "f8[:]",
+    "motor": "b1[:]", "stuck": "f8[:, :]",
+    # the servos: backlash outputs, zero offsets, half the dead bands (Plant)
+    "servos": "b1", "play": "f8[:, :]", "offset": "f8[:]", "half_play": "f8[:]",
+    # the sensors: the ring of the last states and its newest slot, the noise's standard
+    # deviation, its Gauss-Markov factors and error state
+    "senses": "b1", "history": "f8[:, :, :]", "slot": "i8[:]", "sigma": "f8[:]",
+    "correlated": "b1", "keep": "f8[:]", "fresh": "f8[:]", "error": "f8[:, :]",
+    # this period's inputs (Flight.period_inputs): standard normal draws of the sensor
+    # noise, the air's velocity, a constant state-derivative term
+    "draw": "f8[:, :]", "wind": "f8[:, :]", "extra": "f8[:, :]",
+}, FlightRecord, FlightType, _new_flight)
+"""The record of a flight's constants and in-place state (:meth:`Flight.record`)."""
+
+_FAILED, _STUCK, _STUCK_LOWER, _STUCK_UPPER, _LOSS = range(5)  # FAULT_KINDS' indices
 
 
 @numba.njit(cache=True)
-def advance_plain(cmd, f, x, kept, new, rate, accel):  # pragma: no cover
-    """:meth:`Flight.advance` of a flight without faults, servos or sensors, compiled.
+def actuate(cmd, f, u, kept, new, rate, accel, physical):  # pragma: no cover
+    """Faults, the actuator model and the servos of one period (:func:`advance_flight`).
 
-    ``f`` is the flight's :data:`PLAIN_FLIGHT` record. ``kept`` receives a copy of the
-    commands ``cmd`` ``(B, n_u)``; the actuator model
-    (:func:`~tiltbench.vehicles.actuators._step_kernel`, its state in place) or, without
-    one, the clip to the bounds gives the positions ``new`` (and ``rate``, ``accel``, copied
-    into the flight's buffers); the compiled RK4 advances ``x`` ``(B, n_x)`` in place; the
-    step counts grow by one.
+    ``kept`` receives a copy of the commands ``cmd`` ``(B, n_u)``. Where the fault is on
+    (its onset reached), the faulty actuator's command is replaced (a dead motor commanded
+    off, a frozen actuator held where it stood in ``u``, the positions before the period, a
+    jammed one at its limit); the actuator model (its state in place) or, without one, the
+    clip to the bounds gives the positions ``new``, ``rate`` and ``accel`` (copied into the
+    flight's buffers); then the fault acts on the positions (a dead motor gives nothing, a
+    jammed actuator sits at its limit, a loss delivers ``health`` of every change). With
+    servos, ``physical`` receives what the airframe gets: the backlash output (a dead band
+    of ``2 half_play`` dragged by ``new``) plus the zero offset.
     """
     nb, nu = cmd.shape
     for b in range(nb):
         for j in range(nu):
             kept[b, j] = cmd[b, j]
+    drive = kept
+    j = f.fault_actuator
+    kind = f.fault_kind
+    faulty = False
+    if kind >= 0:
+        for b in range(nb):
+            if f.steps[b] * f.dt >= f.fault_time:
+                faulty = True
+        if faulty:
+            drive = kept.copy()
+            for b in range(nb):
+                if not f.steps[b] * f.dt >= f.fault_time:
+                    continue
+                if kind == _FAILED and f.motor[j]:
+                    drive[b, j] = f.lower[j]  # a dead motor: commanded off (zeroed below)
+                elif kind == _FAILED or kind == _STUCK:
+                    if np.isnan(f.stuck[b, j]):
+                        f.stuck[b, j] = u[b, j]
+                    drive[b, j] = f.stuck[b, j]
+                elif kind == _STUCK_LOWER:
+                    drive[b, j] = f.lower[j]
+                elif kind == _STUCK_UPPER:
+                    drive[b, j] = f.upper[j]
     if f.has_act:
-        _step_kernel(cmd, f.lower, f.upper, f.hist, f.idx, f.num, f.den, f.y1, f.y2,
+        _step_kernel(drive, f.act_lower, f.act_upper, f.hist, f.idx, f.num, f.den, f.y1, f.y2,
                      f.rate_limits, f.act_dt, new, rate, accel)
         for b in range(nb):
-            for j in range(nu):
-                f.rates[b, j] = rate[b, j]
-                f.accels[b, j] = accel[b, j]
-        ud, udd = rate, accel
+            for i in range(nu):
+                f.rates[b, i] = rate[b, i]
+                f.accels[b, i] = accel[b, i]
     else:
         for b in range(nb):
-            for j in range(nu):
-                new[b, j] = min(max(cmd[b, j], f.lower[j]), f.upper[j])
-        ud, udd = f.zeros_u, f.zeros_u
-    call_step_batch(f.rk4, nb, x.ctypes.data, new.ctypes.data, ud.ctypes.data, udd.ctypes.data,
-                    f.zeros_x.ctypes.data, f.dt, f.zeros_w.ctypes.data)
+            for i in range(nu):
+                new[b, i] = min(max(drive[b, i], f.lower[i]), f.upper[i])
+                rate[b, i] = 0.0
+                accel[b, i] = 0.0
+    if faulty:
+        for b in range(nb):
+            if not f.steps[b] * f.dt >= f.fault_time:
+                continue
+            if kind == _FAILED and f.motor[j]:
+                new[b, j] = 0.0  # no thrust, whatever the speed limit says
+            elif kind == _STUCK_LOWER or kind == _STUCK_UPPER:
+                new[b, j] = drive[b, j]  # jammed at the limit from the onset
+                if f.has_act:
+                    f.y1[b, j] = drive[b, j]
+            elif kind == _LOSS:
+                for i in range(nu):
+                    new[b, i] = u[b, i] + f.fault_health[i] * (new[b, i] - u[b, i])
+                    if f.has_act:
+                        f.y1[b, i] = new[b, i]  # the servo sits where it got to
+    if f.servos:
+        for b in range(nb):
+            for i in range(nu):
+                p = f.play[b, i]
+                lo, hi = new[b, i] - f.half_play[i], new[b, i] + f.half_play[i]
+                p = min(max(p, lo), hi)
+                f.play[b, i] = p
+                physical[b, i] = p + f.offset[i]
+
+
+@numba.njit(cache=True)
+def sense(f, x, measured):  # pragma: no cover
+    """What the loop measures after a period (:func:`advance_flight`), and the step count.
+
+    With sensors, the true states ``x`` ``(B, n_x)`` enter the ring of the last states and
+    ``measured`` receives the oldest plus the noise: ``σ w`` (``w`` the period's draws), or
+    where ``correlated`` the Gauss-Markov error ``e ← a e + √(1 − a²) σ w``.
+    """
+    nb, nx = x.shape
+    if f.senses:
+        n = f.history.shape[1]  # the newest replaces the oldest; the next is now oldest
+        s = (f.slot[0] + 1) % n
+        f.slot[0] = s
+        old = (s + 1) % n
+        for b in range(nb):
+            for i in range(nx):
+                f.history[b, s, i] = x[b, i]
+        for b in range(nb):
+            for i in range(nx):
+                d = f.sigma[i] * f.draw[b, i]
+                if f.correlated:
+                    f.error[b, i] = f.keep[i] * f.error[b, i] + f.fresh[i] * d
+                    measured[b, i] = f.history[b, old, i] + f.error[b, i]
+                else:
+                    measured[b, i] = f.history[b, old, i] + d
     steps = f.steps
     for b in range(nb):
         steps[b] += 1
+
+
+@numba.njit(cache=True)
+def advance_flight(cmd, f, u, x, out):  # pragma: no cover
+    """:meth:`Flight.advance` in one compiled call: :func:`actuate`, RK4, :func:`sense`.
+
+    ``f`` is the flight's :data:`FLIGHT` record (its inputs filled by
+    ``Flight.period_inputs``), ``cmd`` ``(B, n_u)`` the commands, ``u`` the positions
+    before the period; ``x`` ``(B, n_x)`` (a copy of the flight's) is advanced in place by
+    the compiled RK4 at the airframe's positions; ``out`` = ``(kept, new, rate, accel,
+    measured, physical)`` (``Flight.period_outputs`` after ``x``).
+    """
+    kept, new, rate, accel, measured, physical = out
+    actuate(cmd, f, u, kept, new, rate, accel, physical)
+    phys = physical if f.servos else new
+    call_step_batch(f.rk4, x.shape[0], x.ctypes.data, phys.ctypes.data, rate.ctypes.data,
+                    accel.ctypes.data, f.extra.ctypes.data, f.dt, f.wind.ctypes.data)
+    sense(f, x, measured)
 
 
 @dataclass(frozen=True)
@@ -202,6 +316,9 @@ class Flight:
         steps: Periods flown since each instance's reset, ``(batch,)``.
         wind: The air each instance meets (:class:`~tiltbench.control.wind.WindField`), when
             the plant flies in a wind; None otherwise.
+        compiled: Whether a period is one compiled call (:func:`advance_flight`, with the
+            vehicle's compiled RK4); else the same kernels run around RK4 in numpy (no C
+            compiler).
     """
 
     def __init__(self, vehicle: Vehicle, batch: int = 1, dt: float | None = None, *,
@@ -230,13 +347,13 @@ class Flight:
         self._noise_rng = np.random.default_rng(0 if plant is None else plant.seed)
         # a correlated measurement error: its state and the Gauss-Markov step's factors
         tau = np.zeros(n_x) if plant is None else plant.noise_correlation
-        self._keep = (np.where(tau > 0, np.exp(-self.dt / np.where(tau > 0, tau, 1.0)), 0.0)
-                      if np.any(tau > 0) else None)
-        self._fresh = None if self._keep is None else np.sqrt(1.0 - self._keep ** 2)
+        self._correlated = bool(np.any(tau > 0))
+        self._keep = np.where(tau > 0, np.exp(-self.dt / np.where(tau > 0, tau, 1.0)), 0.0)
+        self._fresh = np.sqrt(1.0 - self._keep ** 2)
         self._error = np.zeros((batch, n_x))
         delay = 0 if plant is None else plant.sensor_delay
         self._history = np.zeros((batch, delay + 1, n_x))  # a ring over the last periods
-        self._slot = 0  # where the newest state sits
+        self._slot = np.zeros(1, dtype=np.int64)  # where the newest state sits
         imu = 0 if plant is None else plant.imu_delay
         # INDI's measurements of the last periods (a ring like the state's), when delayed
         self._imu = np.zeros((batch, imu + 1, vehicle.n_v)) if imu and self.incremental else None
@@ -249,7 +366,7 @@ class Flight:
         self.cmd = np.zeros((batch, n_u))
         self.rates = np.zeros((batch, n_u))
         self.accels = np.zeros((batch, n_u))
-        self.steps = np.zeros(batch, dtype=int)
+        self.steps = np.zeros(batch, dtype=np.int64)
         self.stuck = np.full((batch, n_u), np.nan)
         self._rate = vehicle.rate_limit
         self._motor = np.array([unit != "rad" for unit in vehicle.actuator_units])
@@ -257,14 +374,14 @@ class Flight:
         if self.act is None and self.actuator_dynamics:
             self.act = ActuatorModel(vehicle.actuator_channels(), vehicle.lower, vehicle.upper,
                                      self.dt, batch=batch)
-        # no fault, servo or sensor model: a period is one compiled call (advance_plain)
-        self.plain = (self.fault is None and not self._servos and not self._senses
-                      and self.wind is None and self.stepper.compiled)
-        self._zeros_u = np.zeros((batch, n_u))
-        self._zeros_x = np.zeros((batch, n_x))
-        self._zeros_w = np.zeros((batch, 3))
-        self._plain: PlainFlight | None = None  # plain_record(), built on first use
-        self._plain_key: tuple | None = None
+        # the period's inputs (period_inputs fills them) and the record that holds them
+        self._draw = np.zeros((batch, n_x))
+        self._wind_now = np.zeros((batch, 3))
+        self._extra = np.zeros((batch, n_x))
+        self._extra_set = False  # _extra holds a term (to be zeroed when none is given)
+        self._record: FlightRecord | None = None  # record(), built on first use
+        self._record_key: tuple | None = None
+        self.compiled = self.stepper.compiled
 
     def reset_instance(self, i: int, x0: np.ndarray, u0: np.ndarray,
                        scales: np.ndarray | None = None, measure: bool = True) -> None:
@@ -299,21 +416,15 @@ class Flight:
         if self._imu is not None:  # at rest before the start
             self._imu[i] = self._indi_now(np.array([i]))[0]
 
-    def _measure(self, x: np.ndarray, i: int | None = None) -> np.ndarray:
-        """A measurement of true states ``x`` (noise only; the delay is the history's).
+    def _measure(self, x: np.ndarray, i: int) -> np.ndarray:
+        """A first measurement of instance ``i``'s true states ``x`` ``(n_x,)`` at a reset.
 
-        ``x`` is instance ``i``'s ``(n_x,)`` (a reset: a correlated error starts from its
-        stationary distribution) or the batch's ``(batch, n_x)`` (a period: the error
-        ``e ← a e + √(1 − a²) σ w``, ``a = exp(−dt / τ)``; white where ``τ = 0``).
+        A correlated error starts from its stationary distribution (a period's measurement
+        is :func:`sense`'s).
         """
         draw = self.plant.sensor_noise * self._noise_rng.standard_normal(x.shape)
-        if self._keep is None:  # white noise
-            return x + draw
-        if i is not None:
-            self._error[i] = draw
-            return x + draw
-        self._error = self._keep * self._error + self._fresh * draw
-        return x + self._error
+        self._error[i] = draw
+        return x + draw
 
     def time(self, i: int) -> float:
         """Time of instance ``i`` since its reset [s]."""
@@ -417,138 +528,116 @@ class Flight:
     def advance(self, cmd: np.ndarray, extra: np.ndarray | None = None) -> np.ndarray:
         """Fly one control period with the commands ``cmd`` ``(batch, n_u)``.
 
-        Faults act on the commands and the delivered positions; ``extra`` is a constant term
-        of the state derivative ``(batch, n_x)`` (external moments over the inertia).
+        Faults act on the commands and the delivered positions, the servos on what the
+        airframe gets, the sensors on what the loop measures next (:func:`advance_flight`);
+        ``extra`` is a constant term of the state derivative ``(batch, n_x)`` (external
+        moments over the inertia).
 
         Returns:
             The actuator positions applied over the period, ``(batch, n_u)``.
         """
-        if self.plain and extra is None and np.shape(cmd) == self.u.shape:
-            cmd = np.ascontiguousarray(cmd, dtype=float)
-            outputs = self.plain_outputs()
-            advance_plain(cmd, self.plain_record(), *outputs)
-            return self.plain_commit(outputs)
-        veh = self.vehicle
-        cmd = np.array(cmd, dtype=float)  # a copy: resets write into self.cmd in place
-        self.cmd = cmd
-        on = None if self.fault is None else self.steps * self.dt >= self.fault.time
-        if on is not None and on.any():
-            cmd = self._faulty_commands(cmd, on)
-        if self.act is not None:
-            new = self.act.step(cmd, check=False)
-            rate, accel = self.act.rate, self.act.accel
-            self.rates[:] = rate
-            self.accels[:] = accel
-        else:
-            new, rate, accel = np.clip(cmd, veh.lower, veh.upper), None, None
-        if on is not None and on.any():
-            self._faulty_positions(cmd, new, on)
-        phys = new
-        if self._servos:  # the airframe gets the backlash-lagged, offset positions
-            half = 0.5 * self.plant.backlash
-            self._play = np.clip(self._play, new - half, new + half)
-            phys = self._play + self.plant.servo_offset
-        wind = None if self.wind is None else self.wind.advance()  # this period's air
-        self.x = self.stepper.step(self.x, phys, rate, accel, extra, self.dt, wind)
-        self.u = new
-        self.u_physical = phys
-        self._sense()
-        self.steps += 1
-        return new
+        cmd = np.ascontiguousarray(np.broadcast_to(cmd, self.u.shape), dtype=float)
+        rec = self.period_inputs(extra)
+        outputs = self.period_outputs()
+        x, out = outputs[0], outputs[1:]
+        if self.compiled:
+            advance_flight(cmd, rec, self.u, x, out)
+        else:  # the same kernels around RK4 in numpy
+            kept, new, rate, accel, measured, physical = out
+            actuate(cmd, rec, self.u, kept, new, rate, accel, physical)
+            x[:] = self.stepper.step(x, physical if self._servos else new, rate, accel,
+                                     self._extra, self.dt, self._wind_now)
+            sense(rec, x, measured)
+        return self.commit(outputs)
 
-    def _faulty_commands(self, cmd: np.ndarray, on: np.ndarray) -> np.ndarray:
-        """The commands the faulty actuator receives, for the instances where it is on."""
-        f, veh = self.fault, self.vehicle
-        j = f.actuator
-        cmd = cmd.copy()
-        for i in np.flatnonzero(on):
-            if f.kind == "failed" and self._motor[j]:
-                cmd[i, j] = veh.lower[j]  # a dead motor: commanded off (zeroed later)
-            elif f.kind in ("failed", "stuck"):
-                if np.isnan(self.stuck[i, j]):
-                    self.stuck[i, j] = self.u[i, j]
-                cmd[i, j] = self.stuck[i, j]
-            elif f.kind in ("stuck_lower", "stuck_upper"):
-                cmd[i, j] = veh.lower[j] if f.kind == "stuck_lower" else veh.upper[j]
-        return cmd
+    def period_inputs(self, extra: np.ndarray | None = None) -> FlightRecord:
+        """Fill this period's inputs of :meth:`record` and return it.
 
-    def _faulty_positions(self, cmd: np.ndarray, new: np.ndarray, on: np.ndarray) -> None:
-        """Where the faulty actuator got to (``new`` in place), where the fault is on."""
-        f = self.fault
-        j = f.actuator
-        if f.kind == "failed" and self._motor[j]:
-            new[on, j] = 0.0  # no thrust, whatever the speed limit says
-        elif f.kind in ("stuck_lower", "stuck_upper"):
-            new[on, j] = cmd[on, j]  # jammed at the limit from the onset
-            if self.act is not None:
-                self.act.y1[on, j] = cmd[on, j]
-        elif f.kind == "loss":
-            h = f.health(self.vehicle.n_u)
-            for i in np.flatnonzero(on):
-                new[i] = self.u[i] + h * (new[i] - self.u[i])
-                if self.act is not None:
-                    self.act.y1[i] = new[i]  # the servo sits where it got to
+        Draws the sensor noise (with sensors) and moves the wind on (in a wind), each from
+        its own generator; ``extra`` ``(batch, n_x)`` is a constant term of the state
+        derivative (None: none).
+        """
+        rec = self.record()
+        if self._senses:
+            self._noise_rng.standard_normal(out=self._draw)
+        if self.wind is not None:
+            self._wind_now[:] = self.wind.advance()  # this period's air
+        if extra is not None:
+            self._extra[:] = extra
+            self._extra_set = True
+        elif self._extra_set:
+            self._extra.fill(0.0)
+            self._extra_set = False
+        return rec
 
-    def _sense(self) -> None:
-        """What the loop measures after a period: the delayed, noisy state (or the true)."""
-        if not self._senses:
-            self.x_measured = self.x
-            return
-        n = self._history.shape[1]  # the newest replaces the oldest; the next is now oldest
-        self._slot = (self._slot + 1) % n
-        self._history[:, self._slot] = self.x
-        self.x_measured = self._measure(self._history[:, (self._slot + 1) % n])
+    def period_outputs(self) -> tuple[np.ndarray, ...]:
+        """Fresh arrays for a period to write (:func:`advance_flight`'s ``x`` and ``out``).
+
+        ``(x, kept, new, rate, accel, measured, physical)``: ``x`` starts as a copy of the
+        flight's state (advanced in place), ``measured`` is ``x`` without sensors and
+        ``physical`` is ``new`` without servos. After the period, :meth:`commit` makes them
+        the flight's.
+        """
+        x = self.x.copy()
+        kept, new, rate, accel = (np.empty(self.u.shape) for _ in range(4))
+        return (x, kept, new, rate, accel, np.empty(x.shape) if self._senses else x,
+                np.empty(new.shape) if self._servos else new)
+
+    def commit(self, outputs: tuple[np.ndarray, ...]) -> np.ndarray:
+        """Make a period's ``outputs`` (:meth:`period_outputs`) the flight's; returns ``u``."""
+        x, kept, new, rate, accel, measured, physical = outputs
+        self.cmd = kept
+        if self.act is not None:  # fresh arrays each period, as ActuatorModel.step's
+            self.act.rate, self.act.accel = rate, accel
+        self.x, self.x_measured = x, measured
+        self.u, self.u_physical = new, physical
         if self._imu is not None:
             self._imu_slot = (self._imu_slot + 1) % self._imu.shape[1]
             self._imu[:, self._imu_slot] = self._indi_now(np.arange(self.batch))
+        return new
 
     def __getstate__(self) -> dict[str, Any]:
-        """Pickle without the :data:`PLAIN_FLIGHT` record (built again on use)."""
-        return {**self.__dict__, "_plain": None, "_plain_key": None}
+        """Pickle without the :data:`FLIGHT` record (built again on use)."""
+        return {**self.__dict__, "_record": None, "_record_key": None}
 
-    def plain_record(self) -> PlainFlight:
-        """The :data:`PLAIN_FLIGHT` record :func:`advance_plain` reads.
+    def record(self) -> FlightRecord:
+        """The :data:`FLIGHT` record a period reads.
 
         Built again whenever the actuator model has replaced one of its arrays (a reset, a
         longer delay), else the same record.
         """
         act = self.act
         key = None if act is None else (act.hist, act.y1, act.y2)
-        rec = self._plain
+        rec = self._record
         if rec is not None and (key is None or all(
-                a is b for a, b in zip(key, self._plain_key, strict=True))):
+                a is b for a, b in zip(key, self._record_key, strict=True))):
             return rec
+        veh, n_u = self.vehicle, self.vehicle.n_u
         if act is None:
-            model = dict(lower=self.vehicle.lower, upper=self.vehicle.upper, has_act=False,
+            zeros = np.zeros((self.batch, n_u))
+            model = dict(has_act=False, act_lower=veh.lower, act_upper=veh.upper,
                          hist=np.zeros((1, 1, 1)), idx=np.zeros((1, 1, 2), dtype=np.int64),
-                         num=np.zeros((1, 1, 3)), den=np.zeros((1, 1, 3)), y1=self._zeros_u,
-                         y2=self._zeros_u, rate_limits=self._zeros_u, act_dt=self.dt)
+                         num=np.zeros((1, 1, 3)), den=np.zeros((1, 1, 3)), y1=zeros, y2=zeros,
+                         rate_limits=zeros, act_dt=self.dt)
         else:
-            model = dict(lower=act.lower, upper=act.upper, has_act=True, hist=act.hist,
+            model = dict(has_act=True, act_lower=act.lower, act_upper=act.upper, hist=act.hist,
                          idx=act._idx, num=act.num, den=act.den, y1=act.y1, y2=act.y2,
                          rate_limits=act.rate_limits, act_dt=float(act.dt))
-        self._plain = PLAIN_FLIGHT.make(
-            **model, rk4=self.stepper.step_address, dt=self.dt, zeros_u=self._zeros_u,
-            zeros_x=self._zeros_x, zeros_w=self._zeros_w, rates=self.rates,
-            accels=self.accels, steps=self.steps)
-        self._plain_key = key
-        return self._plain
-
-    def plain_outputs(self) -> tuple[np.ndarray, ...]:
-        """Fresh arrays for :func:`advance_plain` to write, ``(x, kept, new, rate, accel)``.
-
-        ``x`` starts as a copy of the flight's state (advanced in place); after the kernel
-        has run, :meth:`plain_commit` makes them the flight's.
-        """
-        shape = self.u.shape
-        return (self.x.copy(), *(np.empty(shape) for _ in range(4)))
-
-    def plain_commit(self, outputs: tuple[np.ndarray, ...]) -> np.ndarray:
-        """Make :func:`advance_plain`'s ``outputs`` the flight's state; returns ``u``."""
-        x, kept, new, rate, accel = outputs
-        self.cmd = kept
-        if self.act is not None:  # fresh arrays each period, as ActuatorModel.step's
-            self.act.rate, self.act.accel = rate, accel
-        self.x = self.x_measured = x
-        self.u = self.u_physical = new
-        return new
+        f, plant = self.fault, self.plant
+        fault = dict(fault_kind=-1, fault_actuator=0, fault_time=math.inf,
+                     fault_health=np.ones(n_u)) if f is None else dict(
+            fault_kind=FAULT_KINDS.index(f.kind), fault_actuator=f.actuator,
+            fault_time=f.time, fault_health=f.health(n_u))
+        zeros_u, zeros_x = np.zeros(n_u), np.zeros(veh.n_x)
+        self._record = FLIGHT.make(
+            lower=veh.lower, upper=veh.upper, **model, rk4=self.stepper.step_address,
+            dt=self.dt, rates=self.rates, accels=self.accels, steps=self.steps, **fault,
+            motor=self._motor, stuck=self.stuck, servos=self._servos, play=self._play,
+            offset=zeros_u if plant is None else plant.servo_offset,
+            half_play=zeros_u if plant is None else 0.5 * plant.backlash,
+            senses=self._senses, history=self._history, slot=self._slot,
+            sigma=zeros_x if plant is None else plant.sensor_noise,
+            correlated=self._correlated, keep=self._keep, fresh=self._fresh,
+            error=self._error, draw=self._draw, wind=self._wind_now, extra=self._extra)
+        self._record_key = key
+        return self._record

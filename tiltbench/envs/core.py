@@ -366,7 +366,7 @@ class VehicleEnvCore:
             x[list(self.spec.state_index)] += rng.uniform(-1, 1, len(jitter)) * jitter
         self._ref_now = None
         self._fresh_obs = None
-        self._period = None  # rebuilt on the next plain period
+        self._period = None  # rebuilt on the next period
         self._held_obs.pop(i, None)
         if self.draws is not None:  # domain randomisation: this episode's aircraft
             self.plant_index, self.plant, self.flight = self.draws.draw(rng)
@@ -583,32 +583,32 @@ class VehicleEnvCore:
         reward = np.empty(self.batch)
         terminated = np.empty(self.batch, dtype=bool)
         truncated = np.empty(self.batch, dtype=bool)
-        if flight.plain and not self._disturbed:  # the whole period in one compiled call
-            k = self._period if self._period is not None else self._period_constants()
+        extra = None
+        if self._disturbed:  # external moments over the inertia
+            extra = np.zeros_like(self.x)
+            moment = np.tile(self.disturbance, (self.batch, 1))
+            if self.disturbance_std > 0:
+                for i in np.flatnonzero(act_mask):
+                    moment[i] += self.rngs[i].normal(0.0, self.disturbance_std,
+                                                     moment.shape[1])
+            extra[:, self._dist_idx] = moment / self._inertia
+        k = self._period if self._period is not None else self._period_constants()
+        if flight.compiled:  # the whole period in one compiled call
             to_command = cmd is None
             if to_command:
                 cmd = np.empty(flight.u.shape)
             observed = observe and not self._noisy and not self.n_outer
             obs = np.empty((self.batch, self.n_obs), np.float32) if observed else self._no_obs
-            outputs = flight.plain_outputs()  # (x, kept, new, rate, accel)
-            fly_period(k, a, to_command, observed, cmd, outputs[0], outputs[1:],
+            flight.period_inputs(extra)
+            outputs = flight.period_outputs()
+            fly_period(k, a, to_command, observed, cmd, flight.u, outputs,
                        (ref, sig, weighted, reward, terminated, truncated), obs)
-            flight.plain_commit(outputs)
+            flight.commit(outputs)
             self._fresh_obs = obs if observed else None
-        else:
+        else:  # RK4 in numpy
             if cmd is None:
                 cmd = self.actuator_command(a)
-            extra = None
-            if self._disturbed:
-                extra = np.zeros_like(self.x)
-                moment = np.tile(self.disturbance, (self.batch, 1))
-                if self.disturbance_std > 0:
-                    for i in np.flatnonzero(act_mask):
-                        moment[i] += self.rngs[i].normal(0.0, self.disturbance_std,
-                                                         moment.shape[1])
-                extra[:, self._dist_idx] = moment / self._inertia
             flight.advance(cmd, extra)
-            k = self._period if self._period is not None else self._period_constants()
             post_step(k, flight.x, cmd, ref, sig, weighted, reward, terminated, truncated)
             self._fresh_obs = None
         self._ref_now = ref
@@ -646,7 +646,7 @@ class VehicleEnvCore:
         """
         self._period = PERIOD.make(
             centre=self.action_centre, half=self.half, about_trim=bool(self.about_trim),
-            lower=self._lower, upper=self._upper, flight=self.flight.plain_record(),
+            lower=self._lower, upper=self._upper, flight=self.flight.record(),
             ref_t=self._ref_t, ref_v=self._ref_v, linear=self._linear, dt=self.dt,
             max_steps=self.max_steps, mask=self._mask, state_idx=self._state_idx,
             rate_idx=self._rate_idx, err_scale=self.error_scale, u_trim=self.u_trim,

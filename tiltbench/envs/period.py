@@ -1,11 +1,11 @@
 """The compiled kernels of one environment period, and the constants they read.
 
-A period of a plain flight (:attr:`tiltbench.control.flight.Flight.plain`: no fault, servo,
-sensor or wind model) is one compiled call, :func:`fly_period`: the actuator-mode commands,
-:func:`~tiltbench.control.flight.advance_plain` (actuator model and RK4), the references, the
-reward signals, termination and, for a single env, the observation. A period reads about
-twenty arrays and numbers that stay the same between resets, besides the flight's own
-(:data:`~tiltbench.control.flight.PLAIN_FLIGHT`); those travel in one :data:`PERIOD` record
+A period is one compiled call, :func:`fly_period`: the actuator-mode commands,
+:func:`~tiltbench.control.flight.advance_flight` (faults, actuator model, servos, RK4 in the
+wind, sensors), the references, the reward signals, termination and, for a single env, the
+observation. A period reads about twenty arrays and numbers that stay the same between
+resets, besides the flight's own (:data:`~tiltbench.control.flight.FLIGHT`); those travel in
+one :data:`PERIOD` record
 (:mod:`tiltbench.records`: declared once, built by name after each reset); only the
 period's fresh arrays are passed one by one.
 """
@@ -16,7 +16,7 @@ import numba
 import numpy as np
 from numba.experimental import structref
 
-from tiltbench.control.flight import PLAIN_FLIGHT, advance_plain
+from tiltbench.control.flight import FLIGHT, advance_flight
 from tiltbench.records import Record, RecordType
 
 
@@ -52,8 +52,8 @@ def post_step(k, x, cmd, ref, signals, weighted, reward, terminated, truncated
     cross-coupling, effort, termination), ``weighted[b] = neg_w * signals[b]`` (the declared
     terms on those columns) and ``reward[b]`` their sum. Non-finite states are zeroed in
     place (after being counted as terminated). What every period runs after the flight has
-    advanced, the plain one inside :func:`fly_period` and the general one after
-    ``Flight.advance``.
+    advanced: inside :func:`fly_period`, or after ``Flight.advance`` where the flight has no
+    compiled RK4.
     """
     ref_t = k.ref_t
     nb, nc, _ = ref_t.shape
@@ -145,7 +145,7 @@ PERIOD = Record("period", {
     # the actuator-mode command map: centre + action * half, clipped where about_trim
     "centre": "f8[:]", "half": "f8[:]", "about_trim": "b1", "lower": "f8[:]",
     "upper": "f8[:]",
-    "flight": PLAIN_FLIGHT,  # the flight's (Flight.plain_record)
+    "flight": FLIGHT,  # the flight's (Flight.record)
     # the references: switching times and values (batch, channel, switch), ramps or steps
     "ref_t": "f8[:, :, :]", "ref_v": "f8[:, :, :]", "linear": "b1[:]",
     "dt": "f8", "max_steps": "i8",  # the control period [s], the episode's periods
@@ -161,16 +161,17 @@ VehicleEnvCore.step` builds it after each reset)."""
 
 
 @numba.njit(cache=True)
-def fly_period(k, action, to_command, observed, cmd, x, flown, post, obs):  # pragma: no cover
-    """One control period of a plain flight in one compiled call.
+def fly_period(k, action, to_command, observed, cmd, u, flown, post, obs):  # pragma: no cover
+    """One control period in one compiled call.
 
     ``k`` is the :data:`PERIOD` record. Where ``to_command`` (actuator mode) ``cmd``
     ``(B, n_u)`` first receives the commands of ``action`` ``(B, n_u)`` in [-1, 1]; then
-    :func:`~tiltbench.control.flight.advance_plain` advances ``x`` ``(B, n_x)`` (a copy of
-    the flight's, in place) and writes ``flown`` = ``(kept, new, rate, accel)``
-    (``Flight.plain_outputs`` after ``x``); :func:`post_step` writes ``post`` = ``(ref,
-    signals, weighted, reward, terminated, truncated)``; where ``observed``,
-    :func:`observe_rows` writes ``obs``.
+    :func:`~tiltbench.control.flight.advance_flight` flies the period from the positions
+    ``u`` and writes ``flown`` = ``(x, kept, new, rate, accel, measured, physical)``
+    (``Flight.period_outputs``; ``x`` a copy of the flight's state, advanced in place);
+    :func:`post_step` writes ``post`` = ``(ref, signals, weighted, reward, terminated,
+    truncated)`` on the true state; where ``observed``, :func:`observe_rows` writes ``obs``
+    from the measured one.
     """
     if to_command:
         for b in range(cmd.shape[0]):
@@ -179,9 +180,9 @@ def fly_period(k, action, to_command, observed, cmd, x, flown, post, obs):  # pr
                 if k.about_trim:
                     c = min(max(c, k.lower[j]), k.upper[j])
                 cmd[b, j] = c
-    kept, new, rate, accel = flown
-    advance_plain(cmd, k.flight, x, kept, new, rate, accel)
+    x, kept, new, rate, accel, measured, physical = flown
+    advance_flight(cmd, k.flight, u, x, (kept, new, rate, accel, measured, physical))
     ref, signals, weighted, reward, terminated, truncated = post
     post_step(k, x, cmd, ref, signals, weighted, reward, terminated, truncated)
     if observed:
-        observe_rows(x, new, ref, k.state_idx, k.rate_idx, k.mid, k.half, obs)
+        observe_rows(measured, new, ref, k.state_idx, k.rate_idx, k.mid, k.half, obs)
