@@ -16,11 +16,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 from collections import Counter
 
 import numpy as np
 
+from tiltbench.artefacts import provenance
 from tiltbench.eval import fuzz
 from tiltbench.executor import make_executor
 
@@ -111,7 +113,8 @@ def main() -> None:
 
         ex.map(_env_chunk, [(j,) for j in jobs], desc="env steps", progress=True, unit="chunk",
                on_result=add_steps, keep=False)
-    doc = {"calls": a.calls, "env_steps": flown, "seed": a.seed,
+    doc = {**provenance("python benchmarks/fuzz.py " + " ".join(sys.argv[1:])),
+           "calls": a.calls, "env_steps": flown, "seed": a.seed,
            "allocate": dict(sorted(alloc_counts.items())),
            "statuses": dict(sorted(status_counts.items())),
            "episodes": dict(sorted(env_counts.items())),

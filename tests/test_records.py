@@ -13,6 +13,7 @@ from tiltbench.control.flight import FLIGHT, Flight
 from tiltbench.envs.period import PERIOD
 from tiltbench.records import Record, RecordType
 from tiltbench.vehicles import make_vehicle
+from tiltbench.vehicles.actuators import ACTUATORS
 
 
 @structref.register
@@ -78,17 +79,20 @@ def test_the_period_and_flight_records_declare_what_their_kernels_read():
     assert list(PERIOD.fields)[:6] == ["centre", "half", "about_trim", "lower", "upper",
                                        "flight"]
     assert PERIOD.fields["flight"] is FLIGHT
-    assert {"hist", "y1", "y2", "rk4", "steps", "stuck", "play", "history", "error", "draw",
-            "wind", "extra"} <= set(FLIGHT.fields)
+    assert FLIGHT.fields["act"] is ACTUATORS
+    assert {"hist", "y1", "y2", "num", "den"} <= set(ACTUATORS.fields)
+    assert {"rk4", "steps", "stuck", "play", "history", "error", "draw", "wind",
+            "extra"} <= set(FLIGHT.fields)
 
 
 def test_the_flight_record_follows_the_actuator_arrays_a_reset_replaces():
     veh = make_vehicle("pvtol")
     flight = Flight(veh, 2, veh.control_dt)
-    first = flight.record()
+    first, model = flight.record(), flight.act.record()
     assert flight.record() is first  # nothing replaced: the same record
     flight.act.reset(veh.trim()[1])  # replaces the actuator model's state arrays
-    assert flight.record() is not first
+    assert flight.record() is not first and flight.act.record() is not model
+    assert flight.record() is flight.record()  # built once after the reset
 
 
 def test_an_env_builds_its_period_record_by_name():

@@ -37,7 +37,7 @@ from tiltbench.allocators.result import AllocationResult
 from tiltbench.control.plant import Plant
 from tiltbench.control.wind import WindField
 from tiltbench.records import Record, RecordType
-from tiltbench.vehicles.actuators import ActuatorModel, _step_kernel
+from tiltbench.vehicles.actuators import ACTUATORS, ActuatorModel, advance_actuators
 from tiltbench.vehicles.base import Vehicle
 from tiltbench.vehicles.compiled import FastStepper, call_step_batch
 
@@ -57,13 +57,11 @@ class FlightRecord(structref.StructRefProxy):
 
 
 @numba.njit(cache=True)
-def _new_flight(lower, upper, has_act, act_lower, act_upper, hist, idx, num, den, y1, y2,
-                rate_limits, act_dt, rk4, dt, rates, accels, steps, fault_kind, fault_actuator,
-                fault_time, fault_health, motor, stuck, servos, play, offset, half_play, senses,
-                history, slot, sigma, correlated, keep, fresh, error, draw, wind, extra
-                ):  # pragma: no cover
-    return FlightRecord(lower, upper, has_act, act_lower, act_upper, hist, idx, num, den, y1,
-                        y2, rate_limits, act_dt, rk4, dt, rates, accels, steps, fault_kind,
+def _new_flight(lower, upper, has_act, act, rk4, dt, rates, accels, steps, fault_kind,
+                fault_actuator, fault_time, fault_health, motor, stuck, servos, play, offset,
+                half_play, senses, history, slot, sigma, correlated, keep, fresh, error, draw,
+                wind, extra):  # pragma: no cover
+    return FlightRecord(lower, upper, has_act, act, rk4, dt, rates, accels, steps, fault_kind,
                         fault_actuator, fault_time, fault_health, motor, stuck, servos, play,
                         offset, half_play, senses, history, slot, sigma, correlated, keep,
                         fresh, error, draw, wind, extra)
@@ -71,11 +69,8 @@ def _new_flight(lower, upper, has_act, act_lower, act_upper, hist, idx, num, den
 
 FLIGHT = Record("flight", {
     "lower": "f8[:]", "upper": "f8[:]",  # the vehicle's actuator bounds
-    # an actuator model (else the commands are clipped to the bounds), and its bounds
-    "has_act": "b1", "act_lower": "f8[:]", "act_upper": "f8[:]",
-    # the actuator model's state and coefficients (vehicles.actuators._step_kernel)
-    "hist": "f8[:, :, :]", "idx": "i8[:, :, :]", "num": "f8[:, :, :]", "den": "f8[:, :, :]",
-    "y1": "f8[:, :]", "y2": "f8[:, :]", "rate_limits": "f8[:, :]", "act_dt": "f8",
+    # an actuator model (else the commands are clipped to the bounds): its record
+    "has_act": "b1", "act": ACTUATORS,
     "rk4": "i8", "dt": "f8",  # the compiled RK4's address (0: none) and the period [s]
     # the flight's rate, acceleration and step-count buffers, written in place
     "rates": "f8[:, :]", "accels": "f8[:, :]", "steps": "i8[:]",
@@ -140,8 +135,7 @@ def actuate(cmd, f, u, kept, new, rate, accel, physical):  # pragma: no cover
                 elif kind == _STUCK_UPPER:
                     drive[b, j] = f.upper[j]
     if f.has_act:
-        _step_kernel(drive, f.act_lower, f.act_upper, f.hist, f.idx, f.num, f.den, f.y1, f.y2,
-                     f.rate_limits, f.act_dt, new, rate, accel)
+        advance_actuators(drive, f.act, new, rate, accel)
         for b in range(nb):
             for i in range(nu):
                 f.rates[b, i] = rate[b, i]
@@ -161,12 +155,12 @@ def actuate(cmd, f, u, kept, new, rate, accel, physical):  # pragma: no cover
             elif kind == _STUCK_LOWER or kind == _STUCK_UPPER:
                 new[b, j] = drive[b, j]  # jammed at the limit from the onset
                 if f.has_act:
-                    f.y1[b, j] = drive[b, j]
+                    f.act.y1[b, j] = drive[b, j]
             elif kind == _LOSS:
                 for i in range(nu):
                     new[b, i] = u[b, i] + f.fault_health[i] * (new[b, i] - u[b, i])
                     if f.has_act:
-                        f.y1[b, i] = new[b, i]  # the servo sits where it got to
+                        f.act.y1[b, i] = new[b, i]  # the servo sits where it got to
     if f.servos:
         for b in range(nb):
             for i in range(nu):
@@ -607,22 +601,17 @@ class Flight:
         longer delay), else the same record.
         """
         act = self.act
-        key = None if act is None else (act.hist, act.y1, act.y2)
+        key = None if act is None else act.record()
         rec = self._record
-        if rec is not None and (key is None or all(
-                a is b for a, b in zip(key, self._record_key, strict=True))):
+        if rec is not None and key is self._record_key:
             return rec
         veh, n_u = self.vehicle, self.vehicle.n_u
-        if act is None:
+        if key is None:  # no model: a record of its shape that nothing reads
             zeros = np.zeros((self.batch, n_u))
-            model = dict(has_act=False, act_lower=veh.lower, act_upper=veh.upper,
-                         hist=np.zeros((1, 1, 1)), idx=np.zeros((1, 1, 2), dtype=np.int64),
-                         num=np.zeros((1, 1, 3)), den=np.zeros((1, 1, 3)), y1=zeros, y2=zeros,
-                         rate_limits=zeros, act_dt=self.dt)
-        else:
-            model = dict(has_act=True, act_lower=act.lower, act_upper=act.upper, hist=act.hist,
-                         idx=act._idx, num=act.num, den=act.den, y1=act.y1, y2=act.y2,
-                         rate_limits=act.rate_limits, act_dt=float(act.dt))
+            key = ACTUATORS.make(lower=veh.lower, upper=veh.upper, hist=np.zeros((1, 1, 1)),
+                                 idx=np.zeros((1, 1, 2), dtype=np.int64),
+                                 num=np.zeros((1, 1, 3)), den=np.zeros((1, 1, 3)), y1=zeros,
+                                 y2=zeros, rate_limits=zeros, dt=self.dt)
         f, plant = self.fault, self.plant
         fault = dict(fault_kind=-1, fault_actuator=0, fault_time=math.inf,
                      fault_health=np.ones(n_u)) if f is None else dict(
@@ -630,7 +619,8 @@ class Flight:
             fault_time=f.time, fault_health=f.health(n_u))
         zeros_u, zeros_x = np.zeros(n_u), np.zeros(veh.n_x)
         self._record = FLIGHT.make(
-            lower=veh.lower, upper=veh.upper, **model, rk4=self.stepper.step_address,
+            lower=veh.lower, upper=veh.upper, has_act=act is not None, act=key,
+            rk4=self.stepper.step_address,
             dt=self.dt, rates=self.rates, accels=self.accels, steps=self.steps, **fault,
             motor=self._motor, stuck=self.stuck, servos=self._servos, play=self._play,
             offset=zeros_u if plant is None else plant.servo_offset,
@@ -639,5 +629,5 @@ class Flight:
             sigma=zeros_x if plant is None else plant.sensor_noise,
             correlated=self._correlated, keep=self._keep, fresh=self._fresh,
             error=self._error, draw=self._draw, wind=self._wind_now, extra=self._extra)
-        self._record_key = key
+        self._record_key = None if act is None else key
         return self._record

@@ -26,7 +26,10 @@ from dataclasses import dataclass, replace
 
 import numba
 import numpy as np
+from numba.experimental import structref
 from scipy import linalg
+
+from tiltbench.records import Record, RecordType
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -170,10 +173,42 @@ def rediscretise(spec: ChannelSpec, dt: float) -> ChannelSpec:
     return replace(spec, num=_pad3(np.ravel(num), numerator=True), den=_pad3(den), dt=dt)
 
 
+@structref.register
+class ActuatorsType(RecordType):
+    """Numba type of :data:`ACTUATORS`' records."""
+
+
+class ActuatorsRecord(structref.StructRefProxy):
+    """What :func:`advance_actuators` reads and writes (:data:`ACTUATORS`)."""
+
+
 @numba.njit(cache=True)
-def _step_kernel(cmd, lower, upper, hist, idx, num, den, y1, y2, rate_limits, dt, y, rate,
-                 accel):  # pragma: no cover
-    """One period of every channel of every instance (the module's difference equation)."""
+def _new_actuators(lower, upper, hist, idx, num, den, y1, y2, rate_limits, dt
+                   ):  # pragma: no cover
+    return ActuatorsRecord(lower, upper, hist, idx, num, den, y1, y2, rate_limits, dt)
+
+
+ACTUATORS = Record("actuator model", {
+    "lower": "f8[:]", "upper": "f8[:]",  # position limits
+    # the last commands (batch, channel, sample: newest first) and the delayed two's indices
+    "hist": "f8[:, :, :]", "idx": "i8[:, :, :]",
+    "num": "f8[:, :, :]", "den": "f8[:, :, :]",  # each channel's (b0, b1, b2), (1, a1, a2)
+    "y1": "f8[:, :]", "y2": "f8[:, :]",  # the positions one and two periods ago
+    "rate_limits": "f8[:, :]", "dt": "f8",  # each instance's rate limits; the period [s]
+}, ActuatorsRecord, ActuatorsType, _new_actuators)
+"""The record of an actuator model's coefficients and state (:meth:`ActuatorModel.record`)."""
+
+
+@numba.njit(cache=True)
+def advance_actuators(cmd, m, y, rate, accel):  # pragma: no cover
+    """One period of every channel of every instance (the module's difference equation).
+
+    ``m`` is the model's :data:`ACTUATORS` record (its state advanced in place); ``cmd``
+    ``(B, n_u)`` the commands; ``y``, ``rate`` and ``accel`` receive the new positions,
+    their backward-difference rates [unit/s] and accelerations [unit/s²].
+    """
+    lower, upper, hist, idx, num, den = m.lower, m.upper, m.hist, m.idx, m.num, m.den
+    y1, y2, rate_limits, dt = m.y1, m.y2, m.rate_limits, m.dt
     nb, nu = y1.shape
     nh = hist.shape[2]
     for b in range(nb):
@@ -243,6 +278,8 @@ class ActuatorModel:
             arr = getattr(self, nm)
             if arr.shape != (self.batch, self.n_u) or np.any(~np.isfinite(arr)) or np.any(arr <= 0):
                 raise ValueError(f"{nm}: expected positive finite shape ({self.batch}, {self.n_u})")
+        self._record: ActuatorsRecord | None = None  # record(), built on first use
+        self._record_key: tuple | None = None
         self._build()
         self.reset(0.5 * (self.lower + self.upper))
 
@@ -370,6 +407,25 @@ class ActuatorModel:
         # rate and accel are fresh arrays each period: callers may keep the previous ones
         self.rate = np.empty((self.batch, self.n_u))
         self.accel = np.empty((self.batch, self.n_u))
-        _step_kernel(cmd, self.lower, self.upper, self.hist, self._idx, self.num, self.den,
-                     self.y1, self.y2, self.rate_limits, self.dt, y, self.rate, self.accel)
+        advance_actuators(cmd, self.record(), y, self.rate, self.accel)
         return y
+
+    def record(self) -> ActuatorsRecord:
+        """The :data:`ACTUATORS` record :func:`advance_actuators` reads.
+
+        The same record until a reset replaces the state arrays (:meth:`reset`, a longer
+        delay in :meth:`reset_instance`); then a new one.
+        """
+        key = (self.hist, self.y1, self.y2)
+        if self._record is None or not all(
+                a is b for a, b in zip(key, self._record_key, strict=True)):
+            self._record = ACTUATORS.make(
+                lower=self.lower, upper=self.upper, hist=self.hist, idx=self._idx, num=self.num,
+                den=self.den, y1=self.y1, y2=self.y2, rate_limits=self.rate_limits,
+                dt=self.dt)
+            self._record_key = key
+        return self._record
+
+    def __getstate__(self) -> dict:
+        """Pickle without the :data:`ACTUATORS` record (built again on use)."""
+        return {**self.__dict__, "_record": None, "_record_key": None}
