@@ -94,6 +94,12 @@ _FAILED, _STUCK, _STUCK_LOWER, _STUCK_UPPER, _LOSS = range(5)  # FAULT_KINDS' in
 
 
 @numba.njit(cache=True)
+def _fault_on(f, b):  # pragma: no cover
+    """Whether instance ``b``'s fault has reached its onset (none: never)."""
+    return f.fault_kind >= 0 and f.steps[b] * f.dt >= f.fault_time
+
+
+@numba.njit(cache=True)
 def actuate(cmd, f, u, kept, new, rate, accel, physical):  # pragma: no cover
     """Faults, the actuator model and the servos of one period (:func:`advance_flight`).
 
@@ -115,25 +121,24 @@ def actuate(cmd, f, u, kept, new, rate, accel, physical):  # pragma: no cover
     j = f.fault_actuator
     kind = f.fault_kind
     faulty = False
-    if kind >= 0:
+    for b in range(nb):
+        if _fault_on(f, b):
+            faulty = True
+    if faulty:
+        drive = kept.copy()
         for b in range(nb):
-            if f.steps[b] * f.dt >= f.fault_time:
-                faulty = True
-        if faulty:
-            drive = kept.copy()
-            for b in range(nb):
-                if not f.steps[b] * f.dt >= f.fault_time:
-                    continue
-                if kind == _FAILED and f.motor[j]:
-                    drive[b, j] = f.lower[j]  # a dead motor: commanded off (zeroed below)
-                elif kind == _FAILED or kind == _STUCK:
-                    if np.isnan(f.stuck[b, j]):
-                        f.stuck[b, j] = u[b, j]
-                    drive[b, j] = f.stuck[b, j]
-                elif kind == _STUCK_LOWER:
-                    drive[b, j] = f.lower[j]
-                elif kind == _STUCK_UPPER:
-                    drive[b, j] = f.upper[j]
+            if not _fault_on(f, b):
+                continue
+            if kind == _FAILED and f.motor[j]:
+                drive[b, j] = f.lower[j]  # a dead motor: commanded off (zeroed below)
+            elif kind == _FAILED or kind == _STUCK:
+                if np.isnan(f.stuck[b, j]):
+                    f.stuck[b, j] = u[b, j]
+                drive[b, j] = f.stuck[b, j]
+            elif kind == _STUCK_LOWER:
+                drive[b, j] = f.lower[j]
+            elif kind == _STUCK_UPPER:
+                drive[b, j] = f.upper[j]
     if f.has_act:
         advance_actuators(drive, f.act, new, rate, accel)
         for b in range(nb):
@@ -148,7 +153,7 @@ def actuate(cmd, f, u, kept, new, rate, accel, physical):  # pragma: no cover
                 accel[b, i] = 0.0
     if faulty:
         for b in range(nb):
-            if not f.steps[b] * f.dt >= f.fault_time:
+            if not _fault_on(f, b):
                 continue
             if kind == _FAILED and f.motor[j]:
                 new[b, j] = 0.0  # no thrust, whatever the speed limit says
