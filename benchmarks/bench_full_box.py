@@ -1,6 +1,7 @@
 """``neural`` against ``sqp`` on demands from the whole actuator box, not the training ranges.
 
-    python benchmarks/bench_full_box.py [--vehicle quadplane] [--draws 2000] [--out FILE.json]
+    python benchmarks/bench_full_box.py [--vehicle quadplane] [--draws 2000] [--ipopt]
+        [--caps 10,20,30] [--out FILE.json]
 
 Each draw takes the hover trim state, actuators ``u0`` uniform in the bounds, and the demand
 ``v = f(x, u0) + δ`` with ``δ`` uniform within ±20 % of the spread of ``f(x, u0)`` over the
@@ -11,10 +12,15 @@ call of ``allocate()`` is timed alone. Reported per group of draws, *met* (``sqp
 ``max_iterations`` before it could tell): the median and 99th percentile time per call of
 each, their ratio, and how often ``neural`` said its input lay outside its training ranges
 or fell back (``out_of_range``, ``fallback``), and ``sqp``'s iterations (median, and the
-share at its cap). With ``--ipopt`` the same draws are also solved by the reference solver
-(``sqp`` with ``method="ipopt"``, exact Hessian, tolerance 1e-12) from the same start, to
-show how many iterations the problem itself takes: its median iterations, and by how much
-``sqp``'s eq. 9 cost lies above IPOPT's (median and 90th percentile, relative).
+share at its cap; of the draws at the cap, the share with an actuator at a bound). With
+``--ipopt`` the same draws are also solved by the reference solver (``sqp`` with
+``method="ipopt"``, exact Hessian, tolerance 1e-12) from the same start, to show how many
+iterations the problem itself takes: its median iterations, and by how much ``sqp``'s eq. 9
+cost lies above IPOPT's (median and 90th percentile, relative).
+With ``--caps 10,20,30`` the draws are also allocated by ``sqp`` with each of those iteration
+caps (and with the default, 60): the time per call (median, p99) and how far the eq. 9 cost
+of the capped answer lies above the converged one (``sqp`` with a 1000-iteration cap from the
+same start), per group: what a tighter cap buys in time and costs in optimality.
 Timings are this machine's, both allocators in the same run, alternating draw by draw.
 """
 
@@ -41,6 +47,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default=None)
     ap.add_argument("--ipopt", action="store_true",
                     help="also solve every draw with IPOPT (iterations and cost, not timed)")
+    ap.add_argument("--caps", default=None,
+                    help="comma-separated sqp iteration caps to time against the converged cost")
     args = ap.parse_args(argv)
     veh = make_vehicle(args.vehicle)
     x, u_trim = veh.trim()
@@ -54,16 +62,18 @@ def main(argv: list[str] | None = None) -> int:
         for k in range(min(20, args.draws)):
             a.allocate(v[k], u0=u0[k], x=x)
     times = {name: np.empty(args.draws) for name in allocs}
-    status = {name: [] for name in allocs}
-    iterations = np.empty(args.draws)
+    results: dict[str, list] = {name: [] for name in allocs}
     for k in range(args.draws):
         for name, a in allocs.items():
             t0 = time.perf_counter()
             res = a.allocate(v[k], u0=u0[k], x=x)
             times[name][k] = time.perf_counter() - t0
-            status[name].append(str(res.status))
-            if name == "sqp":
-                iterations[k] = res.iterations
+            results[name].append(res)  # read afterwards: nothing else runs between the calls
+    status = {name: [str(r.status) for r in rs] for name, rs in results.items()}
+    iterations = np.array([r.iterations for r in results["sqp"]], dtype=float)
+    lo, hi = np.asarray(veh.lower), np.asarray(veh.upper)
+    at_bound = np.array([np.any((r.u <= lo + 1e-9) | (r.u >= hi - 1e-9))
+                         for r in results["sqp"]])
     cap = allocs["sqp"].max_iter
     reference = _ipopt(veh, x, u0, v) if args.ipopt else None
     feasible = np.array([s == "optimal" for s in status["sqp"]])
@@ -93,6 +103,9 @@ def main(argv: list[str] | None = None) -> int:
         row["neural_fallback_fraction"] = other / row["n"]
         row["sqp_iterations_median"] = float(np.median(iterations[m]))
         row["sqp_at_cap_fraction"] = float(np.mean(iterations[m] >= cap))
+        capped = m & (iterations >= cap)
+        row["sqp_at_cap_with_bound_fraction"] = (float(np.mean(at_bound[capped]))
+                                                 if capped.any() else None)
         if reference is not None:
             it_ref, gap = reference
             row["ipopt_iterations_median"] = float(np.median(it_ref[m]))
@@ -103,6 +116,16 @@ def main(argv: list[str] | None = None) -> int:
               f"{row['neural_median_us']:.0f} / {row['neural_p99_us']:.0f} | "
               f"{row['ratio_median']:.1f}× | {100 * row['neural_fallback_fraction']:.1f} % | "
               f"{row['sqp_iterations_median']:.0f} ({100 * row['sqp_at_cap_fraction']:.0f} %) |")
+    if args.caps:
+        caps = sorted({int(c) for c in args.caps.split(",")} | {int(cap)})
+        out["caps"] = _caps(veh, x, u0, v, caps, groups)
+        print("| sqp cap | draws | median / p99 [µs] | cost above converged, median / p90 |")
+        print("|---:|---|---:|---:|")
+        for c, rows in out["caps"].items():
+            for g, r in rows.items():
+                print(f"| {c} | {g} | {r['median_us']:.0f} / {r['p99_us']:.0f} | "
+                      f"{r['cost_above_converged_median']:.1e} / "
+                      f"{r['cost_above_converged_p90']:.1e} |")
     if args.out:
         from tiltbench.artefacts import atomic_write_json
         atomic_write_json(args.out, out)
@@ -128,6 +151,37 @@ def _ipopt(veh, x: np.ndarray, u0: np.ndarray, v: np.ndarray
         _, c_sqp, _ = sqp.solve_from(v[k], x, u0[k], u0[k])
         gap[k] = (c_sqp - c_ref) / max(abs(c_ref), 1e-300)
     return its, gap
+
+
+def _caps(veh, x: np.ndarray, u0: np.ndarray, v: np.ndarray, caps: list[int],
+          groups: dict[str, np.ndarray]) -> dict[str, dict[str, dict[str, float]]]:
+    """Per iteration cap and group: time per ``allocate()`` and the cost above the converged.
+
+    The converged cost is ``sqp``'s with a 1000-iteration cap from the same start; each
+    capped answer's eq. 9 cost is evaluated from the same start point (``solve_from``'s
+    problem), so a call's own warm active set is the only thing the timed call adds.
+    """
+    n = len(u0)
+    converged = make_allocator("sqp", veh, max_iter=1000)
+    ref = np.array([converged.solve_from(v[k], x, u0[k], u0[k])[1] for k in range(n)])
+    out: dict[str, dict[str, dict[str, float]]] = {}
+    for c in caps:
+        a = make_allocator("sqp", veh, max_iter=c)
+        for k in range(min(20, n)):  # warm, as the main loop
+            a.allocate(v[k], u0=u0[k], x=x)
+        t, cost = np.empty(n), np.empty(n)
+        for k in range(n):
+            t0 = time.perf_counter()
+            a.allocate(v[k], u0=u0[k], x=x)
+            t[k] = time.perf_counter() - t0
+            cost[k] = a.solve_from(v[k], x, u0[k], u0[k])[1]
+        gap = (cost - ref) / np.maximum(np.abs(ref), 1e-300)
+        out[str(c)] = {g: {"median_us": float(np.median(t[m] * 1e6)),
+                           "p99_us": float(np.percentile(t[m] * 1e6, 99)),
+                           "cost_above_converged_median": float(np.median(gap[m])),
+                           "cost_above_converged_p90": float(np.percentile(gap[m], 90))}
+                       for g, m in groups.items() if m.any()}
+    return out
 
 
 if __name__ == "__main__":

@@ -94,7 +94,7 @@ def measure_python_path(vehicle: str, name: str) -> dict[str, float]:
         res = call()
         if isinstance(res, PackedResult):
             raise RuntimeError(f"{vehicle} {name}: allocate() took the fused call")
-        prob = alloc._fast_problem(alloc.model.handle, v, u, x, None, None, None, None)
+        prob = alloc._fast_problem(v, u, x, None, None, None, None)
     fields = {k: getattr(res, k) for k in AllocationResult.__dataclass_fields__}
     builds = [(AllocationResult, fields)]
     if prob is not None:

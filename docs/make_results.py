@@ -270,7 +270,9 @@ def full_box() -> list[str]:
              "bounds (not the training ranges), ±20 % off what those actuators give; *met*: "
              "`sqp` reported `optimal`, *not met*: `infeasible_demand` or `max_iterations`. "
              "Time per `allocate()` call [µs]; `sqp`'s iterations (median, and the share at "
-             "its cap of 60)" + ("; IPOPT (the reference solver, exact Hessian, tolerance "
+             "its cap of 60" + (", and of those at the cap the share with an actuator at a "
+             "bound" if all("sqp_at_cap_with_bound_fraction" in r for r in doc["groups"].values())
+             else "") + ")" + ("; IPOPT (the reference solver, exact Hessian, tolerance "
              "1e-12) from the same start: its iterations, and `sqp`'s eq. 9 cost above "
              "IPOPT's (median / 90th percentile, relative)" if ref else "") + ".", "",
              "| draws | n | `sqp` median / p99 | `neural` median / p99 | `sqp` / `neural` "
@@ -281,12 +283,27 @@ def full_box() -> list[str]:
         line = (f"| {g} | {r['n']} | {r['sqp_median_us']:.0f} / {r['sqp_p99_us']:.0f} | "
                 f"{r['neural_median_us']:.0f} / {r['neural_p99_us']:.0f} | "
                 f"{r['ratio_median']:.1f}× | {100 * r['neural_fallback_fraction']:.1f} % | "
-                f"{r['sqp_iterations_median']:.0f} ({100 * r['sqp_at_cap_fraction']:.0f} %) |")
+                f"{r['sqp_iterations_median']:.0f} ({100 * r['sqp_at_cap_fraction']:.0f} %"
+                + ("" if r.get("sqp_at_cap_with_bound_fraction") is None else
+                   f"; {100 * r['sqp_at_cap_with_bound_fraction']:.0f} % at a bound") + ") |")
         if ref:
             line += (f" {r['ipopt_iterations_median']:.0f} | "
                      f"{r['sqp_cost_above_ipopt_median']:.1e} / "
                      f"{r['sqp_cost_above_ipopt_p90']:.1e} |")
         lines.append(line)
+    if "caps" in doc:
+        lines += ["", "`sqp` with a tighter iteration cap on the same draws (`--caps`): time per "
+                  "call [µs] and the eq. 9 cost of its answer above the converged one (`sqp` "
+                  "with a 1000-iteration cap from the same start; relative, median / 90th "
+                  "percentile). Every iteration lowers the cost, so the gap can only shrink "
+                  "as the cap grows.", "",
+                  "| cap | draws | `sqp` median / p99 | cost above converged |",
+                  "|---:|---|---:|---:|"]
+        for c, rows in doc["caps"].items():
+            for g, r in rows.items():
+                lines.append(f"| {c} | {g} | {r['median_us']:.0f} / {r['p99_us']:.0f} | "
+                             f"{r['cost_above_converged_median']:.1e} / "
+                             f"{r['cost_above_converged_p90']:.1e} |")
     return [*lines, ""]
 
 

@@ -326,9 +326,9 @@ def test_batches_bounds_and_other_types_run_the_compiled_row(name, alg):
     # the single call and the batch hand row the same types: one compiled row, not two
     from tiltbench.allocators import fastcall
 
-    kind = numba.typeof(fused.compiled_call().solve)
-    single = [sig[3:9] for sig in fastcall.one.signatures if sig[0] == kind]
-    batch = [sig[4:10] for sig in fastcall.rows.signatures if sig[0] == kind]
+    kind = numba.typeof(fused.compiled_call().contract)
+    single = [sig[1:7] for sig in fastcall.one.signatures if sig[0] == kind]
+    batch = [sig[2].types[:6] for sig in fastcall.rows.signatures if sig[0] == kind]
     assert len(single) == len(batch) == 1
     assert [(t.dtype, t.layout) for t in single[0]] == [(t.dtype, t.layout) for t in batch[0]]
     assert {t.ndim for t in single[0]} == {1} and {t.ndim for t in batch[0]} == {2}

@@ -27,3 +27,21 @@ def test_full_box_groups_count_every_draw_and_report_the_reference(tmp_path):
         # minimum of the same cost, so it cannot lie far below
         assert row["sqp_cost_above_ipopt_median"] > -1e-3
     assert sum(groups["all"]["sqp_status"].values()) == 8
+
+
+def test_tighter_caps_are_timed_and_never_beat_the_converged_cost(tmp_path):
+    out = tmp_path / "caps.json"
+    assert full_box.main(["--draws", "6", "--caps", "5,20", "--out", str(out)]) == 0
+    doc = json.loads(out.read_text())
+    caps = doc["caps"]
+    assert list(caps) == ["5", "20", "60"]  # the default cap is always among them
+    for rows in caps.values():
+        assert rows["all"]["median_us"] > 0
+        # every accepted iteration lowers the cost and the capped run is a prefix of the
+        # converged one from the same start, so it can lie only above it
+        assert rows["all"]["cost_above_converged_median"] >= 0.0
+    # a longer prefix of the same descent ends no higher
+    assert (caps["20"]["all"]["cost_above_converged_median"]
+            <= caps["5"]["all"]["cost_above_converged_median"])
+    share = doc["groups"]["all"]["sqp_at_cap_with_bound_fraction"]
+    assert share is None or 0.0 <= share <= 1.0

@@ -7,7 +7,7 @@ import pytest
 
 from tiltbench.allocators import make_allocator
 from tiltbench.allocators.activeset import active_set_lsq
-from tiltbench.allocators.projection import bounded_damped_step
+from tiltbench.allocators.projection import bounded_damped_step, step_work
 from tiltbench.training.dataset import eq9_costs, label
 from tiltbench.training.distill import TEACHER_OPTIONS
 from tiltbench.training.sampling import sample
@@ -15,11 +15,8 @@ from tiltbench.vehicles import make_vehicle
 
 
 def _work(n_v: int, n_u: int, wd: np.ndarray) -> tuple:
-    a_s = np.zeros((n_v + n_u, n_u))
-    a_s[n_v:] = np.diag(wd)
-    return (np.empty(n_u), np.empty(n_u, dtype=np.int64), np.empty((n_v, n_u)),
-            np.zeros((n_v, n_v)), np.zeros((n_v, n_v)), np.empty(n_v), np.empty(n_v), a_s,
-            np.zeros(n_v + n_u), np.zeros(n_u, dtype=np.int64))
+    """The step, the state and the work arrays of :func:`bounded_damped_step`."""
+    return np.empty(n_u), np.empty(n_u, dtype=np.int64), step_work(n_v, n_u, wd)
 
 
 @pytest.mark.parametrize("seed", range(20))

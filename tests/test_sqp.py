@@ -8,6 +8,7 @@ from numba import carray, cfunc, types
 
 from tiltbench.allocators import make_allocator
 from tiltbench.allocators.activeset import initial_working_set
+from tiltbench.allocators.eq9 import Eq9
 from tiltbench.allocators.sqp import FAILED, OPTIMAL, sqp_loop
 from tiltbench.eval.local_minima import local_minimum_study
 from tiltbench.vehicles import make_vehicle
@@ -106,9 +107,10 @@ def _run(target, start):
     lo, hi = -np.ones(2), np.ones(2)
     ws = initial_working_set(np.zeros(2), lo - un, hi - un)
     ones = np.ones(2)
-    it, st, cost = sqp_loop(model, np.zeros(1), np.zeros(2), lo, hi, np.array(target, float),
-                            ones, 1e-3 * ones, np.zeros(2), ones, ones, un, ws, 60, 1e-12,
-                            1e-14, True)
+    p = Eq9(model=model, x=np.zeros(1), u0=np.zeros(2), g=ones, h=ones,
+            target=np.array(target, float), wv=ones, wd=1e-3 * ones, ud=np.zeros(2), lower=lo,
+            upper=hi)
+    it, st, cost = sqp_loop(p, un, ws, 60, 1e-12, 1e-14, True)
     return un, it, st, cost
 
 

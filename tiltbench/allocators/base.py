@@ -18,10 +18,13 @@ import numpy as np
 from tiltbench.allocators.fastcall import (
     CLOCK,
     FusedCall,
+    Limits,
+    Sample,
     _met,
     _reducible,
     finish,
     given_flags,
+    limits_of,
     prepare,
     refused,
 )
@@ -251,7 +254,7 @@ class Allocator(ABC):
 
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
-        for key in (*self.TRANSIENT, "_fused"):  # compiled: rebuilt on use
+        for key in (*self.TRANSIENT, "_fused", "_lim"):  # compiled: rebuilt on use
             state.pop(key, None)
         state["_warmed"] = False  # another process compiles again
         return state
@@ -270,7 +273,8 @@ class Allocator(ABC):
         ``state`` an ``int64 (n_u,)`` warm start kept per instance, ``init`` True after a
         reset; status codes index :data:`~tiltbench.allocators.result.STATUSES`; ``detail``
         an integer :meth:`row_message` turns into the message :meth:`_solve` would give), and
-        ``params`` the allocator's configuration as a tuple. Every :meth:`allocate` then runs
+        ``params`` the allocator's configuration as a ``typing.NamedTuple`` declared beside
+        its solve (read by field name, built by keyword). Every :meth:`allocate` then runs
         it (:meth:`compiled_call`; a single call's warm start in :meth:`_warm_state`), and a
         :class:`~tiltbench.allocators.batch.BatchAllocator` runs it over its rows. None (the
         default): :meth:`allocate` takes :meth:`_python_allocate`, and the batch calls
@@ -397,8 +401,7 @@ class Allocator(ABC):
         compiled ``prepare`` kernel of :mod:`tiltbench.allocators.fastcall`, anything else
         by the Python builder (which raises the ``ValueError`` naming the argument).
         """
-        return self._settled(self._fast_problem(self.model.handle, v, u0, x, dt, health,
-                                                ydot0, u_prev))
+        return self._settled(self._fast_problem(v, u0, x, dt, health, ydot0, u_prev))
 
     def _settled(self, p: Problem) -> AllocationResult:
         """The Python path's result of one problem: solve, finish and judge.
@@ -408,14 +411,20 @@ class Allocator(ABC):
         """
         u, it, st, msg, elapsed = self._guarded_solve(p)
         us, delivered, saturated, achieved, residual, met = finish(
-            self.model.handle, u, p.lower, p.upper, p.u0, p.health, self._tol, p.x, p.target,
-            self._v_tol)
+            self._limits(), u, p.lower, p.upper, p.u0, p.health, p.x, p.target)
         st, msg = self._judge(p, us, delivered, residual, st, msg, met)
         return AllocationResult(u=us, achieved=achieved, demand=p.target,
                                 residual=residual, saturated=saturated,
                                 iterations=int(it), status=str(st), message=str(msg),
                                 solve_time=elapsed, lower=p.lower, upper=p.upper,
                                 u_request=u)
+
+    def _limits(self) -> Limits:
+        """The compiled kernels' :class:`~tiltbench.allocators.fastcall.Limits` (kept)."""
+        lim = self.__dict__.get("_lim")
+        if lim is None:
+            lim = self.__dict__["_lim"] = limits_of(self)
+        return lim
 
     def compiled_call(self) -> FusedCall | None:
         """This allocator's compiled ``allocate()`` (:class:`FusedCall`), or None.
@@ -436,12 +445,9 @@ class Allocator(ABC):
         self.__dict__["_fused"] = fused
         return fused
 
-    def _fast_problem(self, model: tuple[int, int], v: np.ndarray, u0: Any, x: Any, dt: Any,
-                      health: Any, ydot0: Any, u_prev: Any) -> Problem:
-        """One sample's :class:`Problem`, by the compiled ``prepare`` kernel where it can.
-
-        ``model``: the vehicle's :attr:`~tiltbench.vehicles.compiled.FastModel.handle`.
-        """
+    def _fast_problem(self, v: np.ndarray, u0: Any, x: Any, dt: Any, health: Any, ydot0: Any,
+                      u_prev: Any) -> Problem:
+        """One sample's :class:`Problem`, by the compiled ``prepare`` kernel where it can."""
         veh = self.vehicle
         xb = self._trim[0] if x is None else x
         ub = self._trim[1] if u0 is None else u0
@@ -458,9 +464,9 @@ class Allocator(ABC):
         if ones is None:
             ones = _ONES.setdefault(n_u, np.ones(n_u))
         hb = ones if health is None else health
-        code, ub_c, f0, jac0, target, lo, hi = prepare(
-            model, v, xb, ub, hb, v if ydot0 is None else ydot0, ub if u_prev is None else u_prev,
-            flags, self.lower, self.upper, self._rate, step, self.held)
+        code, ub_c, f0, jac0, target, lo, hi = prepare(self._limits(), Sample(
+            v=v, x=xb, u0=ub, health=hb, ydot0=v if ydot0 is None else ydot0,
+            u_prev=ub if u_prev is None else u_prev, flags=flags, dt=step))
         if code:
             refused(self, code, v, u0, x, dt, health, ydot0, u_prev)
         return Problem(v=v, target=target, x=xb, u0=ub_c, f0=f0, lower=lo, upper=hi,

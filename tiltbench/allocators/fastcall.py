@@ -22,6 +22,12 @@ so numba caches it on disk. Its pieces:
 :class:`FusedCall` is the Python side of both. The Python path of allocators without a row
 solve (``qp``, ``edms``) uses :func:`prepare` and :func:`finish`, the same kernels into fresh
 arrays.
+
+What the kernels read travels in named tuples, read by field name and built by keyword: the
+allocator's part of every call (:class:`Contract`: its row solve, that solve's configuration,
+the clock and the :class:`Limits`), one call's inputs (:class:`Sample`), the problem posed to
+the solve (:class:`Posed`) and what is made of its answer (:class:`Answer`). Only :func:`one`,
+the boundary from Python, takes ``allocate()``'s vectors one by one.
 """
 
 from __future__ import annotations
@@ -30,7 +36,7 @@ import ctypes
 import math
 import os
 import time
-from typing import Any
+from typing import Any, NamedTuple
 
 import numba
 import numpy as np
@@ -94,36 +100,130 @@ def _reducible(jac, residual, tol, u, lower, upper, health, utol):  # pragma: no
 
 
 def given_flags(health: Any, ydot0: Any, u_prev: Any) -> int:
-    """:func:`prepare`'s ``flags``: bit 0 ``health``, bit 1 ``ydot0``, bit 2 ``u_prev`` given."""
+    """:class:`Sample`'s ``flags``: bit 0 ``health``, bit 1 ``ydot0``, bit 2 ``u_prev`` given."""
     return (health is not None) | (ydot0 is not None) << 1 | (u_prev is not None) << 2
 
 
-@numba.njit(cache=True)
-def prepare(model, v, x, u0, health, ydot0, u_prev, flags, lower, upper, rate, dt,
-            held):  # pragma: no cover
-    """The checked problem of one sample: ``(code, ub, f0, jac0, target, lo, hi)``.
+class Limits(NamedTuple):
+    """An allocator's model, bounds and tolerances, as the compiled ``allocate()`` reads them.
 
-    ``model``: the vehicle's :attr:`~tiltbench.vehicles.compiled.FastModel.handle`.
-    ``flags``: bit 0 health given, bit 1 ``ydot0`` given, bit 2 ``u_prev`` given (the array
-    passed otherwise is ignored); ``dt <= 0``: no rate box. ``code`` 0, or an index of
-    :data:`ERRORS`. The work is :func:`prepare_into`'s, into fresh arrays.
+    Attributes:
+        model: The vehicle's :attr:`~tiltbench.vehicles.compiled.FastModel.handle`.
+        lower: Position lower limits, ``(n_u,)``.
+        upper: Position upper limits, ``(n_u,)``.
+        rate: Rate limits [unit/s], ``(n_u,)``.
+        held: True where an actuator is held at ``u0``, ``bool (n_u,)``.
+        tol: Saturation tolerance per actuator, ``(n_u,)``.
+        v_tol: Residual tolerance per pseudo-control channel, ``(n_v,)``.
     """
-    n_v, n_u = v.shape[0], u0.shape[0]
-    ub, f0, jac = np.empty(n_u), np.empty(n_v), np.empty((n_v, n_u))
-    target, lo, hi = np.empty(n_v), np.empty(n_u), np.empty(n_u)
-    code = prepare_into(model, v, x, u0, health, ydot0, u_prev, flags, lower, upper, rate,
-                        dt, held, ub, f0, jac, target, lo, hi)
-    return code, ub, f0, jac, target, lo, hi
+
+    model: tuple[int, int]
+    lower: np.ndarray
+    upper: np.ndarray
+    rate: np.ndarray
+    held: np.ndarray
+    tol: np.ndarray
+    v_tol: np.ndarray
+
+
+def limits_of(alloc: Any) -> Limits:
+    """The :class:`Limits` of an allocator (C-contiguous copies of its arrays)."""
+    f = np.ascontiguousarray
+    return Limits(model=alloc.model.handle, lower=f(alloc.lower, dtype=np.float64),
+                  upper=f(alloc.upper, dtype=np.float64), rate=f(alloc._rate, dtype=np.float64),
+                  held=f(alloc.held, dtype=np.bool_), tol=f(alloc._tol, dtype=np.float64),
+                  v_tol=f(alloc._v_tol, dtype=np.float64))
+
+
+class Sample(NamedTuple):
+    """One call's inputs (``allocate()``'s arguments, checked by :func:`prepare_into`).
+
+    Attributes:
+        v: Demand, ``(n_v,)``.
+        x: State, ``(n_x,)``.
+        u0: Current actuators, ``(n_u,)``.
+        health: Effectiveness factors in [0, 1], ``(n_u,)`` (read where ``flags`` bit 0).
+        ydot0: Measured pseudo-control, ``(n_v,)`` (read where bit 1: the INDI target).
+        u_prev: Previous commands, ``(n_u,)`` (read where bit 2: the rate box's centre).
+        flags: :func:`given_flags`.
+        dt: The control step [s]; ``<= 0``: no rate box.
+    """
+
+    v: np.ndarray
+    x: np.ndarray
+    u0: np.ndarray
+    health: np.ndarray
+    ydot0: np.ndarray
+    u_prev: np.ndarray
+    flags: int
+    dt: float
+
+
+class Posed(NamedTuple):
+    """The problem :func:`prepare_into` poses for the row solve (arrays it writes).
+
+    Attributes:
+        u0: ``u0`` clipped to the position bounds, ``(n_u,)``.
+        f0: ``f(x, u0)``, ``(n_v,)``.
+        jac: The effectiveness there, ``(n_v, n_u)``.
+        target: The demand the solve meets (INDI: ``v − ẏ0 + f0``), ``(n_v,)``.
+        lo: This call's lower bounds (position, rate, health and held), ``(n_u,)``.
+        hi: Its upper bounds, ``(n_u,)``.
+    """
+
+    u0: np.ndarray
+    f0: np.ndarray
+    jac: np.ndarray
+    target: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+
+
+class Answer(NamedTuple):
+    """What :func:`finish_into` makes of a solve's answer (arrays it writes).
+
+    Attributes:
+        us: The answer clipped to ``[lo, hi]``, ``(n_u,)``.
+        delivered: ``u0 + health (us − u0)``, ``(n_u,)``.
+        sat: An actuator at a bound (within ``tol``) or clipped, ``bool (n_u,)``.
+        achieved: ``f(x, delivered)``, ``(n_v,)``.
+        residual: ``achieved − target``, ``(n_v,)``.
+        jt: The transposed effectiveness at ``delivered``, ``(n_u, n_v)``.
+    """
+
+    us: np.ndarray
+    delivered: np.ndarray
+    sat: np.ndarray
+    achieved: np.ndarray
+    residual: np.ndarray
+    jt: np.ndarray
 
 
 @numba.njit(cache=True)
-def prepare_into(model, v, x, u0, health, ydot0, u_prev, flags, lower, upper, rate, dt,
-                 held, ub, f0, jac, target, lo, hi):  # pragma: no cover
-    """:func:`prepare`, writing into the arrays it is given.
+def prepare(lim, s):  # pragma: no cover
+    """The checked problem of one :class:`Sample`: ``(code, ub, f0, jac0, target, lo, hi)``.
 
-    ``prepare_into(model, …, held, ub, f0, jac0, target, lo, hi) -> code``: the fused single call
-    passes views of its result buffer, so nothing is copied into it afterwards.
+    ``lim``: the allocator's :class:`Limits`. ``code`` 0, or an index of :data:`ERRORS`.
+    The work is :func:`prepare_into`'s, into fresh arrays.
     """
+    n_v, n_u = s.v.shape[0], s.u0.shape[0]
+    q = Posed(u0=np.empty(n_u), f0=np.empty(n_v), jac=np.empty((n_v, n_u)),
+              target=np.empty(n_v), lo=np.empty(n_u), hi=np.empty(n_u))
+    code = prepare_into(lim, s, q)
+    return code, q.u0, q.f0, q.jac, q.target, q.lo, q.hi
+
+
+@numba.njit(cache=True)
+def prepare_into(lim, s, q):  # pragma: no cover
+    """:func:`prepare`, writing into the :class:`Posed` arrays ``q``: ``code``.
+
+    The fused single call passes views of its result buffer, so nothing is copied into it
+    afterwards.
+    """
+    v, x, u0, health, ydot0, u_prev = s.v, s.x, s.u0, s.health, s.ydot0, s.u_prev
+    flags, dt = s.flags, s.dt
+    lower, upper, rate, held = lim.lower, lim.upper, lim.rate, lim.held
+    ub, f0, jac, target, lo, hi = q.u0, q.f0, q.jac, q.target, q.lo, q.hi
     n_v, n_u = v.shape[0], u0.shape[0]
     for i in range(n_v):
         if not np.isfinite(v[i]):
@@ -147,7 +247,7 @@ def prepare_into(model, v, x, u0, health, ydot0, u_prev, flags, lower, upper, ra
             if not np.isfinite(ydot0[i]):
                 return 6
     jt = np.empty((n_u, n_v))
-    model_eval(model, x, ub, f0, jt)
+    model_eval(lim.model, x, ub, f0, jt)
     for i in range(n_v):
         target[i] = v[i] - ydot0[i] + f0[i] if flags & 2 else v[i]
         for j in range(n_u):
@@ -169,31 +269,25 @@ def prepare_into(model, v, x, u0, health, ydot0, u_prev, flags, lower, upper, ra
 
 
 @numba.njit(cache=True)
-def finish(model, u, lo, hi, u0, health, tol, x, target, v_tol):  # pragma: no cover
-    """The answer clipped and judged: ``(us, delivered, saturated, achieved, residual, met)``.
+def finish(lim, u, lo, hi, u0, health, x, target):  # pragma: no cover
+    """The answer ``u`` clipped and judged: :class:`Answer`'s fields (less ``jt``) and ``met``.
 
-    ``model``: the vehicle's handle; ``us`` the answer clipped to ``[lo, hi]``, ``delivered =
-    u0 + health (us − u0)``, ``saturated`` an actuator at a bound (within ``tol``) or
-    clipped, ``achieved = f(x, delivered)``, ``residual = achieved − target`` and
-    ``met`` whether every ``|residual_i| <= v_tol_i``.
+    ``(us, delivered, saturated, achieved, residual, met)``, ``met``: every ``|residual_i| <=
+    v_tol_i``. ``lim``: the allocator's :class:`Limits`; ``lo``, ``hi`` this call's bounds,
+    ``u0`` the clipped current actuators, ``target`` the demand the solve met.
     """
     n_u, n_v = u.shape[0], target.shape[0]
-    us, delivered = np.empty(n_u), np.empty(n_u)
-    sat = np.empty(n_u, dtype=np.bool_)
-    achieved, residual = np.empty(n_v), np.empty(n_v)
-    met = finish_into(model, u, lo, hi, u0, health, tol, x, target, v_tol, us, delivered, sat,
-                      achieved, residual, np.empty((n_u, n_v)))
-    return us, delivered, sat, achieved, residual, met
+    a = Answer(us=np.empty(n_u), delivered=np.empty(n_u), sat=np.empty(n_u, dtype=np.bool_),
+               achieved=np.empty(n_v), residual=np.empty(n_v), jt=np.empty((n_u, n_v)))
+    met = finish_into(lim, u, lo, hi, u0, health, x, target, a)
+    return a.us, a.delivered, a.sat, a.achieved, a.residual, met
 
 
 @numba.njit(cache=True)
-def finish_into(model, u, lo, hi, u0, health, tol, x, target, v_tol, us, delivered, sat,
-                achieved, residual, jt):  # pragma: no cover
-    """:func:`finish`, writing into the arrays it is given.
-
-    ``finish_into(model, …, v_tol, us, delivered, saturated, achieved, residual, jt) -> met``;
-    ``jt`` ``(n_u, n_v)`` receives the transposed effectiveness at the delivered actuators.
-    """
+def finish_into(lim, u, lo, hi, u0, health, x, target, a):  # pragma: no cover
+    """:func:`finish`, writing into the :class:`Answer` arrays ``a``: ``met``."""
+    tol, v_tol = lim.tol, lim.v_tol
+    us, delivered, sat, achieved, residual = a.us, a.delivered, a.sat, a.achieved, a.residual
     n_u, n_v = u.shape[0], target.shape[0]
     for j in range(n_u):
         c = min(max(u[j], lo[j]), hi[j])
@@ -201,7 +295,7 @@ def finish_into(model, u, lo, hi, u0, health, tol, x, target, v_tol, us, deliver
         delivered[j] = u0[j] + health[j] * (c - u0[j])
         at = (c <= lo[j] + tol[j] or c >= hi[j] - tol[j]) and hi[j] > lo[j]
         sat[j] = at or u[j] < lo[j] or u[j] > hi[j]
-    model_eval(model, x, delivered, achieved, jt)
+    model_eval(lim.model, x, delivered, achieved, a.jt)
     met = True
     for i in range(n_v):
         residual[i] = achieved[i] - target[i]
@@ -251,28 +345,26 @@ _OPTIMAL, _INFEASIBLE, _APPROXIMATE, _FAILED = (STATUSES.index(s) for s in (
 
 
 @numba.njit(cache=True)
-def settle_into(model, u, st, ub, lo, hi, health, tol, x, target, v_tol, nonlinear, us, sat,
-                achieved, residual):  # pragma: no cover
-    """What follows a row solve: ``(u, st, final)``, the arrays written in place.
+def settle_into(lim, u, st, q, health, x, a, nonlinear):  # pragma: no cover
+    """What follows a row solve of the :class:`Posed` ``q``: ``(u, st, final)``.
 
-    A non-finite answer becomes ``failed`` at ``ub`` (``Allocator._guarded_solve``), then
-    :func:`finish_into` into ``us``, ``sat``, ``achieved`` and ``residual``, then the status
-    the nonlinear residual supports (``Allocator._judge``): ``final``. The effectiveness
-    :func:`finish_into` returns is the one the judgement needs, so the model is evaluated
-    once here, not twice.
+    A non-finite answer becomes ``failed`` at ``q.u0`` (``Allocator._guarded_solve``), then
+    :func:`finish_into` into the :class:`Answer` ``a``, then the status the nonlinear
+    residual supports (``Allocator._judge``; ``nonlinear``: the solver's weighted optimum
+    stands): ``final``. The effectiveness :func:`finish_into` returns is the one the
+    judgement needs, so the model is evaluated once here, not twice.
     """
-    n_v, n_u = target.shape[0], ub.shape[0]
-    for j in range(n_u):
+    ub, lo, hi = q.u0, q.lo, q.hi
+    for j in range(ub.shape[0]):
         if not np.isfinite(u[j]):
             u = ub.copy()
             st = _FAILED
             break
-    delivered, jt = np.empty(n_u), np.empty((n_u, n_v))
-    met = finish_into(model, u, lo, hi, ub, health, tol, x, target, v_tol, us, delivered, sat,
-                      achieved, residual, jt)
+    met = finish_into(lim, u, lo, hi, ub, health, x, q.target, a)
     final = st
     if st == _OPTIMAL and not met:
-        if _reducible(jt.T.copy(), residual, v_tol, us, lo, hi, health, tol) == 0:
+        if _reducible(a.jt.T.copy(), a.residual, lim.v_tol, a.us, lo, hi, health,
+                      lim.tol) == 0:
             final = _INFEASIBLE
         elif not nonlinear:
             final = _APPROXIMATE
@@ -307,96 +399,114 @@ def refused(alloc: Any, code: int, v: Any, u0: Any, x: Any, dt: Any, health: Any
     raise RuntimeError(f"fast path refused {ERRORS[code]!r}, the builder did not")
 
 
+class Contract(NamedTuple):
+    """What an allocator brings to every compiled ``allocate()`` (:class:`FusedCall`).
+
+    Attributes:
+        solve: Its row solve as a :class:`~tiltbench.kernels.Kernel`
+            (:meth:`~tiltbench.allocators.base.Allocator.row_solver`).
+        params: The row solve's configuration (a ``NamedTuple`` beside the solve).
+        clock: The :data:`CLOCK`.
+        nonlinear: The solver's weighted optimum stands (``Allocator.NONLINEAR``).
+        limits: Its :class:`Limits` (a call's own bounds replace ``lower`` and ``upper``).
+    """
+
+    solve: Any
+    params: Any
+    clock: tuple[int, int]
+    nonlinear: bool
+    limits: Limits
+
+
 @numba.njit(cache=True)
-def row(solve, model, clock, v, x, u0, health, ydot0, u_prev, flags, dt, cb, v_tol, ws, fresh,
-        params, nonlinear, out, sat, ic):  # pragma: no cover
-    """One sample's whole ``allocate()``: prepare, the row solve (timed), settle and judge.
+def row(c, s, ws, fresh, out, sat, ic):  # pragma: no cover
+    """One :class:`Sample`'s whole ``allocate()``: prepare, the row solve (timed), settle, judge.
 
     The one implementation of the allocation contract in compiled code: the single call
     (:func:`one`) and every row of a batch (:func:`rows`) run it. Returns ``(code,
     iterations, solver_status, status, detail, seconds, worst, n_fixed)``.
 
-    ``solve``: the row solve as a :class:`~tiltbench.kernels.Kernel`; ``model``: the
-    vehicle's :attr:`~tiltbench.vehicles.compiled.FastModel.handle`; ``clock``: the
-    :data:`CLOCK`; the vectors C-contiguous float64 of their lengths (the model's C code
-    reads them by address); ``flags`` as :func:`prepare`'s; ``dt <= 0``: no rate box;
-    ``cb`` ``(5, n_u)`` the lower, upper, rate limits, saturation tolerance and held mask
-    (1.0 where held); ``ws`` the warm start ``int64 (n_u,)`` (updated in place), ``fresh``
-    whether it starts afresh; ``out`` ``(4 n_u + 3 n_v,)`` receives
-    ``[u, u_request, achieved, demand, residual, lower, upper]`` (the layout of
+    ``c``: the :class:`Contract`; the sample's vectors C-contiguous float64 of their lengths
+    (the model's C code reads them by address); ``ws`` the warm start ``int64 (n_u,)``
+    (updated in place), ``fresh`` whether it starts afresh; ``out`` ``(4 n_u + 3 n_v,)``
+    receives ``[u, u_request, achieved, demand, residual, lower, upper]`` (the layout of
     :class:`~tiltbench.allocators.result.PackedResult`) and ``sat`` ``(n_u,)`` the
     saturation flags; ``ic`` ``int64 (4,)`` is the clock's scratch. ``code`` 0, or the
     :data:`ERRORS` index of a refused argument; ``seconds`` the solve's own time (the clock
-    read around ``solve`` alone); ``status`` what
+    read around the solve alone); ``status`` what
     :meth:`~tiltbench.allocators.base.Allocator._judge` makes of ``solver_status``, and
     where the two differ ``worst`` (the largest ``|residual_i| / tol_i``) and ``n_fixed``
     (failed or held actuators) are what its message states.
     """
-    n_v, n_u = v_tol.shape[0], cb.shape[1]
-    tol = cb[3]
+    lim = c.limits
+    n_v, n_u = lim.v_tol.shape[0], lim.lower.shape[0]
     # the result buffer's fields, written in place (PackedResult's layout)
     us, u_req = out[:n_u], out[n_u:2 * n_u]
     achieved = out[2 * n_u:2 * n_u + n_v]
-    target = out[2 * n_u + n_v:2 * n_u + 2 * n_v]
     residual = out[2 * n_u + 2 * n_v:2 * n_u + 3 * n_v]
-    lo = out[2 * n_u + 3 * n_v:3 * n_u + 3 * n_v]
-    hi = out[3 * n_u + 3 * n_v:4 * n_u + 3 * n_v]
-    ub, f0, jac0 = np.empty(n_u), np.empty(n_v), np.empty((n_v, n_u))
-    code = prepare_into(model, v, x, u0, health, ydot0, u_prev, flags, cb[0], cb[1],
-                        cb[2], dt, cb[4] != 0.0, ub, f0, jac0, target, lo, hi)
+    q = Posed(u0=np.empty(n_u), f0=np.empty(n_v), jac=np.empty((n_v, n_u)),
+              target=out[2 * n_u + n_v:2 * n_u + 2 * n_v],
+              lo=out[2 * n_u + 3 * n_v:3 * n_u + 3 * n_v],
+              hi=out[3 * n_u + 3 * n_v:4 * n_u + 3 * n_v])
+    code = prepare_into(lim, s, q)
     if code != 0:
         return code, 0, 0, 0, 0, 0.0, 0.0, 0
+    clock = c.clock
     _read_clock(clock[0], clock[1], ic.ctypes.data)
-    u, it, st, detail = call(solve, jac0, target, f0, lo, hi, ub, health, x, ws, fresh,
-                              params)
+    u, it, st, detail = call(c.solve, q.jac, q.target, q.f0, q.lo, q.hi, q.u0, s.health, s.x,
+                              ws, fresh, c.params)
     _read_clock(clock[0], clock[1], ic[2:].ctypes.data)
     seconds = (ic[2] - ic[0]) + 1e-9 * (ic[3] - ic[1])
-    u, st, final = settle_into(model, u, st, ub, lo, hi, health, tol, x, target, v_tol,
-                               nonlinear, us, sat, achieved, residual)
-    worst, n_fixed = judged_words(residual, v_tol, lo, hi, health) if final != st else (0.0, 0)
+    a = Answer(us=us, delivered=np.empty(n_u), sat=sat, achieved=achieved, residual=residual,
+               jt=np.empty((n_u, n_v)))
+    u, st, final = settle_into(lim, u, st, q, s.health, s.x, a, c.nonlinear)
+    worst, n_fixed = (judged_words(residual, lim.v_tol, q.lo, q.hi, s.health) if final != st
+                      else (0.0, 0))
     for j in range(n_u):
         u_req[j] = u[j]
     return 0, it, st, final, detail, seconds, worst, n_fixed
 
 
 @numba.njit(cache=True)
-def one(solve, model, clock, v, x, u0, health, ydot0, u_prev, flags, dt, cb, v_tol, ws, fresh,
-        params, nonlinear, out, sat, ic):  # pragma: no cover
+def one(c, v, x, u0, health, ydot0, u_prev, flags, dt, ws, fresh, out, sat,
+        ic):  # pragma: no cover
     """:func:`row` for one sample whose vectors Python has not checked for length or order.
 
-    Returns :func:`row`'s tuple; ``code`` −1: an input is not a contiguous vector of its
-    length (the caller converts it and calls again). ``ic`` ``int64 (5,)``: the clock's
-    scratch, and in ``ic[4]`` the state's length ``n_x``.
+    The boundary from Python: ``allocate()``'s vectors come as they are, and this builds the
+    :class:`Sample` (built in Python it would cost its construction on every call). Returns :func:`row`'s tuple; ``code`` −1: an input is not a contiguous
+    vector of its length (the caller converts it and calls again). ``ic`` ``int64 (5,)``:
+    the clock's scratch, and in ``ic[4]`` the state's length ``n_x``.
     """
-    n_v, n_u = v_tol.shape[0], cb.shape[1]
+    n_v, n_u = c.limits.v_tol.shape[0], c.limits.lower.shape[0]
     if (v.shape[0] != n_v or ydot0.shape[0] != n_v or x.shape[0] != ic[4]
             or u0.shape[0] != n_u or health.shape[0] != n_u or u_prev.shape[0] != n_u
             or v.strides[0] != 8 or ydot0.strides[0] != 8 or x.strides[0] != 8
             or u0.strides[0] != 8 or health.strides[0] != 8
             or u_prev.strides[0] != 8):
         return -1, 0, 0, 0, 0, 0.0, 0.0, 0
-    return row(solve, model, clock, v, x, u0, health, ydot0, u_prev, flags, dt, cb, v_tol, ws,
-               fresh, params, nonlinear, out, sat, ic)
+    s = Sample(v=v, x=x, u0=u0, health=health, ydot0=ydot0, u_prev=u_prev, flags=flags, dt=dt)
+    return row(c, s, ws, fresh, out, sat, ic)
 
 
 @numba.njit(cache=True)
-def rows(solve, model, clock, idx, v, x, u0, health, ydot0, u_prev, flags, dt, cb, v_tol,
-         state, init, params, nonlinear, out, sat, ints, reals):  # pragma: no cover
+def rows(c, idx, data, state, init, out, sat, ints, reals):  # pragma: no cover
     """:func:`row` for every row of a batch: ``(code, k)``.
 
-    The data arrays are C-contiguous, one row per entry of ``idx`` (the instance indices of
-    ``state`` ``int64 (n, n_u)``, the warm starts, and ``init`` ``(n,)``, True where one
-    starts afresh); row ``k`` writes ``out[k]`` and ``sat[k]`` (:func:`row`'s layout),
-    ``ints[k]`` its iterations, judged status, solver status, detail and ``n_fixed``, and
-    ``reals[k]`` its solve time [s] and ``worst``. ``code`` 0, or the :data:`ERRORS` index
-    of the argument row ``k`` was refused for (the rows before it are solved).
+    ``data``: a :class:`Sample` of C-contiguous ``(k, n)`` arrays, one row per entry of
+    ``idx`` (the instance indices of ``state`` ``int64 (n, n_u)``, the warm starts, and
+    ``init`` ``(n,)``, True where one starts afresh); row ``k`` writes ``out[k]`` and
+    ``sat[k]`` (:func:`row`'s layout), ``ints[k]`` its iterations, judged status, solver
+    status, detail and ``n_fixed``, and ``reals[k]`` its solve time [s] and ``worst``.
+    ``code`` 0, or the :data:`ERRORS` index of the argument row ``k`` was refused for (the
+    rows before it are solved).
     """
     ic = np.empty(4, dtype=np.int64)
     for k in range(idx.shape[0]):
         i = idx[k]
+        s = Sample(v=data.v[k], x=data.x[k], u0=data.u0[k], health=data.health[k],
+                   ydot0=data.ydot0[k], u_prev=data.u_prev[k], flags=data.flags, dt=data.dt)
         code, it, st, final, detail, seconds, worst, n_fixed = row(
-            solve, model, clock, v[k], x[k], u0[k], health[k], ydot0[k], u_prev[k], flags, dt,
-            cb, v_tol, state[i], init[i], params, nonlinear, out[k], sat[k], ic)
+            c, s, state[i], init[i], out[k], sat[k], ic)
         if code != 0:
             return code, k
         init[i] = False
@@ -434,15 +544,14 @@ class FusedCall:
     and the C order (code −1).
     """
 
-    __slots__ = ("alloc", "solve", "model", "params", "ic", "ws", "ones", "stateful", "n_u",
-                 "n_v", "n_x", "x_trim", "u_trim", "cb", "v_tol", "nonlinear", "size", "dt",
-                 "layout", "entry", "rows_entry")
+    __slots__ = ("alloc", "contract", "ic", "ws", "ones", "stateful", "n_u", "n_v", "n_x",
+                 "x_trim", "u_trim", "size", "dt", "layout", "entry", "rows_entry")
 
     def __init__(self, alloc: Any, solve: Any, params: tuple[Any, ...]) -> None:
         veh = alloc.vehicle
-        self.alloc, self.params = alloc, params
-        self.solve = Kernel(solve)
-        self.model = alloc.model.handle
+        self.alloc = alloc
+        self.contract = Contract(solve=Kernel(solve), params=params, clock=CLOCK,
+                                 nonlinear=bool(alloc.NONLINEAR), limits=limits_of(alloc))
         self.n_u, self.n_v, self.n_x = veh.n_u, veh.n_v, veh.n_x
         self.ic = np.zeros(5, dtype=np.int64)
         self.ic[4] = veh.n_x
@@ -451,10 +560,6 @@ class FusedCall:
         self.stateful = bool(alloc.WARM_START)
         self.x_trim, self.u_trim = (np.ascontiguousarray(a, dtype=np.float64)
                                     for a in alloc._trim)
-        self.cb = np.array([alloc.lower, alloc.upper, alloc._rate, alloc._tol,
-                            np.asarray(alloc.held, float)], dtype=np.float64)
-        self.v_tol = np.ascontiguousarray(alloc._v_tol, dtype=np.float64)
-        self.nonlinear = bool(alloc.NONLINEAR)
         self.size = 4 * veh.n_u + 3 * veh.n_v
         self.dt = math.nan  # the last control step that passed _control_step (none yet)
         self.layout = _layout(veh.n_u, veh.n_v)
@@ -464,29 +569,33 @@ class FusedCall:
     def _compile(self) -> Any:
         vec, out = types.Array(types.float64, 1, "A"), types.Array(types.float64, 1, "C")
         self.entry = one.compile((
-            numba.typeof(self.solve), numba.typeof(self.model), numba.typeof(CLOCK), vec, vec,
-            vec, vec, vec, vec, types.int64, types.float64, numba.typeof(self.cb),
-            numba.typeof(self.v_tol), numba.typeof(self.ws), types.boolean,
-            numba.typeof(self.params), types.boolean, out, types.Array(types.boolean, 1, "C"),
-            numba.typeof(self.ic)))
+            numba.typeof(self.contract), vec, vec, vec, vec, vec, vec, types.int64,
+            types.float64, numba.typeof(self.ws), types.boolean, out,
+            types.Array(types.boolean, 1, "C"), numba.typeof(self.ic)))
         return self.entry
 
     def _compile_rows(self) -> Any:
         # the data as any-layout 2-D arrays: their rows then have the single call's types, so
         # the row solve inside is the one compiled for it, not a second specialisation
-        data, c2 = types.Array(types.float64, 2, "A"), types.Array(types.float64, 2, "C")
+        data = types.NamedTuple((types.Array(types.float64, 2, "A"),) * 6
+                                + (types.int64, types.float64), Sample)
+        c2 = types.Array(types.float64, 2, "C")
         self.rows_entry = rows.compile((
-            numba.typeof(self.solve), numba.typeof(self.model), numba.typeof(CLOCK),
-            types.Array(types.int64, 1, "C"), data, data, data, data, data, data, types.int64,
-            types.float64, numba.typeof(self.cb), numba.typeof(self.v_tol),
-            types.Array(types.int64, 2, "C"), types.Array(types.boolean, 1, "C"),
-            numba.typeof(self.params), types.boolean, c2, types.Array(types.boolean, 2, "C"),
-            types.Array(types.int64, 2, "C"), c2))
+            numba.typeof(self.contract), types.Array(types.int64, 1, "C"), data,
+            types.Array(types.int64, 2, "C"), types.Array(types.boolean, 1, "C"), c2,
+            types.Array(types.boolean, 2, "C"), types.Array(types.int64, 2, "C"), c2))
         return self.rows_entry
 
+    def with_bounds(self, lower: Any, upper: Any) -> Contract:
+        """The :class:`Contract` with a call's own position bounds (checked, converted)."""
+        lo, hi = call_bounds(lower, upper, self.alloc.lower, self.alloc.upper)
+        lim = self.contract.limits._replace(lower=np.ascontiguousarray(lo, dtype=np.float64),
+                                            upper=np.ascontiguousarray(hi, dtype=np.float64))
+        return self.contract._replace(limits=lim)
+
     def __call__(self, v: Any, u0: Any, x: Any, dt: Any, health: Any, ydot0: Any,
-                 u_prev: Any, cb: np.ndarray | None = None, converted: bool = False) -> Any:
-        """One sample; ``cb`` replaces the allocator's bounds (:func:`row`), default theirs.
+                 u_prev: Any, contract: Contract | None = None, converted: bool = False) -> Any:
+        """One sample; ``contract`` (:meth:`with_bounds`) replaces the allocator's bounds.
 
         ``converted``: the vectors are float64 ndarrays already (:meth:`general` made them),
         so the identity checks of their dtype are skipped (an unpickled array's float64 is
@@ -532,9 +641,8 @@ class FusedCall:
         sat = np.empty(self.n_u, dtype=np.bool_)
         entry = self.entry or self._compile()
         code, it, st, final, detail, seconds, worst, n_fixed = entry(
-            self.solve, self.model, CLOCK, v, xb, ub, hb, yb, pb, flags, step,
-            self.cb if cb is None else cb, self.v_tol, ws, fresh, self.params, self.nonlinear,
-            out, sat, self.ic)
+            self.contract if contract is None else contract, v, xb, ub, hb, yb, pb, flags,
+            step, ws, fresh, out, sat, self.ic)
         if code:
             if code < 0:
                 return None
@@ -555,7 +663,7 @@ class FusedCall:
         return res
 
     def rows(self, idx: np.ndarray, data: tuple[np.ndarray, ...], flags: int, step: float,
-             state: np.ndarray, init: np.ndarray, cb: np.ndarray | None = None,
+             state: np.ndarray, init: np.ndarray, contract: Contract | None = None,
              raw: tuple[Any, ...] | None = None) -> BatchResult:
         """The rows ``idx`` of a batch in one compiled call (:func:`rows`).
 
@@ -567,7 +675,7 @@ class FusedCall:
             step: The validated control step [s], or −1 (no rate box).
             state: Warm starts ``int64 (n, n_u)``, updated in place.
             init: ``(n,)``, True where an instance starts afresh; cleared as it is solved.
-            cb: Bounds replacing the allocator's (:func:`row`), default theirs.
+            contract: :meth:`with_bounds`' contract, default the allocator's.
             raw: ``(dt, health, ydot0, u_prev)`` as the caller passed them (None where
                 not), so that a refused row raises the single call's error.
 
@@ -579,14 +687,14 @@ class FusedCall:
         # called through the compiled entry point: every argument must have its exact type
         idx = np.ascontiguousarray(idx, dtype=np.int64)
         data = tuple(np.ascontiguousarray(a, dtype=np.float64) for a in data)
+        sample = Sample(*data, flags=int(flags), dt=float(step))
         k = idx.shape[0]
         out = np.empty((k, self.size))
         sat = np.empty((k, self.n_u), dtype=np.bool_)
         ints, reals = np.empty((k, 5), dtype=np.int64), np.empty((k, 2))
         entry = self.rows_entry or self._compile_rows()
-        code, bad = entry(self.solve, self.model, CLOCK, idx, *data, flags, step,
-                          self.cb if cb is None else cb, self.v_tol, state, init, self.params,
-                          self.nonlinear, out, sat, ints, reals)
+        code, bad = entry(self.contract if contract is None else contract, idx, sample, state,
+                          init, out, sat, ints, reals)
         if code:  # the Python builder names the argument
             j = int(bad)
             dt, health, ydot0, u_prev = (None,) * 4 if raw is None else raw
@@ -612,10 +720,7 @@ class FusedCall:
         the allocator keeps the last row's (as if reset before each sample).
         """
         alloc = self.alloc
-        cb = self.cb
-        if lower is not None or upper is not None:
-            cb = cb.copy()
-            cb[0], cb[1] = call_bounds(lower, upper, alloc.lower, alloc.upper)
+        contract = None if lower is None and upper is None else self.with_bounds(lower, upper)
         batched, data = sample_rows(alloc.vehicle, v, u0, x, health, ydot0, u_prev,
                                     (self.x_trim, self.u_trim))
         step = -1.0 if dt is None else _control_step(dt)
@@ -623,7 +728,7 @@ class FusedCall:
             vs, xs, u0s, hs, ys, ps = (a[0] for a in data)
             res = self(vs, u0s, xs, None if dt is None else step,
                        None if health is None else hs, None if ydot0 is None else ys,
-                       None if u_prev is None else ps, cb, converted=True)
+                       None if u_prev is None else ps, contract, converted=True)
             if res is None:
                 raise RuntimeError("the single call refused the converted inputs")
             return res
@@ -631,7 +736,7 @@ class FusedCall:
         flags = given_flags(health, ydot0, u_prev)
         state = np.zeros((nb, self.n_u), dtype=np.int64)
         res = self.rows(np.arange(nb), data, flags, step, state, np.ones(nb, dtype=np.bool_),
-                        cb, (dt, health, ydot0, u_prev))
+                        contract, (dt, health, ydot0, u_prev))
         alloc.reset()
         if self.stateful:
             alloc._keep_warm_state(state[nb - 1].copy())

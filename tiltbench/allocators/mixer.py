@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from typing import Any, ClassVar, NamedTuple
 
 import numba
 import numpy as np
 
 from tiltbench.allocators.base import Allocator, register, unconstrained_message
 from tiltbench.allocators.problem import Problem
-from tiltbench.allocators.rows import OPTIMAL, SATURATED, _outside, affine_row
+from tiltbench.allocators.rows import OPTIMAL, SATURATED, AffineParams, _outside, affine_row
 from tiltbench.kernels import Kernel, call
 from tiltbench.vehicles.base import Vehicle
 from tiltbench.vehicles.profile import get_profile
@@ -54,15 +54,26 @@ def paired_core(jac: np.ndarray, target: np.ndarray, f0: np.ndarray, u0: np.ndar
     return u0 + du
 
 
+class PairedParams(NamedTuple):
+    """The configuration of :func:`paired_row`.
+
+    Attributes:
+        masks: The schedule's ``(n_phases, n_v, n_u)`` boolean masks.
+        phase_index: Its phase function (a :class:`~tiltbench.kernels.Kernel`).
+    """
+
+    masks: np.ndarray
+    phase_index: Any
+
+
 @numba.njit(cache=True)
 def paired_row(jac, target, f0, lo, hi, u0, health, x, state, init,
                params):  # pragma: no cover - compiled
     """:func:`paired_core` as a row solve with a vehicle's compiled phase.
 
-    ``params``: ``(masks, phase_index)``, the schedule's ``(n_phases, n_v, n_u)`` masks and
-    its phase function as a :class:`~tiltbench.kernels.Kernel`.
+    ``params``: :class:`PairedParams`.
     """
-    mask = params[0][call(params[1], x)] & (hi > lo)
+    mask = params.masks[call(params.phase_index, x)] & (hi > lo)
     u = paired_core(jac, target, f0, u0, health, mask)
     out = _outside(u, lo, hi)
     return u, 1, SATURATED if out else OPTIMAL, out
@@ -101,10 +112,11 @@ class MixerAllocator(Allocator):
         if self.K is None:
             if self.schedule.phase_index is None:
                 return None
-            return paired_row, (self.schedule.masks(self.vehicle.actuator_names),
-                                Kernel(self.schedule.phase_index))
-        return affine_row, (np.ascontiguousarray(self.offset, dtype=float),
-                            np.ascontiguousarray(self.K, dtype=float))
+            return paired_row, PairedParams(
+                masks=self.schedule.masks(self.vehicle.actuator_names),
+                phase_index=Kernel(self.schedule.phase_index))
+        return affine_row, AffineParams(offset=np.ascontiguousarray(self.offset, dtype=float),
+                                        k=np.ascontiguousarray(self.K, dtype=float))
 
     def row_message(self, status: str, iterations: int, detail: int) -> str:
         return unconstrained_message(status, detail, _INSIDE)

@@ -28,16 +28,17 @@ import json
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import Any, ClassVar, NamedTuple
 
 import numba
 import numpy as np
 
 from tiltbench.allocators.base import Allocator, available_allocators, make_allocator, register
+from tiltbench.allocators.eq9 import Eq9
 from tiltbench.allocators.problem import Problem
 from tiltbench.allocators.projection import project
 from tiltbench.allocators.result import STATUSES
-from tiltbench.allocators.wls import WLSAllocator, _wls_row
+from tiltbench.allocators.wls import WLSAllocator, WLSParams, _wls_row
 from tiltbench.artefacts import sha256
 from tiltbench.vehicles.base import Vehicle
 
@@ -365,26 +366,61 @@ def load_model(path: str | os.PathLike, vehicle: Vehicle | None = None) -> Neura
     return NeuralRuntime(meta, weights, biases)
 
 
+class NeuralParams(NamedTuple):
+    """The configuration of a ``neural`` solve (:func:`neural_fused`, :func:`neural_row`).
+
+    Attributes:
+        fl: The network's float data (:class:`NeuralRuntime`'s packed weights and ranges).
+        il: Its integer layout.
+        wv: Pseudo-control weights ``W_v``, ``(n_v,)``.
+        wd: Actuator weights ``γ_u^½ W_u`` of the teacher, ``(n_u,)``.
+        ud: Preferred actuators ``u_d``, ``(n_u,)`` (read only where ``has_ud``).
+        has_ud: False: the preferred actuators are the row's ``u0``.
+        g: The teacher's normalising scale, ``(n_u,)``.
+        steps: Projection steps at most (0: the network's answer alone).
+        rtol: The projection's stopping share (:mod:`tiltbench.allocators.projection`).
+        pull: The projection also pulls toward ``u_d``.
+        has_fallback: Out of the training ranges, ``wls`` answers.
+        fallback: That ``wls`` configuration (:class:`~tiltbench.allocators.wls.WLSParams`;
+            of the right types, unused, without a fallback).
+        model: The vehicle's :attr:`~tiltbench.vehicles.compiled.FastModel.handle`.
+    """
+
+    fl: np.ndarray
+    il: np.ndarray
+    wv: np.ndarray
+    wd: np.ndarray
+    ud: np.ndarray
+    has_ud: bool
+    g: np.ndarray
+    steps: int
+    rtol: float
+    pull: bool
+    has_fallback: bool
+    fallback: WLSParams
+    model: tuple[int, int]
+
+
 @numba.njit(cache=True)
-def neural_fused(target, u0, x, fl, il, lower, upper, f0, wv, wd, ud, g, h, out, steps, rtol,
-                 pull, model):  # pragma: no cover
+def neural_fused(q, target, u0, x, lower, upper, f0, ud, h, out):  # pragma: no cover
     """Network, clip to the problem's bounds and projection in one compiled call.
 
-    Returns ``(inside, steps taken, infeasible)``; ``out`` receives ``u`` (the unclipped
-    network answer when an input is outside the training ranges, and nothing else is done
-    then); ``model`` is the vehicle's
-    :attr:`~tiltbench.vehicles.compiled.FastModel.handle`. One call instead of three saves
-    the Python between them (the quad-plane's solve median went from 35–37 µs to 29–33 µs,
-    measured before and after on the same 1000 draws).
+    ``q``: :class:`NeuralParams`; ``ud`` the preferred actuators of this problem, ``h`` its
+    health, ``out`` ``(n_u,)`` receives ``u`` (the unclipped network answer when an input is
+    outside the training ranges, and nothing else is done then). Returns ``(inside, steps
+    taken, infeasible)``. One call instead of three saves the Python between them (the
+    quad-plane's solve median went from 35–37 µs to 29–33 µs, measured before and after on
+    the same 1000 draws).
     """
-    if not _forward_one(target, u0, x, fl, il, out):
+    if not _forward_one(target, u0, x, q.fl, q.il, out):
         return False, 0, False
     for j in range(out.shape[0]):
         out[j] = min(max(out[j], lower[j]), upper[j])
-    if steps == 0:
+    if q.steps == 0:
         return True, 0, False
-    k, _, infeasible = project(model, x, u0, lower, upper, target, f0, wv, wd, ud, g, h, out,
-                               steps, rtol, pull)
+    p = Eq9(model=q.model, x=x, u0=u0, g=q.g, h=h, target=target, wv=q.wv, wd=q.wd, ud=ud,
+            lower=lower, upper=upper)
+    k, _, infeasible = project(p, f0, out, q.steps, q.rtol, q.pull)
     return True, k, infeasible
 
 
@@ -397,15 +433,13 @@ def neural_row(jac, target, f0, lo, hi, u0, health, x, state, init,
                params):  # pragma: no cover
     """:meth:`NeuralAllocator._solve` of one row for ``BatchAllocator``, compiled.
 
-    ``params``: ``(fl, il, W_v, wd, u_d, has_u_d, g, steps, rtol, pull, has_fallback,
-    fallback_params, model)``; the fallback is ``wls``
+    ``params``: :class:`NeuralParams`; the fallback is ``wls``
     (:func:`~tiltbench.allocators.wls._wls_row`, its working set in the row's ``state``).
     """
-    fl, il, wv, wd, ud, has_ud, g, steps, rtol, pull, has_fb, fb, model = params
     u = np.empty(u0.shape[0])
-    inside, k, infeasible = neural_fused(target, u0, x, fl, il, lo, hi, f0, wv, wd,
-                                         ud if has_ud else u0, g, health, u, steps, rtol, pull,
-                                         model)
+    inside, k, infeasible = neural_fused(params, target, u0, x, lo, hi, f0,
+                                         params.ud if params.has_ud else u0, health, u)
+    steps, has_fb, fb = params.steps, params.has_fallback, params.fallback
     if not inside:  # detail: the fallback's status code, -1 without one
         if has_fb:
             u, _, st, _ = _wls_row(jac, target, f0, lo, hi, u0, health, x, state, init, fb)
@@ -515,13 +549,19 @@ class NeuralAllocator(Allocator):
         if self.options["record"] or type(self) is not NeuralAllocator or (
                 fb is not None and type(fb) is not WLSAllocator):
             return None
-        rt, w = self.runtime, self._weights
-        fb_params = fb.row_solver()[1] if fb is not None else _wls_params_unused(self.vehicle)
+        return neural_row, self._neural_params()
+
+    def _neural_params(self) -> NeuralParams:
+        """This allocator's :class:`NeuralParams`."""
+        rt, w, fb = self.runtime, self._weights, self._fallback
+        fb_params = fb._params if isinstance(fb, WLSAllocator) else _wls_params_unused(
+            self.vehicle)
         ud = np.zeros(self.vehicle.n_u) if w.u_d is None else w.u_d
-        return neural_row, (
-            rt._fl, rt._il, w.W_v, w.wus, ud, w.u_d is not None, w.scale,
-            int(self.options["project"]), float(self.options["rtol"]), bool(self._pull),
-            fb is not None, fb_params, self.model.handle)
+        return NeuralParams(fl=rt._fl, il=rt._il, wv=w.W_v, wd=w.wus, ud=ud,
+                            has_ud=w.u_d is not None, g=w.scale,
+                            steps=int(self.options["project"]), rtol=float(self.options["rtol"]),
+                            pull=bool(self._pull), has_fallback=fb is not None,
+                            fallback=fb_params, model=self.model.handle)
 
     def row_message(self, status: str, iterations: int, detail: int) -> str:
         if status == "out_of_range":
@@ -545,12 +585,10 @@ class NeuralAllocator(Allocator):
     def _solve(self, p: Problem) -> tuple[np.ndarray, int, str, str]:
         if self.options["record"]:
             self.recorded.append((p.x.copy(), p.u0.copy(), p.target.copy()))
-        rt, w = self.runtime, self._weights
+        w = self._weights
         u = np.empty(self.vehicle.n_u)
-        inside, k, infeasible = neural_fused(
-            p.target, p.u0, p.x, rt._fl, rt._il, p.lower, p.upper, p.f0, w.W_v, w.wus,
-            w.desired(p), w.scale, p.health, u, self.options["project"], self.options["rtol"],
-            self._pull, self.model.handle)
+        inside, k, infeasible = neural_fused(self._neural_params(), p.target, p.u0, p.x,
+                                             p.lower, p.upper, p.f0, w.desired(p), p.health, u)
         if not inside:
             if self._fallback is not None:
                 u, _, st, msg = self._fallback._solve(p)
@@ -567,10 +605,11 @@ class NeuralAllocator(Allocator):
         return u, 1 + int(k), st, f"network + {int(k)} projection step(s): {msg}"
 
 
-def _wls_params_unused(vehicle: Vehicle) -> tuple[Any, ...]:
+def _wls_params_unused(vehicle: Vehicle) -> WLSParams:
     """A ``wls`` row configuration of the right types, for a network without a fallback."""
     n_u, n_v = vehicle.n_u, vehicle.n_v
-    return (np.ones(n_u), np.zeros(n_u), False, np.ones(n_v), np.ones(n_u), 1.0, 1)
+    return WLSParams(g=np.ones(n_u), ud=np.zeros(n_u), has_ud=False, wv=np.ones(n_v),
+                     wu=np.ones(n_u), gamma=1.0, max_iter=1)
 
 
 @register

@@ -28,7 +28,7 @@ generalised inverse of eq. 26 — the seed's "traditional GI" baseline.
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from typing import Any, ClassVar, NamedTuple
 
 import numba
 import numpy as np
@@ -80,11 +80,38 @@ def max_step(u: np.ndarray, d: np.ndarray, lo: np.ndarray,
     return max(alpha, 0.0)
 
 
+class NullspaceParams(NamedTuple):
+    """The configuration of a ``nullspace`` solve (:func:`nullspace_core`), built by keyword.
+
+    Attributes:
+        masks: ``(n_phases, n_v, n_u)`` boolean, effector ``j`` serves channel ``c``.
+        schedule: The ``schedule`` option.
+        decouple: The ``decouple`` option.
+        minimise: The ``minimise_energy`` option.
+        energy_args: The vehicle's arguments of ``energy_fn``.
+        scale: ``W⁻¹`` of seed 002 eq. 14, each effector's operational range
+            ``u_max − u_min`` (ones: no normalisation), ``(n_u,)``. The pseudo-inverses act
+            on ``B W⁻¹``, so ``Δu = W⁻¹ (B W⁻¹)⁺ Δv``: a minimum-norm step in range units.
+        phase_index: The vehicle's compiled flight phase of a state (a
+            :class:`~tiltbench.kernels.Kernel`).
+        energy_fn: ``energy_fn(x, u, *energy_args) -> (n_u,)``, the energy coefficients (a
+            :class:`~tiltbench.kernels.Kernel`).
+    """
+
+    masks: np.ndarray
+    schedule: bool
+    decouple: bool
+    minimise: bool
+    energy_args: tuple
+    scale: np.ndarray
+    phase_index: Any
+    energy_fn: Any
+
+
 @numba.njit(cache=True)
 def nullspace_core(jac: np.ndarray, target: np.ndarray, f0: np.ndarray, lo: np.ndarray,
-                   hi: np.ndarray, u0: np.ndarray, health: np.ndarray, phase: int,
-                   masks: np.ndarray, schedule: bool, decouple: bool, minimise: bool,
-                   energy_fn: Any, x: np.ndarray, energy_args: tuple, scale: np.ndarray
+                   hi: np.ndarray, u0: np.ndarray, health: np.ndarray, x: np.ndarray,
+                   phase: int, params: NullspaceParams
                    ) -> tuple[np.ndarray, int, int]:  # pragma: no cover - compiled
     """:class:`NullspaceAllocator`'s solve of one problem (module docstring, eqs. 22–42).
 
@@ -96,24 +123,16 @@ def nullspace_core(jac: np.ndarray, target: np.ndarray, f0: np.ndarray, lo: np.n
         hi: This call's upper bounds, ``(n_u,)``.
         u0: Current actuators, ``(n_u,)``.
         health: Effectiveness factors, ``(n_u,)``.
-        phase: Index of the flight phase in ``masks``.
-        masks: ``(n_phases, n_v, n_u)`` boolean, effector ``j`` serves channel ``c``.
-        schedule: The ``schedule`` option.
-        decouple: The ``decouple`` option.
-        minimise: The ``minimise_energy`` option.
-        energy_fn: ``energy_fn(x, u, *energy_args) -> (n_u,)``, the energy coefficients (a
-            :class:`~tiltbench.kernels.Kernel`).
         x: State, ``(n_x,)``.
-        energy_args: The vehicle's arguments of ``energy_fn``.
-        scale: ``W⁻¹`` of seed 002 eq. 14, each effector's operational range
-            ``u_max − u_min`` (ones: no normalisation), ``(n_u,)``. The pseudo-inverses act
-            on ``B W⁻¹``, so ``Δu = W⁻¹ (B W⁻¹)⁺ Δv``: a minimum-norm step in range units.
+        phase: Index of the flight phase in ``params.masks``.
+        params: The allocator's configuration (:class:`NullspaceParams`).
 
     Returns:
         ``(u, status code, detail)`` (``detail``: see :data:`_CLIPPED`).
     """
+    schedule, decouple, scale = params.schedule, params.decouple, params.scale
     n_v, n_u = jac.shape
-    mask = masks[phase]
+    mask = params.masks[phase]
     used = np.zeros(n_u, np.bool_)
     u = u0.copy()
     b_all = np.empty((n_v, n_u))
@@ -155,7 +174,7 @@ def nullspace_core(jac: np.ndarray, target: np.ndarray, f0: np.ndarray, lo: np.n
         for m in range(k):
             u1[m] = min(max(u1[m], lo_k[m]), hi_k[m])
         code, detail = SATURATED, detail | _CLIPPED
-    if minimise:
+    if params.minimise:
         _, sv, vt = np.linalg.svd(b_real)  # svd_decomposition's null space (eq. 34)
         smax = sv.max() if sv.shape[0] else 0.0
         rank = 0
@@ -164,7 +183,7 @@ def nullspace_core(jac: np.ndarray, target: np.ndarray, f0: np.ndarray, lo: np.n
                 rank += 1
         if rank < k:
             null = np.ascontiguousarray(vt[rank:, :].T)
-            coeff = call(energy_fn, x, u, *energy_args)  # at the unclipped decoupled point
+            coeff = call(params.energy_fn, x, u, *params.energy_args)  # at the unclipped point
             move = null @ min_energy_nullspace(u1, null, coeff[idx])  # eqs. 41-42
             alpha = max_step(u1, move, lo_k, hi_k)
             u1 = u1 + alpha * move
@@ -186,14 +205,10 @@ def nullspace_row(jac, target, f0, lo, hi, u0, health, x, state, init,
                   params):  # pragma: no cover - compiled
     """:func:`nullspace_core` as a row solve.
 
-    ``params``: ``(masks, schedule, decouple, minimise, energy_args, scale, phase_index,
-    energy_fn)``, the last two the vehicle's compiled phase and energy functions as
-    :class:`~tiltbench.kernels.Kernel` s.
+    ``params``: :class:`NullspaceParams`.
     """
-    masks, schedule, decouple, minimise, energy_args, scale, phase_index, energy_fn = params
-    u, code, detail = nullspace_core(jac, target, f0, lo, hi, u0, health,
-                                     call(phase_index, x), masks, schedule, decouple,
-                                     minimise, energy_fn, x, energy_args, scale)
+    u, code, detail = nullspace_core(jac, target, f0, lo, hi, u0, health, x,
+                                     call(params.phase_index, x), params)
     return u, 1, code, detail
 
 
@@ -243,9 +258,11 @@ class NullspaceAllocator(Allocator):
         span = np.asarray(self.vehicle.upper, dtype=float) - np.asarray(self.vehicle.lower,
                                                                           dtype=float)
         scale = np.where(span > 0, span, 1.0) if opt["normalise"] else np.ones(span.shape)
-        self._params = (self.schedule.masks(self.names), opt["schedule"], opt["decouple"],
-                        opt["minimise_energy"], energy_args, np.ascontiguousarray(scale),
-                        Kernel(self.schedule.phase_index), Kernel(energy_fn))
+        self._params = NullspaceParams(
+            masks=self.schedule.masks(self.names), schedule=opt["schedule"],
+            decouple=opt["decouple"], minimise=opt["minimise_energy"], energy_args=energy_args,
+            scale=np.ascontiguousarray(scale), phase_index=Kernel(self.schedule.phase_index),
+            energy_fn=Kernel(energy_fn))
         self._state = np.zeros(self.vehicle.n_u, dtype=np.int64)
 
     def row_solver(self) -> tuple[Any, tuple[Any, ...]] | None:

@@ -7,7 +7,7 @@ large physical units.
 
 from __future__ import annotations
 
-from typing import ClassVar
+from typing import ClassVar, NamedTuple
 
 import numba
 import numpy as np
@@ -70,17 +70,33 @@ def min_norm_core(B: np.ndarray, dv: np.ndarray, w: np.ndarray, du_d: np.ndarray
         out[j] = du_d[j] + s / w[j]
 
 
+class LinearParams(NamedTuple):
+    """The configuration of :func:`min_norm_row` and :func:`rpi_row`, built by keyword.
+
+    Attributes:
+        g: Normalising scale per actuator (seed 001 eq. 25), ``(n_u,)``.
+        w: Actuator weights, ``(n_u,)``.
+        ud: Preferred actuators ``u_d``, ``(n_u,)`` (read only where ``has_ud``).
+        has_ud: False: the preferred actuators are the row's ``u0``.
+    """
+
+    g: np.ndarray
+    w: np.ndarray
+    ud: np.ndarray
+    has_ud: bool
+
+
 @numba.njit(cache=True)
 def min_norm_row(jac, target, f0, lo, hi, u0, health, x, state, init,
                  params):  # pragma: no cover
     """The weighted minimum-norm change meeting the linearised demand (``piu``, ``wpi``).
 
-    ``params``: ``(scale, weights, u_d, has_u_d)``. In the normalised increments of seed 001
+    ``params``: :class:`LinearParams`. In the normalised increments of seed 001
     eq. 25 around ``u0``, failed and fixed actuators removed, then denormalised; bounds
     only judged (``saturated``), as ``_LinearisedAllocator._min_norm``. Returns ``(u, 1,
     code, actuators out of bounds)``.
     """
-    g, w, ud, has_ud = params
+    g, w, ud, has_ud = params.g, params.w, params.ud, params.has_ud
     n_v, n_u = jac.shape
     bn = np.empty((n_v, n_u))
     dud = np.empty(n_u)
@@ -146,8 +162,9 @@ class _LinearisedAllocator(WeightedAllocator):
 
     def _row_params(self, w: np.ndarray) -> tuple:
         ud = np.zeros(self.vehicle.n_u) if self.u_d is None else self.u_d
-        return min_norm_row, (np.ascontiguousarray(self.scale, dtype=float),
-                              np.ascontiguousarray(w, dtype=float), ud, self.u_d is not None)
+        return min_norm_row, LinearParams(g=np.ascontiguousarray(self.scale, dtype=float),
+                                          w=np.ascontiguousarray(w, dtype=float), ud=ud,
+                                          has_ud=self.u_d is not None)
 
 
 @register
@@ -277,7 +294,7 @@ def solve_rpi(B: np.ndarray, dv: np.ndarray, w: np.ndarray, du_d: np.ndarray, lo
 @numba.njit(cache=True)
 def rpi_row(jac, target, f0, lo, hi, u0, health, x, state, init, params):  # pragma: no cover
     """:meth:`RPIAllocator._solve` of one row (``params`` as :func:`min_norm_row`'s)."""
-    g, w, ud, has_ud = params
+    g, w, ud, has_ud = params.g, params.w, params.ud, params.has_ud
     n_v, n_u = jac.shape
     bn = np.empty((n_v, n_u))
     dud = np.empty(n_u)

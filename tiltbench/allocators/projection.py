@@ -27,19 +27,53 @@ right where ``u_d = u0`` (a minimum-change cost) and the curvature of ``f`` is s
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numba
 import numpy as np
 
 from tiltbench.allocators.activeset import active_set_lsq
+from tiltbench.allocators.eq9 import actuator_term, merit_at
 from tiltbench.allocators.linalg import cholesky_solve, modified_cholesky
-from tiltbench.vehicles.compiled import model_eval
+
+
+class StepWork(NamedTuple):
+    """Work arrays of :func:`damped_step` and :func:`bounded_damped_step` (:func:`step_work`).
+
+    Attributes:
+        aw: ``(n_v, n_u)``.
+        m: ``(n_v, n_v)``.
+        low: ``(n_v, n_v)``.
+        y: ``(n_v,)``.
+        rhs: ``(n_v,)``.
+        a_s: ``(n_v + n_u, n_u)``, its lower block ``diag(wd)`` (the stacked problem).
+        b_s: ``(n_v + n_u,)``, its lower block zero.
+        ws: ``int64 (n_u,)``, the active set's working set.
+    """
+
+    aw: np.ndarray
+    m: np.ndarray
+    low: np.ndarray
+    y: np.ndarray
+    rhs: np.ndarray
+    a_s: np.ndarray
+    b_s: np.ndarray
+    ws: np.ndarray
+
+
+def step_work(n_v: int, n_u: int, wd: np.ndarray) -> StepWork:
+    """Fresh :class:`StepWork` for damping weights ``wd`` ``(n_u,)``."""
+    a_s = np.zeros((n_v + n_u, n_u))
+    a_s[n_v:] = np.diag(wd)
+    return StepWork(aw=np.empty((n_v, n_u)), m=np.zeros((n_v, n_v)), low=np.zeros((n_v, n_v)),
+                    y=np.empty(n_v), rhs=np.empty(n_v), a_s=a_s, b_s=np.zeros(n_v + n_u),
+                    ws=np.zeros(n_u, dtype=np.int64))
 
 
 @numba.njit(cache=True)
 def damped_step(a: np.ndarray, c: np.ndarray, wd: np.ndarray, lo_d: np.ndarray,
-                hi_d: np.ndarray, step: np.ndarray, state: np.ndarray, aw: np.ndarray,
-                m: np.ndarray, low: np.ndarray, y: np.ndarray,
-                rhs: np.ndarray) -> bool:  # pragma: no cover
+                hi_d: np.ndarray, step: np.ndarray, state: np.ndarray,
+                w: StepWork) -> bool:  # pragma: no cover
     """``min_δ ||a δ − c||² + ||diag(wd) δ||²`` with ``lo_d ≤ δ ≤ hi_d`` (primal–dual active set).
 
     With the actuators not at a bound free, the minimiser is ``δ = D⁻² aᵀ (a D⁻² aᵀ + I)⁻¹ r``
@@ -58,15 +92,12 @@ def damped_step(a: np.ndarray, c: np.ndarray, wd: np.ndarray, lo_d: np.ndarray,
         hi_d: Upper step bound, ``(n_u,)`` (``lo_d = hi_d``: a held actuator).
         step: Output ``δ``, ``(n_u,)``.
         state: Output ``(n_u,)`` int: 0 free, −1 at the lower bound, +1 at the upper, 2 held.
-        aw: Work ``(n_v, n_u)``.
-        m: Work ``(n_v, n_v)``.
-        low: Work ``(n_v, n_v)``.
-        y: Work ``(n_v,)``.
-        rhs: Work ``(n_v,)``.
+        w: Work arrays (:class:`StepWork`; ``aw``, ``m``, ``low``, ``y``, ``rhs`` used here).
 
     Returns:
         True at a KKT point; False when the round cap stopped it (``step`` is feasible).
     """
+    aw, m, low, y, rhs = w.aw, w.m, w.low, w.y, w.rhs
     n_v, n_u = a.shape
     for j in range(n_u):
         state[j] = 2 if lo_d[j] >= hi_d[j] else 0
@@ -129,18 +160,17 @@ def damped_step(a: np.ndarray, c: np.ndarray, wd: np.ndarray, lo_d: np.ndarray,
 
 
 @numba.njit(cache=True)
-def bounded_damped_step(a, c, wd, lo_d, hi_d, step, state, aw, m, low, y, rhs, a_s, b_s,
-                        ws):  # pragma: no cover
+def bounded_damped_step(a, c, wd, lo_d, hi_d, step, state, w):  # pragma: no cover
     """:func:`damped_step`, with the active-set kernel where its rounds ran out.
 
     The stacked problem ``[a; D] δ ≈ [c; 0]`` then goes to
-    :func:`tiltbench.allocators.activeset.active_set_lsq`, warm-started from the last state,
-    so the step is always the exact bounded least-squares one. ``a_s`` ``(n_v + n_u, n_u)``
-    (its lower block ``D``), ``b_s`` ``(n_v + n_u,)`` (lower block zero) and ``ws`` ``(n_u,)``
-    are work arrays. Returns whether the active set was needed.
+    :func:`tiltbench.allocators.activeset.active_set_lsq` (in ``w.a_s``, ``w.b_s``),
+    warm-started from the last state (``w.ws``), so the step is always the exact bounded
+    least-squares one. Returns whether the active set was needed.
     """
-    if damped_step(a, c, wd, lo_d, hi_d, step, state, aw, m, low, y, rhs):
+    if damped_step(a, c, wd, lo_d, hi_d, step, state, w):
         return False
+    a_s, b_s, ws = w.a_s, w.b_s, w.ws
     n_v, n_u = a.shape
     for i in range(n_v):
         b_s[i] = c[i]
@@ -153,41 +183,16 @@ def bounded_damped_step(a, c, wd, lo_d, hi_d, step, state, aw, m, low, y, rhs, a
 
 
 @numba.njit(cache=True)
-def actuator_term(un, udn, wd):  # pragma: no cover
-    """``||wd (un − udn)||²``: eq. 9's actuator term in normalised units."""
-    c = 0.0
-    for j in range(un.shape[0]):
-        r = wd[j] * (un[j] - udn[j])
-        c += r * r
-    return c
-
-
-@numba.njit(cache=True)
-def merit_at(model, x, un, u0, g, h, target, wv, v, jt, ubuf):  # pragma: no cover
-    """``||W_v (f(x, u) − v_n)||²`` with ``u = u0 + h (un g − u0)`` (health ``h``).
-
-    ``model``: the vehicle's :attr:`~tiltbench.vehicles.compiled.FastModel.handle`; ``v`` and
-    ``jt`` (the transposed effectiveness) receive the model's value and Jacobian there.
-    Shared by the projection and the ``sqp`` kernel.
-    """
-    for j in range(un.shape[0]):
-        ubuf[j] = u0[j] + h[j] * (un[j] * g[j] - u0[j])
-    model_eval(model, x, ubuf, v, jt)
-    c = 0.0
-    for i in range(v.shape[0]):
-        r = wv[i] * (v[i] - target[i])
-        c += r * r
-    return c
-
-
-@numba.njit(cache=True)
-def project(model, x, u0, lower, upper, target, f0, wv, wd, ud, g, h, u, steps, rtol,
-            pull):  # pragma: no cover
+def project(p, f0, u, steps, rtol, pull):  # pragma: no cover
     """Project ``u`` (overwritten) onto the demand; ``(steps taken, |W_v r|², infeasible)``.
 
-    ``infeasible``: the residual is still above 1e-6 of ``1 + |W_v (v_n − f0)|²`` with a
-    free actuator at a bound (the ``sqp`` allocator's test).
+    ``p``: the :class:`~tiltbench.allocators.eq9.Eq9` problem; ``f0`` ``(n_v,)`` the
+    pseudo-control at ``u0``; at most ``steps`` steps, ``rtol`` and ``pull`` as in the
+    module docstring. ``infeasible``: the residual is still above 1e-6 of
+    ``1 + |W_v (v_n − f0)|²`` with a free actuator at a bound (the ``sqp`` allocator's test).
     """
+    g, h, target, wv, wd = p.g, p.h, p.target, p.wv, p.wd
+    lower, upper, ud = p.lower, p.upper, p.ud
     n_u, n_v = u.shape[0], target.shape[0]
     # one zeroed buffer cut into the work arrays: 23 allocations cost ~1.5 µs a call
     buf = np.zeros(10 * n_u + 4 * n_v + 3 * n_u * n_v + 2 * n_v * n_v
@@ -196,13 +201,13 @@ def project(model, x, u0, lower, upper, target, f0, wv, wd, ud, g, h, u, steps, 
     un, o = buf[o:o + n_u], o + n_u
     lo_n, o = buf[o:o + n_u], o + n_u
     hi_n, o = buf[o:o + n_u], o + n_u
+    udn, o = buf[o:o + n_u], o + n_u
     ubuf, o = buf[o:o + n_u], o + n_u
     lo_d, o = buf[o:o + n_u], o + n_u
     hi_d, o = buf[o:o + n_u], o + n_u
     step, o = buf[o:o + n_u], o + n_u
     trial, o = buf[o:o + n_u], o + n_u
     e, o = buf[o:o + n_u], o + n_u
-    udn, o = buf[o:o + n_u], o + n_u
     v, o = buf[o:o + n_v], o + n_v
     b, o = buf[o:o + n_v], o + n_v
     y, o = buf[o:o + n_v], o + n_v
@@ -216,13 +221,14 @@ def project(model, x, u0, lower, upper, target, f0, wv, wd, ud, g, h, u, steps, 
     b_s = buf[o:o + n_v + n_u]
     ibuf = np.zeros(2 * n_u, dtype=np.int64)
     state, ws = ibuf[:n_u], ibuf[n_u:]
+    w = StepWork(aw=aw, m=m, low=low, y=y, rhs=rhs, a_s=a_s, b_s=b_s, ws=ws)
     for j in range(n_u):
         a_s[n_v + j, j] = wd[j]
         udn[j] = ud[j] / g[j]
         lo_n[j] = lower[j] / g[j]
         hi_n[j] = upper[j] / g[j]
         un[j] = min(max(u[j] / g[j], lo_n[j]), hi_n[j])
-    resid = merit_at(model, x, un, u0, g, h, target, wv, v, jt, ubuf)
+    resid = merit_at(p, un, v, jt, ubuf)
     act = actuator_term(un, udn, wd)
     merit = resid + act if pull else resid  # what the line search lowers
     k = 0
@@ -240,8 +246,7 @@ def project(model, x, u0, lower, upper, target, f0, wv, wd, ud, g, h, u, steps, 
             for i in range(n_v):
                 for j in range(n_u):
                     b[i] -= a[i, j] * e[j]
-            bounded_damped_step(a, b, wd, lo_d, hi_d, step, state, aw, m, low, y, rhs,
-                                a_s, b_s, ws)
+            bounded_damped_step(a, b, wd, lo_d, hi_d, step, state, w)
             for j in range(n_u):
                 step[j] += e[j]
             alpha = 1.0
@@ -250,7 +255,7 @@ def project(model, x, u0, lower, upper, target, f0, wv, wd, ud, g, h, u, steps, 
             for _ in range(9):
                 for j in range(n_u):
                     trial[j] = min(max(un[j] + alpha * step[j], lo_n[j]), hi_n[j])
-                new_resid = merit_at(model, x, trial, u0, g, h, target, wv, v, jt, ubuf)
+                new_resid = merit_at(p, trial, v, jt, ubuf)
                 new_act = actuator_term(trial, udn, wd)
                 new = new_resid + new_act if pull else new_resid
                 if np.isfinite(new) and new < merit:

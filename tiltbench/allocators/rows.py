@@ -17,6 +17,8 @@ redistributing ``rpi`` (:func:`tiltbench.allocators.pinv.min_norm_row`,
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numba
 import numpy as np
 
@@ -35,16 +37,28 @@ def _outside(u, lo, hi):  # pragma: no cover
     return count
 
 
+class AffineParams(NamedTuple):
+    """The map of :func:`affine_row`: ``u = offset + K target``.
+
+    Attributes:
+        offset: ``(n_u,)``.
+        k: ``K``, ``(n_u, n_v)``.
+    """
+
+    offset: np.ndarray
+    k: np.ndarray
+
+
 @numba.njit(cache=True)
 def affine_row(jac, target, f0, lo, hi, u0, health, x, state, init,
                params):  # pragma: no cover
     """A fixed affine map ``u = offset + K target``, fixed actuators at ``u0``.
 
-    ``params``: ``(offset, K)``. The static ``svd`` (seed 000 eq. 39, ``K = P⁺``) and the
+    ``params``: :class:`AffineParams`. The static ``svd`` (seed 000 eq. 39, ``K = P⁺``) and the
     linear ``mixer``. Returns ``(u, 1, code, actuators out of bounds)``: ``saturated`` when
     ``u`` leaves the bounds.
     """
-    offset, k_mat = params
+    offset, k_mat = params.offset, params.k
     n_u, n_v = k_mat.shape
     u = np.empty(n_u)
     for j in range(n_u):

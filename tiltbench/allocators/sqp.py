@@ -29,16 +29,16 @@ start: the reference solver.
 from __future__ import annotations
 
 import time
-from typing import Any, ClassVar
+from typing import Any, ClassVar, NamedTuple
 
 import numba
 import numpy as np
 
 from tiltbench.allocators.activeset import active_set_lsq, initial_working_set
 from tiltbench.allocators.base import WeightedAllocator, register
+from tiltbench.allocators.eq9 import Eq9, actuator_term, merit_at
 from tiltbench.allocators.linalg import modified_cholesky, symmetric_eig
 from tiltbench.allocators.problem import Problem, as_number, build_problems
-from tiltbench.allocators.projection import actuator_term, merit_at
 from tiltbench.allocators.result import STATUSES
 from tiltbench.vehicles.compiled import model_eval, model_hessian
 
@@ -46,24 +46,22 @@ OPTIMAL, MAX_ITER, FAILED = 0, 1, 2
 
 
 @numba.njit(cache=True)
-def cost_at(model, x, un, u0, g, h, target, wv, wus, udn, v, jt, ubuf):  # pragma: no cover
-    """The eq. 9 cost at ``un`` (normalised units); ``v``, ``jt`` receive ``f`` and ``Bᵀ``."""
-    return (merit_at(model, x, un, u0, g, h, target, wv, v, jt, ubuf)
-            + actuator_term(un, udn, wus))
+def sqp_loop(p, un, ws, max_iter, xtol, ftol, exact):  # pragma: no cover
+    """The SQP iterations on :class:`~tiltbench.allocators.eq9.Eq9` ``p`` from ``un``.
 
-
-@numba.njit(cache=True)
-def sqp_loop(model, x, u0, lo_n, hi_n, target, wv, wus, udn, g, h, un, ws, max_iter, xtol,
-             ftol, exact):  # pragma: no cover
-    """The SQP iterations from ``un`` (overwritten): ``(iterations, code, cost)``.
-
-    ``model``: the vehicle's :attr:`~tiltbench.vehicles.compiled.FastModel.handle`; bounds
-    ``lo_n``, ``hi_n``, demand ``target``, weights ``wv``, ``wus`` (``√γ_u W_u``) and
-    ``udn`` (``u_d``) in normalised units (actuator ``j`` divided by ``g_j``); ``ws`` the
-    active set (kept between calls); ``code`` :data:`OPTIMAL`, :data:`MAX_ITER` or
-    :data:`FAILED`.
+    ``un`` (normalised units, overwritten) the iterate; ``ws`` the active set (kept between
+    calls); stops after ``max_iter`` iterations, at a largest normalised step below ``xtol``
+    or a relative cost decrease below ``ftol``; ``exact`` the Newton Hessian (else
+    Gauss–Newton). Returns ``(iterations, code, cost)``, ``code`` :data:`OPTIMAL`,
+    :data:`MAX_ITER` or :data:`FAILED`.
     """
+    model, x, g, h, target, wv, wus = p.model, p.x, p.g, p.h, p.target, p.wv, p.wd
     n_u, n_v = un.shape[0], target.shape[0]
+    lo_n, hi_n, udn = np.empty(n_u), np.empty(n_u), np.empty(n_u)
+    for j in range(n_u):
+        lo_n[j] = p.lower[j] / g[j]
+        hi_n[j] = p.upper[j] / g[j]
+        udn[j] = p.ud[j] / g[j]
     v = np.empty(n_v)
     jt = np.empty((n_u, n_v))
     ubuf = np.empty(n_u)
@@ -83,7 +81,7 @@ def sqp_loop(model, x, u0, lo_n, hi_n, target, wv, wus, udn, g, h, un, ws, max_i
     evals = np.empty(n_u)
     evecs = np.empty((n_u, n_u))
     escratch = np.empty(n_u)
-    cost = cost_at(model, x, un, u0, g, h, target, wv, wus, udn, v, jt, ubuf)
+    cost = merit_at(p, un, v, jt, ubuf) + actuator_term(un, udn, wus)
     if not np.isfinite(cost):
         return 0, FAILED, cost
     for it in range(max_iter):
@@ -172,7 +170,7 @@ def sqp_loop(model, x, u0, lo_n, hi_n, target, wv, wus, udn, g, h, un, ws, max_i
         for _ in range(30):
             for j in range(n_u):
                 trial[j] = min(max(un[j] + alpha * step[j], lo_n[j]), hi_n[j])
-            new_cost = cost_at(model, x, trial, u0, g, h, target, wv, wus, udn, v, jt, ubuf)
+            new_cost = merit_at(p, trial, v, jt, ubuf) + actuator_term(trial, udn, wus)
             if np.isfinite(new_cost) and new_cost <= cost - 1e-4 * alpha * max(predicted, 0.0):
                 accepted = True
                 break
@@ -181,7 +179,7 @@ def sqp_loop(model, x, u0, lo_n, hi_n, target, wv, wus, udn, g, h, un, ws, max_i
         for j in range(n_u):
             smax = max(smax, abs(alpha * step[j]))
         if not accepted:
-            cost_at(model, x, un, u0, g, h, target, wv, wus, udn, v, jt, ubuf)
+            merit_at(p, un, v, jt, ubuf)  # v, jt back at the iterate
             return it + 1, OPTIMAL, cost  # no descent left along the step: stationary
         decrease = cost - new_cost
         for j in range(n_u):
@@ -197,27 +195,53 @@ _OPTIMAL, _INFEASIBLE, _MAX_ITERATIONS, _FAILED = (STATUSES.index(s) for s in (
     "optimal", "infeasible_demand", "max_iterations", "failed"))
 
 
+class SQPParams(NamedTuple):
+    """The configuration of an ``sqp`` row solve (:func:`sqp_row`), built by keyword.
+
+    Attributes:
+        wv: Pseudo-control weights ``W_v``, ``(n_v,)``.
+        wd: Actuator weights ``γ_u^½ W_u``, ``(n_u,)``.
+        ud: Preferred actuators ``u_d``, ``(n_u,)`` (read only where ``has_ud``).
+        has_ud: False: the preferred actuators are the row's ``u0``.
+        g: Normalising scale per actuator, ``(n_u,)``.
+        max_iter: Iteration cap.
+        xtol: Step tolerance (normalised units).
+        ftol: Relative cost-decrease tolerance.
+        exact: Newton (exact Hessian); False: Gauss–Newton.
+        model: The vehicle's :attr:`~tiltbench.vehicles.compiled.FastModel.handle`.
+    """
+
+    wv: np.ndarray
+    wd: np.ndarray
+    ud: np.ndarray
+    has_ud: bool
+    g: np.ndarray
+    max_iter: int
+    xtol: float
+    ftol: float
+    exact: bool
+    model: tuple[int, int]
+
+
 @numba.njit(cache=True)
 def sqp_row(jac, target, f0, lo, hi, u0, health, x, state, init, params):  # pragma: no cover
     """:meth:`SQPAllocator._solve` of one row, compiled (:meth:`SQPAllocator.row_solver`).
 
-    ``params``: ``(W_v, √γ_u W_u, u_d, has_u_d, scale, max_iter, xtol, ftol, exact,
-    model)``, ``model`` the vehicle's
-    :attr:`~tiltbench.vehicles.compiled.FastModel.handle`; the row's ``state`` is the SQP's
-    active set, set from the start point when ``init``.
+    ``params``: :class:`SQPParams`; the row's ``state`` is the SQP's active set, set from the
+    start point when ``init``.
     """
-    wv, wus, ud, has_ud, g, max_iter, xtol, ftol, exact, model = params
+    wv, wus, ud, has_ud, g, model = (params.wv, params.wd, params.ud, params.has_ud, params.g,
+                                     params.model)
     n_u, n_v = u0.shape[0], target.shape[0]
     lo_n, hi_n = lo / g, hi / g
     un = np.empty(n_u)
-    udn = np.empty(n_u)
     for j in range(n_u):
         un[j] = min(max(u0[j] / g[j], lo_n[j]), hi_n[j])
-        udn[j] = (ud[j] if has_ud else u0[j]) / g[j]
     if init:  # the start point's, as _solve's
         state[:] = initial_working_set(np.zeros(n_u), lo_n - un, hi_n - un)
-    it, st, _ = sqp_loop(model, x, u0, lo_n, hi_n, target, wv, wus, udn, g, health, un, state,
-                         max_iter, xtol, ftol, exact)
+    p = Eq9(model=model, x=x, u0=u0, g=g, h=health, target=target, wv=wv, wd=wus,
+            ud=ud if has_ud else u0, lower=lo, upper=hi)
+    it, st, _ = sqp_loop(p, un, state, params.max_iter, params.xtol, params.ftol, params.exact)
     u = un * g
     if st == FAILED:
         return u0.copy(), it, _FAILED, 0
@@ -305,9 +329,10 @@ class SQPAllocator(WeightedAllocator):
                 self.time_budget is not None or self.options["warm_start"] != "u0":
             return None
         ud = np.zeros(self.vehicle.n_u) if self.u_d is None else self.u_d
-        return sqp_row, (
-            self.W_v, self.wus, ud, self.u_d is not None, self.scale, int(self.max_iter),
-            float(self.xtol), float(self.ftol), bool(self.exact), self.model.handle)
+        return sqp_row, SQPParams(wv=self.W_v, wd=self.wus, ud=ud, has_ud=self.u_d is not None,
+                                  g=self.scale, max_iter=int(self.max_iter),
+                                  xtol=float(self.xtol), ftol=float(self.ftol),
+                                  exact=bool(self.exact), model=self.model.handle)
 
     def row_message(self, status: str, iterations: int, detail: int) -> str:
         return {"failed": "model evaluation not finite at the start",
@@ -364,17 +389,15 @@ class SQPAllocator(WeightedAllocator):
         un = np.clip(start / g, lo_n, hi_n)
         ws = self._ws if self._ws is not None else initial_working_set(
             np.zeros_like(un), lo_n - un, hi_n - un)
-        udn = self.desired(p) / g
-        args = (self.model.handle, p.x, p.u0, lo_n, hi_n, p.target, self.W_v, self.wus, udn,
-                g, p.health)
+        q = Eq9(model=self.model.handle, x=p.x, u0=p.u0, g=g, h=p.health, target=p.target,
+                wv=self.W_v, wd=self.wus, ud=self.desired(p), lower=p.lower, upper=p.upper)
         if self.time_budget is None:
-            it, st, cost = sqp_loop(*args, un, ws, self.max_iter, self.xtol, self.ftol,
-                                   self.exact)
+            it, st, cost = sqp_loop(q, un, ws, self.max_iter, self.xtol, self.ftol, self.exact)
         else:
             t_end = time.perf_counter() + self.time_budget
             it, st = 0, MAX_ITER
             while it < self.max_iter:
-                k, st, cost = sqp_loop(*args, un, ws, 1, self.xtol, self.ftol, self.exact)
+                k, st, cost = sqp_loop(q, un, ws, 1, self.xtol, self.ftol, self.exact)
                 it += k
                 if st != MAX_ITER or time.perf_counter() >= t_end:
                     break

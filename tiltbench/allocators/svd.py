@@ -20,7 +20,7 @@ online. Bounds are applied by clipping (status ``saturated``).
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from typing import Any, ClassVar, NamedTuple
 
 import numba
 import numpy as np
@@ -28,7 +28,7 @@ from scipy import optimize
 
 from tiltbench.allocators.base import WeightedAllocator, register, unconstrained_message
 from tiltbench.allocators.problem import Problem, as_number
-from tiltbench.allocators.rows import OPTIMAL, SATURATED, _outside, affine_row
+from tiltbench.allocators.rows import OPTIMAL, SATURATED, AffineParams, _outside, affine_row
 from tiltbench.vehicles.base import Vehicle
 from tiltbench.vehicles.compiled import model_eval
 from tiltbench.vehicles.profile import get_profile
@@ -55,17 +55,37 @@ def svd_decomposition(P: np.ndarray, rcond: float = 1e-10) -> tuple[np.ndarray, 
     return pinv, V[:, rank:], rank
 
 
+class SVDParams(NamedTuple):
+    """The configuration of the adaptive ``svd`` solve (:func:`adaptive_solve`).
+
+    Attributes:
+        g: Normalising scale per actuator, ``(n_u,)``.
+        wv: Pseudo-control weights ``W_v``, ``(n_v,)``.
+        ud: Preferred actuators ``u_d``, ``(n_u,)`` (read only where ``has_ud``).
+        has_ud: False: the preferred actuators are the problem's ``u0``.
+        refine_steps: Gauss–Newton refinements of the null-space coefficients.
+        model: The vehicle's :attr:`~tiltbench.vehicles.compiled.FastModel.handle`.
+    """
+
+    g: np.ndarray
+    wv: np.ndarray
+    ud: np.ndarray
+    has_ud: bool
+    refine_steps: int
+    model: tuple[int, int]
+
+
 @numba.njit(cache=True)
-def adaptive_solve(jac, target, f0, lo, hi, u0, health, x, g, wv, ud, has_ud, refine_steps,
-                   model):  # pragma: no cover
+def adaptive_solve(jac, target, f0, lo, hi, u0, health, x, params):  # pragma: no cover
     """The adaptive mode's solve of one problem: ``(u, iterations)``.
 
     The SVD of the normalised, health-weighted effectiveness (failed and fixed actuators
     removed), the pseudo-inverse for ``Δv``, the null-space injection towards ``u_d`` and the
-    Gauss–Newton refinement of its coefficients through the model (module docstring), ``model``
-    the vehicle's :attr:`~tiltbench.vehicles.compiled.FastModel.handle`.
-    :meth:`SVDAllocator._solve` and the row solve both run it.
+    Gauss–Newton refinement of its coefficients through the model (module docstring);
+    ``params``: :class:`SVDParams`. :meth:`SVDAllocator._solve` and the row solve both run it.
     """
+    g, wv, ud, has_ud, model = params.g, params.wv, params.ud, params.has_ud, params.model
+    refine_steps = params.refine_steps
     n_v, n_u = jac.shape
     free = hi > lo
     hg = health * g
@@ -126,11 +146,9 @@ def adaptive_row(jac, target, f0, lo, hi, u0, health, x, state, init,
                  params):  # pragma: no cover
     """:func:`adaptive_solve` as a row solve.
 
-    ``params``: ``(scale, W_v, u_d, has_u_d, refine_steps, model)``.
+    ``params``: :class:`SVDParams`.
     """
-    g, wv, ud, has_ud, refine_steps, model = params
-    u, it = adaptive_solve(jac, target, f0, lo, hi, u0, health, x, g, wv, ud, has_ud,
-                           refine_steps, model)
+    u, it = adaptive_solve(jac, target, f0, lo, hi, u0, health, x, params)
     out = _outside(u, lo, hi)
     return u, it, SATURATED if out else OPTIMAL, out
 
@@ -228,14 +246,16 @@ class SVDAllocator(WeightedAllocator):
             return None
         if self.mode == "adaptive":
             return adaptive_row, self._adaptive_params()
-        return affine_row, (np.ascontiguousarray(self.design["offset"], dtype=float),
-                             np.ascontiguousarray(self.design["pinv"], dtype=float))
+        return affine_row, AffineParams(
+            offset=np.ascontiguousarray(self.design["offset"], dtype=float),
+            k=np.ascontiguousarray(self.design["pinv"], dtype=float))
 
-    def _adaptive_params(self) -> tuple[Any, ...]:
+    def _adaptive_params(self) -> SVDParams:
         ud = np.zeros(self.vehicle.n_u) if self.u_d is None else self.u_d
-        return (np.ascontiguousarray(self.scale, dtype=float),
-                np.ascontiguousarray(self.W_v, dtype=float), np.ascontiguousarray(ud, float),
-                self.u_d is not None, int(self.refine_steps), self.model.handle)
+        return SVDParams(g=np.ascontiguousarray(self.scale, dtype=float),
+                         wv=np.ascontiguousarray(self.W_v, dtype=float),
+                         ud=np.ascontiguousarray(ud, float), has_ud=self.u_d is not None,
+                         refine_steps=int(self.refine_steps), model=self.model.handle)
 
     def row_message(self, status: str, iterations: int, detail: int) -> str:
         return unconstrained_message(status, detail, _INSIDE)
@@ -252,5 +272,5 @@ class SVDAllocator(WeightedAllocator):
     def _adaptive(self, p: Problem) -> tuple[np.ndarray, int]:
         u, it = adaptive_solve(
             np.ascontiguousarray(self._jacobian(p), dtype=float), p.target, p.f0, p.lower,
-            p.upper, p.u0, p.health, p.x, *self._adaptive_params())
+            p.upper, p.u0, p.health, p.x, self._adaptive_params())
         return u, int(it)

@@ -7,7 +7,7 @@ linearise the vehicle at ``(x0, u0)`` and call it in the normalised coordinates 
 from __future__ import annotations
 
 import math
-from typing import Any, ClassVar
+from typing import Any, ClassVar, NamedTuple
 
 import numba
 import numpy as np
@@ -240,27 +240,26 @@ def demand_unmet(B: np.ndarray, dv: np.ndarray, du: np.ndarray, W_v: np.ndarray,
     return bool(r_bounded > r_free + tol * (1.0 + np.linalg.norm(W_v * dv)))
 
 
-@numba.njit(cache=True)
-def _wls_increment(jac, g, health, target, f0, lo, hi, u0, ud, wv, wu, gamma, ws, init,
-                   max_iter):  # pragma: no cover
-    """Normalise (seed 001 eq. 25), solve for the increment with :func:`wls_core`, denormalise.
+class WLSParams(NamedTuple):
+    """The configuration of a ``wls`` row solve (:func:`_wls_row`), built by keyword.
 
-    Returns ``(u, iterations, status, r_bounded, r_free)``.
+    Attributes:
+        g: Normalising scale per actuator (seed 001 eq. 25), ``(n_u,)``.
+        ud: Preferred actuators ``u_d``, ``(n_u,)`` (read only where ``has_ud``).
+        has_ud: False: the preferred actuators are the row's ``u0``.
+        wv: Pseudo-control weights ``W_v``, ``(n_v,)``.
+        wu: Actuator weights ``W_u``, ``(n_u,)``.
+        gamma: γ_v.
+        max_iter: Active-set iteration cap.
     """
-    n_v, n_u = jac.shape
-    bn = np.empty((n_v, n_u))
-    for i in range(n_v):
-        for j in range(n_u):
-            bn[i, j] = jac[i, j] * health[j] * g[j]
-    dv = target - f0
-    u0n = u0 / g
-    lo_n = lo / g - u0n
-    hi_n = hi / g - u0n
-    ud_n = ud / g - u0n
-    du = np.zeros(n_u)
-    it, st, _, _, r_b, r_f = wls_core(bn, dv, lo_n, hi_n, wv, wu, ud_n, gamma, du, ws, init,
-                                      max_iter, False)
-    return (u0n + du) * g, it, st, r_b, r_f
+
+    g: np.ndarray
+    ud: np.ndarray
+    has_ud: bool
+    wv: np.ndarray
+    wu: np.ndarray
+    gamma: float
+    max_iter: int
 
 
 _OPTIMAL, _INFEASIBLE, _MAX_ITERATIONS = (STATUSES.index(s) for s in (
@@ -273,15 +272,28 @@ _MESSAGES = {"max_iterations": "active set not converged in {} iterations",
 def _wls_row(jac, target, f0, lo, hi, u0, health, x, ws, init, params):  # pragma: no cover
     """:meth:`WLSAllocator._solve` of one row: ``(u, iterations, code, 0)``.
 
-    ``params``: ``(scale, u_d, has_u_d, W_v, W_u, gamma, max_iter)``; ``ws`` the row's
-    working set, zeroed when ``init``.
+    Normalises (seed 001 eq. 25), solves for the increment with :func:`wls_core` and
+    denormalises. ``params``: :class:`WLSParams`; ``ws`` the row's working set, zeroed when
+    ``init``.
     """
-    g, ud, has_ud, wv, wu, gamma, max_iter = params
+    g, wv = params.g, params.wv
     if init:
         ws[:] = 0
-    desired = ud if has_ud else u0
-    u, it, st, r_b, r_f = _wls_increment(jac, g, health, target, f0, lo, hi, u0, desired, wv,
-                                         wu, gamma, ws, init, max_iter)
+    ud = params.ud if params.has_ud else u0
+    n_v, n_u = jac.shape
+    bn = np.empty((n_v, n_u))
+    for i in range(n_v):
+        for j in range(n_u):
+            bn[i, j] = jac[i, j] * health[j] * g[j]
+    dv = target - f0
+    u0n = u0 / g
+    lo_n = lo / g - u0n
+    hi_n = hi / g - u0n
+    ud_n = ud / g - u0n
+    du = np.zeros(n_u)
+    it, st, _, _, r_b, r_f = wls_core(bn, dv, lo_n, hi_n, wv, params.wu, ud_n, params.gamma, du,
+                                      ws, init, params.max_iter, False)
+    u = (u0n + du) * g
     if st == MAX_ITERATIONS:
         return u, it, _MAX_ITERATIONS, 0
     s = 0.0
@@ -292,21 +304,35 @@ def _wls_row(jac, target, f0, lo, hi, u0, health, x, ws, init, params):  # pragm
     return u, it, _OPTIMAL, 0
 
 
+class WLSLocalParams(NamedTuple):
+    """The configuration of a ``wls_local`` row solve (:func:`_wls_local_row`).
+
+    Attributes:
+        wls: The ``wls`` configuration (:class:`WLSParams`).
+        angular: True for an angular actuator (unit ``rad``), ``bool (n_u,)``.
+        delta_c: The local constraint's half-width [rad].
+    """
+
+    wls: WLSParams
+    angular: np.ndarray
+    delta_c: float
+
+
 @numba.njit(cache=True)
 def _wls_local_row(jac, target, f0, lo, hi, u0, health, x, ws, init,
                    params):  # pragma: no cover
     """:meth:`WLSLocalAllocator._solve` of one row: :func:`_wls_row` in the local bounds.
 
-    ``params``: ``(wls_params, angular, delta_c)``; an angular actuator's bounds are
-    narrowed to ``u0 ± delta_c`` (seed 001 eq. 21, :meth:`WLSLocalAllocator._bounds`).
+    ``params``: :class:`WLSLocalParams`; an angular actuator's bounds are narrowed to
+    ``u0 ± delta_c`` (seed 001 eq. 21, :meth:`WLSLocalAllocator._bounds`).
     """
-    wls_params, angular, delta_c = params
+    angular, delta_c = params.angular, params.delta_c
     lo_l, hi_l = lo.copy(), hi.copy()
     for j in range(lo.shape[0]):
         if angular[j]:
             lo_l[j] = max(lo[j], min(u0[j] - delta_c, hi[j]))
             hi_l[j] = min(hi[j], max(u0[j] + delta_c, lo[j]))
-    return _wls_row(jac, target, f0, lo_l, hi_l, u0, health, x, ws, init, wls_params)
+    return _wls_row(jac, target, f0, lo_l, hi_l, u0, health, x, ws, init, params.wls)
 
 
 @register
@@ -333,8 +359,9 @@ class WLSAllocator(WeightedAllocator):
         self.max_iter = as_number("max_iter", self.options["max_iter"], integer=True, low=1)
         self._ws: np.ndarray | None = None
         ud = np.zeros(self.vehicle.n_u) if self.u_d is None else self.u_d
-        self._params = (self.scale, ud, self.u_d is not None, self.W_v, self.W_u,
-                        float(self.gamma), int(self.max_iter))  # _wls_row's configuration
+        self._params = WLSParams(g=self.scale, ud=ud, has_ud=self.u_d is not None, wv=self.W_v,
+                                 wu=self.W_u, gamma=float(self.gamma),
+                                 max_iter=int(self.max_iter))
 
     def reset(self) -> None:
         self._ws = None
@@ -392,7 +419,8 @@ class WLSLocalAllocator(WLSAllocator):
     def row_solver(self) -> tuple[Any, tuple[Any, ...]] | None:
         if type(self) is not WLSLocalAllocator:
             return None
-        return _wls_local_row, (self._params, self._angular, float(self.delta_c))
+        return _wls_local_row, WLSLocalParams(wls=self._params, angular=self._angular,
+                                              delta_c=float(self.delta_c))
 
     def _bounds(self, p: Problem) -> tuple[np.ndarray, np.ndarray]:
         lo = np.where(self._angular, np.maximum(p.lower, np.minimum(p.u0 - self.delta_c, p.upper)),
