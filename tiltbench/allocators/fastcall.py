@@ -473,9 +473,10 @@ def one(c, v, x, u0, health, ydot0, u_prev, flags, dt, ws, fresh, out, sat,
     """:func:`row` for one sample whose vectors Python has not checked for length or order.
 
     The boundary from Python: ``allocate()``'s vectors come as they are, and this builds the
-    :class:`Sample` (built in Python it would cost its construction on every call). Returns :func:`row`'s tuple; ``code`` −1: an input is not a contiguous
-    vector of its length (the caller converts it and calls again). ``ic`` ``int64 (5,)``:
-    the clock's scratch, and in ``ic[4]`` the state's length ``n_x``.
+    :class:`Sample` (built in Python it would cost its construction on every call). Returns
+    :func:`row`'s tuple; ``code`` −1: an input is not a contiguous vector of its length (the
+    caller converts it and calls again). ``ic`` ``int64 (5,)``: the clock's scratch, and in
+    ``ic[4]`` the state's length ``n_x``.
     """
     n_v, n_u = c.limits.v_tol.shape[0], c.limits.lower.shape[0]
     if (v.shape[0] != n_v or ydot0.shape[0] != n_v or x.shape[0] != ic[4]
