@@ -552,7 +552,7 @@ class FusedCall:
         veh = alloc.vehicle
         self.alloc = alloc
         self.contract = Contract(solve=Kernel(solve), params=params, clock=CLOCK,
-                                 nonlinear=bool(alloc.NONLINEAR), limits=limits_of(alloc))
+                                 nonlinear=bool(alloc.NONLINEAR), limits=alloc._limits())
         self.n_u, self.n_v, self.n_x = veh.n_u, veh.n_v, veh.n_x
         self.ic = np.zeros(5, dtype=np.int64)
         self.ic[4] = veh.n_x
