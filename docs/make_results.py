@@ -159,10 +159,50 @@ def agents_table() -> list[str]:
     return lines
 
 
+def _vehicle(env_id: str) -> str:
+    """``tiltbench/PVTOL-v0`` -> ``PVTOL``."""
+    return env_id.split("/")[-1].removesuffix("-v0")
+
+
+def _met(row: dict) -> str:
+    """A time-to-target row's first evaluation at its target, in words."""
+    met = row["met"]
+    if met is None:
+        return f"not met in {row['last_timesteps']:,} steps"
+    wall = "" if met["train_seconds"] is None else f", {met['train_seconds']:.0f} s"
+    return f"{met['timesteps']:,} steps{wall}"
+
+
+def fastest_to_target() -> list[str]:
+    """Per environment, the run of time_to_target.json that met its target soonest."""
+    doc = _measured("time_to_target.json")
+    if doc is None:
+        return []
+    best: dict[str, dict | None] = {}
+    for row in doc["rows"]:
+        env = _vehicle(row["env_id"])
+        met = row["met"]
+        if met is None or met["train_seconds"] is None:
+            best.setdefault(env, None)
+            continue
+        old = best.get(env)
+        if old is None or met["train_seconds"] < old["met"]["train_seconds"]:
+            best[env] = row
+    lines = []
+    for env, row in sorted(best.items()):
+        if row is None:
+            lines.append(f"- {env}: no run meets its target")
+            continue
+        lines.append(f"- {env}: `{Path(row['run']).name}` ({row['action_mode']}, "
+                     f"{row['algo'].upper()}, on the {row['evaluated_on']}) at {_met(row)}")
+    return lines
+
+
 def readme_blocks(doc: dict) -> dict[str, str]:
     """The README's generated blocks, by marker name."""
     return {"benchmark": "\n".join(f"- {text}." for text in headlines(doc).values()),
-            "agents": "\n".join(agents_table())}
+            "agents": "\n".join(agents_table()),
+            "time_to_target": "\n".join(fastest_to_target())}
 
 
 def with_blocks(text: str, blocks: dict[str, str]) -> str:
@@ -217,7 +257,8 @@ def page(doc: dict) -> str:
             f"{x['solve_time_us_median']:.1f} | {'yes' if x['success'] else 'no'} |")
     lines += ["", "The full report `tiltbench bench` wrote beside it, with its figures' "
               "captions: [measurements/bench_all_report.md](measurements/bench_all_report.md).",
-              "", *cold_start(), *full_box(), *rounding(), *noise_energy(), *results_index()]
+              "", *cold_start(), *full_box(), *rounding(), *noise_energy(), *time_to_target(),
+              *results_index()]
     return "\n".join(lines)
 
 
@@ -373,6 +414,33 @@ def rounding() -> list[str]:
             worst = max((v for k, v in s["deviation"].items() if k != "return"), default=0.0)
             lines.append(f"| {name} | {'yes' if not s['outcome_stable'] else 'no'} | "
                          f"{worst:.3g} |")
+    return [*lines, ""]
+
+
+def time_to_target() -> list[str]:
+    """Every run of ``benchmarks/time_to_target.py``'s file: when it first met its target."""
+    doc = _measured("time_to_target.json")
+    if doc is None:
+        return []
+    lines = ["## Time to target", "",
+             f"By `python benchmarks/time_to_target.py` ({doc['created'][:10]}, the full "
+             "command in the index below): the env steps and training seconds until a run's "
+             "periodic evaluation first meets its target. A residual agent must track at 0.8x "
+             "the classical loop on three drawn plants, any other agent at the classical "
+             "loop's tracking on the design model, both with held axes within max(1.5x the "
+             "loop's, 0.5 deg²) and no episode ended early. Training seconds leave the "
+             "evaluations out where the run recorded them (*recorded*); for older runs they "
+             "are read from the evaluations' timestamps, evaluations included. Which runs "
+             "shared the cores with others: [agents.md](agents.md#residual-agents).", "",
+             "| vehicle | run | mode | algorithm | evaluated on | target met at | seconds from "
+             "| best tracking ratio within the held bound |",
+             "|---|---|---|---|---|---|---|---:|"]
+    for row in doc["rows"]:
+        best = row["best_ratio_within_held_bound"]
+        wall = (row["met"] or {}).get("wall_from", "")
+        lines.append(f"| {_vehicle(row['env_id'])} | `{row['run']}` | {row['action_mode']} | "
+                     f"{row['algo'].upper()} | {row['evaluated_on']} | {_met(row)} | {wall} | "
+                     f"{'–' if best is None else f'{best:.2f}'} |")
     return [*lines, ""]
 
 

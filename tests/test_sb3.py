@@ -300,3 +300,26 @@ def test_actor_delay_holds_the_actor_while_the_critics_learn(algo):
     for bad, name in ((-1, "sac"), (1.5, "sac"), (True, "sac"), (1000, "ppo")):
         with pytest.raises(ValueError, match="actor_delay"):
             check_actor_delay(bad, name)
+
+
+SET_BY_TRAIN = ("vec_env", "zero_start")
+"""``train`` keys that ``train()`` sets itself (randomised runs step a DummyVecEnv; a residual
+run records its start) rather than reading them from the packaged config."""
+
+
+@pytest.mark.parametrize("name", ["pvtol-actuator-ppo", "pvtol-residual-ppo",
+                                  "quadplane-actuator-ppo", "quadplane-pseudo-ppo",
+                                  "quadrotor-residual-ppo", "quadrotor-residual-sac"])
+def test_the_packaged_config_is_the_shipped_agents(name):
+    """``tiltbench train --env E --algo A --action-mode M`` without ``--config`` trains with
+    the configuration the shipped agent was trained with (its ``config.yaml``)."""
+    from tiltbench.eval.policies import policy_folder
+
+    folder = policy_folder(name)
+    run = json.loads((folder / "run.json").read_text())
+    shipped = yaml.safe_load((folder / "config.yaml").read_text())
+    packaged = load_config(run["env_id"], run["algo"], run["action_mode"])
+    for cfg in (shipped, packaged):
+        for key in SET_BY_TRAIN:
+            cfg["train"].pop(key, None)
+    assert packaged == shipped

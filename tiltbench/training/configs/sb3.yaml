@@ -15,7 +15,8 @@
 # 256) on PVTOL-v0 pseudo (svd), PPO, 150k steps, seed 1,
 # tracking MSE on 3 random-step episodes: log_std_init -1 → 409 deg², gamma 0.99 → 339,
 # learning_rate 1e-3 → 306, log_std_init 0 → 22.6 (PID + svd on the same episodes: 28.9).
-# log_std_init 0 is kept. SAC and TD3 settings are SB3-style defaults, not swept.
+# log_std_init 0 is kept. SAC and TD3 settings are SB3-style defaults except the quadrotor's
+# residual SAC below.
 #
 # Training environments: the batched VecEnv (vec_env: batched, one process), n_envs envs. PPO
 # steps 64 envs with 128-step rollouts (8192 samples, as n_steps 2048 x 4 envs) and minibatches
@@ -112,6 +113,29 @@ envs:
                                     alive: 10.0}}
       train: {timesteps: 5000000, eval_freq: 100000, checkpoint_freq: 250000}
       ppo: {algo: {gamma: 0.99, policy_kwargs: {net_arch: [64, 64], log_std_init: -1.0}}}
+  # Quadrotor residual: PID + the env's wls fly, the agent adds up to 20 % of the pseudo-control
+  # scale at 50 Hz (action_repeat 4), random steps up to 1.5 m / 34 / 34 / 46 deg with half the
+  # channels held and the held error weighing 6, a plant drawn per episode, every evaluation
+  # also on three drawn plants. The shipped quadrotor-residual-ppo (PPO below, 800k steps) and
+  # quadrotor-residual-sac (SAC below: the correction on the commanded channels only, the actor
+  # held for the first 50k steps while the critics learn, gSDE with log std -1; 150k steps)
+  # were trained with these (docs/agents.md "Residual agents"; the SAC over seeds 0-2:
+  # docs/measurements/quadrotor_residual_sac_sweep/).
+  tiltbench/Quadrotor-v0:
+    residual:
+      env_kwargs: {residual_scale: 0.2, action_repeat: 4, hold_fraction: 0.5, episode_seconds: 10.0,
+                   random_limits: [1.5, 0.6, 0.6, 0.8],
+                   reward_weights: {tracking: 1.0, cross_coupling: 6.0}}
+      train: {eval_plants: 3, randomise: {randomise_plant: 1.0}}
+      ppo:
+        train: {timesteps: 800000, eval_freq: 50000, normalize_reward: false}
+        algo: {learning_rate: 0.00003, n_epochs: 5, clip_range: 0.1,
+               policy_kwargs: {net_arch: [64, 64], log_std_init: -1.5}}
+      sac:
+        env_kwargs: {residual_channels: commanded}
+        train: {timesteps: 150000, eval_freq: 25000, actor_delay: 50000}
+        algo: {learning_rate: 0.00003, use_sde: true, ent_coef: auto_0.01,
+               policy_kwargs: {net_arch: [64, 64], log_std_init: -1.0}}
   tiltbench/Tiltrotor-v0:
     pseudo:
       env_kwargs: {allocator: nullspace}
