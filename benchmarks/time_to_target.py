@@ -11,7 +11,11 @@ target of its kind (docs/agents.md):
   episodes, held-axis MSE <= max(1.5x classical, 0.5 deg²);
 - any other agent, on the design model: tracking MSE <= the classical loop's on the same
   episodes, held axes within the same bound. The classical loop is flown here on the
-  evaluation's episodes (random steps from the evaluation seeds).
+  evaluation's episodes (random steps from the evaluation seeds) at its own control rate,
+  every control period, as the benchmark flies it: an agent that decides every
+  ``action_repeat`` periods is not measured against the loop held as long (the training's
+  own evaluations are; that weaker loop is kept as ``classical_at_agent_rate``). A residual
+  agent's classical loop runs every period inside the environment already.
 
 ``train_seconds`` is the training's wall time to that evaluation with the evaluations'
 own time left out where the run recorded it; for older runs it is read from the evaluations'
@@ -70,13 +74,17 @@ def analyse(folder: Path) -> dict[str, Any]:
 
     train = yaml.safe_load(config)["train"]
     residual = run["action_mode"] == "residual"
+    slow = None
     on_plants = residual and bool(rows) and "plants" in rows[0]
     if on_plants:
         base = rows[0]["plants"]["classical"]
         ratio = 0.8
     else:
-        base = evaluation_baseline(run["env_id"], run["env_kwargs"],
-                                   int(train["eval_episodes"]))
+        episodes = int(train["eval_episodes"])
+        base = evaluation_baseline(run["env_id"], {**run["env_kwargs"], "action_repeat": 1},
+                                   episodes)
+        if int(run["env_kwargs"].get("action_repeat", 1)) > 1:
+            slow = evaluation_baseline(run["env_id"], run["env_kwargs"], episodes)
         ratio = 1.0
     track_max = ratio * base["tracking_mse"]
     held_max = held_bound(base["cross_coupling_mse"])
@@ -99,6 +107,9 @@ def analyse(folder: Path) -> dict[str, Any]:
             "target": {"tracking_ratio": ratio, "tracking_mse_max": track_max,
                        "held_mse_max": held_max},
             "classical": {k: base[k] for k in ("tracking_mse", "cross_coupling_mse")},
+            **({"classical_at_agent_rate": {k: slow[k] for k in ("tracking_mse",
+                                                                 "cross_coupling_mse")}}
+               if slow is not None else {}),
             "evaluations": len(rows), "last_timesteps": rows[-1]["timesteps"] if rows else 0,
             "best_ratio_within_held_bound": best, "met": met}
 

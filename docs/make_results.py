@@ -173,6 +173,13 @@ def _met(row: dict) -> str:
     return f"{met['timesteps']:,} steps{wall}"
 
 
+def _run_label(run: str) -> str:
+    """A run folder as the README names it: a shipped agent's name, else its measurement path."""
+    for prefix in ("tiltbench/data/policies/", "docs/measurements/"):
+        run = run.removeprefix(prefix)
+    return run
+
+
 def fastest_to_target() -> list[str]:
     """Per environment, the run of time_to_target.json that met its target soonest."""
     doc = _measured("time_to_target.json")
@@ -193,7 +200,7 @@ def fastest_to_target() -> list[str]:
         if row is None:
             lines.append(f"- {env}: no run meets its target")
             continue
-        lines.append(f"- {env}: `{Path(row['run']).name}` ({row['action_mode']}, "
+        lines.append(f"- {env}: `{_run_label(row['run'])}` ({row['action_mode']}, "
                      f"{row['algo'].upper()}, on the {row['evaluated_on']}) at {_met(row)}")
     return lines
 

@@ -50,3 +50,31 @@ def test_never_met(tmp_path):
     assert r["met"] is None and r["last_timesteps"] == 20
     assert r["best_ratio_within_held_bound"] == pytest.approx(0.85)
     assert ttt.held_bound(0.1) == 0.5 and ttt.held_bound(2.0) == 3.0
+
+
+def test_a_from_scratch_agent_is_measured_against_the_loop_at_its_own_rate(tmp_path,
+                                                                           monkeypatch):
+    """An agent deciding every 10 periods meets the classical loop flown every period (the
+    benchmark's), not the loop held for 10; the held loop is kept beside it."""
+    flown = []
+
+    def baseline(env_id, env_kwargs, episodes):
+        flown.append(env_kwargs["action_repeat"])
+        return {"tracking_mse": 20.0 if env_kwargs["action_repeat"] == 1 else 30.0,
+                "cross_coupling_mse": 0.1, "terminated": 0}
+
+    monkeypatch.setattr(ttt, "evaluation_baseline", baseline)
+    (tmp_path / "run.json").write_text(json.dumps({
+        "env_id": "tiltbench/QuadPlane-v0", "algo": "ppo", "action_mode": "actuator",
+        "env_kwargs": {"action_mode": "actuator", "action_repeat": 10}}))
+    (tmp_path / "config.yaml").write_text(yaml.safe_dump({"train": {"eval_episodes": 2}}))
+    rows = [{"timesteps": 10, "train_seconds": 1.0, "tracking_mse": 25.0,
+             "cross_coupling_mse": 0.0, "terminated": 0},
+            {"timesteps": 20, "train_seconds": 2.0, "tracking_mse": 19.0,
+             "cross_coupling_mse": 0.0, "terminated": 0}]
+    (tmp_path / "evaluations.json").write_text(json.dumps(rows))
+    r = ttt.analyse(tmp_path)
+    assert sorted(flown) == [1, 10]
+    assert r["classical"]["tracking_mse"] == 20.0
+    assert r["classical_at_agent_rate"]["tracking_mse"] == 30.0
+    assert r["met"]["timesteps"] == 20  # 25 beats the held loop's 30, not the loop's 20
