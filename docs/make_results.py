@@ -185,15 +185,18 @@ def fastest_to_target() -> list[str]:
     doc = _measured("time_to_target.json")
     if doc is None:
         return []
+    def seconds(row: dict) -> float:  # a met row of unknown wall time sorts last
+        wall = row["met"]["train_seconds"]
+        return float("inf") if wall is None else wall
+
     best: dict[str, dict | None] = {}
     for row in doc["rows"]:
         env = _vehicle(row["env_id"])
-        met = row["met"]
-        if met is None or met["train_seconds"] is None:
+        if row["met"] is None:
             best.setdefault(env, None)
             continue
         old = best.get(env)
-        if old is None or met["train_seconds"] < old["met"]["train_seconds"]:
+        if old is None or seconds(row) < seconds(old):
             best[env] = row
     lines = []
     for env, row in sorted(best.items()):
@@ -433,8 +436,11 @@ def time_to_target() -> list[str]:
              f"By `python benchmarks/time_to_target.py` ({doc['created'][:10]}, the full "
              "command in the index below): the env steps and training seconds until a run's "
              "periodic evaluation first meets its target. A residual agent must track at 0.8x "
-             "the classical loop on three drawn plants, any other agent at the classical "
-             "loop's tracking on the design model, both with held axes within max(1.5x the "
+             "the classical loop on three drawn plants, any other agent at the tracking of the "
+             "classical loop flown every control period on the design model "
+             "(`classical_at_agent_rate` in the file: the loop held for the agent's "
+             "`action_repeat`, as the training's evaluations fly it), both with held axes "
+             "within max(1.5x the "
              "loop's, 0.5 deg²) and no episode ended early. Training seconds leave the "
              "evaluations out where the run recorded them (*recorded*); for older runs they "
              "are read from the evaluations' timestamps, evaluations included. Which runs "
