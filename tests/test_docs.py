@@ -101,6 +101,17 @@ def test_guides_state_no_run_history():
     assert found == []
 
 
+def test_measurement_logs_name_runs_not_sessions():
+    """The results logs under docs/measurements record each run's date as data, and never
+    tell the story of a session or of "this machine"."""
+    found = []
+    for p in sorted((ROOT / "docs" / "measurements").rglob("*.md")):
+        for k, line in enumerate(p.read_text().splitlines()):
+            if re.search(r"\bsessions?\b|\bthis machine\b", line, flags=re.I):
+                found.append(f"{p.relative_to(ROOT)}:{k + 1}: {line.strip()[:80]}")
+    assert found == []
+
+
 def test_docs_python_blocks_run():
     for path in sorted((ROOT / "docs").glob("*.md")):
         blocks = [b for b in _python_blocks(path) if "stable_baselines3" not in b]
