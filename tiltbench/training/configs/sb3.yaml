@@ -120,7 +120,9 @@ envs:
   # quadrotor-residual-sac (SAC below: the correction on the commanded channels only, the actor
   # held for the first 50k steps while the critics learn, gSDE with log std -1; 150k steps)
   # were trained with these (docs/agents.md "Residual agents"; the SAC over seeds 0-2:
-  # docs/measurements/quadrotor_residual_sac_sweep/).
+  # docs/measurements/quadrotor_residual_sac_sweep/; its learning rate 3e-5 against 1e-5 and
+  # 1e-4, seed 0: docs/measurements/quadrotor_residual_sac_lr_sweep/, only 3e-5 reaches 0.8x
+  # the loop on the drawn plants within 150k steps).
   tiltbench/Quadrotor-v0:
     residual:
       env_kwargs: {residual_scale: 0.2, action_repeat: 4, hold_fraction: 0.5, episode_seconds: 10.0,
