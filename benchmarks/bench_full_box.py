@@ -39,6 +39,20 @@ from tiltbench.allocators import make_allocator
 from tiltbench.vehicles import make_vehicle
 
 
+def full_box_draws(veh, draws: int, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The hover trim state ``x``, actuators ``u0`` ``(draws, n_u)`` and demands ``v``.
+
+    ``u0`` uniform in the bounds; ``v = f(x, u0) + δ``, ``δ`` uniform within ±20 % of the
+    spread of ``f(x, u0)`` over the draws per axis (the module docstring).
+    """
+    x, _ = veh.trim()
+    rng = np.random.default_rng(seed)
+    u0 = rng.uniform(veh.lower, veh.upper, (draws, veh.n_u))
+    f0 = np.array([np.asarray(veh.pseudo_control(x, u), float) for u in u0])
+    v = f0 + rng.uniform(-0.2, 0.2, f0.shape) * f0.std(axis=0)
+    return x, u0, v
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--vehicle", default="quadplane")
@@ -51,12 +65,7 @@ def main(argv: list[str] | None = None) -> int:
                     help="comma-separated sqp iteration caps to time against the converged cost")
     args = ap.parse_args(argv)
     veh = make_vehicle(args.vehicle)
-    x, u_trim = veh.trim()
-    rng = np.random.default_rng(args.seed)
-    u0 = rng.uniform(veh.lower, veh.upper, (args.draws, veh.n_u))
-    f0 = np.array([np.asarray(veh.pseudo_control(x, u), float) for u in u0])
-    spread = f0.std(axis=0)
-    v = f0 + rng.uniform(-0.2, 0.2, f0.shape) * spread
+    x, u0, v = full_box_draws(veh, args.draws, args.seed)
     allocs = {name: make_allocator(name, veh) for name in ("sqp", "neural")}
     for a in allocs.values():  # compile and warm
         for k in range(min(20, args.draws)):

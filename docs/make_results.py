@@ -267,8 +267,8 @@ def page(doc: dict) -> str:
             f"{x['solve_time_us_median']:.1f} | {'yes' if x['success'] else 'no'} |")
     lines += ["", "The full report `tiltbench bench` wrote beside it, with its figures' "
               "captions: [measurements/bench_all_report.md](measurements/bench_all_report.md).",
-              "", *cold_start(), *full_box(), *rounding(), *noise_energy(), *time_to_target(),
-              *results_index()]
+              "", *cold_start(), *full_box(), *sqp_path(), *rounding(), *noise_energy(),
+              *time_to_target(), *results_index()]
     return "\n".join(lines)
 
 
@@ -356,6 +356,39 @@ def full_box() -> list[str]:
                              f"{r['cost_above_converged_median']:.1e} / "
                              f"{r['cost_above_converged_p90']:.1e} |")
     return [*lines, ""]
+
+
+def sqp_path() -> list[str]:
+    """Where ``sqp``'s full-box iterations go (``benchmarks/sqp_path.py``)."""
+    doc = _measured("sqp_path_quadplane.json")
+    if doc is None:
+        return []
+    lines = ["### Where `sqp`'s iterations go", "",
+             f"By `{doc['command']}` ({doc['created'][:10]}): {doc['draws']} of the same "
+             f"{doc['vehicle']} draws, each solved to convergence from `u0` (a median "
+             f"{doc['iterations_median']:.0f} iterations, 90th percentile "
+             f"{doc['iterations_p90']:.0f}) and stopped after each row's iterations. Over the "
+             "draws still iterating there: the eq. 9 cost above the converged one (relative, "
+             "median), the share of the distance from `u0` to the converged actuators still to "
+             "go (normalised units, median), how often the exact eq. 9 Hessian at the iterate "
+             "has a negative eigenvalue (where `sqp` uses the eigenvalues' magnitudes), and "
+             "the median lowest eigenvalue of those against the actuator term's own curvature "
+             f"2 min(γ_u W_u²) = {doc['actuator_curvature']:.2g}.", "",
+             "| after | draws still iterating | cost above converged | distance left | "
+             "Hessian indefinite | lowest eigenvalue / actuator curvature |",
+             "|---:|---:|---:|---:|---:|---:|"]
+    for k, r in doc["probes"].items():
+        if not r["n"]:
+            continue
+        low = r["lowest_over_actuator_curvature_median"]
+        lines.append(f"| {k} | {r['n']} | {r['cost_above_converged_median']:.1e} | "
+                     f"{100 * r['distance_left_median']:.0f} % | "
+                     f"{100 * r['indefinite_fraction']:.0f} % | "
+                     f"{'–' if low is None else f'{low:.0f}'} |")
+    c = doc["converged"]
+    lines += ["", f"At the converged points the Hessian is indefinite at "
+              f"{100 * c['indefinite_fraction']:.0f} % of the draws.", ""]
+    return lines
 
 
 def noise_energy() -> list[str]:

@@ -45,3 +45,25 @@ def test_tighter_caps_are_timed_and_never_beat_the_converged_cost(tmp_path):
             <= caps["5"]["all"]["cost_above_converged_median"])
     share = doc["groups"]["all"]["sqp_at_cap_with_bound_fraction"]
     assert share is None or 0.0 <= share <= 1.0
+
+
+_PATH_SPEC = importlib.util.spec_from_file_location(
+    "sqp_path", Path(__file__).resolve().parents[1] / "benchmarks" / "sqp_path.py")
+sqp_path = importlib.util.module_from_spec(_PATH_SPEC)
+_PATH_SPEC.loader.exec_module(sqp_path)
+
+
+def test_sqp_path_probes_are_prefixes_of_the_converged_descent(tmp_path):
+    out = tmp_path / "path.json"
+    assert sqp_path.main(["--draws", "4", "--probes", "2,6", "--out", str(out)]) == 0
+    doc = json.loads(out.read_text())
+    assert list(doc["probes"]) == ["2", "6"]
+    early, late = doc["probes"]["2"], doc["probes"]["6"]
+    assert 0 < late["n"] <= early["n"] <= 4  # only draws still iterating are probed
+    for row in (early, late):
+        # a stopped run is a prefix of the converged one from the same start
+        assert row["cost_above_converged_median"] >= 0.0
+        assert row["distance_left_median"] >= 0.0
+        assert 0.0 <= row["indefinite_fraction"] <= 1.0
+    assert doc["converged"]["n"] == 4
+    assert doc["iterations_median"] >= 1

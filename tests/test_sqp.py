@@ -181,3 +181,33 @@ def test_symmetric_eig_matches_lapack_and_reconstructs():
                                        atol=1e-13 * scale)
             np.testing.assert_allclose(q @ np.diag(w) @ q.T, a, rtol=0, atol=1e-13 * scale)
             np.testing.assert_allclose(q.T @ q, np.eye(n), rtol=0, atol=1e-13)
+
+
+def test_hessian_at_is_the_second_derivative_of_the_eq9_cost(quadplane):
+    """``hessian_at`` against central differences of ``cost`` in normalised units."""
+    veh, sqp, _ = quadplane
+    rng = np.random.default_rng(21)
+    x, _ = veh.trim()
+    u0 = rng.uniform(veh.lower, veh.upper)
+    v = veh.pseudo_control(x, u0) + rng.uniform(-1.0, 1.0, veh.n_v)
+    u = np.clip(u0 + 0.1 * (veh.upper - veh.lower) * rng.uniform(-1, 1, veh.n_u),
+                veh.lower, veh.upper)
+    p = sqp._problem(v, x, u0)
+    g = sqp.scale
+    h = 1e-4
+
+    def cost(un):
+        return sqp.cost(p, un * g)
+
+    un = u / g
+    fd = np.empty((veh.n_u, veh.n_u))
+    for j in range(veh.n_u):
+        for k in range(veh.n_u):
+            ej, ek = np.eye(veh.n_u)[j] * h, np.eye(veh.n_u)[k] * h
+            fd[j, k] = (cost(un + ej + ek) - cost(un + ej - ek) - cost(un - ej + ek)
+                        + cost(un - ej - ek)) / (4 * h * h)
+    hes = sqp.hessian_at(v, x, u0, u)
+    np.testing.assert_allclose(hes, hes.T)
+    np.testing.assert_allclose(hes, fd, rtol=1e-4, atol=1e-6)
+    with pytest.raises(ValueError, match="u"):
+        sqp.hessian_at(v, x, u0, u[:3])

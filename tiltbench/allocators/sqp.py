@@ -38,7 +38,7 @@ from tiltbench.allocators.activeset import active_set_lsq, initial_working_set
 from tiltbench.allocators.base import WeightedAllocator, register
 from tiltbench.allocators.eq9 import Eq9, actuator_term, merit_at
 from tiltbench.allocators.linalg import modified_cholesky, symmetric_eig
-from tiltbench.allocators.problem import Problem, as_number, build_problems
+from tiltbench.allocators.problem import Problem, as_number, as_vector, build_problems
 from tiltbench.allocators.result import STATUSES
 from tiltbench.vehicles.compiled import model_eval, model_hessian
 
@@ -355,6 +355,12 @@ class SQPAllocator(WeightedAllocator):
         s = self.wus * ((u - self.desired(p)) / g)
         return float(r @ r + s @ s)
 
+    def _problem(self, v: np.ndarray, x: np.ndarray, u0: np.ndarray) -> Problem:
+        """The eq. 9 problem of one sample, as :meth:`allocate` builds it."""
+        return build_problems(self.vehicle, v, u0, x, None, None, None, self.lower, self.upper,
+                              held=self.held, trim=self._trim, rate=self._rate,
+                              evaluate=self._pseudo_control)[0][0]
+
     def solve_from(self, v: np.ndarray, x: np.ndarray, u0: np.ndarray,
                    start: np.ndarray) -> tuple[np.ndarray, float, str]:
         """Solve one sample from an arbitrary start point (the seed 001 §5 study).
@@ -368,14 +374,41 @@ class SQPAllocator(WeightedAllocator):
         Returns:
             ``(u, cost, status)``.
         """
-        p = build_problems(self.vehicle, v, u0, x, None, None, None, self.lower, self.upper,
-                           held=self.held, trim=self._trim, rate=self._rate,
-                           evaluate=self._pseudo_control)[0][0]
+        p = self._problem(v, x, u0)
         saved = (self._ws, self._prev)
         self._ws = None
         u, _, status, _ = self._solve(p, start=start)
         self._ws, self._prev = saved
         return u, self.cost(p, u), status
+
+    def hessian_at(self, v: np.ndarray, x: np.ndarray, u0: np.ndarray,
+                   u: np.ndarray) -> np.ndarray:
+        """The exact eq. 9 Hessian the Newton iteration builds at ``u``, before any change.
+
+        ``2 Jᵀ W_v² J + 2 W_us² + Σ_i λ_i ∇²f_i`` with ``λ = 2 W_v² (f − v_n)``, in normalised
+        actuator units (actuator ``j`` divided by :attr:`scale` ``[j]``), health applied. Where
+        it has negative eigenvalues the iteration uses their magnitudes (module docstring);
+        ``benchmarks/sqp_path.py`` reads them along the iterations.
+
+        Args:
+            v: Demand, shape ``(n_v,)``.
+            x: State, shape ``(n_x,)``.
+            u0: Current actuators, shape ``(n_u,)`` (the INDI target and the health blend).
+            u: Where to evaluate it, shape ``(n_u,)``.
+
+        Returns:
+            Symmetric matrix, shape ``(n_u, n_u)``.
+        """
+        p = self._problem(v, x, u0)
+        u = as_vector("u", u, self.vehicle.n_u)
+        d = p.health * self.scale  # ∂(delivered)/∂(normalised u)
+        value, jac = self.model(p.x, p.u0 + p.health * (u - p.u0))
+        jn = jac * d
+        w2 = self.W_v ** 2
+        hes = d[:, None] * self.model.hessian(p.x, p.u0 + p.health * (u - p.u0),
+                                              2.0 * w2 * (value - p.target)) * d[None, :]
+        hes += 2.0 * jn.T @ (w2[:, None] * jn) + np.diag(2.0 * self.wus ** 2)
+        return 0.5 * (hes + hes.T)
 
     def _solve(self, p: Problem, start: np.ndarray | None = None
                ) -> tuple[np.ndarray, int, str, str]:
