@@ -10,11 +10,13 @@ then solves, each warm-started where it supports it:
 * scipy ``lsq_linear`` (BVLS);
 * DAQP and quadprog when installed.
 
-``piu`` is timed as ``solve_piu`` on the same problems. The nonlinear ``sqp`` allocator and its
-IPOPT reference run the same demand sequence through ``allocate`` (model evaluations included),
-each warm-started from its previous solution (``u0`` = the last answer, as in a closed loop with
-fast actuators); ``sqp``'s own solve is the ``solve_time`` its fused ``allocate()`` reports,
-and its ``_solve`` called from Python (the kernel and the Python around it) is timed as well.
+``piu`` is timed as ``solve_piu`` on the same problems. The nonlinear ``sqp`` allocator (its
+default, and with the exact Hessian from the first iteration, ``gauss_newton_iterations=0``)
+and its IPOPT reference run the same demand sequence through ``allocate`` (model evaluations
+included), each warm-started from its previous solution (``u0`` = the last answer, as in a
+closed loop with fast actuators); ``sqp``'s own solve is the ``solve_time`` its fused
+``allocate()`` reports, and its ``_solve`` called from Python (the kernel and the Python
+around it) is timed as well.
 Run:
 
     python benchmarks/bench_allocators.py [--steps 1000] [--repeat 3]
@@ -188,9 +190,11 @@ def main() -> None:
 
     bare_sequence()
     t_bare, it_bare = bare_sequence()
-    rows.append((f"sqp `_solve` called from Python (ours, Newton, warm), median "
+    rows.append((f"sqp `_solve` called from Python (ours, warm), median "
                  f"{np.median(it_bare):.0f} it", t_bare, "n/a"))
-    for label, name, opts in (("sqp allocate (ours, Newton, warm)", "sqp", {}),
+    for label, name, opts in (("sqp allocate (ours, warm)", "sqp", {}),
+                              ("sqp allocate (ours, exact Hessian throughout, warm)", "sqp",
+                               {"gauss_newton_iterations": 0}),
                               ("sqp allocate, CasADi IPOPT (warm)", "sqp", {"method": "ipopt"})):
         alloc = make_allocator(name, veh, **opts)
         alloc.allocate(demands[0], u0=u0, x=x0)  # compile / set up outside the timing
@@ -207,7 +211,7 @@ def main() -> None:
                 iters[i] = res.iterations
                 u = res.u
         if not opts:  # the solve's own time, as allocate() reports it (the fused call's clock)
-            rows.append((f"sqp solve (ours, Newton, warm; allocate()'s solve_time), median "
+            rows.append((f"sqp solve (ours, warm; allocate()'s solve_time), median "
                          f"{np.median(iters):.0f} it", solve, "n/a"))
         rows.append((f"{label}, median {np.median(iters):.0f} it", best, "n/a"))
 

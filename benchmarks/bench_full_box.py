@@ -21,7 +21,10 @@ With ``--caps 10,20,30`` the draws are also allocated by ``sqp`` with each of th
 caps (and with the default, 60): the time per call (median, p99) and how far the eq. 9 cost
 of the capped answer lies above the converged one (``sqp`` with a 1000-iteration cap from the
 same start), per group: what a tighter cap buys in time and costs in optimality.
-Timings are this machine's, both allocators in the same run, alternating draw by draw.
+Beside them, ``sqp`` with the exact Hessian from its first iteration
+(``gauss_newton_iterations=0``, no Gauss–Newton phase) allocates the same draws: its time
+and iterations, the baseline of the default's Gauss–Newton phase.
+Timings are this machine's, all allocators in the same run, alternating draw by draw.
 """
 
 from __future__ import annotations
@@ -67,6 +70,7 @@ def main(argv: list[str] | None = None) -> int:
     veh = make_vehicle(args.vehicle)
     x, u0, v = full_box_draws(veh, args.draws, args.seed)
     allocs = {name: make_allocator(name, veh) for name in ("sqp", "neural")}
+    allocs["sqp_exact"] = make_allocator("sqp", veh, gauss_newton_iterations=0)
     for a in allocs.values():  # compile and warm
         for k in range(min(20, args.draws)):
             a.allocate(v[k], u0=u0[k], x=x)
@@ -80,6 +84,7 @@ def main(argv: list[str] | None = None) -> int:
             results[name].append(res)  # read afterwards: nothing else runs between the calls
     status = {name: [str(r.status) for r in rs] for name, rs in results.items()}
     iterations = np.array([r.iterations for r in results["sqp"]], dtype=float)
+    exact_iterations = np.array([r.iterations for r in results["sqp_exact"]], dtype=float)
     lo, hi = np.asarray(veh.lower), np.asarray(veh.upper)
     at_bound = np.array([np.any((r.u <= lo + 1e-9) | (r.u >= hi - 1e-9))
                          for r in results["sqp"]])
@@ -94,8 +99,9 @@ def main(argv: list[str] | None = None) -> int:
                        "cpus": os.cpu_count()},
            "vehicle": args.vehicle, "draws": args.draws, "groups": {}}
     print(f"| {args.vehicle}, draws | n | sqp median / p99 [µs] | neural median / p99 [µs] | "
-          "median ratio | neural out of range or fallback | sqp iterations (at cap) |")
-    print("|---|---:|---:|---:|---:|---:|---:|")
+          "median ratio | neural out of range or fallback | sqp iterations (at cap) | "
+          "sqp, exact Hessian throughout: median / p99 [µs], iterations (at cap) |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|")
     for g, m in groups.items():
         if not m.any():
             continue
@@ -112,6 +118,8 @@ def main(argv: list[str] | None = None) -> int:
         row["neural_fallback_fraction"] = other / row["n"]
         row["sqp_iterations_median"] = float(np.median(iterations[m]))
         row["sqp_at_cap_fraction"] = float(np.mean(iterations[m] >= cap))
+        row["sqp_exact_iterations_median"] = float(np.median(exact_iterations[m]))
+        row["sqp_exact_at_cap_fraction"] = float(np.mean(exact_iterations[m] >= cap))
         capped = m & (iterations >= cap)
         row["sqp_at_cap_with_bound_fraction"] = (float(np.mean(at_bound[capped]))
                                                  if capped.any() else None)
@@ -124,7 +132,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"| {g} | {row['n']} | {row['sqp_median_us']:.0f} / {row['sqp_p99_us']:.0f} | "
               f"{row['neural_median_us']:.0f} / {row['neural_p99_us']:.0f} | "
               f"{row['ratio_median']:.1f}× | {100 * row['neural_fallback_fraction']:.1f} % | "
-              f"{row['sqp_iterations_median']:.0f} ({100 * row['sqp_at_cap_fraction']:.0f} %) |")
+              f"{row['sqp_iterations_median']:.0f} ({100 * row['sqp_at_cap_fraction']:.0f} %) | "
+              f"{row['sqp_exact_median_us']:.0f} / {row['sqp_exact_p99_us']:.0f}, "
+              f"{row['sqp_exact_iterations_median']:.0f} "
+              f"({100 * row['sqp_exact_at_cap_fraction']:.0f} %) |")
     if args.caps:
         caps = sorted({int(c) for c in args.caps.split(",")} | {int(cap)})
         out["caps"] = _caps(veh, x, u0, v, caps, groups)

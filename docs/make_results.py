@@ -315,6 +315,7 @@ def full_box() -> list[str]:
     if doc is None:
         return []
     ref = all("ipopt_iterations_median" in r for r in doc["groups"].values())
+    exact = all("sqp_exact_median_us" in r for r in doc["groups"].values())
     lines = ["## `neural` and `sqp` over the whole actuator box", "",
              f"By `{doc['command']}` ({doc['created'][:10]}, {doc['machine']['cpus']} CPUs): "
              f"{doc['draws']} {doc['vehicle']} demands from actuators drawn anywhere in their "
@@ -325,11 +326,16 @@ def full_box() -> list[str]:
              "bound" if all("sqp_at_cap_with_bound_fraction" in r for r in doc["groups"].values())
              else "") + ")" + ("; IPOPT (the reference solver, exact Hessian, tolerance "
              "1e-12) from the same start: its iterations, and `sqp`'s eq. 9 cost above "
-             "IPOPT's (median / 90th percentile, relative)" if ref else "") + ".", "",
+             "IPOPT's (median / 90th percentile, relative)" if ref else "") + "." + (
+             " *Exact Hessian throughout*: `sqp` with `gauss_newton_iterations=0` (no "
+             "Gauss–Newton phase) on the same draws, its time per call and iterations."
+             if exact else ""), "",
              "| draws | n | `sqp` median / p99 | `neural` median / p99 | `sqp` / `neural` "
              "(medians) | `neural` out of range or fallback | `sqp` iterations (at cap) |"
+             + (" exact Hessian throughout: median / p99, iterations (at cap) |" if exact else "")
              + (" IPOPT iterations | `sqp` cost above IPOPT |" if ref else ""),
-             "|---|---:|---:|---:|---:|---:|---:|" + ("---:|---:|" if ref else "")]
+             "|---|---:|---:|---:|---:|---:|---:|" + ("---:|" if exact else "")
+             + ("---:|---:|" if ref else "")]
     for g, r in doc["groups"].items():
         line = (f"| {g} | {r['n']} | {r['sqp_median_us']:.0f} / {r['sqp_p99_us']:.0f} | "
                 f"{r['neural_median_us']:.0f} / {r['neural_p99_us']:.0f} | "
@@ -337,6 +343,10 @@ def full_box() -> list[str]:
                 f"{r['sqp_iterations_median']:.0f} ({100 * r['sqp_at_cap_fraction']:.0f} %"
                 + ("" if r.get("sqp_at_cap_with_bound_fraction") is None else
                    f"; {100 * r['sqp_at_cap_with_bound_fraction']:.0f} % at a bound") + ") |")
+        if exact:
+            line += (f" {r['sqp_exact_median_us']:.0f} / {r['sqp_exact_p99_us']:.0f}, "
+                     f"{r['sqp_exact_iterations_median']:.0f} "
+                     f"({100 * r['sqp_exact_at_cap_fraction']:.0f} %) |")
         if ref:
             line += (f" {r['ipopt_iterations_median']:.0f} | "
                      f"{r['sqp_cost_above_ipopt_median']:.1e} / "
@@ -365,29 +375,35 @@ def sqp_path() -> list[str]:
         return []
     lines = ["### Where `sqp`'s iterations go", "",
              f"By `{doc['command']}` ({doc['created'][:10]}): {doc['draws']} of the same "
-             f"{doc['vehicle']} draws, each solved to convergence from `u0` (a median "
-             f"{doc['iterations_median']:.0f} iterations, 90th percentile "
-             f"{doc['iterations_p90']:.0f}) and stopped after each row's iterations. Over the "
-             "draws still iterating there: the eq. 9 cost above the converged one (relative, "
-             "median), the share of the distance from `u0` to the converged actuators still to "
-             "go (normalised units, median), how often the exact eq. 9 Hessian at the iterate "
-             "has a negative eigenvalue (where `sqp` uses the eigenvalues' magnitudes), and "
-             "the median lowest eigenvalue of those against the actuator term's own curvature "
-             f"2 min(γ_u W_u²) = {doc['actuator_curvature']:.2g}.", "",
-             "| after | draws still iterating | cost above converged | distance left | "
-             "Hessian indefinite | lowest eigenvalue / actuator curvature |",
-             "|---:|---:|---:|---:|---:|---:|"]
-    for k, r in doc["probes"].items():
-        if not r["n"]:
-            continue
-        low = r["lowest_over_actuator_curvature_median"]
-        lines.append(f"| {k} | {r['n']} | {r['cost_above_converged_median']:.1e} | "
-                     f"{100 * r['distance_left_median']:.0f} % | "
-                     f"{100 * r['indefinite_fraction']:.0f} % | "
-                     f"{'–' if low is None else f'{low:.0f}'} |")
-    c = doc["converged"]
-    lines += ["", f"At the converged points the Hessian is indefinite at "
-              f"{100 * c['indefinite_fraction']:.0f} % of the draws.", ""]
+             f"{doc['vehicle']} draws, each solved to convergence from `u0` and stopped after "
+             "each row's iterations, with the exact Hessian from the first iteration and "
+             "with the default's Gauss–Newton iterations first. Over the draws still "
+             "iterating there: the eq. 9 cost above the converged one (relative, median), the "
+             "share of the distance from `u0` to the converged actuators still to go "
+             "(normalised units, median), how often the exact eq. 9 Hessian at the iterate has "
+             "a negative eigenvalue (where the exact-Hessian iteration uses the eigenvalues' "
+             "magnitudes), and the median lowest eigenvalue of those against the actuator "
+             f"term's own curvature 2 min(γ_u W_u²) = {doc['actuator_curvature']:.2g}.", "",
+             "| iterating | converged in (median / p90) | after | draws still iterating | "
+             "cost above converged | distance left | Hessian indefinite | "
+             "lowest eigenvalue / actuator curvature |",
+             "|---|---:|---:|---:|---:|---:|---:|---:|"]
+    for method, m in doc["methods"].items():
+        first = True
+        for k, r in m["probes"].items():
+            if not r["n"]:
+                continue
+            low = r["lowest_over_actuator_curvature_median"]
+            head = (f"| {method} | {m['iterations_median']:.0f} / {m['iterations_p90']:.0f} "
+                    if first else "| | ")
+            first = False
+            lines.append(head + f"| {k} | {r['n']} | {r['cost_above_converged_median']:.1e} | "
+                         f"{100 * r['distance_left_median']:.0f} % | "
+                         f"{100 * r['indefinite_fraction']:.0f} % | "
+                         f"{'–' if low is None else f'{low:.0f}'} |")
+    lines += ["", "At the converged points the Hessian is indefinite at " + " and ".join(
+        f"{100 * m['converged']['indefinite_fraction']:.0f} % ({method})"
+        for method, m in doc["methods"].items()) + " of the draws.", ""]
     return lines
 
 

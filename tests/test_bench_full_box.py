@@ -57,13 +57,15 @@ def test_sqp_path_probes_are_prefixes_of_the_converged_descent(tmp_path):
     out = tmp_path / "path.json"
     assert sqp_path.main(["--draws", "4", "--probes", "2,6", "--out", str(out)]) == 0
     doc = json.loads(out.read_text())
-    assert list(doc["probes"]) == ["2", "6"]
-    early, late = doc["probes"]["2"], doc["probes"]["6"]
-    assert 0 < late["n"] <= early["n"] <= 4  # only draws still iterating are probed
-    for row in (early, late):
-        # a stopped run is a prefix of the converged one from the same start
-        assert row["cost_above_converged_median"] >= 0.0
-        assert row["distance_left_median"] >= 0.0
-        assert 0.0 <= row["indefinite_fraction"] <= 1.0
-    assert doc["converged"]["n"] == 4
-    assert doc["iterations_median"] >= 1
+    assert list(doc["methods"]) == list(sqp_path.METHODS)
+    for m in doc["methods"].values():
+        assert list(m["probes"]) == ["2", "6"]
+        early, late = m["probes"]["2"], m["probes"]["6"]
+        assert 0 < late["n"] <= early["n"] <= 4  # only draws still iterating are probed
+        for row in (early, late):
+            # a stopped run is a prefix of the converged one from the same start
+            assert row["cost_above_converged_median"] >= 0.0
+            assert row["distance_left_median"] >= 0.0
+            assert 0.0 <= row["indefinite_fraction"] <= 1.0
+        assert m["converged"]["n"] == 4
+        assert m["iterations_median"] >= 1

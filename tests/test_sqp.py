@@ -110,7 +110,7 @@ def _run(target, start):
     p = Eq9(model=model, x=np.zeros(1), u0=np.zeros(2), g=ones, h=ones,
             target=np.array(target, float), wv=ones, wd=1e-3 * ones, ud=np.zeros(2), lower=lo,
             upper=hi)
-    it, st, cost = sqp_loop(p, un, ws, 60, 1e-12, 1e-14, True)
+    it, st, cost, _ = sqp_loop(p, un, ws, 60, 1e-12, 1e-14, True, 0, 0.0)
     return un, it, st, cost
 
 
@@ -211,3 +211,55 @@ def test_hessian_at_is_the_second_derivative_of_the_eq9_cost(quadplane):
     np.testing.assert_allclose(hes, fd, rtol=1e-4, atol=1e-6)
     with pytest.raises(ValueError, match="u"):
         sqp.hessian_at(v, x, u0, u[:3])
+
+
+def _box_draws(veh, n, seed):
+    """Actuators anywhere in the box, demands ±20 % of the spread off what they give."""
+    rng = np.random.default_rng(seed)
+    x, _ = veh.trim()
+    u0 = rng.uniform(veh.lower, veh.upper, (n, veh.n_u))
+    f0 = np.array([veh.pseudo_control(x, u) for u in u0])
+    return x, u0, f0 + rng.uniform(-0.2, 0.2, f0.shape) * f0.std(axis=0)
+
+
+def test_gauss_newton_first_reaches_newtons_minimum_in_fewer_iterations(quadplane):
+    """The default (Gauss–Newton, then the exact Hessian) against the exact Hessian throughout."""
+    veh, _, _ = quadplane
+    x, u0, v = _box_draws(veh, 12, 5)
+    hybrid = make_allocator("sqp", veh, max_iter=1000)
+    newton = make_allocator("sqp", veh, max_iter=1000, gauss_newton_iterations=0)
+    its, gaps = [], []
+    for k in range(len(u0)):
+        a = hybrid.allocate(v[k], u0=u0[k], x=x)
+        b = newton.allocate(v[k], u0=u0[k], x=x)
+        hybrid.reset()
+        newton.reset()
+        assert a.status in ("optimal", "infeasible_demand")
+        its.append((a.iterations, b.iterations))
+        gaps.append((hybrid.solve_from(v[k], x, u0[k], u0[k])[1]
+                     - newton.solve_from(v[k], x, u0[k], u0[k])[1])
+                    / newton.solve_from(v[k], x, u0[k], u0[k])[1])
+    its = np.array(its)
+    assert np.median(its[:, 0]) < 0.8 * np.median(its[:, 1])
+    assert abs(np.median(gaps)) < 1e-8  # the same local minimum, as a rule
+
+
+def test_a_time_budget_carries_the_gauss_newton_phase_between_iterations(quadplane):
+    veh, _, _ = quadplane
+    x, u0, v = _box_draws(veh, 3, 6)
+    plain = make_allocator("sqp", veh)
+    budget = make_allocator("sqp", veh, time_budget=1e3)  # one kernel call per iteration
+    for k in range(3):
+        a = plain.allocate(v[k], u0=u0[k], x=x)
+        b = budget.allocate(v[k], u0=u0[k], x=x)
+        assert a.iterations == b.iterations and a.status == b.status
+        np.testing.assert_array_equal(a.u, b.u)
+
+
+@pytest.mark.parametrize("opt, value", [("gauss_newton_iterations", -1),
+                                        ("gauss_newton_iterations", 2.5),
+                                        ("gauss_newton_until", -1e-3)])
+def test_gauss_newton_options_are_checked(quadplane, opt, value):
+    veh, _, _ = quadplane
+    with pytest.raises(ValueError, match=opt):
+        make_allocator("sqp", veh, **{opt: value})

@@ -634,8 +634,10 @@ class NeuralRefinedAllocator(NeuralAllocator):
         it = self.options["iterations"]
         if not isinstance(it, int) or it < 1:
             raise ValueError(f"iterations: expected a positive int, got {it!r}")
+        # polishing an answer already near: the exact Hessian from the first iteration
+        # (sqp's Gauss–Newton phase is for starts far from the answer)
         self._sqp = make_allocator("sqp", self.vehicle, max_iter=it,
-                                   method=self.options["method"])
+                                   method=self.options["method"], gauss_newton_iterations=0)
 
     def _solve(self, p: Problem) -> tuple[np.ndarray, int, str, str]:
         u, _, status, msg = super()._solve(p)

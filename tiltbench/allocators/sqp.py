@@ -13,6 +13,15 @@ Minimise ``||γ_u^½ W_u (u − u_d)||² + ||W_v (f(x0, u) − v_n)||²`` over t
   curvature term. With the seed's weights (γ_u = 1e-5) that term is as large as the actuator
   term Gauss–Newton keeps, so Gauss–Newton converges only linearly (it hits the 60-iteration
   cap on ordinary demands) while the exact Hessian converges in a few steps;
+* far from the answer the exact Hessian is the wrong model: where the demand is met but the
+  actuators are still far from the answer, the curvature term makes the Hessian indefinite
+  (``benchmarks/sqp_path.py``: at 99 % of such iterates on demands from the whole actuator
+  box) and the steps with the eigenvalues' magnitudes stay short. So ``method="newton"``
+  starts with Gauss–Newton iterations, whose model is convex and whose steps go straight
+  for the nearest point that meets the demand, at most ``gauss_newton_iterations`` (20) of
+  them and fewer once one lowers the cost by no more than ``gauss_newton_until`` (1e-4) of
+  it; the exact Hessian then converges to the same minimum (measured on 2000 such demands
+  by ``benchmarks/bench_full_box.py``: a median 32 iterations against 60, docs/allocators.md);
 * the step is taken with backtracking (Armijo on the cost); a step whose evaluation is not
   finite is halved, as the seed's SQP does; every iterate stays inside the bounds (the box is
   convex and both ends of every step are in it);
@@ -46,14 +55,19 @@ OPTIMAL, MAX_ITER, FAILED = 0, 1, 2
 
 
 @numba.njit(cache=True)
-def sqp_loop(p, un, ws, max_iter, xtol, ftol, exact):  # pragma: no cover
+def sqp_loop(p, un, ws, max_iter, xtol, ftol, exact, gn_left, gn_until):  # pragma: no cover
     """The SQP iterations on :class:`~tiltbench.allocators.eq9.Eq9` ``p`` from ``un``.
 
     ``un`` (normalised units, overwritten) the iterate; ``ws`` the active set (kept between
     calls); stops after ``max_iter`` iterations, at a largest normalised step below ``xtol``
     or a relative cost decrease below ``ftol``; ``exact`` the Newton Hessian (else
-    Gauss–Newton). Returns ``(iterations, code, cost)``, ``code`` :data:`OPTIMAL`,
-    :data:`MAX_ITER` or :data:`FAILED`.
+    Gauss–Newton). With ``exact``, up to ``gn_left`` Gauss–Newton iterations come first,
+    ending early once one lowers the cost by no more than ``gn_until`` of it or finds no
+    descent; Newton from then on (a Gauss–Newton step that meets the stopping test stops:
+    both models share the gradient, so its point is stationary). Returns ``(iterations,
+    code, cost, gn_left)``, ``code`` :data:`OPTIMAL`, :data:`MAX_ITER` or :data:`FAILED`,
+    ``gn_left`` the Gauss–Newton iterations still allowed (0 once Newton has begun), to
+    continue with.
     """
     model, x, g, h, target, wv, wus = p.model, p.x, p.g, p.h, p.target, p.wv, p.wd
     n_u, n_v = un.shape[0], target.shape[0]
@@ -71,9 +85,11 @@ def sqp_loop(p, un, ws, max_iter, xtol, ftol, exact):  # pragma: no cover
     hf = np.empty((n_u, n_u))
     low = np.zeros((n_u, n_u))
     lam = np.empty(n_v)
-    m = n_v + n_u if not exact else n_u
-    a = np.zeros((m, n_u))
-    b = np.empty(m)
+    newton = exact and gn_left <= 0
+    a_gn = np.zeros((n_v + n_u, n_u))  # Gauss–Newton: [W_v Jn; W_us] δ ≈ [W_v (v_n − f); ·]
+    b_gn = np.empty(n_v + n_u)
+    a_ex = np.zeros((n_u, n_u))  # Newton: Lᵀ δ ≈ L⁻¹(−g)
+    b_ex = np.empty(n_u)
     lo_d = np.empty(n_u)
     hi_d = np.empty(n_u)
     step = np.zeros(n_u)
@@ -83,8 +99,9 @@ def sqp_loop(p, un, ws, max_iter, xtol, ftol, exact):  # pragma: no cover
     escratch = np.empty(n_u)
     cost = merit_at(p, un, v, jt, ubuf) + actuator_term(un, udn, wus)
     if not np.isfinite(cost):
-        return 0, FAILED, cost
+        return 0, FAILED, cost, gn_left
     for it in range(max_iter):
+        a, b = (a_ex, b_ex) if newton else (a_gn, b_gn)
         for i in range(n_v):
             for j in range(n_u):
                 jn[i, j] = jt[j, i] * h[j] * g[j]
@@ -96,7 +113,7 @@ def sqp_loop(p, un, ws, max_iter, xtol, ftol, exact):  # pragma: no cover
             lo_d[j] = lo_n[j] - un[j]
             hi_d[j] = hi_n[j] - un[j]
             step[j] = 0.0
-        if exact:
+        if newton:
             # H = 2 Jnᵀ W_v² Jn + 2 W_us² + D (Σ λ_i ∇²f_i) D, λ = 2 W_v² r, D = diag(h g)
             for i in range(n_v):
                 lam[i] = 2.0 * wv[i] * wv[i] * (v[i] - target[i])
@@ -180,14 +197,23 @@ def sqp_loop(p, un, ws, max_iter, xtol, ftol, exact):  # pragma: no cover
             smax = max(smax, abs(alpha * step[j]))
         if not accepted:
             merit_at(p, un, v, jt, ubuf)  # v, jt back at the iterate
-            return it + 1, OPTIMAL, cost  # no descent left along the step: stationary
+            if exact and not newton:
+                newton = True  # Gauss–Newton found no descent: Newton from here
+                gn_left = 0
+                continue
+            return it + 1, OPTIMAL, cost, gn_left  # no descent left along the step: stationary
         decrease = cost - new_cost
         for j in range(n_u):
             un[j] = trial[j]
         cost = new_cost
         if smax < xtol or decrease <= ftol * max(cost, 1e-300):
-            return it + 1, OPTIMAL, cost
-    return max_iter, MAX_ITER, cost
+            return it + 1, OPTIMAL, cost, gn_left  # either phase: stationary
+        if exact and not newton:
+            gn_left -= 1
+            if gn_left <= 0 or decrease <= gn_until * max(cost, 1e-300):
+                newton = True
+                gn_left = 0
+    return max_iter, MAX_ITER, cost, gn_left
 
 
 
@@ -208,6 +234,8 @@ class SQPParams(NamedTuple):
         xtol: Step tolerance (normalised units).
         ftol: Relative cost-decrease tolerance.
         exact: Newton (exact Hessian); False: Gauss–Newton.
+        gn_iterations: With ``exact``: Gauss–Newton iterations first, at most this many.
+        gn_until: ... ending once one lowers the cost by no more than this fraction of it.
         model: The vehicle's :attr:`~tiltbench.vehicles.compiled.FastModel.handle`.
     """
 
@@ -220,6 +248,8 @@ class SQPParams(NamedTuple):
     xtol: float
     ftol: float
     exact: bool
+    gn_iterations: int
+    gn_until: float
     model: tuple[int, int]
 
 
@@ -241,7 +271,8 @@ def sqp_row(jac, target, f0, lo, hi, u0, health, x, state, init, params):  # pra
         state[:] = initial_working_set(np.zeros(n_u), lo_n - un, hi_n - un)
     p = Eq9(model=model, x=x, u0=u0, g=g, h=health, target=target, wv=wv, wd=wus,
             ud=ud if has_ud else u0, lower=lo, upper=hi)
-    it, st, _ = sqp_loop(p, un, state, params.max_iter, params.xtol, params.ftol, params.exact)
+    it, st, _, _ = sqp_loop(p, un, state, params.max_iter, params.xtol, params.ftol,
+                            params.exact, params.gn_iterations, params.gn_until)
     u = un * g
     if st == FAILED:
         return u0.copy(), it, _FAILED, 0
@@ -274,6 +305,11 @@ class SQPAllocator(WeightedAllocator):
         ftol: Stop when the relative cost decrease is below this.
         method: ``"newton"`` (exact Hessian, default), ``"gauss_newton"`` or ``"ipopt"``
             (the reference).
+        gauss_newton_iterations: With ``"newton"``: at most this many Gauss–Newton
+            iterations first, then the exact Hessian (default 20; 0: the exact Hessian from
+            the first iteration).
+        gauss_newton_until: ... the Gauss–Newton iterations end early once one lowers the
+            cost by no more than this fraction of it (default 1e-4).
         warm_start: Start from ``u0`` (the seed's choice, default) or ``"previous"`` (the last
             solution, clipped to the current bounds).
     """
@@ -283,7 +319,8 @@ class SQPAllocator(WeightedAllocator):
     WARM_START: ClassVar[bool] = True
     OPTIONS: ClassVar[dict[str, Any]] = {"gamma_u": None, "max_iter": None, "time_budget": None,
                                          "xtol": 1e-9, "ftol": 1e-12, "method": "newton",
-                                         "warm_start": "u0"}
+                                         "gauss_newton_iterations": 20,
+                                         "gauss_newton_until": 1e-4, "warm_start": "u0"}
 
     def _setup(self) -> None:
         super()._setup()
@@ -297,6 +334,9 @@ class SQPAllocator(WeightedAllocator):
                                                              strict=True)
         self.xtol = as_number("xtol", opt["xtol"], low=0.0, strict=True)
         self.ftol = as_number("ftol", opt["ftol"], low=0.0, strict=True)
+        self.gn_iterations = as_number("gauss_newton_iterations",
+                                       opt["gauss_newton_iterations"], integer=True, low=0)
+        self.gn_until = as_number("gauss_newton_until", opt["gauss_newton_until"], low=0.0)
         if opt["method"] not in ("newton", "gauss_newton", "ipopt"):
             raise ValueError(f"method: expected 'newton', 'gauss_newton' or 'ipopt', got "
                              f"{opt['method']!r}")
@@ -332,7 +372,9 @@ class SQPAllocator(WeightedAllocator):
         return sqp_row, SQPParams(wv=self.W_v, wd=self.wus, ud=ud, has_ud=self.u_d is not None,
                                   g=self.scale, max_iter=int(self.max_iter),
                                   xtol=float(self.xtol), ftol=float(self.ftol),
-                                  exact=bool(self.exact), model=self.model.handle)
+                                  exact=bool(self.exact), gn_iterations=int(self.gn_iterations),
+                                  gn_until=float(self.gn_until),
+                                  model=self.model.handle)
 
     def row_message(self, status: str, iterations: int, detail: int) -> str:
         return {"failed": "model evaluation not finite at the start",
@@ -425,12 +467,14 @@ class SQPAllocator(WeightedAllocator):
         q = Eq9(model=self.model.handle, x=p.x, u0=p.u0, g=g, h=p.health, target=p.target,
                 wv=self.W_v, wd=self.wus, ud=self.desired(p), lower=p.lower, upper=p.upper)
         if self.time_budget is None:
-            it, st, cost = sqp_loop(q, un, ws, self.max_iter, self.xtol, self.ftol, self.exact)
+            it, st, cost, _ = sqp_loop(q, un, ws, self.max_iter, self.xtol, self.ftol,
+                                       self.exact, self.gn_iterations, self.gn_until)
         else:
             t_end = time.perf_counter() + self.time_budget
-            it, st = 0, MAX_ITER
-            while it < self.max_iter:
-                k, st, cost = sqp_loop(q, un, ws, 1, self.xtol, self.ftol, self.exact)
+            it, st, gn_left = 0, MAX_ITER, self.gn_iterations
+            while it < self.max_iter:  # one iteration a call, the phase carried in gn_left
+                k, st, cost, gn_left = sqp_loop(q, un, ws, 1, self.xtol, self.ftol, self.exact,
+                                                gn_left, self.gn_until)
                 it += k
                 if st != MAX_ITER or time.perf_counter() >= t_end:
                     break

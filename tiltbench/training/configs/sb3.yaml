@@ -122,7 +122,9 @@ envs:
   # were trained with these (docs/agents.md "Residual agents"; the SAC over seeds 0-2:
   # docs/measurements/quadrotor_residual_sac_sweep/; its learning rate 3e-5 against 1e-5 and
   # 1e-4, seed 0: docs/measurements/quadrotor_residual_sac_lr_sweep/, only 3e-5 reaches 0.8x
-  # the loop on the drawn plants within 150k steps).
+  # the loop on the drawn plants within 150k steps). TD3 with the SAC recipe's env, length,
+  # actor delay and learning rate (docs/measurements/quadrotor_residual_td3_sweep/, seeds 0-2)
+  # leaves the loop once its actor learns and ends at 1.8-2.6x it: no TD3 entry here.
   tiltbench/Quadrotor-v0:
     residual:
       env_kwargs: {residual_scale: 0.2, action_repeat: 4, hold_fraction: 0.5, episode_seconds: 10.0,
