@@ -1,4 +1,4 @@
-"""benchmarks/bench_full_box.py: its groups, iteration counts and the IPOPT reference."""
+"""benchmarks/bench_full_box.py and sqp_path.py: groups, iterations, the IPOPT reference, probes."""
 
 from __future__ import annotations
 
@@ -6,10 +6,18 @@ import importlib.util
 import json
 from pathlib import Path
 
-_SPEC = importlib.util.spec_from_file_location(
-    "bench_full_box", Path(__file__).resolve().parents[1] / "benchmarks" / "bench_full_box.py")
-full_box = importlib.util.module_from_spec(_SPEC)
-_SPEC.loader.exec_module(full_box)
+
+def _benchmark(name: str):
+    """The script ``benchmarks/<name>.py`` as a module."""
+    spec = importlib.util.spec_from_file_location(
+        name, Path(__file__).resolve().parents[1] / "benchmarks" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+full_box = _benchmark("bench_full_box")
+sqp_path = _benchmark("sqp_path")
 
 
 def test_full_box_groups_count_every_draw_and_report_the_reference(tmp_path):
@@ -45,12 +53,6 @@ def test_tighter_caps_are_timed_and_never_beat_the_converged_cost(tmp_path):
             <= caps["5"]["all"]["cost_above_converged_median"])
     share = doc["groups"]["all"]["sqp_at_cap_with_bound_fraction"]
     assert share is None or 0.0 <= share <= 1.0
-
-
-_PATH_SPEC = importlib.util.spec_from_file_location(
-    "sqp_path", Path(__file__).resolve().parents[1] / "benchmarks" / "sqp_path.py")
-sqp_path = importlib.util.module_from_spec(_PATH_SPEC)
-_PATH_SPEC.loader.exec_module(sqp_path)
 
 
 def test_sqp_path_probes_are_prefixes_of_the_converged_descent(tmp_path):

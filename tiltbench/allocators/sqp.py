@@ -303,8 +303,8 @@ class SQPAllocator(WeightedAllocator):
         time_budget: Wall-clock budget per call [s] (None: no budget).
         xtol: Stop when the largest normalised step is below this.
         ftol: Stop when the relative cost decrease is below this.
-        method: ``"newton"`` (exact Hessian, default), ``"gauss_newton"`` or ``"ipopt"``
-            (the reference).
+        method: ``"newton"`` (the exact Hessian after a Gauss–Newton phase, default),
+            ``"gauss_newton"`` (Gauss–Newton throughout) or ``"ipopt"`` (the reference).
         gauss_newton_iterations: With ``"newton"``: at most this many Gauss–Newton
             iterations first, then the exact Hessian (default 20; 0: the exact Hessian from
             the first iteration).
