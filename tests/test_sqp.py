@@ -236,9 +236,8 @@ def test_gauss_newton_first_reaches_newtons_minimum_in_fewer_iterations(quadplan
         newton.reset()
         assert a.status in ("optimal", "infeasible_demand")
         its.append((a.iterations, b.iterations))
-        gaps.append((hybrid.solve_from(v[k], x, u0[k], u0[k])[1]
-                     - newton.solve_from(v[k], x, u0[k], u0[k])[1])
-                    / newton.solve_from(v[k], x, u0[k], u0[k])[1])
+        c_newton = newton.solve_from(v[k], x, u0[k], u0[k])[1]
+        gaps.append((hybrid.solve_from(v[k], x, u0[k], u0[k])[1] - c_newton) / c_newton)
     its = np.array(its)
     assert np.median(its[:, 0]) < 0.8 * np.median(its[:, 1])
     assert abs(np.median(gaps)) < 1e-8  # the same local minimum, as a rule

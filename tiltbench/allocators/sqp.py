@@ -55,6 +55,50 @@ OPTIMAL, MAX_ITER, FAILED = 0, 1, 2
 
 
 @numba.njit(cache=True)
+def exact_hessian(p, v, jn, ubuf, lam, hf, hes):  # pragma: no cover
+    """The exact eq. 9 Hessian of :class:`~tiltbench.allocators.eq9.Eq9` ``p``, into ``hes``.
+
+    ``H = 2 Jnᵀ W_v² Jn + 2 W_us² + D (Σ λ_i ∇²f_i) D`` with ``λ = 2 W_v² (v − v_n)`` and
+    ``D = diag(h g)``, in normalised actuator units, at the point whose model value ``v``
+    ``(n_v,)``, normalised effectiveness ``jn`` ``(n_v, n_u)`` and delivered actuators
+    ``ubuf`` ``(n_u,)`` are given; ``lam`` ``(n_v,)`` and ``hf`` ``(n_u, n_u)`` are scratch.
+    Returns the largest diagonal magnitude.
+    """
+    wv, wus, h, g, target = p.wv, p.wd, p.h, p.g, p.target
+    n_v, n_u = jn.shape
+    for i in range(n_v):
+        lam[i] = 2.0 * wv[i] * wv[i] * (v[i] - target[i])
+    model_hessian(p.model, p.x, ubuf, lam, hf)
+    diag_max = 0.0
+    for j in range(n_u):
+        for k in range(n_u):
+            s = hf[j, k] * h[j] * g[j] * h[k] * g[k]
+            for i in range(n_v):
+                s += 2.0 * wv[i] * wv[i] * jn[i, j] * jn[i, k]
+            hes[j, k] = s
+        hes[j, j] += 2.0 * wus[j] * wus[j]
+        diag_max = max(diag_max, abs(hes[j, j]))
+    return diag_max
+
+
+@numba.njit(cache=True)
+def hessian_of(p, un):  # pragma: no cover
+    """:func:`exact_hessian` of ``p`` at the normalised actuators ``un``, ``(n_u, n_u)``."""
+    n_u, n_v = un.shape[0], p.target.shape[0]
+    v = np.empty(n_v)
+    jt = np.empty((n_u, n_v))
+    ubuf = np.empty(n_u)
+    merit_at(p, un, v, jt, ubuf)
+    jn = np.empty((n_v, n_u))
+    for i in range(n_v):
+        for j in range(n_u):
+            jn[i, j] = jt[j, i] * p.h[j] * p.g[j]
+    hes = np.empty((n_u, n_u))
+    exact_hessian(p, v, jn, ubuf, np.empty(n_v), np.empty((n_u, n_u)), hes)
+    return hes
+
+
+@numba.njit(cache=True)
 def sqp_loop(p, un, ws, max_iter, xtol, ftol, exact, gn_left, gn_until):  # pragma: no cover
     """The SQP iterations on :class:`~tiltbench.allocators.eq9.Eq9` ``p`` from ``un``.
 
@@ -69,7 +113,7 @@ def sqp_loop(p, un, ws, max_iter, xtol, ftol, exact, gn_left, gn_until):  # prag
     ``gn_left`` the Gauss–Newton iterations still allowed (0 once Newton has begun), to
     continue with.
     """
-    model, x, g, h, target, wv, wus = p.model, p.x, p.g, p.h, p.target, p.wv, p.wd
+    g, h, target, wv, wus = p.g, p.h, p.target, p.wv, p.wd
     n_u, n_v = un.shape[0], target.shape[0]
     lo_n, hi_n, udn = np.empty(n_u), np.empty(n_u), np.empty(n_u)
     for j in range(n_u):
@@ -114,19 +158,7 @@ def sqp_loop(p, un, ws, max_iter, xtol, ftol, exact, gn_left, gn_until):  # prag
             hi_d[j] = hi_n[j] - un[j]
             step[j] = 0.0
         if newton:
-            # H = 2 Jnᵀ W_v² Jn + 2 W_us² + D (Σ λ_i ∇²f_i) D, λ = 2 W_v² r, D = diag(h g)
-            for i in range(n_v):
-                lam[i] = 2.0 * wv[i] * wv[i] * (v[i] - target[i])
-            model_hessian(model, x, ubuf, lam, hf)
-            diag_max = 0.0
-            for j in range(n_u):
-                for k in range(n_u):
-                    s = hf[j, k] * h[j] * g[j] * h[k] * g[k]
-                    for i in range(n_v):
-                        s += 2.0 * wv[i] * wv[i] * jn[i, j] * jn[i, k]
-                    hes[j, k] = s
-                hes[j, j] += 2.0 * wus[j] * wus[j]
-                diag_max = max(diag_max, abs(hes[j, j]))
+            diag_max = exact_hessian(p, v, jn, ubuf, lam, hf, hes)
             floor = 1e-10 * max(diag_max, 1e-300)
             if modified_cholesky(hes, low, floor) > 0:
                 # Not convex here. A uniform shift τI large enough for positive
@@ -397,6 +429,12 @@ class SQPAllocator(WeightedAllocator):
         s = self.wus * ((u - self.desired(p)) / g)
         return float(r @ r + s @ s)
 
+    def _eq9(self, p: Problem) -> Eq9:
+        """The compiled kernels' view of one problem (this allocator's weights)."""
+        return Eq9(model=self.model.handle, x=p.x, u0=p.u0, g=self.scale, h=p.health,
+                   target=p.target, wv=self.W_v, wd=self.wus, ud=self.desired(p),
+                   lower=p.lower, upper=p.upper)
+
     def _problem(self, v: np.ndarray, x: np.ndarray, u0: np.ndarray) -> Problem:
         """The eq. 9 problem of one sample, as :meth:`allocate` builds it."""
         return build_problems(self.vehicle, v, u0, x, None, None, None, self.lower, self.upper,
@@ -443,14 +481,7 @@ class SQPAllocator(WeightedAllocator):
         """
         p = self._problem(v, x, u0)
         u = as_vector("u", u, self.vehicle.n_u)
-        d = p.health * self.scale  # ∂(delivered)/∂(normalised u)
-        value, jac = self.model(p.x, p.u0 + p.health * (u - p.u0))
-        jn = jac * d
-        w2 = self.W_v ** 2
-        hes = d[:, None] * self.model.hessian(p.x, p.u0 + p.health * (u - p.u0),
-                                              2.0 * w2 * (value - p.target)) * d[None, :]
-        hes += 2.0 * jn.T @ (w2[:, None] * jn) + np.diag(2.0 * self.wus ** 2)
-        return 0.5 * (hes + hes.T)
+        return hessian_of(self._eq9(p), u / self.scale)
 
     def _solve(self, p: Problem, start: np.ndarray | None = None
                ) -> tuple[np.ndarray, int, str, str]:
@@ -464,8 +495,7 @@ class SQPAllocator(WeightedAllocator):
         un = np.clip(start / g, lo_n, hi_n)
         ws = self._ws if self._ws is not None else initial_working_set(
             np.zeros_like(un), lo_n - un, hi_n - un)
-        q = Eq9(model=self.model.handle, x=p.x, u0=p.u0, g=g, h=p.health, target=p.target,
-                wv=self.W_v, wd=self.wus, ud=self.desired(p), lower=p.lower, upper=p.upper)
+        q = self._eq9(p)
         if self.time_budget is None:
             it, st, cost, _ = sqp_loop(q, un, ws, self.max_iter, self.xtol, self.ftol,
                                        self.exact, self.gn_iterations, self.gn_until)
