@@ -95,3 +95,46 @@ def test_a_loop_over_named_kernels_is_loaded_from_the_cache_in_a_new_process(tmp
     assert runs[0]["values"] == runs[1]["values"] == [6.0, 5.0]
     assert (runs[0]["hits"], runs[0]["misses"]) == (0, 2)  # compiled for each kernel
     assert (runs[1]["hits"], runs[1]["misses"]) == (2, 0)  # then loaded
+
+
+_COMPILED = '''
+import json
+import numba
+from numba.core import event
+from tiltbench.kernels import Kernel, call
+
+@numba.njit
+def triple(a):
+    return 3.0 * a
+
+@numba.njit
+def outer(kernel, a):
+    return call(kernel, a) + 1.0
+
+rec = event.RecordingListener()
+event.register("numba:compile", rec)
+value = outer(Kernel(triple), 2.0)
+names = sorted({ev.data["dispatcher"].py_func.__qualname__ for _, ev in rec.buffer})
+print(json.dumps({"value": value, "compiled": names}))
+'''
+
+
+def test_a_named_call_compiles_no_function_between_caller_and_callee(tmp_path):
+    # each compiled layer re-optimises all the code linked into it (seconds per solver, cold)
+    (tmp_path / "kmod2.py").write_text(textwrap.dedent(_COMPILED))
+    out = json.loads(subprocess.run([sys.executable, str(tmp_path / "kmod2.py")],
+                                    check=True, capture_output=True, text=True).stdout)
+    assert out["value"] == 7.0
+    assert out["compiled"] == ["outer", "triple"]
+
+
+@numba.njit
+def _apply_kw(kernel, a, b):
+    return call(kernel, a, b=b)
+
+
+def test_a_named_call_refuses_keywords_and_wrong_arguments():
+    with pytest.raises(numba.core.errors.TypingError):
+        _apply_kw(Kernel(_add), 1.0, 2.0)
+    with pytest.raises(numba.core.errors.TypingError):
+        _apply(Kernel(affine_row), 1.0, 2.0)

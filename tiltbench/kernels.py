@@ -12,6 +12,12 @@ function's module and qualified name, which is the same in every process, and :f
 calls it from compiled code. A kernel that receives a ``Kernel`` instead of a function is
 one cacheable function for all of them (``tests/test_kernels.py``).
 
+``call`` is typed and lowered as a direct call of the named function, with no compiled
+function of its own between caller and callee: numba re-optimises, for each compiled
+function, all the code linked into it, so a wrapper layer cost every solver 3–7 s of its
+first, cold compilation (``benchmarks/bench_cold_start.py --cold``; ``mixer`` 9.6 → 6.2 s,
+``sqp`` 20.3 → 12.9 s on the PVTOL, docs/measurements/cold_start_cold.json).
+
 This module imports nothing from the rest of the package, so every layer may use it.
 """
 
@@ -23,12 +29,13 @@ from typing import Any
 from numba import types
 from numba.core.extending import (
     NativeValue,
+    lower_builtin,
     models,
-    overload,
     register_model,
     typeof_impl,
     unbox,
 )
+from numba.core.typing.templates import AbstractTemplate, infer_global, signature
 
 
 class KernelType(types.Dummy):
@@ -105,13 +112,22 @@ def call(kernel: Kernel, *args: Any) -> Any:
     return kernel.fn(*args)
 
 
-@overload(call)
-def _call_kernel(kernel, *args):  # no annotations: numba compares them with impl's
-    if not isinstance(kernel, KernelType):
-        return None
-    fn = _resolve(kernel.path)
+@infer_global(call)
+class _CallTemplate(AbstractTemplate):
+    """Typing of ``call(kernel, *args)``: the named function's signature for ``args``."""
 
-    def impl(kernel, *args):  # pragma: no cover - compiled
-        return fn(*args)
+    def generic(self, args: tuple, kws: dict) -> Any:
+        if kws or not args or not isinstance(args[0], KernelType):
+            return None
+        fnty = self.context.resolve_value_type(_resolve(args[0].path))
+        sig = self.context.resolve_function_type(fnty, args[1:], {})
+        return None if sig is None else signature(sig.return_type, *args)
 
-    return impl
+
+@lower_builtin(call, KernelType, types.VarArg(types.Any))
+def _lower_call(context: Any, builder: Any, sig: Any, args: Any) -> Any:
+    # a direct call of the named function: no wrapper function between caller and callee,
+    # whose own compilation would re-optimise every callee (3-5 s per solver, cold)
+    fnty = context.typing_context.resolve_value_type(_resolve(sig.args[0].path))
+    inner = context.typing_context.resolve_function_type(fnty, sig.args[1:], {})
+    return context.get_function(fnty, inner)(builder, args[1:])

@@ -418,7 +418,9 @@ class Contract(NamedTuple):
     limits: Limits
 
 
-@numba.njit(cache=True)
+# inlined into one and rows: compiled as a function of its own, it re-optimised every row solve
+# once more on a cold cache (wls_local 5.5 -> 3.4 s, mixer 5.7 -> 4.6 s first call, PVTOL)
+@numba.njit(cache=True, inline="always")
 def row(c, s, ws, fresh, out, sat, ic):  # pragma: no cover
     """One :class:`Sample`'s whole ``allocate()``: prepare, the row solve (timed), settle, judge.
 
