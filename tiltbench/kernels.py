@@ -14,9 +14,9 @@ one cacheable function for all of them (``tests/test_kernels.py``).
 
 ``call`` is typed and lowered as a direct call of the named function, with no compiled
 function of its own between caller and callee: numba re-optimises, for each compiled
-function, all the code linked into it, so a wrapper layer cost every solver 3–7 s of its
-first, cold compilation (``benchmarks/bench_cold_start.py --cold``; ``mixer`` 9.6 → 6.2 s,
-``sqp`` 20.3 → 12.9 s on the PVTOL, docs/measurements/cold_start_cold.json).
+function, all the code linked into it, so a wrapper layer cost a solver seconds of its
+first, cold compilation (``benchmarks/bench_cold_start.py --cold``; on the PVTOL ``mixer``
+9.6 → 6.2 s, ``sqp`` 20.3 → 12.9 s, docs/measurements/cold_start_ab/README.md).
 
 This module imports nothing from the rest of the package, so every layer may use it.
 """
