@@ -24,7 +24,14 @@ same start), per group: what a tighter cap buys in time and costs in optimality.
 Beside them, ``sqp`` with the exact Hessian from its first iteration
 (``gauss_newton_iterations=0``, no Gauss–Newton phase) allocates the same draws: its time
 and iterations, the baseline of the default's Gauss–Newton phase.
-Timings are this machine's, all allocators in the same run, alternating draw by draw.
+Timings are this machine's, all allocators in the same run, alternating draw by draw;
+``--block N`` gives each allocator ``N`` consecutive draws in its turn (the caps section runs
+each cap over all the draws in a row). Every call is timed alone, and each allocator sees the
+same draws in the same order whatever the order of turns. On the 2-core developer machine the
+medians move by up to ±20 % between runs and between these orders (2000 draws: ``sqp`` 285 µs
+alternating, 311 µs in blocks of 50, 231 and 249 µs at its default cap in the two runs' caps
+sections; ``neural`` 30 µs alternating, 24 µs in blocks): compare allocators within one run
+and one order.
 """
 
 from __future__ import annotations
@@ -62,6 +69,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--draws", type=int, default=2000)
     ap.add_argument("--seed", type=int, default=20261223)
     ap.add_argument("--out", default=None)
+    ap.add_argument("--block", type=int, default=1,
+                    help="consecutive draws each allocator takes in its turn (1: alternate)")
     ap.add_argument("--ipopt", action="store_true",
                     help="also solve every draw with IPOPT (iterations and cost, not timed)")
     ap.add_argument("--caps", default=None,
@@ -76,12 +85,13 @@ def main(argv: list[str] | None = None) -> int:
             a.allocate(v[k], u0=u0[k], x=x)
     times = {name: np.empty(args.draws) for name in allocs}
     results: dict[str, list] = {name: [] for name in allocs}
-    for k in range(args.draws):
+    for b0 in range(0, args.draws, args.block):
         for name, a in allocs.items():
-            t0 = time.perf_counter()
-            res = a.allocate(v[k], u0=u0[k], x=x)
-            times[name][k] = time.perf_counter() - t0
-            results[name].append(res)  # read afterwards: nothing else runs between the calls
+            for k in range(b0, min(b0 + args.block, args.draws)):
+                t0 = time.perf_counter()
+                res = a.allocate(v[k], u0=u0[k], x=x)
+                times[name][k] = time.perf_counter() - t0
+                results[name].append(res)  # read afterwards: nothing else runs between calls
     status = {name: [str(r.status) for r in rs] for name, rs in results.items()}
     iterations = np.array([r.iterations for r in results["sqp"]], dtype=float)
     exact_iterations = np.array([r.iterations for r in results["sqp_exact"]], dtype=float)
@@ -97,7 +107,7 @@ def main(argv: list[str] | None = None) -> int:
            "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
            "machine": {"platform": platform.platform(), "python": platform.python_version(),
                        "cpus": os.cpu_count()},
-           "vehicle": args.vehicle, "draws": args.draws, "groups": {}}
+           "vehicle": args.vehicle, "draws": args.draws, "block": args.block, "groups": {}}
     print(f"| {args.vehicle}, draws | n | sqp median / p99 [µs] | neural median / p99 [µs] | "
           "median ratio | neural out of range or fallback | sqp iterations (at cap) | "
           "sqp, exact Hessian throughout: median / p99 [µs], iterations (at cap) |")

@@ -321,7 +321,10 @@ def full_box() -> list[str]:
              f"{doc['draws']} {doc['vehicle']} demands from actuators drawn anywhere in their "
              "bounds (not the training ranges), ±20 % off what those actuators give; *met*: "
              "`sqp` reported `optimal`, *not met*: `infeasible_demand` or `max_iterations`. "
-             "Time per `allocate()` call [µs]; `sqp`'s iterations (median, and the share at "
+             "Time per `allocate()` call [µs]" + (
+                 f" (the allocators take turns, {doc['block']} consecutive draws each)"
+                 if doc.get("block", 1) > 1 else " (the allocators alternate draw by draw)")
+             + "; `sqp`'s iterations (median, and the share at "
              "its cap of 60" + (", and of those at the cap the share with an actuator at a "
              "bound" if all("sqp_at_cap_with_bound_fraction" in r for r in doc["groups"].values())
              else "") + ")" + ("; IPOPT (the reference solver, exact Hessian, tolerance "

@@ -37,6 +37,17 @@ def test_full_box_groups_count_every_draw_and_report_the_reference(tmp_path):
     assert sum(groups["all"]["sqp_status"].values()) == 8
 
 
+def test_blocks_of_draws_give_each_allocator_the_same_draws_in_the_same_order(tmp_path):
+    docs = []
+    for block in ("1", "3"):
+        out = tmp_path / f"fb{block}.json"
+        assert full_box.main(["--draws", "7", "--block", block, "--out", str(out)]) == 0
+        docs.append(json.loads(out.read_text()))
+    assert [d["block"] for d in docs] == [1, 3]
+    for key in ("sqp_status", "neural_status", "sqp_iterations_median", "n"):
+        assert docs[0]["groups"]["all"][key] == docs[1]["groups"]["all"][key]
+
+
 def test_tighter_caps_are_timed_and_never_beat_the_converged_cost(tmp_path):
     out = tmp_path / "caps.json"
     assert full_box.main(["--draws", "6", "--caps", "5,20", "--out", str(out)]) == 0
