@@ -65,17 +65,19 @@ envs:
     # space), deciding at 50 Hz (action_repeat 4; PID and svd still run at 200 Hz), on a plant
     # drawn per episode (train.randomise: one of 16 plants of the PlantProfile at spread 1),
     # random steps up to 34 / 40 deg (the held-out preset's large steps reach 30 deg) with
-    # half the axes held. Measured, seed 0 (the shipped pvtol-residual-ppo, docs/agents.md
-    # "Residual agents"): 0.88x the classical tracking with 0.16 deg² on the held axes (final
-    # evaluation, model), 0.84x on three drawn plants. Earlier: scale 0.1 at 200 Hz, 1M steps:
+    # half the axes held, the held axes' error weighted 60. Measured, seed 0 (the shipped
+    # pvtol-residual-ppo, docs/agents.md "Residual agents"): 0.76x the classical tracking with
+    # 0.09 deg² on the held axes (final evaluation, model), 0.73x on three drawn plants (0.8x
+    # first at 660k steps). With weight 20: 0.84x at 606k steps, 0.78x at 1.2M with the held
+    # axis past its bound on the held-out preset. Earlier: scale 0.1 at 200 Hz, 1M steps:
     # 0.98x with the held axis rising to 0.84 deg². Small PPO steps (learning rate 3e-5, clip
     # 0.1, 5 epochs, log_std -1.5, no reward normalisation): at 1e-4 or 3e-4 the policy left
     # the classical loop and diverged.
     residual:
       env_kwargs: {allocator: svd, residual_scale: 0.3, action_repeat: 4, episode_seconds: 10.0,
                    hold_fraction: 0.5, random_limits: [0.6, 0.7],
-                   reward_weights: {cross_coupling: 20.0, termination: 4.0}}
-      train: {timesteps: 600000, normalize_reward: false, eval_plants: 3,
+                   reward_weights: {cross_coupling: 60.0, termination: 4.0}}
+      train: {timesteps: 1200000, normalize_reward: false, eval_plants: 3,
               randomise: {randomise_plant: 1.0, plant_pool: 16}}
       ppo: {algo: {learning_rate: 0.00003, n_epochs: 5, clip_range: 0.1,
                    policy_kwargs: {net_arch: [64, 64], log_std_init: -1.5}}}

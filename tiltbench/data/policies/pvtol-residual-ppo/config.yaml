@@ -22,7 +22,7 @@ env_kwargs:
   - 0.7
   residual_scale: 0.3
   reward_weights:
-    cross_coupling: 20.0
+    cross_coupling: 60.0
     termination: 4.0
 train:
   checkpoint_freq: 20000
@@ -34,6 +34,7 @@ train:
   randomise:
     plant_pool: 16
     randomise_plant: 1.0
-  timesteps: 600000
+  timesteps: 1200000
   torch_threads: 1
   vec_env: dummy
+  zero_start: true
