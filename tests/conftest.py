@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import importlib.util
+from pathlib import Path
+from types import ModuleType
+
 import numpy as np
 import pytest
 
@@ -51,3 +55,12 @@ def assert_vector_equals_singles(vec, singles, actions) -> None:
             pending[i] = term or trunc
             np.testing.assert_array_equal(obs_v[i], obs)
             assert rew_v[i] == rew and term_v[i] == term and trunc_v[i] == trunc
+
+
+def load_script(relative: str) -> ModuleType:
+    """A script of the repository outside the package (``benchmarks/<name>.py``), as a module."""
+    path = Path(__file__).resolve().parents[1] / relative
+    spec = importlib.util.spec_from_file_location(path.stem, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module

@@ -2,22 +2,12 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
-from pathlib import Path
 
+from conftest import load_script
 
-def _benchmark(name: str):
-    """The script ``benchmarks/<name>.py`` as a module."""
-    spec = importlib.util.spec_from_file_location(
-        name, Path(__file__).resolve().parents[1] / "benchmarks" / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-full_box = _benchmark("bench_full_box")
-sqp_path = _benchmark("sqp_path")
+full_box = load_script("benchmarks/bench_full_box.py")
+sqp_path = load_script("benchmarks/sqp_path.py")
 
 
 def test_full_box_groups_count_every_draw_and_report_the_reference(tmp_path):

@@ -2,15 +2,10 @@
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import numpy as np
+from conftest import load_script
 
-_SPEC = importlib.util.spec_from_file_location(
-    "capture_answers", Path(__file__).resolve().parents[1] / "benchmarks" / "capture_answers.py")
-capture_answers = importlib.util.module_from_spec(_SPEC)
-_SPEC.loader.exec_module(capture_answers)
+capture_answers = load_script("benchmarks/capture_answers.py")
 
 
 def test_a_capture_is_reproducible_and_a_changed_answer_is_reported(tmp_path):

@@ -112,6 +112,15 @@ def call(kernel: Kernel, *args: Any) -> Any:
     return kernel.fn(*args)
 
 
+def _named_signature(typing_context: Any, args: tuple) -> tuple[Any, Any]:
+    """The named function's numba type and its signature for ``args[1:]``.
+
+    ``args[0]`` is the :class:`KernelType` that names the function.
+    """
+    fnty = typing_context.resolve_value_type(_resolve(args[0].path))
+    return fnty, typing_context.resolve_function_type(fnty, args[1:], {})
+
+
 @infer_global(call)
 class _CallTemplate(AbstractTemplate):
     """Typing of ``call(kernel, *args)``: the named function's signature for ``args``."""
@@ -119,15 +128,12 @@ class _CallTemplate(AbstractTemplate):
     def generic(self, args: tuple, kws: dict) -> Any:
         if kws or not args or not isinstance(args[0], KernelType):
             return None
-        fnty = self.context.resolve_value_type(_resolve(args[0].path))
-        sig = self.context.resolve_function_type(fnty, args[1:], {})
+        sig = _named_signature(self.context, args)[1]
         return None if sig is None else signature(sig.return_type, *args)
 
 
 @lower_builtin(call, KernelType, types.VarArg(types.Any))
 def _lower_call(context: Any, builder: Any, sig: Any, args: Any) -> Any:
-    # a direct call of the named function: no wrapper function between caller and callee,
-    # whose own compilation would re-optimise every callee (3-5 s per solver, cold)
-    fnty = context.typing_context.resolve_value_type(_resolve(sig.args[0].path))
-    inner = context.typing_context.resolve_function_type(fnty, sig.args[1:], {})
+    # a direct call of the named function, no wrapper function between (module docstring)
+    fnty, inner = _named_signature(context.typing_context, sig.args)
     return context.get_function(fnty, inner)(builder, args[1:])

@@ -419,7 +419,8 @@ class Contract(NamedTuple):
 
 
 # inlined into one and rows: compiled as a function of its own, it re-optimised every row solve
-# once more on a cold cache (wls_local 5.5 -> 3.4 s, mixer 5.7 -> 4.6 s first call, PVTOL)
+# once more on an empty cache (PVTOL first call, fresh processes: wls_local 5.5 -> 3.4 s, mixer
+# 5.7 -> 4.6 s; the whole change: docs/measurements/cold_start_ab/README.md)
 @numba.njit(cache=True, inline="always")
 def row(c, s, ws, fresh, out, sat, ic):  # pragma: no cover
     """One :class:`Sample`'s whole ``allocate()``: prepare, the row solve (timed), settle, judge.

@@ -401,7 +401,8 @@ class NeuralParams(NamedTuple):
     model: tuple[int, int]
 
 
-# inlined into neural_row, its one compiled caller: one layer less to compile cold (~1 s)
+# inlined into neural_row, its one compiled caller: one layer less to compile on an empty cache
+# (about 1 s of the PVTOL neural's 24-26 s first call, fresh processes, two runs each)
 @numba.njit(cache=True, inline="always")
 def neural_fused(q, target, u0, x, lower, upper, f0, ud, h, out):  # pragma: no cover
     """Network, clip to the problem's bounds and projection in one compiled call.
